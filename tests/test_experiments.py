@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+import spec_reference as spec  # tests/ is on sys.path under pytest
 
 from tdcr_sys.robot import Robot
 from tdcr_sys.simulate import simulate
@@ -58,6 +59,28 @@ def test_spiral_continuous_loop_settles_by_paper_time():
 @pytest.mark.parametrize("disturbance", ["none", "paper"])
 def test_spiral_discrete_loop_settles_by_paper_time(disturbance):
     assert run("spiral", disturbance).metrics["settling_time_s"] <= 3.0
+
+
+@pytest.mark.parametrize(
+    "scenario, disturbance, omega",
+    [("circle", "none", None), ("spiral", "none", None), ("spiral", "paper", 1.0)],
+)
+def test_loop_matches_an_independent_implementation_of_spec(scenario, disturbance, omega):
+    """The package's loop against tests/spec_reference.py (no shared code) for 4 s.
+
+    This is what pins the spiral's settling times to SPEC's model: both
+    implementations give the same |e| to ~1e-7 mm, including the null-space
+    saturation episode that makes the spiral miss the paper's 3.0 s.
+    """
+    duration = 4.0
+    r = run(scenario, disturbance, duration=duration)
+    assert r.metrics["hold_events"] == 0  # the reference leaves the length-limit hold out
+    trajectory = spec.circle if scenario == "circle" else spec.spiral
+    dist = None if omega is None else spec.paper_disturbance(omega)
+    time, err = spec.run(trajectory, duration, disturbance=dist)
+    np.testing.assert_array_equal(r.time, time)
+    np.testing.assert_allclose(np.linalg.norm(r.outputs["e"], axis=0), err, rtol=0, atol=1e-6)
+    assert r.metrics["settling_time_s"] == pytest.approx(spec.settling_time(time, err), abs=1e-9)
 
 
 @pytest.mark.parametrize("disturbance", ["none", "paper"])

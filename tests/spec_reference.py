@@ -1,0 +1,137 @@
+"""A second, independent implementation of SPEC sections 1-8, for whole-system checks.
+
+Written from SPEC alone and sharing no code with ``tdcr_sys``: the tip is a
+product of 4x4 homogeneous transforms, every Jacobian is a central finite
+difference, J# is ``np.linalg.pinv``, and tendons -> configuration is a
+per-segment ``np.linalg.lstsq`` with an explicit common-mode unknown. It is
+slow (plain numpy, ~1 ms per step) and meant only to say whether the
+package's loop computes what SPEC says, not to be fast or general.
+
+Units: mm, rad, s.
+"""
+
+import numpy as np
+
+S = np.array([50.0, 50.0, 50.0])  # segment lengths, mm
+D = 4.0  # tendon hole radius, mm
+GAMMA = np.array([[2 * np.pi * j / 3 + k * 2 * np.pi / 9 for j in range(3)] for k in range(3)])
+RATE_LIMIT = 0.5 * 10.0  # omega_max * pulley radius, mm/s
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _segment(theta, phi, length):
+    """Homogeneous transform of one constant-curvature segment, R = Rz(phi) Ry(theta) Rz(-phi)."""
+    c, s = np.cos(theta), np.sin(theta)
+    ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    t = np.eye(4)
+    t[:3, :3] = _rz(phi) @ ry @ _rz(-phi)
+    if abs(theta) < 1e-8:  # the chord tends to the straight segment; error O(theta) * 1e-8 mm
+        t[:3, 3] = [0.0, 0.0, length]
+    else:
+        t[:3, 3] = length * np.array(
+            [np.cos(phi) * (1 - c) / theta, np.sin(phi) * (1 - c) / theta, s / theta]
+        )
+    return t
+
+
+def tip(psi):
+    """Tip position (3,), mm, of psi = [theta_1, phi_1, ..., phi_3]."""
+    t = np.eye(4)
+    for k in range(3):
+        t = t @ _segment(psi[2 * k], psi[2 * k + 1], S[k])
+    return t[:3, 3]
+
+
+def tendons(psi):
+    """Tendon lengths (9,), mm: L_kj = sum_{i<=k} S_i - theta_i d cos(gamma_kj - phi_i)."""
+    return np.array(
+        [
+            sum(S[i] - psi[2 * i] * D * np.cos(GAMMA[k, j] - psi[2 * i + 1]) for i in range(k + 1))
+            for k in range(3)
+            for j in range(3)
+        ]
+    )
+
+
+def config(q):
+    """Configuration (6,) of tendon lengths q (9,), mm; theta >= 0 and phi = 0 when straight."""
+    psi = np.zeros(6)
+    for k in range(3):
+        known = [
+            sum(S[i] - psi[2 * i] * D * np.cos(GAMMA[k, j] - psi[2 * i + 1]) for i in range(k))
+            for j in range(3)
+        ]
+        a = np.array([[-D * np.cos(g), -D * np.sin(g), 1.0] for g in GAMMA[k]])
+        u, v, _ = np.linalg.lstsq(a, q[3 * k : 3 * k + 3] - known, rcond=None)[0]
+        psi[2 * k] = np.hypot(u, v)
+        # SPEC section 8 starts from psi_s = 0: the straight segment's phi is 0, not atan2 noise.
+        psi[2 * k + 1] = np.arctan2(v, u) if psi[2 * k] > 1e-12 else 0.0
+    return psi
+
+
+def _jac(f, x, h=1e-6):
+    return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]).T
+
+
+def _wrap(a):
+    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+
+def circle(t, period=30.0):
+    """Eq. 14: desired position and velocity, mm and mm/s."""
+    w = 2 * np.pi / period
+    return (
+        np.array([50 * np.cos(w * t), 50 * np.sin(w * t), 90.0]),
+        np.array([-50 * w * np.sin(w * t), 50 * w * np.cos(w * t), 0.0]),
+    )
+
+
+def spiral(t, period=50.0):
+    """Eq. 17: desired position and velocity, mm and mm/s."""
+    w = 2 * np.pi / period
+    return (
+        np.array([50 * np.cos(w * t), 50 * np.sin(w * t), 120 - 5 * 4 * np.pi * t / period]),
+        np.array([-50 * w * np.sin(w * t), 50 * w * np.cos(w * t), -20 * np.pi / period]),
+    )
+
+
+def paper_disturbance(omega):
+    """delta (9,) of time, mm/s: k sin(omega t) on every tendon of segment k (weights 1, 1, 1)."""
+    k = np.repeat([1.0, 2.0, 3.0], 3)
+    return lambda t: k * np.sin(omega * t)
+
+
+def run(trajectory, duration, disturbance=None, kp=30.0, k0=1.0, dt=1e-3):
+    """Fixed-step loop of SPEC sections 4-6 from psi_s = 0; returns (time, |e|), s and mm.
+
+    Compensation is on (delta_hat = delta), so the motor runs at
+    clip(q_dot_cmd + delta) and the tendon moves at that minus delta. The
+    length-limit hold is left out: callers check that no tendon reached a limit.
+    """
+    q = tendons(np.zeros(6))
+    n = int(round(duration / dt))
+    time = np.arange(n + 1) * dt
+    err = np.empty(n + 1)
+    for i, t in enumerate(time):
+        psi = config(q)
+        p_d, v_d = trajectory(t)
+        e = p_d - tip(psi)
+        err[i] = np.linalg.norm(e)
+        jac = _jac(tip, psi)
+        jinv = np.linalg.pinv(jac)
+        pull = _wrap(-psi)  # psi0 - psi with psi0 = 0
+        psi_dot = jinv @ (v_d + kp * e) + k0 * (np.eye(6) - jinv @ jac) @ pull
+        q_dot_cmd = _jac(tendons, psi) @ psi_dot
+        delta = np.zeros(9) if disturbance is None else disturbance(t)
+        q = q + dt * (np.clip(q_dot_cmd + delta, -RATE_LIMIT, RATE_LIMIT) - delta)
+    return time, err
+
+
+def settling_time(time, err, tol=1.0):
+    """First time after which err stays below tol, s (0 if it always does)."""
+    above = np.nonzero(err >= tol)[0]
+    return 0.0 if len(above) == 0 else float(time[min(above[-1] + 1, len(time) - 1)])
