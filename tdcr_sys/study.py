@@ -35,7 +35,8 @@ Parameter names: ``scenario``, ``disturbance``, ``dt``, ``duration``,
 :data:`tdcr_sys.loop.ROBOT_FIELDS`, ``trajectory.<field>`` (a field of the
 scenario's :class:`~tdcr_sys.scenarios.Circle` or
 :class:`~tdcr_sys.scenarios.Spiral`) and ``NAME[i]`` for one element of a
-vector parameter (``segment_lengths[2]``, ``psi0[0]``).
+vector parameter (``segment_lengths[2]``, ``psi0[0]``, the start ``psi_s[1]``;
+elements of one vector combine).
 
 Cases are the grid points (first sweep parameter slowest) times the
 samples.  Every grid point sees the *same* samples (common random numbers),
@@ -620,8 +621,10 @@ def _trajectory_fields(scenario: str) -> list[str]:
     return [f.name for f in dataclasses.fields(SCENARIOS[scenario].trajectory)]
 
 
-def _vector_default(name: str, base_params: dict):
+def _vector_default(name: str, base_params: dict, base_psi_s=None):
     """Base vector of ``name`` for ``name[i]`` parameters, or None."""
+    if name == "psi_s":
+        return list(_plain(base_psi_s)) if base_psi_s is not None else [0.0] * Robot().n_config
     if name in base_params:
         v = _plain(base_params[name])
         return list(v) if isinstance(v, list) else None
@@ -763,9 +766,9 @@ class Study:
         m = _INDEXED.match(name)
         if m:
             vec = m.group(1)
-            if vec not in _PARAM_NAMES:
+            if vec not in _PARAM_NAMES and vec != "psi_s":
                 raise ValueError(f"{key}: unknown parameter {vec!r}; allowed: {_allowed_text()}")
-            default = _vector_default(vec, self.base.params)
+            default = _vector_default(vec, self.base.params, self.base.psi_s)
             if default is None:
                 raise ValueError(
                     f"{key}: give base.{vec} as a full vector to vary one of its elements"
@@ -847,11 +850,18 @@ class Study:
                 indexed[name] = v
             else:
                 params[name] = _plain(v)
+        vectors = {}
         for name, v in indexed.items():
             m = _INDEXED.match(name)
-            vec = list(_vector_default(m.group(1), b.params))
+            vec = vectors.setdefault(
+                m.group(1), list(_vector_default(m.group(1), b.params, b.psi_s))
+            )
             vec[int(m.group(2))] = _plain(v)
-            params[m.group(1)] = vec
+        for name, vec in vectors.items():
+            if name == "psi_s":
+                spec["psi_s"] = vec
+            else:
+                params[name] = vec
         if spec["duration"] is None and spec["scenario"] in SCENARIOS:
             spec["duration"] = SCENARIOS[spec["scenario"]].duration
         spec["params"] = dict(sorted(params.items()))

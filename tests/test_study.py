@@ -11,10 +11,12 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tdcr_sys import study as st
 from tdcr_sys.cli import main
+from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import Circle
 from tdcr_sys.simulate import simulate
 
@@ -125,6 +127,43 @@ def test_toml_forms_trajectory_and_vector_parameters(tmp_path):
     # Round trip through study.json's form.
     again = st.parse_study(json.loads(json.dumps(study.to_dict())))
     assert [k.key for k in again.cases()] == [k.key for k in cases]
+
+
+def test_several_elements_of_one_vector_and_of_psi_s(tmp_path):
+    """Elements of one vector combine (not the last one wins); psi_s[i] varies the start."""
+    path = write(
+        tmp_path,
+        """
+        metrics = ["settling_time_s"]
+        [base]
+        scenario = "circle"
+        duration = 0.05
+        psi_s = [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]
+        [sweep]
+        "psi0[0]" = [0.25]
+        "psi0[4]" = [0.5]
+        [sample]
+        count = 3
+        seed = 4
+        "psi_s[0]" = { distribution = "uniform", low = 1e-3, high = 2e-3 }
+        "psi_s[5]" = { distribution = "uniform", low = -1.0, high = 1.0 }
+        """,
+    )
+    cases = st.load_study(path).cases()
+    assert len(cases) == 3
+    for c in cases:
+        assert c.spec["params"]["psi0"] == [0.25, 0.0, 0.0, 0.0, 0.5, 0.0]
+        psi_s = c.spec["psi_s"]
+        assert 1e-3 <= psi_s[0] <= 2e-3 and -1 <= psi_s[5] <= 1
+        assert psi_s[1:5] == [0.0, 0.1, 0.0, 0.0]
+        assert psi_s[0] == c.values["psi_s[0]"] and "psi_s" not in c.spec["params"]
+    assert len({c.key for c in cases}) == 3
+    rec = st.run_case({"key": cases[0].key, "spec": cases[0].spec, "metrics": ["max_error_mm"]})
+    assert rec["status"] == "ok", rec["error"]
+    # The run really starts from the sampled configuration.
+    start = Robot().tip(cases[0].spec["psi_s"])
+    p_d0 = np.array([50.0, 0.0, 90.0])
+    assert rec["metrics"]["max_error_mm"] == pytest.approx(np.linalg.norm(start - p_d0))
 
 
 def test_case_key_is_canonical_and_stable():
@@ -385,6 +424,11 @@ def test_report_writes_plots_and_best_worst_table(tmp_path):
     [
         ("kp_speed_grid.toml", 25, ["kp", "omega_max"]),
         ("disturbance_montecarlo.toml", 48, ["kp", "dist_amplitude", "dist_phase"]),
+        (
+            "straight_start_montecarlo.toml",
+            100,
+            ["saturation"] + [f"psi_s[{i}]" for i in (0, 2, 4, 1, 3, 5)],
+        ),
     ],
 )
 def test_example_studies_parse(name, cases, varied):
