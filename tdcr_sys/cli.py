@@ -88,6 +88,7 @@ def _cmd_simulate(args) -> int:
         duration=args.duration,
         solver=args.solver,
         trajectory=traj,
+        psi_s=args.psi_s,
         plant=plant,
         progress=sys.stderr.isatty(),
         **params,
@@ -151,6 +152,14 @@ def build_parser() -> argparse.ArgumentParser:
         nargs=6,
         metavar="A",
         help="null-space target configuration, rad",
+    )
+    p.add_argument(
+        "--psi-s",
+        dest="psi_s",
+        type=finite_float,
+        nargs=6,
+        metavar="A",
+        help="start configuration theta_1 phi_1 ... phi_3, rad (default: straight, SPEC 8)",
     )
     p.add_argument("--objective", choices=["paper", "min-bending"], help="null-space objective")
     p.add_argument("--damping", type=nonneg_float, help="damped least squares lambda, mm")

@@ -235,6 +235,7 @@ def simulate(
         "engine": engine,
         "trajectory": type(sys.trajectory).__name__,
         "robot": sys.robot.as_dict(),
+        "psi_s": [0.0] * sys.robot.n_config if psi_s is None else [float(a) for a in psi_arr],
         **{k: _jsonable(v) for k, v in sys.params.items()},
     }
     metrics = compute_metrics(times, outputs, sys.robot, sys.params, settle_tol=1.0)

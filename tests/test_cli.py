@@ -34,9 +34,25 @@ def test_simulate_writes_csv_summary_and_figures(tmp_path):
         assert key in summary
     assert summary["steps"] == 2000
     assert summary["params"]["scenario"] == "circle"
+    assert summary["params"]["psi_s"] == [0.0] * 6
     for name in ("circle_figure.png", "circle_c_tendons.png", "circle_d_tendons.png"):
         assert (out / name).stat().st_size > 10_000
     assert not list(out.glob(".*.tmp"))
+
+
+def test_simulate_from_a_given_start_configuration(tmp_path):
+    from tdcr_sys.robot import Robot
+
+    out = tmp_path / "run"
+    psi_s = [0.4, 0.3, 0.2, -1.0, 0.5, 2.0]
+    args = ["simulate", "--duration", "0.1", "--no-figures", "--out", str(out), "--psi-s"]
+    assert main(args + [str(a) for a in psi_s]) == 0
+    with (out / "result.csv").open() as fh:
+        first = next(csv.DictReader(fh))
+    tip = Robot().tip(psi_s)
+    for i in range(3):
+        assert float(first[f"p[{i}]"]) == pytest.approx(tip[i], abs=1e-9)
+    assert json.loads((out / "summary.json").read_text())["params"]["psi_s"] == psi_s
 
 
 def test_existing_results_need_force(tmp_path, capsys):
@@ -59,6 +75,8 @@ def test_existing_results_need_force(tmp_path, capsys):
         (["simulate", "--duration", "0.0015", "--dt", "0.001"], "multiple of dt"),
         (["simulate", "--trajectory", "no-such-file.csv"], "does not exist"),
         (["simulate", "--psi0", "1", "2"], "expected 6"),
+        (["simulate", "--psi-s", "0", "0", "0", "0", "inf", "0"], "finite"),
+        (["simulate", "--psi-s", "4", "0", "0", "0", "0", "0"], "theta_max"),
         (["nonsense"], "invalid choice"),
     ],
 )
