@@ -440,7 +440,8 @@ def parse_sweep_values(key: str, spec) -> list:
         A list of values; or ``{values = [...]}``; or a range
         ``{start, stop, num}`` (``num`` points, both ends included;
         ``log = true`` for geometric spacing) or ``{start, stop, step}``
-        (``start, start + step, ...`` up to and including ``stop``).
+        (``start, start + step, ...`` up to and including ``stop``;
+        integers when ``start`` and ``step`` are integers).
 
     Returns
     -------
@@ -494,7 +495,15 @@ def parse_sweep_values(key: str, spec) -> list:
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
     if n > 100_000:
         raise ValueError(f"{key}: the range has {n} points; use fewer")
-    return [start + i * step for i in range(n)]
+    if all(isinstance(spec[k], (int, np.integer)) for k in ("start", "step")):
+        # Integer ranges stay integers, like range(): integer parameters
+        # (tendons_per_segment) reject 4.0.
+        return [int(spec["start"]) + i * int(spec["step"]) for i in range(n)]
+    values = [start + i * step for i in range(n)]
+    if abs(values[-1] - stop) <= 1e-9 * abs(step):
+        # stop itself, not 0.4 + 2 * 0.1 = 0.6000000000000001.
+        values[-1] = stop
+    return values
 
 
 # --------------------------------------------------------------------------
@@ -520,7 +529,8 @@ class Base:
     psi_s : list of float or None
         Start configuration, rad (None: straight).
     params : dict
-        Block parameters, robot fields and ``trajectory.<field>`` values.
+        Block parameters, robot fields, ``trajectory.<field>`` and
+        ``NAME[i]`` (one element of a vector) values.
     """
 
     scenario: str = "circle"
@@ -621,15 +631,25 @@ def _trajectory_fields(scenario: str) -> list[str]:
     return [f.name for f in dataclasses.fields(SCENARIOS[scenario].trajectory)]
 
 
+def _n_config(base_params: dict) -> int:
+    """Length of psi for the base robot: 2 per segment of ``base.segment_lengths``."""
+    seg = _plain(base_params.get("segment_lengths"))
+    # psi_s and psi0 have 2 angles per segment of the robot actually run,
+    # not of the paper's 3-segment robot.
+    return 2 * len(seg) if isinstance(seg, list) and seg else Robot().n_config
+
+
 def _vector_default(name: str, base_params: dict, base_psi_s=None):
     """Base vector of ``name`` for ``name[i]`` parameters, or None."""
     if name == "psi_s":
-        return list(_plain(base_psi_s)) if base_psi_s is not None else [0.0] * Robot().n_config
+        if base_psi_s is not None:
+            return list(_plain(base_psi_s))
+        return [0.0] * _n_config(base_params)
     if name in base_params:
         v = _plain(base_params[name])
         return list(v) if isinstance(v, list) else None
     if name == "psi0":
-        return [0.0] * Robot().n_config
+        return [0.0] * _n_config(base_params)
     if name in ROBOT_FIELDS:
         v = _plain(getattr(Robot(), name, None))
         return list(v) if isinstance(v, list) else None
@@ -720,12 +740,14 @@ class Study:
         ):
             for name in names:
                 self._check_name(f"{where}.{name}", name, scenarios)
-        for name in list(self.sweep) + list(self.sampled):
-            m = _INDEXED.match(name)
-            if m and m.group(1) in self.varied:
-                raise ValueError(
-                    f"{name}: {m.group(1)} is varied as a whole; vary it or its elements"
-                )
+        for where, names in (("base", b.params), ("sweep", self.sweep), ("sample", self.sampled)):
+            for name in names:
+                m = _INDEXED.match(name)
+                if m and m.group(1) in self.varied:
+                    raise ValueError(
+                        f"{where}.{name}: {m.group(1)} is varied as a whole; "
+                        "vary it or its elements"
+                    )
         for fld, check in (
             ("scenario", _check_scenario),
             ("disturbance", _check_disturbance),
@@ -766,6 +788,12 @@ class Study:
         m = _INDEXED.match(name)
         if m:
             vec = m.group(1)
+            if m.group(2) != str(int(m.group(2))):
+                # psi0[0] and psi0[00] would be two names for one element,
+                # one silently overwriting the other.
+                raise ValueError(
+                    f"{key}: write the index without leading zeros: {vec}[{int(m.group(2))}]"
+                )
             if vec not in _PARAM_NAMES and vec != "psi_s":
                 raise ValueError(f"{key}: unknown parameter {vec!r}; allowed: {_allowed_text()}")
             default = _vector_default(vec, self.base.params, self.base.psi_s)
@@ -841,8 +869,10 @@ class Study:
     def _spec(self, values: dict) -> dict:
         b = self.base
         spec = {f: _plain(getattr(b, f)) for f in STUDY_FIELDS}
-        params = dict(b.params)
-        indexed = {}
+        # Elements given in [base] (``"psi0[0]" = 0.3``) go into their vector
+        # like varied ones; simulate() knows no parameter named ``psi0[0]``.
+        params = {k: v for k, v in b.params.items() if not _INDEXED.match(k)}
+        indexed = {k: v for k, v in b.params.items() if _INDEXED.match(k)}
         for name, v in values.items():
             if name in STUDY_FIELDS:
                 spec[name] = _plain(v)
@@ -2058,6 +2088,9 @@ def report(
     for key, name in (("x", x), ("y", y)):
         if name is not None and name not in study.varied:
             raise ValueError(f"--{key}: {name!r} is not a varied parameter; varied: {study.varied}")
+    if x is not None and x == y:
+        # A heat map needs two parameters; this used to write none, silently.
+        raise ValueError(f"--x and --y: give two different parameters, got {x!r} twice")
     rank = rank or plotted[0]
     if rank not in metrics:
         raise ValueError(

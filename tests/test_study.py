@@ -166,6 +166,66 @@ def test_several_elements_of_one_vector_and_of_psi_s(tmp_path):
     assert rec["metrics"]["max_error_mm"] == pytest.approx(np.linalg.norm(start - p_d0))
 
 
+def test_base_elements_of_a_vector_go_into_it(tmp_path):
+    """``"psi0[0]" = x`` in [base] sets that element (it used to reach simulate() by name)."""
+    path = write(
+        tmp_path,
+        """
+        metrics = ["max_error_mm"]
+        [base]
+        duration = 0.05
+        "psi0[0]" = 0.3
+        "psi_s[2]" = 0.2
+        [sweep]
+        "psi0[4]" = [0.5]
+        """,
+    )
+    (c,) = st.load_study(path).cases()
+    assert c.spec["params"] == {"psi0": [0.3, 0.0, 0.0, 0.0, 0.5, 0.0]}
+    assert c.spec["psi_s"] == [0.0, 0.0, 0.2, 0.0, 0.0, 0.0]
+    rec = st.run_case({"key": c.key, "spec": c.spec, "metrics": ["max_error_mm"]})
+    assert rec["status"] == "ok", rec["error"]
+    start = Robot().tip(c.spec["psi_s"])
+    assert rec["metrics"]["max_error_mm"] == pytest.approx(np.linalg.norm(start - [50, 0, 90]))
+    # An element in [base] of a vector swept as a whole would be lost.
+    with pytest.raises(ValueError, match=r"base\.psi0\[0\]: psi0 is varied as a whole"):
+        st.parse_study({"base": {"psi0[0]": 0.3}, "sweep": {"psi0": [[0.0] * 6]}})
+
+
+def test_vector_elements_follow_the_base_robot_size():
+    """psi_s[i] and psi0[i] of a 4-segment robot have 8 elements, not the paper robot's 6."""
+    study = st.parse_study(
+        {
+            "metrics": ["max_error_mm"],
+            "base": {"duration": 0.05, "segment_lengths": [40.0] * 4},
+            "sweep": {"psi_s[6]": [0.1], "psi0[7]": [0.2]},
+        }
+    )
+    (c,) = study.cases()
+    assert c.spec["psi_s"] == [0.0] * 6 + [0.1, 0.0]
+    assert c.spec["params"]["psi0"] == [0.0] * 7 + [0.2]
+    rec = st.run_case({"key": c.key, "spec": c.spec, "metrics": ["max_error_mm"]})
+    assert rec["status"] == "ok", rec["error"]
+
+
+def test_step_range_keeps_integers_and_ends_on_stop():
+    # stop itself, not 0.6000000000000001 (which would be another case key than 0.6).
+    assert st.parse_sweep_values("k", {"start": 0.4, "stop": 0.6, "step": 0.1})[-1] == 0.6
+    values = st.parse_sweep_values("k", {"start": 3, "stop": 5, "step": 1})
+    assert values == [3, 4, 5] and all(type(v) is int for v in values)
+    # An integer parameter swept by a range: 4.0 used to fail every case.
+    study = st.parse_study(
+        {
+            "metrics": ["max_error_mm"],
+            "base": {"duration": 0.05},
+            "sweep": {"tendons_per_segment": {"start": 3, "stop": 4, "step": 1}},
+        }
+    )
+    c = study.cases()[1]
+    rec = st.run_case({"key": c.key, "spec": c.spec, "metrics": ["max_error_mm"]})
+    assert rec["status"] == "ok", rec["error"]
+
+
 def test_case_key_is_canonical_and_stable():
     spec = {"scenario": "circle", "dt": 0.001, "params": {"kp": 30, "omega_max": 0.5}}
     same = {"params": {"omega_max": 0.5, "kp": 30.0}, "dt": 0.001, "scenario": "circle"}
@@ -225,6 +285,8 @@ def test_sampling_is_seeded_and_prefix_stable():
             "sweep.trajectory.z: the spiral trajectory has no field 'z'",
         ),
         ('[sweep]\n"segment_lengths[3]" = [40, 60]', "index out of range"),
+        # psi0[00] and psi0[0] would be one element, one value silently lost.
+        ('[sweep]\n"psi0[00]" = [0.1]', "sweep.psi0[00]: write the index without leading zeros"),
         (
             "[sweep]\nkp = [1, 2]\n[sample]\ncount = 2\nseed = 1\n"
             'kp = { distribution = "uniform", low = 0, high = 1 }',
@@ -417,6 +479,14 @@ def test_report_writes_plots_and_best_worst_table(tmp_path):
     assert main(["study", "report", str(out), "--x", "omega_max", "--y", "kp"]) == 0
     assert (out / "heatmap_max_error_mm__omega_max__kp.png").exists()
     assert main(["study", "report", str(out), "--rank", "nope"]) == 2
+
+
+def test_report_same_x_and_y_is_an_error(tmp_path):
+    """--x kp --y kp used to write no heat map and say nothing."""
+    out = tmp_path / "grid"
+    st.run_study(grid_study(base=st.Base(duration=0.02)), out, workers=1)
+    with pytest.raises(ValueError, match="--x and --y: give two different parameters"):
+        st.report(out, x="kp", y="kp")
 
 
 @pytest.mark.parametrize(
