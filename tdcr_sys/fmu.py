@@ -767,6 +767,12 @@ def reference_outputs(robot: Robot, q) -> np.ndarray:
 def _robot_from_model_description(md) -> Robot:
     """The Robot whose parameters are the FMU's parameter start values."""
     start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    missing = [n for n in PARAMETER_NAMES if n not in start]
+    if missing:
+        raise ValueError(
+            f"the FMU lacks the plant parameters {missing} (a {MODEL_IDENTIFIER} FMU has "
+            "S[0..2], d, gamma[0..8], theta_max and psi_s[0..5])"
+        )
     d = start["d"]
     return Robot(
         segment_lengths=tuple(start[f"S[{k}]"] for k in range(3)),
@@ -786,8 +792,9 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
 
     Each mode runs ``stop_time`` s with a constant, bending tendon rate and
     compares every output sample with :func:`reference_outputs` of the
-    state ``q0 + t q_dot`` (exact for an integrator), for the robot given by
-    the FMU's parameter start values; a mode passes within 1e-9.
+    state ``q0 + t q_dot`` (exact for an integrator, ``q0`` the tendon map of
+    the ``psi_s`` start values), for the robot given by the FMU's parameter
+    start values; a mode passes within 1e-9.
 
     Parameters
     ----------
@@ -816,10 +823,18 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no FMU file at {path}")
-    report = {"path": str(path), "problems": list(validate_fmu(str(path))), "modes": {}}
+    report = {"path": str(path), "problems": [], "modes": {}}
+    try:
+        report["problems"] = list(validate_fmu(str(path)))
+    except zipfile.BadZipFile as exc:  # reported, not raised
+        report["problems"].append(f"not an FMU (an FMU is a zip archive): {exc}")
+        report["ok"] = False
+        return report
     try:
         md = fmpy.read_model_description(str(path))
         robot = _robot_from_model_description(md)
+        start = {v.name: v.start for v in md.modelVariables}
+        q_start = robot.tendon_lengths([float(start[f"psi_s[{i}]"]) for i in range(6)])
     except Exception as exc:  # reported, not raised
         report["problems"].append(f"cannot read the model description: {exc}")
         report["ok"] = False
@@ -846,8 +861,8 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
                 **kwargs,
             )
             got = np.array([res[n] for n in OUTPUT_NAMES]).T
-            q0 = got[0, 9:]
-            ref = np.array([reference_outputs(robot, q0 + t * q_dot) for t in res["time"]])
+            # the initial state is the tendon map of the psi_s start values (SPEC section 6)
+            ref = np.array([reference_outputs(robot, q_start + t * q_dot) for t in res["time"]])
             err = float(np.max(np.abs(got - ref)))
             entry = {"ok": bool(err <= 1e-9), "steps": int(len(res) - 1), "max_error": err}
         except Exception as exc:  # a failing FMU is a report, not a crash
@@ -959,14 +974,17 @@ class FmuPlant:
             raise FileNotFoundError(f"no FMU file at {path}")
         self.dt = float(dt)
         self.start_time = float(start_time)
-        self._md = fmpy.read_model_description(str(path))
+        try:
+            self._md = fmpy.read_model_description(str(path))
+        except Exception as exc:  # not a zip archive, no or a broken modelDescription.xml
+            raise ValueError(f"{path} is not a readable FMU: {exc}") from exc
         if self._md.coSimulation is None:
             raise ValueError(f"{path} has no CoSimulation interface")
-        self.robot = _robot_from_model_description(self._md)
         vrs = {v.name: v.valueReference for v in self._md.modelVariables}
         missing = [n for n in INPUT_NAMES + OUTPUT_NAMES + PARAMETER_NAMES if n not in vrs]
         if missing:
             raise ValueError(f"{path} lacks the plant variables {missing[:3]}...")
+        self.robot = _robot_from_model_description(self._md)
         self._vr = vrs
         self.fmi3 = self._md.fmiVersion.startswith("3.")
         if self.fmi3:
@@ -974,6 +992,16 @@ class FmuPlant:
         else:
             slave_class = FMU2Slave
         self._unzip = fmpy.extract(str(path))
+        self._closed = False
+        try:
+            self._open(slave_class, instance_name)
+        except BaseException:
+            self.close()  # free the instance and delete the extracted files
+            raise
+
+    def _open(self, slave_class, instance_name: str) -> None:
+        """Load, instantiate and initialize the FMU extracted to ``self._unzip``."""
+        vrs = self._vr
         self._slave = slave_class(
             guid=self._md.guid,
             unzipDirectory=self._unzip,
@@ -983,18 +1011,23 @@ class FmuPlant:
         # keep the FMU's messages (FMPy's default logger only prints them) so that
         # a failing call can say why
         self.log: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)
+        try:
+            if self.fmi3:
+                # FMI 3: without loggingOn the FMU must not log, not even errors
+                self._logger = _collecting_log_message(self.log)
+                self._slave.instantiate(loggingOn=True, logMessage=self._logger)
+            else:
+                self._callbacks, self._logger = _collecting_callbacks(self.log)
+                self._slave.instantiate(callbacks=self._callbacks)
+        except Exception as exc:  # FMPy only says "Failed to instantiate"; the FMU logged why
+            errors = [m for status, m in self.log if status >= 3]
+            raise ValueError(f"FMU instantiation failed: {errors[-1] if errors else exc}") from exc
         if self.fmi3:
-            # FMI 3: without loggingOn the FMU must not log, not even errors
-            self._logger = _collecting_log_message(self.log)
-            self._slave.instantiate(loggingOn=True, logMessage=self._logger)
             self._do_step_out = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool())
             self._do_step_time = ctypes.c_double()
             self._do_step_refs = tuple(ctypes.byref(b) for b in self._do_step_out) + (
                 ctypes.byref(self._do_step_time),
             )
-        else:
-            self._callbacks, self._logger = _collecting_callbacks(self.log)
-            self._slave.instantiate(callbacks=self._callbacks)
         # preallocated ctypes buffers: fmpy's convenience setters allocate per call
         self._in_vr = (ctypes.c_uint * 9)(*[vrs[n] for n in INPUT_NAMES])
         self._in_val = (ctypes.c_double * 9)()
@@ -1004,7 +1037,6 @@ class FmuPlant:
         self._out_np = np.ctypeslib.as_array(self._out_val)
         self._k = 0
         self._initialized = False
-        self._closed = False
         self.reset()
 
     # -------------------------------------------------------------- state
@@ -1092,7 +1124,9 @@ class FmuPlant:
             ``[p, psi, q]`` at ``t_{k+1}``: mm, rad, mm.
         """
         self._check_open()
-        self._in_np[:] = q_dot  # raises on a wrong shape
+        if np.shape(q_dot) != (9,):  # assigning would broadcast a scalar to all nine
+            raise ValueError(f"q_dot must be 9 tendon rates (mm/s), got shape {np.shape(q_dot)}")
+        self._in_np[:] = q_dot
         s = self._slave
         with self._fmi_errors(f"step at t = {self.time} s"):
             if self.fmi3:
@@ -1188,8 +1222,12 @@ def fmu_plant_block(path=None, dt: float = 1e-3, name: str = "plant"):
     from tdcr_sys.blocks import signal
 
     if path is None:
-        path = build_fmu(Path(tempfile.mkdtemp(prefix="tdcr_fmu_")) / f"{MODEL_IDENTIFIER}.fmu")
-    plant = FmuPlant(path, dt=dt, instance_name=name)
+        # FmuPlant runs from its own extracted copy: the built .fmu can go at once
+        with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
+            built = build_fmu(Path(tmp) / f"{MODEL_IDENTIFIER}.fmu")
+            plant = FmuPlant(built, dt=dt, instance_name=name)
+    else:
+        plant = FmuPlant(path, dt=dt, instance_name=name)
     state = {"y": plant.outputs()}
 
     def sync(x):

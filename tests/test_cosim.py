@@ -45,6 +45,20 @@ def test_fmu_plant_block_follows_python_control_engine(fmu_path):
     assert np.abs(co.outputs["p"] - ref.outputs["p"]).max() <= 1e-9
 
 
+def test_fmu_plant_block_built_on_the_fly_leaves_no_files(tmp_path, monkeypatch):
+    import tempfile
+
+    from tdcr_sys.fmu import fmu_plant_block
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    plant = fmu_plant_block(dt=1e-3)  # no path: builds the FMU in a temporary folder
+    assert plant.fmu.step(np.zeros(9)).shape == (18,)
+    plant.fmu.close()
+    assert list(scratch.iterdir()) == []
+
+
 def test_cli_plant_fmu_writes_the_same_results(fmu_path, tmp_path):
     a, b = tmp_path / "fmu", tmp_path / "py"
     args = ["simulate", "--duration", "3", "--no-companion"]

@@ -374,6 +374,76 @@ def test_fmu_plant_api(fmu_path, robot):
         tfmu.FmuPlant(fmu_path, dt=0.0)
 
 
+def _edited_fmu(fmu_path: Path, out: Path, edit) -> Path:
+    """A copy of the FMU whose modelDescription.xml went through ``edit`` (binary unchanged)."""
+    with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                data = edit(data.decode()).encode()
+            dst.writestr(info, data)
+    return out
+
+
+def test_fmu_plant_step_rejects_wrong_shapes(fmu_path):
+    with tfmu.FmuPlant(fmu_path, dt=DT) as plant:
+        y0 = plant.outputs()
+        for bad in (5.0, [5.0], np.ones((1, 9)), np.ones((9, 1))):
+            with pytest.raises(ValueError, match="q_dot must be 9 tendon rates"):
+                plant.step(bad)  # a scalar or a (1,) array must not be broadcast to all nine
+        assert plant.steps == 0 and np.array_equal(plant.outputs(), y0)
+
+
+def test_fmu_plant_failing_instantiation_says_why_and_leaves_no_files(
+    fmu_path, tmp_path, monkeypatch
+):
+    import tempfile
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where fmpy.extract unzips
+    with pytest.raises(ValueError, match="missing instance name"):
+        tfmu.FmuPlant(fmu_path, instance_name="")
+    assert list(scratch.iterdir()) == []
+
+
+def test_files_that_are_no_plant_fmu_are_clear_errors(fmu_path, tmp_path, capsys):
+    from tdcr_sys.cli import main
+
+    junk = tmp_path / "junk.fmu"
+    junk.write_text("not a zip archive")
+    report = tfmu.check_fmu(junk)
+    assert not report["ok"] and "zip" in report["problems"][0]
+    assert main(["fmu", "check", str(junk)]) == 1  # a failed check, no traceback
+    assert "zip" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="not a readable FMU"):
+        tfmu.FmuPlant(junk)
+    # an FMU without the plant parameter d: the missing name, not KeyError('d')
+    foreign = _edited_fmu(
+        fmu_path, tmp_path / "foreign.fmu", lambda x: x.replace('name="d"', 'name="radius"')
+    )
+    with pytest.raises(ValueError, match=r"lacks the plant variables \['d'\]"):
+        tfmu.FmuPlant(foreign)
+    report = tfmu.check_fmu(foreign)
+    assert not report["ok"]
+    assert any("lacks the plant parameters ['d']" in p for p in report["problems"])
+
+
+def test_check_fmu_checks_the_initial_state(fmu_path, tmp_path):
+    """An FMU that does not start at the tendon map of its psi_s start values fails."""
+    # modelDescription.xml says psi_s[0] = 0.5; the binary still starts straight
+    lying = _edited_fmu(
+        fmu_path,
+        tmp_path / "lying.fmu",
+        lambda x: re.sub(r'(name="psi_s\[0\]".*?start=")0\.0"', r'\g<1>0.5"', x, flags=re.S),
+    )
+    md = fmpy.read_model_description(str(lying))
+    assert {v.name: v.start for v in md.modelVariables}["psi_s[0]"] == "0.5"
+    report = tfmu.check_fmu(lying)
+    assert not report["ok"]
+    assert all(m["max_error"] > 1.0 for m in report["modes"].values()), report
+
+
 # ------------------------------------------------- independent importers
 
 IMPORTER_CASE = {

@@ -253,6 +253,19 @@ def test_parameter_start_values_and_custom_robot(fmu_path, robot, tmp_path):
     assert np.max(np.abs(np.array(got) - ref)) <= TOL
 
 
+def test_fmu_plant_failing_instantiation_says_why_and_leaves_no_files(
+    fmu_path, tmp_path, monkeypatch
+):
+    import tempfile
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where fmpy.extract unzips
+    with pytest.raises(ValueError, match="fmi3InstantiateCoSimulation: missing instance name"):
+        tfmu.FmuPlant(fmu_path, instance_name="")
+    assert list(scratch.iterdir()) == []
+
+
 # ------------------------------------------------------- FMPy: CS and ME
 
 
