@@ -89,7 +89,7 @@ import control as ct
 import numpy as np
 
 from tdcr_sys import blocks
-from tdcr_sys.loop import LoopEvaluator, closed_loop
+from tdcr_sys.loop import LoopEvaluator, closed_loop, loop_parameters
 from tdcr_sys.robot import Robot, wrap_angle
 from tdcr_sys.validation import check_number
 
@@ -532,6 +532,15 @@ def find_equilibrium(
         problems.append(f"the null-space term |(I - J#J)(psi0 - psi)| = {null:.2g} rad is not 0")
     if rate_r > 1e3 * _RATE_TOL:
         problems.append(f"the tendons still move (|q_dot| = {rate_r:.2g} mm/s)")
+    if err > _ERROR_TOL and rate < _SWITCH_RATE and sv[-1] < 1e-6 * sv[0]:
+        # Stopped, not settled: at a rank-deficient J (e.g. the straight start
+        # with an error along the axis) J# e is 0 and the loop never moves.
+        problems.append(
+            f"the search stopped at psi = {_fmt_vec(psi, 3)} rad, where the task Jacobian "
+            f"is rank-deficient (singular values {_fmt_vec(sv)} mm/rad) and J# e cannot "
+            f"remove the error; start the search from a bent configuration (psi_start, "
+            f"--start)"
+        )
     if problems:
         raise NoEquilibriumError(f"no clean equilibrium for {where}: " + "; ".join(problems), diag)
     if eq.min_theta < _STRAIGHT_THETA:
@@ -585,7 +594,9 @@ def linearize_system(
     params : dict, optional
         Parameter overrides passed to ``ct.linearize`` (e.g. ``{"kp": 10}``).
     eps : float, optional
-        Difference step on states and inputs (mm, mm/s).
+        Difference step on states and inputs (mm, mm/s); made smaller
+        where it would drive a commanded tendon rate (output ``q_dot_cmd``)
+        past half the motor limit ``pulley_radius * omega_max``.
     angle_outputs : sequence of str, optional
         Output labels that are angles (default ``psi[1], psi[3], ...``).
 
@@ -596,6 +607,18 @@ def linearize_system(
     """
     u = np.zeros(sys.ninputs) if u is None else np.asarray(u, dtype=float)
     fwd = ct.linearize(sys, x, u, params=params, eps=eps)
+    cmd = [i for i, lab in enumerate(sys.output_labels) if lab.startswith("q_dot_cmd[")]
+    merged = {**getattr(sys, "params", {}), **(params or {})}
+    if cmd and "omega_max" in merged and "pulley_radius" in merged:
+        # A step whose commanded tendon rates reach the motor limit measures
+        # the clipped slope, not the linear one (from Kp ~ 1e5 1/s at eps =
+        # 1e-4 mm): shrink it so they stay at half the limit.  The rows of
+        # q_dot_cmd themselves are exact: the clipping is downstream of them.
+        limit = float(merged["pulley_radius"]) * float(merged["omega_max"])
+        peak = abs(eps) * float(np.max(np.abs(np.hstack([fwd.C[cmd], fwd.D[cmd]]))))
+        if peak > 0.5 * limit:
+            eps = eps * 0.5 * limit / peak
+            fwd = ct.linearize(sys, x, u, params=params, eps=eps)
     bwd = ct.linearize(sys, x, u, params=params, eps=-eps)
     if angle_outputs is None:
         angle_outputs = [
@@ -1273,7 +1296,8 @@ def analyze(
     equilibrium : Equilibrium, optional
         Reuse an equilibrium found before (its target, psi0, k0 and
         parameters are used; ``kp`` may differ, since the equilibrium set
-        does not depend on Kp).
+        does not depend on Kp).  A ``target``, ``psi0``, ``k0`` or
+        parameter given with it must equal the equilibrium's.
     **params
         ``damping``, ``objective``, ``omega_max``, ``pulley_radius``, ``hold``.
 
@@ -1298,6 +1322,27 @@ def analyze(
     else:
         eq = equilibrium
         robot = eq.robot
+        # The equilibrium fixes target, psi0 and the block parameters; other
+        # values would be ignored without a word, so they are refused.
+        defaults = loop_parameters()
+        for name, value in _check_params(params).items():
+            if value != eq.params.get(name, defaults[name]):
+                raise ValueError(
+                    f"{name} = {value!r} differs from the equilibrium's "
+                    f"{eq.params.get(name, defaults[name])!r}; search again (analyze "
+                    f"without equilibrium=)"
+                )
+        for name, value, mine, unit in (
+            ("target", target, eq.target, "mm"),
+            ("psi0", psi0, eq.psi0, "rad"),
+        ):
+            if value is not None and not np.array_equal(
+                _vector(name, value, mine.size, unit), mine
+            ):
+                raise ValueError(
+                    f"{name} {_fmt_vec(value)} {unit} differs from the equilibrium's "
+                    f"{_fmt_vec(mine)}; search again (analyze without equilibrium=)"
+                )
         if k0 is not None and check_number("k0", k0, 0.0) != eq.k0:
             raise ValueError(
                 f"k0 = {k0} differs from the equilibrium's k0 = {eq.k0}; search again "
@@ -1547,15 +1592,45 @@ def _continuous_at(eq: Equilibrium):
     return _loop(eq.robot, eq.target, 0, eq.kp, eq.k0, eq.psi0, eq.params), eq.q
 
 
-def _config_with_tip(robot: Robot, psi, tip, iters: int = 50) -> np.ndarray:
-    """Configuration near ``psi`` (rad) whose tip is ``tip`` (mm): minimum-norm Newton steps."""
+def _config_with_tip(
+    robot: Robot, psi, tip, iters: int = 50, step_mm: float = 0.25, step_rad: float = 0.05
+) -> np.ndarray:
+    """Configuration near ``psi`` (rad) whose tip is ``tip`` (mm).
+
+    Minimum-norm Newton steps (at most ``step_rad`` each) towards
+    intermediate tips at most ``step_mm`` apart on the line from the
+    current tip: plain Newton to a tip a few mm away overshoots (bending
+    angles through 0 and past pi) and can end hundreds of mm off target.
+    Negative bending angles are folded back to ``theta >= 0`` (same pose).
+
+    Raises
+    ------
+    ValueError
+        When ``tip`` is not reached to 1e-9 mm within the tendon limits.
+    """
     psi = np.array(psi, dtype=float)
-    for _ in range(iters):
-        p, jac = robot.tip_and_jacobian(psi)
-        r = np.asarray(tip, dtype=float) - p
-        if np.linalg.norm(r) < 1e-12:
-            break
-        psi = psi + _pinv(jac) @ r
+    tip = np.asarray(tip, dtype=float)
+    start = robot.tip(psi)
+    n = max(1, int(math.ceil(np.linalg.norm(tip - start) / step_mm)))
+    for k in range(1, n + 1):
+        goal = start + (tip - start) * (k / n)
+        for _ in range(iters):
+            p, jac = robot.tip_and_jacobian(psi)
+            r = goal - p
+            if np.linalg.norm(r) < 1e-12:
+                break
+            d = _pinv(jac) @ r
+            psi = psi + d * min(1.0, step_rad / max(float(np.linalg.norm(d)), 1e-300))
+    # (theta, phi) and (-theta, phi + pi) are the same pose and tendon lengths.
+    psi = robot.config_from_tendons(robot.tendon_lengths(psi))
+    q = robot.tendon_lengths(psi)
+    lo, hi = robot.tendon_limits()
+    miss = float(np.linalg.norm(tip - robot.tip(psi)))
+    if not miss <= 1e-9 or np.any(q < lo) or np.any(q > hi):
+        raise ValueError(
+            f"no configuration near psi = {_fmt_vec(psi, 3)} rad puts the tip at "
+            f"{_fmt_vec(tip)} mm within the tendon limits (missed by {miss:.2g} mm)"
+        )
     return psi
 
 
@@ -1705,10 +1780,11 @@ def path_study(
     -------
     dict
         ``scenario``, ``points`` (per point: ``t``, ``target``, ``psi``,
-        ``min_theta``, ``sigma_min_J``, ``task``, ``null`` eigenvalues,
+        ``min_theta``, ``sigma_min_J``, ``task``, ``null`` eigenvalues (of
+        the analysed loop: s in 1/s, or z), ``null_continuous`` (1/s),
         ``stable``, or ``equilibrium: false`` with the ``reason``),
-        ``all_stable``, ``null_range`` (least and most negative null-space
-        real part, 1/s or |z|).
+        ``all_stable``, ``equilibria_found``, ``null_range_continuous``
+        (least and most negative continuous null-space real part, 1/s).
     """
     from tdcr_sys.scenarios import get_scenario
 
@@ -1790,16 +1866,17 @@ def saturation_study(
     """Where the linear prediction stops holding: initial errors against the motor limit.
 
     From the equilibrium, the tip is displaced by ``e0`` along the
-    direction that saturates a motor first (:func:`saturation_error`), for
-    ``e0 = factor * e_sat``; the discrete loop (the simulator) then runs
-    for ``duration``.  The linear prediction is ``e_k = e0 (1 - Kp dt)^k``.
+    direction that saturates a motor first (:func:`saturation_error`; of
+    its two signs the one towards the base), for ``e0 = factor * e_sat``;
+    the discrete loop (the simulator) then runs for ``duration``.  The
+    linear prediction is ``e_k = e0 (1 - Kp dt)^k``.
 
     Parameters
     ----------
     eq : Equilibrium
         Operating point.
     dt : float, optional
-        Sample time, s.
+        Sample time, s (> 0).
     factors : sequence of float, optional
         Initial error sizes relative to the predicted saturation error.
     duration : float, optional
@@ -1815,14 +1892,25 @@ def saturation_study(
         (max |e_sim - e_lin| / e0), ``t_95_sim_s``, ``t_95_lin_s`` (time
         to remove 95 % of the error)), ``linear_up_to_mm`` (largest e0 with
         deviation < 1 %), ``nonlinear_from_mm`` (smallest e0 with deviation >
-        5 %), ``from_home``.
+        5 %), ``direction`` (unit 3-vector of the initial e), ``from_home``.
+
+    Raises
+    ------
+    ValueError
+        For ``dt <= 0``, or when no configuration puts the tip at a
+        displaced start.
     """
+    dt = check_number("dt", dt, 0.0, lo_open=True)
     robot = eq.robot
     rate_limit = float(
         eq.params.get("pulley_radius", blocks.BLOCK_PARAMS["motor"]["pulley_radius"])
     ) * float(eq.params.get("omega_max", blocks.BLOCK_PARAMS["motor"]["omega_max"]))
     sat = saturation_error(robot, eq.psi, eq.kp, rate_limit)
     u = np.asarray(sat["worst_direction"])
+    # +-u saturate alike; the sign whose start tip lies towards the base keeps
+    # large offsets inside the workspace (outwards they leave it near its edge).
+    if u @ eq.target < 0:
+        u = -u
     steps = int(round(duration / dt))
     rho = 1.0 - eq.kp * dt
     runs = []
@@ -1855,7 +1943,7 @@ def saturation_study(
         "dt": dt,
         "e_sat_mm": sat["worst_direction_mm"],
         "e_sat_best_direction_mm": sat["best_direction_mm"],
-        "direction": sat["worst_direction"],
+        "direction": u.tolist(),
         "runs": runs,
         "linear_up_to_mm": max(linear) if linear else None,
         "nonlinear_from_mm": min(nonlin) if nonlin else None,

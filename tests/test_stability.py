@@ -177,6 +177,15 @@ def test_no_clean_equilibrium_is_reported_not_linearized():
         st.analyze(target=(0.0, 0.0, 150.0))
 
 
+def test_search_stuck_at_the_straight_start_says_why():
+    # On the axis J# e = 0 at the straight start, so the loop never moves; the
+    # message used to stop at "|e| = 10 mm is not 0".
+    with pytest.raises(st.NoEquilibriumError, match="rank-deficient") as info:
+        st.find_equilibrium(target=(0.0, 0.0, 140.0))
+    assert "|e| = 10 mm" in str(info.value) and "psi_start" in str(info.value)
+    assert info.value.diagnostics["t_simulated_s"] > 0
+
+
 @pytest.mark.parametrize(
     "bad, match",
     [
@@ -336,6 +345,38 @@ def test_linearization_is_of_the_interconnect_and_follows_its_parameters(eq_psi0
     assert np.allclose(got, np.sort([-5.0, -10.0, -20.0] + [-1.0] * 3 + [0.0] * 3), atol=1e-6)
 
 
+@pytest.mark.parametrize(
+    "extra, match",
+    [
+        ({"damping": 1.0}, "damping"),
+        ({"objective": "min-bending"}, "objective"),
+        ({"dampng": 1.0}, "unknown or unsupported"),
+        ({"target": (60.0, 0.0, 90.0)}, "target"),
+        ({"psi0": PSI0_A}, "psi0"),
+    ],
+)
+def test_reused_equilibrium_refuses_other_target_psi0_or_parameters(eq_circle, extra, match):
+    # They used to be ignored without a word (the analysis ran undamped, at
+    # the old target, and accepted misspelled names).
+    with pytest.raises(ValueError, match=match):
+        st.analyze(equilibrium=eq_circle, **extra)
+    # the equilibrium's own values are fine
+    an = st.analyze(equilibrium=eq_circle, target=CIRCLE_START, psi0=np.zeros(6), damping=0.0)
+    assert an.stable
+
+
+@pytest.mark.parametrize("kp, dt", [(1.5e5, 0.0), (1e6, 0.0), (1.9e5, 1e-5)])
+def test_high_gain_linearization_stays_inside_the_motor_limit(eq_circle, kp, dt):
+    # At eps = 1e-4 mm the commanded tendon rates of the differences reached
+    # the 5 mm/s clip from Kp ~ 1e5 1/s: positive "eigenvalues", UNSTABLE.
+    an = st.analyze(equilibrium=eq_circle, kp=kp, dt=dt)
+    expected = 1.0 - kp * dt if dt else -kp
+    assert np.allclose(an.eigenvalues_of("task"), expected, rtol=1e-6, atol=1e-6)
+    null = sorted_real(an.eigenvalues_of("null", continuous=True))
+    assert np.allclose(null, SPEC_NULL, atol=1e-3)
+    assert an.stable
+
+
 def test_ranks_of_plant_actuated_plant_and_loop(eq_psi0, an_circle):
     an = st.analyze(equilibrium=eq_psi0)
     for a in (an, an_circle):
@@ -425,6 +466,30 @@ def test_saturation_limit_of_the_linear_prediction(eq_circle):
     assert not small["saturated"] and small["max_deviation"] < 1e-3
     assert large["saturated"] and large["max_deviation"] > 0.02
     assert large["t_95_sim_s"] > large["t_95_lin_s"]
+
+
+@pytest.mark.parametrize(
+    "target, psi0, factors",
+    [(None, PSI0_A, (10.0, 20.0)), ((20.0, 0.0, 148.0), None, (2.0, 5.0))],
+)
+def test_saturation_study_starts_at_the_requested_error(target, psi0, factors):
+    # Large offsets used to send plain Newton steps through theta = 0 and past
+    # pi: the run either failed ("psi_s puts tendons outside their length
+    # limits") or silently started mm (up to 150 mm) away from e0.
+    eq = st.find_equilibrium(target=target, psi0=psi0)
+    ss = st.saturation_study(eq, 1e-3, factors=factors, duration=0.02, from_home=False)
+    assert [r["factor"] for r in ss["runs"]] == list(factors)
+    for run in ss["runs"]:
+        assert run["e0_mm"] == pytest.approx(run["factor"] * ss["e_sat_mm"], rel=1e-9)
+    # still a worst direction: +-u saturate alike
+    u = np.asarray(ss["direction"])
+    g = ROBOT.tendon_jacobian(eq.psi) @ np.linalg.pinv(ROBOT.task_jacobian(eq.psi))
+    assert np.max(np.abs(g @ u)) == pytest.approx(np.max(np.linalg.norm(g, axis=1)), rel=1e-9)
+
+
+def test_saturation_study_refuses_a_continuous_dt(eq_circle):
+    with pytest.raises(ValueError, match="dt must be > 0"):
+        st.saturation_study(eq_circle, 0.0, factors=(0.5,), duration=0.01, from_home=False)
 
 
 def test_path_study_circle_points_are_stable(tmp_path):
