@@ -69,6 +69,14 @@ def _cmd_simulate(args) -> int:
         raise CliError(
             f"output folder {str(out)!r} already holds results; use --force to overwrite"
         )
+    # refuse before any FMU build or run: these options would be ignored or clash
+    if args.fmu is not None and args.plant != "fmu":
+        raise CliError("--fmu PATH is only used with --plant fmu (the plant is 'python')")
+    if args.plant == "fmu" and args.solver != "fixed":
+        raise CliError(
+            "--plant fmu needs --solver fixed (the FMU is stepped at --dt; "
+            "the adaptive solver integrates the continuous-time loop)"
+        )
     traj = WaypointTrajectory.from_csv(args.trajectory) if args.trajectory else None
     params = {}
     for name in ("kp", "k0", "damping", "objective", "omega_max", "saturation"):
@@ -221,19 +229,21 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (CliError, ValueError, FileNotFoundError, FileExistsError, RuntimeError) as exc:
+    except BrokenPipeError:
+        # output piped into e.g. `head`, which closed early: not an error of ours
+        # (caught before OSError, of which it is one)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except (CliError, ValueError, OSError, RuntimeError) as exc:
+        # OSError: also an --out below a file, or a folder without write permission
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"tdcr-sys: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("tdcr-sys: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:
-        # output piped into e.g. `head`, which closed early: not an error of ours
-        import os
-
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -240,16 +240,23 @@ class WaypointTrajectory:
     def from_csv(cls, path) -> WaypointTrajectory:
         """Read a CSV with header columns ``t, x, y, z`` (s, mm); other columns are ignored.
 
+        The file is UTF-8 (a leading byte order mark is allowed); each of
+        ``t, x, y, z`` must appear once in the header.
+
         Parameters
         ----------
         path : str or Path
             The CSV file.
         """
         path = Path(path)
+        if path.exists() and not path.is_file():
+            raise ValueError(f"trajectory file {str(path)!r} is not a file (a folder?)")
         if not path.is_file():
             raise FileNotFoundError(f"trajectory file {str(path)!r} does not exist")
         try:
-            with path.open(newline="") as fh:
+            # utf-8-sig: spreadsheet exports start with a BOM, which would
+            # otherwise become part of the first column's name
+            with path.open(newline="", encoding="utf-8-sig") as fh:
                 reader = csv.DictReader(fh)
                 header = [h.strip() for h in (reader.fieldnames or [])]
                 missing = [c for c in ("t", "x", "y", "z") if c not in header]
@@ -258,15 +265,24 @@ class WaypointTrajectory:
                         f"trajectory CSV {path.name!r} lacks column(s) {missing}; "
                         f"needs a header with t, x, y, z (got {header})"
                     )
+                # DictReader keeps the last of two equal names: refuse the ambiguity
+                repeated = [c for c in ("t", "x", "y", "z") if header.count(c) > 1]
+                if repeated:
+                    raise ValueError(
+                        f"trajectory CSV {path.name!r} has column(s) more than once: {repeated}; "
+                        f"needs each of t, x, y, z once (got {header})"
+                    )
                 rows = []
-                for lineno, row in enumerate(reader, start=2):
+                for row in reader:
                     row = {(k or "").strip(): v for k, v in row.items()}
                     try:
                         rows.append([float(row[c]) for c in ("t", "x", "y", "z")])
                     except (TypeError, ValueError):
+                        got = [row.get(c) for c in ("t", "x", "y", "z")]
+                        # line_num, not a row count: blank lines are skipped by the reader
                         raise ValueError(
-                            f"trajectory CSV {path.name!r} line {lineno}: t, x, y, z must be "
-                            f"numbers, got {[row.get(c) for c in ('t', 'x', 'y', 'z')]}"
+                            f"trajectory CSV {path.name!r} line {reader.line_num}: "
+                            f"t, x, y, z must be numbers, got {got}"
                         ) from None
         except UnicodeDecodeError:
             raise ValueError(f"trajectory CSV {path.name!r} is not a text file") from None

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 import tempfile
 import time as _time
@@ -102,20 +103,22 @@ class SimulationResult:
     system: object = None
 
 
-def _check_dt_duration(dt, duration, solver):
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+def _check_dt_duration(dt, duration, solver, source=""):
+    # numbers.Real, not (int, float): numpy scalars (np.int64 from a sweep) are numbers too
+    if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not math.isfinite(dt) or dt <= 0:
         raise ValueError(f"dt must be a finite number > 0 s, got {dt!r}")
     if (
         isinstance(duration, bool)
-        or not isinstance(duration, (int, float))
+        or not isinstance(duration, numbers.Real)
         or not math.isfinite(duration)
         or duration <= 0
     ):
-        raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}")
+        raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}{source}")
     steps = round(duration / dt)
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(
             f"duration must be a whole multiple of dt: {duration} s / {dt} s = {duration / dt}"
+            f"{source}"
         )
     if solver not in ("fixed", "adaptive"):
         raise ValueError(f"solver must be 'fixed' or 'adaptive', got {solver!r}")
@@ -173,11 +176,21 @@ def simulate(
     SimulationResult
     """
     scen = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    source = ""
     if duration is None:
         duration = getattr(trajectory, "duration", None) or scen.duration
-    steps = _check_dt_duration(dt, duration, solver)
+        if getattr(trajectory, "duration", None):
+            # the user gave no duration: say where this one came from
+            source = " (the trajectory's last waypoint time; give a duration that is)"
+    steps = _check_dt_duration(dt, duration, solver, source)
+    dt, duration = float(dt), float(duration)
     if engine not in ("fast", "control"):
         raise ValueError(f"engine must be 'fast' or 'control', got {engine!r}")
+    if engine == "control" and solver != "fixed":
+        raise ValueError(
+            "engine='control' needs solver='fixed' (the adaptive solver has one engine)"
+        )
+    _check_plant_timebase(plant, dt if solver == "fixed" else 0)
     sys = closed_loop(
         scen,
         disturbance,
@@ -244,6 +257,30 @@ def simulate(
     return SimulationResult(resp, times, outputs, x, metrics, record, sys)
 
 
+def _check_plant_timebase(plant, loop_dt):
+    """Refuse a replacement plant whose sample time the loop cannot take.
+
+    python-control would only say "Systems have incompatible timebases".
+    """
+    pdt = getattr(plant, "dt", None)
+    if plant is None or pdt is None or pdt == loop_dt or (pdt is True and loop_dt > 0):
+        return
+    if loop_dt == 0:
+        raise ValueError(
+            f"a discrete-time plant (dt = {pdt} s, e.g. the FMU) needs solver='fixed'; "
+            "the adaptive solver integrates the continuous-time loop"
+        )
+    if pdt == 0:
+        raise ValueError(
+            f"a continuous-time plant needs solver='adaptive'; solver='fixed' steps at "
+            f"dt = {loop_dt} s"
+        )
+    raise ValueError(
+        f"the plant's sample time dt = {pdt} s differs from the loop's dt = {loop_dt} s; "
+        "build the plant with the same dt"
+    )
+
+
 def _progress_bar(total, enabled):
     if not enabled:
         return None
@@ -300,7 +337,8 @@ def _run_adaptive(sys, times, x0, progress):
 def _jsonable(v):
     if isinstance(v, np.ndarray):
         return v.tolist()
-    if isinstance(v, (np.floating, np.integer)):
+    if isinstance(v, np.generic):
+        # np.bool_ too: json.dumps would otherwise see it again and fail
         return v.item()
     if isinstance(v, (tuple, list)):
         return [_jsonable(a) for a in v]

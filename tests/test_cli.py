@@ -115,3 +115,26 @@ def test_scenarios_lists_presets(capsys):
     out = capsys.readouterr().out
     for word in ("circle", "spiral", "none", "paper", "differential"):
         assert word in out
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["simulate", "--fmu", "plant.fmu"], "--plant fmu"),
+        (["simulate", "--plant", "fmu", "--solver", "adaptive"], "--solver fixed"),
+    ],
+)
+def test_options_that_would_be_ignored_or_clash_are_errors(args, needle):
+    proc = run_cli(*args, "--duration", "0.01")
+    assert proc.returncode == 2
+    assert needle in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_unwritable_out_folder_is_a_clean_error(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("not a folder\n")
+    proc = run_cli("simulate", "--duration", "0.01", "--no-figures", "--out", str(afile / "run"))
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Not a directory" in proc.stderr

@@ -333,3 +333,73 @@ def test_cli_unknown_fmu_path_is_a_clean_error(tmp_path):
         ["simulate", "--duration", "0.01", "--plant", "fmu", "--fmu", str(tmp_path / "missing.fmu")]
     )
     assert code == 2
+
+
+# ------------------------------------------------ waypoint files and options
+def test_csv_with_byte_order_mark_and_windows_line_ends_is_read(tmp_path):
+    """Spreadsheet exports start with a UTF-8 BOM; it is not part of the name ``t``."""
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbft,x,y,z\r\n0,40,0,120\r\n1,40,10,118\r\n")
+    traj = WaypointTrajectory.from_csv(path)
+    assert traj.times == (0.0, 1.0)
+    assert traj.points[1] == (40.0, 10.0, 118.0)
+
+
+def test_csv_with_a_repeated_column_is_rejected(tmp_path):
+    """Two ``x`` columns are ambiguous: the reader must not silently take the last one."""
+    path = tmp_path / "dup.csv"
+    path.write_text("t,x,y,z,x\n0,40,0,120,0\n1,40,10,118,0\n")
+    with pytest.raises(ValueError, match=r"more than once.*\['x'\]"):
+        WaypointTrajectory.from_csv(path)
+
+
+def test_csv_error_names_the_file_line_after_blank_lines(tmp_path):
+    path = tmp_path / "gap.csv"
+    path.write_text("t,x,y,z\n0,40,0,120\n\n1,40,ten,118\n")
+    with pytest.raises(ValueError, match="line 4:"):
+        WaypointTrajectory.from_csv(path)
+
+
+def test_csv_path_that_is_a_folder_says_so(tmp_path):
+    with pytest.raises(ValueError, match="not a file"):
+        WaypointTrajectory.from_csv(tmp_path)
+
+
+def test_default_duration_from_waypoints_off_the_dt_grid_says_where_it_came_from():
+    traj = WaypointTrajectory([0.0, 0.0105], [[40, 0, 120], [40, 1, 120]])
+    with pytest.raises(ValueError, match="multiple of dt.*last waypoint time.*give a duration"):
+        simulate("circle", trajectory=traj)
+
+
+def test_numpy_scalars_are_numbers_for_dt_and_duration(tmp_path):
+    res = simulate("circle", dt=np.float64(1e-3), duration=np.int64(1) / 100)
+    assert res.metrics["steps"] == 10
+    res = simulate("circle", duration=np.int64(1), dt=np.float32(0.25))
+    assert res.metrics["steps"] == 4
+    write_results(res, tmp_path / "run")
+
+
+def test_summary_json_with_numpy_scalar_parameters(tmp_path):
+    """``hold=np.bool_(True)`` is accepted by the loop, so the summary must write it."""
+    import json
+
+    res = simulate("circle", duration=0.01, hold=np.bool_(True))
+    write_results(res, tmp_path / "run")
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["params"]["hold"] is True
+
+
+def test_discrete_plant_needs_the_fixed_solver():
+    """A plant stepped at dt (e.g. the FMU) cannot sit in the continuous loop."""
+    from tdcr_sys.blocks import plant_block
+
+    plant = plant_block(Robot(), 1e-3)
+    with pytest.raises(ValueError, match="discrete-time plant.*fixed"):
+        simulate("circle", duration=0.01, solver="adaptive", plant=plant)
+    with pytest.raises(ValueError, match=r"plant.*dt = 0\.001 s.*dt = 0\.002 s"):
+        simulate("circle", duration=0.01, dt=2e-3, plant=plant)
+
+
+def test_engine_control_is_not_silently_ignored_by_the_adaptive_solver():
+    with pytest.raises(ValueError, match="engine='control'.*solver='fixed'"):
+        simulate("circle", duration=0.01, solver="adaptive", engine="control")
