@@ -91,6 +91,16 @@ IK_OBJECTIVES = ("paper", "min-bending")
 SATURATIONS = ("clip", "scale")
 
 
+def _check_choice(name: str, value, allowed: tuple):
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is one of ``allowed``.
+
+    The blocks branch on these names; without the check a misspelling would
+    silently run the other branch.
+    """
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+
+
 class NonFiniteOutput(RuntimeError):
     """A block computed a non-finite output (names block, signal and time)."""
 
@@ -263,19 +273,23 @@ def pseudo_inverse_apply(jac, w, damping: float = 0.0):
         z0 = (y0 - l10 * z1 - l20 * z2) / l00
         return [r0[i] * z0 + r1[i] * z1 + r2[i] * z2 for i in range(n)]
     n0 = math.sqrt(_dot(r0, r0))
-    if n0 > 0.0:
+    # Rank tolerance relative to the largest row (~ sigma_max, as pinv's
+    # rcond), not to row 0: near the straight pose with phi = pi/2 the x row
+    # is itself tiny, and a test against it took a rank-1 J for full rank.
+    tol = 1e-10 * max(n0, math.sqrt(_dot(r1, r1)), math.sqrt(_dot(r2, r2)))
+    if n0 > tol:
         q0 = [x / n0 for x in r0]
         c01 = _dot(q0, r1)
         t1 = [b - c01 * a for a, b in zip(q0, r1)]
         n1 = math.sqrt(_dot(t1, t1))
-        if n1 > 1e-10 * n0:
+        if n1 > tol:
             q1 = [x / n1 for x in t1]
             c02 = _dot(q0, r2)
             t2 = [b - c02 * a for a, b in zip(q0, r2)]
             c12 = _dot(q1, t2)
             t2 = [b - c12 * a for a, b in zip(q1, t2)]
             n2 = math.sqrt(_dot(t2, t2))
-            if n2 > 1e-10 * n0:
+            if n2 > tol:
                 q2 = [x / n2 for x in t2]
                 # J = L Q^T with L lower-triangular: solve L y = w.
                 y0 = w[0] / n0
@@ -329,6 +343,7 @@ def ik_block(
     """
     nc = robot.n_config
     chain = robot._chain
+    _check_choice("objective", objective, IK_OBJECTIVES)
 
     def outfcn(t, x, u, params):
         ul = u.tolist()
@@ -337,11 +352,13 @@ def ik_block(
         k0_ = params["k0"]
         target = params["psi0"]
         target = [0.0] * nc if target is None else target
-        obj = params["objective"]
+        paper = params["objective"] == "paper"
+        if not paper:
+            _check_choice("objective", params["objective"], IK_OBJECTIVES)
         z = [0.0] * nc
         for i in range(0, nc, 2):
             z[i] = float(target[i]) - psi[i]
-            if obj == "paper":
+            if paper:
                 # wrapped so the pull takes the short way round
                 z[i + 1] = wrap_scalar(float(target[i + 1]) - psi[i + 1])
         cols = chain(psi, True)[2]
@@ -477,6 +494,7 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
             f"unknown motor parameter(s) {sorted(unknown)}; allowed: {sorted(defaults)}"
         )
     defaults.update(params)
+    _check_choice("saturation", defaults["saturation"], SATURATIONS)
 
     def outfcn(t, x, u, params):
         ul = u.tolist()
@@ -491,6 +509,8 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
             peak = max(abs(c) for c in cmd)
             if peak > vmax:
                 scale = vmax / peak
+        elif params["saturation"] != "clip":
+            _check_choice("saturation", params["saturation"], SATURATIONS)
         qd_out = [0.0] * nt
         om_out = [0.0] * nt
         held = [0.0] * nt

@@ -58,6 +58,18 @@ def loop_parameters() -> dict:
     return out
 
 
+def _float_array(value, message: str) -> np.ndarray:
+    """``value`` as a float array, or ``ValueError(message)`` if it is not numeric.
+
+    numpy's own errors ("could not convert string to float", "inhomogeneous
+    shape") do not say which parameter was wrong nor what is allowed.
+    """
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(message) from None
+
+
 def validate_params(params: dict, robot: Robot) -> dict:
     """Check block parameter names and values; return a normalised copy.
 
@@ -79,9 +91,10 @@ def validate_params(params: dict, robot: Robot) -> dict:
         raise ValueError(f"unknown parameter(s) {unknown}; allowed: {sorted(allowed)}")
     out = dict(params)
     if "kp" in out:
-        kp = np.asarray(out["kp"], dtype=float) if not isinstance(out["kp"], bool) else None
+        msg = f"kp must be a finite scalar or 3x3 matrix (1/s), got {out['kp']!r}"
+        kp = _float_array(out["kp"], msg) if not isinstance(out["kp"], bool) else None
         if kp is None or kp.shape not in ((), (3, 3)) or not np.all(np.isfinite(kp)):
-            raise ValueError(f"kp must be a finite scalar or 3x3 matrix (1/s), got {out['kp']!r}")
+            raise ValueError(msg)
         if kp.ndim == 0 and kp < 0:
             raise ValueError(f"kp must be >= 0 (1/s), got {out['kp']!r}")
         out["kp"] = float(kp) if kp.ndim == 0 else kp.tolist()
@@ -111,32 +124,33 @@ def validate_params(params: dict, robot: Robot) -> dict:
     if "hold" in out and not isinstance(out["hold"], (bool, np.bool_)):
         raise ValueError(f"hold must be True or False, got {out['hold']!r}")
     if out.get("psi0") is not None:
-        psi0 = np.asarray(out["psi0"], dtype=float)
+        msg = f"psi0 must be {robot.n_config} finite angles (rad), got {out['psi0']!r}"
+        psi0 = _float_array(out["psi0"], msg)
         if psi0.shape != (robot.n_config,) or not np.all(np.isfinite(psi0)):
-            raise ValueError(
-                f"psi0 must be {robot.n_config} finite angles (rad), got {out['psi0']!r}"
-            )
+            raise ValueError(msg)
         out["psi0"] = psi0.tolist()
     if out.get("dist_amplitude") is not None:
-        amp = np.asarray(out["dist_amplitude"], dtype=float)
+        msg = (
+            f"dist_amplitude must be {robot.n_segments} finite numbers (mm/s), "
+            f"got {out['dist_amplitude']!r}"
+        )
+        amp = _float_array(out["dist_amplitude"], msg)
         if amp.ndim == 0:
             amp = np.full(robot.n_segments, float(amp))
         if amp.shape != (robot.n_segments,) or not np.all(np.isfinite(amp)):
-            raise ValueError(
-                f"dist_amplitude must be {robot.n_segments} finite numbers (mm/s), "
-                f"got {out['dist_amplitude']!r}"
-            )
+            raise ValueError(msg)
         out["dist_amplitude"] = amp.tolist()
     if out.get("dist_weights") is not None:
-        w = np.asarray(out["dist_weights"], dtype=float)
         shape = (robot.n_segments, robot.tendons_per_segment)
+        msg = (
+            f"dist_weights must be {shape} (or {robot.tendons_per_segment}) finite numbers, "
+            f"got {out['dist_weights']!r}"
+        )
+        w = _float_array(out["dist_weights"], msg)
         if w.shape == (robot.tendons_per_segment,):
             w = np.tile(w, (robot.n_segments, 1))
         if w.shape != shape or not np.all(np.isfinite(w)):
-            raise ValueError(
-                f"dist_weights must be {shape} (or {robot.tendons_per_segment}) finite numbers, "
-                f"got {out['dist_weights']!r}"
-            )
+            raise ValueError(msg)
         out["dist_weights"] = w.tolist()
     return out
 
@@ -206,7 +220,11 @@ def closed_loop(
     elif callable(trajectory) and not hasattr(trajectory, "position"):
         trajectory = FunctionTrajectory(trajectory)
     elif not (hasattr(trajectory, "position") and hasattr(trajectory, "velocity")):
-        trajectory = StaticPoint(tuple(np.asarray(trajectory, dtype=float).ravel().tolist()))
+        msg = (
+            "trajectory must be an object with position(t) and velocity(t), a callable "
+            f"t -> (x, y, z) (mm) or a 3-vector (mm), got {trajectory!r}"
+        )
+        trajectory = StaticPoint(tuple(_float_array(trajectory, msg).ravel().tolist()))
     defaults = loop_parameters()
     full = {**defaults, **merged}
 
@@ -252,6 +270,14 @@ def _signal_size(syslist, sig: str) -> int:
     raise ValueError(f"no block of the loop outputs signal {sig!r}")
 
 
+def _param_holders(syslist):
+    """The blocks (also inside nested interconnects) that hold current parameters."""
+    for s in syslist:
+        if hasattr(s, "_current_params"):
+            yield s
+        yield from _param_holders(getattr(s, "syslist", ()))
+
+
 class LoopEvaluator:
     """Evaluate an interconnected system in signal-flow order, one pass per step.
 
@@ -267,7 +293,9 @@ class LoopEvaluator:
     sys : control.InterconnectedSystem
         The loop (e.g. from :func:`closed_loop`).
     params : dict, optional
-        Parameter overrides, merged as ``input_output_response`` does.
+        Parameter overrides, merged as ``input_output_response`` does; the
+        evaluator keeps them even when the same system is evaluated
+        elsewhere with other parameters.
     check_finite : bool, optional
         Raise :class:`NonFiniteError` naming block, signal and time when a
         block output is not finite.
@@ -286,6 +314,11 @@ class LoopEvaluator:
                         f"unknown parameter(s) {unknown}; allowed: {sorted(sys.params)}"
                     )
         sys._update_params(params)
+        # python-control keeps the merged parameters on the block objects,
+        # which every evaluator, input_output_response and linearize call on
+        # this system shares and overwrites: keep ours and reinstall them on
+        # each evaluation.
+        self._block_params = [(s, s._current_params) for s in _param_holders(sys.syslist)]
         self.check_finite = check_finite
         cmap = np.asarray(sys.connect_map, dtype=float)
         # python-control's ylist holds all subsystem outputs, then all inputs.
@@ -367,6 +400,8 @@ class LoopEvaluator:
         ulist : list of ndarray
             Each subsystem's input vector.
         """
+        for s, p in self._block_params:
+            s._current_params = p
         if self.order is None:
             ul, y = self.sys._compute_static_io(t, x, np.zeros(self.sys.ninputs))
             return y, [ul[sl] for sl in self.in_slices]
@@ -418,6 +453,8 @@ class LoopEvaluator:
     def rhs(self, t: float, x: np.ndarray, y_u=None) -> np.ndarray:
         """State update (discrete) or derivative (continuous) at t (s) and x."""
         y, ulist = self.evaluate(t, x) if y_u is None else y_u
+        for s, p in self._block_params:
+            s._current_params = p
         out = np.zeros(self.sys.nstates)
         for i, (s, _, _, xsl, _) in enumerate(self.slices):
             if s.nstates:

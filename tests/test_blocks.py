@@ -273,3 +273,32 @@ def test_motor_scale_saturation_keeps_the_direction():
         from tdcr_sys.loop import closed_loop
 
         closed_loop(saturation="tanh")
+
+
+@pytest.mark.parametrize("phi", [0.0, math.pi / 4, math.pi / 2])
+def test_ik_rank_decision_does_not_depend_on_the_azimuth(phi):
+    """Near straight, J's numerical rank must not depend on which way the robot leans.
+
+    At phi = pi/2 the x row of J is itself ~1e-9: a rank test relative to that
+    row took the rank-1 J for full rank and returned ~1e9 rad/s.
+    """
+    sys = blocks.ik_block(ROBOT)
+    v = np.array([1.0, 0.5, -0.3])
+    psi = np.array([1e-11, phi] * 3)
+    y = sys.output(0, [], np.concatenate([v, psi]), params={"k0": 0.0})
+    assert np.allclose(y, reference_ik(psi, v, k0=0.0), atol=1e-9)
+
+
+def test_misspelled_objective_or_saturation_is_refused_not_replaced():
+    """The blocks branch on these names; a typo used to run the other branch."""
+    with pytest.raises(ValueError, match=r"objective must be one of \['paper', 'min-bending'\]"):
+        blocks.ik_block(ROBOT, objective="Paper")
+    with pytest.raises(ValueError, match=r"saturation must be one of \['clip', 'scale'\]"):
+        blocks.motor_block(ROBOT, saturation="Scale")
+    # also as python-control parameters, which bypass the loop's validation
+    u = np.concatenate([np.ones(3), bent_psi()])
+    with pytest.raises(ValueError, match="objective must be one of"):
+        blocks.ik_block(ROBOT).output(0, [], u, params={"objective": "min_bending"})
+    u = np.concatenate([np.full(9, 20.0), ROBOT.tendon_lengths(np.zeros(6))])
+    with pytest.raises(ValueError, match="saturation must be one of"):
+        blocks.motor_block(ROBOT).output(0, [], u, params={"saturation": "Scale"})

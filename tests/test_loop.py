@@ -151,3 +151,39 @@ def test_non_finite_value_names_block_signal_and_time():
     bad = numpy_plant(nan_after=0.0105)
     with pytest.raises(NonFiniteError, match=r"'plant'.*'p\[1\]'.*t = 0\.011"):
         simulate("circle", duration=0.1, plant=bad)
+
+
+def test_evaluators_on_one_system_keep_their_own_parameters():
+    """python-control stores merged parameters on the shared block objects."""
+    sys = closed_loop(trajectory=[40.0, 10.0, 120.0])
+    x0 = initial_state(sys)
+    a = LoopEvaluator(sys)
+    ya = a.output(0.0, x0)
+    b = LoopEvaluator(sys, params={"kp": 5.0})
+    yb = b.output(0.0, x0)
+    assert not np.array_equal(ya, yb)
+    assert np.array_equal(a.output(0.0, x0), ya)
+    # nor does a python-control call with other parameters change an evaluator
+    sys.output(0.0, x0, [], params={"kp": 7.0})
+    assert np.array_equal(a.output(0.0, x0), ya)
+    assert np.array_equal(b.output(0.0, x0), yb)
+    assert np.array_equal(b.rhs(0.0, x0), LoopEvaluator(sys, params={"kp": 5.0}).rhs(0.0, x0))
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"kp": "fast"}, "kp must be"),
+        ({"kp": [[1, 2], [3]]}, "kp must be"),
+        ({"psi0": "straight"}, "psi0 must be"),
+        ({"psi0": [[0, 1], [2]]}, "psi0 must be"),
+        ({"dist_amplitude": "k"}, "dist_amplitude must be"),
+        ({"dist_weights": [[1, 0], [1]]}, "dist_weights must be"),
+        ({"dist_weights": 1j}, "dist_weights must be"),
+        ({"trajectory": "circle"}, "trajectory must be"),
+        ({"trajectory": object()}, "trajectory must be"),
+    ],
+)
+def test_non_numeric_vector_parameters_are_named(kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        closed_loop(**kwargs)
