@@ -406,7 +406,11 @@ def disturbance_params(name: str, n_segments: int, tendons_per_segment: int) -> 
     if out["dist_amplitude"] == "segment":
         out["dist_amplitude"] = tuple(float(k + 1) for k in range(n_segments))
         w = list(out["dist_weights"])
-        w = (w + [0.0] * tendons_per_segment)[:tendons_per_segment]
+        # A uniform preset stays uniform on any tendon count (padding "paper"
+        # with 0 would make it bend the robot); a patterned one acts on its
+        # listed tendons only.
+        fill = w[0] if len(set(w)) == 1 else 0.0
+        w = (w + [fill] * tendons_per_segment)[:tendons_per_segment]
         out["dist_weights"] = tuple(tuple(w) for _ in range(n_segments))
     return out
 

@@ -187,3 +187,23 @@ def test_evaluators_on_one_system_keep_their_own_parameters():
 def test_non_numeric_vector_parameters_are_named(kwargs, needle):
     with pytest.raises(ValueError, match=needle):
         closed_loop(**kwargs)
+
+
+@pytest.mark.parametrize("m", [3, 4, 5])
+def test_paper_disturbance_stays_uniform_on_any_tendon_count(m):
+    """The paper preset is common-mode (invisible in psi) whatever the tendons per segment."""
+    robot = Robot(tendons_per_segment=m)
+    paper = closed_loop("circle", "paper", robot=robot).params
+    assert paper["dist_weights"] == [[1.0] * m] * 3
+    diff = closed_loop("circle", "differential", robot=robot).params
+    assert diff["dist_weights"] == [[1.0] + [0.0] * (m - 1)] * 3
+    # Uncompensated and open loop, the uniform disturbance must not move the tip
+    # (from a bent start: near straight, round-off alone is amplified to mm).
+    psi_s = [0.6, 0.4, 0.7, 2.0, 0.5, -1.0]
+    run = {
+        d: simulate("circle", d, robot=robot, psi_s=psi_s, kp=0.0, compensation=0.0, duration=2.0)
+        for d in ("none", "paper")
+    }
+    gap = np.abs(run["paper"].outputs["p"] - run["none"].outputs["p"]).max()
+    assert gap < 1e-6
+    assert np.abs(run["paper"].outputs["q"] - run["none"].outputs["q"]).max() > 1.0
