@@ -27,6 +27,7 @@ The per-call maths is written with plain Python floats: for 3-vectors and
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -62,6 +63,9 @@ def wrap_angle(a):
         The same angle(s) in (-pi, pi].
     """
     w = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), 2.0 * np.pi)
+    # Just above pi, pi - a is a tiny negative whose mod rounds up to 2 pi,
+    # which gives -pi: outside the interval; its equal there is pi.
+    w = np.where(w <= -np.pi, w + 2.0 * np.pi, w)
     return float(w) if np.ndim(w) == 0 else w
 
 
@@ -173,11 +177,44 @@ def _segment(theta: float, phi: float, length: float, derivatives: bool):
     return rot, pos, d_rot_t, d_pos_t, d_rot_p, d_pos_p
 
 
+def _is_real(value) -> bool:
+    """True for one real number (int, float, numpy scalar), not bool, str or complex."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _is_index(value) -> bool:
+    """True for one integer (int or numpy integer), not bool."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
 def _finite(name: str, value) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    # Without dtype=float first, so that strings, bools, None and ragged
+    # nesting are refused by name rather than converted or failing in numpy.
+    try:
+        raw = np.asarray(value)
+    except ValueError:
+        raise ValueError(
+            f"{name} must be a rectangular array of real numbers, got {value!r}"
+        ) from None
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be real numbers, got {value!r}")
+    arr = raw.astype(float)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return arr
+
+
+def _real_vector(name: str, value, size: int, what: str) -> np.ndarray:
+    """``value`` as a float vector of shape ``(size,)``, or ValueError naming ``name``."""
+    try:
+        raw = np.asarray(value)
+    except ValueError:  # ragged nesting
+        raw = np.asarray(value, dtype=object)
+    if raw.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},) = {what}, got {raw.shape}")
+    if raw.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must hold real numbers ({what}), got {value!r}")
+    return raw.astype(float)
 
 
 @dataclass(frozen=True)
@@ -215,10 +252,12 @@ class Robot:
     d: float = 4.0
     disc_radius: float = 5.0
     tendons_per_segment: int = 3
-    segment_offset: float | None = None
-    hole_angles: tuple | None = None
+    # Equality compares the resolved hole angles (_gamma), not how they were
+    # given, so that Robot.from_dict(robot.as_dict()) == robot.
+    segment_offset: float | None = field(default=None, compare=False)
+    hole_angles: tuple | None = field(default=None, compare=False)
     theta_max: float = math.pi
-    _gamma: tuple = field(init=False, repr=False, compare=False)
+    _gamma: tuple = field(init=False, repr=False)
     _solve: tuple = field(init=False, repr=False, compare=False)
     _hole_cs: tuple = field(init=False, repr=False, compare=False)
 
@@ -234,9 +273,9 @@ class Robot:
         object.__setattr__(self, "segment_lengths", tuple(float(x) for x in lengths))
         for name in ("d", "disc_radius", "theta_max"):
             val = getattr(self, name)
-            if isinstance(val, bool) or not np.isscalar(val):
+            if not _is_real(val):
                 raise ValueError(f"{name} must be a real number, got {val!r}")
-            _finite(name, val)
+            _finite(name, float(val))
             object.__setattr__(self, name, float(val))
         if self.disc_radius <= 0:
             raise ValueError(f"disc_radius must be > 0 mm, got {self.disc_radius}")
@@ -257,7 +296,9 @@ class Robot:
                 )
         else:
             off = 2.0 * math.pi / (n * m) if self.segment_offset is None else self.segment_offset
-            off = float(_finite("segment_offset", off))
+            if not _is_real(off):
+                raise ValueError(f"segment_offset must be a real number (rad), got {off!r}")
+            off = float(_finite("segment_offset", float(off)))
             k = np.arange(n)[:, None]
             j = np.arange(m)[None, :]
             gamma = 2.0 * math.pi * j / m + k * off
@@ -313,17 +354,15 @@ class Robot:
         return float(sum(self.segment_lengths))
 
     def _check_psi(self, psi) -> list:
-        if isinstance(psi, list) and len(psi) == self.n_config:
-            out = psi
-        else:
-            arr = np.asarray(psi, dtype=float)
-            if arr.shape != (self.n_config,):
-                raise ValueError(
-                    f"psi must have shape ({self.n_config},) = [theta_1, phi_1, ...], "
-                    f"got {arr.shape}"
-                )
-            out = arr.tolist()
-        return out
+        # Fast path only for a flat list of floats: anything else (nested
+        # lists, strings, complex) must fail here as its array would.
+        if (
+            isinstance(psi, list)
+            and len(psi) == self.n_config
+            and all(isinstance(x, float) for x in psi)
+        ):
+            return psi
+        return _real_vector("psi", psi, self.n_config, "[theta_1, phi_1, ...], rad").tolist()
 
     # ---------------------------------------------------------- kinematics
     def segment_transform(self, psi, k: int) -> np.ndarray:
@@ -337,8 +376,10 @@ class Robot:
             Segment index, 0-based.
         """
         p = self._check_psi(psi)
-        if not 0 <= k < self.n_segments:
-            raise ValueError(f"segment index k must be in [0, {self.n_segments}), got {k}")
+        if not _is_index(k) or not 0 <= k < self.n_segments:
+            raise ValueError(
+                f"segment index k must be an integer in [0, {self.n_segments}), got {k!r}"
+            )
         rot, pos = _segment(p[2 * k], p[2 * k + 1], self.segment_lengths[k], False)
         t = np.eye(4)
         t[:3, :3] = rot
@@ -431,8 +472,10 @@ class Robot:
             Samples per segment (>= 1).
         """
         p = self._check_psi(psi)
-        if points_per_segment < 1:
-            raise ValueError(f"points_per_segment must be >= 1, got {points_per_segment}")
+        if not _is_index(points_per_segment) or points_per_segment < 1:
+            raise ValueError(
+                f"points_per_segment must be an integer >= 1, got {points_per_segment!r}"
+            )
         pts = [(0.0, 0.0, 0.0)]
         rot = _EYE
         origin = (0.0, 0.0, 0.0)
@@ -464,8 +507,10 @@ class Robot:
         d = self.d
         cs = [(math.cos(p[2 * i + 1]), math.sin(p[2 * i + 1])) for i in range(self.n_segments)]
         out = []
+        base = 0.0
         for k, row in enumerate(self._hole_cs):
-            base = sum(self.segment_lengths[: k + 1])
+            # Plain running sum as fmu/model.c (sum() is compensated from 3.12 on).
+            base += self.segment_lengths[k]
             for cg, sg in row:
                 acc = base
                 # cos(g - phi) expanded: exact for huge phi, unlike cos(g - phi)
@@ -514,9 +559,7 @@ class Robot:
         q : array_like, shape (n*m,)
             Tendon lengths, mm.
         """
-        arr = np.asarray(q, dtype=float)
-        if arr.shape != (self.n_tendons,):
-            raise ValueError(f"q must have shape ({self.n_tendons},), got {arr.shape}")
+        arr = _real_vector("q", q, self.n_tendons, "tendon lengths, mm")
         return np.array(self.config_from_tendons_list(arr.tolist()))
 
     def config_from_tendons_list(self, q: list) -> list:

@@ -12,6 +12,7 @@ differences.  The module is only ever the thing under test.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from decimal import Decimal, localcontext
 
@@ -875,6 +876,22 @@ def test_tendon_limits_of_paper_robot():
     np.testing.assert_allclose(hi, np.repeat([62.566, 125.133, 187.699], 3), rtol=0, atol=1e-3)
 
 
+def test_tendon_lengths_sum_segments_left_to_right(monkeypatch):
+    """The base length is the plain running sum of fmu/model.c, whatever sum() does.
+
+    From Python 3.12 on, sum() of floats is compensated and can differ from
+    the C model's left-to-right sum by an ulp; emulate that with math.fsum.
+    """
+    import tdcr_sys.robot as robot_module
+
+    lengths = (10.1, 20.2, 30.3)
+    plain = [lengths[0], lengths[0] + lengths[1], lengths[0] + lengths[1] + lengths[2]]
+    assert math.fsum(lengths) != plain[2]  # the case where the two differ
+    monkeypatch.setattr(robot_module, "sum", math.fsum, raising=False)
+    robot = Robot(segment_lengths=lengths)
+    np.testing.assert_array_equal(robot.tendon_lengths(np.zeros(6)), np.repeat(plain, 3))
+
+
 def test_tendon_limits_follow_theta_max():
     robot = Robot(theta_max=math.pi / 2)
     lo, hi = robot.tendon_limits()
@@ -919,6 +936,15 @@ def test_wrap_angle():
     assert wrap_angle(-math.pi) == math.pi
     assert wrap_angle(math.pi) == math.pi
     assert isinstance(wrap_angle(0.5), float)
+
+
+def test_wrap_angle_just_above_pi_stays_in_range():
+    """pi + 1 ulp wraps to pi (or just below), never to -pi outside (-pi, pi]."""
+    above = np.nextafter(math.pi, 4.0)
+    for a in (above, np.array([above, -math.pi, 3.0 * math.pi]), above + TWO_PI):
+        w = np.asarray(wrap_angle(a))
+        assert np.all((w > -math.pi) & (w <= math.pi)), (a, w)
+        assert np.max(np.abs(np.angle(np.exp(1j * (w - a))))) < 1e-9
 
 
 # --------------------------------------------------------------------------
@@ -1015,6 +1041,57 @@ def test_coinciding_segment_offset_message_names_segment_offset():
         Robot(segment_offset=2.0 * math.pi / 3.0)
 
 
+# Values that are not real numbers must be refused, naming the parameter,
+# not converted ("4" -> 4.0, True -> 1 rad) or failing inside numpy.
+NOT_NUMBERS = [
+    (dict(d="4"), r"^d\b"),
+    (dict(d="abc"), r"^d\b"),
+    (dict(d=np.bool_(True)), r"^d\b"),
+    (dict(disc_radius="5"), r"disc_radius"),
+    (dict(theta_max=1j), r"theta_max"),
+    (dict(segment_lengths=("50", "50", "50")), r"segment_lengths"),
+    (dict(segment_lengths=(True, True)), r"segment_lengths"),
+    (dict(segment_lengths=None), r"segment_lengths must be .*real"),
+    (dict(segment_lengths=[[50.0], [50.0, 50.0]]), r"segment_lengths"),
+    (dict(segment_offset=True), r"segment_offset"),
+    (dict(segment_offset="0.3"), r"segment_offset"),
+    (dict(segment_offset=np.array([0.1, 0.2])), r"segment_offset"),
+    (dict(hole_angles=[[0.0, 1.0, 2.0], [3.0, 4.0], [5.0, 6.0, 0.5]]), r"hole_angles"),
+    (dict(hole_angles=[["0", "1", "2"], ["3", "4", "5"], ["6", "0.5", "1.5"]]), r"hole_angles"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "pattern"), NOT_NUMBERS, ids=[repr(k) for k, _ in NOT_NUMBERS])
+def test_non_numeric_parameters_raise_value_error_naming_them(kwargs, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        Robot(**kwargs)
+
+
+def test_numpy_scalars_are_accepted():
+    robot = Robot(d=np.float32(4.0), theta_max=np.float64(math.pi), segment_offset=np.float64(0.3))
+    assert robot.d == 4.0 and isinstance(robot.d, float)
+
+
+@pytest.mark.parametrize(
+    "robot",
+    [
+        Robot(),
+        Robot(segment_lengths=(40.0, 70.0), d=3.0, disc_radius=4.0, segment_offset=0.3),
+        make_robot("four_segments_four_tendons"),
+        Robot(theta_max=2.0),
+    ],
+)
+def test_as_dict_from_dict_round_trip_gives_an_equal_robot(robot):
+    """A robot read back from its as_dict (e.g. a summary.json) is the same robot."""
+    again = Robot.from_dict(json.loads(json.dumps(robot.as_dict())))
+    assert again == robot
+    assert hash(again) == hash(robot)
+    np.testing.assert_array_equal(again.gamma, robot.gamma)
+    # Robots whose geometry differs stay unequal.
+    assert Robot(segment_offset=0.3) != Robot()
+    assert Robot(d=3.0) != Robot()
+
+
 PSI_METHODS = [
     "tip",
     "forward",
@@ -1040,6 +1117,36 @@ def test_segment_transform_wrong_psi_shape_raises(psi):
         ROBOT.segment_transform(psi, 0)
 
 
+# Lists that are not a flat list of numbers must fail like the arrays of the
+# same shape do (the list fast path used to hand them to math unchecked).
+BAD_PSI_LISTS = [[[0.0]] * 6, [[0.1, 0.2]] * 6, ["0.1"] * 6, [None] * 6, [0.1j] * 6]
+
+
+@pytest.mark.parametrize("method", PSI_METHODS)
+@pytest.mark.parametrize("psi", BAD_PSI_LISTS, ids=repr)
+def test_bad_psi_list_raises_value_error_naming_psi(method, psi):
+    with pytest.raises(ValueError, match=r"psi"):
+        getattr(ROBOT, method)(psi)
+
+
+@pytest.mark.parametrize("method", PSI_METHODS)
+def test_psi_as_list_tuple_or_integer_array_gives_the_same_result(method):
+    psi = [1, 0, 0, 2, 1, -1]
+    ref = getattr(ROBOT, method)(np.array(psi, dtype=float))
+    ref = ref if isinstance(ref, tuple) else (ref,)
+    for variant in (psi, tuple(psi), np.array(psi), [float(x) for x in psi]):
+        got = getattr(ROBOT, method)(variant)
+        got = got if isinstance(got, tuple) else (got,)
+        for a, b in zip(got, ref, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("q", [["50"] * 9, [50j] * 9])
+def test_non_numeric_q_raises(q):
+    with pytest.raises(ValueError, match=r"\bq\b"):
+        ROBOT.config_from_tendons(q)
+
+
 @pytest.mark.parametrize(
     "q", [np.zeros(8), np.zeros(10), np.zeros((9, 1)), np.zeros((3, 3)), [50.0] * 8, 1.0]
 )
@@ -1055,6 +1162,23 @@ def test_bad_segment_index_and_sampling_raise():
         ROBOT.segment_transform(np.zeros(6), -1)
     with pytest.raises(ValueError, match=r"points_per_segment"):
         ROBOT.backbone(np.zeros(6), 0)
+
+
+@pytest.mark.parametrize("k", [1.0, True, "1", None])
+def test_segment_index_must_be_an_integer(k):
+    with pytest.raises(ValueError, match=r"\bk\b"):
+        ROBOT.segment_transform(np.zeros(6), k)
+
+
+@pytest.mark.parametrize("points", [2.5, 2.0, True, "3", None])
+def test_points_per_segment_must_be_an_integer(points):
+    with pytest.raises(ValueError, match=r"points_per_segment"):
+        ROBOT.backbone(np.zeros(6), points)
+
+
+def test_numpy_integer_indices_are_accepted():
+    assert ROBOT.segment_transform(np.zeros(6), np.int64(1))[2, 3] == 50.0
+    assert ROBOT.backbone(np.zeros(6), np.int32(2)).shape == (7, 3)
 
 
 # --------------------------------------------------------------------------
