@@ -254,7 +254,8 @@ def group_labels(labels) -> tuple[str, ...]:
     run_base, run_idx = None, []
     for lab in labels:
         base, i = _split(lab)
-        if run_idx and base == run_base and i is not None:
+        # An unindexed "x" starts no run: "x[0]" after it is another signal.
+        if run_idx and base == run_base and i is not None and run_idx[0] is not None:
             run_idx.append(i)
             continue
         if run_idx:
@@ -277,11 +278,17 @@ def _edge_label(pairs) -> str:
     return label
 
 
+def _vector(label: str) -> tuple[str, bool]:
+    """The vector a label belongs to: its base name, an unindexed label apart."""
+    base, i = _split(label)
+    return base, i is None
+
+
 def _group(elements, order_key) -> list[Connection]:
     """Element-wise connections -> one Connection per (source, signal, dest, signal)."""
     groups: dict[tuple, list] = {}
     for src, slab, dst, dlab, gain in elements:
-        key = (src, _split(slab)[0], dst, _split(dlab)[0])
+        key = (src, _vector(slab), dst, _vector(dlab))
         groups.setdefault(key, []).append((slab, dlab, gain))
     out = [
         Connection(signal=_edge_label(pairs), source=key[0], dest=key[2], pairs=tuple(pairs))
@@ -665,9 +672,11 @@ def to_dot(w: Wiring, title: str, highlight=()) -> str:
     red = _q(c["feedback"])
     stack: dict[int, list[tuple[tuple, str]]] = {}
     flat = set()
+    names = {b.name for b in w.blocks}
     for k, e in enumerate(feedback, start=1):
         r_src, r_dst = rank[e.source], rank[e.dest]
-        label_node = _q(f"fb{k}")
+        # A block may be called fb<k>; "." is in no python-control name.
+        label_node = _q(f"fb{k}" if f"fb{k}" not in names else f"fb{k}.label")
         # One group a route: dot keeps the route's edges straight (horizontal).
         route = _q(f"fb{k}")
         points = [_q(f"fb{k}.{r}") for r in range(r_src - 1, r_dst, -1)]
@@ -758,11 +767,48 @@ def _mq(text: str) -> str:
     return '"' + text.replace('"', "#quot;") + '"'
 
 
+def _mtext(text: str) -> str:
+    """Plain text for a Mermaid label, which is HTML: ``<x`` would be taken as a tag."""
+    return text.replace("<", "#lt;")
+
+
+# Mermaid node ids must be word characters, and not a word of its flowchart
+# grammar (checked with Mermaid 11's parser).
+_MERMAID_ID = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_MERMAID_KEYWORDS = frozenset(
+    "end graph flowchart subgraph style linkStyle classDef class click call href "
+    "interpolate".split()
+)
+
+
+def _mermaid_ids(w: Wiring) -> dict[str, str]:
+    """Mermaid node id of every block: its name where Mermaid can take it.
+
+    Other names (python-control's default ``sys[3]``, names with spaces,
+    Mermaid keywords) get ``n<k>_<name with _ for other characters>``, made
+    unique against every block name.
+    """
+    names = [b.name for b in w.blocks]
+    ids: dict[str, str] = {}
+    taken = set(names)
+    for k, name in enumerate(names):
+        if _MERMAID_ID.fullmatch(name) and name not in _MERMAID_KEYWORDS:
+            ids[name] = name
+            continue
+        node = f"n{k}_" + re.sub(r"[^A-Za-z0-9_]", "_", name)
+        while node in taken:
+            node += "_"
+        taken.add(node)
+        ids[name] = node
+    return ids
+
+
 def to_mermaid(w: Wiring, title: str, highlight=()) -> str:
     """A Mermaid flowchart of a wiring (feedback dotted and red).
 
-    Node ids are the block names and ``out_<block>``, ``in_<block>``,
-    ``free_<block>`` for the grey signal lists, as in :func:`to_dot`.
+    Node ids are the block names (see :func:`_mermaid_ids` for names
+    Mermaid cannot take) and ``out_<id>``, ``in_<id>``, ``free_<id>`` for
+    the grey signal lists, as in :func:`to_dot`.
 
     Parameters
     ----------
@@ -788,37 +834,41 @@ def to_mermaid(w: Wiring, title: str, highlight=()) -> str:
         "%% Generated from the model by `tdcr-sys diagram`; do not edit.",
         "flowchart LR",
     ]
+    ids = _mermaid_ids(w)
     for b in w.blocks:
-        rows = [f"<b>{b.name}</b>"] + [f"<small>{r}</small>" for r in _block_rows(b)]
-        lines.append(f"    {b.name}[{_mq('<br/>'.join(rows))}]")
+        rows = [f"<b>{_mtext(b.name)}</b>"]
+        rows += [f"<small>{_mtext(r)}</small>" for r in _block_rows(b)]
+        lines.append(f"    {ids[b.name]}[{_mq('<br/>'.join(rows))}]")
     outs, ins, free = _terminals(w)
     ports = []
     for kind, table in (("in", ins), ("free", free), ("out", outs)):
         for b in w.blocks:
             if b.name in table:
-                node = f"{kind}_{b.name}"
+                node = f"{kind}_{ids[b.name]}"
                 ports.append(node)
-                lines.append(f"    {node}([{_mq('<br/>'.join(table[b.name]))}])")
+                text = "<br/>".join(_mtext(t) for t in table[b.name])
+                lines.append(f"    {node}([{_mq(text)}])")
     links, feedback = [], []
     for e in w.connections:
         arrow = "-.->" if e.feedback else "-->"
         if e.feedback:
             feedback.append(len(links))
-        links.append(f"    {e.source} {arrow}|{_mq(e.signal)}| {e.dest}")
+        links.append(f"    {ids[e.source]} {arrow}|{_mq(_mtext(e.signal))}| {ids[e.dest]}")
     for b in w.blocks:
+        node = ids[b.name]
         if b.name in ins:
-            links.append(f"    in_{b.name} --> {b.name}")
+            links.append(f"    in_{node} --> {node}")
         if b.name in free:
-            links.append(f"    free_{b.name} -.-> {b.name}")
+            links.append(f"    free_{node} -.-> {node}")
     for b in w.blocks:
         if b.name in outs:
-            links.append(f"    {b.name} --> out_{b.name}")
+            links.append(f"    {ids[b.name]} --> out_{ids[b.name]}")
     lines += links
     lines.append(f"    classDef block fill:{c['block']},stroke:{c['line']}")
     lines.append(f"    classDef fmu fill:{c['highlight']},stroke:{c['line']}")
     lines.append(f"    classDef port fill:none,stroke:none,color:{c['port']}")
-    plain = [b.name for b in w.blocks if b.name not in highlight]
-    hl = [b.name for b in w.blocks if b.name in highlight]
+    plain = [ids[b.name] for b in w.blocks if b.name not in highlight]
+    hl = [ids[b.name] for b in w.blocks if b.name in highlight]
     if plain:
         lines.append(f"    class {','.join(plain)} block")
     if hl:

@@ -459,3 +459,99 @@ def test_mermaid_copied_into_the_readme_is_current():
     current = {v for k, v in diagram.diagram_sources().items() if k.endswith(".mmd")}
     for block in pasted:
         assert block in current, f"README.md: the Mermaid diagram is stale; paste it anew ({HINT})"
+
+
+# ----------------------------------------------------------- unusual names
+
+
+def _two_block_loop(ctrl_name: str, plant_name: str, signal: str = "y"):
+    """A controller and a stateful plant in feedback, under the given names."""
+    ctrl = ct.nlsys(
+        None, lambda t, x, u, p: u[:1] - u[1:], inputs=["r", signal], outputs=["u"], name=ctrl_name
+    )
+    plant = ct.nlsys(
+        lambda t, x, u, p: u,
+        lambda t, x, u, p: x,
+        inputs=["u"],
+        outputs=[signal],
+        states=1,
+        name=plant_name,
+    )
+    return ct.interconnect(
+        [ctrl, plant],
+        connections=[
+            [f"{plant_name}.u", f"{ctrl_name}.u"],
+            [f"{ctrl_name}.{signal}", f"{plant_name}.{signal}"],
+        ],
+        inplist=[f"{ctrl_name}.r"],
+        outlist=[f"{plant_name}.{signal}"],
+        name="loop2",
+    )
+
+
+def test_dot_block_named_like_a_feedback_label_node_stays_a_block():
+    """A block called fb1 used to be overwritten by the first feedback label node."""
+    sys = _two_block_loop("fb1", "plant")
+    dot = diagram.to_dot(diagram.wiring(sys), "t")
+    nodes, _ = parse(dot)
+    assert nodes["fb1"].get("shape", "box") == "box"
+    assert mismatches(dot, sys) == []
+
+
+# Mermaid takes only word characters as a node id, and these words are
+# keywords of its flowchart grammar (an id like "end" or "sys[3]" -- the name
+# python-control gives an unnamed system -- breaks the whole chart).
+MERMAID_KEYWORDS = ["end", "graph", "flowchart", "subgraph", "style", "linkStyle"]
+MERMAID_KEYWORDS += ["classDef", "class", "click", "call", "href", "interpolate"]
+
+
+@pytest.mark.parametrize("name", ["sys[3]", "my block", "a-b", *MERMAID_KEYWORDS])
+def test_mermaid_node_ids_are_safe_for_any_block_name(name):
+    sys = _two_block_loop(name, "plant")
+    text = diagram.to_mermaid(diagram.wiring(sys), "t")
+    body = text.split("flowchart LR\n", 1)[1].splitlines()
+    word = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+    # Node statements: id then its shape; links: id, arrow, [label,] id.
+    defined = [m.group(1) for ln in body if (m := re.match(r"    (\S+?)(?:\[\"|\(\[)", ln))]
+    linked = [w for ln in body if "--" in ln for w in (ln.split()[0], ln.split()[-1])]
+    classed = [i for ln in body if ln.startswith("    class ") for i in ln.split()[1].split(",")]
+    assert len(defined) == len(set(defined)) == 4, defined  # 2 blocks, in_ and out_ ports
+    for i in defined:
+        assert word.fullmatch(i) and i not in MERMAID_KEYWORDS, i
+    assert set(linked) == set(defined) and set(classed) == set(defined)
+    # The block still shows its own name.
+    assert f"<b>{name}</b>" in text
+
+
+def test_mermaid_keeps_names_it_can_take():
+    text = diagram.to_mermaid(diagram.wiring(_two_block_loop("ctrl_1", "plant")), "t")
+    assert '    ctrl_1["<b>ctrl_1</b>"]' in text
+    assert "    plant -.->" in text
+
+
+def test_mermaid_escapes_a_less_than_sign():
+    """Mermaid reads ``<x`` in a label as an HTML tag and drops the text."""
+    sys = _two_block_loop("ctrl", "plant", signal="y<x")
+    text = diagram.to_mermaid(diagram.wiring(sys), "t")
+    assert "<x" not in text
+    assert '|"y#lt;x"|' in text
+
+
+def test_group_labels_keeps_an_unindexed_label_and_its_indexed_namesakes():
+    assert diagram.group_labels(["x", "x[0]", "x[1]"]) == ("x", "x[0..1]")
+    assert diagram.group_labels(["x[0]", "x", "x[1]"]) == ("x[0]", "x", "x[1]")
+
+
+def test_wiring_keeps_an_unindexed_signal_apart_from_indexed_namesakes():
+    src = ct.nlsys(None, lambda t, x, u, p: u, inputs=["u"], outputs=["y", "y[0]"], name="src")
+    dst = ct.nlsys(None, lambda t, x, u, p: u, inputs=["y", "y[0]"], outputs=["z"], name="dst")
+    sys = ct.interconnect(
+        [src, dst],
+        connections=[["dst.y", "src.y"], ["dst.y[0]", "src.y[0]"]],
+        inplist=["src.u"],
+        outlist=["dst.z"],
+        name="t",
+    )
+    w = diagram.wiring(sys)
+    assert sorted(e.signal for e in w.connections) == ["y", "y[0]"]
+    assert w.block("src").outputs == ("y", "y[0]")
