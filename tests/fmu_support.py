@@ -77,3 +77,17 @@ def held_signal(q_dots, times) -> np.ndarray:
 def fmpy_outputs(result) -> np.ndarray:
     """FMPy result columns in the order [p, psi, q]."""
     return np.array([result[n] for n in tfmu.OUTPUT_NAMES]).T
+
+
+def check_failed_instantiation(fmu_path, tmp_path, monkeypatch, message: str) -> None:
+    """An FmuPlant with an empty instance name fails quoting ``message`` and leaves no files."""
+    import tempfile
+
+    import pytest
+
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where fmpy.extract unzips
+    with pytest.raises(ValueError, match=message):
+        tfmu.FmuPlant(fmu_path, instance_name="")
+    assert list(scratch.iterdir()) == []

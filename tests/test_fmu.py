@@ -44,6 +44,7 @@ from fmpy.validation import validate_fmu  # noqa: E402
 from fmu_support import (  # noqa: E402  (tests/ is on sys.path under pytest)
     DT,
     N_STEPS,
+    check_failed_instantiation,
     configurations,
     fmpy_outputs,
     held_signal,
@@ -397,14 +398,7 @@ def test_fmu_plant_step_rejects_wrong_shapes(fmu_path):
 def test_fmu_plant_failing_instantiation_says_why_and_leaves_no_files(
     fmu_path, tmp_path, monkeypatch
 ):
-    import tempfile
-
-    scratch = tmp_path / "scratch"
-    scratch.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where fmpy.extract unzips
-    with pytest.raises(ValueError, match="missing instance name"):
-        tfmu.FmuPlant(fmu_path, instance_name="")
-    assert list(scratch.iterdir()) == []
+    check_failed_instantiation(fmu_path, tmp_path, monkeypatch, "missing instance name")
 
 
 def test_files_that_are_no_plant_fmu_are_clear_errors(fmu_path, tmp_path, capsys):

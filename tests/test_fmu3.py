@@ -45,6 +45,7 @@ from fmpy.fmi3 import (  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 from fmu_support import (  # noqa: E402  (tests/ is on sys.path under pytest)
     DT,
+    check_failed_instantiation,
     configurations,
     fmpy_outputs,
     held_signal,
@@ -256,14 +257,8 @@ def test_parameter_start_values_and_custom_robot(fmu_path, robot, tmp_path):
 def test_fmu_plant_failing_instantiation_says_why_and_leaves_no_files(
     fmu_path, tmp_path, monkeypatch
 ):
-    import tempfile
-
-    scratch = tmp_path / "scratch"
-    scratch.mkdir()
-    monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where fmpy.extract unzips
-    with pytest.raises(ValueError, match="fmi3InstantiateCoSimulation: missing instance name"):
-        tfmu.FmuPlant(fmu_path, instance_name="")
-    assert list(scratch.iterdir()) == []
+    message = "fmi3InstantiateCoSimulation: missing instance name"
+    check_failed_instantiation(fmu_path, tmp_path, monkeypatch, message)
 
 
 # ------------------------------------------------------- FMPy: CS and ME
