@@ -84,6 +84,35 @@ def test_loop_matches_an_independent_implementation_of_spec(scenario, disturbanc
     assert r.metrics["settling_time_s"] == pytest.approx(spec.settling_time(time, err), abs=1e-9)
 
 
+# Starts 1e-9 rad off straight (bending planes from examples/straight_start_montecarlo.toml)
+NEAR_STRAIGHT = [
+    [1e-9, -2.593, 1e-9, 0.362, 1e-9, -2.915],
+    [1e-9, 1.551, 1e-9, 0.941, 1e-9, 2.761],
+    [1e-9, 0.123, 1e-9, -1.671, 1e-9, -2.858],
+    [1e-9, -2.907, 1e-9, 1.487, 1e-9, 2.520],
+]
+
+
+def test_spiral_settling_is_decided_by_the_clip_at_the_straight_start():
+    """The paper's per-motor clip: 1e-9 rad off straight moves settling by seconds.
+
+    Near the rank-1 straight pose the IK commands >= 1e4 mm/s; the clip keeps
+    only their signs, which pick the redundant configuration. Direction-keeping
+    saturation (scale) settles every one of these starts by the paper's 3.0 s.
+    """
+    kw = dict(scenario="spiral", disturbance="none", dt=DT, duration=6.0)
+    exact = simulate(**kw).metrics["settling_time_s"]
+    clip = [simulate(psi_s=p, **kw).metrics["settling_time_s"] for p in NEAR_STRAIGHT]
+    scale = [
+        simulate(psi_s=p, saturation="scale", **kw).metrics["settling_time_s"]
+        for p in NEAR_STRAIGHT
+    ]
+    assert exact == pytest.approx(3.023, abs=1e-9)
+    assert min(clip) < 1.0 and max(clip) - min(clip) > 1.0
+    assert all(t is not None and t <= 3.0 for t in scale)
+    assert max(scale) - min(scale) < 1.0
+
+
 @pytest.mark.parametrize("disturbance", ["none", "paper"])
 def test_spiral_tracks_within_bounds(disturbance):
     """Regression guard on the measured spiral (see the xfail above for the 3.0 s bound)."""
