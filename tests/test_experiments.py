@@ -52,7 +52,7 @@ def test_spiral_continuous_loop_settles_by_paper_time():
     strict=True,
     reason="measured 3.023 s (none) and 3.170 s (paper), paper: 3 s. The error is below 1 mm "
     "from 0.8 s, then the paper's null-space term (k0 = 1) pulls theta_3 ~ 2.3 rad toward "
-    "straight and saturates segment 3's motors at 2.2-3.5 s (|e| peaks at 1.31 mm); with the "
+    "straight and saturates segment 3's motors at 2.2-3.7 s (|e| peaks at 1.32 mm); with the "
     "paper disturbance the saturated motors also lose part of the compensation. The "
     "continuous loop settles at 2.99 s (none) and 3.13 s (paper); the independent SPEC "
     "implementation (test_loop_matches_an_independent_implementation_of_spec) agrees.",
