@@ -159,7 +159,9 @@ class FunctionTrajectory:
         ``func(t) -> (x, y, z)`` in mm.
     derivative : callable, optional
         ``derivative(t) -> (vx, vy, vz)`` in mm/s.  Without it the velocity
-        is a central difference of ``func`` with step ``h``.
+        is a central difference of ``func`` with step ``h`` (one-sided,
+        second order, for ``t < h``: ``func`` is never asked for a time
+        before 0).
     h : float, optional
         Difference step, s.
     """
@@ -190,9 +192,14 @@ class FunctionTrajectory:
         """``derivative(t)`` or a central difference of ``func``, mm/s."""
         if self.derivative is not None:
             return self._vec("velocity", self.derivative(t), t)
-        a = np.asarray(self.func(t + self.h), dtype=float)
-        b = np.asarray(self.func(t - self.h), dtype=float)
-        return self._vec("velocity", (a - b) / (2.0 * self.h), t)
+        h = self.h
+        if t < h:
+            # Runs start at t = 0, and a path may be undefined before its start.
+            f0, f1, f2 = (np.asarray(self.func(t + k * h), dtype=float) for k in range(3))
+            return self._vec("velocity", (-3.0 * f0 + 4.0 * f1 - f2) / (2.0 * h), t)
+        a = np.asarray(self.func(t + h), dtype=float)
+        b = np.asarray(self.func(t - h), dtype=float)
+        return self._vec("velocity", (a - b) / (2.0 * h), t)
 
 
 @dataclass(frozen=True)

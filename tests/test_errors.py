@@ -140,6 +140,19 @@ def test_trajectories_reject_bad_values(build, needle):
         build()
 
 
+def test_callable_trajectory_is_never_asked_for_a_time_before_zero():
+    def path(t):
+        if t < 0:
+            raise ValueError(f"the path starts at t = 0, asked for t = {t}")
+        return (40.0 + 2.0 * t, 3.0 * t * t, 90.0)
+
+    traj = FunctionTrajectory(path)
+    for t in (0.0, 0.5e-5, 1e-5, 0.3):
+        assert traj.velocity(t) == pytest.approx((2.0, 6.0 * t, 0.0), abs=1e-6)
+    r = simulate("circle", trajectory=traj, duration=0.01)
+    assert r.metrics["steps"] == 10
+
+
 def test_callable_trajectory_must_return_three_finite_numbers():
     with pytest.raises(ValueError, match="3 finite numbers"):
         simulate("circle", trajectory=lambda t: (1.0, 2.0), duration=0.01)
