@@ -42,6 +42,7 @@ import control as ct
 import numpy as np
 
 from tdcr_sys.robot import Robot, wrap_scalar
+from tdcr_sys.validation import check_choice
 
 __all__ = [
     "trajectory_block",
@@ -89,16 +90,6 @@ BLOCK_PARAMS = {
 
 IK_OBJECTIVES = ("paper", "min-bending")
 SATURATIONS = ("clip", "scale")
-
-
-def _check_choice(name: str, value, allowed: tuple):
-    """Raise ``ValueError`` naming ``name`` unless ``value`` is one of ``allowed``.
-
-    The blocks branch on these names; without the check a misspelling would
-    silently run the other branch.
-    """
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
 
 
 class NonFiniteOutput(RuntimeError):
@@ -343,7 +334,7 @@ def ik_block(
     """
     nc = robot.n_config
     chain = robot._chain
-    _check_choice("objective", objective, IK_OBJECTIVES)
+    check_choice("objective", objective, IK_OBJECTIVES)
 
     def outfcn(t, x, u, params):
         ul = u.tolist()
@@ -354,7 +345,7 @@ def ik_block(
         target = [0.0] * nc if target is None else target
         paper = params["objective"] == "paper"
         if not paper:
-            _check_choice("objective", params["objective"], IK_OBJECTIVES)
+            check_choice("objective", params["objective"], IK_OBJECTIVES)
         z = [0.0] * nc
         for i in range(0, nc, 2):
             z[i] = float(target[i]) - psi[i]
@@ -494,7 +485,7 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
             f"unknown motor parameter(s) {sorted(unknown)}; allowed: {sorted(defaults)}"
         )
     defaults.update(params)
-    _check_choice("saturation", defaults["saturation"], SATURATIONS)
+    check_choice("saturation", defaults["saturation"], SATURATIONS)
 
     def outfcn(t, x, u, params):
         ul = u.tolist()
@@ -510,7 +501,7 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
             if peak > vmax:
                 scale = vmax / peak
         elif params["saturation"] != "clip":
-            _check_choice("saturation", params["saturation"], SATURATIONS)
+            check_choice("saturation", params["saturation"], SATURATIONS)
         qd_out = [0.0] * nt
         om_out = [0.0] * nt
         held = [0.0] * nt

@@ -764,8 +764,8 @@ def reference_outputs(robot: Robot, q) -> np.ndarray:
     return np.concatenate([robot.tip(psi), psi, q])
 
 
-def _robot_from_model_description(md) -> Robot:
-    """The Robot whose parameters are the FMU's parameter start values."""
+def _parameter_starts(md) -> dict[str, float]:
+    """The FMU's parameter start values by name (mm, rad), all of :data:`PARAMETER_NAMES`."""
     start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
     missing = [n for n in PARAMETER_NAMES if n not in start]
     if missing:
@@ -773,6 +773,12 @@ def _robot_from_model_description(md) -> Robot:
             f"the FMU lacks the plant parameters {missing} (a {MODEL_IDENTIFIER} FMU has "
             "S[0..2], d, gamma[0..8], theta_max and psi_s[0..5])"
         )
+    return start
+
+
+def _robot_from_model_description(md) -> Robot:
+    """The Robot whose parameters are the FMU's parameter start values."""
+    start = _parameter_starts(md)
     d = start["d"]
     return Robot(
         segment_lengths=tuple(start[f"S[{k}]"] for k in range(3)),
@@ -833,8 +839,8 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     try:
         md = fmpy.read_model_description(str(path))
         robot = _robot_from_model_description(md)
-        start = {v.name: v.start for v in md.modelVariables}
-        q_start = robot.tendon_lengths([float(start[f"psi_s[{i}]"]) for i in range(6)])
+        psi_s = [_parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
+        q_start = robot.tendon_lengths(psi_s)
     except Exception as exc:  # reported, not raised
         report["problems"].append(f"cannot read the model description: {exc}")
         report["ok"] = False

@@ -31,7 +31,7 @@ from tdcr_sys.scenarios import (
     disturbance_params,
     get_scenario,
 )
-from tdcr_sys.validation import check_number
+from tdcr_sys.validation import check_choice, check_number
 
 __all__ = [
     "closed_loop",
@@ -113,14 +113,10 @@ def validate_params(params: dict, robot: Robot) -> dict:
         if c > 1.0:
             raise ValueError(f"compensation must be in [0, 1], got {out['compensation']!r}")
         out["compensation"] = c
-    if "objective" in out and out["objective"] not in blocks.IK_OBJECTIVES:
-        raise ValueError(
-            f"objective must be one of {list(blocks.IK_OBJECTIVES)}, got {out['objective']!r}"
-        )
-    if "saturation" in out and out["saturation"] not in blocks.SATURATIONS:
-        raise ValueError(
-            f"saturation must be one of {list(blocks.SATURATIONS)}, got {out['saturation']!r}"
-        )
+    if "objective" in out:
+        check_choice("objective", out["objective"], blocks.IK_OBJECTIVES)
+    if "saturation" in out:
+        check_choice("saturation", out["saturation"], blocks.SATURATIONS)
     if "hold" in out and not isinstance(out["hold"], (bool, np.bool_)):
         raise ValueError(f"hold must be True or False, got {out['hold']!r}")
     if out.get("psi0") is not None:
@@ -400,8 +396,7 @@ class LoopEvaluator:
         ulist : list of ndarray
             Each subsystem's input vector.
         """
-        for s, p in self._block_params:
-            s._current_params = p
+        self._install_params()
         if self.order is None:
             ul, y = self.sys._compute_static_io(t, x, np.zeros(self.sys.ninputs))
             return y, [ul[sl] for sl in self.in_slices]
@@ -450,11 +445,18 @@ class LoopEvaluator:
         y, _ = self.evaluate(t, x)
         return self.output_map @ y
 
-    def rhs(self, t: float, x: np.ndarray, y_u=None) -> np.ndarray:
-        """State update (discrete) or derivative (continuous) at t (s) and x."""
-        y, ulist = self.evaluate(t, x) if y_u is None else y_u
+    def _install_params(self) -> None:
+        """Put this evaluator's parameters back on the blocks (see ``__init__``)."""
         for s, p in self._block_params:
             s._current_params = p
+
+    def rhs(self, t: float, x: np.ndarray, y_u=None) -> np.ndarray:
+        """State update (discrete) or derivative (continuous) at t (s) and x."""
+        if y_u is None:
+            y, ulist = self.evaluate(t, x)
+        else:
+            y, ulist = y_u
+            self._install_params()
         out = np.zeros(self.sys.nstates)
         for i, (s, _, _, xsl, _) in enumerate(self.slices):
             if s.nstates:

@@ -178,8 +178,9 @@ def simulate(
     scen = get_scenario(scenario) if isinstance(scenario, str) else scenario
     source = ""
     if duration is None:
-        duration = getattr(trajectory, "duration", None) or scen.duration
-        if getattr(trajectory, "duration", None):
+        own = getattr(trajectory, "duration", None)
+        duration = own or scen.duration
+        if own:
             # the user gave no duration: say where this one came from
             source = " (the trajectory's last waypoint time; give a duration that is)"
     steps = _check_dt_duration(dt, duration, solver, source)

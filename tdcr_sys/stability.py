@@ -148,6 +148,14 @@ _CLASS_TOL = 1e-3
 _ALLOWED_PARAMS = ("damping", "objective", "omega_max", "pulley_radius", "hold")
 
 
+def _rate_limit(params: dict) -> float:
+    """Motor limit ``pulley_radius * omega_max`` (mm/s) of loop parameters (block defaults)."""
+    motor = blocks.BLOCK_PARAMS["motor"]
+    return float(params.get("pulley_radius", motor["pulley_radius"])) * float(
+        params.get("omega_max", motor["omega_max"])
+    )
+
+
 class NoEquilibriumError(ValueError):
     """No clean equilibrium exists (or was reached) for the requested operating point.
 
@@ -614,7 +622,7 @@ def linearize_system(
         # the clipped slope, not the linear one (from Kp ~ 1e5 1/s at eps =
         # 1e-4 mm): shrink it so they stay at half the limit.  The rows of
         # q_dot_cmd themselves are exact: the clipping is downstream of them.
-        limit = float(merged["pulley_radius"]) * float(merged["omega_max"])
+        limit = _rate_limit(merged)
         peak = abs(eps) * float(np.max(np.abs(np.hstack([fwd.C[cmd], fwd.D[cmd]]))))
         if peak > 0.5 * limit:
             eps = eps * 0.5 * limit / peak
@@ -1396,8 +1404,7 @@ def analyze(
         "closed_loop": {"input": "none", **_ranks(lin, dt, nc)},
     }
     margins = loop_margins(lin_open, dt, eq.kp)
-    rate_limit = float(sys_c.params["pulley_radius"]) * float(sys_c.params["omega_max"])
-    sat = saturation_error(robot, eq.psi, eq.kp, rate_limit)
+    sat = saturation_error(robot, eq.psi, eq.kp, _rate_limit(sys_c.params))
     stable, verdict = _verdict(cls["modes"], dt, eq, sat, ranks)
     return StabilityAnalysis(
         equilibrium=eq,
@@ -1902,10 +1909,7 @@ def saturation_study(
     """
     dt = check_number("dt", dt, 0.0, lo_open=True)
     robot = eq.robot
-    rate_limit = float(
-        eq.params.get("pulley_radius", blocks.BLOCK_PARAMS["motor"]["pulley_radius"])
-    ) * float(eq.params.get("omega_max", blocks.BLOCK_PARAMS["motor"]["omega_max"]))
-    sat = saturation_error(robot, eq.psi, eq.kp, rate_limit)
+    sat = saturation_error(robot, eq.psi, eq.kp, _rate_limit(eq.params))
     u = np.asarray(sat["worst_direction"])
     # +-u saturate alike; the sign whose start tip lies towards the base keeps
     # large offsets inside the workspace (outwards they leave it near its edge).
@@ -2452,8 +2456,6 @@ def plot_path(studies: list, path) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         ax.set_xlabel("t on the path [s]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
     path = Path(path)
     fig.savefig(path, dpi=110)
     return path

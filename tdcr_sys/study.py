@@ -883,10 +883,10 @@ class Study:
         vectors = {}
         for name, v in indexed.items():
             m = _INDEXED.match(name)
-            vec = vectors.setdefault(
-                m.group(1), list(_vector_default(m.group(1), b.params, b.psi_s))
-            )
-            vec[int(m.group(2))] = _plain(v)
+            vec_name = m.group(1)
+            if vec_name not in vectors:
+                vectors[vec_name] = list(_vector_default(vec_name, b.params, b.psi_s))
+            vectors[vec_name][int(m.group(2))] = _plain(v)
         for name, vec in vectors.items():
             if name == "psi_s":
                 spec["psi_s"] = vec

@@ -11,6 +11,7 @@ import math
 
 __all__ = [
     "check_number",
+    "check_choice",
     "finite_float",
     "positive_float",
     "nonneg_float",
@@ -43,6 +44,24 @@ def check_number(name: str, value, lo: float | None = None, lo_open: bool = Fals
     if lo is not None and (v <= lo if lo_open else v < lo):
         raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
     return v
+
+
+def check_choice(name: str, value, allowed) -> str:
+    """Return ``value`` if it is one of ``allowed``, or raise ``ValueError`` naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name, used in the message.
+    value : object
+        The value to check.
+    allowed : sequence of str
+        The accepted values; code that branches on them must not see others,
+        or a misspelling would silently run another branch.
+    """
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {list(allowed)}, got {value!r}")
+    return value
 
 
 def finite_float(text: str) -> float:
