@@ -4,11 +4,39 @@ Implements the control framework of "Control Framework for Position
 Control of Three-Segment Tendon-Driven Continuum Robot" as python-control
 blocks, a closed loop, a linearized stability analysis and an FMU of the
 plant.  Units: mm, rad, s.
+
+The public names below are loaded on first use, so that ``import tdcr_sys``
+(and the command line's ``--help``) does not import python-control.
 """
 
-from tdcr_sys.loop import closed_loop
-from tdcr_sys.robot import Robot, wrap_angle
-from tdcr_sys.simulate import simulate
+from __future__ import annotations
 
-__all__ = ["Robot", "wrap_angle", "closed_loop", "simulate"]
+import importlib
+
 __version__ = "0.1.0"
+
+# public name -> module that defines it
+_API = {
+    "Robot": "tdcr_sys.robot",
+    "wrap_angle": "tdcr_sys.robot",
+    "closed_loop": "tdcr_sys.loop",
+    "simulate": "tdcr_sys.simulate",
+    "SimulationResult": "tdcr_sys.simulate",
+    "TdcrError": "tdcr_sys.errors",
+    "ParameterError": "tdcr_sys.errors",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    module = _API.get(name)
+    if module is None:
+        raise AttributeError(f"module 'tdcr_sys' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))

@@ -41,8 +41,10 @@ from operator import mul
 import control as ct
 import numpy as np
 
+from tdcr_sys.errors import NonFiniteError
+from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.robot import Robot, wrap_scalar
-from tdcr_sys.validation import check_choice
+from tdcr_sys.validation import check_choice, check_names, check_number
 
 __all__ = [
     "trajectory_block",
@@ -51,7 +53,7 @@ __all__ = [
     "tendon_map_block",
     "motor_block",
     "plant_block",
-    "BLOCK_PARAMS",
+    "Block",
     "signal",
 ]
 
@@ -69,59 +71,61 @@ def signal(name: str, size: int) -> list[str]:
     return [f"{name}[{i}]" for i in range(size)]
 
 
-# Defaults of every numeric parameter, per block; the closed loop validates
-# user parameters against these names (python-control silently ignores
-# unknown keys).
-BLOCK_PARAMS = {
-    "controller": {"kp": 30.0},
-    "ik": {"k0": 1.0, "psi0": None, "damping": 0.0, "objective": "paper"},
-    "motor": {
-        "omega_max": 0.5,
-        "pulley_radius": 10.0,
-        "dist_amplitude": None,
-        "dist_weights": None,
-        "dist_frequency": 2.0 * math.pi / 30.0,
-        "dist_phase": 0.0,
-        "compensation": 1.0,
-        "hold": True,
-        "saturation": "clip",
-    },
-}
+class Block(ct.NonlinearIOSystem):
+    """A python-control ``NonlinearIOSystem`` that declares how it may be evaluated.
 
-IK_OBJECTIVES = ("paper", "min-bending")
-SATURATIONS = ("clip", "scale")
+    Like a pydrake system declaring its ports, a block says whether its
+    outputs depend on its inputs at the same instant (``feedthrough``): the
+    signal-flow evaluator of :mod:`tdcr_sys.loop` orders the blocks by it,
+    and the diagrams draw the feedback from blocks without feedthrough.
+    Its output function refuses to return a non-finite value: python-control
+    reports a NaN as "algebraic loop detected" (NaN != NaN in its fixed-point
+    test), so the check names the block that made it.
 
-
-class NonFiniteOutput(RuntimeError):
-    """A block computed a non-finite output (names block, signal and time)."""
-
-
-def _block(updfcn, outfcn, *, name, outputs, **kwargs):
-    """``ct.nlsys`` whose output function refuses to return a non-finite value.
-
-    python-control reports a NaN as "algebraic loop detected" (NaN != NaN
-    in its fixed-point test); checking here names the block that made it.
+    Parameters
+    ----------
+    updfcn : callable or None
+        State update ``f(t, x, u, params)`` (None for a static block).
+    outfcn : callable
+        Output ``g(t, x, u, params)``, a list of floats.
+    feedthrough : bool, optional
+        Whether the outputs depend on the inputs directly (default True;
+        the plant, whose outputs are functions of its state, has False).
+    caption : str, optional
+        One line for diagrams (default: the diagram's caption for the name).
+    **kwargs
+        Passed to :class:`control.NonlinearIOSystem` (``name``, ``inputs``,
+        ``outputs``, ``states``, ``params``, ``dt``).
     """
 
-    def checked(t, x, u, params):
-        out = outfcn(t, x, u, params)
-        if not math.isfinite(sum(out)):
-            # (a sum of huge finite values can overflow: look at each one)
-            bad = next((i for i, v in enumerate(out) if not math.isfinite(v)), None)
-            if bad is not None:
-                raise NonFiniteOutput(
-                    f"block {name!r} produced a non-finite value {out[bad]} on signal "
-                    f"{outputs[bad]!r} at t = {t:.6g} s"
-                )
-        return out
+    def __init__(self, updfcn, outfcn, *, feedthrough: bool = True, caption=None, **kwargs):
+        name = kwargs["name"]
+        outputs = kwargs["outputs"]
 
-    return ct.nlsys(updfcn, checked, name=name, outputs=outputs, **kwargs)
+        def checked(t, x, u, params):
+            out = outfcn(t, x, u, params)
+            if not math.isfinite(sum(out)):
+                # (a sum of huge finite values can overflow: look at each one)
+                bad = next((i for i, v in enumerate(out) if not math.isfinite(v)), None)
+                if bad is not None:
+                    raise NonFiniteError(
+                        f"block {name!r} produced a non-finite value {out[bad]} on signal "
+                        f"{outputs[bad]!r} at t = {t:.6g} s",
+                        block=name,
+                        signal=outputs[bad],
+                        time=float(t),
+                        value=out[bad],
+                    )
+            return out
+
+        super().__init__(updfcn, checked, **kwargs)
+        self.feedthrough = bool(feedthrough)
+        self.caption = caption
 
 
 def _dt_kw(dt: float) -> dict:
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt >= 0):
-        raise ValueError(f"dt must be a finite number >= 0 s (0 = continuous time), got {dt!r}")
-    return {"dt": float(dt)} if dt > 0 else {"dt": 0}
+    dt = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
+    return {"dt": dt} if dt > 0 else {"dt": 0}
 
 
 def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
@@ -148,7 +152,7 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
     def outfcn(t, x, u, params):
         return [*pos(t), *vel(t)]
 
-    return _block(
+    return Block(
         None,
         outfcn,
         inputs=[],
@@ -200,7 +204,7 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
             )
         return [*v, *e]
 
-    return _block(
+    return Block(
         None,
         outfcn,
         inputs=signal("p_d", 3) + signal("v_d", 3) + signal("p", 3),
@@ -363,7 +367,7 @@ def ik_block(
             out = [o + k0_ * zi for o, zi in zip(out, z)]
         return out
 
-    return _block(
+    return Block(
         None,
         outfcn,
         inputs=signal("v_cmd", 3) + signal("psi", nc),
@@ -401,7 +405,7 @@ def tendon_map_block(robot: Robot, dt: float = 0, name: str = "tendon_map"):
         ul = u.tolist()
         return rates(ul[nc:], ul[:nc])
 
-    return _block(
+    return Block(
         None,
         outfcn,
         inputs=signal("psi_dot", nc) + signal("psi", nc),
@@ -479,11 +483,7 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
     nt = robot.n_tendons
     lo, hi = (a.tolist() for a in robot.tendon_limits())
     defaults = dict(BLOCK_PARAMS["motor"])
-    unknown = set(params) - set(defaults)
-    if unknown:
-        raise ValueError(
-            f"unknown motor parameter(s) {sorted(unknown)}; allowed: {sorted(defaults)}"
-        )
+    check_names("motor parameter", params, defaults)
     defaults.update(params)
     check_choice("saturation", defaults["saturation"], SATURATIONS)
 
@@ -517,7 +517,7 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
             om_out[i] = rw / radius
         return qd_out + om_out + held
 
-    return _block(
+    return Block(
         None,
         outfcn,
         inputs=signal("q_dot_cmd", nt) + signal("q", nt),
@@ -572,15 +572,13 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         psi = inverse(ql)
         return [*chain(psi, False)[1], *psi, *ql]
 
-    sys = _block(
+    return Block(
         updfcn,
         outfcn,
         inputs=signal("q_dot", nt),
         outputs=signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt),
         states=signal("q", nt),
         name=name,
+        feedthrough=False,
         **kw,
     )
-    # Declared for evaluators that order blocks by signal flow.
-    sys.direct_feedthrough = False
-    return sys

@@ -57,6 +57,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from tdcr_sys import blocks
 from tdcr_sys.loop import LoopEvaluator, closed_loop
 
 __all__ = [
@@ -333,7 +334,8 @@ def _flow_order(names, edges, feedthrough) -> list[str]:
 
 
 def _caption(sys) -> str:
-    return str(getattr(sys, "diagram_caption", CAPTIONS.get(sys.name, "")))
+    own = getattr(sys, "caption", None) if isinstance(sys, blocks.Block) else None
+    return str(own if own is not None else CAPTIONS.get(sys.name, ""))
 
 
 def wiring(sys: ct.InterconnectedSystem) -> Wiring:
@@ -475,7 +477,7 @@ def fmu_plant_standin(plant) -> ct.NonlinearIOSystem:
     def not_simulable(t, x, u, params):
         raise RuntimeError(f"the {FMU_FILE} stand-in draws diagrams; it cannot be simulated")
 
-    sys = ct.nlsys(
+    return blocks.Block(
         not_simulable,
         not_simulable,
         inputs=list(plant.input_labels),
@@ -483,10 +485,9 @@ def fmu_plant_standin(plant) -> ct.NonlinearIOSystem:
         states=list(plant.state_labels),
         name=plant.name,
         dt=plant.dt,
+        feedthrough=False,
+        caption=FMU_CAPTION,
     )
-    sys.direct_feedthrough = False
-    sys.diagram_caption = FMU_CAPTION
-    return sys
 
 
 def fmu_loop_system(dt: float = 1e-3) -> ct.InterconnectedSystem:

@@ -1223,9 +1223,8 @@ def fmu_plant_block(path=None, dt: float = 1e-3, name: str = "plant"):
     control.NonlinearIOSystem
         With attribute ``fmu`` (the :class:`FmuPlant`).
     """
-    import control as ct
 
-    from tdcr_sys.blocks import signal
+    from tdcr_sys.blocks import Block, signal
 
     if path is None:
         # FmuPlant runs from its own extracted copy: the built .fmu can go at once
@@ -1250,7 +1249,7 @@ def fmu_plant_block(path=None, dt: float = 1e-3, name: str = "plant"):
         sync(x)
         return state["y"].tolist()
 
-    sys = ct.nlsys(
+    sys = Block(
         updfcn,
         outfcn,
         inputs=signal("q_dot", 9),
@@ -1258,8 +1257,8 @@ def fmu_plant_block(path=None, dt: float = 1e-3, name: str = "plant"):
         states=signal("q", 9),
         dt=float(dt),
         name=name,
+        feedthrough=False,
     )
-    sys.direct_feedthrough = False
     sys.fmu = plant
     return sys
 

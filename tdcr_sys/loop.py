@@ -24,138 +24,21 @@ import control as ct
 import numpy as np
 
 from tdcr_sys import blocks
-from tdcr_sys.robot import ROBOT_FIELDS, Robot
+from tdcr_sys.errors import NonFiniteError, ParameterError
+from tdcr_sys.parameters import BLOCK_PARAMS, loop_parameters, split_params, validate_params
+from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import (
     FunctionTrajectory,
     StaticPoint,
     disturbance_params,
     get_scenario,
 )
-from tdcr_sys.validation import check_choice, check_number
+from tdcr_sys.validation import check_array, check_names
 
-__all__ = [
-    "closed_loop",
-    "LoopEvaluator",
-    "LOOP_OUTPUTS",
-    "loop_parameters",
-    "validate_params",
-    "initial_state",
-    "NonFiniteError",
-]
+__all__ = ["closed_loop", "LoopEvaluator", "LOOP_OUTPUTS", "initial_state"]
 
 # Outputs of the closed loop, in this order (SPEC section 7 names).
 LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
-
-
-NonFiniteError = blocks.NonFiniteOutput
-
-
-def loop_parameters() -> dict:
-    """All block parameter names with their defaults (a merged copy of ``BLOCK_PARAMS``)."""
-    out = {}
-    for values in blocks.BLOCK_PARAMS.values():
-        out.update(values)
-    return out
-
-
-def _float_array(value, message: str) -> np.ndarray:
-    """``value`` as a float array, or ``ValueError(message)`` if it is not numeric.
-
-    numpy's own errors ("could not convert string to float", "inhomogeneous
-    shape") do not say which parameter was wrong nor what is allowed.
-    """
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(message) from None
-
-
-def validate_params(params: dict, robot: Robot) -> dict:
-    """Check block parameter names and values; return a normalised copy.
-
-    Parameters
-    ----------
-    params : dict
-        Block parameters (see :data:`tdcr_sys.blocks.BLOCK_PARAMS`).
-    robot : Robot
-        Gives the sizes of psi0, amplitudes and weights.
-
-    Raises
-    ------
-    ValueError
-        For an unknown name or a value outside its allowed range.
-    """
-    allowed = loop_parameters()
-    unknown = sorted(set(params) - set(allowed))
-    if unknown:
-        raise ValueError(f"unknown parameter(s) {unknown}; allowed: {sorted(allowed)}")
-    out = dict(params)
-    if "kp" in out:
-        msg = f"kp must be a finite scalar or 3x3 matrix (1/s), got {out['kp']!r}"
-        kp = _float_array(out["kp"], msg) if not isinstance(out["kp"], bool) else None
-        if kp is None or kp.shape not in ((), (3, 3)) or not np.all(np.isfinite(kp)):
-            raise ValueError(msg)
-        if kp.ndim == 0 and kp < 0:
-            raise ValueError(f"kp must be >= 0 (1/s), got {out['kp']!r}")
-        out["kp"] = float(kp) if kp.ndim == 0 else kp.tolist()
-    for name, lo, lo_open in (
-        ("k0", 0.0, False),
-        ("damping", 0.0, False),
-        ("omega_max", 0.0, True),
-        ("pulley_radius", 0.0, True),
-        ("dist_frequency", None, False),
-        ("dist_phase", None, False),
-    ):
-        if name in out:
-            out[name] = check_number(name, out[name], lo, lo_open)
-    if "compensation" in out:
-        c = check_number("compensation", out["compensation"], 0.0)
-        if c > 1.0:
-            raise ValueError(f"compensation must be in [0, 1], got {out['compensation']!r}")
-        out["compensation"] = c
-    if "objective" in out:
-        check_choice("objective", out["objective"], blocks.IK_OBJECTIVES)
-    if "saturation" in out:
-        check_choice("saturation", out["saturation"], blocks.SATURATIONS)
-    if "hold" in out and not isinstance(out["hold"], (bool, np.bool_)):
-        raise ValueError(f"hold must be True or False, got {out['hold']!r}")
-    if out.get("psi0") is not None:
-        msg = f"psi0 must be {robot.n_config} finite angles (rad), got {out['psi0']!r}"
-        psi0 = _float_array(out["psi0"], msg)
-        if psi0.shape != (robot.n_config,) or not np.all(np.isfinite(psi0)):
-            raise ValueError(msg)
-        out["psi0"] = psi0.tolist()
-    if out.get("dist_amplitude") is not None:
-        msg = (
-            f"dist_amplitude must be {robot.n_segments} finite numbers (mm/s), "
-            f"got {out['dist_amplitude']!r}"
-        )
-        amp = _float_array(out["dist_amplitude"], msg)
-        if amp.ndim == 0:
-            amp = np.full(robot.n_segments, float(amp))
-        if amp.shape != (robot.n_segments,) or not np.all(np.isfinite(amp)):
-            raise ValueError(msg)
-        out["dist_amplitude"] = amp.tolist()
-    if out.get("dist_weights") is not None:
-        shape = (robot.n_segments, robot.tendons_per_segment)
-        msg = (
-            f"dist_weights must be {shape} (or {robot.tendons_per_segment}) finite numbers, "
-            f"got {out['dist_weights']!r}"
-        )
-        w = _float_array(out["dist_weights"], msg)
-        if w.shape == (robot.tendons_per_segment,):
-            w = np.tile(w, (robot.n_segments, 1))
-        if w.shape != shape or not np.all(np.isfinite(w)):
-            raise ValueError(msg)
-        out["dist_weights"] = w.tolist()
-    return out
-
-
-def split_params(params: dict) -> tuple[dict, dict]:
-    """Split keyword parameters into robot fields and block parameters."""
-    robot_kw = {k: v for k, v in params.items() if k in ROBOT_FIELDS}
-    rest = {k: v for k, v in params.items() if k not in ROBOT_FIELDS}
-    return robot_kw, rest
 
 
 def closed_loop(
@@ -193,7 +76,7 @@ def closed_loop(
         Block parameters (``kp``, ``k0``, ``psi0``, ``damping``,
         ``objective``, ``omega_max``, ``pulley_radius``, ``dist_*``,
         ``compensation``, ``hold``, ``saturation``) and robot fields.  Unknown names raise
-        ``ValueError``.
+        :class:`tdcr_sys.errors.ParameterError`.
 
     Returns
     -------
@@ -206,7 +89,9 @@ def closed_loop(
     if robot is None:
         robot = Robot(**robot_kw)
     elif robot_kw:
-        raise ValueError(f"give either robot= or robot fields, not both ({sorted(robot_kw)})")
+        raise ParameterError(
+            f"give either robot= or robot fields, not both ({sorted(robot_kw)})", name="robot"
+        )
     scen = get_scenario(scenario) if isinstance(scenario, str) else scenario
     dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
     merged = {"dist_frequency": scen.dist_frequency, **dist, **block_kw}
@@ -216,11 +101,11 @@ def closed_loop(
     elif callable(trajectory) and not hasattr(trajectory, "position"):
         trajectory = FunctionTrajectory(trajectory)
     elif not (hasattr(trajectory, "position") and hasattr(trajectory, "velocity")):
-        msg = (
-            "trajectory must be an object with position(t) and velocity(t), a callable "
-            f"t -> (x, y, z) (mm) or a 3-vector (mm), got {trajectory!r}"
+        what = (
+            "an object with position(t) and velocity(t), a callable t -> (x, y, z) or a point, mm"
         )
-        trajectory = StaticPoint(tuple(_float_array(trajectory, msg).ravel().tolist()))
+        point = check_array("trajectory", trajectory, (3,), what=what)
+        trajectory = StaticPoint(tuple(point.tolist()))
     defaults = loop_parameters()
     full = {**defaults, **merged}
 
@@ -236,7 +121,7 @@ def closed_loop(
             objective=full["objective"],
         ),
         blocks.tendon_map_block(robot, dt),
-        blocks.motor_block(robot, dt, **{k: full[k] for k in blocks.BLOCK_PARAMS["motor"]}),
+        blocks.motor_block(robot, dt, **{k: full[k] for k in BLOCK_PARAMS["motor"]}),
         plant if plant is not None else blocks.plant_block(robot, dt),
     ]
     outlist = []
@@ -258,12 +143,16 @@ def closed_loop(
     return sys
 
 
+class _AlgebraicLoop(Exception):
+    """No signal-flow order exists (the evaluator falls back to python-control's)."""
+
+
 def _signal_size(syslist, sig: str) -> int:
     for s in syslist:
         n = sum(1 for lab in s.output_labels if lab.startswith(sig + "["))
         if n:
             return n
-    raise ValueError(f"no block of the loop outputs signal {sig!r}")
+    raise ParameterError(f"no block of the loop outputs signal {sig!r}", name=sig)
 
 
 def _param_holders(syslist):
@@ -280,9 +169,8 @@ class LoopEvaluator:
     Uses the interconnect's own blocks, connection matrix and parameters;
     results equal python-control's fixed-point evaluation bit for bit.
     Blocks whose outputs depend on their state only (``nstates > 0`` and
-    no direct feedthrough, declared by a ``direct_feedthrough = False``
-    attribute, as :func:`tdcr_sys.blocks.plant_block` does) break the
-    feedback loop.
+    no direct feedthrough, declared by :class:`tdcr_sys.blocks.Block`'s
+    ``feedthrough = False``, as the plant does) break the feedback loop.
 
     Parameters
     ----------
@@ -304,11 +192,7 @@ class LoopEvaluator:
             if hasattr(sys, "robot"):
                 params = validate_params(params, sys.robot)
             else:
-                unknown = sorted(set(params) - set(sys.params))
-                if unknown:
-                    raise ValueError(
-                        f"unknown parameter(s) {unknown}; allowed: {sorted(sys.params)}"
-                    )
+                check_names("parameter", params, sys.params)
         sys._update_params(params)
         # python-control keeps the merged parameters on the block objects,
         # which every evaluator, input_output_response and linearize call on
@@ -341,14 +225,14 @@ class LoopEvaluator:
         self.in_slices = [slice(int(in_off[i]), int(in_off[i + 1])) for i in range(len(subs))]
         try:
             self.order = self._flow_order(cmap, subs, out_off, in_off)
-        except ValueError as exc:
+        except _AlgebraicLoop as exc:
             # A block that may feed through closes the loop (e.g. a replacement
-            # plant that does not declare direct_feedthrough = False): fall back
-            # to python-control's own fixed point, slower but the same numbers.
+            # plant that is not a Block with feedthrough=False): fall back to
+            # python-control's own fixed point, slower but the same numbers.
             warnings.warn(
-                f"{exc}; using python-control's fixed-point evaluation (slower). Declare "
-                "`direct_feedthrough = False` on blocks whose outputs depend on their "
-                "state only.",
+                f"{exc}; using python-control's fixed-point evaluation (slower). Build "
+                "blocks whose outputs depend on their state only as "
+                "tdcr_sys.blocks.Block(..., feedthrough=False).",
                 stacklevel=2,
             )
             self.order = None
@@ -357,8 +241,8 @@ class LoopEvaluator:
 
     @staticmethod
     def _feedthrough(s) -> bool:
-        if hasattr(s, "direct_feedthrough"):
-            return bool(s.direct_feedthrough)
+        if isinstance(s, blocks.Block):
+            return s.feedthrough
         if s.nstates == 0:
             return True
         if isinstance(s, ct.StateSpace):
@@ -380,7 +264,9 @@ class LoopEvaluator:
             ready = [i for i in range(len(subs)) if i not in done and deps[i] <= done]
             if not ready:
                 left = [subs[i].name for i in range(len(subs)) if i not in done]
-                raise ValueError(f"algebraic loop among blocks {left}: no evaluation order exists")
+                raise _AlgebraicLoop(
+                    f"algebraic loop among blocks {left}: no evaluation order exists"
+                )
             for i in ready:
                 order.append(i)
                 done.add(i)
@@ -436,9 +322,15 @@ class LoopEvaluator:
                 bad = int(np.argmin(np.isfinite(ys)))
                 raise NonFiniteError(
                     f"block {s.name!r} produced a non-finite value {ys[bad]} on signal "
-                    f"{s.output_labels[bad]!r} at t = {t:.6g} s"
+                    f"{s.output_labels[bad]!r} at t = {t:.6g} s",
+                    block=s.name,
+                    signal=s.output_labels[bad],
+                    time=float(t),
+                    value=float(ys[bad]),
                 ) from cause
-        raise NonFiniteError(f"a non-finite block input appeared at t = {t:.6g} s") from cause
+        raise NonFiniteError(
+            f"a non-finite block input appeared at t = {t:.6g} s", time=float(t)
+        ) from cause
 
     def output(self, t: float, x: np.ndarray) -> np.ndarray:
         """Loop outputs at time t (s) and state x."""

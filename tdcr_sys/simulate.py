@@ -17,11 +17,6 @@ sensitive to 1e-14 s changes of t where a bending angle passes near zero.
 
 from __future__ import annotations
 
-import json
-import math
-import numbers
-import os
-import tempfile
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,8 +24,12 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from tdcr_sys.errors import ParameterError, ResultsExistError, SolverError
+from tdcr_sys.files import atomic_write, jsonable, to_json
 from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
+from tdcr_sys.progress import progress_bar
 from tdcr_sys.scenarios import check_reachable, get_scenario
+from tdcr_sys.validation import check_array, check_choice, check_number
 
 __all__ = ["simulate", "SimulationResult", "compute_metrics", "write_results", "SUMMARY_KEYS"]
 
@@ -102,26 +101,47 @@ class SimulationResult:
     params: dict = field(default_factory=dict)
     system: object = None
 
+    def plot(self, companion=None):
+        """The paper-style 2x2 figure of this run (Fig. 4/5): a matplotlib Figure.
+
+        Parameters
+        ----------
+        companion : SimulationResult, optional
+            The run with the other disturbance setting, for the second tendon
+            panel (c without / d with disturbance).
+        """
+        from tdcr_sys.plotting.simulation import paper_figure
+
+        return paper_figure(self, companion)
+
+    def write(self, out_dir, force: bool = False) -> dict:
+        """Write ``result.csv`` and ``summary.json`` into ``out_dir`` (see :func:`write_results`).
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Output folder (created if missing).
+        force : bool, optional
+            Overwrite existing results.
+        """
+        return write_results(self, out_dir, force=force)
+
 
 def _check_dt_duration(dt, duration, solver, source=""):
-    # numbers.Real, not (int, float): numpy scalars (np.int64 from a sweep) are numbers too
-    if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not math.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt must be a finite number > 0 s, got {dt!r}")
-    if (
-        isinstance(duration, bool)
-        or not isinstance(duration, numbers.Real)
-        or not math.isfinite(duration)
-        or duration <= 0
-    ):
-        raise ValueError(f"duration must be a finite number > 0 s, got {duration!r}{source}")
+    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+    try:
+        duration = check_number("duration", duration, 0.0, lo_open=True, unit="s")
+    except ParameterError as exc:
+        raise ParameterError(f"{exc}{source}", name="duration", value=duration) from None
     steps = round(duration / dt)
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
-        raise ValueError(
+        raise ParameterError(
             f"duration must be a whole multiple of dt: {duration} s / {dt} s = {duration / dt}"
-            f"{source}"
+            f"{source}",
+            name="duration",
+            value=duration,
         )
-    if solver not in ("fixed", "adaptive"):
-        raise ValueError(f"solver must be 'fixed' or 'adaptive', got {solver!r}")
+    check_choice("solver", solver, ("fixed", "adaptive"))
     return steps
 
 
@@ -185,11 +205,12 @@ def simulate(
             source = " (the trajectory's last waypoint time; give a duration that is)"
     steps = _check_dt_duration(dt, duration, solver, source)
     dt, duration = float(dt), float(duration)
-    if engine not in ("fast", "control"):
-        raise ValueError(f"engine must be 'fast' or 'control', got {engine!r}")
+    check_choice("engine", engine, ("fast", "control"))
     if engine == "control" and solver != "fixed":
-        raise ValueError(
-            "engine='control' needs solver='fixed' (the adaptive solver has one engine)"
+        raise ParameterError(
+            "engine='control' needs solver='fixed' (the adaptive solver has one engine)",
+            name="engine",
+            value=engine,
         )
     _check_plant_timebase(plant, dt if solver == "fixed" else 0)
     sys = closed_loop(
@@ -204,17 +225,17 @@ def simulate(
     times = np.arange(steps + 1) * dt
     check_reachable(sys.trajectory, times, sys.robot.reach())
     if psi_s is not None:
-        psi_arr = np.asarray(psi_s, dtype=float)
-        if psi_arr.shape != (sys.robot.n_config,) or not np.all(np.isfinite(psi_arr)):
-            raise ValueError(
-                f"psi_s must be {sys.robot.n_config} finite angles (rad), got {psi_s!r}"
-            )
+        psi_arr = check_array(
+            "psi_s", psi_s, (sys.robot.n_config,), what="start configuration, rad"
+        )
     x0 = initial_state(sys, psi_s)
     lo, hi = sys.robot.tendon_limits()
     if np.any(x0 < lo) or np.any(x0 > hi):
-        raise ValueError(
+        raise ParameterError(
             "psi_s puts tendons outside their length limits (|theta| > theta_max = "
-            f"{sys.robot.theta_max:g} rad)"
+            f"{sys.robot.theta_max:g} rad)",
+            name="psi_s",
+            value=psi_s,
         )
     start = _time.perf_counter()
     if solver == "fixed" and engine == "control":
@@ -226,7 +247,7 @@ def simulate(
         y, x = _run_adaptive(sys, times, x0, progress)
     wall = _time.perf_counter() - start
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(x))):
-        raise RuntimeError("the simulation produced non-finite values")
+        raise SolverError("the simulation produced non-finite values")
     resp = ct.TimeResponseData(
         times,
         y,
@@ -250,7 +271,7 @@ def simulate(
         "trajectory": type(sys.trajectory).__name__,
         "robot": sys.robot.as_dict(),
         "psi_s": [0.0] * sys.robot.n_config if psi_s is None else [float(a) for a in psi_arr],
-        **{k: _jsonable(v) for k, v in sys.params.items()},
+        **{k: jsonable(v) for k, v in sys.params.items()},
     }
     metrics = compute_metrics(times, outputs, sys.robot, sys.params, settle_tol=1.0)
     metrics["wall_time_s"] = wall
@@ -267,27 +288,19 @@ def _check_plant_timebase(plant, loop_dt):
     if plant is None or pdt is None or pdt == loop_dt or (pdt is True and loop_dt > 0):
         return
     if loop_dt == 0:
-        raise ValueError(
+        raise ParameterError(
             f"a discrete-time plant (dt = {pdt} s, e.g. the FMU) needs solver='fixed'; "
             "the adaptive solver integrates the continuous-time loop"
         )
     if pdt == 0:
-        raise ValueError(
+        raise ParameterError(
             f"a continuous-time plant needs solver='adaptive'; solver='fixed' steps at "
             f"dt = {loop_dt} s"
         )
-    raise ValueError(
+    raise ParameterError(
         f"the plant's sample time dt = {pdt} s differs from the loop's dt = {loop_dt} s; "
         "build the plant with the same dt"
     )
-
-
-def _progress_bar(total, enabled):
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="step", mininterval=0.5, delay=2.0, leave=False)
 
 
 def _run_fixed(sys, times, x0, progress):
@@ -296,7 +309,7 @@ def _run_fixed(sys, times, x0, progress):
     y = np.empty((sys.noutputs, n))
     x = np.empty((sys.nstates, n))
     xk = np.array(x0, dtype=float)
-    bar = _progress_bar(n, progress)
+    bar = progress_bar(n, progress, "step")
     for i in range(n):
         x[:, i] = xk
         yk, xk = ev.step(times[i], xk)
@@ -312,7 +325,7 @@ def _run_adaptive(sys, times, x0, progress):
     from scipy.integrate import solve_ivp
 
     ev = LoopEvaluator(sys)
-    bar = _progress_bar(int(round(times[-1] * 100)), progress)
+    bar = progress_bar(int(round(times[-1] * 100)), progress, "cs")
     last = [0]
 
     def rhs(t, x):
@@ -327,23 +340,12 @@ def _run_adaptive(sys, times, x0, progress):
     if bar is not None:
         bar.close()
     if not sol.success:
-        raise RuntimeError(f"adaptive solver failed: {sol.message}")
+        raise SolverError(f"adaptive solver failed: {sol.message}")
     x = sol.y
     y = np.empty((sys.noutputs, times.size))
     for i, t in enumerate(times):
         y[:, i] = ev.output(t, x[:, i])
     return y, x
-
-
-def _jsonable(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        # np.bool_ too: json.dumps would otherwise see it again and fail
-        return v.item()
-    if isinstance(v, (tuple, list)):
-        return [_jsonable(a) for a in v]
-    return v
 
 
 def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> dict:
@@ -416,20 +418,6 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
     return m
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_results(result: SimulationResult, out_dir, force: bool = False) -> dict:
     """Write ``result.csv`` and ``summary.json`` atomically into ``out_dir``.
 
@@ -450,7 +438,7 @@ def write_results(result: SimulationResult, out_dir, force: bool = False) -> dic
     out = Path(out_dir)
     csv_path, json_path = out / "result.csv", out / "summary.json"
     if not force and (csv_path.exists() or json_path.exists()):
-        raise FileExistsError(
+        raise ResultsExistError(
             f"output folder {str(out)!r} already holds results; use --force to overwrite"
         )
     out.mkdir(parents=True, exist_ok=True)
@@ -459,7 +447,7 @@ def write_results(result: SimulationResult, out_dir, force: bool = False) -> dic
     header = ",".join(["time"] + labels)
     lines = [header]
     lines += [",".join(f"{v:.12g}" for v in row) for row in data]
-    _atomic_write(csv_path, "\n".join(lines) + "\n")
+    atomic_write(csv_path, "\n".join(lines) + "\n")
     summary = {"params": result.params, "metrics": result.metrics, **result.metrics}
-    _atomic_write(json_path, json.dumps(summary, indent=2, default=_jsonable) + "\n")
+    atomic_write(json_path, to_json(summary) + "\n")
     return {"csv": csv_path, "json": json_path}

@@ -89,7 +89,8 @@ import control as ct
 import numpy as np
 
 from tdcr_sys import blocks
-from tdcr_sys.loop import LoopEvaluator, closed_loop, loop_parameters
+from tdcr_sys.loop import LoopEvaluator, closed_loop
+from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, loop_parameters
 from tdcr_sys.robot import Robot, wrap_angle
 from tdcr_sys.validation import check_number
 
@@ -150,7 +151,7 @@ _ALLOWED_PARAMS = ("damping", "objective", "omega_max", "pulley_radius", "hold")
 
 def _rate_limit(params: dict) -> float:
     """Motor limit ``pulley_radius * omega_max`` (mm/s) of loop parameters (block defaults)."""
-    motor = blocks.BLOCK_PARAMS["motor"]
+    motor = BLOCK_PARAMS["motor"]
     return float(params.get("pulley_radius", motor["pulley_radius"])) * float(
         params.get("omega_max", motor["omega_max"])
     )
@@ -1714,7 +1715,7 @@ def confirm_boundary(
         (
             "outside_paper_motors",
             1.0 + offset,
-            float(blocks.BLOCK_PARAMS["motor"]["omega_max"]),
+            float(BLOCK_PARAMS["motor"]["omega_max"]),
             5 * steps,
         ),
     )
@@ -2559,7 +2560,7 @@ def add_cli(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--objective",
-        choices=blocks.IK_OBJECTIVES,
+        choices=IK_OBJECTIVES,
         default="paper",
         help="null-space objective (paper: psi0 - psi; min-bending: bending angles only)",
     )

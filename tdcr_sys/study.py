@@ -84,8 +84,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.loop import ROBOT_FIELDS, loop_parameters
-from tdcr_sys.robot import Robot
+from tdcr_sys.parameters import loop_parameters
+from tdcr_sys.robot import ROBOT_FIELDS, Robot
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
 from tdcr_sys.validation import finite_float, positive_int
 

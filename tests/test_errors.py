@@ -11,8 +11,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tdcr_sys.cli import build_parser, main
-from tdcr_sys.loop import NonFiniteError
+from tdcr_sys.cli import main
+from tdcr_sys.cli.parser import build_parser
+from tdcr_sys.errors import NonFiniteError
 from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import Circle, FunctionTrajectory, Spiral, WaypointTrajectory
 from tdcr_sys.simulate import simulate, write_results

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from tdcr_sys import blocks
-from tdcr_sys.loop import LoopEvaluator, NonFiniteError, closed_loop, initial_state
+from tdcr_sys.errors import NonFiniteError
+from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
 from tdcr_sys.robot import Robot
 from tdcr_sys.simulate import simulate
 
@@ -70,10 +71,12 @@ def test_continuous_rhs_and_output_equal_python_control():
         assert np.array_equal(ev.output(t, x), sys._out(t, x, np.zeros(0)))
 
 
-def numpy_plant(nan_after=None):
-    """A plant written here in numpy with the SPEC signal names (discrete, 1 ms).
+def numpy_plant(nan_after=None, declared=True):
+    """A plant written here in numpy with the loop's signal names (discrete, 1 ms).
 
-    With ``nan_after`` (s) its p[1] output turns NaN from that time on.
+    With ``nan_after`` (s) its p[1] output turns NaN from that time on.  With
+    ``declared`` it is a :class:`tdcr_sys.blocks.Block` that declares it has no
+    feedthrough, else a plain python-control system that says nothing.
     """
     robot = Robot()
 
@@ -84,17 +87,16 @@ def numpy_plant(nan_after=None):
             p[1] = np.nan
         return np.concatenate([p, psi, x])
 
-    plant = ct.nlsys(
-        lambda t, x, u, params: x + 1e-3 * u,
-        out,
+    kwargs = dict(
         inputs=blocks.signal("q_dot", 9),
         outputs=blocks.signal("p", 3) + blocks.signal("psi", 6) + blocks.signal("q", 9),
         states=blocks.signal("q", 9),
         dt=1e-3,
         name="plant",
     )
-    plant.direct_feedthrough = False
-    return plant
+    if declared:
+        return blocks.Block(lambda t, x, u, params: x + 1e-3 * u, out, feedthrough=False, **kwargs)
+    return ct.nlsys(lambda t, x, u, params: x + 1e-3 * u, out, **kwargs)
 
 
 def test_replacing_the_plant_needs_no_other_change():
@@ -105,10 +107,10 @@ def test_replacing_the_plant_needs_no_other_change():
     assert np.allclose(a.outputs["p"], b.outputs["p"], atol=1e-9)
     # without the declaration it is still evaluated correctly, by python-control's
     # fixed point (with a warning), in both engines
-    del mine.direct_feedthrough
+    mine = numpy_plant(declared=False)
     c = simulate("circle", duration=0.2, plant=mine, engine="control")
     assert np.allclose(c.outputs["p"], b.outputs["p"][:, :201], atol=1e-9)
-    with pytest.warns(UserWarning, match="direct_feedthrough = False"):
+    with pytest.warns(UserWarning, match=r"Block\(\.\.\., feedthrough=False\)"):
         d = simulate("circle", duration=0.2, plant=mine)
     assert np.array_equal(d.outputs["p"], c.outputs["p"])
 

@@ -1,4 +1,4 @@
-"""Figures like the paper's Fig. 4/5 (matplotlib, Agg backend, PNG).
+"""Figures of a simulation like the paper's Fig. 4/5 (PNG).
 
 (a) 3-D desired vs actual tip path, (b) error components vs time,
 (c) tendon lengths with their limits without disturbance, (d) with
@@ -9,15 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_figure
 
 __all__ = ["plot_tracking", "plot_error", "plot_tendons", "paper_figure", "write_figures"]
-
-_SEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 
 
 def plot_tracking(ax, result, backbones: int = 4):
@@ -103,7 +99,7 @@ def plot_tendons(ax, result, title: str):
     t, q = result.time, result.outputs["q"]
     lo, hi = robot.tendon_limits()
     for k in range(robot.n_segments):
-        c = _SEG_COLORS[k % len(_SEG_COLORS)]
+        c = SEGMENT_COLORS[k % len(SEGMENT_COLORS)]
         for j in range(m):
             i = k * m + j
             ax.plot(
@@ -138,7 +134,7 @@ def paper_figure(result, companion=None):
     -------
     matplotlib.figure.Figure
     """
-    fig = plt.figure(figsize=(11, 8.5))
+    fig = new_figure(11, 8.5)
     ax = fig.add_subplot(2, 2, 1, projection="3d")
     plot_tracking(ax, result)
     plot_error(fig.add_subplot(2, 2, 2), result)
@@ -175,30 +171,21 @@ def write_figures(result, out_dir, companion=None) -> list[Path]:
     out = Path(out_dir)
     name = result.params.get("scenario", "run")
     files = []
-    fig = paper_figure(result, companion)
-    files.append(out / f"{name}_figure.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
-    fig = plt.figure(figsize=(6, 5))
+    files.append(save_figure(paper_figure(result, companion), out / f"{name}_figure.png"))
+    fig = new_figure(6, 5)
     plot_tracking(fig.add_subplot(projection="3d"), result)
-    files.append(out / f"{name}_a_tracking.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 4))
-    plot_error(ax, result)
+    files.append(save_figure(fig, out / f"{name}_a_tracking.png"))
+    fig = new_figure(7, 4)
+    plot_error(fig.add_subplot(), result)
     fig.tight_layout()
-    files.append(out / f"{name}_b_error.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(save_figure(fig, out / f"{name}_b_error.png"))
     for run in [result] + ([companion] if companion is not None else []):
         clean = run.params.get("disturbance") == "none"
-        fig, ax = plt.subplots(figsize=(7, 4))
+        fig = new_figure(7, 4)
         label = (
             "(c) no disturbance" if clean else f"(d) {run.params.get('disturbance')} disturbance"
         )
-        plot_tendons(ax, run, f"tendon lengths, {label}")
+        plot_tendons(fig.add_subplot(), run, f"tendon lengths, {label}")
         fig.tight_layout()
-        files.append(out / f"{name}_{'c' if clean else 'd'}_tendons.png")
-        fig.savefig(files[-1], dpi=110)
-        plt.close(fig)
+        files.append(save_figure(fig, out / f"{name}_{'c' if clean else 'd'}_tendons.png"))
     return files

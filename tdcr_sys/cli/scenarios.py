@@ -1,0 +1,42 @@
+"""``tdcr-sys scenarios``: the scenario and disturbance presets and their parameters."""
+
+from __future__ import annotations
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    """Add the ``scenarios`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The sub-command collection of the ``tdcr-sys`` parser.
+    """
+    p = subparsers.add_parser("scenarios", help="list the scenarios and disturbances")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Print the presets; return exit status 0.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments (none are used).
+    """
+    from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
+
+    print("scenarios:")
+    for s in SCENARIOS.values():
+        print(f"  {s.name:<8} duration {s.duration:g} s, paper settling {s.settle_by} s")
+        print(f"           {s.description}")
+        print(f"           trajectory {s.trajectory}")
+    print("disturbances:")
+    for name, d in DISTURBANCES.items():
+        amp = "segment number k (mm/s)" if d["dist_amplitude"] == "segment" else "0"
+        print(
+            f"  {name:<13} amplitude {amp}, weights {d['dist_weights']}, "
+            f"compensation {d['compensation']}"
+        )
+    return 0

@@ -1,0 +1,153 @@
+"""The loop's parameters: their names, defaults, allowed values and the one check.
+
+The blocks read these names from python-control's ``params``; the loop, the
+stability analysis, the studies and the command line all accept exactly
+these names, checked by :func:`validate_params` (python-control itself
+silently ignores a misspelled key).  This module imports no python-control,
+so that parsers and study files can be checked without loading it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.robot import ROBOT_FIELDS, Robot
+from tdcr_sys.validation import check_array, check_bool, check_choice, check_names, check_number
+
+__all__ = [
+    "BLOCK_PARAMS",
+    "IK_OBJECTIVES",
+    "SATURATIONS",
+    "loop_parameters",
+    "validate_params",
+    "split_params",
+]
+
+# Defaults of every numeric parameter, per block (units: kp, k0 1/s; psi0 rad;
+# damping mm; omega_max rad/s; pulley_radius mm; dist_amplitude mm/s;
+# dist_frequency rad/s; dist_phase rad; compensation 0..1).
+BLOCK_PARAMS = {
+    "controller": {"kp": 30.0},
+    "ik": {"k0": 1.0, "psi0": None, "damping": 0.0, "objective": "paper"},
+    "motor": {
+        "omega_max": 0.5,
+        "pulley_radius": 10.0,
+        "dist_amplitude": None,
+        "dist_weights": None,
+        "dist_frequency": 2.0 * math.pi / 30.0,
+        "dist_phase": 0.0,
+        "compensation": 1.0,
+        "hold": True,
+        "saturation": "clip",
+    },
+}
+
+# Null-space objectives of the IK: the paper's (psi0 - psi), or the smooth
+# pull on the bending angles only.
+IK_OBJECTIVES = ("paper", "min-bending")
+# Motor saturation: clip each motor (the paper), or scale all by one factor.
+SATURATIONS = ("clip", "scale")
+
+# Scalar parameters: (lower bound, bound excluded, unit).
+_SCALARS = {
+    "k0": (0.0, False, "1/s"),
+    "damping": (0.0, False, "mm"),
+    "omega_max": (0.0, True, "rad/s"),
+    "pulley_radius": (0.0, True, "mm"),
+    "dist_frequency": (None, False, "rad/s"),
+    "dist_phase": (None, False, "rad"),
+}
+
+
+def loop_parameters() -> dict:
+    """All block parameter names with their defaults (a merged copy of ``BLOCK_PARAMS``)."""
+    out = {}
+    for values in BLOCK_PARAMS.values():
+        out.update(values)
+    return out
+
+
+def _gain(value):
+    kp = check_array("kp", value, shapes=((), (3, 3)), what="scalar or 3x3 gain, 1/s")
+    if kp.ndim == 0:
+        if kp < 0:
+            raise ParameterError(
+                f"kp must be >= 0 (1/s), got {value!r}", name="kp", value=value, allowed=">= 0"
+            )
+        return float(kp)
+    return kp.tolist()
+
+
+def _per_segment(name: str, value, robot: Robot, what: str) -> list:
+    arr = check_array(name, value, (robot.n_segments,), shapes=((),), what=what)
+    return np.broadcast_to(arr, (robot.n_segments,)).tolist()
+
+
+def _weights(value, robot: Robot) -> list:
+    m = robot.tendons_per_segment
+    shape = (robot.n_segments, m)
+    w = check_array("dist_weights", value, shape, shapes=((m,),), what="weight per tendon")
+    return np.broadcast_to(w, shape).tolist()
+
+
+def validate_params(params: dict, robot: Robot) -> dict:
+    """Check block parameter names and values; return a normalised copy.
+
+    Parameters
+    ----------
+    params : dict
+        Block parameters (names and defaults in :data:`BLOCK_PARAMS`).
+    robot : Robot
+        Gives the sizes of psi0, amplitudes and weights.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or a value outside its allowed range.
+    """
+    check_names("parameter", params, loop_parameters())
+    out = dict(params)
+    if "kp" in out:
+        out["kp"] = _gain(out["kp"])
+    for name, (lo, lo_open, unit) in _SCALARS.items():
+        if name in out:
+            out[name] = check_number(name, out[name], lo, lo_open=lo_open, unit=unit)
+    if "compensation" in out:
+        out["compensation"] = check_number("compensation", out["compensation"], 0.0, 1.0)
+    if "objective" in out:
+        check_choice("objective", out["objective"], IK_OBJECTIVES)
+    if "saturation" in out:
+        check_choice("saturation", out["saturation"], SATURATIONS)
+    if "hold" in out:
+        out["hold"] = check_bool("hold", out["hold"])
+    if out.get("psi0") is not None:
+        what = "null-space target configuration, rad"
+        out["psi0"] = check_array("psi0", out["psi0"], (robot.n_config,), what=what).tolist()
+    if out.get("dist_amplitude") is not None:
+        out["dist_amplitude"] = _per_segment(
+            "dist_amplitude", out["dist_amplitude"], robot, "amplitude per segment, mm/s"
+        )
+    if out.get("dist_weights") is not None:
+        out["dist_weights"] = _weights(out["dist_weights"], robot)
+    return out
+
+
+def split_params(params: dict) -> tuple[dict, dict]:
+    """Split keyword parameters into robot fields and block parameters.
+
+    Parameters
+    ----------
+    params : dict
+        Keyword parameters of :func:`tdcr_sys.loop.closed_loop` and friends.
+
+    Returns
+    -------
+    (dict, dict)
+        The :class:`tdcr_sys.robot.Robot` fields, and the rest.
+    """
+    robot_kw = {k: v for k, v in params.items() if k in ROBOT_FIELDS}
+    rest = {k: v for k, v in params.items() if k not in ROBOT_FIELDS}
+    return robot_kw, rest
