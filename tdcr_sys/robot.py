@@ -27,11 +27,13 @@ The per-call maths is written with plain Python floats: for 3-vectors and
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.validation import check_array, check_integer, check_names, check_number
 
 __all__ = ["Robot", "ROBOT_FIELDS", "wrap_angle", "wrap_scalar", "bending_functions"]
 
@@ -177,46 +179,6 @@ def _segment(theta: float, phi: float, length: float, derivatives: bool):
     return rot, pos, d_rot_t, d_pos_t, d_rot_p, d_pos_p
 
 
-def _is_real(value) -> bool:
-    """True for one real number (int, float, numpy scalar), not bool, str or complex."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _is_index(value) -> bool:
-    """True for one integer (int or numpy integer), not bool."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
-def _finite(name: str, value) -> np.ndarray:
-    # Without dtype=float first, so that strings, bools, None and ragged
-    # nesting are refused by name rather than converted or failing in numpy.
-    try:
-        raw = np.asarray(value)
-    except ValueError:
-        raise ValueError(
-            f"{name} must be a rectangular array of real numbers, got {value!r}"
-        ) from None
-    if raw.dtype.kind not in "iuf":
-        raise ValueError(f"{name} must be real numbers, got {value!r}")
-    arr = raw.astype(float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return arr
-
-
-def _real_vector(name: str, value, size: int, what: str) -> np.ndarray:
-    """``value`` as a float vector of shape ``(size,)``, or ValueError naming ``name``."""
-    try:
-        raw = np.asarray(value)
-    except ValueError:  # ragged nesting
-        raw = np.asarray(value, dtype=object)
-    if raw.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},) = {what}, got {raw.shape}")
-    if raw.dtype.kind not in "biuf":
-        raise ValueError(f"{name} must hold real numbers ({what}), got {value!r}")
-    return raw.astype(float)
-
-
 @dataclass(frozen=True)
 class Robot:
     """Parameters and kinematics of an n-segment tendon-driven continuum robot.
@@ -262,53 +224,47 @@ class Robot:
     _hole_cs: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        lengths = _finite("segment_lengths", self.segment_lengths)
+        lengths = check_array("segment_lengths", self.segment_lengths, what="arc lengths, mm")
         if lengths.ndim != 1 or lengths.size < 1:
-            raise ValueError(
+            raise ParameterError(
                 "segment_lengths must be a non-empty 1-D sequence of mm, "
-                f"got {self.segment_lengths!r}"
+                f"got {self.segment_lengths!r}",
+                name="segment_lengths",
+                value=self.segment_lengths,
             )
         if np.any(lengths <= 0):
-            raise ValueError(f"segment_lengths must all be > 0 mm, got {tuple(lengths.tolist())}")
+            raise ParameterError(
+                f"segment_lengths must all be > 0 mm, got {tuple(lengths.tolist())}",
+                name="segment_lengths",
+                value=self.segment_lengths,
+                allowed="> 0",
+            )
         object.__setattr__(self, "segment_lengths", tuple(float(x) for x in lengths))
-        for name in ("d", "disc_radius", "theta_max"):
-            val = getattr(self, name)
-            if not _is_real(val):
-                raise ValueError(f"{name} must be a real number, got {val!r}")
-            _finite(name, float(val))
-            object.__setattr__(self, name, float(val))
-        if self.disc_radius <= 0:
-            raise ValueError(f"disc_radius must be > 0 mm, got {self.disc_radius}")
-        if not 0 < self.d < self.disc_radius:
-            raise ValueError(f"d must be in (0, disc_radius={self.disc_radius}) mm, got {self.d}")
-        if not 0 < self.theta_max <= math.pi:
-            raise ValueError(f"theta_max must be in (0, pi] rad, got {self.theta_max}")
-        m = self.tendons_per_segment
-        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 3:
-            raise ValueError(f"tendons_per_segment must be an integer >= 3, got {m!r}")
-        object.__setattr__(self, "tendons_per_segment", int(m))
+        disc = check_number("disc_radius", self.disc_radius, 0.0, lo_open=True, unit="mm")
+        d = check_number("d", self.d, 0.0, disc, lo_open=True, hi_open=True, unit="mm")
+        theta_max = check_number("theta_max", self.theta_max, 0.0, math.pi, lo_open=True)
+        for name, val in (("d", d), ("disc_radius", disc), ("theta_max", theta_max)):
+            object.__setattr__(self, name, val)
+        m = check_integer("tendons_per_segment", self.tendons_per_segment, 3)
+        object.__setattr__(self, "tendons_per_segment", m)
         n = len(self.segment_lengths)
         if self.hole_angles is not None:
-            gamma = _finite("hole_angles", self.hole_angles)
-            if gamma.shape != (n, m):
-                raise ValueError(
-                    f"hole_angles must have shape (n, m) = ({n}, {m}), got {gamma.shape}"
-                )
+            gamma = check_array("hole_angles", self.hole_angles, (n, m), what="gamma_kj, rad")
         else:
             off = 2.0 * math.pi / (n * m) if self.segment_offset is None else self.segment_offset
-            if not _is_real(off):
-                raise ValueError(f"segment_offset must be a real number (rad), got {off!r}")
-            off = float(_finite("segment_offset", float(off)))
+            off = check_number("segment_offset", off, unit="rad")
             k = np.arange(n)[:, None]
             j = np.arange(m)[None, :]
             gamma = 2.0 * math.pi * j / m + k * off
         wrapped = np.sort(np.mod(gamma.ravel(), 2.0 * math.pi))
         gaps = np.diff(np.concatenate([wrapped, wrapped[:1] + 2.0 * math.pi]))
         if np.min(gaps) < 1e-9:
-            raise ValueError(
+            raise ParameterError(
                 "hole angles (hole_angles, or segment_offset with the m-fold pattern) must be "
                 "distinct modulo 2*pi (two tendons cannot share a hole); "
-                f"got gamma = {np.round(gamma, 6).tolist()} rad"
+                f"got gamma = {np.round(gamma, 6).tolist()} rad",
+                name="hole_angles",
+                value=gamma.tolist(),
             )
         if self.hole_angles is not None:
             object.__setattr__(self, "hole_angles", tuple(tuple(map(float, r)) for r in gamma))
@@ -362,7 +318,8 @@ class Robot:
             and all(isinstance(x, float) for x in psi)
         ):
             return psi
-        return _real_vector("psi", psi, self.n_config, "[theta_1, phi_1, ...], rad").tolist()
+        what = "[theta_1, phi_1, ...], rad"
+        return check_array("psi", psi, (self.n_config,), what=what, finite=False).tolist()
 
     # ---------------------------------------------------------- kinematics
     def segment_transform(self, psi, k: int) -> np.ndarray:
@@ -376,10 +333,7 @@ class Robot:
             Segment index, 0-based.
         """
         p = self._check_psi(psi)
-        if not _is_index(k) or not 0 <= k < self.n_segments:
-            raise ValueError(
-                f"segment index k must be an integer in [0, {self.n_segments}), got {k!r}"
-            )
+        check_integer("segment index k", k, 0, self.n_segments - 1)
         rot, pos = _segment(p[2 * k], p[2 * k + 1], self.segment_lengths[k], False)
         t = np.eye(4)
         t[:3, :3] = rot
@@ -472,10 +426,7 @@ class Robot:
             Samples per segment (>= 1).
         """
         p = self._check_psi(psi)
-        if not _is_index(points_per_segment) or points_per_segment < 1:
-            raise ValueError(
-                f"points_per_segment must be an integer >= 1, got {points_per_segment!r}"
-            )
+        check_integer("points_per_segment", points_per_segment, 1)
         pts = [(0.0, 0.0, 0.0)]
         rot = _EYE
         origin = (0.0, 0.0, 0.0)
@@ -559,7 +510,7 @@ class Robot:
         q : array_like, shape (n*m,)
             Tendon lengths, mm.
         """
-        arr = _real_vector("q", q, self.n_tendons, "tendon lengths, mm")
+        arr = check_array("q", q, (self.n_tendons,), what="tendon lengths, mm", finite=False)
         return np.array(self.config_from_tendons_list(arr.tolist()))
 
     def config_from_tendons_list(self, q: list) -> list:
@@ -667,8 +618,5 @@ class Robot:
         allowed : sequence of str, optional
             Override the accepted keys.
         """
-        names = allowed or ROBOT_FIELDS
-        unknown = sorted(set(values) - set(names))
-        if unknown:
-            raise ValueError(f"unknown robot parameter(s) {unknown}; allowed: {sorted(names)}")
+        check_names("robot parameter", values, allowed or ROBOT_FIELDS)
         return cls(**values)

@@ -19,6 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from tdcr_sys.errors import ParameterError, UnreachableError
+from tdcr_sys.validation import check_array, check_number
+
 __all__ = [
     "Circle",
     "Spiral",
@@ -32,20 +35,6 @@ __all__ = [
     "disturbance_params",
     "check_reachable",
 ]
-
-
-def _positive(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return v
-
-
-def _finite(name: str, value: float) -> float:
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
@@ -67,9 +56,9 @@ class Circle:
     z: float = 90.0
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "period", _positive("period", self.period))
-        object.__setattr__(self, "z", _finite("z", self.z))
+        object.__setattr__(self, "radius", check_number("radius", self.radius, 0.0, lo_open=True))
+        object.__setattr__(self, "period", check_number("period", self.period, 0.0, lo_open=True))
+        object.__setattr__(self, "z", check_number("z", self.z))
 
     def position(self, t: float):
         """Desired tip position at time t (s), mm."""
@@ -104,10 +93,10 @@ class Spiral:
     drop: float = 5.0
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "period", _positive("period", self.period))
-        object.__setattr__(self, "z0", _finite("z0", self.z0))
-        object.__setattr__(self, "drop", _finite("drop", self.drop))
+        object.__setattr__(self, "radius", check_number("radius", self.radius, 0.0, lo_open=True))
+        object.__setattr__(self, "period", check_number("period", self.period, 0.0, lo_open=True))
+        object.__setattr__(self, "z0", check_number("z0", self.z0))
+        object.__setattr__(self, "drop", check_number("drop", self.drop))
 
     def position(self, t: float):
         """Desired tip position at time t (s), mm."""
@@ -135,9 +124,7 @@ class StaticPoint:
     point: tuple = (50.0, 0.0, 90.0)
 
     def __post_init__(self):
-        p = np.asarray(self.point, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"point must be 3 finite numbers (mm), got {self.point!r}")
+        p = check_array("point", self.point, (3,), what="3 finite numbers, mm")
         object.__setattr__(self, "point", tuple(p.tolist()))
 
     def position(self, t: float):
@@ -172,16 +159,18 @@ class FunctionTrajectory:
 
     def __post_init__(self):
         if not callable(self.func):
-            raise ValueError(f"func must be callable t -> (x, y, z), got {self.func!r}")
+            raise ParameterError(f"func must be callable t -> (x, y, z), got {self.func!r}")
         if self.derivative is not None and not callable(self.derivative):
-            raise ValueError(f"derivative must be callable or None, got {self.derivative!r}")
-        _positive("h", self.h)
+            raise ParameterError(f"derivative must be callable or None, got {self.derivative!r}")
+        check_number("h", self.h, 0.0, lo_open=True)
 
     @staticmethod
     def _vec(name, value, t):
         arr = np.asarray(value, dtype=float)
         if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-            raise ValueError(f"trajectory {name}({t}) must return 3 finite numbers, got {value!r}")
+            raise ParameterError(
+                f"trajectory {name}({t}) must return 3 finite numbers, got {value!r}"
+            )
         return tuple(arr.tolist())
 
     def position(self, t: float):
@@ -226,15 +215,15 @@ class WaypointTrajectory:
         t = np.asarray(self.times, dtype=float)
         p = np.asarray(self.points, dtype=float)
         if t.ndim != 1 or t.size < 2:
-            raise ValueError(f"waypoints need at least 2 times, got {t.size}")
+            raise ParameterError(f"waypoints need at least 2 times, got {t.size}")
         if p.shape != (t.size, 3):
-            raise ValueError(f"waypoint points must have shape ({t.size}, 3), got {p.shape}")
+            raise ParameterError(f"waypoint points must have shape ({t.size}, 3), got {p.shape}")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
-            raise ValueError("waypoint times and points must be finite numbers")
+            raise ParameterError("waypoint times and points must be finite numbers")
         steps = np.diff(t)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0))
-            raise ValueError(
+            raise ParameterError(
                 "waypoint times must be strictly increasing (no duplicates); "
                 f"row {i + 2} has t = {t[i + 1]} after t = {t[i]}"
             )
@@ -257,7 +246,7 @@ class WaypointTrajectory:
         """
         path = Path(path)
         if path.exists() and not path.is_file():
-            raise ValueError(f"trajectory file {str(path)!r} is not a file (a folder?)")
+            raise ParameterError(f"trajectory file {str(path)!r} is not a file (a folder?)")
         if not path.is_file():
             raise FileNotFoundError(f"trajectory file {str(path)!r} does not exist")
         try:
@@ -268,14 +257,14 @@ class WaypointTrajectory:
                 header = [h.strip() for h in (reader.fieldnames or [])]
                 missing = [c for c in ("t", "x", "y", "z") if c not in header]
                 if missing:
-                    raise ValueError(
+                    raise ParameterError(
                         f"trajectory CSV {path.name!r} lacks column(s) {missing}; "
                         f"needs a header with t, x, y, z (got {header})"
                     )
                 # DictReader keeps the last of two equal names: refuse the ambiguity
                 repeated = [c for c in ("t", "x", "y", "z") if header.count(c) > 1]
                 if repeated:
-                    raise ValueError(
+                    raise ParameterError(
                         f"trajectory CSV {path.name!r} has column(s) more than once: {repeated}; "
                         f"needs each of t, x, y, z once (got {header})"
                     )
@@ -287,16 +276,18 @@ class WaypointTrajectory:
                     except (TypeError, ValueError):
                         got = [row.get(c) for c in ("t", "x", "y", "z")]
                         # line_num, not a row count: blank lines are skipped by the reader
-                        raise ValueError(
+                        raise ParameterError(
                             f"trajectory CSV {path.name!r} line {reader.line_num}: "
                             f"t, x, y, z must be numbers, got {got}"
                         ) from None
         except UnicodeDecodeError:
-            raise ValueError(f"trajectory CSV {path.name!r} is not a text file") from None
+            raise ParameterError(f"trajectory CSV {path.name!r} is not a text file") from None
         except csv.Error as exc:
-            raise ValueError(f"trajectory CSV {path.name!r} is malformed: {exc}") from None
+            raise ParameterError(f"trajectory CSV {path.name!r} is malformed: {exc}") from None
         if len(rows) < 2:
-            raise ValueError(f"trajectory CSV {path.name!r} needs at least 2 rows, got {len(rows)}")
+            raise ParameterError(
+                f"trajectory CSV {path.name!r} needs at least 2 rows, got {len(rows)}"
+            )
         arr = np.array(rows)
         return cls(arr[:, 0], arr[:, 1:])
 
@@ -388,7 +379,7 @@ def get_scenario(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
     except (KeyError, TypeError):
-        raise ValueError(
+        raise ParameterError(
             f"unknown scenario {name!r}; allowed: {', '.join(sorted(SCENARIOS))}"
         ) from None
 
@@ -406,7 +397,7 @@ def disturbance_params(name: str, n_segments: int, tendons_per_segment: int) -> 
     try:
         preset = DISTURBANCES[name]
     except (KeyError, TypeError):
-        raise ValueError(
+        raise ParameterError(
             f"unknown disturbance {name!r}; allowed: {', '.join(DISTURBANCES)}"
         ) from None
     out = dict(preset)
@@ -423,7 +414,7 @@ def disturbance_params(name: str, n_segments: int, tendons_per_segment: int) -> 
 
 
 def check_reachable(trajectory, times, reach: float) -> None:
-    """Raise ``ValueError`` at the first trajectory point farther than ``reach`` from the base.
+    """Raise ``UnreachableError`` at the first trajectory point beyond ``reach`` from the base.
 
     Parameters
     ----------
@@ -437,11 +428,14 @@ def check_reachable(trajectory, times, reach: float) -> None:
     for t in np.asarray(times, dtype=float):
         p = np.asarray(trajectory.position(float(t)), dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ValueError(f"trajectory position at t = {t:g} s is not 3 finite numbers: {p}")
+            raise ParameterError(f"trajectory position at t = {t:g} s is not 3 finite numbers: {p}")
         dist = float(np.linalg.norm(p))
         if dist > reach * (1.0 + 1e-12):
-            raise ValueError(
+            raise UnreachableError(
                 f"trajectory point unreachable at t = {t:g} s: p_d = "
                 f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) mm is {dist:.3f} mm from the base, "
-                f"the robot reaches at most {reach:.3f} mm"
+                f"the robot reaches at most {reach:.3f} mm",
+                name="trajectory",
+                value=tuple(p.tolist()),
+                allowed=reach,
             )

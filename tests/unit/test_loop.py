@@ -1,0 +1,211 @@
+"""The interconnected loop: wiring by name, the signal-flow evaluator, replacement, errors."""
+
+import control as ct
+import numpy as np
+import pytest
+
+from tdcr_sys import blocks
+from tdcr_sys.errors import NonFiniteError
+from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
+from tdcr_sys.robot import Robot
+from tdcr_sys.simulate import simulate
+
+BLOCKS = ["trajectory", "controller", "ik", "tendon_map", "motor", "plant"]
+
+
+def test_loop_has_the_six_named_blocks_and_outputs():
+    sys = closed_loop()
+    assert isinstance(sys, ct.InterconnectedSystem)
+    assert [s.name for s in sys.syslist] == BLOCKS
+    assert sys.ninputs == 0 and sys.nstates == 9 and sys.dt == 1e-3
+    for sig, n in [
+        ("p", 3),
+        ("p_d", 3),
+        ("e", 3),
+        ("psi", 6),
+        ("q", 9),
+        ("q_dot_cmd", 9),
+        ("q_dot", 9),
+        ("omega", 9),
+    ]:
+        for i in range(n):
+            assert f"{sig}[{i}]" in sys.output_labels
+    assert ct.isctime(closed_loop(dt=0))
+
+
+def test_every_block_input_has_exactly_one_source_of_the_same_name():
+    sys = closed_loop()
+    cmap = sys.connect_map
+    out_names = [f"{s.name}.{lab}" for s in sys.syslist for lab in s.output_labels]
+    row = 0
+    for s in sys.syslist:
+        for lab in s.input_labels:
+            src = np.nonzero(cmap[row])[0]
+            assert len(src) == 1 and cmap[row, src[0]] == 1.0, (s.name, lab)
+            assert out_names[src[0]].split(".", 1)[1] == lab
+            row += 1
+
+
+@pytest.mark.parametrize(
+    "scenario, disturbance, dt",
+    [("circle", "none", 1e-3), ("circle", "differential", 1e-3), ("spiral", "paper", 2e-3)],
+)
+def test_evaluator_is_bit_identical_to_input_output_response(scenario, disturbance, dt):
+    steps = 300
+    res = simulate(scenario, disturbance, dt=dt, duration=steps * dt)
+    ref = simulate(scenario, disturbance, dt=dt, duration=steps * dt, engine="control")
+    assert np.array_equal(res.outputs["p"], ref.outputs["p"])
+    assert np.array_equal(res.states, ref.states)
+    assert np.array_equal(res.response.outputs, ref.response.outputs)
+
+
+def test_continuous_rhs_and_output_equal_python_control():
+    sys = closed_loop(dt=0, disturbance="paper")
+    ev = LoopEvaluator(sys)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        psi = rng.uniform(0.2, 1.2, 6)
+        x = sys.robot.tendon_lengths(psi)
+        t = float(rng.uniform(0, 30))
+        assert np.array_equal(ev.rhs(t, x), sys._rhs(t, x, np.zeros(0)))
+        assert np.array_equal(ev.output(t, x), sys._out(t, x, np.zeros(0)))
+
+
+def numpy_plant(nan_after=None, declared=True):
+    """A plant written here in numpy with the loop's signal names (discrete, 1 ms).
+
+    With ``nan_after`` (s) its p[1] output turns NaN from that time on.  With
+    ``declared`` it is a :class:`tdcr_sys.blocks.Block` that declares it has no
+    feedthrough, else a plain python-control system that says nothing.
+    """
+    robot = Robot()
+
+    def out(t, x, u, params):
+        psi = robot.config_from_tendons(x)
+        p = robot.tip(psi)
+        if nan_after is not None and t >= nan_after:
+            p[1] = np.nan
+        return np.concatenate([p, psi, x])
+
+    kwargs = dict(
+        inputs=blocks.signal("q_dot", 9),
+        outputs=blocks.signal("p", 3) + blocks.signal("psi", 6) + blocks.signal("q", 9),
+        states=blocks.signal("q", 9),
+        dt=1e-3,
+        name="plant",
+    )
+    if declared:
+        return blocks.Block(lambda t, x, u, params: x + 1e-3 * u, out, feedthrough=False, **kwargs)
+    return ct.nlsys(lambda t, x, u, params: x + 1e-3 * u, out, **kwargs)
+
+
+def test_replacing_the_plant_needs_no_other_change():
+    """A plant written here in numpy, with the same signal names, gives the same run."""
+    mine = numpy_plant()
+    a = simulate("circle", duration=0.5, plant=mine)
+    b = simulate("circle", duration=0.5)
+    assert np.allclose(a.outputs["p"], b.outputs["p"], atol=1e-9)
+    # without the declaration it is still evaluated correctly, by python-control's
+    # fixed point (with a warning), in both engines
+    mine = numpy_plant(declared=False)
+    c = simulate("circle", duration=0.2, plant=mine, engine="control")
+    assert np.allclose(c.outputs["p"], b.outputs["p"][:, :201], atol=1e-9)
+    with pytest.warns(UserWarning, match=r"Block\(\.\.\., feedthrough=False\)"):
+        d = simulate("circle", duration=0.2, plant=mine)
+    assert np.array_equal(d.outputs["p"], c.outputs["p"])
+
+
+def test_parameters_are_validated_by_name_and_value():
+    with pytest.raises(ValueError, match="unknown parameter.*kpp"):
+        closed_loop(kpp=3)
+    with pytest.raises(ValueError, match="kp"):
+        closed_loop(kp=-1)
+    with pytest.raises(ValueError, match="k0"):
+        closed_loop(k0=float("nan"))
+    with pytest.raises(ValueError, match="omega_max"):
+        closed_loop(omega_max=0)
+    with pytest.raises(ValueError, match="psi0"):
+        closed_loop(psi0=[0, 0, 0])
+    with pytest.raises(ValueError, match="objective"):
+        closed_loop(objective="max-bending")
+    with pytest.raises(ValueError, match="scenario"):
+        closed_loop("square")
+    with pytest.raises(ValueError, match="disturbance"):
+        closed_loop(disturbance="wind")
+    with pytest.raises(ValueError, match="segment_lengths"):
+        closed_loop(segment_lengths=[50, -1, 50])
+
+
+def test_params_change_the_running_system():
+    sys = closed_loop(trajectory=[40.0, 10.0, 120.0])
+    x0 = initial_state(sys)
+    a = LoopEvaluator(sys).output(0.0, x0)
+    b = LoopEvaluator(sys, params={"kp": 5.0}).output(0.0, x0)
+    i = sys.output_labels.index("q_dot_cmd[0]")
+    assert a[i] != b[i]
+    with pytest.raises(ValueError, match="unknown parameter.*kpp"):
+        LoopEvaluator(sys, params={"kpp": 5.0})
+    with pytest.raises(ValueError, match="kp must be >= 0"):
+        LoopEvaluator(sys, params={"kp": -5.0})
+
+
+def test_non_finite_value_names_block_signal_and_time():
+    bad = numpy_plant(nan_after=0.0105)
+    with pytest.raises(NonFiniteError, match=r"'plant'.*'p\[1\]'.*t = 0\.011"):
+        simulate("circle", duration=0.1, plant=bad)
+
+
+def test_evaluators_on_one_system_keep_their_own_parameters():
+    """python-control stores merged parameters on the shared block objects."""
+    sys = closed_loop(trajectory=[40.0, 10.0, 120.0])
+    x0 = initial_state(sys)
+    a = LoopEvaluator(sys)
+    ya = a.output(0.0, x0)
+    b = LoopEvaluator(sys, params={"kp": 5.0})
+    yb = b.output(0.0, x0)
+    assert not np.array_equal(ya, yb)
+    assert np.array_equal(a.output(0.0, x0), ya)
+    # nor does a python-control call with other parameters change an evaluator
+    sys.output(0.0, x0, [], params={"kp": 7.0})
+    assert np.array_equal(a.output(0.0, x0), ya)
+    assert np.array_equal(b.output(0.0, x0), yb)
+    assert np.array_equal(b.rhs(0.0, x0), LoopEvaluator(sys, params={"kp": 5.0}).rhs(0.0, x0))
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"kp": "fast"}, "kp must be"),
+        ({"kp": [[1, 2], [3]]}, "kp must be"),
+        ({"psi0": "straight"}, "psi0 must be"),
+        ({"psi0": [[0, 1], [2]]}, "psi0 must be"),
+        ({"dist_amplitude": "k"}, "dist_amplitude must be"),
+        ({"dist_weights": [[1, 0], [1]]}, "dist_weights must be"),
+        ({"dist_weights": 1j}, "dist_weights must be"),
+        ({"trajectory": "circle"}, "trajectory must be"),
+        ({"trajectory": object()}, "trajectory must be"),
+    ],
+)
+def test_non_numeric_vector_parameters_are_named(kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        closed_loop(**kwargs)
+
+
+@pytest.mark.parametrize("m", [3, 4, 5])
+def test_paper_disturbance_stays_uniform_on_any_tendon_count(m):
+    """The paper preset is common-mode (invisible in psi) whatever the tendons per segment."""
+    robot = Robot(tendons_per_segment=m)
+    paper = closed_loop("circle", "paper", robot=robot).params
+    assert paper["dist_weights"] == [[1.0] * m] * 3
+    diff = closed_loop("circle", "differential", robot=robot).params
+    assert diff["dist_weights"] == [[1.0] + [0.0] * (m - 1)] * 3
+    # Uncompensated and open loop, the uniform disturbance must not move the tip
+    # (from a bent start: near straight, round-off alone is amplified to mm).
+    psi_s = [0.6, 0.4, 0.7, 2.0, 0.5, -1.0]
+    run = {
+        d: simulate("circle", d, robot=robot, psi_s=psi_s, kp=0.0, compensation=0.0, duration=2.0)
+        for d in ("none", "paper")
+    }
+    gap = np.abs(run["paper"].outputs["p"] - run["none"].outputs["p"]).max()
+    assert gap < 1e-6
+    assert np.abs(run["paper"].outputs["q"] - run["none"].outputs["q"]).max() > 1.0

@@ -1,0 +1,115 @@
+"""Trajectories and the waypoint CSV reader: bad values, callables, malformed files."""
+
+import math
+import string
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from tdcr_sys.scenarios import Circle, FunctionTrajectory, Spiral, WaypointTrajectory
+from tdcr_sys.simulate import simulate
+
+
+@pytest.mark.parametrize(
+    "build, needle",
+    [
+        (lambda: Circle(radius=0), "radius"),
+        (lambda: Circle(period=float("nan")), "period"),
+        (lambda: Spiral(z0=float("inf")), "z0"),
+        (lambda: FunctionTrajectory(3.0), "callable"),
+        (lambda: WaypointTrajectory([0, 1, 1], [[0, 0, 1]] * 3), "strictly increasing"),
+        (lambda: WaypointTrajectory([0, 2, 1], [[0, 0, 1]] * 3), "strictly increasing"),
+        (lambda: WaypointTrajectory([0], [[0, 0, 1]]), "at least 2"),
+        (lambda: WaypointTrajectory([0, 1], [[0, 0]] * 2), "shape"),
+    ],
+)
+def test_trajectories_reject_bad_values(build, needle):
+    with pytest.raises(ValueError, match=needle):
+        build()
+
+
+def test_callable_trajectory_is_never_asked_for_a_time_before_zero():
+    def path(t):
+        if t < 0:
+            raise ValueError(f"the path starts at t = 0, asked for t = {t}")
+        return (40.0 + 2.0 * t, 3.0 * t * t, 90.0)
+
+    traj = FunctionTrajectory(path)
+    for t in (0.0, 0.5e-5, 1e-5, 0.3):
+        assert traj.velocity(t) == pytest.approx((2.0, 6.0 * t, 0.0), abs=1e-6)
+    r = simulate("circle", trajectory=traj, duration=0.01)
+    assert r.metrics["steps"] == 10
+
+
+def test_callable_trajectory_must_return_three_finite_numbers():
+    with pytest.raises(ValueError, match="3 finite numbers"):
+        simulate("circle", trajectory=lambda t: (1.0, 2.0), duration=0.01)
+    res = simulate("circle", trajectory=lambda t: (40.0, 10.0 * t, 110.0), duration=0.05)
+    assert np.allclose(res.outputs["p_d"][1], 10.0 * res.time)
+
+
+def test_function_trajectory_reports_non_finite_values():
+    traj = FunctionTrajectory(lambda t: (40.0, 0.0, math.nan))
+    with pytest.raises(ValueError, match="3 finite numbers"):
+        simulate("circle", trajectory=traj, duration=0.05)
+
+
+@settings(
+    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    header=st.lists(st.sampled_from(["t", "x", "y", "z", "w", "", " t", "T"]), max_size=5),
+    rows=st.lists(
+        st.lists(
+            st.one_of(
+                st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                st.text(string.printable, max_size=4),
+            ),
+            max_size=5,
+        ),
+        max_size=6,
+    ),
+    raw=st.binary(max_size=40),
+)
+def test_fuzz_csv_reader_gives_clean_errors(tmp_path, header, rows, raw):
+    path = tmp_path / "fuzz.csv"
+    text = ",".join(header) + "\n" + "\n".join(",".join(r) for r in rows)
+    for content in (text.encode(), raw, text.encode() + raw):
+        path.write_bytes(content)
+        try:
+            traj = WaypointTrajectory.from_csv(path)
+        except ValueError as exc:
+            assert str(exc)
+        else:
+            assert np.all(np.isfinite(traj.position(traj.times[0])))
+
+
+def test_csv_with_byte_order_mark_and_windows_line_ends_is_read(tmp_path):
+    """Spreadsheet exports start with a UTF-8 BOM; it is not part of the name ``t``."""
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbft,x,y,z\r\n0,40,0,120\r\n1,40,10,118\r\n")
+    traj = WaypointTrajectory.from_csv(path)
+    assert traj.times == (0.0, 1.0)
+    assert traj.points[1] == (40.0, 10.0, 118.0)
+
+
+def test_csv_with_a_repeated_column_is_rejected(tmp_path):
+    """Two ``x`` columns are ambiguous: the reader must not silently take the last one."""
+    path = tmp_path / "dup.csv"
+    path.write_text("t,x,y,z,x\n0,40,0,120,0\n1,40,10,118,0\n")
+    with pytest.raises(ValueError, match=r"more than once.*\['x'\]"):
+        WaypointTrajectory.from_csv(path)
+
+
+def test_csv_error_names_the_file_line_after_blank_lines(tmp_path):
+    path = tmp_path / "gap.csv"
+    path.write_text("t,x,y,z\n0,40,0,120\n\n1,40,ten,118\n")
+    with pytest.raises(ValueError, match="line 4:"):
+        WaypointTrajectory.from_csv(path)
+
+
+def test_csv_path_that_is_a_folder_says_so(tmp_path):
+    with pytest.raises(ValueError, match="not a file"):
+        WaypointTrajectory.from_csv(tmp_path)

@@ -1,0 +1,130 @@
+"""simulate() and its result files: bad values, NaN reporting, atomic writes, timebases."""
+
+import importlib
+import math
+
+import numpy as np
+import pytest
+
+from tdcr_sys.errors import NonFiniteError
+from tdcr_sys.robot import Robot
+from tdcr_sys.scenarios import WaypointTrajectory
+from tdcr_sys.simulate import simulate, write_results
+
+
+class LateNaN:
+    """A trajectory object that turns NaN after 0.02 s (no checks of its own)."""
+
+    def position(self, t):
+        return (40.0, 0.0, 110.0 if t < 0.02 else math.nan)
+
+    def velocity(self, t):
+        return (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"dt": 0.0}, "dt"),
+        ({"dt": -1e-3}, "dt"),
+        ({"dt": float("nan")}, "dt"),
+        ({"duration": 0.0}, "duration"),
+        ({"duration": float("inf")}, "duration"),
+        ({"duration": 1.0005}, "multiple of dt"),
+        ({"solver": "rk4"}, "solver"),
+        ({"engine": "fast!"}, "engine"),
+        ({"kp": float("inf")}, "kp"),
+        ({"kp": [1, 2]}, "kp"),
+        ({"k0": -1.0}, "k0"),
+        ({"damping": -0.1}, "damping"),
+        ({"compensation": 2.0}, "compensation"),
+        ({"dist_amplitude": [1, 2]}, "dist_amplitude"),
+        ({"dist_weights": [[1, 2]]}, "dist_weights"),
+        ({"hold": "yes"}, "hold"),
+        ({"psi_s": [0, 0, 0]}, "psi_s"),
+        ({"psi_s": [4.0, 0, 0, 0, 0, 0]}, "theta_max"),
+        ({"d": 6.0}, "d must be"),
+        ({"theta_max": 4.0}, "theta_max"),
+        ({"bogus": 1}, "unknown parameter"),
+    ],
+)
+def test_simulate_rejects_bad_values_with_a_clear_message(kwargs, needle):
+    kwargs = {"duration": 0.01, **kwargs}
+    with pytest.raises(ValueError, match=needle):
+        simulate("circle", **kwargs)
+
+
+def test_nan_from_a_trajectory_names_the_block_not_an_algebraic_loop():
+    from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
+
+    # the up-front check reports it before the run
+    with pytest.raises(ValueError, match=r"t = 0\.02 s is not 3 finite"):
+        simulate("circle", trajectory=LateNaN(), duration=0.05)
+    # and inside the loop the block itself names it, in both engines
+    sys_ = closed_loop(trajectory=LateNaN())
+    x0 = initial_state(sys_)
+    with pytest.raises(NonFiniteError, match=r"'trajectory'.*'p_d\[2\]'.*t = 0\.03"):
+        LoopEvaluator(sys_).output(0.03, x0)
+    with pytest.raises(NonFiniteError, match=r"'trajectory'.*'p_d\[2\]'.*t = 0\.03"):
+        sys_._out(0.03, x0, np.zeros(0))
+
+
+def test_results_are_written_atomically(tmp_path, monkeypatch):
+    res = simulate("circle", duration=0.05)
+    out = tmp_path / "run"
+    write_results(res, out)
+    before = (out / "result.csv").read_text()
+
+    # every result file goes through the one atomic writer
+    files = importlib.import_module("tdcr_sys.files")
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(files.os, "replace", boom)
+    res2 = simulate("circle", duration=0.1)
+    with pytest.raises(KeyboardInterrupt):
+        write_results(res2, out, force=True)
+    # the old complete file is untouched and no temporary file is left behind
+    assert (out / "result.csv").read_text() == before
+    assert sorted(p.name for p in out.iterdir()) == ["result.csv", "summary.json"]
+
+
+def test_default_duration_from_waypoints_off_the_dt_grid_says_where_it_came_from():
+    traj = WaypointTrajectory([0.0, 0.0105], [[40, 0, 120], [40, 1, 120]])
+    with pytest.raises(ValueError, match="multiple of dt.*last waypoint time.*give a duration"):
+        simulate("circle", trajectory=traj)
+
+
+def test_numpy_scalars_are_numbers_for_dt_and_duration(tmp_path):
+    res = simulate("circle", dt=np.float64(1e-3), duration=np.int64(1) / 100)
+    assert res.metrics["steps"] == 10
+    res = simulate("circle", duration=np.int64(1), dt=np.float32(0.25))
+    assert res.metrics["steps"] == 4
+    write_results(res, tmp_path / "run")
+
+
+def test_summary_json_with_numpy_scalar_parameters(tmp_path):
+    """``hold=np.bool_(True)`` is accepted by the loop, so the summary must write it."""
+    import json
+
+    res = simulate("circle", duration=0.01, hold=np.bool_(True))
+    write_results(res, tmp_path / "run")
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["params"]["hold"] is True
+
+
+def test_discrete_plant_needs_the_fixed_solver():
+    """A plant stepped at dt (e.g. the FMU) cannot sit in the continuous loop."""
+    from tdcr_sys.blocks import plant_block
+
+    plant = plant_block(Robot(), 1e-3)
+    with pytest.raises(ValueError, match="discrete-time plant.*fixed"):
+        simulate("circle", duration=0.01, solver="adaptive", plant=plant)
+    with pytest.raises(ValueError, match=r"plant.*dt = 0\.001 s.*dt = 0\.002 s"):
+        simulate("circle", duration=0.01, dt=2e-3, plant=plant)
+
+
+def test_engine_control_is_not_silently_ignored_by_the_adaptive_solver():
+    with pytest.raises(ValueError, match="engine='control'.*solver='fixed'"):
+        simulate("circle", duration=0.01, solver="adaptive", engine="control")
