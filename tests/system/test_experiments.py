@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-import spec_reference as spec  # tests/ is on sys.path under pytest
+from support import reference_model as spec
 
 from tdcr_sys.robot import Robot
 from tdcr_sys.simulate import simulate
@@ -67,7 +67,7 @@ def test_spiral_discrete_loop_settles_by_paper_time(disturbance):
     [("circle", "none", None), ("spiral", "none", None), ("spiral", "paper", 1.0)],
 )
 def test_loop_matches_an_independent_implementation_of_spec(scenario, disturbance, omega):
-    """The package's loop against tests/spec_reference.py (no shared code) for 4 s.
+    """The package's loop against tests/support/reference_model.py (no shared code) for 4 s.
 
     This is what pins the spiral's settling times to SPEC's model: both
     implementations give the same |e| to ~1e-7 mm, including the null-space
