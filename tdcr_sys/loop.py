@@ -275,6 +275,13 @@ class LoopEvaluator:
     def evaluate(self, t: float, x: np.ndarray):
         """All subsystem outputs and inputs at time t (s) and loop state x.
 
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        x : ndarray
+            Loop state (plant tendon lengths, mm).
+
         Returns
         -------
         ylist : ndarray
@@ -333,7 +340,15 @@ class LoopEvaluator:
         ) from cause
 
     def output(self, t: float, x: np.ndarray) -> np.ndarray:
-        """Loop outputs at time t (s) and state x."""
+        """Loop outputs at time t (s) and state x.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        x : ndarray
+            Loop state (plant tendon lengths, mm).
+        """
         y, _ = self.evaluate(t, x)
         return self.output_map @ y
 
@@ -343,7 +358,17 @@ class LoopEvaluator:
             s._current_params = p
 
     def rhs(self, t: float, x: np.ndarray, y_u=None) -> np.ndarray:
-        """State update (discrete) or derivative (continuous) at t (s) and x."""
+        """State update (discrete) or derivative (continuous) at t (s) and x.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        x : ndarray
+            Loop state (plant tendon lengths, mm).
+        y_u : tuple, optional
+            ``evaluate(t, x)`` when the caller has it already.
+        """
         if y_u is None:
             y, ulist = self.evaluate(t, x)
         else:
@@ -356,7 +381,15 @@ class LoopEvaluator:
         return out
 
     def step(self, t: float, x: np.ndarray):
-        """One discrete step: ``(loop outputs at t, next state)``."""
+        """One discrete step: ``(loop outputs at t, next state)``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        x : ndarray
+            Loop state (plant tendon lengths, mm).
+        """
         y_u = self.evaluate(t, x)
         return self.output_map @ y_u[0], self.rhs(t, x, y_u)
 

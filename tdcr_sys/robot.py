@@ -89,6 +89,11 @@ def bending_functions(t: float) -> tuple[float, float, float, float, float]:
     Returns ``(f1, f2, df1, df2, vc)`` with ``f1 = (1 - cos t)/t``,
     ``f2 = sin t / t``, their derivatives with respect to ``t`` and
     ``vc = 1 - cos t``, all exact and finite at ``t = 0``.
+
+    Parameters
+    ----------
+    t : float
+        Bending angle, rad.
     """
     if abs(t) < _SERIES_BELOW:
         t2 = t * t
@@ -514,7 +519,13 @@ class Robot:
         return np.array(self.config_from_tendons_list(arr.tolist()))
 
     def config_from_tendons_list(self, q: list) -> list:
-        """:meth:`config_from_tendons` on a list of floats, returning a list (no checks)."""
+        """:meth:`config_from_tendons` on a list of floats, returning a list (no checks).
+
+        Parameters
+        ----------
+        q : list of float
+            Tendon lengths, mm (the hot path of the plant: not validated).
+        """
         d = self.d
         m = self.tendons_per_segment
         uv = []

@@ -61,12 +61,24 @@ class Circle:
         object.__setattr__(self, "z", check_number("z", self.z))
 
     def position(self, t: float):
-        """Desired tip position at time t (s), mm."""
+        """Desired tip position at time t (s), mm.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         w = 2.0 * math.pi / self.period
         return (self.radius * math.cos(w * t), self.radius * math.sin(w * t), self.z)
 
     def velocity(self, t: float):
-        """Desired tip velocity at time t (s), mm/s."""
+        """Desired tip velocity at time t (s), mm/s.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         w = 2.0 * math.pi / self.period
         return (-self.radius * w * math.sin(w * t), self.radius * w * math.cos(w * t), 0.0)
 
@@ -99,7 +111,13 @@ class Spiral:
         object.__setattr__(self, "drop", check_number("drop", self.drop))
 
     def position(self, t: float):
-        """Desired tip position at time t (s), mm."""
+        """Desired tip position at time t (s), mm.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         w = 2.0 * math.pi / self.period
         return (
             self.radius * math.cos(w * t),
@@ -108,7 +126,13 @@ class Spiral:
         )
 
     def velocity(self, t: float):
-        """Desired tip velocity at time t (s), mm/s."""
+        """Desired tip velocity at time t (s), mm/s.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         w = 2.0 * math.pi / self.period
         return (
             -self.radius * w * math.sin(w * t),
@@ -119,7 +143,13 @@ class Spiral:
 
 @dataclass(frozen=True)
 class StaticPoint:
-    """A fixed target (velocity zero): the trajectory frozen at a point, mm."""
+    """A fixed target (velocity zero): the trajectory frozen at a point, mm.
+
+    Parameters
+    ----------
+    point : sequence of 3 float, optional
+        The target, mm (default the circle's start point (50, 0, 90)).
+    """
 
     point: tuple = (50.0, 0.0, 90.0)
 
@@ -128,11 +158,23 @@ class StaticPoint:
         object.__setattr__(self, "point", tuple(p.tolist()))
 
     def position(self, t: float):
-        """The fixed target, mm."""
+        """The fixed target, mm.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         return self.point
 
     def velocity(self, t: float):
-        """Zero, mm/s."""
+        """Zero, mm/s.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         return (0.0, 0.0, 0.0)
 
 
@@ -174,11 +216,23 @@ class FunctionTrajectory:
         return tuple(arr.tolist())
 
     def position(self, t: float):
-        """``func(t)``, mm."""
+        """``func(t)``, mm.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         return self._vec("position", self.func(t), t)
 
     def velocity(self, t: float):
-        """``derivative(t)`` or a central difference of ``func``, mm/s."""
+        """``derivative(t)`` or a central difference of ``func``, mm/s.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         if self.derivative is not None:
             return self._vec("velocity", self.derivative(t), t)
         h = self.h
@@ -292,12 +346,24 @@ class WaypointTrajectory:
         return cls(arr[:, 0], arr[:, 1:])
 
     def position(self, t: float):
-        """Interpolated position at t (s), mm."""
+        """Interpolated position at t (s), mm.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         tc = min(max(t, self.times[0]), self.times[-1])
         return tuple(self._spline(tc).tolist())
 
     def velocity(self, t: float):
-        """Spline derivative at t (s), mm/s; zero outside the waypoint span."""
+        """Spline derivative at t (s), mm/s; zero outside the waypoint span.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
         if t < self.times[0] or t > self.times[-1]:
             return (0.0, 0.0, 0.0)
         return tuple(self._spline(t, 1).tolist())

@@ -16,6 +16,13 @@ class Parser(argparse.ArgumentParser):
     """ArgumentParser whose usage errors are one line on stderr and exit status 2."""
 
     def error(self, message):  # noqa: D401 - argparse API
+        """Print ``message`` as one usage-error line and exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's description of the error.
+        """
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
