@@ -2,20 +2,11 @@
 
 import csv
 import json
-import subprocess
-import sys
 
 import pytest
 
 from tdcr_sys.cli import main
 from tdcr_sys.simulate import SUMMARY_KEYS
-
-
-def run_cli(*args):
-    """Run the CLI in a subprocess, as a user would."""
-    return subprocess.run(
-        [sys.executable, "-m", "tdcr_sys.cli", *args], capture_output=True, text=True, timeout=300
-    )
 
 
 def test_simulate_writes_csv_summary_and_figures(tmp_path):
@@ -80,7 +71,7 @@ def test_existing_results_need_force(tmp_path, capsys):
         (["nonsense"], "invalid choice"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(args, needle):
+def test_bad_input_exits_2_with_one_line(args, needle, run_cli):
     proc = run_cli(*args)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
@@ -89,7 +80,7 @@ def test_bad_input_exits_2_with_one_line(args, needle):
     assert len([ln for ln in lines if "error" in ln]) == 1
 
 
-def test_trajectory_csv(tmp_path):
+def test_trajectory_csv(tmp_path, run_cli):
     path = tmp_path / "path.csv"
     path.write_text("t,x,y,z\n0,40,0,120\n1,40,10,118\n2,35,20,115\n")
     out = tmp_path / "run"
@@ -102,7 +93,7 @@ def test_trajectory_csv(tmp_path):
     assert proc.returncode == 2 and "lacks column" in proc.stderr
 
 
-def test_unreachable_trajectory_reports_time_and_point(tmp_path):
+def test_unreachable_trajectory_reports_time_and_point(tmp_path, run_cli):
     path = tmp_path / "far.csv"
     path.write_text("t,x,y,z\n0,40,0,120\n1,120,0,120\n")
     proc = run_cli("simulate", "--trajectory", str(path))
@@ -124,14 +115,14 @@ def test_scenarios_lists_presets(capsys):
         (["simulate", "--plant", "fmu", "--solver", "adaptive"], "--solver fixed"),
     ],
 )
-def test_options_that_would_be_ignored_or_clash_are_errors(args, needle):
+def test_options_that_would_be_ignored_or_clash_are_errors(args, needle, run_cli):
     proc = run_cli(*args, "--duration", "0.01")
     assert proc.returncode == 2
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
-def test_unwritable_out_folder_is_a_clean_error(tmp_path):
+def test_unwritable_out_folder_is_a_clean_error(tmp_path, run_cli):
     afile = tmp_path / "afile"
     afile.write_text("not a folder\n")
     proc = run_cli("simulate", "--duration", "0.01", "--no-figures", "--out", str(afile / "run"))
