@@ -1,14 +1,69 @@
-"""``tdcr-sys diagram``: placeholder that delegates to the library module (being moved)."""
+"""``tdcr-sys diagram``: write, check or tabulate the block diagrams drawn from the model."""
+
+from __future__ import annotations
+
+__all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
-    """Add the ``diagram`` sub-command.
+    """Add the ``diagram [--out DIR] [--table | --check]`` sub-command.
 
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
         The sub-command collection of the ``tdcr-sys`` parser.
     """
-    from tdcr_sys.diagram import add_cli
+    p = subparsers.add_parser(
+        "diagram",
+        help="draw Fig. 3 (and the FMU variant, the plant alone) from the live model",
+        description=(
+            "Write the block diagrams of the closed loop, drawn from the python-control "
+            "interconnect, as DOT, SVG, PNG and Mermaid."
+        ),
+    )
+    p.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument(
+        "--table",
+        action="store_true",
+        help="print the connection table (signal, source, destinations) and write nothing",
+    )
+    mode.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 if the files in --out differ from the model; write nothing",
+    )
+    p.set_defaults(func=run)
 
-    add_cli(subparsers)
+
+def run(args) -> int:
+    """Print the table, check the folder, or write the diagrams; return the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``diagram`` arguments (``out``, ``table``, ``check``).
+
+    Returns
+    -------
+    int
+        0, or 1 when ``--check`` finds stale files.
+    """
+    from tdcr_sys import diagram
+
+    if args.table:
+        print(diagram.connection_table(diagram.wiring(diagram.loop_system())), end="")
+        return 0
+    if args.check:
+        stale = diagram.stale_files(args.out)
+        if stale:
+            print(
+                f"stale diagrams in {args.out}: {', '.join(stale)}; regenerate with "
+                f"`{diagram.REGENERATE_COMMAND}`"
+            )
+            return 1
+        print(f"{args.out}: every diagram matches the model")
+        return 0
+    for path in diagram.write_diagrams(args.out):
+        print(path)
+    return 0

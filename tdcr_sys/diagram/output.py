@@ -1,0 +1,122 @@
+"""The files of ``diagrams/``: the three diagrams' sources, their pictures, the freshness check.
+
+Three diagrams (:data:`DIAGRAM_NAMES`, drawn from the interconnects of
+:mod:`tdcr_sys.diagram.systems`) each give a DOT, a Mermaid, an SVG and a
+PNG file.  Every file is deterministic, so the committed ``diagrams/`` can
+be compared with the model byte for byte (:func:`stale_files`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tdcr_sys.diagram.dot import to_dot
+from tdcr_sys.diagram.mermaid import to_mermaid
+from tdcr_sys.diagram.renderer import render
+from tdcr_sys.diagram.systems import FMU_FILE, fmu_loop_system, loop_system, plant_system
+from tdcr_sys.diagram.walk import wiring
+from tdcr_sys.files import atomic_write
+
+__all__ = ["DIAGRAM_NAMES", "diagram_sources", "generate", "write_diagrams", "stale_files"]
+
+DIAGRAM_NAMES = ("fig3_loop", "fig3_loop_fmu", "plant")
+
+
+def diagram_sources(dt: float = 1e-3) -> dict[str, str]:
+    """DOT and Mermaid sources of the three diagrams, by file name.
+
+    Parameters
+    ----------
+    dt : float, optional
+        Sample time of the loop the diagrams are drawn from, s.
+
+    Returns
+    -------
+    dict of str to str
+        ``{"fig3_loop.dot": ..., "fig3_loop.mmd": ..., ...}`` for
+        :data:`DIAGRAM_NAMES`.
+    """
+    specs = (
+        ("fig3_loop", loop_system(dt), "Fig. 3: closed-loop position control of the TDCR", ()),
+        (
+            "fig3_loop_fmu",
+            fmu_loop_system(dt),
+            f"Fig. 3 with the plant as the FMU {FMU_FILE} (co-simulation)",
+            ("plant",),
+        ),
+        ("plant", plant_system(dt), "The plant alone: inputs, states, outputs", ()),
+    )
+    out = {}
+    for name, sys, title, highlight in specs:
+        w = wiring(sys)
+        out[f"{name}.dot"] = to_dot(w, title, highlight)
+        out[f"{name}.mmd"] = to_mermaid(w, title, highlight)
+    return out
+
+
+def generate(dt: float = 1e-3, render_images: bool = True) -> dict[str, bytes]:
+    """Every file of ``diagrams/`` as bytes, by file name (DOT, Mermaid, SVG, PNG).
+
+    Parameters
+    ----------
+    dt : float, optional
+        Sample time of the loop the diagrams are drawn from, s.
+    render_images : bool, optional
+        False leaves out SVG and PNG (no renderer needed).
+
+    Returns
+    -------
+    dict of str to bytes
+        Sorted by file name.
+    """
+    files = {}
+    for fname, text in diagram_sources(dt).items():
+        files[fname] = text.encode("utf-8")
+        if render_images and fname.endswith(".dot"):
+            stem = fname[: -len(".dot")]
+            files[f"{stem}.svg"] = render(text, "svg")
+            files[f"{stem}.png"] = render(text, "png")
+    return dict(sorted(files.items()))
+
+
+def write_diagrams(out_dir: str | Path = "diagrams") -> list[Path]:
+    """Write the generated files into a folder, each atomically.
+
+    Parameters
+    ----------
+    out_dir : str or Path, optional
+        Created if missing; existing files of the same names are replaced.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    files = generate()  # first, so that a missing renderer leaves nothing half-written
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return [atomic_write(out / fname, data) for fname, data in files.items()]
+
+
+def stale_files(out_dir: str | Path = "diagrams", render_images: bool = True) -> list[str]:
+    """Names of the generated files that are missing or differ in a folder.
+
+    Parameters
+    ----------
+    out_dir : str or Path, optional
+        The folder to compare with the model.
+    render_images : bool, optional
+        False compares DOT and Mermaid only.
+
+    Returns
+    -------
+    list of str
+        File names, empty when the folder matches the model.
+    """
+    out = Path(out_dir)
+    stale = []
+    for fname, data in generate(render_images=render_images).items():
+        path = out / fname
+        if not path.is_file() or path.read_bytes() != data:
+            stale.append(fname)
+    return stale
