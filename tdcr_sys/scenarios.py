@@ -208,12 +208,8 @@ class FunctionTrajectory:
 
     @staticmethod
     def _vec(name, value, t):
-        arr = np.asarray(value, dtype=float)
-        if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-            raise ParameterError(
-                f"trajectory {name}({t}) must return 3 finite numbers, got {value!r}"
-            )
-        return tuple(arr.tolist())
+        what = "it must return 3 finite numbers, mm"
+        return tuple(check_array(f"trajectory {name}({t})", value, (3,), what=what).tolist())
 
     def position(self, t: float):
         """``func(t)``, mm.
@@ -266,14 +262,12 @@ class WaypointTrajectory:
     def __post_init__(self):
         from scipy.interpolate import CubicSpline
 
-        t = np.asarray(self.times, dtype=float)
-        p = np.asarray(self.points, dtype=float)
+        t = check_array("waypoint times", self.times, what="s")
         if t.ndim != 1 or t.size < 2:
-            raise ParameterError(f"waypoints need at least 2 times, got {t.size}")
-        if p.shape != (t.size, 3):
-            raise ParameterError(f"waypoint points must have shape ({t.size}, 3), got {p.shape}")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
-            raise ParameterError("waypoint times and points must be finite numbers")
+            raise ParameterError(
+                f"waypoints need at least 2 times, got {t.size}", name="times", value=self.times
+            )
+        p = check_array("waypoint points", self.points, (t.size, 3), what="tip positions, mm")
         steps = np.diff(t)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0))
