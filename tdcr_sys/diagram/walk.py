@@ -26,6 +26,7 @@ import numpy as np
 from tdcr_sys import blocks
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.loop import LoopEvaluator
+from tdcr_sys.validation import check_choice
 
 __all__ = ["Block", "Connection", "Wiring", "wiring", "group_labels", "split_label", "CAPTIONS"]
 
@@ -128,17 +129,20 @@ class Wiring:
     unconnected: tuple[tuple[str, str], ...]
 
     def block(self, name: str) -> Block:
-        """The block called ``name``; ``KeyError`` (a mapping lookup) if there is none.
+        """The block called ``name``.
 
         Parameters
         ----------
         name : str
             The block's name.
+
+        Raises
+        ------
+        ParameterError
+            No block has that name (the message lists the names there are).
         """
-        for b in self.blocks:
-            if b.name == name:
-                return b
-        raise KeyError(name)
+        by_name = {b.name: b for b in self.blocks}
+        return by_name[check_choice("block", name, list(by_name))]
 
 
 # ------------------------------------------------------------------ labels
