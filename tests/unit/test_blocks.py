@@ -290,7 +290,7 @@ def test_ik_rank_decision_does_not_depend_on_the_azimuth(phi):
 
 
 def test_misspelled_objective_or_saturation_is_refused_not_replaced():
-    """The blocks branch on these names; a typo used to run the other branch."""
+    """The blocks branch on these names, so a typo must be refused, not run the other branch."""
     with pytest.raises(ValueError, match=r"objective must be one of \['paper', 'min-bending'\]"):
         blocks.ik_block(ROBOT, objective="Paper")
     with pytest.raises(ValueError, match=r"saturation must be one of \['clip', 'scale'\]"):

@@ -1118,7 +1118,7 @@ def test_segment_transform_wrong_psi_shape_raises(psi):
 
 
 # Lists that are not a flat list of numbers must fail like the arrays of the
-# same shape do (the list fast path used to hand them to math unchecked).
+# same shape do (the list fast path must not hand them to math unchecked).
 BAD_PSI_LISTS = [[[0.0]] * 6, [[0.1, 0.2]] * 6, ["0.1"] * 6, [None] * 6, [0.1j] * 6]
 
 
