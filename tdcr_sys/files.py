@@ -56,8 +56,16 @@ def to_json(value, indent: int | None = 2, **kwargs) -> str:
     return json.dumps(jsonable(value), indent=indent, **kwargs)
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path, data) -> Path:
     """Write ``data`` to ``path`` atomically: temporary file, fsync, rename.
+
+    The file gets the permissions of any new file (``0666`` less the umask).
 
     Parameters
     ----------
@@ -76,6 +84,8 @@ def atomic_write(path, data) -> Path:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        # mkstemp creates 0600; a result file gets the mode any new file gets
+        os.chmod(tmp, 0o666 & ~_umask())
         if callable(data):
             os.close(fd)
             data(tmp)

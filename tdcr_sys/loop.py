@@ -35,7 +35,7 @@ from tdcr_sys.scenarios import (
 )
 from tdcr_sys.validation import check_array, check_names
 
-__all__ = ["closed_loop", "LoopEvaluator", "LOOP_OUTPUTS", "initial_state"]
+__all__ = ["closed_loop", "LoopEvaluator", "LOOP_OUTPUTS", "initial_state", "has_feedthrough"]
 
 # Outputs of the closed loop, in this order (SPEC section 7 names).
 LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
@@ -143,6 +143,27 @@ def closed_loop(
     return sys
 
 
+def has_feedthrough(system) -> bool:
+    """Whether a block's outputs may depend on its inputs at the same instant.
+
+    A :class:`tdcr_sys.blocks.Block` declares it; a static system always has
+    feedthrough; a ``StateSpace`` has it where ``D != 0``; any other stateful
+    system is assumed to have it (the safe evaluation order).
+
+    Parameters
+    ----------
+    system : control.InputOutputSystem
+        The block.
+    """
+    if isinstance(system, blocks.Block):
+        return system.feedthrough
+    if system.nstates == 0:
+        return True
+    if isinstance(system, ct.StateSpace):
+        return bool(np.any(system.D))
+    return True
+
+
 class _AlgebraicLoop(Exception):
     """No signal-flow order exists (the evaluator falls back to python-control's)."""
 
@@ -236,19 +257,8 @@ class LoopEvaluator:
                 stacklevel=2,
             )
             self.order = None
-        self.late = [i for i, s in enumerate(subs) if s.ninputs and not self._feedthrough(s)]
+        self.late = [i for i, s in enumerate(subs) if s.ninputs and not has_feedthrough(s)]
         self.output_map = np.asarray(sys.output_map, dtype=float)
-
-    @staticmethod
-    def _feedthrough(s) -> bool:
-        if isinstance(s, blocks.Block):
-            return s.feedthrough
-        if s.nstates == 0:
-            return True
-        if isinstance(s, ct.StateSpace):
-            return bool(np.any(s.D))
-        # Unknown stateful blocks are assumed to feed through (safe order).
-        return True
 
     def _flow_order(self, cmap, subs, out_off, in_off) -> list[int]:
         owner = np.zeros(cmap.shape[1], dtype=int)
@@ -258,7 +268,7 @@ class LoopEvaluator:
         for i, s in enumerate(subs):
             rows = cmap[in_off[i] : in_off[i + 1], :]
             src = set(owner[np.nonzero(np.any(rows != 0, axis=0))[0]].tolist())
-            deps.append(src if self._feedthrough(s) else set())
+            deps.append(src if has_feedthrough(s) else set())
         order, done = [], set()
         while len(order) < len(subs):
             ready = [i for i in range(len(subs)) if i not in done and deps[i] <= done]

@@ -25,7 +25,7 @@ import numpy as np
 
 from tdcr_sys import blocks
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.loop import LoopEvaluator
+from tdcr_sys.loop import has_feedthrough
 from tdcr_sys.validation import check_choice
 
 __all__ = ["Block", "Connection", "Wiring", "wiring", "group_labels", "split_label", "CAPTIONS"]
@@ -392,7 +392,7 @@ def wiring(sys: ct.InterconnectedSystem) -> Wiring:
         )
     sig = _Signals(sys)
     internal = sig.internal()
-    feedthrough = {s.name: LoopEvaluator._feedthrough(s) for s in subs}
+    feedthrough = {s.name: has_feedthrough(s) for s in subs}
     order = _flow_order(names, {(e[0], e[2]) for e in internal}, feedthrough)
     rank = {n: k for k, n in enumerate(order)}
 

@@ -128,3 +128,16 @@ def test_discrete_plant_needs_the_fixed_solver():
 def test_engine_control_is_not_silently_ignored_by_the_adaptive_solver():
     with pytest.raises(ValueError, match="engine='control'.*solver='fixed'"):
         simulate("circle", duration=0.01, solver="adaptive", engine="control")
+
+
+def test_result_files_get_the_permissions_of_any_new_file(tmp_path):
+    """Atomic writes go through a temporary file, yet the result is not private (umask 022)."""
+    import os
+
+    old = os.umask(0o022)
+    try:
+        paths = write_results(simulate("circle", duration=0.01), tmp_path / "run")
+    finally:
+        os.umask(old)
+    for path in paths.values():
+        assert (path.stat().st_mode & 0o777) == 0o644
