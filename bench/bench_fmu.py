@@ -6,7 +6,7 @@ reference plant (``q <- q + dt q_dot``; ``psi = config_from_tendons(q)``,
 
 * ``fmpy FMU2Slave``: the convenience calls ``setReal`` / ``doStep`` /
   ``getReal`` with Python lists, as a script would write them;
-* ``FmuPlant.step``: :class:`tdcr_sys.fmu.FmuPlant`, which keeps its ctypes
+* ``FmuPlant.step``: :class:`tdcr_sys.fmi.FmuPlant`, which keeps its ctypes
   buffers between steps (what a closed loop would use);
 * ``FmuPlant.step, no outputs``: set input and step only.
 
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from tdcr_sys import Robot, simulate
-from tdcr_sys import fmu as tfmu
+from tdcr_sys import fmi as tfmi
 
 DT = 1e-3
 
@@ -47,7 +47,7 @@ def python_plant(robot: Robot, q0: np.ndarray, q_dots: np.ndarray) -> np.ndarray
     y = None
     for u in q_dots:
         q = q + DT * u
-        y = tfmu.reference_outputs(robot, q)
+        y = tfmi.reference_outputs(robot, q)
     return y
 
 
@@ -59,8 +59,8 @@ def fmpy_slave(path: Path, q_dots: np.ndarray) -> np.ndarray:
     md = fmpy.read_model_description(str(path))
     unzip = fmpy.extract(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    ins = [vr[n] for n in tfmu.INPUT_NAMES]
-    outs = [vr[n] for n in tfmu.OUTPUT_NAMES]
+    ins = [vr[n] for n in tfmi.INPUT_NAMES]
+    outs = [vr[n] for n in tfmi.OUTPUT_NAMES]
     s = FMU2Slave(
         guid=md.guid,
         unzipDirectory=unzip,
@@ -84,7 +84,7 @@ def fmpy_slave(path: Path, q_dots: np.ndarray) -> np.ndarray:
 
 def plant_steps(path: Path, q_dots: np.ndarray, outputs: bool) -> np.ndarray:
     """:class:`FmuPlant` stepping (with or without reading the outputs each step)."""
-    with tfmu.FmuPlant(path, dt=DT) as plant:
+    with tfmi.FmuPlant(path, dt=DT) as plant:
         if outputs:
             for u in q_dots:
                 y = plant.step(u)
@@ -122,14 +122,14 @@ def main() -> None:
     q0 = robot.tendon_lengths(np.zeros(6))
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = args.fmu or tfmu.build_fmu(Path(tmp) / "tdcr_plant.fmu", robot=robot)
+        path = args.fmu or tfmi.build_fmu(Path(tmp) / "tdcr_plant.fmu", robot=robot)
         t_py, y_py = best_of(args.repeat, python_plant, robot, q0, q_dots)
         t_slave, y_slave = best_of(args.repeat, fmpy_slave, path, q_dots)
         t_plant, y_plant = best_of(args.repeat, plant_steps, path, q_dots, True)
         t_bare, _ = best_of(args.repeat, plant_steps, path, q_dots, False)
         # the closed loop, all-Python vs co-simulated (the FMU in place of the plant)
         loop_py = simulate("circle", "none")
-        loop_fmu = simulate("circle", "none", plant=tfmu.fmu_plant_block(path, dt=DT))
+        loop_fmu = simulate("circle", "none", plant=tfmi.fmu_plant_block(path, dt=DT))
 
     n = args.steps
     print(f"python {platform.python_version()}, {platform.machine()}, {n} steps of dt = {DT} s")

@@ -1,0 +1,69 @@
+"""The forward-kinematics plant as an FMU (FMI 2.0 or 3.0, ModelExchange + CoSimulation).
+
+The plant integrates the tendon lengths ``q`` (mm) from the tendon rates
+``q_dot`` (mm/s) and outputs the tip ``p`` (mm), the configuration ``psi``
+(rad) and ``q``.  The package is layered:
+
+* :mod:`~tdcr_sys.fmi.description`: the variable layout, the model
+  descriptions and the C parameter header, pure functions of a Robot;
+* :mod:`~tdcr_sys.fmi.build`: :func:`build_fmu` compiles the C sources of
+  the repository's ``fmu/`` folder with gcc and zips the ``.fmu``;
+* :mod:`~tdcr_sys.fmi.check`: :func:`check_fmu` validates and simulates an
+  FMU with FMPy against the Python plant;
+* :mod:`~tdcr_sys.fmi.plant`: :class:`FmuPlant` steps an FMU in
+  CoSimulation, :class:`FmuPlantBlock` puts it into the closed loop.
+
+The plant names load on first use, so that importing the layout (as the
+command line's ``--help`` does) does not import python-control.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from tdcr_sys.fmi.build import DEFAULT_OUT, build_fmu, compile_sources, write_default_config
+from tdcr_sys.fmi.check import check_fmu, reference_outputs
+from tdcr_sys.fmi.description import (
+    FMI_VERSIONS,
+    INPUT_NAMES,
+    MODEL_IDENTIFIER,
+    OUTPUT_NAMES,
+    PARAMETER_NAMES,
+    TIME_VALUE_REFERENCE,
+    render_build_description,
+    render_config_header,
+    render_model_description,
+)
+
+_PLANT_NAMES = ("FmuPlant", "FmuPlantBlock", "fmu_plant_block")
+
+__all__ = [
+    "MODEL_IDENTIFIER",
+    "FMI_VERSIONS",
+    "TIME_VALUE_REFERENCE",
+    "INPUT_NAMES",
+    "OUTPUT_NAMES",
+    "PARAMETER_NAMES",
+    "DEFAULT_OUT",
+    "build_fmu",
+    "compile_sources",
+    "write_default_config",
+    "render_model_description",
+    "render_build_description",
+    "render_config_header",
+    "check_fmu",
+    "reference_outputs",
+    *_PLANT_NAMES,
+]
+
+
+def __getattr__(name: str):
+    if name not in _PLANT_NAMES:
+        raise AttributeError(f"module 'tdcr_sys.fmi' has no attribute {name!r}")
+    value = getattr(importlib.import_module("tdcr_sys.fmi.plant"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PLANT_NAMES))

@@ -1,0 +1,273 @@
+"""Building the plant FMU: sources staged, compiled with gcc, zipped.
+
+:func:`build_fmu` writes ``modelDescription.xml`` and the parameter header
+``tdcr_config.h`` from a :class:`~tdcr_sys.robot.Robot` (texts of
+:mod:`tdcr_sys.fmi.description`), copies the C sources of the repository's
+``fmu/`` folder (``model.c``, the equations, a line-by-line mirror of
+:mod:`tdcr_sys.robot`; ``fmi2.c`` or ``fmi3.c``, the FMI glue of the two
+versions over the same ``model.h``) into ``sources/``, compiles
+``binaries/linux64/tdcr_plant.so`` (FMI 3: ``binaries/x86_64-linux/``) from
+exactly those sources and zips the ``.fmu``.
+"""
+
+from __future__ import annotations
+
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
+from tdcr_sys.files import atomic_write
+from tdcr_sys.fmi.description import (
+    CFLAGS,
+    FMI3_SOURCE_FILES,
+    FMI_VERSIONS,
+    MODEL_IDENTIFIER,
+    SOURCE_FILES,
+    check_c_layout,
+    check_robot,
+    render_build_description,
+    render_config_header,
+    render_model_description,
+)
+from tdcr_sys.robot import Robot
+from tdcr_sys.validation import check_choice
+
+__all__ = [
+    "FMU_SOURCE_DIR",
+    "CONFIG_HEADER",
+    "DEFAULT_OUT",
+    "build_fmu",
+    "compile_sources",
+    "write_default_config",
+]
+
+FMU_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
+HEADER_FILES = ("model.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+FMI3_HEADER_FILES = ("model.h", "fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+CONFIG_HEADER = "tdcr_config.h"
+BUILD_DESCRIPTION = "buildDescription.xml"  # FMI 3: sources/ lists its files here
+BINARY_DIR = "binaries/linux64"
+FMI3_BINARY_DIR = "binaries/x86_64-linux"  # FMI 3 platform tuple
+DEFAULT_OUT = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
+LDLIBS = ("-lm",)
+
+
+@dataclass(frozen=True)
+class _Variant:
+    """What differs between the FMI 2.0 and the FMI 3.0 FMU of the same model."""
+
+    sources: tuple[str, ...]
+    headers: tuple[str, ...]
+    binary_dir: str
+
+
+_VARIANTS = {
+    "2.0": _Variant(SOURCE_FILES, HEADER_FILES, BINARY_DIR),
+    "3.0": _Variant(FMI3_SOURCE_FILES, FMI3_HEADER_FILES, FMI3_BINARY_DIR),
+}
+
+
+def _variant(fmi_version) -> _Variant:
+    return _VARIANTS[check_choice("fmi_version", fmi_version, FMI_VERSIONS)]
+
+
+def write_default_config(path: str | Path | None = None) -> Path:
+    """Rewrite the repository's ``fmu/tdcr_config.h`` for ``Robot()``.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        Target file; default ``fmu/tdcr_config.h`` of the repository.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
+    target = Path(path) if path is not None else FMU_SOURCE_DIR / CONFIG_HEADER
+    return atomic_write(target, render_config_header(Robot()))
+
+
+# ------------------------------------------------------------------- build
+
+
+def compile_sources(
+    source_dir: str | Path,
+    output: str | Path,
+    source_files: tuple[str, ...] = SOURCE_FILES,
+    compiler: str = "gcc",
+) -> Path:
+    """Compile the FMU's C sources into a shared library.
+
+    Parameters
+    ----------
+    source_dir : str or Path
+        Folder with the ``.c`` and ``.h`` files (an FMU's ``sources/``).
+    output : str or Path
+        The ``.so`` to write.
+    source_files : tuple of str, optional
+        The translation units, relative to ``source_dir``.
+    compiler : str, optional
+        C compiler command (gcc-compatible flags).
+
+    Returns
+    -------
+    Path
+        ``output``.
+
+    Raises
+    ------
+    ToolNotFoundError
+        If the compiler is not on ``PATH``.
+    FmuError
+        If compilation fails (``status`` is the compiler's exit status).
+    """
+    exe = shutil.which(compiler)
+    if exe is None:
+        raise ToolNotFoundError(
+            f"C compiler {compiler!r} not found on PATH; install it (Debian: apt-get install gcc) "
+            "to build the FMU"
+        )
+    source_dir = Path(source_dir)
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [exe, *CFLAGS, "-I", str(source_dir), "-o", str(output)]
+    cmd += [str(source_dir / f) for f in source_files] + list(LDLIBS)
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        errors = [
+            ln for ln in proc.stderr.splitlines() if "error" in ln
+        ] or proc.stderr.splitlines()
+        first = errors[0] if errors else "(no output)"
+        raise FmuError(
+            f"{compiler} failed to compile the FMU (exit {proc.returncode}): {first}\n"
+            f"command: {' '.join(cmd)}\n{proc.stderr}",
+            function="compile",
+            status=proc.returncode,
+            path=str(source_dir),
+        )
+    return output
+
+
+def _out_path(out_path) -> Path:
+    """The ``.fmu`` file ``build_fmu`` writes for its ``out_path`` argument."""
+    out = Path(out_path) if out_path is not None else Path.cwd() / DEFAULT_OUT
+    if out.is_dir():
+        out = out / f"{MODEL_IDENTIFIER}.fmu"
+    if out.suffix != ".fmu":
+        raise ParameterError(
+            f"out_path must end in .fmu, got {str(out)!r}",
+            name="out_path",
+            value=out_path,
+            allowed="a .fmu file or a folder",
+        )
+    return out
+
+
+def _check_build_host(variant: _Variant) -> None:
+    """Refuse to build off linux64 or without the C sources of ``variant``."""
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        raise FmuError(
+            f"build_fmu builds binaries/linux64 only; this is {sys.platform}/{platform.machine()}",
+            function="build_fmu",
+        )
+    missing = [f for f in variant.sources + variant.headers if not (FMU_SOURCE_DIR / f).is_file()]
+    if missing:
+        raise FmuError(
+            f"FMU sources missing in {FMU_SOURCE_DIR}: {missing}",
+            function="build_fmu",
+            path=str(FMU_SOURCE_DIR),
+        )
+    check_c_layout(FMU_SOURCE_DIR / "model.h")
+
+
+def _stage(stage: Path, robot: Robot, fmi_version: str, variant: _Variant, compiler: str) -> None:
+    """Write the FMU's files (sources, descriptions, binary) into the folder ``stage``."""
+    src = stage / "sources"
+    src.mkdir(parents=True)
+    for f in variant.sources + variant.headers:
+        shutil.copy2(FMU_SOURCE_DIR / f, src / f)
+    (src / CONFIG_HEADER).write_text(render_config_header(robot, fmi_version=fmi_version))
+    if fmi_version == "3.0":
+        (src / BUILD_DESCRIPTION).write_text(render_build_description())
+    (stage / "modelDescription.xml").write_text(
+        render_model_description(robot, fmi_version=fmi_version)
+    )
+    compile_sources(
+        src,
+        stage / variant.binary_dir / f"{MODEL_IDENTIFIER}.so",
+        source_files=variant.sources,
+        compiler=compiler,
+    )
+
+
+def _zip_folder(folder: Path, archive) -> None:
+    """Zip every file under ``folder`` into ``archive``, in sorted order, paths relative."""
+    with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+            zf.write(path, path.relative_to(folder).as_posix())
+
+
+def build_fmu(
+    out_path: str | Path | None = None,
+    robot: Robot | None = None,
+    compiler: str = "gcc",
+    fmi_version: str = "2.0",
+) -> Path:
+    """Build the plant FMU (ModelExchange + CoSimulation, linux64), FMI 2.0 or 3.0.
+
+    Writes ``modelDescription.xml`` and ``sources/`` (the C files of the
+    repository's ``fmu/`` folder plus a ``tdcr_config.h`` for ``robot``;
+    FMI 3 adds ``sources/buildDescription.xml``), compiles
+    ``binaries/linux64/tdcr_plant.so`` (FMI 3: ``binaries/x86_64-linux/``)
+    from exactly those sources and zips everything.  Both versions compile
+    the same ``model.c``; only the FMI glue (``fmi2.c`` or ``fmi3.c``)
+    differs.  The ``.fmu`` is written atomically: an interrupted build
+    leaves no half-written file.
+
+    Parameters
+    ----------
+    out_path : str or Path, optional
+        The ``.fmu`` to write, or an existing folder to put
+        ``tdcr_plant.fmu`` in; default ``build/tdcr_plant.fmu`` in the
+        current directory.  Parent folders are created.
+    robot : Robot, optional
+        Robot whose parameters (mm, rad) become the parameter start values;
+        must have 3 segments of 3 tendons.  Default ``Robot()`` (the paper's).
+    compiler : str, optional
+        C compiler command, default ``gcc``.
+    fmi_version : {"2.0", "3.0"}, optional
+        FMI version of the FMU; default "2.0".
+
+    Returns
+    -------
+    Path
+        The FMU written.
+
+    Raises
+    ------
+    ParameterError
+        If the robot does not fit, the FMI version is unknown or
+        ``out_path`` does not end in ``.fmu``.
+    ToolNotFoundError
+        If the compiler is missing.
+    FmuError
+        If the platform is not linux64, the C sources are incomplete or
+        compilation fails.
+    """
+    variant = _variant(fmi_version)
+    robot = check_robot(robot)
+    out = _out_path(out_path)
+    _check_build_host(variant)
+    with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
+        stage = Path(tmp) / "fmu"
+        _stage(stage, robot, fmi_version, variant, compiler)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, lambda partial: _zip_folder(stage, partial))
+    return out

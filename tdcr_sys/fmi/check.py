@@ -1,0 +1,184 @@
+"""Checking an FMU of the plant against the Python model, and reading its parameters back.
+
+:func:`check_fmu` validates an FMU of either FMI version with FMPy and
+simulates it in ModelExchange and CoSimulation against
+:func:`reference_outputs`; :func:`robot_from_model_description` gives the
+:class:`~tdcr_sys.robot.Robot` whose parameters are an FMU's parameter
+start values, so that any plant FMU is compared with its own robot.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from tdcr_sys.errors import FmuError
+from tdcr_sys.fmi.description import INPUT_NAMES, MODEL_IDENTIFIER, OUTPUT_NAMES, PARAMETER_NAMES
+from tdcr_sys.robot import Robot
+
+__all__ = [
+    "check_fmu",
+    "reference_outputs",
+    "parameter_starts",
+    "robot_from_model_description",
+]
+
+# A constant tendon rate (mm/s) that bends all three segments.
+_CHECK_Q_DOT = (-2.0, 1.0, 1.0, 0.5, -1.0, 0.5, 1.5, 0.0, -1.5)
+_CHECK_TOL = 1e-9  # mm (and rad for psi): FMU vs Python to round-off
+
+
+def reference_outputs(robot: Robot, q) -> np.ndarray:
+    """Python plant outputs ``[p (3), psi (6), q (9)]`` for tendon lengths ``q`` (mm).
+
+    The semantics the FMU must reproduce: ``psi = config_from_tendons(q)``,
+    ``p = tip(psi)``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot the FMU was built for.
+    q : array_like, shape (9,)
+        Tendon lengths, mm.
+
+    Returns
+    -------
+    ndarray, shape (18,)
+        Tip (mm), configuration (rad) and q (mm), in :data:`OUTPUT_NAMES` order.
+    """
+    q = np.asarray(q, dtype=float)
+    psi = robot.config_from_tendons(q)
+    return np.concatenate([robot.tip(psi), psi, q])
+
+
+def parameter_starts(md) -> dict[str, float]:
+    """The FMU's parameter start values by name (mm, rad), all of :data:`PARAMETER_NAMES`.
+
+    Parameters
+    ----------
+    md : fmpy.model_description.ModelDescription
+        The FMU's model description (``fmpy.read_model_description``).
+
+    Raises
+    ------
+    FmuError
+        If a plant parameter is missing (not a tdcr_plant FMU).
+    """
+    start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    missing = [n for n in PARAMETER_NAMES if n not in start]
+    if missing:
+        raise FmuError(
+            f"the FMU lacks the plant parameters {missing} (a {MODEL_IDENTIFIER} FMU has "
+            "S[0..2], d, gamma[0..8], theta_max and psi_s[0..5])",
+            function="read_model_description",
+        )
+    return start
+
+
+def robot_from_model_description(md) -> Robot:
+    """The Robot whose parameters are the FMU's parameter start values.
+
+    Parameters
+    ----------
+    md : fmpy.model_description.ModelDescription
+        The FMU's model description (``fmpy.read_model_description``).
+    """
+    start = parameter_starts(md)
+    d = start["d"]
+    return Robot(
+        segment_lengths=tuple(start[f"S[{k}]"] for k in range(3)),
+        d=d,
+        # disc_radius is no FMU parameter; it only bounds d in Robot's checks
+        disc_radius=max(5.0, 2.0 * d),
+        hole_angles=tuple(tuple(start[f"gamma[{3 * k + j}]"] for j in range(3)) for k in range(3)),
+        theta_max=start["theta_max"],
+    )
+
+
+def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -> dict:
+    """Simulate one interface with a constant rate; compare every sample with the Python plant."""
+    import fmpy
+
+    q_dot = np.array(_CHECK_Q_DOT)
+    signal = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in INPUT_NAMES])
+    signal["time"] = [0.0, stop_time]
+    for i, name in enumerate(INPUT_NAMES):
+        signal[name] = q_dot[i]
+    kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
+    try:
+        res = fmpy.simulate_fmu(
+            str(path),
+            fmi_type=mode,
+            stop_time=stop_time,
+            output_interval=step,
+            input=signal,
+            output=list(OUTPUT_NAMES),
+            **kwargs,
+        )
+        got = np.array([res[n] for n in OUTPUT_NAMES]).T
+        # the initial state is the tendon map of the psi_s start values
+        ref = np.array([reference_outputs(robot, q_start + t * q_dot) for t in res["time"]])
+        err = float(np.max(np.abs(got - ref)))
+        return {"ok": bool(err <= _CHECK_TOL), "steps": int(len(res) - 1), "max_error": err}
+    except Exception as exc:  # a failing FMU is a report, not a crash
+        return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> dict:
+    """Validate an FMU with FMPy and simulate it in ModelExchange and CoSimulation.
+
+    Each mode runs ``stop_time`` s with a constant, bending tendon rate and
+    compares every output sample with :func:`reference_outputs` of the
+    state ``q0 + t q_dot`` (exact for an integrator, ``q0`` the tendon map of
+    the ``psi_s`` start values), for the robot given by the FMU's parameter
+    start values; a mode passes within 1e-9.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+    stop_time : float, optional
+        Simulated time per mode, s.
+    step : float, optional
+        Communication step (CS) and Euler step (ME), s.
+
+    Returns
+    -------
+    dict
+        ``{"path", "problems": [...], "modes": {"ModelExchange": {...},
+        "CoSimulation": {...}}, "ok": bool}``; each mode has ``ok``,
+        ``steps``, ``max_error`` (mm or rad) or ``error`` (message).
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` is not a file.
+    """
+    import fmpy
+    from fmpy.validation import validate_fmu
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no FMU file at {path}")
+    report = {"path": str(path), "problems": [], "modes": {}}
+    try:
+        report["problems"] = list(validate_fmu(str(path)))
+    except zipfile.BadZipFile as exc:  # reported, not raised
+        report["problems"].append(f"not an FMU (an FMU is a zip archive): {exc}")
+        report["ok"] = False
+        return report
+    try:
+        md = fmpy.read_model_description(str(path))
+        robot = robot_from_model_description(md)
+        psi_s = [parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
+        q_start = robot.tendon_lengths(psi_s)
+    except Exception as exc:  # reported, not raised
+        report["problems"].append(f"cannot read the model description: {exc}")
+        report["ok"] = False
+        return report
+    for mode in ("ModelExchange", "CoSimulation"):
+        report["modes"][mode] = _check_mode(path, mode, robot, q_start, stop_time, step)
+    report["ok"] = not report["problems"] and all(m["ok"] for m in report["modes"].values())
+    return report
