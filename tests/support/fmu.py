@@ -1,4 +1,4 @@
-"""Shared by the FMI 2 and FMI 3 tests: poses, held input sequences and the Python reference plant.
+"""Shared by the FMU tests: poses, held input sequences, the Python reference plant, FMU helpers.
 
 Not a test module (no ``test_`` prefix); the FMU tests import it.
 """
@@ -6,14 +6,18 @@ Not a test module (no ``test_`` prefix); the FMU tests import it.
 from __future__ import annotations
 
 import math
+import zipfile
+from pathlib import Path
 
 import numpy as np
 
 from tdcr_sys import Robot
-from tdcr_sys import fmu as tfmu
+from tdcr_sys.fmi import INPUT_NAMES, OUTPUT_NAMES, reference_outputs
 
 N_STEPS = 40
 DT = 1e-3
+TOL = 1e-9  # mm (and rad for psi): FMU vs Python to round-off
+ZERO_TOKEN = "{00000000-0000-0000-0000-000000000000}"
 
 
 def random_psi(rng, zero_segments=()) -> np.ndarray:
@@ -57,10 +61,10 @@ def step_times(n=N_STEPS, dt=DT) -> np.ndarray:
 def reference_plant(robot: Robot, psi_s, q_dots, times) -> np.ndarray:
     """Outputs [p, psi, q] at every communication point, from psi_s (rad)."""
     q = robot.tendon_lengths(psi_s)
-    out = [tfmu.reference_outputs(robot, q)]
+    out = [reference_outputs(robot, q)]
     for k, u in enumerate(q_dots):
         q = q + (times[k + 1] - times[k]) * u
-        out.append(tfmu.reference_outputs(robot, q))
+        out.append(reference_outputs(robot, q))
     return np.array(out)
 
 
@@ -71,12 +75,61 @@ def held_signal(q_dots, times) -> np.ndarray:
         rows.append((times[k], *q_dots[k - 1]))
         rows.append((times[k], *q_dots[k]))
     rows.append((times[-1], *q_dots[-1]))
-    return np.array(rows, dtype=[("time", float)] + [(n, float) for n in tfmu.INPUT_NAMES])
+    return np.array(rows, dtype=[("time", float)] + [(n, float) for n in INPUT_NAMES])
 
 
 def fmpy_outputs(result) -> np.ndarray:
     """FMPy result columns in the order [p, psi, q]."""
-    return np.array([result[n] for n in tfmu.OUTPUT_NAMES]).T
+    return np.array([result[n] for n in OUTPUT_NAMES]).T
+
+
+def psi_start_values(psi_s) -> dict[str, float]:
+    """FMPy start values setting the initial configuration psi_s (rad)."""
+    return {f"psi_s[{i}]": float(x) for i, x in enumerate(psi_s)}
+
+
+# The case the independent importers and the rebuilt FMUs are compared on.
+IMPORTER_CASE = {
+    "psi_s": configurations()[1].tolist(),
+    "q_dot": input_sequence(np.random.default_rng(99)).tolist(),
+    "dt": DT,
+}
+
+
+def plant_rows(path, case=IMPORTER_CASE) -> np.ndarray:
+    """FmuPlant outputs of ``case`` (psi_s, q_dot, dt): after the reset, then after each step."""
+    from tdcr_sys.fmi.plant import FmuPlant
+
+    with FmuPlant(path, dt=case["dt"]) as plant:
+        first = plant.reset(psi_s=case["psi_s"])
+        return np.array([first] + [plant.step(u) for u in case["q_dot"]])
+
+
+def edited_fmu(fmu_path: Path, out: Path, edit) -> Path:
+    """A copy of the FMU whose modelDescription.xml went through ``edit`` (binary unchanged)."""
+    with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                data = edit(data.decode()).encode()
+            dst.writestr(info, data)
+    return out
+
+
+def rezip(folder: Path, out: Path) -> Path:
+    """Zip the files under ``folder`` (sorted, relative paths) into the FMU ``out``."""
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
+        for p in sorted(folder.rglob("*")):
+            if p.is_file():
+                zf.write(p, p.relative_to(folder).as_posix())
+    return out
+
+
+def unzip(fmu_path: Path, folder: Path) -> Path:
+    """Extract the FMU into ``folder``; return it."""
+    with zipfile.ZipFile(fmu_path) as zf:
+        zf.extractall(folder)
+    return folder
 
 
 def check_failed_instantiation(fmu_path, tmp_path, monkeypatch, message: str) -> None:
@@ -85,9 +138,77 @@ def check_failed_instantiation(fmu_path, tmp_path, monkeypatch, message: str) ->
 
     import pytest
 
+    from tdcr_sys.errors import FmuError
+    from tdcr_sys.fmi.plant import FmuPlant
+
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))  # where fmpy.extract unzips
-    with pytest.raises(ValueError, match=message):
-        tfmu.FmuPlant(fmu_path, instance_name="")
+    with pytest.raises(FmuError, match=message):
+        FmuPlant(fmu_path, instance_name="")
     assert list(scratch.iterdir()) == []
+
+
+# ------------------------------------------------ FMI instances with a log
+
+
+class Fmi2Log:
+    """FMI 2 callbacks whose log lines are kept (formatted by FMPy's native proxy)."""
+
+    def __init__(self):
+        from tdcr_sys.fmi.plant import _collecting_callbacks
+
+        self.messages: list[tuple[int, str]] = []
+        self.callbacks, self._keep = _collecting_callbacks(self.messages)
+
+    def last_error(self) -> str:
+        from fmpy.fmi2 import fmi2Error
+
+        errors = [m for s, m in self.messages if s == fmi2Error]
+        return errors[-1] if errors else ""
+
+
+class Fmi3Log:
+    """An FMI 3 logMessage callback that keeps (status, message)."""
+
+    def __init__(self):
+        from tdcr_sys.fmi.plant import _collecting_log_message
+
+        self.messages: list[tuple[int, str]] = []
+        self.log = _collecting_log_message(self.messages)
+
+    def last_error(self) -> str:
+        from fmpy.fmi3 import fmi3Error
+
+        errors = [m for s, m in self.messages if s == fmi3Error]
+        return errors[-1] if errors else ""
+
+
+def open_fmi2(fmu_path, kind, tmp_path, logged: Fmi2Log | None = None):
+    """An instantiated FMU2Slave or FMU2Model (``kind``) of the FMU, extracted under tmp_path."""
+    import fmpy
+    from fmpy.fmi2 import FMU2Slave
+
+    md = fmpy.read_model_description(str(fmu_path))
+    unzipped = fmpy.extract(str(fmu_path), unzipdir=str(tmp_path / f"unzip_{kind.__name__}"))
+    ident = (md.coSimulation if kind is FMU2Slave else md.modelExchange).modelIdentifier
+    inst = kind(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=ident, instanceName="t")
+    inst.instantiate(callbacks=logged.callbacks if logged else None)
+    return inst
+
+
+def open_fmi3(unzipped, kind, logged: Fmi3Log | None = None, logging_on=True, token=None, **kw):
+    """An instantiated FMI 3 instance (``kind``: FMU3Slave, FMU3Model, ...) of an extracted FMU."""
+    import fmpy
+    from fmpy.fmi3 import FMU3Slave
+
+    md = fmpy.read_model_description(str(unzipped))
+    iface = md.coSimulation if kind is FMU3Slave else md.modelExchange
+    inst = kind(
+        guid=token or md.guid,
+        unzipDirectory=str(unzipped),
+        modelIdentifier=iface.modelIdentifier,
+        instanceName="t",
+    )
+    inst.instantiate(loggingOn=logging_on, logMessage=logged.log if logged else None, **kw)
+    return inst

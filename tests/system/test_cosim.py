@@ -14,14 +14,14 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc t
 
 @pytest.fixture(scope="module")
 def fmu_path(tmp_path_factory):
-    from tdcr_sys.fmu import build_fmu
+    from tdcr_sys.fmi import build_fmu
 
     return build_fmu(tmp_path_factory.mktemp("fmu") / "tdcr_plant.fmu")
 
 
 @pytest.mark.parametrize("disturbance", ["none", "differential"])
 def test_cosimulated_circle_reproduces_the_python_run(fmu_path, disturbance):
-    from tdcr_sys.fmu import fmu_plant_block
+    from tdcr_sys.fmi.plant import fmu_plant_block
 
     plant = fmu_plant_block(fmu_path, dt=1e-3)
     co = simulate("circle", disturbance, plant=plant)
@@ -34,9 +34,20 @@ def test_cosimulated_circle_reproduces_the_python_run(fmu_path, disturbance):
     assert plant.fmu.steps == co.metrics["steps"] + 1
 
 
+def test_cosimulated_loop_runs_on_the_fmi3_fmu(tmp_path):
+    from tdcr_sys.fmi import build_fmu
+    from tdcr_sys.fmi.plant import fmu_plant_block
+
+    fmu3 = build_fmu(tmp_path / "tdcr_plant3.fmu", fmi_version="3.0")
+    co = simulate("circle", "none", duration=0.3, plant=fmu_plant_block(fmu3, 1e-3))
+    assert co.system.syslist[-1].fmu.fmi3
+    ref = simulate("circle", "none", duration=0.3)
+    assert np.abs(co.outputs["p"] - ref.outputs["p"]).max() <= 1e-9
+
+
 def test_fmu_plant_block_follows_python_control_engine(fmu_path):
     """python-control's own engine drives the same block: the FMU state stays in sync."""
-    from tdcr_sys.fmu import fmu_plant_block
+    from tdcr_sys.fmi.plant import fmu_plant_block
 
     co = simulate(
         "spiral", "paper", duration=0.3, plant=fmu_plant_block(fmu_path, 1e-3), engine="control"
@@ -48,7 +59,7 @@ def test_fmu_plant_block_follows_python_control_engine(fmu_path):
 def test_fmu_plant_block_built_on_the_fly_leaves_no_files(tmp_path, monkeypatch):
     import tempfile
 
-    from tdcr_sys.fmu import fmu_plant_block
+    from tdcr_sys.fmi.plant import fmu_plant_block
 
     scratch = tmp_path / "scratch"
     scratch.mkdir()
