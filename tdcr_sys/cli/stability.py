@@ -1,4 +1,23 @@
-"""``tdcr-sys stability``: placeholder that delegates to the library module (being moved)."""
+"""``tdcr-sys stability``: linearized stability at an operating point, and the studies.
+
+Exit status 0 = analysed, 1 = no clean equilibrium, 2 = bad input (one
+line on stderr, through :mod:`tdcr_sys.cli.main`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.parameters import IK_OBJECTIVES
+from tdcr_sys.validation import check_array, check_number
+
+__all__ = ["register", "run", "STUDIES", "STUDY_DT"]
+
+STUDIES = ("gains", "path", "saturation")
+# Sample time of the gain and saturation studies when the analysed loop is
+# continuous: the paper's 1 ms step.
+STUDY_DT = 1e-3
 
 
 def register(subparsers) -> None:
@@ -9,6 +28,204 @@ def register(subparsers) -> None:
     subparsers : argparse._SubParsersAction
         The sub-command collection of the ``tdcr-sys`` parser.
     """
-    from tdcr_sys.stability import add_cli
+    p = subparsers.add_parser(
+        "stability",
+        help="linearized stability of the closed loop at an operating point",
+        description=(
+            "Linearize the interconnected closed loop (ct.linearize) at an equilibrium "
+            "reached by simulation (fixed target) and print eigenvalues with their meaning, "
+            "ranks, margins and a verdict. Exit status 0 = analysed, 1 = no clean "
+            "equilibrium, 2 = bad input."
+        ),
+    )
+    # Numbers are parsed as plain floats and checked in run(), so a bad value
+    # is reported with the option's name and its allowed range.
+    p.add_argument("--kp", type=float, default=30.0, help="proportional gain Kp, 1/s (> 0; 30)")
+    p.add_argument("--k0", type=float, default=1.0, help="null-space gain k0, 1/s (>= 0; 1)")
+    p.add_argument(
+        "--psi0",
+        type=float,
+        nargs=6,
+        metavar=("T1", "F1", "T2", "F2", "T3", "F3"),
+        help="null-space target configuration, rad (default straight); the target "
+        "defaults to FK(psi0)",
+    )
+    p.add_argument(
+        "--target",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="fixed tip target, mm (default FK(psi0), else the circle's start 50 0 90)",
+    )
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=0.0,
+        help="0 = continuous loop (default), > 0 = discrete loop, s",
+    )
+    p.add_argument(
+        "--start",
+        type=float,
+        nargs=6,
+        metavar=("T1", "F1", "T2", "F2", "T3", "F3"),
+        help="start configuration of the equilibrium search, rad (default straight)",
+    )
+    p.add_argument(
+        "--objective",
+        choices=IK_OBJECTIVES,
+        default="paper",
+        help="null-space objective (paper: psi0 - psi; min-bending: bending angles only)",
+    )
+    p.add_argument("--damping", type=float, default=0.0, help="damped least squares lambda, mm")
+    p.add_argument(
+        "--t-max",
+        type=float,
+        default=200.0,
+        help="longest loop time simulated while searching the equilibrium, s (200)",
+    )
+    p.add_argument(
+        "--study",
+        action="append",
+        choices=STUDIES + ("all",),
+        help="also run a study (repeatable): gains (Kp/k0 sweep of the discrete loop, "
+        "boundary, nonlinear check), path (circle and spiral), saturation",
+    )
+    p.add_argument("--sweep-points", type=int, default=41, help="points per gain sweep (41)")
+    p.add_argument("--path-points", type=int, default=12, help="points per path (12)")
+    p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
 
-    add_cli(subparsers)
+
+def _checked(args) -> dict:
+    """The option values after their checks (ParameterError names the option)."""
+    for name in ("psi0", "target", "start"):
+        val = getattr(args, name)
+        if val is not None:
+            check_array(f"--{name}", val)
+    plot_dir = None
+    if args.plot:
+        plot_dir = Path(args.plot)
+        if plot_dir.exists() and not plot_dir.is_dir():
+            raise ParameterError(f"--plot {args.plot!r} exists and is not a folder", name="--plot")
+    studies = set(args.study or [])
+    if "all" in studies:
+        studies = set(STUDIES)
+    damping = check_number("--damping", args.damping, 0.0)
+    params = {"objective": args.objective}
+    if damping:
+        params["damping"] = damping
+    return {
+        "kp": check_number("--kp", args.kp, 0.0, lo_open=True),
+        "k0": check_number("--k0", args.k0, 0.0),
+        "dt": check_number("--dt", args.dt, 0.0),
+        "t_max": check_number("--t-max", args.t_max, 0.0, lo_open=True),
+        "sweep_n": int(check_number("--sweep-points", args.sweep_points, 3.0)),
+        "path_n": int(check_number("--path-points", args.path_points, 1.0)),
+        "studies": studies,
+        "params": params,
+        "plot_dir": plot_dir,
+    }
+
+
+def _no_equilibrium(exc, as_json: bool) -> int:
+    """Print that there is no clean equilibrium; return exit status 1."""
+    from tdcr_sys.files import to_json
+    from tdcr_sys.stability.report import no_equilibrium_verdict
+
+    if as_json:
+        data = {
+            "equilibrium_found": False,
+            "stable": False,
+            "eigenvalues": [],
+            "operating_point": exc.diagnostics,
+            "verdict": no_equilibrium_verdict(exc),
+        }
+        print(to_json(data, indent=2))
+    else:
+        print(f"verdict: {no_equilibrium_verdict(exc)}")
+    return 1
+
+
+def _studies(an, opt, psi0):
+    """Run the studies asked for, in the order gains, path, saturation.
+
+    Yields (name, result, texts, plot) per study as soon as it has run;
+    ``plot(path)`` writes its PNG.
+    """
+    from tdcr_sys.plotting.stability import plot_path
+    from tdcr_sys.stability import (
+        format_gain_study,
+        format_path_study,
+        format_saturation_study,
+        gain_study,
+        path_study,
+        saturation_study,
+    )
+
+    dt = opt["dt"]
+    study_dt = dt if dt > 0 else STUDY_DT
+    if "gains" in opt["studies"]:
+        g = gain_study(an.equilibrium, study_dt, n=opt["sweep_n"])
+        yield "gains", g, [format_gain_study(g)], g.plot
+    if "path" in opt["studies"]:
+        kw = dict(t_max=opt["t_max"], **opt["params"])
+        paths = [
+            path_study(sc, opt["path_n"], opt["kp"], opt["k0"], dt, psi0, **kw)
+            for sc in ("circle", "spiral")
+        ]
+        texts = [format_path_study(ps) for ps in paths]
+        yield "path", paths, texts, lambda path: plot_path(paths, path)
+    if "saturation" in opt["studies"]:
+        ss = saturation_study(an.equilibrium, study_dt)
+        yield "saturation", ss, [format_saturation_study(ss)], ss.plot
+
+
+def run(args) -> int:
+    """Analyse, run the studies asked for, print text or JSON; return the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``stability`` arguments.
+    """
+    from tdcr_sys.errors import NoEquilibriumError
+    from tdcr_sys.files import to_json
+    from tdcr_sys.stability import analyze, format_report
+
+    opt = _checked(args)
+    try:
+        an = analyze(
+            target=args.target,
+            psi0=args.psi0,
+            kp=opt["kp"],
+            k0=opt["k0"],
+            dt=opt["dt"],
+            psi_start=args.start,
+            t_max=opt["t_max"],
+            **opt["params"],
+        )
+    except NoEquilibriumError as exc:
+        return _no_equilibrium(exc, args.json)
+    out = an.to_dict()
+    texts = [format_report(an)]
+    plots = []
+    plot_dir = opt["plot_dir"]
+    if plot_dir is not None:
+        plot_dir.mkdir(parents=True, exist_ok=True)
+        plots.append(an.plot(plot_dir / "stability_point.png"))
+    results = {}
+    for name, result, text, plot in _studies(an, opt, args.psi0):
+        results[name] = (
+            [r.to_dict() for r in result] if isinstance(result, list) else result.to_dict()
+        )
+        texts += text
+        if plot_dir is not None:
+            plots.append(plot(plot_dir / f"stability_{name}.png"))
+    if results:
+        out["studies"] = results
+    if plots:
+        out["plots"] = [str(p) for p in plots]
+        texts.append("plots: " + ", ".join(str(p) for p in plots))
+    print(to_json(out, indent=2) if args.json else "\n\n".join(texts))
+    return 0

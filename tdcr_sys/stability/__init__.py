@@ -1,0 +1,79 @@
+"""Linearized stability analysis of the real interconnected closed loop.
+
+Everything starts from :func:`tdcr_sys.loop.closed_loop` with a fixed
+target, i.e. the same six blocks the simulator runs, and linearizes that
+interconnect with ``ct.linearize``; no matrix is written by hand.
+
+Layers:
+
+* :mod:`~tdcr_sys.stability.equilibrium`: the operating point, reached by
+  simulation and refined by ``ct.find_operating_point``.
+* :mod:`~tdcr_sys.stability.linear`: central-difference linearization,
+  invariant subspaces, modes, ranks, margins, the linear region.
+* :mod:`~tdcr_sys.stability.analysis`: :func:`analyze` and its verdict.
+* :mod:`~tdcr_sys.stability.studies`, :mod:`~tdcr_sys.stability.path`,
+  :mod:`~tdcr_sys.stability.saturation`: gain, path and saturation
+  studies, each a result object with ``.to_dict()`` and ``.plot(path)``.
+* :mod:`~tdcr_sys.stability.report`: the text of all of them.
+"""
+
+from tdcr_sys.errors import NoEquilibriumError
+from tdcr_sys.stability.analysis import StabilityAnalysis, analyze
+from tdcr_sys.stability.equilibrium import (
+    DEFAULT_TARGET,
+    Equilibrium,
+    find_equilibrium,
+    nullspace_term,
+)
+from tdcr_sys.stability.linear import (
+    Mode,
+    actuated_plant,
+    classify_modes,
+    linearize_system,
+    loop_margins,
+    saturation_error,
+)
+from tdcr_sys.stability.path import PathStudy, path_study
+from tdcr_sys.stability.report import (
+    format_gain_study,
+    format_path_study,
+    format_report,
+    format_saturation_study,
+)
+from tdcr_sys.stability.saturation import SaturationStudy, saturation_study
+from tdcr_sys.stability.studies import (
+    BoundaryConfirmation,
+    GainStudy,
+    confirm_boundary,
+    find_kp_boundary,
+    gain_study,
+)
+
+__all__ = [
+    "DEFAULT_TARGET",
+    "NoEquilibriumError",
+    "Equilibrium",
+    "Mode",
+    "StabilityAnalysis",
+    "GainStudy",
+    "BoundaryConfirmation",
+    "PathStudy",
+    "SaturationStudy",
+    "find_equilibrium",
+    "nullspace_term",
+    "linearize_system",
+    "classify_modes",
+    "actuated_plant",
+    "loop_margins",
+    "saturation_error",
+    "analyze",
+    "gain_study",
+    "find_kp_boundary",
+    "confirm_boundary",
+    "path_study",
+    "saturation_study",
+    "format_report",
+    "format_gain_study",
+    "format_path_study",
+    "format_saturation_study",
+]

@@ -1,0 +1,431 @@
+"""One stability analysis: the loop linearized at an equilibrium, its modes, ranks and verdict.
+
+:func:`analyze` starts from :func:`tdcr_sys.loop.closed_loop` with a fixed
+target, i.e. the same six blocks the simulator runs, finds the operating
+point (:mod:`tdcr_sys.stability.equilibrium`) and linearizes that
+interconnect with ``ct.linearize`` (:mod:`tdcr_sys.stability.linear`); no
+matrix is written by hand.
+
+At FK(psi0) the continuous loop has exactly -Kp (x3), -k0 (x3), 0 (x3);
+elsewhere -Kp (x3) stays exact while the null-space modes carry the
+curvature of P(psi) = P_d (at (50, 0, 90), psi0 = 0, Kp = 30: -2.789,
+-1.712, -0.524).  The discrete loop has 1 + dt lambda, so its boundary is
+Kp dt = 2 (and k0 dt |lambda_null(k0 = 1)| = 2).  Damped least squares
+(``damping > 0``) moves the equilibrium off target by
+``(k0/Kp) lambda^2 (J J^T)^-1 J z`` and perturbs the -Kp modes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control as ct
+import numpy as np
+
+from tdcr_sys import blocks
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.parameters import loop_parameters
+from tdcr_sys.robot import Robot
+from tdcr_sys.stability.equilibrium import (
+    ERROR_TOL,
+    Equilibrium,
+    check_stability_params,
+    find_equilibrium,
+)
+from tdcr_sys.stability.linear import (
+    KINDS,
+    actuated_plant,
+    classify_modes,
+    common_mode_vectors,
+    complex_pairs,
+    controllable_subspace,
+    linearize_system,
+    loop_margins,
+    loop_ranks,
+    motor_rate_limit,
+    output_rows,
+    saturation_error,
+)
+from tdcr_sys.stability.report import eigenvalue_key, fmt_vec, group_summary
+from tdcr_sys.validation import check_array, check_number
+
+__all__ = ["StabilityAnalysis", "analyze", "verdict", "classify"]
+
+
+@dataclass
+class StabilityAnalysis:
+    """Result of :func:`analyze`.
+
+    Attributes
+    ----------
+    equilibrium : Equilibrium
+        The operating point.
+    dt : float
+        Sample time of the analysed loop, s (0 = continuous).
+    modes : list of Mode
+        Modes of the analysed loop (discrete when ``dt > 0``).
+    modes_continuous : list of Mode
+        Modes of the continuous loop.
+    ranks : dict
+        Controllability/observability ranks (plant, actuated plant, closed loop).
+    margins : dict
+        See :func:`tdcr_sys.stability.linear.loop_margins`.
+    saturation : dict
+        See :func:`tdcr_sys.stability.linear.saturation_error`.
+    stable : bool
+        All task-space and null-space modes asymptotically stable (the three
+        common modes are marginal and neither controllable nor observable).
+    verdict : str
+        One paragraph.
+    checks : dict
+        Internal consistency numbers (discrete vs ``1 + dt lambda``,
+        common-mode subspace angle, forward vs central difference).
+    a_matrix : ndarray
+        Linearized A of the analysed loop.
+    """
+
+    equilibrium: Equilibrium
+    dt: float
+    modes: list
+    modes_continuous: list
+    ranks: dict
+    margins: dict
+    saturation: dict
+    stable: bool
+    verdict: str
+    checks: dict
+    a_matrix: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of the analysed loop (complex), in mode order."""
+        return np.array([m.eigenvalue for m in self.modes])
+
+    def eigenvalues_of(self, kind: str, continuous: bool = False) -> np.ndarray:
+        """Eigenvalues of one kind, sorted by real part.
+
+        Parameters
+        ----------
+        kind : str
+            ``"task"``, ``"null"`` or ``"common"``.
+        continuous : bool, optional
+            Of the continuous loop rather than the analysed one.
+        """
+        modes = self.modes_continuous if continuous else self.modes
+        return np.array(sorted((m.eigenvalue for m in modes if m.kind == kind), key=eigenvalue_key))
+
+    def to_dict(self) -> dict:
+        """JSON-ready: ``eigenvalues``, ``operating_point``, ``stable`` and the details."""
+        eq = self.equilibrium
+        return {
+            "eigenvalues": complex_pairs(m.eigenvalue for m in self.modes),
+            "time_domain": "discrete" if self.dt else "continuous",
+            "dt": self.dt,
+            "eigenvalues_continuous": complex_pairs(m.eigenvalue for m in self.modes_continuous),
+            "modes": [m.to_dict() for m in self.modes],
+            "operating_point": eq.to_dict(),
+            "equilibrium_found": True,
+            "stable": bool(self.stable),
+            "verdict": self.verdict,
+            "params": {"kp": eq.kp, "k0": eq.k0, "psi0": eq.psi0.tolist(), **eq.params},
+            "ranks": self.ranks,
+            "margins": self.margins,
+            "linear_region": self.saturation,
+            "checks": self.checks,
+        }
+
+    def report(self) -> str:
+        """The readable table (see :func:`tdcr_sys.stability.report.format_report`)."""
+        from tdcr_sys.stability.report import format_report
+
+        return format_report(self)
+
+    def plot(self, path):
+        """Eigenvalue map as a PNG (see :func:`tdcr_sys.plotting.stability.plot_point`).
+
+        Parameters
+        ----------
+        path : str or Path
+            PNG file to write.
+        """
+        from tdcr_sys.plotting.stability import plot_point
+
+        return plot_point(self, path)
+
+
+def _not_decaying(modes, dt, tol=1e-9) -> list:
+    """Modes (task, null) that are not asymptotically stable."""
+    bad = []
+    for m in modes:
+        if m.kind == "common":
+            continue
+        if (abs(m.eigenvalue) >= 1.0 - tol) if dt else (m.eigenvalue.real >= -tol):
+            bad.append(m)
+    return bad
+
+
+def _stable_text(modes, dt, eq, counts) -> str:
+    dom = "z" if dt else "s"
+    slow = max(
+        (m for m in modes if m.kind != "common" and m.time_constant),
+        key=lambda m: m.time_constant,
+        default=None,
+    )
+    slow_txt = (
+        f" Slowest: {slow.kind} mode, time constant {slow.time_constant:.3g} s." if slow else ""
+    )
+    groups = " and ".join(
+        f"{name} modes at {dom} = {group_summary(modes, kind)}"
+        for kind, name in (("task", "task-space"), ("null", "null-space"))
+        if counts[kind]
+    )
+    steady = (
+        f" With damped least squares the tip settles {eq.error_mm:.2g} mm off target."
+        if eq.error_mm > ERROR_TOL
+        else ""
+    )
+    return f"STABLE: {groups} all decay.{slow_txt}{steady}"
+
+
+def verdict(modes, dt, eq, sat, ranks) -> tuple[bool, str]:
+    """Whether the loop is asymptotically stable, and one paragraph saying so and why.
+
+    Parameters
+    ----------
+    modes : list of Mode
+        Modes of the analysed loop.
+    dt : float
+        Sample time, s (0 = continuous).
+    eq : Equilibrium
+        The operating point.
+    sat : dict
+        From :func:`tdcr_sys.stability.linear.saturation_error`.
+    ranks : dict
+        Ranks of ``plant``, ``actuated_plant`` and ``closed_loop``.
+    """
+    bad = _not_decaying(modes, dt)
+    dom = "z" if dt else "s"
+    counts = {k: sum(1 for m in modes if m.kind == k) for k in KINDS}
+    n = ranks["closed_loop"]["states"]
+    cm = (
+        f"The {counts['common']} common-mode modes ({group_summary(modes, 'common')}) are "
+        f"marginal but neither controllable nor observable (ranks: actuated plant "
+        f"controllability {ranks['actuated_plant'].get('controllability')}/{n}, closed-loop "
+        f"observability from (p, psi) {ranks['closed_loop']['observability_p_psi']}/{n}): "
+        f"uniform tendon offsets the loop neither sees nor changes."
+    )
+    valid = (
+        f"Valid while no motor saturates (|e| below {sat['worst_direction_mm']:.3g} mm in the "
+        f"worst direction) and no tendon reaches a limit (margin {eq.tendon_margin_mm:.2f} mm)."
+    )
+    if not bad:
+        return True, f"{_stable_text(modes, dt, eq, counts)} {cm} {valid}"
+    kinds = sorted({m.kind for m in bad})
+    marginal = all(
+        (abs(abs(m.eigenvalue) - 1.0) < 1e-7) if dt else abs(m.eigenvalue.real) < 1e-7 for m in bad
+    )
+    what = "; ".join(f"{k} modes at {dom} = {group_summary(bad, k)}" for k in kinds)
+    if marginal:
+        extra = (
+            " With k0 = 0 every configuration on P(psi) = P_d is an equilibrium."
+            if "null" in kinds and eq.k0 == 0
+            else ""
+        )
+        return False, f"MARGINALLY STABLE (not asymptotically): {what}.{extra} {cm}"
+    hint = ""
+    if dt and "task" in kinds:
+        hint = f" Kp dt = {eq.kp * dt:.4g}: the discrete loop needs 0 < Kp dt < 2."
+    return False, f"UNSTABLE: {what}.{hint}"
+
+
+def classify(lin, dt, robot: Robot):
+    """Modes of a linearized loop, grouped from its ``p`` and ``psi`` output rows.
+
+    Parameters
+    ----------
+    lin : control.StateSpace
+        Linearized loop (outputs ``p`` and ``psi``).
+    dt : float
+        Sample time, s (0 = continuous).
+    robot : Robot
+        Gives the size of ``psi`` and the common-mode vectors.
+    """
+    nc = robot.n_config
+    return classify_modes(
+        lin.A, lin.C[output_rows(lin, "p", 3)], lin.C[output_rows(lin, "psi", nc)], dt, robot
+    )
+
+
+def _reuse(eq: Equilibrium, target, psi0, kp, k0, params) -> Equilibrium:
+    """``eq`` (under ``kp``), after refusing other target, psi0, k0 or parameters."""
+    # The equilibrium fixes target, psi0 and the block parameters; other
+    # values would be ignored without a word, so they are refused.
+    defaults = loop_parameters()
+    for name, value in check_stability_params(params).items():
+        mine = eq.params.get(name, defaults[name])
+        if value != mine:
+            raise ParameterError(
+                f"{name} = {value!r} differs from the equilibrium's "
+                f"{mine!r}; search again (analyze without equilibrium=)",
+                name=name,
+                value=value,
+                allowed=mine,
+            )
+    for name, value, mine, unit in (
+        ("target", target, eq.target, "mm"),
+        ("psi0", psi0, eq.psi0, "rad"),
+    ):
+        if value is not None and not np.array_equal(
+            check_array(name, value, (mine.size,), what=unit), mine
+        ):
+            raise ParameterError(
+                f"{name} {fmt_vec(value)} {unit} differs from the equilibrium's "
+                f"{fmt_vec(mine)}; search again (analyze without equilibrium=)",
+                name=name,
+                value=value,
+                allowed=mine.tolist(),
+            )
+    if k0 is not None and check_number("k0", k0, 0.0) != eq.k0:
+        raise ParameterError(
+            f"k0 = {k0} differs from the equilibrium's k0 = {eq.k0}; search again "
+            f"(the equilibrium can depend on k0)",
+            name="k0",
+            value=k0,
+            allowed=eq.k0,
+        )
+    if kp is not None and check_number("kp", kp, 0.0, lo_open=True) != eq.kp:
+        eq = eq.with_kp(kp)
+    return eq
+
+
+def _continuous_part(eq: Equilibrium, eps: float):
+    """Continuous loop, its central-difference linearization, modes and difference checks."""
+    sys_c = eq.loop(0)
+    lin_c = linearize_system(sys_c, eq.q, eps=eps)
+    cls_c = classify(lin_c, 0, eq.robot)
+    fwd = ct.linearize(sys_c, eq.q, np.zeros(0), eps=1e-6).A
+    checks = {
+        "common_mode_subspace_angle_rad": cls_c.common_mode_angle,
+        "forward_vs_central_difference": float(
+            np.max(np.abs(fwd - lin_c.A)) / max(np.max(np.abs(lin_c.A)), 1e-300)
+        ),
+    }
+    return sys_c, lin_c, cls_c, checks
+
+
+def _discrete_part(eq: Equilibrium, dt: float, eps: float, cls_c):
+    """Discrete loop at dt, its equilibrium state, linearization, modes and 1 + dt lambda check."""
+    from scipy.optimize import linear_sum_assignment
+
+    sys_d, x_d = eq.discrete(dt)
+    lin = linearize_system(sys_d, x_d, eps=eps)
+    cls = classify(lin, dt, eq.robot)
+    pred = 1.0 + dt * cls_c.eigenvalues
+    cost = np.abs(cls.eigenvalues[:, None] - pred[None, :])
+    r, c = linear_sum_assignment(cost)
+    return sys_d, x_d, lin, cls, float(np.max(cost[r, c]))
+
+
+def _open_loop_part(robot: Robot, sys_a, lin, x_a, dt: float, eps: float, checks: dict):
+    """Ranks of plant, actuated plant and loop; the actuated plant's linearization."""
+    nc = robot.n_config
+    plant = blocks.plant_block(robot, dt)
+    lin_plant = linearize_system(plant, x_a, np.zeros(robot.n_tendons), eps=eps)
+    lin_open = linearize_system(actuated_plant(sys_a), x_a, np.zeros(3), eps=eps)
+    vc, _ = controllable_subspace(lin_open.A, lin_open.B, dt)
+    checks["common_mode_in_controllable_subspace"] = float(
+        np.max(np.abs(vc.T @ common_mode_vectors(robot))) if vc.size else 0.0
+    )
+    ranks = {
+        "plant": {"input": "q_dot (9)", **loop_ranks(lin_plant, dt, nc)},
+        "actuated_plant": {"input": "v_cmd (3)", **loop_ranks(lin_open, dt, nc)},
+        "closed_loop": {"input": "none", **loop_ranks(lin, dt, nc)},
+    }
+    return lin_open, ranks
+
+
+def analyze(
+    target=None,
+    psi0=None,
+    kp: float | None = None,
+    k0: float | None = None,
+    dt: float = 0.0,
+    robot: Robot | None = None,
+    psi_start=None,
+    t_max: float = 200.0,
+    eps: float = 1e-4,
+    equilibrium: Equilibrium | None = None,
+    **params,
+) -> StabilityAnalysis:
+    """Linearized stability of the closed loop at an operating point.
+
+    Parameters
+    ----------
+    target : array_like (3,), optional
+        Fixed target, mm (default FK(psi0) or (50, 0, 90)).
+    psi0 : array_like (6,), optional
+        Null-space target, rad (default straight).
+    kp, k0 : float, optional
+        Gains, 1/s (default 30 and 1, or those of ``equilibrium``).
+    dt : float, optional
+        0 analyses the continuous loop; > 0 the discrete loop at dt (s).
+    robot : Robot, optional
+        Robot (default the paper's).
+    psi_start : array_like (6,), optional
+        Start configuration of the equilibrium search, rad.
+    t_max : float, optional
+        Longest simulated search, s.
+    eps : float, optional
+        Difference step of the linearization, mm.
+    equilibrium : Equilibrium, optional
+        Reuse an equilibrium found before (its target, psi0, k0 and
+        parameters are used; ``kp`` may differ, since the equilibrium set
+        does not depend on Kp).  A ``target``, ``psi0``, ``k0`` or
+        parameter given with it must equal the equilibrium's.
+    **params
+        ``damping``, ``objective``, ``omega_max``, ``pulley_radius``, ``hold``.
+
+    Returns
+    -------
+    StabilityAnalysis
+
+    Raises
+    ------
+    NoEquilibriumError
+        Where there is no clean equilibrium.
+    ParameterError
+        For invalid input.
+    """
+    robot = Robot() if robot is None else robot
+    dt = check_number("dt", dt, 0.0)
+    eps = check_number("eps", eps, 0.0, lo_open=True)
+    if equilibrium is None:
+        kp = 30.0 if kp is None else kp
+        k0 = 1.0 if k0 is None else k0
+        eq = find_equilibrium(target, psi0, kp, k0, robot, psi_start, t_max, **params)
+    else:
+        eq = _reuse(equilibrium, target, psi0, kp, k0, params)
+        robot = eq.robot
+    sys_c, lin_c, cls_c, checks = _continuous_part(eq, eps)
+    lin, cls, sys_a, x_a = lin_c, cls_c, sys_c, eq.q
+    if dt > 0:
+        sys_a, x_a, lin, cls, checks["discrete_vs_1_plus_dt_lambda"] = _discrete_part(
+            eq, dt, eps, cls_c
+        )
+    lin_open, ranks = _open_loop_part(robot, sys_a, lin, x_a, dt, eps, checks)
+    margins = loop_margins(lin_open, dt, eq.kp)
+    sat = saturation_error(robot, eq.psi, eq.kp, motor_rate_limit(sys_c.params))
+    stable, text = verdict(cls.modes, dt, eq, sat, ranks)
+    return StabilityAnalysis(
+        equilibrium=eq,
+        dt=dt,
+        modes=cls.modes,
+        modes_continuous=cls_c.modes,
+        ranks=ranks,
+        margins=margins,
+        saturation=sat,
+        stable=stable,
+        verdict=text,
+        checks=checks,
+        a_matrix=lin.A,
+    )

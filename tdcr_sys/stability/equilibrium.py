@@ -1,0 +1,596 @@
+"""The operating point of a stability analysis: an equilibrium of the loop with a fixed target.
+
+``ct.find_operating_point`` only converges from near an equilibrium, so the
+equilibrium is first *reached by simulation*: the continuous loop with the
+target frozen is stepped with explicit Euler steps (which is the discrete
+loop at a step ``h``) from the start configuration (default: straight, as
+in the paper's experiments) until the tendon rates are below ``1e-6``
+mm/s, then refined with ``ct.find_operating_point`` (Levenberg-Marquardt:
+the Jacobian is singular in the three common-mode directions).  An
+equilibrium needs ``e = 0`` *and* a zero null-space term
+``(I - J# J)(psi0 - psi) = 0``; both are checked with plain numpy, as are
+the conditions for a linearization to mean anything: no straight segment
+(where ``phi`` is undefined and ``psi(q)`` is not differentiable), a
+full-rank task Jacobian and no tendon at a length limit.  Where these
+fail, :class:`tdcr_sys.errors.NoEquilibriumError` says why.
+
+The equilibrium is a 3-parameter family in tendon space (any common mode);
+saturation on the way there shifts the common mode, so the reached tendon
+lengths differ from ``tendon_lengths(psi)`` by a uniform offset per
+segment.  With the paper's null-space objective several targets have no
+clean equilibrium: the term drives a bending angle to 0, where it jumps,
+and the loop keeps the tip on target while the tendons chatter (e.g.
+(30, 0, 135) and the spiral's start (50, 0, 120)).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field, replace
+
+import control as ct
+import numpy as np
+
+from tdcr_sys.errors import NoEquilibriumError, UnreachableError
+from tdcr_sys.loop import LoopEvaluator, closed_loop
+from tdcr_sys.robot import Robot, wrap_angle
+from tdcr_sys.stability.report import fmt_vec
+from tdcr_sys.validation import check_array, check_names, check_number
+
+__all__ = [
+    "DEFAULT_TARGET",
+    "ERROR_TOL",
+    "STABILITY_PARAMS",
+    "Equilibrium",
+    "check_stability_params",
+    "find_equilibrium",
+    "fixed_target_loop",
+    "jacobian_pinv",
+    "nullspace_term",
+    "operating_point",
+]
+
+# The circle's start point (eq. 14 at t = 0), mm: the default target.
+DEFAULT_TARGET = (50.0, 0.0, 90.0)
+
+# Equilibrium tests.  Rates in mm/s, errors in mm, null-space term in rad.
+_SWITCH_RATE = 1e-6  # Euler search hands over to find_operating_point below this |q_dot|
+_RATE_TOL = 1e-9  # |q_dot| accepted at the refined equilibrium
+ERROR_TOL = 1e-8  # |e| accepted, mm
+_NULL_TOL = 1e-8  # |(I - J#J)(psi0 - psi)| accepted
+# Below this bending angle (rad) a segment counts as straight: phi is then
+# ill-defined and theta = hypot(u, v) is not differentiable in the tendon
+# lengths, so there is no smooth linearization.
+_STRAIGHT_THETA = 1e-3
+# Largest gain used while *reaching* the equilibrium (1/s).  The set of
+# equilibria (e = 0, null-space term 0) does not depend on Kp, and a
+# moderate gain keeps the Euler search stable with large steps.
+_SEARCH_KP_MAX = 50.0
+# Chunks of the search compared when looking for chatter: 20 chunks of
+# 0.5 s = 10 s of loop time.
+_WINDOW = 20
+
+# Block parameters the analysis accepts besides kp, k0 and psi0: it
+# linearizes about an undisturbed equilibrium, so disturbance parameters
+# (and the saturation mode, which only acts beyond the linear region) are
+# not among them.
+STABILITY_PARAMS = ("damping", "objective", "omega_max", "pulley_radius", "hold")
+
+
+def check_stability_params(params: dict) -> dict:
+    """A copy of ``params`` after refusing names the analysis does not accept.
+
+    Parameters
+    ----------
+    params : dict
+        Block parameters; names from :data:`STABILITY_PARAMS` (their values
+        are checked by :func:`tdcr_sys.loop.closed_loop`).
+    """
+    check_names("or unsupported parameter", params, STABILITY_PARAMS)
+    return dict(params)
+
+
+def _resolve_target(robot: Robot, target, psi0) -> np.ndarray:
+    """Target tip position, mm: given, else FK(psi0), else the circle's start point."""
+    if target is None:
+        target = robot.tip(psi0) if psi0 is not None else np.array(DEFAULT_TARGET)
+    p = check_array("target", target, (3,), what="mm")
+    dist = float(np.linalg.norm(p))
+    if dist > robot.reach() * (1.0 + 1e-12):
+        raise UnreachableError(
+            f"target ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm is unreachable: it is {dist:.3f} mm "
+            f"from the base, the robot reaches at most {robot.reach():.3f} mm",
+            name="target",
+            value=p.tolist(),
+            allowed=robot.reach(),
+        )
+    return p
+
+
+def jacobian_pinv(jac: np.ndarray) -> np.ndarray:
+    """Pseudo-inverse of a task Jacobian as the stability checks use it (rcond 1e-12).
+
+    Parameters
+    ----------
+    jac : ndarray (3, 2n)
+        Task Jacobian, mm/rad.
+    """
+    return np.linalg.pinv(jac, rcond=1e-12)
+
+
+def nullspace_term(robot: Robot, psi, psi0, objective: str = "paper") -> np.ndarray:
+    """The null-space term ``(I - J# J) z`` of eq. 11 (rad), written with plain numpy.
+
+    ``z = wrap(psi0 - psi)`` (the paper) or the bending-angle part only
+    (``"min-bending"``).  Independent of the IK block's arithmetic, so it
+    checks the equilibrium rather than restating the block.
+
+    Parameters
+    ----------
+    robot : Robot
+        Kinematics.
+    psi, psi0 : array_like, shape (2n,)
+        Configuration and null-space target, rad.
+    objective : {"paper", "min-bending"}
+        Null-space objective: the paper's ``psi0 - psi``, or only its
+        bending angles (the rotation angles' part set to 0).
+    """
+    psi = np.asarray(psi, dtype=float)
+    z = np.asarray(psi0, dtype=float) - psi
+    z[1::2] = wrap_angle(z[1::2]) if objective == "paper" else 0.0
+    jac = robot.task_jacobian(psi)
+    return z - jacobian_pinv(jac) @ (jac @ z)
+
+
+def fixed_target_loop(robot: Robot, target, dt: float, kp, k0, psi0, params: dict):
+    """The closed loop of :func:`tdcr_sys.loop.closed_loop` with a fixed target, undisturbed.
+
+    Parameters
+    ----------
+    robot : Robot
+        Kinematics.
+    target : array_like (3,)
+        Fixed target P_d, mm.
+    dt : float
+        0 for the continuous loop, else the sample time, s.
+    kp, k0 : float
+        Gains, 1/s.
+    psi0 : array_like (6,) or None
+        Null-space target, rad (None: straight).
+    params : dict
+        Further block parameters (see :data:`STABILITY_PARAMS`).
+    """
+    return closed_loop(
+        "circle",
+        "none",
+        dt=dt,
+        robot=robot,
+        trajectory=tuple(float(v) for v in target),
+        kp=kp,
+        k0=k0,
+        psi0=None if psi0 is None else list(map(float, psi0)),
+        **params,
+    )
+
+
+def operating_point(sys, x) -> tuple[np.ndarray, str]:
+    """``ct.find_operating_point`` (Levenberg-Marquardt, tight tolerances) from state ``x``.
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        A loop without external inputs.
+    x : array_like
+        Start state, tendon lengths (mm).
+
+    Returns
+    -------
+    (ndarray, str)
+        The state found (mm; may be non-finite) and the root finder's message.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        op = ct.find_operating_point(
+            sys,
+            x,
+            np.zeros(0),
+            return_result=True,
+            root_method="lm",
+            root_kwargs={"options": {"xtol": 1e-14, "ftol": 1e-14}},
+        )
+    xr = np.asarray(op.states if op.states is not None else op.result.x, dtype=float)
+    return xr, str(op.result.message)
+
+
+@dataclass
+class Equilibrium:
+    """An equilibrium of the closed loop with a fixed target.
+
+    Attributes
+    ----------
+    target : ndarray (3,)
+        Fixed target P_d, mm.
+    q : ndarray (9,)
+        Tendon lengths (the loop state), mm.
+    psi : ndarray (6,)
+        Configuration, rad (theta >= 0, phi in (-pi, pi]).
+    p : ndarray (3,)
+        Tip position, mm.
+    psi0 : ndarray (6,)
+        Null-space target, rad.
+    kp, k0 : float
+        Gains, 1/s.
+    error_mm : float
+        ``|P_d - P|``, mm.
+    nullspace_residual : float
+        ``|(I - J#J)(psi0 - psi)|``, rad.
+    rate_residual : float
+        ``|q_dot|`` of the continuous loop at ``q``, mm/s.
+    min_theta : float
+        Smallest bending angle, rad.
+    jacobian_singular_values : ndarray (3,)
+        Singular values of the task Jacobian J, mm/rad.
+    tendon_margin_mm : float
+        Smallest distance of a tendon to its length limits (eq. 16), mm.
+    search : dict
+        How it was found: start configuration, loop time simulated (s),
+        Euler step (s), steps, the find_operating_point message.
+    params : dict
+        Extra block parameters (objective, damping, motor).
+    robot : Robot
+        The robot the equilibrium belongs to.
+    """
+
+    target: np.ndarray
+    q: np.ndarray
+    psi: np.ndarray
+    p: np.ndarray
+    psi0: np.ndarray
+    kp: float
+    k0: float
+    error_mm: float
+    nullspace_residual: float
+    rate_residual: float
+    min_theta: float
+    jacobian_singular_values: np.ndarray
+    tendon_margin_mm: float
+    search: dict
+    params: dict = field(default_factory=dict)
+    robot: Robot = field(default_factory=Robot, repr=False)
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (the ``operating_point`` of the analysis' JSON)."""
+        return {
+            "psi": self.psi.tolist(),
+            "p": self.p.tolist(),
+            "q": self.q.tolist(),
+            "target": self.target.tolist(),
+            "psi0": self.psi0.tolist(),
+            "error_mm": self.error_mm,
+            "nullspace_residual_rad": self.nullspace_residual,
+            "rate_residual_mm_s": self.rate_residual,
+            "min_theta_rad": self.min_theta,
+            "jacobian_singular_values": self.jacobian_singular_values.tolist(),
+            "tendon_margin_mm": self.tendon_margin_mm,
+            "search": self.search,
+        }
+
+    def with_kp(self, kp: float) -> Equilibrium:
+        """The same equilibrium under another Kp (the equilibrium set does not depend on Kp).
+
+        Parameters
+        ----------
+        kp : float
+            Proportional gain, 1/s.
+        """
+        return replace(self, kp=float(kp))
+
+    def loop(self, dt: float = 0.0):
+        """The fixed-target loop this equilibrium belongs to.
+
+        Parameters
+        ----------
+        dt : float, optional
+            0 for the continuous loop, else the sample time, s.
+        """
+        return fixed_target_loop(
+            self.robot, self.target, dt, self.kp, self.k0, self.psi0, self.params
+        )
+
+    def discrete(self, dt: float):
+        """The discrete loop at ``dt`` and its equilibrium state (x = x + dt f(x)), mm.
+
+        Parameters
+        ----------
+        dt : float
+            Sample time, s.
+
+        Returns
+        -------
+        (control.InterconnectedSystem, ndarray)
+            The loop and its refined equilibrium state.
+        """
+        sys_d = self.loop(dt)
+        return sys_d, _refine_discrete(sys_d, self.q)
+
+
+def _refine_discrete(sys_d, x) -> np.ndarray:
+    """find_operating_point on the discrete loop (x = x + dt f(x)) from a continuous equilibrium."""
+    xr, _ = operating_point(sys_d, x)
+    ev = LoopEvaluator(sys_d)
+    if np.all(np.isfinite(xr)) and np.linalg.norm(ev.rhs(0.0, xr) - xr) <= np.linalg.norm(
+        ev.rhs(0.0, x) - x
+    ):
+        return xr
+    return np.asarray(x, dtype=float)
+
+
+@dataclass
+class _Search:
+    """State of the Euler search: where it is, how fast it still moves, what it saw."""
+
+    x: np.ndarray
+    h: float
+    rate: float = math.inf
+    steps: int = 0
+    hist: list = field(default_factory=list)  # per chunk: (|q_dot|, min theta, segment, |e|)
+    chatter: bool = False
+
+    @property
+    def window(self) -> list:
+        return self.hist[-_WINDOW:]
+
+    @property
+    def lowest(self):
+        """The chunk of the last 10 s with the smallest bending angle (None before any)."""
+        last = self.window
+        return min(last, key=lambda r: r[1]) if last else None
+
+
+def _chattering(hist: list) -> bool:
+    """The chatter of a null-space term at a straight segment: no settling to wait for.
+
+    The tip is on target, a segment hovers near straight and the rates do
+    not decay (a decaying approach halves them well within 10 s).
+    """
+    last = hist[-_WINDOW:]
+    before = hist[-2 * _WINDOW : -_WINDOW]
+    return (
+        max(r[3] for r in last) < 1e-3
+        and min(r[1] for r in last) < 0.05
+        and max(r[0] for r in last) > 0.5 * max(r[0] for r in before)
+    )
+
+
+def _euler_search(ev, robot: Robot, s: _Search, p_d, n_max: int) -> _Search:
+    """Step the continuous loop with explicit Euler until it settles, chatters or runs out."""
+    chunk = max(1, int(round(0.5 / s.h)))
+    while s.steps < n_max:
+        for _ in range(chunk):
+            f = ev.rhs(0.0, s.x)
+            s.x = s.x + s.h * f
+        s.steps += chunk
+        s.rate = float(np.linalg.norm(f))
+        psi_now = robot.config_from_tendons(s.x)
+        thetas = psi_now[0::2]
+        err_now = float(np.linalg.norm(p_d - robot.tip(psi_now)))
+        s.hist.append((s.rate, float(np.min(thetas)), int(np.argmin(thetas)) + 1, err_now))
+        if s.rate < _SWITCH_RATE:
+            break
+        if len(s.hist) >= 3 * _WINDOW and _chattering(s.hist):
+            s.chatter = True
+            break
+    return s
+
+
+def _not_settled(robot: Robot, s: _Search, p_d, t_max: float) -> str:
+    """Why a search that did not settle found no equilibrium."""
+    err = float(np.linalg.norm(p_d - robot.tip(robot.config_from_tendons(s.x))))
+    low = s.lowest
+    if err < 1e-3 and low is not None and low[1] < 0.05:
+        k = low[2]
+        return (
+            f"the tip is on target (|e| = {err:.1e} mm) but the null-space term keeps "
+            f"moving the robot (|q_dot| up to {max(r[0] for r in s.window):.2g} mm/s after "
+            f"{s.steps * s.h:.0f} s): it drives theta_{k} towards 0 (down to {low[1]:.1e} rad), "
+            f"where phi_{k} is undefined and the paper's term jumps; the loop chatters "
+            f"there instead of settling, so no equilibrium with e = 0 and "
+            f"(I - J#J)(psi0 - psi) = 0 is reached from this start (try another start, "
+            f"psi0 or objective min-bending)"
+        )
+    return (
+        f"the loop did not settle within {t_max:g} s of simulated time "
+        f"(|e| = {err:.2g} mm, |q_dot| = {s.rate:.2g} mm/s); raise t_max if it is "
+        f"only slow"
+    )
+
+
+def _refined(robot, sys_a, s: _Search, start, p_d, psi0, kp, k0, params) -> Equilibrium:
+    """Refine the searched state with find_operating_point and describe the result."""
+    xr, message = operating_point(sys_a, s.x)
+    ev_a = LoopEvaluator(sys_a)
+    rate_r = float(np.linalg.norm(ev_a.rhs(0.0, xr)))
+    if not (np.all(np.isfinite(xr)) and rate_r <= max(s.rate, _RATE_TOL)):
+        # find_operating_point made it worse: keep the simulated point.
+        xr, rate_r = s.x, float(np.linalg.norm(ev_a.rhs(0.0, s.x)))
+    psi = robot.config_from_tendons(xr)
+    p = robot.tip(psi)
+    objective = params.get("objective", "paper")
+    lo, hi = robot.tendon_limits()
+    return Equilibrium(
+        target=p_d,
+        q=xr,
+        psi=psi,
+        p=p,
+        psi0=psi0,
+        kp=kp,
+        k0=k0,
+        error_mm=float(np.linalg.norm(p_d - p)),
+        nullspace_residual=float(np.linalg.norm(nullspace_term(robot, psi, psi0, objective))),
+        rate_residual=rate_r,
+        min_theta=float(np.min(psi[0::2])),
+        jacobian_singular_values=np.linalg.svd(robot.task_jacobian(psi), compute_uv=False),
+        tendon_margin_mm=float(np.min(np.minimum(xr - lo, hi - xr))),
+        search={
+            "start_psi": start.tolist(),
+            "euler_step_s": s.h,
+            "search_kp": min(kp, _SEARCH_KP_MAX),
+            "t_simulated_s": s.steps * s.h,
+            "steps": s.steps,
+            "rate_before_refine_mm_s": s.rate,
+            "find_operating_point": message,
+        },
+        params=params,
+        robot=robot,
+    )
+
+
+def _problems(eq: Equilibrium, s: _Search) -> list[str]:
+    """What keeps the refined point from being a clean equilibrium (empty if nothing)."""
+    err, null, rate_r = eq.error_mm, eq.nullspace_residual, eq.rate_residual
+    sv = eq.jacobian_singular_values
+    problems = []
+    # With damped least squares the loop settles with a small steady error
+    # (e = -(k0/Kp) lambda^2 (J J^T)^-1 J z): an equilibrium, not e = 0.
+    exact_ik = float(eq.params.get("damping", 0.0)) == 0.0
+    if exact_ik and err > ERROR_TOL:
+        problems.append(f"|e| = {err:.2g} mm is not 0")
+    if exact_ik and eq.k0 > 0 and null > _NULL_TOL:
+        problems.append(f"the null-space term |(I - J#J)(psi0 - psi)| = {null:.2g} rad is not 0")
+    if rate_r > 1e3 * _RATE_TOL:
+        problems.append(f"the tendons still move (|q_dot| = {rate_r:.2g} mm/s)")
+    if err > ERROR_TOL and s.rate < _SWITCH_RATE and sv[-1] < 1e-6 * sv[0]:
+        # Stopped, not settled: at a rank-deficient J (e.g. the straight start
+        # with an error along the axis) J# e is 0 and the loop never moves.
+        problems.append(
+            f"the search stopped at psi = {fmt_vec(eq.psi, 3)} rad, where the task Jacobian "
+            f"is rank-deficient (singular values {fmt_vec(sv)} mm/rad) and J# e cannot "
+            f"remove the error; start the search from a bent configuration (psi_start, "
+            f"--start)"
+        )
+    return problems
+
+
+def _check_linearizable(eq: Equilibrium, where: str, diag: dict) -> None:
+    """Refuse an equilibrium where the linearization is undefined or meaningless."""
+    psi, sv, robot = eq.psi, eq.jacobian_singular_values, eq.robot
+    if eq.min_theta < _STRAIGHT_THETA:
+        straight = [k + 1 for k in range(robot.n_segments) if psi[2 * k] < _STRAIGHT_THETA]
+        k = straight[0]
+        raise NoEquilibriumError(
+            f"no clean equilibrium for {where}: the loop settles with segment(s) "
+            f"{', '.join(map(str, straight))} straight (theta_{k} = {psi[2 * k - 2]:.2e} rad), "
+            f"where phi is undefined and psi(q) is not differentiable; the linearization "
+            f"is undefined there",
+            diag,
+        )
+    if sv[-1] < 1e-6 * sv[0]:
+        raise NoEquilibriumError(
+            f"no clean equilibrium for {where}: the task Jacobian is rank-deficient there "
+            f"(singular values {fmt_vec(sv)} mm/rad)",
+            diag,
+        )
+    if eq.tendon_margin_mm <= 0.0:
+        raise NoEquilibriumError(
+            f"no clean equilibrium for {where}: a tendon sits at its length limit "
+            f"(margin {eq.tendon_margin_mm:.3g} mm), where the motors hold (a switched regime "
+            f"the linearization does not describe)",
+            diag,
+        )
+
+
+def find_equilibrium(
+    target=None,
+    psi0=None,
+    kp: float = 30.0,
+    k0: float = 1.0,
+    robot: Robot | None = None,
+    psi_start=None,
+    t_max: float = 200.0,
+    **params,
+) -> Equilibrium:
+    """Reach the equilibrium of the loop with a fixed target by simulation, then refine it.
+
+    Parameters
+    ----------
+    target : array_like (3,), optional
+        Fixed target P_d, mm.  Default FK(psi0) if ``psi0`` is given, else
+        the circle's start point (50, 0, 90).
+    psi0 : array_like (6,), optional
+        Null-space target configuration, rad (default straight).
+    kp : float, optional
+        Proportional gain Kp, 1/s (> 0).  The search itself runs at
+        ``min(kp, 50)``: the equilibria do not depend on Kp.
+    k0 : float, optional
+        Null-space gain, 1/s (>= 0; 0 leaves a whole family of equilibria).
+    robot : Robot, optional
+        Robot (default the paper's).
+    psi_start : array_like (6,), optional
+        Start configuration of the search, rad (default straight, as in
+        the paper's experiments).
+    t_max : float, optional
+        Longest loop time simulated while searching, s.
+    **params
+        ``damping``, ``objective``, ``omega_max``, ``pulley_radius``, ``hold``.
+
+    Returns
+    -------
+    Equilibrium
+
+    Raises
+    ------
+    NoEquilibriumError
+        When the search does not settle within ``t_max`` or settles where
+        the linearization is undefined (a straight segment, a
+        rank-deficient J, a tendon at its length limit).
+    ParameterError
+        For invalid input (UnreachableError for a target out of reach).
+    """
+    robot = Robot() if robot is None else robot
+    params = check_stability_params(params)
+    kp = check_number("kp", kp, 0.0, lo_open=True)
+    k0 = check_number("k0", k0, 0.0)
+    t_max = check_number("t_max", t_max, 0.0, lo_open=True)
+    psi0_arr = (
+        np.zeros(robot.n_config)
+        if psi0 is None
+        else check_array("psi0", psi0, (robot.n_config,), what="rad: theta_1 phi_1 ... phi_3")
+    )
+    p_d = _resolve_target(robot, target, None if psi0 is None else psi0_arr)
+    start = (
+        robot.home()
+        if psi_start is None
+        else check_array("psi_start", psi_start, (robot.n_config,), what="rad")
+    )
+
+    kp_search = min(kp, _SEARCH_KP_MAX)
+    # Explicit Euler is stable for h*|lambda| < 2; 0.2/rate keeps it well
+    # inside for the task (-Kp) and null-space (~ -k0 times curvature) modes.
+    h = min(0.01, 0.2 / max(kp_search, k0, 1e-9))
+    ev = LoopEvaluator(fixed_target_loop(robot, p_d, 0, kp_search, k0, psi0_arr, params))
+    s = _euler_search(ev, robot, _Search(robot.tendon_lengths(start), h), p_d, math.ceil(t_max / h))
+    psi_now = robot.config_from_tendons(s.x)
+    low = s.lowest
+    diag = {
+        "psi": psi_now.tolist(),
+        "p": robot.tip(psi_now).tolist(),
+        "rate_mm_s": s.rate,
+        "t_simulated_s": s.steps * h,
+        "min_theta_rad_last_10s": None if low is None else low[1],
+        "chatter": s.chatter,
+    }
+    where = f"target {fmt_vec(p_d)} mm, psi0 = {fmt_vec(psi0_arr, 3)} rad"
+    if s.rate >= _SWITCH_RATE:
+        why = _not_settled(robot, s, p_d, t_max)
+        raise NoEquilibriumError(f"no clean equilibrium for {where}: {why}", diag)
+
+    # Refine on the continuous loop with the requested gains.
+    sys_a = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params)
+    eq = _refined(robot, sys_a, s, start, p_d, psi0_arr, kp, k0, params)
+    diag.update(eq.to_dict())
+    problems = _problems(eq, s)
+    if problems:
+        raise NoEquilibriumError(f"no clean equilibrium for {where}: " + "; ".join(problems), diag)
+    _check_linearizable(eq, where, diag)
+    return eq

@@ -1,0 +1,338 @@
+"""Text of the stability analysis: the report of one operating point and of each study.
+
+Every table and summary line the ``tdcr-sys stability`` command prints is
+written here; the analysis and study modules compute, this module formats.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "eigenvalue_key",
+    "fmt_vec",
+    "fmt_eig",
+    "group_summary",
+    "no_equilibrium_verdict",
+    "format_report",
+    "format_gain_study",
+    "format_path_study",
+    "format_saturation_study",
+]
+
+
+def eigenvalue_key(z) -> tuple:
+    """Sort key of eigenvalues: real part (rounded to 1e-9, so round-off does not reorder), imag.
+
+    Parameters
+    ----------
+    z : complex
+        The eigenvalue.
+    """
+    return (round(complex(z).real, 9), complex(z).imag)
+
+
+def fmt_vec(v, digits: int = 4) -> str:
+    """A vector as ``(a, b, c)`` with ``digits`` significant digits; round-off prints as 0.
+
+    Parameters
+    ----------
+    v : array_like
+        The values (any unit).
+    digits : int, optional
+        Significant digits.
+    """
+    # |x| < 1e-9 is round-off of an exact 0: it prints as 0, not as 6.4e-14.
+    vals = [0.0 if abs(x) < 1e-9 else float(x) for x in np.asarray(v, dtype=float)]
+    return "(" + ", ".join(f"{x:.{digits}g}" for x in vals) + ")"
+
+
+def fmt_eig(z: complex, digits: int = 6) -> str:
+    """An eigenvalue as ``re`` or ``re+imj``; parts below ``10**-(digits + 3)`` print as 0.
+
+    Parameters
+    ----------
+    z : complex
+        The eigenvalue (1/s, or z of a discrete loop).
+    digits : int, optional
+        Significant digits.
+    """
+    z = complex(z)
+    re = 0.0 if abs(z.real) < 10 ** -(digits + 3) else z.real
+    if abs(z.imag) < 10 ** -(digits + 3):
+        return f"{re:.{digits}g}"
+    return f"{re:.{digits}g}{z.imag:+.{digits}g}j"
+
+
+def group_summary(modes, kind: str) -> str:
+    """The eigenvalues of one kind of mode, sorted, repeated values as ``v (xN)``.
+
+    Parameters
+    ----------
+    modes : list of Mode
+        Modes of a linearized loop.
+    kind : str
+        ``"task"``, ``"null"`` or ``"common"``.
+    """
+    vals = sorted((m.eigenvalue for m in modes if m.kind == kind), key=eigenvalue_key)
+    out = []
+    for v in vals:
+        text = fmt_eig(v, 4)
+        if out and out[-1][0] == text:
+            out[-1][1] += 1
+        else:
+            out.append([text, 1])
+    return ", ".join(t if n == 1 else f"{t} (x{n})" for t, n in out)
+
+
+def no_equilibrium_verdict(exc) -> str:
+    """The verdict where there is no clean equilibrium to linearize about.
+
+    Parameters
+    ----------
+    exc : NoEquilibriumError
+        The search's error (its message says why).
+    """
+    return f"NO CLEAN EQUILIBRIUM: {exc}"
+
+
+def _num(v, fmt="{:.4g}", none="-"):
+    return none if v is None else fmt.format(v)
+
+
+def _operating_point_lines(an) -> list[str]:
+    eq = an.equilibrium
+    dom = f"discrete loop, dt = {an.dt:g} s" if an.dt else "continuous loop"
+    srch = eq.search
+    return [
+        f"Linearized stability of the closed loop ({dom})",
+        f"  Kp = {eq.kp:g} 1/s, k0 = {eq.k0:g} 1/s, psi0 = {fmt_vec(eq.psi0, 4)} rad"
+        + (f", {', '.join(f'{k} = {v}' for k, v in eq.params.items())}" if eq.params else ""),
+        "",
+        "operating point (reached by simulation, refined by ct.find_operating_point)",
+        f"  target p_d    {fmt_vec(eq.target, 6)} mm",
+        f"  tip p         {fmt_vec(eq.p, 6)} mm   |e| = {eq.error_mm:.1e} mm",
+        f"  psi           {fmt_vec(eq.psi, 5)} rad",
+        f"  null-space    |(I - J#J)(psi0 - psi)| = {eq.nullspace_residual:.1e} rad, "
+        f"|q_dot| = {eq.rate_residual:.1e} mm/s",
+        f"  search        from psi_s = {fmt_vec(srch['start_psi'], 3)}, "
+        f"{srch['t_simulated_s']:.1f} s of loop time (Euler h = {srch['euler_step_s']:.3g} s, "
+        f"Kp = {srch['search_kp']:g})",
+        f"  conditioning  min theta = {eq.min_theta:.4f} rad, singular values of J = "
+        f"{fmt_vec(eq.jacobian_singular_values, 4)} mm/rad, tendon margin "
+        f"{eq.tendon_margin_mm:.2f} mm",
+    ]
+
+
+def _eigenvalue_lines(an) -> list[str]:
+    head = "eigenvalue z" if an.dt else "eigenvalue s [1/s]"
+    lines = ["eigenvalues of A (states: the 9 tendon lengths)"]
+    cols = f"  {'#':>2}  {head:<24} {'|z|':>8}  " if an.dt else f"  {'#':>2}  {head:<24} "
+    lines.append(cols + f"{'kind':<7} {'damping':>8} {'tau [s]':>9}  meaning")
+    for i, m in enumerate(an.modes, 1):
+        row = f"  {i:>2}  {fmt_eig(m.eigenvalue, 8):<24} "
+        if an.dt:
+            row += f"{abs(m.eigenvalue):>8.6f}  "
+        row += (
+            f"{m.kind:<7} {_num(m.damping, '{:.3f}'):>8} "
+            f"{_num(m.time_constant, '{:.4g}', 'inf'):>9}  {m.meaning}"
+        )
+        lines.append(row)
+    if an.dt:
+        lines.append(
+            "  (continuous loop: "
+            + "; ".join(
+                f"{k} {group_summary(an.modes_continuous, k)}" for k in ("task", "null", "common")
+            )
+            + f"; discrete = 1 + dt*lambda to {an.checks['discrete_vs_1_plus_dt_lambda']:.1e})"
+        )
+    return lines
+
+
+def _rank_lines(an) -> list[str]:
+    lines = ["controllability / observability ranks (of 9 states)"]
+    lines.append(f"  {'system':<36} {'ctrb':>5} {'obsv p':>7} {'obsv psi':>9} {'obsv p,psi':>11}")
+    names = {
+        "plant": "FK plant block (input q_dot)",
+        "actuated_plant": "actuated plant (loop cut at v_cmd)",
+        "closed_loop": "closed loop",
+    }
+    for key, label in names.items():
+        r = an.ranks[key]
+        lines.append(
+            f"  {label:<36} {str(r.get('controllability', '-')):>5} {r['observability_p']:>7} "
+            f"{r['observability_psi']:>9} {r['observability_p_psi']:>11}"
+        )
+    return lines
+
+
+def _margin_lines(an) -> list[str]:
+    mg = an.margins
+    lines = ["stability margins, loop cut at v_cmd (loop-at-a-time, per task axis)"]
+    for i, ch in enumerate(mg["channels"]):
+        gm = (
+            "inf"
+            if ch["gain_margin"] is None
+            else f"{ch['gain_margin']:.4g} ({ch['gain_margin_db']:.2f} dB)"
+        )
+        wpc = (
+            ""
+            if ch["phase_crossover_rad_s"] is None
+            else f" at {ch['phase_crossover_rad_s']:.5g} rad/s"
+        )
+        pm = "-" if ch["phase_margin_deg"] is None else f"{ch['phase_margin_deg']:.3f} deg"
+        wgc = (
+            ""
+            if ch["gain_crossover_rad_s"] is None
+            else f" at {ch['gain_crossover_rad_s']:.5g} rad/s"
+        )
+        lines.append(f"  axis {'xyz'[i]}: gain margin {gm}{wpc}; phase margin {pm}{wgc}")
+    lines.append(
+        f"  coupling max|L_ij|/|L_ii| = {mg['coupling']:.1e}; "
+        f"min sigma(I + L) = {mg['min_sigma_I_plus_L']:.4f}"
+    )
+    return lines
+
+
+def format_report(an) -> str:
+    """The readable table of one analysis.
+
+    Parameters
+    ----------
+    an : StabilityAnalysis
+        From :func:`tdcr_sys.stability.analyze`.
+    """
+    sat = an.saturation
+    lines = _operating_point_lines(an) + [""] + _eigenvalue_lines(an) + [""]
+    lines += _rank_lines(an) + [""] + _margin_lines(an) + [""]
+    lines.append(
+        f"linear region: motors saturate (r omega_max = {sat['rate_limit_mm_s']:g} mm/s) from "
+        f"|e| = {sat['worst_direction_mm']:.3g} mm (worst direction) to "
+        f"{sat['best_direction_mm']:.3g} mm (best direction)"
+    )
+    lines.append("")
+    lines.append("verdict: " + an.verdict)
+    return "\n".join(lines)
+
+
+def _confirmation_lines(conf) -> list[str]:
+    lines = ["  nonlinear check (simulator, small initial error):"]
+    for name, r in conf.runs.items():
+        verdict = "converges" if r.converges else ("diverges" if r.diverges else "stays")
+        lines.append(
+            f"    {name:<22} Kp dt = {r.kp_dt:.4f}, omega_max = {r.omega_max:g}: "
+            f"per-step error factor {r.measured_factor:.5f} (linear "
+            f"{r.predicted_factor:.5f}), |e| {r.initial_error_mm:.1e} -> "
+            f"{r.final_error_mm:.2e} mm in {r.steps} steps, {verdict}"
+            + (", alternating sign" if r.alternating else "")
+            + (f", saturated {100 * r.saturation_fraction:.0f} %" if r.saturation_fraction else "")
+        )
+    return lines
+
+
+def format_gain_study(g) -> str:
+    """Text summary of a gain study.
+
+    Parameters
+    ----------
+    g : GainStudy
+        From :func:`tdcr_sys.stability.gain_study`.
+    """
+    dt = g.dt
+    lines = [f"gain study, discrete loop dt = {dt:g} s"]
+    lines.append(
+        f"  {'Kp dt':>7} {'Kp':>9}  {'task z':>12} {'null z (min..max)':>24} {'radius':>9}"
+    )
+    rows = g.kp_sweep
+    step = max(1, len(rows) // 10)
+    for r in rows[::step] + ([rows[-1]] if (len(rows) - 1) % step else []):
+        tz = r["task"][0][0]
+        nz = [z[0] for z in r["null"]]
+        lines.append(
+            f"  {r['kp_dt']:>7.3f} {r['kp']:>9.2f}  {tz:>12.6f} "
+            f"{min(nz):>11.6f}..{max(nz):<11.6f} {r['radius']:>9.6f}"
+        )
+    if g.kp_boundary is not None:
+        lines.append(
+            f"  stability boundary (spectral radius = 1): Kp = {g.kp_boundary:.6g} 1/s, "
+            f"Kp dt = {g.kp_boundary_dt:.6f}"
+        )
+    if g.k0_boundary is not None:
+        lines.append(
+            f"  k0 boundary: k0 = {g.k0_boundary:.6g} 1/s (k0 dt = {g.k0_boundary * dt:.4f}; "
+            f"predicted from the continuous null-space modes {g.k0_boundary_predicted:.6g})"
+        )
+    if g.confirmation:
+        lines += _confirmation_lines(g.confirmation)
+    return "\n".join(lines)
+
+
+def format_path_study(ps) -> str:
+    """Text summary of a path study.
+
+    Parameters
+    ----------
+    ps : PathStudy
+        From :func:`tdcr_sys.stability.path_study`.
+    """
+    lines = [f"path study: {ps.scenario} ({len(ps.points)} frozen targets)"]
+    lines.append(
+        f"  {'t [s]':>6}  {'target [mm]':<24} {'start':<12} {'min theta':>9}  "
+        f"{'null-space eigenvalues [1/s]':<30} stable"
+    )
+    for p in ps.points:
+        tgt = fmt_vec(p["target"], 4)
+        if not p["equilibrium"]:
+            # "from <start>: no clean equilibrium for <target>: <why>" -> <why>
+            why = p["reason"].split(" | ")[0].split(" rad: ", 1)[-1]
+            lines.append(f"  {p['t']:>6.2f}  {tgt:<24} no clean equilibrium ({why[:70]}...)")
+            continue
+        null = ", ".join(f"{z[0]:.4f}" for z in p["null_continuous"])
+        start = {"continuation": "cont.", "straight": "straight"}.get(p["start"], "backward")
+        lines.append(
+            f"  {p['t']:>6.2f}  {tgt:<24} {start:<12} {p['min_theta']:>9.4f}  {null:<30} "
+            f"{'yes' if p['stable'] else 'NO'}"
+        )
+    lines.append(
+        f"  {ps.equilibria_found} of {len(ps.points)} points have a clean equilibrium; "
+        f"all of those stable: {'yes' if ps.all_stable else 'no'}"
+    )
+    return "\n".join(lines)
+
+
+def format_saturation_study(ss) -> str:
+    """Text summary of a saturation study.
+
+    Parameters
+    ----------
+    ss : SaturationStudy
+        From :func:`tdcr_sys.stability.saturation_study`.
+    """
+    lines = [
+        f"saturation study (discrete loop dt = {ss.dt:g} s): predicted saturation at "
+        f"|e| = {ss.e_sat_mm:.3g} mm (worst direction)"
+    ]
+    lines.append(
+        f"  {'e0 [mm]':>9} {'e0/e_sat':>8} {'saturated':>9} {'max |e - e_lin|/e0':>19} "
+        f"{'t95 sim [s]':>11} {'t95 lin [s]':>11}"
+    )
+    for r in ss.runs:
+        lines.append(
+            f"  {r.e0_mm:>9.4g} {r.factor:>8.3g} {'yes' if r.saturated else 'no':>9} "
+            f"{r.max_deviation:>19.2e} {_num(r.t_95_sim_s, '{:.3f}'):>11} "
+            f"{_num(r.t_95_lin_s, '{:.3f}'):>11}"
+        )
+    lines.append(
+        f"  the linear prediction holds (deviation < 1 %) up to e0 = "
+        f"{_num(ss.linear_up_to_mm, '{:.3g}')} mm and fails (> 5 %) from "
+        f"{_num(ss.nonlinear_from_mm, '{:.3g}')} mm"
+    )
+    h = ss.from_home
+    if h:
+        lines.append(
+            f"  from the straight pose (|e0| = {h['initial_error_mm']:.1f} mm): |e| < 1 mm after "
+            f"{_num(h['t_below_1mm_sim_s'], '{:.3f}')} s simulated vs "
+            f"{h['t_below_1mm_lin_s']:.3f} s linear (motors saturated "
+            f"{100 * h['saturation_fraction']:.0f} % of the steps)"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,239 @@
+"""Saturation study: where the linear prediction stops holding because the motors saturate.
+
+From the equilibrium the tip is displaced along the direction that
+saturates a motor first, by growing multiples of the predicted saturation
+error, and the simulator's discrete loop is compared with the linear
+prediction ``e_k = e0 (1 - Kp dt)^k``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tdcr_sys.stability.equilibrium import Equilibrium
+from tdcr_sys.stability.linear import motor_rate_limit, saturation_error
+from tdcr_sys.stability.studies import config_with_tip, first_below, simulate_error
+from tdcr_sys.validation import check_number
+
+__all__ = ["SaturationRun", "SaturationStudy", "saturation_study"]
+
+
+# ---------------------------------------------------------------------------
+@dataclass
+class SaturationRun:
+    """One run of :func:`saturation_study`.
+
+    Attributes
+    ----------
+    factor : float
+        Initial error relative to the predicted saturation error.
+    e0_mm : float
+        Initial error, mm.
+    saturated : bool
+        Some motor saturated during the run.
+    saturation_fraction : float
+        Fraction of the steps with a saturated motor.
+    max_motor_speed_rad_s : float
+        Largest motor speed, rad/s.
+    max_deviation : float
+        ``max |e_sim - e_lin| / e0``.
+    t_95_sim_s, t_95_lin_s : float or None
+        Time to remove 95 % of the error, simulated and linear, s.
+    time : ndarray
+        Times of the trace, s.
+    error_mm : ndarray
+        Simulated ``|e|``, mm.
+    linear_mm : ndarray
+        Linear prediction ``e0 |1 - Kp dt|^k``, mm.
+    """
+
+    factor: float
+    e0_mm: float
+    saturated: bool
+    saturation_fraction: float
+    max_motor_speed_rad_s: float
+    max_deviation: float
+    t_95_sim_s: float | None
+    t_95_lin_s: float | None
+    time: np.ndarray = field(repr=False, default=None)
+    error_mm: np.ndarray = field(repr=False, default=None)
+    linear_mm: np.ndarray = field(repr=False, default=None)
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (without the traces)."""
+        names = (
+            "factor",
+            "e0_mm",
+            "saturated",
+            "saturation_fraction",
+            "max_motor_speed_rad_s",
+            "max_deviation",
+            "t_95_sim_s",
+            "t_95_lin_s",
+        )
+        return {name: getattr(self, name) for name in names}
+
+
+@dataclass
+class SaturationStudy:
+    """Result of :func:`saturation_study`.
+
+    Attributes
+    ----------
+    dt : float
+        Sample time, s.
+    e_sat_mm : float
+        Predicted saturation error in the worst direction, mm.
+    e_sat_best_direction_mm : float
+        Predicted saturation error in the best direction, mm.
+    direction : list
+        Unit 3-vector of the initial errors.
+    runs : list of SaturationRun
+        One per initial error size.
+    linear_up_to_mm : float or None
+        Largest e0 with deviation < 1 %, mm.
+    nonlinear_from_mm : float or None
+        Smallest e0 with deviation > 5 %, mm.
+    from_home : dict or None
+        The paper's start (straight pose to the target): ``initial_error_mm``,
+        ``t_below_1mm_sim_s``, ``t_below_1mm_lin_s``, ``saturation_fraction``,
+        ``hold_events``.
+    """
+
+    dt: float
+    e_sat_mm: float
+    e_sat_best_direction_mm: float
+    direction: list
+    runs: list
+    linear_up_to_mm: float | None
+    nonlinear_from_mm: float | None
+    from_home: dict | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready (``from_home`` only where it was run)."""
+        out = {
+            "dt": self.dt,
+            "e_sat_mm": self.e_sat_mm,
+            "e_sat_best_direction_mm": self.e_sat_best_direction_mm,
+            "direction": self.direction,
+            "runs": [r.to_dict() for r in self.runs],
+            "linear_up_to_mm": self.linear_up_to_mm,
+            "nonlinear_from_mm": self.nonlinear_from_mm,
+        }
+        if self.from_home is not None:
+            out["from_home"] = self.from_home
+        return out
+
+    def plot(self, path):
+        """Error decay against the linear prediction as a PNG.
+
+        See :func:`tdcr_sys.plotting.stability.plot_saturation`.
+
+        Parameters
+        ----------
+        path : str or Path
+            PNG file to write.
+        """
+        from tdcr_sys.plotting.stability import plot_saturation
+
+        return plot_saturation(self, path)
+
+
+def _saturation_run(eq, f, e_sat, u, dt, steps, rho) -> SaturationRun:
+    e0 = f * e_sat
+    # e = p_d - p = e0 u at the start
+    psi_s = config_with_tip(eq.robot, eq.psi, eq.target - e0 * u)
+    res, _, en = simulate_error(eq, psi_s, dt, steps, eq.kp)
+    k = np.arange(en.size)
+    lin = en[0] * np.abs(rho) ** k
+    return SaturationRun(
+        factor=float(f),
+        e0_mm=float(en[0]),
+        saturated=bool(res.metrics["saturation_fraction"] > 0),
+        saturation_fraction=res.metrics["saturation_fraction"],
+        max_motor_speed_rad_s=res.metrics["max_motor_speed_rad_s"],
+        max_deviation=float(np.max(np.abs(en - lin)) / en[0]),
+        t_95_sim_s=first_below(res.time, en, 0.05 * en[0]),
+        t_95_lin_s=first_below(res.time, lin, 0.05 * en[0]),
+        time=res.time,
+        error_mm=en,
+        linear_mm=lin,
+    )
+
+
+def _from_home(eq: Equilibrium, dt: float) -> dict:
+    res, _, en = simulate_error(eq, eq.robot.home(), dt, int(round(8.0 / dt)), eq.kp)
+    return {
+        "initial_error_mm": float(en[0]),
+        "t_below_1mm_sim_s": first_below(res.time, en, 1.0, stay=True),
+        "t_below_1mm_lin_s": float(math.log(en[0]) / eq.kp) if en[0] > 1 else 0.0,
+        "saturation_fraction": res.metrics["saturation_fraction"],
+        "hold_events": res.metrics["hold_events"],
+    }
+
+
+def saturation_study(
+    eq: Equilibrium,
+    dt: float = 1e-3,
+    factors=(0.25, 0.5, 0.9, 1.1, 2.0, 5.0, 10.0, 20.0),
+    duration: float = 1.5,
+    from_home: bool = True,
+) -> SaturationStudy:
+    """Where the linear prediction stops holding: initial errors against the motor limit.
+
+    From the equilibrium, the tip is displaced by ``e0`` along the
+    direction that saturates a motor first
+    (:func:`tdcr_sys.stability.linear.saturation_error`; of its two signs
+    the one towards the base), for ``e0 = factor * e_sat``; the discrete
+    loop (the simulator) then runs for ``duration``.  The linear prediction
+    is ``e_k = e0 (1 - Kp dt)^k``.
+
+    Parameters
+    ----------
+    eq : Equilibrium
+        Operating point.
+    dt : float, optional
+        Sample time, s (> 0).
+    factors : sequence of float, optional
+        Initial error sizes relative to the predicted saturation error.
+    duration : float, optional
+        Simulated time per run, s.
+    from_home : bool, optional
+        Also run the paper's start (straight pose to the target).
+
+    Returns
+    -------
+    SaturationStudy
+
+    Raises
+    ------
+    ParameterError
+        For ``dt <= 0``, or when no configuration puts the tip at a
+        displaced start.
+    """
+    dt = check_number("dt", dt, 0.0, lo_open=True)
+    sat = saturation_error(eq.robot, eq.psi, eq.kp, motor_rate_limit(eq.params))
+    u = np.asarray(sat["worst_direction"])
+    # +-u saturate alike; the sign whose start tip lies towards the base keeps
+    # large offsets inside the workspace (outwards they leave it near its edge).
+    if u @ eq.target < 0:
+        u = -u
+    steps = int(round(duration / dt))
+    rho = 1.0 - eq.kp * dt
+    e_sat = sat["worst_direction_mm"]
+    runs = [_saturation_run(eq, f, e_sat, u, dt, steps, rho) for f in factors]
+    linear = [r.e0_mm for r in runs if r.max_deviation < 0.01]
+    nonlin = [r.e0_mm for r in runs if r.max_deviation > 0.05]
+    return SaturationStudy(
+        dt=dt,
+        e_sat_mm=e_sat,
+        e_sat_best_direction_mm=sat["best_direction_mm"],
+        direction=u.tolist(),
+        runs=runs,
+        linear_up_to_mm=max(linear) if linear else None,
+        nonlinear_from_mm=min(nonlin) if nonlin else None,
+        from_home=_from_home(eq, dt) if from_home else None,
+    )

@@ -1,0 +1,122 @@
+"""End-to-end tests of ``tdcr-sys stability``: JSON, the table, exit statuses, plots.
+
+Exit status 0 = analysed, 1 = no clean equilibrium, 2 = bad input with one
+line on stderr.  Expected eigenvalues as in the unit tests (closed form at
+FK(psi0), the values measured at the circle's start point).
+"""
+
+import json
+
+import numpy as np
+import pytest
+from support.stability_reference import CIRCLE_START, NULL_AT_CIRCLE_START, PSI0_A, ROBOT
+
+from tdcr_sys import stability as st
+from tdcr_sys.cli import main
+
+
+def call_main(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse syntax errors
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_cli_json_has_the_documented_keys(capsys):
+    rc, out, err = call_main(["stability", "--json"], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    for key in ("eigenvalues", "operating_point", "stable"):
+        assert key in data
+    assert data["stable"] is True
+    assert len(data["eigenvalues"]) == 9 and all(len(z) == 2 for z in data["eigenvalues"])
+    assert len(data["operating_point"]["psi"]) == 6 and len(data["operating_point"]["p"]) == 3
+    assert np.allclose(data["operating_point"]["p"], CIRCLE_START, atol=1e-9)
+    re = np.sort([z[0] for z in data["eigenvalues"]])
+    assert np.allclose(re, np.sort(np.r_[[-30.0] * 3, NULL_AT_CIRCLE_START, [0.0] * 3]), atol=1e-3)
+
+
+def test_cli_psi0_sets_the_target_and_dt_gives_discrete_eigenvalues(capsys):
+    argv = ["stability", "--psi0", *map(str, PSI0_A), "--kp", "20", "--k0", "2", "--json"]
+    rc, out, err = call_main(argv + ["--dt", "0.002"], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    assert np.allclose(data["operating_point"]["p"], ROBOT.tip(PSI0_A), atol=1e-9)
+    assert data["time_domain"] == "discrete"
+    z = np.sort([v[0] for v in data["eigenvalues"]])
+    assert np.allclose(
+        z, np.sort([1 - 20 * 0.002] * 3 + [1 - 2 * 0.002] * 3 + [1.0] * 3), atol=1e-6
+    )
+
+
+def test_cli_table_for_people(capsys):
+    rc, out, err = call_main(["stability", "--target", "50", "0", "90"], capsys)
+    assert rc == 0, err
+    for text in ("eigenvalue", "task", "null", "common", "ranks", "margin", "verdict: STABLE"):
+        assert text in out
+
+
+def test_cli_no_clean_equilibrium_says_so(capsys):
+    rc, out, err = call_main(["stability", "--target", "30", "0", "135", "--json"], capsys)
+    assert rc == 1
+    data = json.loads(out)
+    assert data["equilibrium_found"] is False and data["stable"] is False
+    assert data["eigenvalues"] == [] and "theta_3" in data["verdict"]
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--kp", "nan"],
+        ["--kp", "-1"],
+        ["--k0", "inf"],
+        ["--dt", "-0.001"],
+        ["--psi0", "0.1", "0.2", "0.3", "0.4", "0.5"],
+        ["--psi0", "0.1", "0.2", "0.3", "0.4", "0.5", "0.6", "0.7"],
+        ["--psi0", "0.1", "nan", "0.3", "0.4", "0.5", "0.6"],
+        ["--target", "200", "0", "0"],
+        ["--target", "10", "inf", "90"],
+        ["--kp", "abc"],
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line(args, capsys):
+    rc, out, err = call_main(["stability", *args, "--json"], capsys)
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "error" in lines[0] and "Traceback" not in err
+
+
+def test_cli_as_a_program(run_cli):
+    bad = run_cli("stability", "--kp", "-1")
+    assert bad.returncode == 2
+    assert len(bad.stderr.strip().splitlines()) == 1 and "kp" in bad.stderr
+
+
+def test_cli_studies_write_plots(tmp_path, capsys):
+    argv = [
+        "stability",
+        "--dt",
+        "0.001",
+        "--study",
+        "gains",
+        "--sweep-points",
+        "5",
+        "--plot",
+        str(tmp_path / "plots"),
+        "--json",
+    ]
+    rc, out, err = call_main(argv, capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    assert data["studies"]["gains"]["kp_boundary_dt"] == pytest.approx(2.0, rel=0.01)
+    for name in ("stability_point.png", "stability_gains.png"):
+        png = tmp_path / "plots" / name
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    ss = st.saturation_study(
+        st.find_equilibrium(psi0=PSI0_A), 1e-3, factors=(0.5, 2.0), duration=0.2, from_home=False
+    )
+    png = ss.plot(tmp_path / "sat.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
