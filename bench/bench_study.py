@@ -26,20 +26,20 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdcr_sys import study as st
+from tdcr_sys.study import Base, Study, load_results, run_study
 
 
-def grid(duration: float, kps=(5.0, 10.0, 30.0, 100.0)) -> st.Study:
+def grid(duration: float, kps=(5.0, 10.0, 30.0, 100.0)) -> Study:
     """The benchmark grid: len(kps) x 4 cases of ``duration`` s."""
-    return st.Study(
+    return Study(
         name="bench",
-        base=st.Base(scenario="circle", disturbance="paper", dt=1e-3, duration=duration),
+        base=Base(scenario="circle", disturbance="paper", dt=1e-3, duration=duration),
         sweep={"kp": list(kps), "omega_max": [0.25, 0.5, 0.75, 1.0]},
         metrics=["settling_time_s", "saturation_fraction"],
     )
 
 
-def measure(study: st.Study, root: Path, tag: str, repeat: int, **kw) -> tuple[float, float]:
+def measure(study: Study, root: Path, tag: str, repeat: int, **kw) -> tuple[float, float]:
     """Run ``study`` into fresh folders ``repeat`` times.
 
     Returns
@@ -52,10 +52,10 @@ def measure(study: st.Study, root: Path, tag: str, repeat: int, **kw) -> tuple[f
     for i in range(repeat):
         out = root / f"{tag}-{i}"
         start = time.perf_counter()
-        res = st.run_study(study, out, **kw)
+        res = run_study(study, out, **kw)
         walls.append(time.perf_counter() - start)
         assert res.executed == res.cases and res.failed == 0
-        computes.append(statistics.fmean(r["elapsed_s"] for r in st.load_results(out)))
+        computes.append(statistics.fmean(r["elapsed_s"] for r in load_results(out)))
     return statistics.median(walls), statistics.median(computes)
 
 
@@ -71,11 +71,11 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        st.run_study(warm, root / "warm-serial", workers=1)
+        run_study(warm, root / "warm-serial", workers=1)
         rows.append(
             ("serial (1 worker)", 1, *measure(study, root, "serial", args.repeat, workers=1))
         )
-        st.run_study(warm, root / "warm-pool", workers=2)
+        run_study(warm, root / "warm-pool", workers=2)
         rows.append(
             ("local processes (2)", 2, *measure(study, root, "pool", args.repeat, workers=2))
         )
@@ -91,7 +91,7 @@ def main() -> None:
             ) as cluster:
                 startup = time.perf_counter() - t0
                 addr = cluster.scheduler_address
-                st.run_study(warm, root / "warm-dask", scheduler=addr)
+                run_study(warm, root / "warm-dask", scheduler=addr)
                 rows.append(
                     (
                         "dask LocalCluster (2)",

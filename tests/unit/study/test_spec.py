@@ -1,77 +1,21 @@
-"""Design-space studies: parsing, case keys, local and Dask runs, resume, failures, report."""
+"""Study descriptions: TOML forms, vector elements, sweeps, case keys, sampling, bad files."""
 
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from support.study import mc_study, write
 
 from tdcr_sys import study as st
-from tdcr_sys.cli import main
 from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import Circle
 from tdcr_sys.simulate import simulate
+from tdcr_sys.study import runner
 
-# Short runs: 0.2-0.5 s of the circle at 1 ms (0.04-0.1 s of compute each).
-METRICS = ["max_error_mm", "final_error_mm", "saturation_fraction", "tendon_margin_mm"]
-
-
-def grid_study(**kw) -> st.Study:
-    """2 x 2 grid over kp and omega_max on a 0.3 s circle with the paper disturbance."""
-    args = dict(
-        name="grid",
-        base=st.Base(scenario="circle", disturbance="paper", dt=1e-3, duration=0.3),
-        sweep={"kp": [10, 30], "omega_max": [0.3, 0.5]},
-        metrics=METRICS,
-    )
-    args.update(kw)
-    return st.Study(**args)
-
-
-def mc_study(count=6, seed=3) -> st.Study:
-    return st.Study(
-        name="mc",
-        base=st.Base(scenario="circle", disturbance="differential", dt=1e-3, duration=0.2),
-        sample=st.Sample(
-            count=count,
-            seed=seed,
-            params={
-                "dist_amplitude": st.Uniform(0.0, 8.0),
-                "dist_phase": {"distribution": "uniform", "low": 0.0, "high": 6.283},
-            },
-        ),
-        metrics=["max_error_mm", "saturation_fraction"],
-    )
-
-
-def table(out_dir) -> list[dict]:
-    """Result rows without the timing columns (which differ between runs)."""
-    return [
-        {k: v for k, v in row.items() if k not in st.TIMING_COLUMNS}
-        for row in st.load_results(out_dir)
-    ]
-
-
-def journal_keys(out_dir) -> list[str]:
-    path = out_dir / st.JOURNAL
-    return [json.loads(line)["key"] for line in path.read_text().splitlines() if line.strip()]
-
-
-def write(tmp_path, text: str, name="study.toml"):
-    path = tmp_path / name
-    path.write_text(textwrap.dedent(text))
-    return path
-
-
-# -- description ----------------------------------------------------------------
+EXAMPLES = Path(__file__).resolve().parents[3] / "examples"
 
 
 def test_metric_keys_match_simulate():
@@ -117,7 +61,7 @@ def test_toml_forms_trajectory_and_vector_parameters(tmp_path):
     seg = c.spec["params"]["segment_lengths"]
     assert seg[:2] == [50.0, 50.0] and 49 <= seg[2] <= 51
     assert c.spec["params"]["trajectory.z"] == 95.0
-    kwargs = st._simulate_kwargs(c.spec)
+    kwargs = runner._simulate_kwargs(c.spec)
     assert kwargs["trajectory"] == Circle(radius=30.0, period=30.0, z=95.0)
     assert "trajectory.radius" not in kwargs
     # Grid points share the samples (common random numbers).
@@ -302,193 +246,6 @@ def test_bad_study_names_the_key(tmp_path, text, needle):
     assert str(exc.value).startswith("bad.toml: ")
 
 
-def test_cli_bad_study_exits_2_with_one_line(tmp_path, capsys):
-    path = write(tmp_path, "[sweep]\nkpp = [1, 2]\n", name="bad.toml")
-    assert main(["study", "run", str(path), "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "sweep.kpp" in err[0]
-    assert main(["study", "run", str(tmp_path / "missing.toml"), "--out", "x"]) == 2
-    assert main(["study", "report", str(tmp_path / "nothing")]) == 2
-
-
-# -- running --------------------------------------------------------------------
-
-
-def test_grid_local_and_dask_give_identical_tables(tmp_path):
-    distributed = pytest.importorskip("dask.distributed")
-    study = grid_study()
-    local = st.run_study(study, tmp_path / "local", workers=1)
-    assert (local.ok, local.failed, local.executed) == (4, 0, 4)
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
-    ) as cluster:
-        res = st.run_study(study, tmp_path / "dask", scheduler=cluster.scheduler_address)
-    assert res.backend.startswith("dask(") and res.executed == 4
-    rows = table(tmp_path / "local")
-    assert rows == table(tmp_path / "dask")
-    assert [r["case"] for r in rows] == [0, 1, 2, 3]
-    assert [(r["kp"], r["omega_max"]) for r in rows] == [(10, 0.3), (10, 0.5), (30, 0.3), (30, 0.5)]
-    for r in rows:
-        assert r["status"] == "ok" and r["error"] is None
-        assert r["tendon_margin_mm[8]"] > 0 and r["min_tendon_margin_mm"] > 0
-        assert r["hold_events"] == 0
-    csv_lines = (tmp_path / "local" / st.RESULTS_CSV).read_text().splitlines()
-    assert len(csv_lines) == 5 and csv_lines[0].startswith("case,grid_point,sample,key,status")
-
-
-def test_interrupt_then_resume_runs_each_case_once(tmp_path, monkeypatch):
-    study = grid_study(sweep={"kp": [10, 20, 30], "omega_max": [0.3, 0.5]})
-    ref = tmp_path / "ref"
-    st.run_study(study, ref, workers=1)
-
-    calls = []
-    real = st.run_case
-
-    def counting(payload):
-        calls.append(payload["key"])
-        return real(payload)
-
-    monkeypatch.setattr(st, "run_case", counting)
-
-    def stop_after_2(record, n):
-        if n == 2:
-            raise KeyboardInterrupt
-
-    out = tmp_path / "run"
-    with pytest.raises(KeyboardInterrupt):
-        st.run_study(study, out, workers=1, on_record=stop_after_2)
-    assert len(journal_keys(out)) == 2
-    assert len(st.load_results(out)) == 2  # the tables were rewritten on the way out
-    res = st.run_study(study, out, workers=1)
-    assert (res.skipped, res.executed, res.ok) == (2, 4, 6)
-    assert sorted(calls) == sorted(c.key for c in study.cases())  # each case ran once
-    assert sorted(journal_keys(out)) == sorted(set(calls))
-    assert table(out) == table(ref)
-    # A third run has nothing left to do.
-    assert st.run_study(study, out, workers=1).executed == 0
-
-
-def test_killed_study_resumes(tmp_path):
-    """SIGKILL a 2-worker study after a few cases; the resumed table equals a clean run."""
-    # 1.5 s runs (~0.3 s of compute each): the kill lands well before the end.
-    path = write(
-        tmp_path,
-        """
-        name = "kill"
-        metrics = ["max_error_mm", "saturation_fraction"]
-        [base]
-        scenario = "circle"
-        disturbance = "paper"
-        duration = 1.5
-        [sweep]
-        kp = [5, 10, 15, 20, 25, 30]
-        omega_max = [0.4, 0.6]
-        """,
-    )
-    out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "tdcr_sys.cli", "study", "run", str(path), "--out", str(out)]
-    proc = subprocess.Popen(
-        cmd + ["--workers", "2", "--no-progress"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    journal = out / st.JOURNAL
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            if journal.exists() and len(journal.read_text().splitlines()) >= 3:
-                break
-            time.sleep(0.02)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
-    first = set(journal_keys(out))
-    study = st.load_study(path)
-    assert 3 <= len(first) < len(study.cases()), "the study was not interrupted midway"
-    res = st.run_study(study, out, workers=1)
-    assert res.executed == len(study.cases()) - len(first)
-    keys = journal_keys(out)
-    assert len(keys) == len(set(keys)) == len(study.cases())  # no case recorded twice
-    st.run_study(study, tmp_path / "ref", workers=2)
-    assert table(out) == table(tmp_path / "ref")
-
-
-def test_failed_cases_are_recorded_and_retried(tmp_path, capsys):
-    path = write(
-        tmp_path,
-        """
-        metrics = ["max_error_mm"]
-        [base]
-        duration = 0.2
-        [sweep]
-        k0 = [1.0, -1.0]
-        trajectory.radius = [40.0, 200.0]
-        """,
-    )
-    out = tmp_path / "run"
-    args = ["study", "run", str(path), "--out", str(out), "--workers", "1", "--no-progress"]
-    assert main(args) == 0
-    rows = {(r["k0"], r["trajectory.radius"]): r for r in st.load_results(out)}
-    assert rows[(1.0, 40.0)]["status"] == "ok" and rows[(1.0, 40.0)]["max_error_mm"] > 0
-    assert rows[(1.0, 200.0)]["status"] == "failed"
-    assert "unreachable" in rows[(1.0, 200.0)]["error"]
-    for radius in (40.0, 200.0):
-        r = rows[(-1.0, radius)]
-        assert r["status"] == "failed" and r["max_error_mm"] is None
-        assert r["error"].startswith("ValueError: k0 must be >= 0")
-    assert "1 ok, 3 failed" in capsys.readouterr().out
-    assert main(args) == 0  # failed cases are results: not run again
-    assert len(journal_keys(out)) == 4
-    assert main(args + ["--retry-failed"]) == 0
-    keys = journal_keys(out)
-    assert len(keys) == 7
-    failed_keys = {r["key"] for r in rows.values() if r["status"] == "failed"}
-    assert set(keys[4:]) == failed_keys  # only the failed ones ran again
-    again = {(r["k0"], r["trajectory.radius"]): r for r in st.load_results(out)}
-    assert len(again) == 4
-    assert again[(1.0, 40.0)]["max_error_mm"] == rows[(1.0, 40.0)]["max_error_mm"]
-
-
-def test_montecarlo_reproducible_across_worker_counts(tmp_path):
-    study = mc_study()
-    one = st.run_study(study, tmp_path / "w1", workers=1)
-    two = st.run_study(mc_study(), tmp_path / "w2", workers=2)
-    assert one.backend == "serial" and two.backend == "processes(2)"
-    rows = table(tmp_path / "w1")
-    assert rows == table(tmp_path / "w2")
-    assert [r["sample"] for r in rows] == list(range(6))
-    assert len({r["dist_amplitude"] for r in rows}) == 6
-    assert len({r["max_error_mm"] for r in rows}) > 1
-
-
-def test_report_writes_plots_and_best_worst_table(tmp_path):
-    out = tmp_path / "grid"
-    study = grid_study(sample=st.Sample(count=2, seed=5, params={"dist_phase": st.Uniform(0, 6)}))
-    st.run_study(study, out, workers=1)
-    rep = st.report(out, margin_mm=100.0)  # every case counts as "at the limits"
-    names = {p.name for p in rep.files}
-    assert {"vs_kp.png", "vs_omega_max.png", "vs_dist_phase.png", "report.md"} <= names
-    assert "heatmap_max_error_mm__kp__omega_max.png" in names
-    for p in rep.files:
-        assert p.stat().st_size > 1000
-    assert "8 at the tendon limits" in rep.markdown
-    assert "## Best 5 by max_error_mm" in rep.markdown and "## Worst 5" in rep.markdown
-    assert (out / "report.md").read_text() == rep.markdown
-    assert main(["study", "report", str(out), "--x", "omega_max", "--y", "kp"]) == 0
-    assert (out / "heatmap_max_error_mm__omega_max__kp.png").exists()
-    assert main(["study", "report", str(out), "--rank", "nope"]) == 2
-
-
-def test_report_same_x_and_y_is_an_error(tmp_path):
-    """--x kp --y kp used to write no heat map and say nothing."""
-    out = tmp_path / "grid"
-    st.run_study(grid_study(base=st.Base(duration=0.02)), out, workers=1)
-    with pytest.raises(ValueError, match="--x and --y: give two different parameters"):
-        st.report(out, x="kp", y="kp")
-
-
 @pytest.mark.parametrize(
     "name, cases, varied",
     [
@@ -502,5 +259,5 @@ def test_report_same_x_and_y_is_an_error(tmp_path):
     ],
 )
 def test_example_studies_parse(name, cases, varied):
-    study = st.load_study(Path(__file__).parent.parent / "examples" / name)
+    study = st.load_study(EXAMPLES / name)
     assert len(study.cases()) == cases and study.varied == varied

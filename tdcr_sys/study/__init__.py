@@ -1,0 +1,90 @@
+"""Design-space studies: parameter sweeps and Monte Carlo over the closed loop.
+
+A study (:class:`Study`, read from TOML by :func:`load_study`) is a base run
+of :func:`tdcr_sys.simulate.simulate`, parameters to sweep and to sample,
+and the metrics to collect; :func:`run_study` runs its cases into a
+resumable folder and :func:`report` draws figures and a best/worst table
+from it.
+
+Modules: :mod:`~tdcr_sys.study.spec` (the study file, cases and their
+keys), :mod:`~tdcr_sys.study.sampling` (sweep ranges and distributions),
+:mod:`~tdcr_sys.study.runner` (executors, :func:`run_study`),
+:mod:`~tdcr_sys.study.storage` (journal, result tables, folder lock) and
+:mod:`~tdcr_sys.study.report`.
+"""
+
+from tdcr_sys.study.report import Report, at_limit, report
+from tdcr_sys.study.runner import StudyRun, run_case, run_study
+from tdcr_sys.study.sampling import (
+    Choice,
+    Distribution,
+    Integers,
+    LogUniform,
+    Normal,
+    Uniform,
+    parse_distribution,
+    parse_sweep_values,
+)
+from tdcr_sys.study.spec import (
+    CONSTRAINT_METRICS,
+    DEFAULT_METRICS,
+    LIST_METRICS,
+    METRIC_KEYS,
+    TIMING_COLUMNS,
+    Base,
+    Case,
+    Sample,
+    Study,
+    canonical_json,
+    case_key,
+    load_study,
+    parse_study,
+)
+from tdcr_sys.study.storage import (
+    JOURNAL,
+    RESULTS_CSV,
+    RESULTS_PARQUET,
+    STUDY_JSON,
+    load_results,
+    load_study_folder,
+    read_journal,
+    write_tables,
+)
+
+__all__ = [
+    "Base",
+    "Sample",
+    "Study",
+    "Case",
+    "Uniform",
+    "Normal",
+    "LogUniform",
+    "Choice",
+    "Integers",
+    "Distribution",
+    "StudyRun",
+    "load_study",
+    "parse_study",
+    "run_study",
+    "run_case",
+    "case_key",
+    "canonical_json",
+    "load_results",
+    "load_study_folder",
+    "parse_sweep_values",
+    "parse_distribution",
+    "read_journal",
+    "write_tables",
+    "at_limit",
+    "report",
+    "Report",
+    "METRIC_KEYS",
+    "LIST_METRICS",
+    "DEFAULT_METRICS",
+    "CONSTRAINT_METRICS",
+    "TIMING_COLUMNS",
+    "JOURNAL",
+    "RESULTS_PARQUET",
+    "RESULTS_CSV",
+    "STUDY_JSON",
+]

@@ -1,0 +1,326 @@
+"""The report of a study folder: figures and a markdown table of the best and worst cases.
+
+:func:`report` reads a study folder (see :mod:`tdcr_sys.study.storage`),
+writes PNG figures (metrics vs each parameter with the spread over the
+others, heat maps over two parameters with the cases at the tendon limits
+hatched; drawn by :mod:`tdcr_sys.plotting.study`) and ``report.md``, and
+returns a :class:`Report`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.files import atomic_write, jsonable
+from tdcr_sys.study.spec import HIGHER_IS_BETTER, LIST_METRICS, Study
+from tdcr_sys.study.storage import load_results, load_study_folder
+from tdcr_sys.validation import check_integer, check_number, is_number
+
+__all__ = ["Report", "report", "at_limit", "has_value", "REPORT_MD"]
+
+REPORT_MD = "report.md"
+
+
+def at_limit(row: dict, margin_mm: float = 1.0) -> bool:
+    """Whether a case reached the tendon limits.
+
+    True when a tendon left its limits (``max_tendon_limit_violation_mm > 0``),
+    a motor was held at a limit (``hold_events > 0``) or a tendon came
+    closer than ``margin_mm`` (mm) to a limit (``min_tendon_margin_mm``).
+
+    Parameters
+    ----------
+    row : dict
+        One result row (metrics by name).
+    margin_mm : float, optional
+        Margin below which a tendon counts as at its limit, mm.
+    """
+    if row.get("status") != "ok":
+        return False
+    v = row.get("max_tendon_limit_violation_mm")
+    h = row.get("hold_events")
+    m = row.get("min_tendon_margin_mm")
+    return bool(
+        (v is not None and v > 0) or (h is not None and h > 0) or (m is not None and m < margin_mm)
+    )
+
+
+def has_value(value) -> bool:
+    """Whether a table cell holds a finite number (None, NaN and text do not).
+
+    Parameters
+    ----------
+    value : object
+        One cell of the results table.
+    """
+    return is_number(value) and math.isfinite(value)
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _md_table(columns, rows) -> str:
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for r in rows:
+        lines.append("| " + " | ".join(_fmt(r.get(c)).replace("|", "/") for c in columns) + " |")
+    return "\n".join(lines)
+
+
+def _ranked(rows, metric):
+    """OK rows best first; rows without a value (e.g. never settled) last."""
+    sign = -1.0 if metric.split("[")[0] in HIGHER_IS_BETTER else 1.0
+    ok = [r for r in rows if r.get("status") == "ok"]
+    have = sorted((r for r in ok if has_value(r.get(metric))), key=lambda r: sign * r[metric])
+    none = [r for r in ok if not has_value(r.get(metric))]
+    return have + none
+
+
+def _scalar_metric_columns(study: Study, rows: list[dict], requested: bool = False) -> list[str]:
+    names = study.metrics if requested else study.metric_names()
+    cols = [m for m in names if m not in LIST_METRICS]
+    return [c for c in cols if any(c in r for r in rows)]
+
+
+@dataclass
+class Report:
+    """The report of a study folder (what :func:`report` found and wrote).
+
+    Parameters
+    ----------
+    files : list of Path
+        PNG figures and ``report.md`` written.
+    markdown : str
+        The report text (best/worst table, failures, figure list).
+    study : Study
+        The study last run in the folder.
+    rows : list of dict
+        The result rows (one per finished case).
+    out_dir : Path
+        The study folder.
+    metrics : list of str
+        Scalar metric columns of the tables.
+    plotted : list of str
+        Metrics drawn in the figures (the requested ones).
+    varied : list of str
+        Varied parameters that take more than one value in the rows.
+    rank : str
+        Metric of the best/worst table.
+    top : int
+        Rows in the best and in the worst table.
+    margin_mm : float
+        Tendon margin below which a case counts as at the limits, mm.
+    x, y : str or None
+        Parameters of the heat maps (None: no heat maps).
+    bins : int or None
+        Bins per sampled heat-map axis (None: about 4 cases per cell).
+    """
+
+    files: list = field(default_factory=list)
+    markdown: str = ""
+    study: Study | None = None
+    rows: list = field(default_factory=list)
+    out_dir: Path | None = None
+    metrics: list = field(default_factory=list)
+    plotted: list = field(default_factory=list)
+    varied: list = field(default_factory=list)
+    rank: str | None = None
+    top: int = 5
+    margin_mm: float = 1.0
+    x: str | None = None
+    y: str | None = None
+    bins: int | None = None
+
+    def plot(self) -> dict:
+        """The report's figures: file name -> matplotlib Figure.
+
+        Drawn by :func:`tdcr_sys.plotting.study.report_figures`.
+        """
+        from tdcr_sys.plotting.study import report_figures
+
+        return dict(report_figures(self))
+
+    def to_markdown(self) -> str:
+        """The markdown report: counts, best/worst tables, failed cases, the figure list."""
+        return _report_markdown(self)
+
+    def to_dict(self) -> dict:
+        """JSON form: the settings, the case counts and the files written."""
+        ok = [r for r in self.rows if r.get("status") == "ok"]
+        return jsonable(
+            {
+                "study": self.study.name if self.study is not None else None,
+                "out_dir": self.out_dir,
+                "cases": len(self.rows),
+                "ok": len(ok),
+                "failed": len(self.rows) - len(ok),
+                "at_limit": sum(1 for r in ok if at_limit(r, self.margin_mm)),
+                "metrics": self.metrics,
+                "rank": self.rank,
+                "top": self.top,
+                "margin_mm": self.margin_mm,
+                "x": self.x,
+                "y": self.y,
+                "bins": self.bins,
+                "files": self.files,
+            }
+        )
+
+
+def _report_markdown(rep: Report) -> str:
+    study, rows, rank, top, margin_mm = rep.study, rep.rows, rep.rank, rep.top, rep.margin_mm
+    ok = [r for r in rows if r.get("status") == "ok"]
+    failed = [r for r in rows if r.get("status") != "ok"]
+    limits = [r for r in ok if at_limit(r, margin_mm)]
+    ranked = _ranked(rows, rank)
+    cols = ["case"] + study.varied + [rank] + [m for m in rep.metrics if m != rank]
+    better = "higher" if rank.split("[")[0] in HIGHER_IS_BETTER else "lower"
+    lines = [
+        f"# Study {study.name}",
+        "",
+        f"{len(rows)} cases: {len(ok)} ok, {len(failed)} failed; {len(limits)} at the tendon "
+        f"limits (hold, violation or margin < {margin_mm:g} mm).",
+        "",
+        f"## Best {min(top, len(ranked))} by {rank} ({better} is better)",
+        "",
+        _md_table(cols, ranked[:top]),
+        "",
+        f"## Worst {min(top, len(ranked))} by {rank}",
+        "",
+        _md_table(cols, list(reversed(ranked))[:top]),
+        "",
+        "– = no value (settling_time_s and the errors after settling: never settled "
+        "within the run).",
+        "",
+    ]
+    if failed:
+        lines += [f"## Failed cases ({len(failed)})", ""]
+        lines += [_md_table(["case"] + study.varied + ["error"], failed[: 2 * top]), ""]
+    lines += ["## Figures", ""]
+    lines += [f"- `{Path(f).relative_to(rep.out_dir)}`" for f in rep.files]
+    return "\n".join(lines) + "\n"
+
+
+def _check_axes(study: Study, x, y) -> None:
+    for key, name in (("x", x), ("y", y)):
+        if name is not None and name not in study.varied:
+            raise ParameterError(
+                f"--{key}: {name!r} is not a varied parameter; varied: {study.varied}",
+                name=key,
+                value=name,
+                allowed=study.varied,
+            )
+    if x is not None and x == y:
+        # A heat map needs two parameters.
+        raise ParameterError(
+            f"--x and --y: give two different parameters, got {x!r} twice", name="y", value=y
+        )
+
+
+def _heatmap_parameters(study: Study, varied: list[str], x, y) -> tuple:
+    """x and y of the heat maps: as given, else the first multi-valued swept, then sampled."""
+    sweep_multi = [p for p in study.sweep if p in varied]
+    sampled = [q for q in varied if q in study.sampled]
+    order = [p for p in sweep_multi + sampled if p not in (x, y)]
+    x = x or (order.pop(0) if order else None)
+    y = y or (order.pop(0) if order else None)
+    return x, y
+
+
+def _prepare(out: Path, x, y, rank, top, margin_mm, bins) -> Report:
+    """The report's settings from the folder and the options, checked."""
+    study = load_study_folder(out)
+    rows = load_results(out)
+    if not rows:
+        raise ParameterError(f"{str(out)!r} holds no finished case yet", name="out_dir", value=out)
+    top = check_integer("top", top, lo=1)
+    margin_mm = check_number("margin_mm", margin_mm)
+    metrics = _scalar_metric_columns(study, rows)
+    plotted = _scalar_metric_columns(study, rows, requested=True) or metrics
+    varied = [p for p in study.varied if len({r.get(p) for r in rows}) > 1]
+    _check_axes(study, x, y)
+    rank = rank or plotted[0]
+    if rank not in metrics:
+        raise ParameterError(
+            f"--rank: {rank!r} is not a scalar metric of the study; metrics: {metrics}",
+            name="rank",
+            value=rank,
+            allowed=metrics,
+        )
+    x, y = _heatmap_parameters(study, varied, x, y)
+    return Report(
+        study=study,
+        rows=rows,
+        out_dir=out,
+        metrics=metrics,
+        plotted=plotted,
+        varied=varied,
+        rank=rank,
+        top=top,
+        margin_mm=margin_mm,
+        x=x,
+        y=y,
+        bins=bins,
+    )
+
+
+def report(
+    out_dir,
+    x: str | None = None,
+    y: str | None = None,
+    rank: str | None = None,
+    top: int = 5,
+    margin_mm: float = 1.0,
+    bins: int | None = None,
+) -> Report:
+    """Plots and a best/worst table of a study folder.
+
+    Writes ``vs_<param>.png`` (each metric vs one parameter: points, mean
+    and a +-1 std band over the other parameters and samples, one line per
+    value of another swept parameter), ``heatmap_<metric>__<x>__<y>.png``
+    (mean of each metric over two parameters; sampled parameters are
+    binned; cells with a case at the tendon limits are hatched, see
+    :func:`at_limit`) and ``report.md``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Study folder.
+    x, y : str, optional
+        Parameters of the heat maps (default: the first two swept
+        parameters with more than one value, then sampled ones).
+    rank : str, optional
+        Metric of the best/worst table (default: the study's first metric).
+    top : int, optional
+        Rows in the best and in the worst table.
+    margin_mm : float, optional
+        Tendon margin below which a case counts as at the limits, mm.
+    bins : int, optional
+        Bins per continuous heat-map axis (default: about 4 cases per cell).
+
+    Returns
+    -------
+    Report
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder holds no study.
+    ParameterError
+        For a folder without finished cases or options that do not fit the study.
+    """
+    from tdcr_sys.plotting.study import write_figures
+
+    out = Path(out_dir)
+    rep = _prepare(out, x, y, rank, top, margin_mm, bins)
+    rep.files = write_figures(rep, out)
+    rep.markdown = rep.to_markdown()
+    rep.files.append(atomic_write(out / REPORT_MD, rep.markdown))
+    return rep
