@@ -81,7 +81,7 @@ def plot_point(an, path) -> Path:
         f"target {fmt_vec(eq.target, 4)} mm, Kp = {eq.kp:g}, k0 = {eq.k0:g}: "
         + ("stable" if an.stable else "not stable")
     )
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path)
 
 
 def _kp_locus(fig, ax, g):
@@ -192,7 +192,7 @@ def plot_gains(g, path) -> Path:
     _k0_lines(axes[1, 0], g)
     _boundary_runs(axes[1, 1], g.confirmation)
     fig.suptitle(f"gain study, discrete loop dt = {g.dt:g} s")
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path)
 
 
 def plot_boundary(conf, path) -> Path:
@@ -207,7 +207,7 @@ def plot_boundary(conf, path) -> Path:
     """
     fig = new_figure(6, 4.5, layout="constrained")
     _boundary_runs(fig.subplots(), conf)
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path)
 
 
 def _path_column(axes, j, ps):
@@ -270,7 +270,7 @@ def plot_path(studies: list, path) -> Path:
     axes = np.array(fig.subplots(2, len(studies), squeeze=False))
     for j, ps in enumerate(studies):
         _path_column(axes, j, ps)
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path)
 
 
 def plot_saturation(ss, path) -> Path:
@@ -309,4 +309,4 @@ def plot_saturation(ss, path) -> Path:
     ax1.set_title("where the linear prediction stops holding")
     ax1.grid(alpha=0.3, which="both")
     ax1.legend()
-    return save_figure(fig, path, dpi=110)
+    return save_figure(fig, path)

@@ -39,6 +39,7 @@ from tdcr_sys.robot import Robot, wrap_angle
 from tdcr_sys.stability.equilibrium import jacobian_pinv
 
 __all__ = [
+    "KINDS",
     "Mode",
     "complex_pairs",
     "ModeGroups",
