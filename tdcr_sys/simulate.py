@@ -196,15 +196,7 @@ def simulate(
     SimulationResult
     """
     scen = get_scenario(scenario) if isinstance(scenario, str) else scenario
-    source = ""
-    if duration is None:
-        own = getattr(trajectory, "duration", None)
-        duration = own or scen.duration
-        if own:
-            # the user gave no duration: say where this one came from
-            source = " (the trajectory's last waypoint time; give a duration that is)"
-    steps = _check_dt_duration(dt, duration, solver, source)
-    dt, duration = float(dt), float(duration)
+    steps, dt, duration = _run_length(scen, trajectory, dt, duration, solver)
     check_choice("engine", engine, ("fast", "control"))
     if engine == "control" and solver != "fixed":
         raise ParameterError(
@@ -224,19 +216,7 @@ def simulate(
     )
     times = np.arange(steps + 1) * dt
     check_reachable(sys.trajectory, times, sys.robot.reach())
-    if psi_s is not None:
-        psi_arr = check_array(
-            "psi_s", psi_s, (sys.robot.n_config,), what="start configuration, rad"
-        )
-    x0 = initial_state(sys, psi_s)
-    lo, hi = sys.robot.tendon_limits()
-    if np.any(x0 < lo) or np.any(x0 > hi):
-        raise ParameterError(
-            "psi_s puts tendons outside their length limits (|theta| > theta_max = "
-            f"{sys.robot.theta_max:g} rad)",
-            name="psi_s",
-            value=psi_s,
-        )
+    psi_start, x0 = _start_state(sys, psi_s)
     start = _time.perf_counter()
     if solver == "fixed" and engine == "control":
         resp = ct.input_output_response(sys, times, 0, x0)
@@ -248,6 +228,23 @@ def simulate(
     wall = _time.perf_counter() - start
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(x))):
         raise SolverError("the simulation produced non-finite values")
+    record = {
+        "scenario": scen.name,
+        "disturbance": disturbance,
+        "dt": dt,
+        "duration": duration,
+        "solver": solver,
+        "engine": engine,
+        "trajectory": type(sys.trajectory).__name__,
+        "robot": sys.robot.as_dict(),
+        "psi_s": psi_start,
+        **{k: jsonable(v) for k, v in sys.params.items()},
+    }
+    return _result(sys, record, times, y, x, wall)
+
+
+def _result(sys, record, times, y, x, wall):
+    """The run as a :class:`SimulationResult`: named response and metrics."""
     resp = ct.TimeResponseData(
         times,
         y,
@@ -257,26 +254,47 @@ def simulate(
         state_labels=sys.state_labels,
         input_labels=[],
         sysname=sys.name,
-        title=f"tdcr_sys {scen.name} / {disturbance}",
+        title=f"tdcr_sys {record['scenario']} / {record['disturbance']}",
         issiso=False,
     )
     outputs = Signals(zip(sys.output_labels, y))
-    record = {
-        "scenario": scen.name,
-        "disturbance": disturbance,
-        "dt": dt,
-        "duration": float(duration),
-        "solver": solver,
-        "engine": engine,
-        "trajectory": type(sys.trajectory).__name__,
-        "robot": sys.robot.as_dict(),
-        "psi_s": [0.0] * sys.robot.n_config if psi_s is None else [float(a) for a in psi_arr],
-        **{k: jsonable(v) for k, v in sys.params.items()},
-    }
     metrics = compute_metrics(times, outputs, sys.robot, sys.params, settle_tol=1.0)
     metrics["wall_time_s"] = wall
-    metrics["steps"] = int(steps)
+    metrics["steps"] = int(times.size - 1)
     return SimulationResult(resp, times, outputs, x, metrics, record, sys)
+
+
+def _run_length(scen, trajectory, dt, duration, solver):
+    """``(steps, dt, duration)`` of a run; the duration defaults to the path's own."""
+    source = ""
+    if duration is None:
+        own = getattr(trajectory, "duration", None)
+        duration = own or scen.duration
+        if own:
+            # the user gave no duration: say where this one came from
+            source = " (the trajectory's last waypoint time; give a duration that is)"
+    steps = _check_dt_duration(dt, duration, solver, source)
+    return steps, float(dt), float(duration)
+
+
+def _start_state(sys, psi_s):
+    """The start configuration as a list (rad) and the loop's initial state (mm)."""
+    robot = sys.robot
+    if psi_s is None:
+        psi_start = [0.0] * robot.n_config
+    else:
+        what = "start configuration, rad"
+        psi_start = check_array("psi_s", psi_s, (robot.n_config,), what=what).tolist()
+    x0 = initial_state(sys, psi_s)
+    lo, hi = robot.tendon_limits()
+    if np.any(x0 < lo) or np.any(x0 > hi):
+        raise ParameterError(
+            "psi_s puts tendons outside their length limits (|theta| > theta_max = "
+            f"{robot.theta_max:g} rad)",
+            name="psi_s",
+            value=psi_s,
+        )
+    return psi_start, x0
 
 
 def _check_plant_timebase(plant, loop_dt):
