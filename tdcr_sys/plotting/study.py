@@ -6,7 +6,7 @@ parameters and samples, one line per value of another swept parameter
 (if it has few values).  ``heatmap_<metric>__<x>__<y>.png`` shows the mean
 of a metric over two parameters; a sampled (continuous) parameter is
 binned, its cases drawn as dots; cells holding a case at the tendon
-limits (:func:`tdcr_sys.study.report.at_limit`) are hatched.
+limits (:func:`tdcr_sys.study.storage.at_limit`) are hatched.
 :meth:`tdcr_sys.study.report.Report.plot` hands off to this module.
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from tdcr_sys.plotting.style import new_figure, save_figure
-from tdcr_sys.study.report import at_limit, has_value
+from tdcr_sys.study.storage import at_limit, has_value
 
 __all__ = ["plot_vs", "plot_heatmap", "report_figures", "write_figures"]
 

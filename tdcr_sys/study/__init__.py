@@ -13,7 +13,7 @@ keys), :mod:`~tdcr_sys.study.sampling` (sweep ranges and distributions),
 :mod:`~tdcr_sys.study.report`.
 """
 
-from tdcr_sys.study.report import Report, at_limit, report
+from tdcr_sys.study.report import Report, report
 from tdcr_sys.study.runner import StudyRun, run_case, run_study
 from tdcr_sys.study.sampling import (
     Choice,
@@ -45,6 +45,7 @@ from tdcr_sys.study.storage import (
     RESULTS_CSV,
     RESULTS_PARQUET,
     STUDY_JSON,
+    at_limit,
     load_results,
     load_study_folder,
     read_journal,

@@ -9,54 +9,18 @@ returns a :class:`Report`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import atomic_write, jsonable
 from tdcr_sys.study.spec import HIGHER_IS_BETTER, LIST_METRICS, Study
-from tdcr_sys.study.storage import load_results, load_study_folder
-from tdcr_sys.validation import check_integer, check_number, is_number
+from tdcr_sys.study.storage import at_limit, has_value, load_results, load_study_folder
+from tdcr_sys.validation import check_integer, check_number
 
-__all__ = ["Report", "report", "at_limit", "has_value", "REPORT_MD"]
+__all__ = ["Report", "report", "REPORT_MD"]
 
 REPORT_MD = "report.md"
-
-
-def at_limit(row: dict, margin_mm: float = 1.0) -> bool:
-    """Whether a case reached the tendon limits.
-
-    True when a tendon left its limits (``max_tendon_limit_violation_mm > 0``),
-    a motor was held at a limit (``hold_events > 0``) or a tendon came
-    closer than ``margin_mm`` (mm) to a limit (``min_tendon_margin_mm``).
-
-    Parameters
-    ----------
-    row : dict
-        One result row (metrics by name).
-    margin_mm : float, optional
-        Margin below which a tendon counts as at its limit, mm.
-    """
-    if row.get("status") != "ok":
-        return False
-    v = row.get("max_tendon_limit_violation_mm")
-    h = row.get("hold_events")
-    m = row.get("min_tendon_margin_mm")
-    return bool(
-        (v is not None and v > 0) or (h is not None and h > 0) or (m is not None and m < margin_mm)
-    )
-
-
-def has_value(value) -> bool:
-    """Whether a table cell holds a finite number (None, NaN and text do not).
-
-    Parameters
-    ----------
-    value : object
-        One cell of the results table.
-    """
-    return is_number(value) and math.isfinite(value)
 
 
 def _fmt(v) -> str:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -27,8 +28,11 @@ from pathlib import Path
 from tdcr_sys.errors import BusyError
 from tdcr_sys.files import atomic_write, jsonable, to_json
 from tdcr_sys.study.spec import LIST_METRICS, Case, Study, canonical_json, parse_study
+from tdcr_sys.validation import is_number
 
 __all__ = [
+    "at_limit",
+    "has_value",
     "JOURNAL",
     "RESULTS_PARQUET",
     "RESULTS_CSV",
@@ -373,3 +377,38 @@ def load_study_folder(out_dir) -> Study:
     if not path.is_file():
         raise FileNotFoundError(f"{str(path)!r} does not exist; run `tdcr-sys study run` first")
     return parse_study(json.loads(path.read_text(encoding="utf-8")), source=STUDY_JSON)
+
+
+def at_limit(row: dict, margin_mm: float = 1.0) -> bool:
+    """Whether a case reached the tendon limits.
+
+    True when a tendon left its limits (``max_tendon_limit_violation_mm > 0``),
+    a motor was held at a limit (``hold_events > 0``) or a tendon came
+    closer than ``margin_mm`` (mm) to a limit (``min_tendon_margin_mm``).
+
+    Parameters
+    ----------
+    row : dict
+        One result row (metrics by name).
+    margin_mm : float, optional
+        Margin below which a tendon counts as at its limit, mm.
+    """
+    if row.get("status") != "ok":
+        return False
+    v = row.get("max_tendon_limit_violation_mm")
+    h = row.get("hold_events")
+    m = row.get("min_tendon_margin_mm")
+    return bool(
+        (v is not None and v > 0) or (h is not None and h > 0) or (m is not None and m < margin_mm)
+    )
+
+
+def has_value(value) -> bool:
+    """Whether a table cell holds a finite number (None, NaN and text do not).
+
+    Parameters
+    ----------
+    value : object
+        One cell of the results table.
+    """
+    return is_number(value) and math.isfinite(value)
