@@ -153,7 +153,8 @@ def plot_vs(report, param: str):
         ax.set_xlabel(param)
         if not axis.numeric:
             ax.set_xticks(range(len(axis)), axis.labels, fontsize=8)
-        elif _log_scale(axis):
+        elif _log_scale(axis) and missing < len(rows):
+            # a log axis needs data: a metric without values keeps the linear axis
             ax.set_xscale("log")
         ax.grid(True, alpha=0.3)
     for ax in axes[len(metrics) :]:

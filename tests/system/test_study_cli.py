@@ -107,3 +107,23 @@ def test_failed_cases_are_recorded_and_retried(tmp_path, capsys):
     again = {(r["k0"], r["trajectory.radius"]): r for r in st.load_results(out)}
     assert len(again) == 4
     assert again[(1.0, 40.0)]["max_error_mm"] == rows[(1.0, 40.0)]["max_error_mm"]
+
+
+def test_report_of_a_log_spaced_sweep_whose_metric_never_has_a_value(tmp_path, capsys):
+    """A metric with no finite value on a log-spaced axis is drawn empty, not a crash."""
+    path = write(
+        tmp_path,
+        """
+        name = "never"
+        metrics = ["settling_time_s", "max_error_mm"]
+        [base]
+        scenario = "circle"
+        duration = 0.02
+        [sweep]
+        omega_max = [0.01, 0.3, 0.5]
+        """,
+    )
+    out = tmp_path / "out"
+    assert main(["study", "run", str(path), "--out", str(out), "--workers", "1"]) == 0
+    assert main(["study", "report", str(out)]) == 0
+    assert "settling_time_s" in (out / "report.md").read_text()
