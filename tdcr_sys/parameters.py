@@ -78,6 +78,18 @@ def _gain(value):
                 f"kp must be >= 0 (1/s), got {value!r}", name="kp", value=value, allowed=">= 0"
             )
         return float(kp)
+    # e' = -Kp e decays (or holds) only if x^T Kp x >= 0 for every x: the
+    # symmetric part must be positive semidefinite
+    sym = 0.5 * (kp + kp.T)
+    lowest = float(np.linalg.eigvalsh(sym).min())
+    if lowest < -1e-12 * max(1.0, float(np.abs(sym).max())):
+        raise ParameterError(
+            f"kp must be positive semidefinite (its symmetric part's eigenvalues >= 0, 1/s); "
+            f"the smallest is {lowest:.6g}: got {value!r}",
+            name="kp",
+            value=value,
+            allowed="positive semidefinite",
+        )
     return kp.tolist()
 
 

@@ -209,3 +209,22 @@ def test_paper_disturbance_stays_uniform_on_any_tendon_count(m):
     gap = np.abs(run["paper"].outputs["p"] - run["none"].outputs["p"]).max()
     assert gap < 1e-6
     assert np.abs(run["paper"].outputs["q"] - run["none"].outputs["q"]).max() > 1.0
+
+
+@pytest.mark.parametrize(
+    "kp",
+    [
+        -np.eye(3),  # negative definite: positive feedback
+        np.diag([30.0, 30.0, -1.0]),  # one growing axis
+        [[0.0, 10.0, 0.0], [10.0, 0.0, 0.0], [0.0, 0.0, 1.0]],  # indefinite, zero diagonal
+    ],
+)
+def test_matrix_gain_must_be_positive_semidefinite(kp):
+    with pytest.raises(ValueError, match="kp must be positive semidefinite"):
+        closed_loop("circle", kp=kp)
+
+
+def test_positive_semidefinite_matrix_gains_are_accepted():
+    skew = [[30.0, 5.0, 0.0], [-5.0, 30.0, 0.0], [0.0, 0.0, 30.0]]  # rotation part decays too
+    for kp in (np.diag([30.0, 10.0, 0.0]), skew):
+        assert closed_loop("circle", kp=kp).params["kp"] == np.asarray(kp, dtype=float).tolist()
