@@ -86,13 +86,24 @@ def closed_loop(
         ``params`` hold the validated block parameters.
     """
     robot_kw, block_kw = split_params(params)
+    if robot is not None and not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot", value=robot
+        )
+    if plant is not None and not isinstance(plant, ct.InputOutputSystem):
+        raise ParameterError(
+            "plant must be a python-control system with the plant's signals "
+            f"(e.g. tdcr_sys.blocks.plant_block or an FMU block), got {plant!r}",
+            name="plant",
+            value=plant,
+        )
     if robot is None:
         robot = Robot(**robot_kw)
     elif robot_kw:
         raise ParameterError(
             f"give either robot= or robot fields, not both ({sorted(robot_kw)})", name="robot"
         )
-    scen = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    scen = get_scenario(scenario)
     dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
     merged = {"dist_frequency": scen.dist_frequency, **dist, **block_kw}
     merged = validate_params(merged, robot)

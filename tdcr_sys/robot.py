@@ -315,16 +315,18 @@ class Robot:
         return float(sum(self.segment_lengths))
 
     def _check_psi(self, psi) -> list:
-        # Fast path only for a flat list of floats: anything else (nested
-        # lists, strings, complex) must fail here as its array would.
+        # Fast path only for a flat list of finite floats: anything else (nested
+        # lists, strings, complex, NaN) must fail here as its array would.  A
+        # sum of huge finite angles may overflow: those take the full check.
         if (
             isinstance(psi, list)
             and len(psi) == self.n_config
             and all(isinstance(x, float) for x in psi)
+            and math.isfinite(sum(psi))
         ):
             return psi
         what = "[theta_1, phi_1, ...], rad"
-        return check_array("psi", psi, (self.n_config,), what=what, finite=False).tolist()
+        return check_array("psi", psi, (self.n_config,), what=what).tolist()
 
     # ---------------------------------------------------------- kinematics
     def segment_transform(self, psi, k: int) -> np.ndarray:
@@ -515,8 +517,18 @@ class Robot:
         q : array_like, shape (n*m,)
             Tendon lengths, mm.
         """
-        arr = check_array("q", q, (self.n_tendons,), what="tendon lengths, mm", finite=False)
-        return np.array(self.config_from_tendons_list(arr.tolist()))
+        arr = check_array("q", q, (self.n_tendons,), what="tendon lengths, mm")
+        psi = np.array(self.config_from_tendons_list(arr.tolist()))
+        if not np.all(np.isfinite(psi)):
+            # finite but huge lengths overflow the per-segment solve
+            raise ParameterError(
+                f"q gives a non-finite configuration: tendon lengths of about "
+                f"{float(np.max(np.abs(arr))):.3g} mm are far outside the robot's "
+                f"{min(self.tendon_limits()[0]):.3f}-{max(self.tendon_limits()[1]):.3f} mm",
+                name="q",
+                value=q,
+            )
+        return psi
 
     def config_from_tendons_list(self, q: list) -> list:
         """:meth:`config_from_tendons` on a list of floats, returning a list (no checks).

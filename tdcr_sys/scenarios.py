@@ -428,19 +428,25 @@ DISTURBANCES = {
 }
 
 
-def get_scenario(name: str) -> Scenario:
-    """Look up a scenario preset by name.
+def get_scenario(name) -> Scenario:
+    """Look up a scenario preset by name (a :class:`Scenario` is returned as it is).
 
     Parameters
     ----------
-    name : str
-        One of :data:`SCENARIOS`.
+    name : str or Scenario
+        One of :data:`SCENARIOS`, or a scenario object.
     """
+    if isinstance(name, Scenario):
+        return name
     try:
         return SCENARIOS[name]
     except (KeyError, TypeError):
         raise ParameterError(
-            f"unknown scenario {name!r}; allowed: {', '.join(sorted(SCENARIOS))}"
+            f"unknown scenario {name!r}; allowed: {', '.join(sorted(SCENARIOS))} "
+            "(or a tdcr_sys.scenarios.Scenario)",
+            name="scenario",
+            value=name,
+            allowed=sorted(SCENARIOS),
         ) from None
 
 

@@ -195,7 +195,7 @@ def simulate(
     -------
     SimulationResult
     """
-    scen = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    scen = get_scenario(scenario)
     steps, dt, duration = _run_length(scen, trajectory, dt, duration, solver)
     check_choice("engine", engine, ("fast", "control"))
     if engine == "control" and solver != "fixed":

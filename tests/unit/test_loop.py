@@ -228,3 +228,17 @@ def test_positive_semidefinite_matrix_gains_are_accepted():
     skew = [[30.0, 5.0, 0.0], [-5.0, 30.0, 0.0], [0.0, 0.0, 30.0]]  # rotation part decays too
     for kp in (np.diag([30.0, 10.0, 0.0]), skew):
         assert closed_loop("circle", kp=kp).params["kp"] == np.asarray(kp, dtype=float).tolist()
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"plant": "abc"}, "plant must be a python-control system"),
+        ({"plant": 3.0}, "plant must be a python-control system"),
+        ({"robot": "abc"}, "robot must be a tdcr_sys.Robot"),
+        ({"robot": {"d": 4.0}}, "robot must be a tdcr_sys.Robot"),
+    ],
+)
+def test_closed_loop_names_wrong_object_types(kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        closed_loop("circle", **kwargs)

@@ -1246,3 +1246,24 @@ def test_property_tendon_maps_finite_for_any_finite_phi(psi):
     assert np.all(np.isfinite(q))
     assert np.all(np.isfinite(ROBOT.tendon_jacobian(psi)))
     assert np.all(np.isfinite(ROBOT.config_from_tendons(q)))
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+@pytest.mark.parametrize("as_list", [True, False])
+def test_non_finite_configurations_are_refused(bad, as_list):
+    """NaN or inf in psi is an error naming psi, not a NaN tip or a math domain error."""
+    psi = [0.1, 0.2, bad, 0.4, 0.5, 0.6]
+    arg = psi if as_list else np.array(psi)
+    for call in (ROBOT.tip, ROBOT.forward, ROBOT.task_jacobian, ROBOT.tendon_lengths):
+        with pytest.raises(ValueError, match=r"psi must be finite"):
+            call(arg)
+
+
+def test_huge_finite_angles_take_the_full_check_and_stay_finite():
+    assert np.all(np.isfinite(ROBOT.tip([1e308] * 6)))
+
+
+@pytest.mark.parametrize("q", [[1e308] * 9, [float("nan")] + [50.0] * 8])
+def test_tendon_lengths_that_cannot_give_a_configuration_are_refused(q):
+    with pytest.raises(ValueError, match=r"\bq\b"):
+        ROBOT.config_from_tendons(q)

@@ -141,3 +141,18 @@ def test_result_files_get_the_permissions_of_any_new_file(tmp_path):
         os.umask(old)
     for path in paths.values():
         assert (path.stat().st_mode & 0o777) == 0o644
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: simulate(5), "unknown scenario 5"),
+        (lambda: simulate(None), "unknown scenario None"),
+        (lambda: simulate("circle", plant="abc", duration=0.01), "plant must be a python-control"),
+        (lambda: simulate("circle", robot="abc", duration=0.01), "robot must be a tdcr_sys.Robot"),
+    ],
+)
+def test_wrong_argument_types_are_named_errors(call, needle):
+    """Not an AttributeError from deep inside: the argument and what is allowed."""
+    with pytest.raises(ValueError, match=needle):
+        call()
