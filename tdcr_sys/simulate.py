@@ -31,7 +31,18 @@ from tdcr_sys.progress import progress_bar
 from tdcr_sys.scenarios import check_reachable, get_scenario
 from tdcr_sys.validation import check_array, check_choice, check_number
 
-__all__ = ["simulate", "SimulationResult", "compute_metrics", "write_results", "SUMMARY_KEYS"]
+__all__ = [
+    "simulate",
+    "SimulationResult",
+    "compute_metrics",
+    "write_results",
+    "SUMMARY_KEYS",
+    "MAX_STEPS",
+]
+
+# Longest run, in steps (just over an hour at the paper's 1 ms): the results
+# are held in memory, about 1.5 kB per step.
+MAX_STEPS = 4_000_000
 
 SUMMARY_KEYS = (
     "settling_time_s",
@@ -133,7 +144,18 @@ def _check_dt_duration(dt, duration, solver, source=""):
         duration = check_number("duration", duration, 0.0, lo_open=True, unit="s")
     except ParameterError as exc:
         raise ParameterError(f"{exc}{source}", name="duration", value=duration) from None
-    steps = round(duration / dt)
+    ratio = duration / dt
+    if not ratio <= MAX_STEPS:
+        raise ParameterError(
+            f"duration / dt = {duration:g} s / {dt:g} s = {ratio:.3g} steps; at most "
+            f"{MAX_STEPS:,} steps are allowed in one run (memory grows with the steps: "
+            f"{MAX_STEPS * dt:g} s at this dt); use a larger dt, or split the run into "
+            "shorter runs, each started from the last one's configuration (psi_s)",
+            name="duration",
+            value=duration,
+            allowed=f"duration / dt <= {MAX_STEPS}",
+        )
+    steps = round(ratio)
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ParameterError(
             f"duration must be a whole multiple of dt: {duration} s / {dt} s = {duration / dt}"

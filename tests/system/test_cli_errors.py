@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -77,3 +78,19 @@ def test_cli_unknown_fmu_path_is_a_clean_error(tmp_path):
         ["simulate", "--duration", "0.01", "--plant", "fmu", "--fmu", str(tmp_path / "missing.fmu")]
     )
     assert code == 2
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--duration", "1e12"],
+        ["--dt", "1e-20", "--duration", "0.01"],
+        ["--duration", "1e308"],
+        ["--dt", "5e-324"],
+    ],
+)
+def test_huge_runs_exit_2_with_one_line(args, run_cli):
+    proc = run_cli("simulate", *args, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "steps are allowed" in lines[0], proc.stderr

@@ -156,3 +156,20 @@ def test_wrong_argument_types_are_named_errors(call, needle):
     """Not an AttributeError from deep inside: the argument and what is allowed."""
     with pytest.raises(ValueError, match=needle):
         call()
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"duration": 1e12},
+        {"dt": 1e-20, "duration": 0.01},
+        {"duration": 1e308},
+        {"dt": 5e-324, "duration": 1.0},
+    ],
+)
+def test_huge_step_counts_are_refused_before_allocating(kwargs):
+    """A clear limit (not a MemoryError or OverflowError), checked before any allocation."""
+    from tdcr_sys.simulate import MAX_STEPS
+
+    with pytest.raises(ValueError, match=rf"at most {MAX_STEPS:,} steps"):
+        simulate("circle", **kwargs)
