@@ -16,7 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["jsonable", "to_json", "atomic_write"]
+from tdcr_sys.errors import BusyError
+
+__all__ = ["jsonable", "to_json", "atomic_write", "atomic_write_set", "FolderLock"]
 
 
 def jsonable(value):
@@ -62,6 +64,34 @@ def _umask() -> int:
     return mask
 
 
+def _stage(path: Path, data) -> str:
+    """Write ``data`` to a synced temporary file beside ``path``; return its name."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        # mkstemp creates 0600; a result file gets the mode any new file gets
+        os.chmod(tmp, 0o666 & ~_umask())
+        if callable(data):
+            os.close(fd)
+            fd = -1
+            data(tmp)
+            fd = os.open(tmp, os.O_RDONLY)
+        else:
+            raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+            view = memoryview(raw)
+            while view:
+                view = view[os.write(fd, view) :]
+        os.fsync(fd)
+        os.close(fd)
+        fd = -1
+    except BaseException:
+        if fd >= 0:
+            os.close(fd)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return tmp
+
+
 def atomic_write(path, data) -> Path:
     """Write ``data`` to ``path`` atomically: temporary file, fsync, rename.
 
@@ -81,28 +111,102 @@ def atomic_write(path, data) -> Path:
     Path
         ``path``.
     """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    return atomic_write_set({path: data})[0]
+
+
+def atomic_write_set(files: dict, seal=None) -> list[Path]:
+    """Write several files so that a reader never sees a mix of old and new ones.
+
+    Every file is first written in full to a synced temporary file beside its
+    final name (an interruption there leaves the old files untouched).  Then
+    the old ``seal`` file is moved aside, the others are renamed into place,
+    and the new seal is renamed last: a folder shows either the old set, or
+    the new set, or (after a crash in the instant between the renames) new
+    files without a seal, which marks them incomplete.  If nothing new was in
+    place yet, an error puts the old seal back.
+
+    Parameters
+    ----------
+    files : dict
+        Final path -> data (as for :func:`atomic_write`), in writing order.
+    seal : str or Path, optional
+        The one of ``files`` that certifies the others (e.g. ``summary.json``).
+
+    Returns
+    -------
+    list of Path
+        The final paths, in the order given.
+    """
+    paths = [Path(p) for p in files]
+    seal = Path(seal) if seal is not None else None
+    staged, aside, placed = [], None, 0
     try:
-        # mkstemp creates 0600; a result file gets the mode any new file gets
-        os.chmod(tmp, 0o666 & ~_umask())
-        if callable(data):
-            os.close(fd)
-            data(tmp)
-            fd = os.open(tmp, os.O_RDONLY)
-        else:
-            raw = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-            view = memoryview(raw)
-            while view:
-                view = view[os.write(fd, view) :]
-        os.fsync(fd)
-        os.close(fd)
-        fd = -1
-        os.replace(tmp, path)
+        for path, data in zip(paths, files.values()):
+            staged.append(_stage(path, data))
+        if seal is not None and seal.exists():
+            aside = seal.with_name(f".{seal.name}.{os.getpid()}.old")
+            os.replace(seal, aside)
+        # the seal goes last (sorted is stable: the others keep their order)
+        for i in sorted(range(len(paths)), key=lambda i: paths[i] == seal):
+            os.replace(staged[i], paths[i])
+            placed += 1
+        if aside is not None:
+            os.unlink(aside)
     except BaseException:
-        if fd >= 0:
-            os.close(fd)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        if aside is not None and aside.exists():
+            if placed == 0:
+                os.replace(aside, seal)  # nothing new is in place: keep the old set
+            else:
+                os.unlink(aside)
+        for tmp in staged:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
         raise
-    return path
+    return paths
+
+
+class FolderLock:
+    """Exclusive advisory lock on an output folder, held while a command writes into it.
+
+    Two processes writing the same results would interleave their files; the
+    second one is refused at once instead.  The lock file stays in the folder
+    (removing it would race with a waiting process); the lock itself is
+    released when the holder exits, even if it is killed.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder (must exist).
+    name : str, optional
+        Lock file name inside it.
+    holder : str, optional
+        What holds the lock, for the message (e.g. ``"tdcr-sys simulate"``).
+
+    Raises
+    ------
+    BusyError
+        On entry, if another process holds the lock.
+    """
+
+    def __init__(self, folder, name: str = ".tdcr-sys.lock", holder: str = "tdcr-sys"):
+        self.path = Path(folder) / name
+        self.holder = holder
+        self.fh = None
+
+    def __enter__(self):
+        self.fh = self.path.open("a")
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - Windows: no advisory locks
+            return self
+        try:
+            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.close()
+            raise BusyError(
+                f"another `{self.holder}` is using {str(self.path.parent)!r}; wait for it to finish"
+            ) from None
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()

@@ -35,7 +35,14 @@ from tdcr_sys.scenarios import (
 )
 from tdcr_sys.validation import check_array, check_names
 
-__all__ = ["closed_loop", "LoopEvaluator", "LOOP_OUTPUTS", "initial_state", "has_feedthrough"]
+__all__ = [
+    "closed_loop",
+    "LoopEvaluator",
+    "LOOP_OUTPUTS",
+    "initial_state",
+    "has_feedthrough",
+    "as_trajectory",
+]
 
 # Outputs of the closed loop, in this order (SPEC section 7 names).
 LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
@@ -86,10 +93,7 @@ def closed_loop(
         ``params`` hold the validated block parameters.
     """
     robot_kw, block_kw = split_params(params)
-    if robot is not None and not isinstance(robot, Robot):
-        raise ParameterError(
-            f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot", value=robot
-        )
+    robot = _robot(robot, robot_kw)
     if plant is not None and not isinstance(plant, ct.InputOutputSystem):
         raise ParameterError(
             "plant must be a python-control system with the plant's signals "
@@ -97,26 +101,11 @@ def closed_loop(
             name="plant",
             value=plant,
         )
-    if robot is None:
-        robot = Robot(**robot_kw)
-    elif robot_kw:
-        raise ParameterError(
-            f"give either robot= or robot fields, not both ({sorted(robot_kw)})", name="robot"
-        )
     scen = get_scenario(scenario)
     dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
     merged = {"dist_frequency": scen.dist_frequency, **dist, **block_kw}
     merged = validate_params(merged, robot)
-    if trajectory is None:
-        trajectory = scen.trajectory
-    elif callable(trajectory) and not hasattr(trajectory, "position"):
-        trajectory = FunctionTrajectory(trajectory)
-    elif not (hasattr(trajectory, "position") and hasattr(trajectory, "velocity")):
-        what = (
-            "an object with position(t) and velocity(t), a callable t -> (x, y, z) or a point, mm"
-        )
-        point = check_array("trajectory", trajectory, (3,), what=what)
-        trajectory = StaticPoint(tuple(point.tolist()))
+    trajectory = scen.trajectory if trajectory is None else as_trajectory(trajectory)
     defaults = loop_parameters()
     full = {**defaults, **merged}
 
@@ -173,6 +162,39 @@ def has_feedthrough(system) -> bool:
     if isinstance(system, ct.StateSpace):
         return bool(np.any(system.D))
     return True
+
+
+def _robot(robot, fields: dict) -> Robot:
+    """The loop's robot: given, or built from robot fields (not both)."""
+    if robot is None:
+        return Robot(**fields)
+    if not isinstance(robot, Robot):
+        raise ParameterError(
+            f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot", value=robot
+        )
+    if fields:
+        raise ParameterError(
+            f"give either robot= or robot fields, not both ({sorted(fields)})", name="robot"
+        )
+    return robot
+
+
+def as_trajectory(trajectory):
+    """A trajectory object from what :func:`closed_loop` accepts as ``trajectory``.
+
+    Parameters
+    ----------
+    trajectory : object, callable or array_like
+        An object with ``position(t)`` and ``velocity(t)`` (returned as it is),
+        a callable ``t -> (x, y, z)`` in mm (velocity by central differences),
+        or a fixed point, mm.
+    """
+    if hasattr(trajectory, "position") and hasattr(trajectory, "velocity"):
+        return trajectory
+    if callable(trajectory) and not hasattr(trajectory, "position"):
+        return FunctionTrajectory(trajectory)
+    what = "an object with position(t) and velocity(t), a callable t -> (x, y, z) or a point, mm"
+    return StaticPoint(tuple(check_array("trajectory", trajectory, (3,), what=what).tolist()))
 
 
 class _AlgebraicLoop(Exception):

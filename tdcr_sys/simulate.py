@@ -17,6 +17,7 @@ sensitive to 1e-14 s changes of t where a bending angle passes near zero.
 
 from __future__ import annotations
 
+import hashlib
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +26,7 @@ import control as ct
 import numpy as np
 
 from tdcr_sys.errors import ParameterError, ResultsExistError, SolverError
-from tdcr_sys.files import atomic_write, jsonable, to_json
+from tdcr_sys.files import atomic_write_set, jsonable, to_json
 from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
 from tdcr_sys.progress import progress_bar
 from tdcr_sys.scenarios import check_reachable, get_scenario
@@ -459,7 +460,16 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
 
 
 def write_results(result: SimulationResult, out_dir, force: bool = False) -> dict:
-    """Write ``result.csv`` and ``summary.json`` atomically into ``out_dir``.
+    """Write ``result.csv`` and ``summary.json`` atomically into ``out_dir``, as a pair.
+
+    Both files are written in full to temporary files first; then the old
+    ``summary.json`` (the pair's seal, which records the SHA-256 and size of
+    the ``result.csv`` it describes) is removed, the new ``result.csv`` is
+    renamed into place and the new ``summary.json`` last (see
+    :func:`tdcr_sys.files.atomic_write_set`).  So whatever happens (an
+    error, SIGKILL), a folder never shows one run's ``result.csv`` beside
+    another run's ``summary.json``; a ``result.csv`` without a
+    ``summary.json`` is an incomplete run.
 
     Parameters
     ----------
@@ -487,7 +497,8 @@ def write_results(result: SimulationResult, out_dir, force: bool = False) -> dic
     header = ",".join(["time"] + labels)
     lines = [header]
     lines += [",".join(f"{v:.12g}" for v in row) for row in data]
-    atomic_write(csv_path, "\n".join(lines) + "\n")
+    text = ("\n".join(lines) + "\n").encode("utf-8")
     summary = {"params": result.params, "metrics": result.metrics, **result.metrics}
-    atomic_write(json_path, to_json(summary) + "\n")
+    summary["result_csv"] = {"sha256": hashlib.sha256(text).hexdigest(), "bytes": len(text)}
+    atomic_write_set({csv_path: text, json_path: to_json(summary) + "\n"}, seal=json_path)
     return {"csv": csv_path, "json": json_path}

@@ -4,16 +4,32 @@ A :class:`tdcr_sys.errors.TdcrError` (bad input, unreachable target, a
 failed FMU build, ...) or an ``OSError`` (a folder that cannot be written)
 ends the program with exit status 2 and one line on stderr.  Any other
 exception is a bug of tdcr_sys and shows its traceback.
+
+Warnings raised while a command runs (numpy, SciPy, python-control) are
+held back: after a failure only the error line is printed; after a success
+each distinct warning is printed once as a ``tdcr-sys: warning:`` line.
+SIGTERM stops a command like Ctrl-C does, so that temporary files are
+removed and locks released (exit status 143).
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import warnings
 
 from tdcr_sys.errors import TdcrError
 
-__all__ = ["main", "report_error"]
+__all__ = ["main", "report_error", "Terminated"]
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: unwinds the command like ``KeyboardInterrupt`` (exit status 143)."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
 
 
 def report_error(exc: BaseException) -> int:
@@ -30,6 +46,15 @@ def report_error(exc: BaseException) -> int:
     return 2
 
 
+def _report_warnings(caught) -> None:
+    seen = set()
+    for w in caught:
+        text = str(w.message).splitlines()[0] if str(w.message) else w.category.__name__
+        if text not in seen:
+            seen.add(text)
+            print(f"tdcr-sys: warning: {text}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     """Run ``tdcr-sys`` with ``argv``; return the exit status.
 
@@ -41,8 +66,13 @@ def main(argv=None) -> int:
     from tdcr_sys.cli.parser import build_parser
 
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("default")
+            code = int(args.func(args) or 0)
+        _report_warnings(caught)
+        return code
     except BrokenPipeError:
         # output piped into e.g. `head`, which closed early: not an error of ours
         # (caught before OSError, of which it is one)
@@ -53,6 +83,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("tdcr-sys: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("tdcr-sys: terminated", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
 from tdcr_sys.errors import ParameterError, ResultsExistError
+from tdcr_sys.files import FolderLock
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
-from tdcr_sys.validation import finite_float, nonneg_float, positive_float
+from tdcr_sys.validation import finite_float, nonneg_float, path_text, positive_float
 
 __all__ = ["register", "run", "format_metrics"]
 
@@ -59,13 +61,24 @@ def register(subparsers) -> None:
     p.add_argument("--dt", type=positive_float, default=1e-3, help="step, s (default 0.001)")
     p.add_argument("--duration", type=positive_float, help="run length, s")
     p.add_argument("--solver", choices=["fixed", "adaptive"], default="fixed")
-    p.add_argument("--trajectory", metavar="FILE.csv", help="waypoints t,x,y,z (s, mm)")
+    p.add_argument(
+        "--trajectory", type=path_text, metavar="FILE.csv", help="waypoints t,x,y,z (s, mm)"
+    )
     p.add_argument("--plant", choices=["python", "fmu"], default="python")
     p.add_argument(
-        "--fmu", metavar="PATH", default=None, help="FMU for --plant fmu (default: build one)"
+        "--fmu",
+        type=path_text,
+        metavar="PATH",
+        default=None,
+        help="FMU for --plant fmu (default: build one)",
     )
-    p.add_argument("--out", metavar="DIR", help="write result.csv, summary.json and figures")
-    p.add_argument("--force", action="store_true", help="overwrite results in --out")
+    p.add_argument(
+        "--out",
+        type=path_text,
+        metavar="DIR",
+        help="write result.csv, summary.json and figures (summary.json last: it seals the pair)",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite results and figures in --out")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument(
         "--no-companion", action="store_true", help="skip the second run for the other tendon panel"
@@ -94,16 +107,25 @@ def format_metrics(metrics: dict) -> str:
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
 
 
+def _output_files(args) -> list[str]:
+    """The files this run writes into --out (results, and figures unless --no-figures)."""
+    names = ["result.csv", "summary.json"]
+    if not args.no_figures:
+        from tdcr_sys.plotting.simulation import figure_names
+
+        names += figure_names(args.scenario)
+    return names
+
+
 def _check_options(args, out) -> None:
-    """Refuse clashing options before any FMU build or run."""
-    if (
-        out is not None
-        and not args.force
-        and ((out / "result.csv").exists() or (out / "summary.json").exists())
-    ):
-        raise ResultsExistError(
-            f"output folder {str(out)!r} already holds results; use --force to overwrite"
-        )
+    """Refuse clashing options and existing results before any FMU build or run."""
+    if out is not None and not args.force:
+        existing = [n for n in _output_files(args) if (out / n).exists()]
+        if existing:
+            raise ResultsExistError(
+                f"output folder {str(out)!r} already holds results ({', '.join(existing)}); "
+                "use --force to overwrite"
+            )
     if args.fmu is not None and args.plant != "fmu":
         raise ParameterError(
             "--fmu PATH is only used with --plant fmu (the plant is 'python')", name="--fmu"
@@ -116,6 +138,30 @@ def _check_options(args, out) -> None:
         )
 
 
+@contextlib.contextmanager
+def _output_folder(out):
+    """The --out folder, created and locked for this run (none without --out).
+
+    Made before the run, so that an unwritable place fails at once and a
+    second run into the same folder is refused while this one works; a folder
+    this run created is removed again if the run fails before writing.
+    """
+    if out is None:
+        yield None
+        return
+    created = not out.exists()
+    out.mkdir(parents=True, exist_ok=True)
+    lock = FolderLock(out, holder="tdcr-sys simulate")
+    try:
+        with lock:
+            yield out
+    except BaseException:
+        if created and [p.name for p in out.iterdir()] == [lock.path.name]:
+            lock.path.unlink()
+            out.rmdir()
+        raise
+
+
 def run(args) -> int:
     """Simulate, print the metrics, and write the files asked for; return exit status 0.
 
@@ -124,11 +170,17 @@ def run(args) -> int:
     args : argparse.Namespace
         Parsed ``simulate`` arguments.
     """
+    out = Path(args.out) if args.out else None
+    with _output_folder(out):
+        _check_options(args, out)
+        return _simulate(args, out)
+
+
+def _simulate(args, out) -> int:
+    """The run itself, its printout and its files (the folder is locked)."""
     from tdcr_sys.scenarios import WaypointTrajectory
     from tdcr_sys.simulate import simulate, write_results
 
-    out = Path(args.out) if args.out else None
-    _check_options(args, out)
     traj = WaypointTrajectory.from_csv(args.trajectory) if args.trajectory else None
     params = {}
     for name in ("kp", "k0", "damping", "objective", "omega_max", "saturation"):
@@ -163,15 +215,15 @@ def run(args) -> int:
     print(format_metrics(result.metrics))
     if out is None:
         return 0
-    paths = write_results(result, out, force=args.force)
+    paths = write_results(result, out, force=True)
     print(f"wrote {paths['csv']} and {paths['json']}")
     if not args.no_figures:
+        from tdcr_sys.plotting.simulation import write_figures
+
         companion = None
         if not args.no_companion:
             other = "paper" if args.disturbance == "none" else "none"
             companion = simulate(disturbance=other, plant=plant(), **common)
-        from tdcr_sys.plotting.simulation import write_figures
-
         files = write_figures(result, out, companion)
         print("figures: " + ", ".join(str(f) for f in files))
     return 0

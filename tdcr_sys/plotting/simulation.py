@@ -13,7 +13,15 @@ import numpy as np
 
 from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_figure
 
-__all__ = ["plot_tracking", "plot_error", "plot_tendons", "paper_figure", "write_figures"]
+__all__ = [
+    "plot_tracking",
+    "plot_error",
+    "plot_tendons",
+    "paper_figure",
+    "write_figures",
+    "figure_names",
+    "FIGURE_FILES",
+]
 
 
 def plot_tracking(ax, result, backbones: int = 4):
@@ -151,6 +159,27 @@ def paper_figure(result, companion=None):
     return fig
 
 
+# The figure files of a run, by panel (``{name}`` is the scenario's name).
+FIGURE_FILES = {
+    "figure": "{name}_figure.png",
+    "a": "{name}_a_tracking.png",
+    "b": "{name}_b_error.png",
+    "c": "{name}_c_tendons.png",
+    "d": "{name}_d_tendons.png",
+}
+
+
+def figure_names(name: str) -> list[str]:
+    """File names of every figure :func:`write_figures` may write for a run called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The run's name (its scenario).
+    """
+    return [pattern.format(name=name) for pattern in FIGURE_FILES.values()]
+
+
 def write_figures(result, out_dir, companion=None) -> list[Path]:
     """Write the paper-style figure and its panels as PNG files into ``out_dir``.
 
@@ -171,14 +200,14 @@ def write_figures(result, out_dir, companion=None) -> list[Path]:
     out = Path(out_dir)
     name = result.params.get("scenario", "run")
     files = []
-    files.append(save_figure(paper_figure(result, companion), out / f"{name}_figure.png"))
+    files.append(save_figure(paper_figure(result, companion), out / _file("figure", name)))
     fig = new_figure(6, 5)
     plot_tracking(fig.add_subplot(projection="3d"), result)
-    files.append(save_figure(fig, out / f"{name}_a_tracking.png"))
+    files.append(save_figure(fig, out / _file("a", name)))
     fig = new_figure(7, 4)
     plot_error(fig.add_subplot(), result)
     fig.tight_layout()
-    files.append(save_figure(fig, out / f"{name}_b_error.png"))
+    files.append(save_figure(fig, out / _file("b", name)))
     for run in [result] + ([companion] if companion is not None else []):
         clean = run.params.get("disturbance") == "none"
         fig = new_figure(7, 4)
@@ -187,5 +216,9 @@ def write_figures(result, out_dir, companion=None) -> list[Path]:
         )
         plot_tendons(fig.add_subplot(), run, f"tendon lengths, {label}")
         fig.tight_layout()
-        files.append(save_figure(fig, out / f"{name}_{'c' if clean else 'd'}_tendons.png"))
+        files.append(save_figure(fig, out / _file("c" if clean else "d", name)))
     return files
+
+
+def _file(panel: str, name: str) -> str:
+    return FIGURE_FILES[panel].format(name=name)

@@ -173,3 +173,43 @@ def test_huge_step_counts_are_refused_before_allocating(kwargs):
 
     with pytest.raises(ValueError, match=rf"at most {MAX_STEPS:,} steps"):
         simulate("circle", **kwargs)
+
+
+@pytest.mark.parametrize("failing_rename, left", [(2, "old pair"), (3, "new csv alone")])
+def test_an_interrupted_pair_never_mixes_two_runs(tmp_path, monkeypatch, failing_rename, left):
+    """Interrupted at any rename: the old pair, or a new result.csv without a seal; never a mix.
+
+    Renames: 1 old summary.json aside, 2 result.csv into place, 3 summary.json into place.
+    """
+    files = importlib.import_module("tdcr_sys.files")
+    out = tmp_path / "run"
+    write_results(simulate("circle", duration=0.05), out)
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_replace = files.os.replace
+    calls = []
+
+    def rename(src, dst):
+        calls.append(dst)
+        if len(calls) == failing_rename:
+            raise KeyboardInterrupt
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(files.os, "replace", rename)
+    with pytest.raises(KeyboardInterrupt):
+        write_results(simulate("circle", duration=0.1), out, force=True)
+    now = {p.name: p.read_bytes() for p in out.iterdir()}
+    if left == "old pair":
+        assert now == old
+    else:
+        assert sorted(now) == ["result.csv"]
+        assert len(now["result.csv"].decode().splitlines()) == 1 + 101
+
+
+def test_summary_json_seals_its_result_csv(tmp_path):
+    import hashlib
+    import json
+
+    paths = write_results(simulate("circle", duration=0.05), tmp_path / "run")
+    seal = json.loads(paths["json"].read_text())["result_csv"]
+    raw = paths["csv"].read_bytes()
+    assert seal == {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
