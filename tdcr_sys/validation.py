@@ -42,6 +42,7 @@ __all__ = [
     "positive_float",
     "nonneg_float",
     "positive_int",
+    "path_text",
 ]
 
 
@@ -339,3 +340,17 @@ def positive_int(text: str) -> int:
     if v < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
     return v
+
+
+def path_text(text: str) -> str:
+    """argparse type: a non-empty file or folder name.
+
+    Parameters
+    ----------
+    text : str
+        The command-line word; ``""`` (e.g. an unset shell variable) is refused
+        rather than read as "no file" or as the current folder.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must be a file or folder name, got {text!r}")
+    return text
