@@ -15,6 +15,8 @@ Layers:
   :mod:`~tdcr_sys.stability.saturation`: gain, path and saturation
   studies, each a result object with ``.to_dict()`` and ``.plot(path)``.
 * :mod:`~tdcr_sys.stability.report`: the text of all of them.
+* :mod:`~tdcr_sys.stability.limits`: the allowed ranges of gains, sample
+  time, search time, point and step counts, checked before anything runs.
 """
 
 from tdcr_sys.errors import NoEquilibriumError

@@ -32,6 +32,7 @@ from tdcr_sys.stability.equilibrium import (
     check_stability_params,
     find_equilibrium,
 )
+from tdcr_sys.stability.limits import check_dt, check_eps, check_k0, check_kp
 from tdcr_sys.stability.linear import (
     KINDS,
     actuated_plant,
@@ -47,7 +48,7 @@ from tdcr_sys.stability.linear import (
     saturation_error,
 )
 from tdcr_sys.stability.report import eigenvalue_key, fmt_vec, group_summary
-from tdcr_sys.validation import check_array, check_number
+from tdcr_sys.validation import check_array
 
 __all__ = ["StabilityAnalysis", "analyze", "verdict", "classify"]
 
@@ -285,7 +286,7 @@ def _reuse(eq: Equilibrium, target, psi0, kp, k0, params) -> Equilibrium:
                 value=value,
                 allowed=mine.tolist(),
             )
-    if k0 is not None and check_number("k0", k0, 0.0) != eq.k0:
+    if k0 is not None and check_k0(k0) != eq.k0:
         raise ParameterError(
             f"k0 = {k0} differs from the equilibrium's k0 = {eq.k0}; search again "
             f"(the equilibrium can depend on k0)",
@@ -293,7 +294,7 @@ def _reuse(eq: Equilibrium, target, psi0, kp, k0, params) -> Equilibrium:
             value=k0,
             allowed=eq.k0,
         )
-    if kp is not None and check_number("kp", kp, 0.0, lo_open=True) != eq.kp:
+    if kp is not None and check_kp(kp) != eq.kp:
         eq = eq.with_kp(kp)
     return eq
 
@@ -366,17 +367,20 @@ def analyze(
     psi0 : array_like (6,), optional
         Null-space target, rad (default straight).
     kp, k0 : float, optional
-        Gains, 1/s (default 30 and 1, or those of ``equilibrium``).
+        Gains, 1/s (default 30 and 1, or those of ``equilibrium``): kp in
+        (0, 1e6], k0 in [0, 1000] (see :mod:`tdcr_sys.stability.limits`).
     dt : float, optional
-        0 analyses the continuous loop; > 0 the discrete loop at dt (s).
+        0 analyses the continuous loop; else the discrete loop at dt, s,
+        in [1e-5, 1].
     robot : Robot, optional
         Robot (default the paper's).
     psi_start : array_like (6,), optional
         Start configuration of the equilibrium search, rad.
     t_max : float, optional
-        Longest simulated search, s.
+        Longest simulated search, s (at most 1e6 Euler steps, see
+        :func:`tdcr_sys.stability.equilibrium.check_search_time`).
     eps : float, optional
-        Difference step of the linearization, mm.
+        Difference step of the linearization, mm, in [1e-7, 1].
     equilibrium : Equilibrium, optional
         Reuse an equilibrium found before (its target, psi0, k0 and
         parameters are used; ``kp`` may differ, since the equilibrium set
@@ -397,8 +401,8 @@ def analyze(
         For invalid input.
     """
     robot = Robot() if robot is None else robot
-    dt = check_number("dt", dt, 0.0)
-    eps = check_number("eps", eps, 0.0, lo_open=True)
+    dt = check_dt(dt)
+    eps = check_eps(eps)
     if equilibrium is None:
         kp = 30.0 if kp is None else kp
         k0 = 1.0 if k0 is None else k0

@@ -32,9 +32,10 @@ from dataclasses import dataclass, field, replace
 import control as ct
 import numpy as np
 
-from tdcr_sys.errors import NoEquilibriumError, UnreachableError
+from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
 from tdcr_sys.robot import Robot, wrap_angle
+from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
 from tdcr_sys.validation import check_array, check_names, check_number
 
@@ -43,12 +44,15 @@ __all__ = [
     "ERROR_TOL",
     "STABILITY_PARAMS",
     "Equilibrium",
+    "check_reachable",
+    "check_search_time",
     "check_stability_params",
     "find_equilibrium",
     "fixed_target_loop",
     "jacobian_pinv",
     "nullspace_term",
     "operating_point",
+    "search_step",
 ]
 
 # The circle's start point (eq. 14 at t = 0), mm: the default target.
@@ -91,21 +95,95 @@ def check_stability_params(params: dict) -> dict:
     return dict(params)
 
 
+def check_reachable(robot: Robot, name: str, value) -> np.ndarray:
+    """Return a tip position (mm) as a float array (3,) within the robot's reach.
+
+    A position beyond the reach is refused by its coordinates first, so
+    that no distance of a huge value is ever computed.
+
+    Parameters
+    ----------
+    robot : Robot
+        Gives the reach, mm.
+    name : str
+        The name in the message (e.g. ``"target"``).
+    value : array_like (3,)
+        Tip position, mm.
+
+    Raises
+    ------
+    UnreachableError
+        When the position is farther from the base than the reach.
+    """
+    p = check_array(name, value, (3,), what="mm")
+    reach = robot.reach()
+    largest = float(np.max(np.abs(p)))
+    # Every coordinate is bounded by the distance, so a coordinate beyond
+    # the reach decides without computing the (possibly overflowing) norm.
+    dist = largest if largest > reach else float(np.linalg.norm(p))
+    if dist > reach * (1.0 + 1e-12):
+        far = f"more than {largest:g}" if largest > reach else f"{dist:.3f}"
+        raise UnreachableError(
+            f"{name} ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm is unreachable: it is {far} mm "
+            f"from the base, the robot reaches at most {reach:.3f} mm",
+            name=name,
+            value=p.tolist(),
+            allowed=reach,
+        )
+    return p
+
+
 def _resolve_target(robot: Robot, target, psi0) -> np.ndarray:
     """Target tip position, mm: given, else FK(psi0), else the circle's start point."""
     if target is None:
         target = robot.tip(psi0) if psi0 is not None else np.array(DEFAULT_TARGET)
-    p = check_array("target", target, (3,), what="mm")
-    dist = float(np.linalg.norm(p))
-    if dist > robot.reach() * (1.0 + 1e-12):
-        raise UnreachableError(
-            f"target ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm is unreachable: it is {dist:.3f} mm "
-            f"from the base, the robot reaches at most {robot.reach():.3f} mm",
-            name="target",
-            value=p.tolist(),
-            allowed=robot.reach(),
-        )
-    return p
+    return check_reachable(robot, "target", target)
+
+
+def search_step(kp: float, k0: float) -> float:
+    """Euler step of the equilibrium search for these gains, s.
+
+    Explicit Euler is stable for h |lambda| < 2; ``0.2 / rate`` keeps it
+    well inside for the task (-Kp, searched at ``min(Kp, 50)``) and
+    null-space (~ -k0 times the curvature) modes; at most 0.01 s.
+
+    Parameters
+    ----------
+    kp, k0 : float
+        Gains, 1/s.
+    """
+    return min(0.01, 0.2 / max(min(kp, _SEARCH_KP_MAX), k0, 1e-9))
+
+
+def check_search_time(t_max, kp: float, k0: float, name: str = "t_max") -> float:
+    """Return ``t_max`` (s) if the search needs at most SEARCH_STEPS_MAX Euler steps for it.
+
+    Parameters
+    ----------
+    t_max : float
+        Longest loop time simulated while searching, s (> 0).
+    kp, k0 : float
+        Gains, 1/s (checked), which set the Euler step (:func:`search_step`).
+    name : str, optional
+        The name in the message (e.g. ``"--t-max"``).
+
+    Raises
+    ------
+    ParameterError
+        Beyond the limit, saying the step and the largest ``t_max`` allowed.
+    """
+    h = search_step(kp, k0)
+    longest = SEARCH_STEPS_MAX * h
+    try:
+        return check_number(name, t_max, 0.0, longest, lo_open=True, unit="s")
+    except ParameterError as exc:
+        raise ParameterError(
+            f"{exc} (the search takes Euler steps of {h:.3g} s at kp = {kp:g}, k0 = {k0:g} "
+            f"1/s, at most {SEARCH_STEPS_MAX} of them)",
+            name=name,
+            value=t_max,
+            allowed=exc.allowed,
+        ) from None
 
 
 def jacobian_pinv(jac: np.ndarray) -> np.ndarray:
@@ -520,17 +598,22 @@ def find_equilibrium(
     psi0 : array_like (6,), optional
         Null-space target configuration, rad (default straight).
     kp : float, optional
-        Proportional gain Kp, 1/s (> 0).  The search itself runs at
-        ``min(kp, 50)``: the equilibria do not depend on Kp.
+        Proportional gain Kp, 1/s, in (0, 1e6] (:data:`~tdcr_sys.stability.limits.KP_MAX`).
+        The search itself runs at ``min(kp, 50)``: the equilibria do not
+        depend on Kp.
     k0 : float, optional
-        Null-space gain, 1/s (>= 0; 0 leaves a whole family of equilibria).
+        Null-space gain, 1/s, in [0, 1000] (:data:`~tdcr_sys.stability.limits.K0_MAX`;
+        0 leaves a whole family of equilibria).
     robot : Robot, optional
         Robot (default the paper's).
     psi_start : array_like (6,), optional
         Start configuration of the search, rad (default straight, as in
-        the paper's experiments).
+        the paper's experiments).  Angles of ``psi0`` and ``psi_start``
+        lie within +-2 pi (:data:`~tdcr_sys.stability.limits.ANGLE_MAX`).
     t_max : float, optional
-        Longest loop time simulated while searching, s.
+        Longest loop time simulated while searching, s: at most 1e6 Euler
+        steps of :func:`search_step` (6667 s at the default gains; see
+        :func:`check_search_time`).
     **params
         ``damping``, ``objective``, ``omega_max``, ``pulley_radius``, ``hold``.
 
@@ -549,25 +632,16 @@ def find_equilibrium(
     """
     robot = Robot() if robot is None else robot
     params = check_stability_params(params)
-    kp = check_number("kp", kp, 0.0, lo_open=True)
-    k0 = check_number("k0", k0, 0.0)
-    t_max = check_number("t_max", t_max, 0.0, lo_open=True)
-    psi0_arr = (
-        np.zeros(robot.n_config)
-        if psi0 is None
-        else check_array("psi0", psi0, (robot.n_config,), what="rad: theta_1 phi_1 ... phi_3")
-    )
+    kp = check_kp(kp)
+    k0 = check_k0(k0)
+    t_max = check_search_time(t_max, kp, k0)
+    nc = robot.n_config
+    psi0_arr = np.zeros(nc) if psi0 is None else check_config(psi0, "psi0", nc)
     p_d = _resolve_target(robot, target, None if psi0 is None else psi0_arr)
-    start = (
-        robot.home()
-        if psi_start is None
-        else check_array("psi_start", psi_start, (robot.n_config,), what="rad")
-    )
+    start = robot.home() if psi_start is None else check_config(psi_start, "psi_start", nc)
 
     kp_search = min(kp, _SEARCH_KP_MAX)
-    # Explicit Euler is stable for h*|lambda| < 2; 0.2/rate keeps it well
-    # inside for the task (-Kp) and null-space (~ -k0 times curvature) modes.
-    h = min(0.01, 0.2 / max(kp_search, k0, 1e-9))
+    h = search_step(kp, k0)
     ev = LoopEvaluator(fixed_target_loop(robot, p_d, 0, kp_search, k0, psi0_arr, params))
     s = _euler_search(ev, robot, _Search(robot.tendon_lengths(start), h), p_d, math.ceil(t_max / h))
     psi_now = robot.config_from_tendons(s.x)

@@ -16,9 +16,20 @@ import numpy as np
 from tdcr_sys.errors import NoEquilibriumError
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.analysis import analyze
-from tdcr_sys.stability.equilibrium import find_equilibrium
+from tdcr_sys.stability.equilibrium import (
+    check_search_time,
+    check_stability_params,
+    find_equilibrium,
+)
+from tdcr_sys.stability.limits import (
+    PATH_POINTS_MAX,
+    check_config,
+    check_dt,
+    check_k0,
+    check_kp,
+)
 from tdcr_sys.stability.linear import complex_pairs
-from tdcr_sys.validation import check_number
+from tdcr_sys.validation import check_integer
 
 __all__ = ["PathStudy", "path_study"]
 
@@ -159,29 +170,41 @@ def path_study(
     scenario : {"circle", "spiral"}
         The path (the paper's experiments, see :mod:`tdcr_sys.scenarios`).
     n_points : int, optional
-        Points along the path (the circle's are spread over one period).
+        Points along the path, 1 to 1000 (the circle's are spread over one
+        period; each point is one equilibrium search, about a second).
     kp, k0 : float, optional
-        Gains, 1/s.
+        Gains, 1/s: kp in (0, 1e6], k0 in [0, 1000].
     dt : float, optional
-        0 (continuous) or the sample time, s.
+        0 (continuous) or the sample time, s, in [1e-5, 1].
     psi0 : array_like (6,), optional
-        Null-space target, rad.
+        Null-space target, rad (angles within +-2 pi).
     robot : Robot, optional
         Robot.
     t_max : float, optional
-        Longest search per point, s.
+        Longest search per point, s (at most 1e6 Euler steps, see
+        :func:`tdcr_sys.stability.equilibrium.check_search_time`).
     **params
         As for :func:`tdcr_sys.stability.analyze`.
 
     Returns
     -------
     PathStudy
+
+    Raises
+    ------
+    ParameterError
+        For a value out of range, before any search.
     """
     from tdcr_sys.scenarios import get_scenario
 
-    n_points = int(check_number("n_points", n_points, 1.0))
     scen = get_scenario(scenario)
+    n_points = check_integer("n_points", n_points, 1, PATH_POINTS_MAX)
+    kp, k0, dt = check_kp(kp), check_k0(k0), check_dt(dt)
+    check_search_time(t_max, kp, k0)
+    check_stability_params(params)
     robot = Robot() if robot is None else robot
+    if psi0 is not None:
+        check_config(psi0, "psi0", robot.n_config)
     times = np.linspace(0.0, scen.duration, n_points, endpoint=(scenario != "circle"))
     targets = [np.array(scen.trajectory.position(float(t))) for t in times]
     eqs, labels, reasons = _path_equilibria(targets, psi0, kp, k0, robot, t_max, params)

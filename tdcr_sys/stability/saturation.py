@@ -13,12 +13,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.stability.equilibrium import Equilibrium
+from tdcr_sys.stability.limits import check_dt, check_sim_steps
 from tdcr_sys.stability.linear import motor_rate_limit, saturation_error
 from tdcr_sys.stability.studies import config_with_tip, first_below, simulate_error
-from tdcr_sys.validation import check_number
+from tdcr_sys.validation import check_array, check_bool, check_number
 
-__all__ = ["SaturationRun", "SaturationStudy", "saturation_study"]
+__all__ = ["SaturationRun", "SaturationStudy", "saturation_study", "saturation_steps"]
+
+DEFAULT_FACTORS = (0.25, 0.5, 0.9, 1.1, 2.0, 5.0, 10.0, 20.0)
+# Loop time of the run from the straight pose, s.
+_HOME_DURATION = 8.0
 
 
 # ---------------------------------------------------------------------------
@@ -164,8 +170,54 @@ def _saturation_run(eq, f, e_sat, u, dt, steps, rho) -> SaturationRun:
     )
 
 
+def saturation_steps(
+    dt, n_runs: int = len(DEFAULT_FACTORS), duration=1.5, from_home=True, name: str = "dt"
+) -> int:
+    """Loop steps a saturation study simulates in all; ``ParameterError`` beyond the limit.
+
+    Counted before anything runs: ``n_runs`` runs of ``duration`` and, with
+    ``from_home``, one of 8 s; at most
+    :data:`~tdcr_sys.stability.limits.SIM_STEPS_MAX` steps together.
+
+    Parameters
+    ----------
+    dt : float
+        Sample time, s, in [1e-5, 1].
+    n_runs : int, optional
+        Displaced starts (the number of factors).
+    duration : float, optional
+        Simulated time per displaced run, s (> 0, at least one step).
+    from_home : bool, optional
+        Whether the run from the straight pose is included.
+    name : str, optional
+        The name of the sample time in the message (e.g. ``"--dt"``).
+    """
+    dt = check_dt(dt, name, continuous=False)
+    duration = check_number("duration", duration, dt, 1e6 * dt, unit="s")
+    steps = int(round(duration / dt))
+    home = int(round(_HOME_DURATION / dt)) if from_home else 0
+    what = f"{n_runs} runs of {duration:g} s" + (" and one of 8 s" if from_home else "")
+    return check_sim_steps(name, n_runs * steps + home, f"{what} at dt = {dt:g} s")
+
+
+def _factors(factors) -> np.ndarray:
+    """The factors as a 1-D array of positive numbers (their count is bounded by the steps)."""
+    arr = check_array("factors", factors, what="initial error / saturation error")
+    if arr.ndim != 1 or arr.size == 0:
+        raise ParameterError(
+            f"factors must be a non-empty sequence of numbers, got shape {arr.shape}",
+            name="factors",
+            value=factors,
+            allowed="a non-empty 1-D sequence",
+        )
+    for i, f in enumerate(arr):
+        check_number(f"factors[{i}]", float(f), 0.0, lo_open=True)
+    return arr
+
+
 def _from_home(eq: Equilibrium, dt: float) -> dict:
-    res, _, en = simulate_error(eq, eq.robot.home(), dt, int(round(8.0 / dt)), eq.kp)
+    steps = int(round(_HOME_DURATION / dt))
+    res, _, en = simulate_error(eq, eq.robot.home(), dt, steps, eq.kp)
     return {
         "initial_error_mm": float(en[0]),
         "t_below_1mm_sim_s": first_below(res.time, en, 1.0, stay=True),
@@ -178,7 +230,7 @@ def _from_home(eq: Equilibrium, dt: float) -> dict:
 def saturation_study(
     eq: Equilibrium,
     dt: float = 1e-3,
-    factors=(0.25, 0.5, 0.9, 1.1, 2.0, 5.0, 10.0, 20.0),
+    factors=DEFAULT_FACTORS,
     duration: float = 1.5,
     from_home: bool = True,
 ) -> SaturationStudy:
@@ -196,13 +248,14 @@ def saturation_study(
     eq : Equilibrium
         Operating point.
     dt : float, optional
-        Sample time, s (> 0).
+        Sample time, s, in [1e-5, 1].
     factors : sequence of float, optional
-        Initial error sizes relative to the predicted saturation error.
+        Initial error sizes relative to the predicted saturation error
+        (> 0; the displaced tip must stay within the reach).
     duration : float, optional
-        Simulated time per run, s.
+        Simulated time per run, s (at least one step).
     from_home : bool, optional
-        Also run the paper's start (straight pose to the target).
+        Also run the paper's start (straight pose to the target, 8 s).
 
     Returns
     -------
@@ -211,10 +264,14 @@ def saturation_study(
     Raises
     ------
     ParameterError
-        For ``dt <= 0``, or when no configuration puts the tip at a
-        displaced start.
+        For a value out of range or more than 1e6 simulated steps in all
+        (:func:`saturation_steps`), before any run; or when no
+        configuration puts the tip at a displaced start.
     """
-    dt = check_number("dt", dt, 0.0, lo_open=True)
+    dt = check_dt(dt, continuous=False)
+    factors = _factors(factors)
+    from_home = check_bool("from_home", from_home)
+    saturation_steps(dt, factors.size, duration, from_home)
     sat = saturation_error(eq.robot, eq.psi, eq.kp, motor_rate_limit(eq.params))
     u = np.asarray(sat["worst_direction"])
     # +-u saturate alike; the sign whose start tip lies towards the base keeps

@@ -21,10 +21,19 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import BLOCK_PARAMS
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.analysis import classify
-from tdcr_sys.stability.equilibrium import Equilibrium, jacobian_pinv
+from tdcr_sys.stability.equilibrium import Equilibrium, check_reachable, jacobian_pinv
+from tdcr_sys.stability.limits import (
+    KP_MAX,
+    SWEEP_POINTS_MAX,
+    SWEEP_POINTS_MIN,
+    check_dt,
+    check_eps,
+    check_gains,
+    check_sim_steps,
+)
 from tdcr_sys.stability.linear import complex_pairs, linearize_system
 from tdcr_sys.stability.report import fmt_vec
-from tdcr_sys.validation import check_number
+from tdcr_sys.validation import check_bool, check_integer, check_number
 
 __all__ = [
     "GainStudy",
@@ -138,11 +147,13 @@ def config_with_tip(
 
     Raises
     ------
+    UnreachableError
+        When ``tip`` is beyond the robot's reach (before any step).
     ParameterError
         When ``tip`` is not reached to 1e-9 mm within the tendon limits.
     """
     psi = np.array(psi, dtype=float)
-    tip = np.asarray(tip, dtype=float)
+    tip = check_reachable(robot, "tip", tip)
     start = robot.tip(psi)
     n = max(1, int(math.ceil(np.linalg.norm(tip - start) / step_mm)))
     for k in range(1, n + 1):
@@ -418,7 +429,23 @@ def confirm_boundary(
     Returns
     -------
     BoundaryConfirmation
+
+    Raises
+    ------
+    ParameterError
+        For values out of range (``dt`` in [1e-5, 1] s, ``kp_boundary``
+        with ``(1 + offset) kp_boundary`` in (0, 1e6] 1/s, ``offset`` in
+        (0, 1), ``e0`` > 0 mm and within the reach, ``steps`` >= 2 with
+        ``7 steps`` at most 1e6, ``omega_max`` > 0), before any run.
     """
+    dt = check_dt(dt, continuous=False)
+    offset = check_number("offset", offset, 0.0, 1.0, lo_open=True, hi_open=True)
+    hi = KP_MAX / (1.0 + offset)
+    kp_boundary = check_number("kp_boundary", kp_boundary, 0.0, hi, lo_open=True, unit="1/s")
+    e0 = check_number("e0", e0, 0.0, eq.robot.reach(), lo_open=True, unit="mm")
+    steps = check_integer("steps", steps, 2)
+    check_sim_steps("steps", 7 * steps, f"3 runs of {steps}, {steps} and {5 * steps} steps")
+    omega_max = check_number("omega_max", omega_max, 0.0, lo_open=True, unit="rad/s")
     direction = np.array([1.0, 0.0, 0.0])
     psi_s = config_with_tip(eq.robot, eq.psi, eq.target - e0 * direction)
     paper = float(BLOCK_PARAMS["motor"]["omega_max"])
@@ -544,23 +571,36 @@ def gain_study(
     eq : Equilibrium
         Operating point.
     dt : float, optional
-        Sample time, s (> 0).
+        Sample time, s, in [1e-5, 1] (:mod:`tdcr_sys.stability.limits`).
     kp_values, k0_values : array_like, optional
-        Gains to sweep, 1/s.  Default ``Kp dt`` from 0.05 to 2.5, and k0
-        up to 1.25 times the k0 boundary predicted from the continuous
-        null-space eigenvalues.
+        Gains to sweep, 1/s: 1 to 1000 values in (0, 1e6].  Default
+        ``Kp dt`` from 0.05 to 2.5, and k0 up to 1.25 times the k0
+        boundary predicted from the continuous null-space eigenvalues.
     n : int, optional
-        Points per default sweep.
+        Points per default sweep, 3 to 1000 (each point is one
+        linearization, a fraction of a second).
     confirm : bool, optional
         Confirm the Kp boundary by nonlinear simulation (:func:`confirm_boundary`).
     eps : float, optional
-        Linearization step, mm.
+        Linearization step, mm, in [1e-7, 1].
 
     Returns
     -------
     GainStudy
+
+    Raises
+    ------
+    ParameterError
+        For a value out of range, before anything is linearized.
     """
-    dt = check_number("dt", dt, 0.0, lo_open=True)
+    dt = check_dt(dt, continuous=False)
+    n = check_integer("n", n, SWEEP_POINTS_MIN, SWEEP_POINTS_MAX)
+    if kp_values is not None:
+        kp_values = check_gains(kp_values, "kp_values")
+    if k0_values is not None:
+        k0_values = check_gains(k0_values, "k0_values")
+    confirm = check_bool("confirm", confirm)
+    eps = check_eps(eps)
     robot = eq.robot
     sys_d, x = eq.discrete(dt)
     if kp_values is None:
