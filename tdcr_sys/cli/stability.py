@@ -10,7 +10,7 @@ from pathlib import Path
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import IK_OBJECTIVES
-from tdcr_sys.validation import check_array, check_number
+from tdcr_sys.validation import check_integer, check_number
 
 __all__ = ["register", "run", "STUDIES", "STUDY_DT"]
 
@@ -18,6 +18,18 @@ STUDIES = ("gains", "path", "saturation")
 # Sample time of the gain and saturation studies when the analysed loop is
 # continuous: the paper's 1 ms step.
 STUDY_DT = 1e-3
+
+# The ranges of tdcr_sys.stability.limits, written out for --help: the
+# parser is built without importing the analysis (and python-control); a
+# test holds these texts to the constants.
+_ANGLES = "angles within +-6.283 rad (2 pi)"
+_KP = "in (0, 1e+06]"
+_K0 = "in [0, 1000]"
+_DT = "in [1e-05, 1]"
+_SEARCH_STEPS = "1e+06"
+_SIM_STEPS = "1e+06"
+_SWEEP = "3 to 1000"
+_PATH = "1 to 1000"
 
 
 def register(subparsers) -> None:
@@ -35,40 +47,54 @@ def register(subparsers) -> None:
             "Linearize the interconnected closed loop (ct.linearize) at an equilibrium "
             "reached by simulation (fixed target) and print eigenvalues with their meaning, "
             "ranks, margins and a verdict. Exit status 0 = analysed, 1 = no clean "
-            "equilibrium, 2 = bad input."
+            "equilibrium, 2 = bad input (every value is checked against its range "
+            "before anything runs)."
         ),
     )
     # Numbers are parsed as plain floats and checked in run(), so a bad value
     # is reported with the option's name and its allowed range.
-    p.add_argument("--kp", type=float, default=30.0, help="proportional gain Kp, 1/s (> 0; 30)")
-    p.add_argument("--k0", type=float, default=1.0, help="null-space gain k0, 1/s (>= 0; 1)")
+    p.add_argument(
+        "--kp",
+        type=float,
+        default=30.0,
+        help=f"proportional gain Kp, 1/s, {_KP} (30)",
+    )
+    p.add_argument(
+        "--k0",
+        type=float,
+        default=1.0,
+        help=f"null-space gain k0, 1/s, {_K0} (1)",
+    )
     p.add_argument(
         "--psi0",
         type=float,
         nargs=6,
         metavar=("T1", "F1", "T2", "F2", "T3", "F3"),
-        help="null-space target configuration, rad (default straight); the target "
-        "defaults to FK(psi0)",
+        help=f"null-space target configuration, rad, {_ANGLES} (default straight); the "
+        "target defaults to FK(psi0)",
     )
     p.add_argument(
         "--target",
         type=float,
         nargs=3,
         metavar=("X", "Y", "Z"),
-        help="fixed tip target, mm (default FK(psi0), else the circle's start 50 0 90)",
+        help="fixed tip target, mm, within the reach (150 mm from the base for the paper's "
+        "robot; default FK(psi0), else the circle's start 50 0 90)",
     )
     p.add_argument(
         "--dt",
         type=float,
         default=0.0,
-        help="0 = continuous loop (default), > 0 = discrete loop, s",
+        help=f"0 = continuous loop (default), else the discrete loop's sample time, s, "
+        f"{_DT}; the gain and saturation studies of the "
+        f"continuous loop use {STUDY_DT:g} s",
     )
     p.add_argument(
         "--start",
         type=float,
         nargs=6,
         metavar=("T1", "F1", "T2", "F2", "T3", "F3"),
-        help="start configuration of the equilibrium search, rad (default straight)",
+        help=f"start configuration of the equilibrium search, rad, {_ANGLES} (default straight)",
     )
     p.add_argument(
         "--objective",
@@ -76,33 +102,73 @@ def register(subparsers) -> None:
         default="paper",
         help="null-space objective (paper: psi0 - psi; min-bending: bending angles only)",
     )
-    p.add_argument("--damping", type=float, default=0.0, help="damped least squares lambda, mm")
+    p.add_argument(
+        "--damping", type=float, default=0.0, help="damped least squares lambda, mm (>= 0; 0)"
+    )
     p.add_argument(
         "--t-max",
         type=float,
         default=200.0,
-        help="longest loop time simulated while searching the equilibrium, s (200)",
+        help="longest loop time simulated while searching the equilibrium, s (> 0; 200); "
+        f"at most {_SEARCH_STEPS} Euler steps of min(0.01, 0.2 / max(min(Kp, "
+        "50), k0)) s, i.e. up to 6667 s at the default gains",
     )
-    p.add_argument(
-        "--study",
-        action="append",
-        choices=STUDIES + ("all",),
-        help="also run a study (repeatable): gains (Kp/k0 sweep of the discrete loop, "
-        "boundary, nonlinear check), path (circle and spiral), saturation",
-    )
-    p.add_argument("--sweep-points", type=int, default=41, help="points per gain sweep (41)")
-    p.add_argument("--path-points", type=int, default=12, help="points per path (12)")
+    _add_study_options(p)
     p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
+def _add_study_options(p) -> None:
+    """Add the options of the studies (which, and their point counts).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``stability`` parser.
+    """
+    p.add_argument(
+        "--study",
+        action="append",
+        choices=STUDIES + ("all",),
+        help="also run a study (repeatable): gains (Kp/k0 sweep of the discrete loop, "
+        "boundary, nonlinear check), path (circle and spiral), saturation (at most "
+        f"{_SIM_STEPS} simulated steps: 8 runs of 1.5 s and one of 8 s, so "
+        "--dt >= 2e-05 s)",
+    )
+    p.add_argument(
+        "--sweep-points",
+        type=int,
+        default=41,
+        help=f"points per gain sweep, {_SWEEP} (41)",
+    )
+    p.add_argument(
+        "--path-points",
+        type=int,
+        default=12,
+        help=f"points per path, {_PATH} (12)",
+    )
+
+
 def _checked(args) -> dict:
-    """The option values after their checks (ParameterError names the option)."""
-    for name in ("psi0", "target", "start"):
+    """The option values after their checks (ParameterError names the option).
+
+    Every range is checked here, before the analysis or a study starts.
+    """
+    from tdcr_sys.robot import Robot
+    from tdcr_sys.stability import limits
+    from tdcr_sys.stability.equilibrium import check_reachable, check_search_time
+    from tdcr_sys.stability.saturation import saturation_steps
+
+    for name in ("psi0", "start"):
         val = getattr(args, name)
         if val is not None:
-            check_array(f"--{name}", val)
+            limits.check_config(val, f"--{name}", len(val))
+    if args.target is not None:
+        check_reachable(Robot(), "--target", args.target)
+    kp = limits.check_kp(args.kp, "--kp")
+    k0 = limits.check_k0(args.k0, "--k0")
+    dt = limits.check_dt(args.dt, "--dt")
     plot_dir = None
     if args.plot:
         plot_dir = Path(args.plot)
@@ -115,13 +181,17 @@ def _checked(args) -> dict:
     params = {"objective": args.objective}
     if damping:
         params["damping"] = damping
+    if "saturation" in studies:
+        saturation_steps(dt if dt > 0 else STUDY_DT, name="--dt")
     return {
-        "kp": check_number("--kp", args.kp, 0.0, lo_open=True),
-        "k0": check_number("--k0", args.k0, 0.0),
-        "dt": check_number("--dt", args.dt, 0.0),
-        "t_max": check_number("--t-max", args.t_max, 0.0, lo_open=True),
-        "sweep_n": int(check_number("--sweep-points", args.sweep_points, 3.0)),
-        "path_n": int(check_number("--path-points", args.path_points, 1.0)),
+        "kp": kp,
+        "k0": k0,
+        "dt": dt,
+        "t_max": check_search_time(args.t_max, kp, k0, "--t-max"),
+        "sweep_n": check_integer(
+            "--sweep-points", args.sweep_points, limits.SWEEP_POINTS_MIN, limits.SWEEP_POINTS_MAX
+        ),
+        "path_n": check_integer("--path-points", args.path_points, 1, limits.PATH_POINTS_MAX),
         "studies": studies,
         "params": params,
         "plot_dir": plot_dir,

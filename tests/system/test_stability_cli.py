@@ -120,3 +120,53 @@ def test_cli_studies_write_plots(tmp_path, capsys):
     )
     png = ss.plot(tmp_path / "sat.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--k0", "1e308"], "--k0 must be in [0, 1000] 1/s"),
+        (["--kp", "1e308"], "--kp must be in (0, 1e+06] 1/s"),
+        (["--sweep-points", "1000000000"], "--sweep-points must be in [3, 1000]"),
+        (["--path-points", "1000000000"], "--path-points must be in [1, 1000]"),
+        (["--dt", "1e300"], "--dt must be 0 (continuous) or in [1e-05, 1] s"),
+        (["--dt", "2"], "--dt must be 0 (continuous) or in [1e-05, 1] s"),
+        (["--dt", "1e-9"], "--dt must be 0 (continuous) or in [1e-05, 1] s"),
+        (["--target", "1e308", "0", "90"], "is unreachable: it is more than 1e+308 mm"),
+        (["--t-max", "1e300"], "--t-max must be in (0, 6666.67] s"),
+        (["--psi0", "1e308", "0", "0", "0", "0", "0"], "--psi0[0] must be in [-6.28319"),
+        (["--start", "0", "0", "0", "0", "0", "1e308"], "--start[5] must be in [-6.28319"),
+        (["--dt", "1e-5", "--study", "saturation"], "would simulate 2000000 loop steps"),
+    ],
+)
+def test_cli_out_of_range_values_exit_2_with_one_line_before_running(run_cli, args, says):
+    # As a user runs it: one stderr line, no numpy warning, no traceback,
+    # and refused before the equilibrium search (a few seconds at most).
+    res = run_cli("stability", *args, "--json", timeout=120)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("tdcr-sys: error: ") and says in lines[0]
+    assert "Warning" not in res.stderr and "Traceback" not in res.stderr
+    assert res.stdout == ""
+
+
+def test_cli_help_states_every_limit(capsys):
+    rc, out, _ = call_main(["stability", "--help"], capsys)
+    assert rc == 0
+    text = " ".join(out.split())
+    for limit in (
+        "Kp, 1/s, in (0, 1e+06]",
+        "k0, 1/s, in [0, 1000]",
+        "sample time, s, in [1e-05, 1]",
+        "at most 1e+06 Euler steps",
+        "up to 6667 s at the default gains",
+        "at most 1e+06 simulated steps",
+        "--dt >= 2e-05 s",
+        "points per gain sweep, 3 to 1000",
+        "points per path, 1 to 1000",
+        "angles within +-6.283 rad",
+        "within the reach (150 mm",
+        "lambda, mm (>= 0",
+    ):
+        assert limit in text, limit
