@@ -31,10 +31,13 @@ __all__ = [
     "DISTRIBUTIONS",
     "parse_distribution",
     "parse_sweep_values",
+    "MAX_SWEEP_VALUES",
 ]
 
-# A step range longer than this is a typo (a step of 1e-6 for 1e-3).
-_MAX_RANGE_POINTS = 100_000
+# Values of one swept parameter (a list, a num range or a step range): more
+# is a typo (a step of 1e-6 for 1e-3), and the limit is checked before any
+# value is made.
+MAX_SWEEP_VALUES = 100_000
 
 
 def in_context(where: str, exc: Exception, name=None) -> ParameterError:
@@ -402,7 +405,8 @@ def parse_sweep_values(key: str, spec) -> list:
         ``{start, stop, num}`` (``num`` points, both ends included;
         ``log = true`` for geometric spacing) or ``{start, stop, step}``
         (``start, start + step, ...`` up to and including ``stop``;
-        integers when ``start`` and ``step`` are integers).
+        integers when ``start`` and ``step`` are integers).  At most
+        :data:`MAX_SWEEP_VALUES` values, checked before any is made.
 
     Returns
     -------
@@ -412,13 +416,15 @@ def parse_sweep_values(key: str, spec) -> list:
     Raises
     ------
     ParameterError
-        Naming ``key``, for an empty list or a malformed range.
+        Naming ``key``, for an empty list, a malformed range or more than
+        :data:`MAX_SWEEP_VALUES` values.
     """
     if isinstance(spec, np.ndarray):
         spec = spec.tolist()
     if isinstance(spec, (list, tuple)):
         if not spec:
             raise _range_error(key, "needs at least one value", spec)
+        _check_points(key, len(spec), "list")
         return [jsonable(v) for v in spec]
     if not isinstance(spec, Mapping):
         raise _range_error(
@@ -445,7 +451,7 @@ def parse_sweep_values(key: str, spec) -> list:
     if ("num" in spec) == ("step" in spec):
         raise _range_error(key, "a range needs exactly one of num or step", spec)
     if "num" in spec:
-        num = check_integer(f"{key}.num", spec["num"], lo=1)
+        num = check_integer(f"{key}.num", spec["num"], lo=1, hi=MAX_SWEEP_VALUES)
         if log:
             if start <= 0 or stop <= 0:
                 raise _range_error(key, "a log range needs start and stop > 0", spec)
@@ -454,6 +460,22 @@ def parse_sweep_values(key: str, spec) -> list:
     if log:
         raise _range_error(key, "log = true needs num, not step", spec)
     return _step_range(key, spec, start, stop)
+
+
+def _check_points(key: str, n: float, what: str) -> None:
+    """Refuse more than :data:`MAX_SWEEP_VALUES` values for one swept parameter."""
+    if n > MAX_SWEEP_VALUES:
+        if math.isinf(n):
+            count = "more than 1e308"
+        else:
+            count = f"{n:,}".replace(",", " ") if n < 1e15 else f"about {float(n):.3g}"
+        raise ParameterError(
+            f"{key}: the {what} gives {count} values; a swept parameter takes at most "
+            f"{MAX_SWEEP_VALUES:,} values".replace(",", " "),
+            name=key,
+            value=n,
+            allowed=f"at most {MAX_SWEEP_VALUES} values",
+        )
 
 
 def _log_flag(key: str, value) -> bool:
@@ -480,10 +502,12 @@ def _step_range(key: str, spec: dict, start: float, stop: float) -> list:
             allowed="nonzero, from start towards stop",
         )
     # Count the points with a tolerance so that stop is included when it
-    # lies on the grid up to round-off (0.1 + 0.1 + 0.1 != 0.3).
-    n = int(math.floor((stop - start) / step + 1e-9)) + 1
-    if n > _MAX_RANGE_POINTS:
-        raise _range_error(key, f"the range has {n} points; use fewer", spec)
+    # lies on the grid up to round-off (0.1 + 0.1 + 0.1 != 0.3).  The count
+    # is checked as a float first: (stop - start) / step overflows to inf
+    # for a step of 1e-310.
+    span = (stop - start) / step + 1e-9
+    n = int(math.floor(span)) + 1 if math.isfinite(span) else math.inf
+    _check_points(key, n, f"range in steps of {step:g}")
     if all(isinstance(spec[k], (int, np.integer)) for k in ("start", "step")):
         # Integer ranges stay integers, like range(): integer parameters
         # (tendons_per_segment) reject 4.0.

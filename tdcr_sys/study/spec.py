@@ -28,6 +28,9 @@ written as a small TOML file (:func:`load_study`) or built from
     seed = 7
     dist_phase = { distribution = "uniform", low = 0.0, high = 6.283185 }
 
+    [run]
+    timeout = 120.0               # s per case (optional; see run_study)
+
 Parameter names: ``scenario``, ``disturbance``, ``dt``, ``duration``,
 ``solver``, ``psi_s``, the block parameters of
 :func:`tdcr_sys.parameters.loop_parameters`, the robot fields of
@@ -50,28 +53,32 @@ reuses them).
 A case is keyed by the sha256 of the canonical JSON of its full parameters
 (:func:`case_key`); the key names the case in a study folder, so a study
 folder written once can be resumed by any later run.
+
+A study has at most :data:`MAX_CASES` cases and a swept parameter at most
+:data:`~tdcr_sys.study.sampling.MAX_SWEEP_VALUES` values; both are counted
+from the study file before any value or case is made.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
 import math
 import re
 import sys
 import zlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.files import jsonable, to_json
+from tdcr_sys.files import jsonable
 from tdcr_sys.parameters import loop_parameters
 from tdcr_sys.robot import ROBOT_FIELDS, Robot
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
+from tdcr_sys.study.keys import canonical_json, case_key
 from tdcr_sys.study.sampling import Choice, in_context, parse_distribution, parse_sweep_values
 from tdcr_sys.validation import check_choice, check_integer, check_number
 
@@ -97,7 +104,13 @@ __all__ = [
     "CONSTRAINT_METRICS",
     "HIGHER_IS_BETTER",
     "TIMING_COLUMNS",
+    "MAX_CASES",
 ]
+
+# Cases of one study (grid points x samples).  A million runs of even a
+# short circle take days on a workstation; more is a typo (two 100 000-point
+# ranges), and making the cases alone would take minutes and gigabytes.
+MAX_CASES = 1_000_000
 
 # Fields of a simulate() call that are not block parameters.
 STUDY_FIELDS = ("scenario", "disturbance", "dt", "duration", "solver", "psi_s")
@@ -153,7 +166,7 @@ TIMING_COLUMNS = ("wall_time_s", "elapsed_s")
 
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
 _PARAM_NAMES = frozenset(loop_parameters()) | frozenset(ROBOT_FIELDS)
-_TOP_KEYS = ("name", "description", "metrics", "base", "sweep", "sample")
+_TOP_KEYS = ("name", "description", "metrics", "base", "sweep", "sample", "run")
 
 
 def _error(key: str, message: str, value=None, allowed=None) -> ParameterError:
@@ -253,52 +266,6 @@ class Case:
     key: str
 
 
-def _canonical(v):
-    """JSON-ready value for hashing: ints as floats (``30`` and ``30.0`` are one case)."""
-    v = jsonable(v)
-    if isinstance(v, bool) or v is None or isinstance(v, str):
-        return v
-    if isinstance(v, int):
-        return float(v)
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            raise ParameterError(
-                f"parameter values must be finite, got {v!r}", value=v, allowed="finite"
-            )
-        return v
-    if isinstance(v, list):
-        return [_canonical(a) for a in v]
-    if isinstance(v, Mapping):
-        return {str(k): _canonical(a) for k, a in v.items()}
-    raise ParameterError(
-        f"parameter value {v!r} of type {type(v).__name__} is not supported", value=v
-    )
-
-
-def canonical_json(spec: dict) -> str:
-    """Canonical JSON of a case's parameters (sorted keys, no spaces, ints as floats).
-
-    Parameters
-    ----------
-    spec : dict
-        The case's full parameters (see :attr:`Case.spec`).
-    """
-    return to_json(
-        _canonical(spec), indent=None, sort_keys=True, separators=(",", ":"), allow_nan=False
-    )
-
-
-def case_key(spec: dict) -> str:
-    """Stable key of a case: sha256 (hex) of :func:`canonical_json` of its parameters.
-
-    Parameters
-    ----------
-    spec : dict
-        The case's full parameters.
-    """
-    return hashlib.sha256(canonical_json(spec).encode()).hexdigest()
-
-
 def _trajectory_fields(scenario: str) -> list[str]:
     return [f.name for f in dataclasses.fields(SCENARIOS[scenario].trajectory)]
 
@@ -379,6 +346,9 @@ class Study:
         :data:`CONSTRAINT_METRICS` are always added.
     description : str
         Free text.
+    case_timeout_s : float or None
+        Per-case time limit, s (``[run] timeout`` in TOML; None: no limit);
+        see :func:`tdcr_sys.study.runner.run_study`.
 
     Raises
     ------
@@ -393,6 +363,7 @@ class Study:
     sample: Sample | None = None
     metrics: list = field(default_factory=lambda: list(DEFAULT_METRICS))
     description: str = ""
+    case_timeout_s: float | None = None
 
     def __post_init__(self):
         if isinstance(self.base, Mapping):
@@ -431,6 +402,26 @@ class Study:
         if b.duration is not None:
             check_number("base.duration", b.duration, 0.0, lo_open=True)
         self.metrics = _check_metrics(self.metrics)
+        if self.case_timeout_s is not None:
+            self.case_timeout_s = check_number(
+                "run.timeout", self.case_timeout_s, 0.0, lo_open=True, unit="s"
+            )
+        self._check_case_count()
+
+    def _check_case_count(self):
+        """At most :data:`MAX_CASES` cases, counted without making any."""
+        n = self.n_cases
+        if n > MAX_CASES:
+            shape = " x ".join(str(len(v)) for v in self.sweep.values()) or "1"
+            raise ParameterError(
+                f"the study has {n:,} cases ({shape} grid points x {self.n_samples} samples); "
+                f"at most {MAX_CASES:,} are allowed: use fewer sweep values or samples".replace(
+                    ",", " "
+                ),
+                name="cases",
+                value=n,
+                allowed=f"at most {MAX_CASES} cases",
+            )
 
     def _validate_sample(self):
         if self.sample is None:
@@ -440,7 +431,7 @@ class Study:
             raise ParameterError(
                 f"sample must be a Sample or a table, got {s!r}", name="sample", value=s
             )
-        s.count = check_integer("sample.count", s.count, lo=1)
+        s.count = check_integer("sample.count", s.count, lo=1, hi=MAX_CASES)
         s.params = {
             str(k): parse_distribution(f"sample.{k}", v) for k, v in _flatten(s.params).items()
         }
@@ -561,28 +552,35 @@ class Study:
                 out[i][name] = jsonable(v)
         return out
 
+    @property
+    def n_cases(self) -> int:
+        """Number of cases (grid points times samples), counted without making them."""
+        return math.prod(len(v) for v in self.sweep.values()) * self.n_samples
+
     def cases(self) -> list[Case]:
         """All cases: grid points (first sweep parameter slowest) times samples."""
+        return list(self.iter_cases())
+
+    def iter_cases(self) -> Iterator[Case]:
+        """The cases one at a time, in the order of :meth:`cases`."""
         names = list(self.sweep)
-        grid = list(itertools.product(*(self.sweep[k] for k in names))) if names else [()]
+        grid = itertools.product(*(self.sweep[k] for k in names)) if names else [()]
         samples = self.draw_samples()
         sampled = bool(self.sampled)
-        out = []
+        index = 0
         for g, point in enumerate(grid):
             for s, drawn in enumerate(samples):
                 values = {**dict(zip(names, point)), **drawn}
                 spec = self._spec(values)
-                out.append(
-                    Case(
-                        index=len(out),
-                        grid_point=g,
-                        sample=s if sampled else None,
-                        values=values,
-                        spec=spec,
-                        key=case_key(spec),
-                    )
+                yield Case(
+                    index=index,
+                    grid_point=g,
+                    sample=s if sampled else None,
+                    values=values,
+                    spec=spec,
+                    key=case_key(spec),
                 )
-        return out
+                index += 1
 
     def _spec(self, values: dict) -> dict:
         b = self.base
@@ -634,6 +632,8 @@ class Study:
                 **({"seed": self.sample.seed} if self.sample.seed is not None else {}),
                 **{k: v.to_dict() for k, v in self.sample.params.items()},
             }
+        if self.case_timeout_s is not None:
+            d["run"] = {"timeout": self.case_timeout_s}
         return d
 
     def metric_names(self) -> list[str]:
@@ -677,6 +677,19 @@ def _sample_from_dict(d: Mapping) -> Sample:
     return Sample(count=count, seed=seed, params=d)
 
 
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _run_timeout(run: Mapping):
+    """``[run] timeout`` (s per case), or None; the table has no other key."""
+    unknown = sorted(set(run) - {"timeout"})
+    if unknown:
+        raise _error(f"run.{unknown[0]}", "unknown key; allowed: timeout", unknown[0], ["timeout"])
+    return run.get("timeout")
+
+
 def parse_study(data: Mapping, source: str = "study") -> Study:
     """A :class:`Study` from its TOML/JSON dict.
 
@@ -684,15 +697,23 @@ def parse_study(data: Mapping, source: str = "study") -> Study:
     ----------
     data : dict
         Top-level keys ``name``, ``description``, ``metrics`` and the tables
-        ``base``, ``sweep``, ``sample``.
+        ``base``, ``sweep``, ``sample`` and ``run`` (``timeout``, s per case).
     source : str, optional
         Name used in error messages (e.g. the file name).
 
     Raises
     ------
     ParameterError
-        ``"<source>: <key>: <problem>"``.
+        ``"<source>: <key>: <problem>"``, also when ``data`` is not a table.
     """
+    if not isinstance(data, Mapping):
+        raise ParameterError(
+            f"{source}: a study must be a table of {', '.join(_TOP_KEYS)}, "
+            f"got {type(data).__name__} {_short(data)}",
+            name=source,
+            value=data,
+            allowed="a table",
+        )
     try:
         unknown = sorted(set(data) - set(_TOP_KEYS))
         if unknown:
@@ -701,7 +722,7 @@ def parse_study(data: Mapping, source: str = "study") -> Study:
                 name=unknown[0],
                 allowed=list(_TOP_KEYS),
             )
-        for table in ("base", "sweep", "sample"):
+        for table in ("base", "sweep", "sample", "run"):
             if table in data and not isinstance(data[table], Mapping):
                 raise _error(table, f"must be a table, got {data[table]!r}", data[table])
         base = _base_from_dict(data.get("base", {}))
@@ -713,6 +734,7 @@ def parse_study(data: Mapping, source: str = "study") -> Study:
             sweep=dict(data.get("sweep", {})),
             sample=sample,
             metrics=data.get("metrics", list(DEFAULT_METRICS)),
+            case_timeout_s=_run_timeout(data.get("run", {})),
         )
     except (TypeError, ValueError) as exc:
         raise in_context(source, exc) from None

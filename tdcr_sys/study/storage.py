@@ -4,8 +4,11 @@ A study folder holds
 
 * ``cases.jsonl``: one JSON line per finished case (append-only, flushed
   and fsynced per record), the journal that makes a study resumable; the
-  latest record of a case key counts, and a line cut short by a kill is
-  ignored;
+  latest record of a case key counts.  A last line cut short by a kill
+  (no newline at its end) is dropped silently; any other line that is not
+  a valid record (not UTF-8, not JSON, a key that is not text, metrics
+  that are not a table of numbers, ...) is skipped with a warning naming
+  the file and the line, and its case counts as not run (it runs again);
 * ``results.parquet`` and ``results.csv``: one row per finished case
   (parameters, metrics, status, error), rewritten atomically from the
   journal;
@@ -25,7 +28,7 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from tdcr_sys.errors import BusyError
+from tdcr_sys.errors import BusyError, ParameterError
 from tdcr_sys.files import atomic_write, jsonable, to_json
 from tdcr_sys.study.spec import LIST_METRICS, Case, Study, canonical_json, parse_study
 from tdcr_sys.validation import is_number
@@ -54,35 +57,92 @@ STUDY_JSON = "study.json"
 _LOCK = ".study.lock"
 
 
-def read_journal(out_dir) -> dict:
-    """Latest record per case key from ``DIR/cases.jsonl`` (a torn last line is ignored).
+_STATUSES = ("ok", "failed")
+
+
+def _finite_number(v) -> bool:
+    return v is None or (is_number(v) and math.isfinite(v))
+
+
+def _record_problem(rec) -> str | None:
+    """What is wrong with a journal record, or None for a valid one."""
+    if not isinstance(rec, dict):
+        return f"a record is a JSON object, got {type(rec).__name__}"
+    if not isinstance(rec.get("key"), str) or not rec["key"]:
+        return f"'key' must be text, got {rec.get('key')!r}"
+    if rec.get("status") not in _STATUSES:
+        return f"'status' must be 'ok' or 'failed', got {rec.get('status')!r}"
+    if not isinstance(rec.get("error", None), (str, type(None))):
+        return f"'error' must be text or null, got {rec['error']!r}"
+    metrics = rec.get("metrics", {})
+    if not isinstance(metrics, dict):
+        return f"'metrics' must be an object, got {metrics!r}"
+    bad = [k for k, v in metrics.items() if not _finite_number(v)]
+    if bad:
+        return f"metric {bad[0]!r} must be a finite number or null, got {metrics[bad[0]]!r}"
+    if not _finite_number(rec.get("elapsed_s")):
+        return f"'elapsed_s' must be a finite number or null, got {rec['elapsed_s']!r}"
+    if not isinstance(rec.get("spec", {}), dict):
+        return f"'spec' must be an object, got {rec['spec']!r}"
+    return None
+
+
+def _parse_line(raw: bytes):
+    """(record, problem) of one journal line."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        return None, f"not UTF-8 text (byte {exc.start + 1})"
+    try:
+        rec = json.loads(text)
+    except ValueError as exc:  # JSONDecodeError, or a number too long to read
+        return None, f"not JSON ({exc})"
+    return rec, _record_problem(rec)
+
+
+def read_journal(out_dir, warn=None) -> dict:
+    """Latest record per case key from ``DIR/cases.jsonl``.
+
+    A last line without its newline (cut short by a kill) is dropped; any
+    other invalid line is skipped and reported (see the module docstring).
 
     Parameters
     ----------
     out_dir : str or Path
         The study's output folder.
+    warn : callable, optional
+        ``warn(str)`` once per skipped line, ``"FILE:LINE: ..."`` (default:
+        silent).
     """
     path = Path(out_dir) / JOURNAL
     latest = {}
     if not path.exists():
         return latest
-    with path.open(encoding="utf-8") as fh:
-        for line in fh:
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                rec = json.loads(line)
-            except json.JSONDecodeError:
-                # A line cut short by a kill: that case was not finished.
-                continue
-            if isinstance(rec, dict) and "key" in rec and "status" in rec:
-                latest[rec["key"]] = rec
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    if lines and lines[-1].strip() and _parse_line(lines[-1])[1] is not None:
+        lines[-1] = b""  # a record cut short by a kill: that case was not finished
+    for lineno, raw in enumerate(lines, start=1):
+        if not raw.strip():
+            continue
+        rec, problem = _parse_line(raw)
+        if problem is not None:
+            if warn is not None:
+                warn(
+                    f"{path}:{lineno}: skipped an invalid journal line ({problem}); "
+                    "its case runs again"
+                )
+            continue
+        latest[rec["key"]] = rec
     return latest
 
 
 class Journal:
     """Append-only JSON lines, flushed and fsynced per record (survives a kill).
+
+    A last line without its newline is a record cut short by a kill: it is
+    cut off before the first new record (a complete record there only gets
+    its newline), so it is not left as a bad line amid the others.
 
     Parameters
     ----------
@@ -92,11 +152,8 @@ class Journal:
 
     def __init__(self, path: Path):
         self.path = path
-        needs_newline = path.exists() and path.stat().st_size > 0 and _last_byte(path) != b"\n"
+        _close_last_line(path)
         self.fh = path.open("a", encoding="utf-8")
-        if needs_newline:
-            # Close a torn line so the next record starts on its own line.
-            self.fh.write("\n")
 
     def append(self, record: dict) -> None:
         """Write one record as a JSON line and force it to disk.
@@ -115,10 +172,25 @@ class Journal:
         self.fh.close()
 
 
-def _last_byte(path: Path) -> bytes:
-    with path.open("rb") as fh:
-        fh.seek(-1, os.SEEK_END)
-        return fh.read(1)
+def _close_last_line(path: Path) -> None:
+    """End the file on a newline: keep a complete last record, drop a torn one."""
+    if not path.exists() or path.stat().st_size == 0:
+        return
+    with path.open("r+b") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        fh.seek(max(0, size - (1 << 20)))
+        tail = fh.read()
+        if tail.endswith(b"\n"):
+            return
+        cut = tail.rfind(b"\n") + 1
+        if (cut == 0 and size > len(tail)) or _parse_line(tail[cut:])[1] is None:
+            # A complete record, or a last line over 1 MiB (no record of
+            # ours; it is reported when read): only end it.
+            fh.write(b"\n")
+        else:
+            fh.truncate(size - len(tail) + cut)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 class FolderLock:
@@ -327,13 +399,24 @@ def load_results(out_dir) -> list[dict]:
     ------
     FileNotFoundError
         If the folder holds no results table.
+    ParameterError
+        If the table is not a Parquet file.
     """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     path = Path(out_dir) / RESULTS_PARQUET
     if not path.is_file():
         raise FileNotFoundError(f"{str(path)!r} does not exist; run `tdcr-sys study run` first")
-    return pq.read_table(path).to_pylist()
+    try:
+        return pq.read_table(path).to_pylist()
+    except pa.ArrowException as exc:
+        raise ParameterError(
+            f"{str(path)!r} is not a readable Parquet table ({exc}); run `tdcr-sys study run` "
+            "again to rewrite it from the journal",
+            name=RESULTS_PARQUET,
+            value=str(path),
+        ) from None
 
 
 def write_study_json(out: Path, study: Study, log) -> Path:
@@ -372,11 +455,26 @@ def load_study_folder(out_dir) -> Study:
     ------
     FileNotFoundError
         If the folder holds no ``study.json``.
+    ParameterError
+        If ``study.json`` is not UTF-8 JSON text of a study, naming the file.
     """
     path = Path(out_dir) / STUDY_JSON
     if not path.is_file():
         raise FileNotFoundError(f"{str(path)!r} does not exist; run `tdcr-sys study run` first")
-    return parse_study(json.loads(path.read_text(encoding="utf-8")), source=STUDY_JSON)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except ValueError as exc:  # UnicodeDecodeError, JSONDecodeError
+        raise ParameterError(
+            f"{str(path)!r} is not a study file ({_one_line(exc)}); run `tdcr-sys study run` "
+            "again to rewrite it",
+            name=STUDY_JSON,
+            value=str(path),
+        ) from None
+    return parse_study(data, source=str(path))
+
+
+def _one_line(exc: Exception) -> str:
+    return " ".join(str(exc).split())[:200]
 
 
 def at_limit(row: dict, margin_mm: float = 1.0) -> bool:

@@ -49,9 +49,16 @@ def table(out_dir) -> list[dict]:
 
 
 def journal_keys(out_dir) -> list[str]:
-    """Case keys of the journal's records, in order."""
-    path = out_dir / st.JOURNAL
-    return [json.loads(line)["key"] for line in path.read_text().splitlines() if line.strip()]
+    """Case keys of the journal's valid records, in order (duplicates kept)."""
+    keys = []
+    for raw in (out_dir / st.JOURNAL).read_bytes().splitlines():
+        try:
+            rec = json.loads(raw.decode("utf-8"))
+        except ValueError:
+            continue
+        if isinstance(rec, dict) and isinstance(rec.get("key"), str):
+            keys.append(rec["key"])
+    return keys
 
 
 def write(tmp_path, text: str, name="study.toml"):
@@ -59,3 +66,37 @@ def write(tmp_path, text: str, name="study.toml"):
     path = tmp_path / name
     path.write_text(textwrap.dedent(text))
     return path
+
+
+# Cases that misbehave: module-level, so that worker processes unpickle them by name.
+KILLER_KP = 13
+
+
+def crashing_run_case(payload):
+    """``run_case``, except that the case with ``kp = 13`` kills its own worker (SIGKILL)."""
+    import os
+    import signal
+
+    if payload["spec"]["params"].get("kp") == KILLER_KP:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return st.run_case(payload)
+
+
+def hanging_run_case(payload):
+    """``run_case``, except that the case with ``kp = 13`` sleeps for ten minutes."""
+    import time
+
+    if payload["spec"]["params"].get("kp") == KILLER_KP:
+        time.sleep(600)
+    return st.run_case(payload)
+
+
+def echo_case(payload):
+    """A record for ``payload`` without simulating (its ``metrics`` is the payload's ``x``)."""
+    return {
+        "key": payload["key"],
+        "status": "ok",
+        "error": None,
+        "metrics": {"x": payload["x"]},
+        "elapsed_s": 0.0,
+    }
