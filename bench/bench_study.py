@@ -4,7 +4,7 @@ Runs one 16-case grid (Kp x omega_max on the circle with the paper's
 disturbance, 2 s runs by default) into fresh folders:
 
 * serially in this process (``workers=1``),
-* with 2 local worker processes (``ProcessPoolExecutor``, the default path),
+* with 2 local worker processes (:mod:`tdcr_sys.study.pool`, the default path),
 * on a ``dask.distributed.LocalCluster`` of 2 single-threaded worker
   processes, as ``study run --scheduler ADDRESS`` does.
 

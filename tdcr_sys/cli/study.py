@@ -1,9 +1,19 @@
-"""``tdcr-sys study``: run (or resume) a design-space study, and report on a study folder."""
+"""``tdcr-sys study``: run (or resume) a design-space study, and report on a study folder.
+
+``study run`` shows a progress bar only when stderr is a terminal, prints
+warnings (skipped journal lines) as ``tdcr-sys: warning:`` lines on stderr,
+and on SIGTERM stops its worker processes, keeps the recorded cases and
+exits with status 143.
+"""
 
 from __future__ import annotations
 
+import itertools
+import signal
+import sys
+
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.validation import finite_float, positive_int
+from tdcr_sys.validation import finite_float, positive_float, positive_int
 
 __all__ = ["register", "run"]
 
@@ -20,7 +30,18 @@ def register(subparsers) -> None:
         "study", help="design-space studies: parameter sweeps and Monte Carlo"
     )
     sub = p.add_subparsers(dest="study_command", required=True, parser_class=type(p))
-    r = sub.add_parser("run", help="run (or resume) a study described in a TOML file")
+    r = sub.add_parser(
+        "run",
+        help="run (or resume) a study described in a TOML file",
+        description=(
+            "Run (or resume) a study described in a TOML file. Every case is a result: one "
+            "that fails, whose worker process dies ('worker died: ...') or that runs longer "
+            "than --case-timeout ('timed out after S s') is recorded as failed and the others "
+            "go on. With --workers 1 and no time limit the cases run in this process. A "
+            "study has at most 1000000 cases, a swept parameter at most 100000 values. "
+            "SIGTERM stops the workers and keeps the recorded cases (exit status 143)."
+        ),
+    )
     r.add_argument("study", metavar="STUDY.toml")
     r.add_argument("--out", metavar="DIR", help="study folder (resumed if present); required")
     r.add_argument(
@@ -30,9 +51,18 @@ def register(subparsers) -> None:
         "--scheduler", metavar="ADDRESS", help="run on this Dask scheduler (tcp://host:8786)"
     )
     r.add_argument(
+        "--case-timeout",
+        type=positive_float,
+        metavar="S",
+        help="stop a case after S seconds and record it as failed (default: [run] timeout of "
+        "the study file, else none; local workers only)",
+    )
+    r.add_argument(
         "--retry-failed", action="store_true", help="run the cases recorded as failed again"
     )
-    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (none unless stderr is a tty)"
+    )
     r.add_argument("--dry-run", action="store_true", help="list the cases, run nothing")
     r.set_defaults(func=run)
     q = sub.add_parser("report", help="plots and best/worst table of a study folder")
@@ -62,13 +92,25 @@ def run(args) -> int:
 
 
 def _dry_run(study) -> int:
-    cases = study.cases()
-    print(f"study {study.name!r}: {len(cases)} cases; parameters varied: {study.varied}")
-    for c in cases[:10]:
+    n = study.n_cases
+    print(f"study {study.name!r}: {n} cases; parameters varied: {study.varied}")
+    for c in itertools.islice(study.iter_cases(), 10):
         print(f"  case {c.index}: {c.values}  key {c.key[:12]}")
-    if len(cases) > 10:
-        print(f"  ... {len(cases) - 10} more")
+    if n > 10:
+        print(f"  ... {n - 10} more")
     return 0
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread: the run stops like on Ctrl-C (workers ended)."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated
+
+
+def _warn(msg: str) -> None:
+    print(f"tdcr-sys: warning: {msg}", file=sys.stderr, flush=True)
 
 
 def _run(args) -> int:
@@ -79,15 +121,24 @@ def _run(args) -> int:
         return _dry_run(study)
     if not args.out:
         raise ParameterError("study run needs --out DIR (the study folder)", name="--out")
-    res = run_study(
-        study,
-        args.out,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        retry_failed=args.retry_failed,
-        progress=not args.no_progress,
-        log=lambda msg: print(msg, flush=True),
-    )
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        res = run_study(
+            study,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            retry_failed=args.retry_failed,
+            progress=not args.no_progress and sys.stderr.isatty(),
+            log=lambda msg: print(msg, flush=True),
+            case_timeout_s=args.case_timeout,
+            warn=_warn,
+        )
+    except _Terminated:
+        print("tdcr-sys: terminated (SIGTERM); the recorded cases are kept", file=sys.stderr)
+        return 128 + signal.SIGTERM
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(
         f"{res.cases} cases: {res.ok} ok, {res.failed} failed "
         f"({res.executed} run now, {res.skipped} recorded before) in {res.wall_time_s:.1f} s"

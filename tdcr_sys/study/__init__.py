@@ -6,16 +6,35 @@ and the metrics to collect; :func:`run_study` runs its cases into a
 resumable folder and :func:`report` draws figures and a best/worst table
 from it.
 
-Modules: :mod:`~tdcr_sys.study.spec` (the study file, cases and their
-keys), :mod:`~tdcr_sys.study.sampling` (sweep ranges and distributions),
+Modules: :mod:`~tdcr_sys.study.spec` (the study file and its cases),
+:mod:`~tdcr_sys.study.keys` (the key of a case),
+:mod:`~tdcr_sys.study.sampling` (sweep ranges and distributions),
 :mod:`~tdcr_sys.study.runner` (executors, :func:`run_study`),
+:mod:`~tdcr_sys.study.pool` (local worker processes),
 :mod:`~tdcr_sys.study.storage` (journal, result tables, folder lock) and
 :mod:`~tdcr_sys.study.report`.
+
+Rules a user can count on:
+
+* limits: at most :data:`MAX_CASES` (1 000 000) cases per study and
+  :data:`MAX_SWEEP_VALUES` (100 000) values per swept parameter (also
+  ``sample.count`` <= :data:`MAX_CASES`), counted from the study before
+  any value or case is made;
+* every case is a result: one that fails, whose worker process dies
+  (``"worker died: ..."``, locally as on Dask) or that runs longer than the
+  time limit per case (``[run] timeout`` in the study file or
+  ``case_timeout_s``; ``"timed out after S s"``) is recorded as failed and
+  the others go on;
+* ``0.0`` and ``-0.0`` (and ``30`` and ``30.0``) give the same case key;
+* local workers end with the caller, also when it is killed;
+* invalid journal lines are skipped with a warning naming the file and the
+  line, and their cases run again.
 """
 
 from tdcr_sys.study.report import Report, report
 from tdcr_sys.study.runner import StudyRun, run_case, run_study
 from tdcr_sys.study.sampling import (
+    MAX_SWEEP_VALUES,
     Choice,
     Distribution,
     Integers,
@@ -29,6 +48,7 @@ from tdcr_sys.study.spec import (
     CONSTRAINT_METRICS,
     DEFAULT_METRICS,
     LIST_METRICS,
+    MAX_CASES,
     METRIC_KEYS,
     TIMING_COLUMNS,
     Base,
@@ -88,4 +108,6 @@ __all__ = [
     "RESULTS_PARQUET",
     "RESULTS_CSV",
     "STUDY_JSON",
+    "MAX_CASES",
+    "MAX_SWEEP_VALUES",
 ]

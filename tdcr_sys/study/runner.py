@@ -1,18 +1,25 @@
 """Running a study: the case worker, the executors and :func:`run_study`.
 
-:func:`run_study` runs the cases in local processes (or serially for one
-worker) or on a Dask distributed cluster, and records each finished case
+:func:`run_study` runs the cases in local worker processes
+(:mod:`tdcr_sys.study.pool`; in this process for one worker without a time
+limit) or on a Dask distributed cluster, and records each finished case
 at once in the folder's journal (see :mod:`tdcr_sys.study.storage`); the
 result tables are rewritten from it while the study runs and at its end.
 A second run on the same folder skips the cases already done (cases are
-matched by their key, :func:`tdcr_sys.study.spec.case_key`).  A failing
-case (invalid parameters, unreachable trajectory, non-finite values) is
-recorded as failed with its message and does not stop the others.
+matched by their key, :func:`tdcr_sys.study.keys.case_key`).
+
+A case is a result whatever happens to it: one that fails (invalid
+parameters, unreachable trajectory, non-finite values), whose worker
+process dies (``"worker died: ..."``, on Dask too) or that runs longer than
+the time limit per case (``"timed out after S s"``, local workers only) is
+recorded as failed with its message, and the others go on.  Failed cases
+are not run again unless asked (``retry_failed``).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import sys
 import time
@@ -23,6 +30,7 @@ from pathlib import Path
 from tdcr_sys.errors import ParameterError, SolverError, ToolNotFoundError
 from tdcr_sys.files import jsonable
 from tdcr_sys.progress import progress_bar
+from tdcr_sys.study.pool import WORKER_DIED, error_text, failure_record, run_local
 from tdcr_sys.study.spec import DERIVED_METRICS, LIST_METRICS, STUDY_FIELDS, Study
 from tdcr_sys.study.storage import (
     JOURNAL,
@@ -33,7 +41,7 @@ from tdcr_sys.study.storage import (
     write_study_json,
     write_tables,
 )
-from tdcr_sys.validation import check_integer
+from tdcr_sys.validation import check_integer, check_number
 
 __all__ = ["run_case", "run_study", "StudyRun"]
 
@@ -67,15 +75,21 @@ def _simulate_kwargs(spec: dict) -> dict:
     return kwargs
 
 
+def _metric_value(v):
+    """A metric as recorded: a JSON number, or None for no (finite) value."""
+    v = jsonable(v)
+    return None if isinstance(v, float) and not math.isfinite(v) else v
+
+
 def _extract_metrics(metrics: dict, names: list[str]) -> dict:
     out = {}
     for name in names:
         v = DERIVED_METRICS[name](metrics) if name in DERIVED_METRICS else metrics[name]
         if isinstance(v, (list, tuple)):
             for i, a in enumerate(v):
-                out[f"{name}[{i}]"] = jsonable(a)
+                out[f"{name}[{i}]"] = _metric_value(a)
         else:
-            out[name] = jsonable(v)
+            out[name] = _metric_value(v)
     return out
 
 
@@ -92,8 +106,9 @@ def run_case(payload: dict) -> dict:
     -------
     dict
         ``key``, ``status`` (``"ok"`` or ``"failed"``), ``error``
-        (``"Type: message"`` or None), ``metrics`` (name -> value) and
-        ``elapsed_s`` (whole case, s).
+        (``"Type: message"`` or None), ``metrics`` (name -> value; None
+        for a metric without a finite value) and ``elapsed_s`` (whole
+        case, s).
     """
     from tdcr_sys.simulate import simulate
 
@@ -103,7 +118,7 @@ def run_case(payload: dict) -> dict:
         metrics = _extract_metrics(result.metrics, payload["metrics"])
         status, error = "ok", None
     except Exception as exc:  # a failing case is a result, not a crash
-        status, error, metrics = "failed", _error_text(exc), {}
+        status, error, metrics = "failed", error_text(exc), {}
     return {
         "key": payload["key"],
         "status": status,
@@ -113,24 +128,8 @@ def run_case(payload: dict) -> dict:
     }
 
 
-def _error_text(exc: BaseException) -> str:
-    msg = " | ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-    text = f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
-    return text if len(text) <= 1000 else text[:997] + "..."
-
-
 # --------------------------------------------------------------------------
 # executors: each yields run_case() records as cases finish
-
-
-def _failure(payload: dict, exc: BaseException) -> dict:
-    return {
-        "key": payload["key"],
-        "status": "failed",
-        "error": _error_text(exc),
-        "metrics": {},
-        "elapsed_s": None,
-    }
 
 
 def _run_serial(payloads: list[dict]) -> Iterator[dict]:
@@ -138,51 +137,8 @@ def _run_serial(payloads: list[dict]) -> Iterator[dict]:
         yield run_case(p)
 
 
-def _mp_context():
-    import multiprocessing as mp
-
-    try:
-        ctx = mp.get_context("forkserver")
-    except ValueError:  # pragma: no cover - no forkserver (Windows)
-        return mp.get_context("spawn")
-    # Workers fork from a server process that has imported this module,
-    # and not from this process, which may hold threads (tqdm, dask) that
-    # fork() must not copy.
-    ctx.set_forkserver_preload([__name__])
-    return ctx
-
-
-def _run_pool(payloads: list[dict], workers: int) -> Iterator[dict]:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context())
-    futures = {}
-    try:
-        for p in payloads:
-            futures[ex.submit(run_case, p)] = p
-        for fut in as_completed(futures):
-            try:
-                rec = fut.result()
-            except BrokenProcessPool:
-                raise
-            except Exception as exc:  # e.g. a payload that cannot be pickled
-                rec = _failure(futures[fut], exc)
-            yield rec
-    except BrokenProcessPool:
-        raise SolverError(
-            "a worker process died (killed, out of memory, or it could not import the main "
-            "script: call run_study() under `if __name__ == '__main__':` in a script file, or "
-            "use workers=1); the finished cases are kept: run the same command again to resume"
-        ) from None
-    finally:
-        for fut in futures:
-            fut.cancel()
-        ex.shutdown(wait=True, cancel_futures=True)
-
-
 def _dask_client(scheduler):
-    """(client, owned): a client of ``scheduler`` (an address or a client)."""
+    """(client, owned): a client of ``scheduler`` (an address or a client), connected."""
     try:
         from dask.distributed import Client
     except ImportError:
@@ -195,14 +151,13 @@ def _dask_client(scheduler):
         return Client(scheduler, timeout="20s"), True
     except (OSError, TimeoutError, ValueError) as exc:
         raise SolverError(
-            f"cannot connect to the Dask scheduler {scheduler!r}: {_error_text(exc)}"
+            f"cannot connect to the Dask scheduler {scheduler!r}: {error_text(exc)}"
         ) from None
 
 
-def _run_dask(payloads: list[dict], scheduler) -> Iterator[dict]:
+def _run_dask(payloads: list[dict], client) -> Iterator[dict]:
     if not payloads:
         return
-    client, own = _dask_client(scheduler)
     from dask.distributed import KilledWorker, as_completed
 
     futures = client.map(run_case, payloads, pure=False)
@@ -213,19 +168,17 @@ def _run_dask(payloads: list[dict], scheduler) -> Iterator[dict]:
                 rec = fut.result()
             except KilledWorker as exc:
                 # The case itself took down the workers it ran on: its result.
-                rec = _failure(by_key[fut.key], exc)
+                rec = failure_record(by_key[fut.key], f"{WORKER_DIED}: {error_text(exc)}")
             except Exception as exc:
                 # run_case() returns every case error, so this is the cluster
                 # (lost scheduler, cancelled futures): not a result of the case.
                 raise SolverError(
-                    f"the Dask cluster failed ({_error_text(exc)}); the finished cases are "
+                    f"the Dask cluster failed ({error_text(exc)}); the finished cases are "
                     "kept: run the same command again to resume"
                 ) from None
             yield rec
     finally:
         client.cancel(futures)
-        if own:
-            client.close()
 
 
 # --------------------------------------------------------------------------
@@ -307,17 +260,32 @@ def _pending(cases, latest: dict, metric_names, retry_failed: bool) -> tuple[lis
     return pending, skipped
 
 
-def _executor(pending: list[dict], workers, scheduler) -> tuple[str, Iterator[dict]]:
+def _executor(pending: list[dict], n_workers: int, client, timeout_s, where) -> tuple:
     """The backend's name and the iterator of its records."""
-    if scheduler is not None:
-        backend = f"dask({scheduler if isinstance(scheduler, str) else 'client'})"
-        return backend, _run_dask(pending, scheduler)
-    n = workers if workers is not None else _cpu_count()
-    n = check_integer("workers", n, lo=1)
-    n = max(1, min(n, len(pending)))
-    if n == 1:
+    if client is not None:
+        return f"dask({where})", _run_dask(pending, client)
+    n = max(1, min(n_workers, len(pending)))
+    if n == 1 and timeout_s is None:
         return "serial", _run_serial(pending)
-    return f"processes({n})", _run_pool(pending, n)
+    # A case with a time limit runs in a worker process, which can be stopped.
+    return f"processes({n})", run_local(run_case, pending, n, timeout_s)
+
+
+def _settings(workers, scheduler, case_timeout_s, study: Study) -> tuple[int, float | None]:
+    """The number of local workers and the time limit per case, checked."""
+    n = check_integer("workers", workers if workers is not None else _cpu_count(), lo=1)
+    timeout = study.case_timeout_s if case_timeout_s is None else case_timeout_s
+    if timeout is not None:
+        timeout = check_number("case_timeout_s", timeout, 0.0, lo_open=True, unit="s")
+        if scheduler is not None:
+            raise ParameterError(
+                "a time limit per case needs local workers: a Dask cluster cannot stop a "
+                "running case (drop --case-timeout / [run] timeout, or --scheduler)",
+                name="case_timeout_s",
+                value=timeout,
+                allowed="None with a Dask scheduler",
+            )
+    return n, timeout
 
 
 def _record(
@@ -385,8 +353,19 @@ def run_study(
     on_record=None,
     flush_interval_s: float = 1.0,
     log=None,
+    case_timeout_s: float | None = None,
+    warn=None,
 ) -> StudyRun:
     """Run (or resume) a study into a folder.
+
+    The options are checked and the Dask scheduler connected before the
+    folder is created.  A case that fails (invalid parameters, unreachable
+    trajectory, non-finite values), whose worker process dies (``"worker
+    died: ..."``) or that runs longer than ``case_timeout_s`` (``"timed out
+    after S s"``) is recorded as failed and the others go on.  With one
+    local worker and no time limit the cases run in this process, where a
+    case that crashes the interpreter ends the run (the recorded cases are
+    kept).
 
     Parameters
     ----------
@@ -415,6 +394,12 @@ def run_study(
         (the journal is written at once for every case).
     log : callable, optional
         ``log(str)`` for one-line status messages (default: silent).
+    case_timeout_s : float, optional
+        Time limit of one case, s (default: the study's ``[run] timeout``;
+        None there too: no limit).  Needs local workers, not ``scheduler``.
+    warn : callable, optional
+        ``warn(str)`` for problems that do not stop the run, such as
+        skipped invalid journal lines (default: ``log``).
 
     Returns
     -------
@@ -422,29 +407,58 @@ def run_study(
 
     Raises
     ------
+    ParameterError
+        For bad options (``workers``, ``case_timeout_s``).
     BusyError
         If another run is using the folder.
     SolverError
-        If a worker process or the Dask cluster failed (the recorded cases
-        are kept).
+        If a worker process could not start or the Dask cluster failed
+        (the recorded cases are kept).
     """
     start = time.perf_counter()
     log = log or (lambda msg: None)
-    out = Path(out_dir)
+    n_workers, timeout = _settings(workers, scheduler, case_timeout_s, study)
+    client, own = _dask_client(scheduler) if scheduler is not None else (None, False)
+    try:
+        res = _run_in_folder(
+            study,
+            Path(out_dir),
+            dict(
+                workers=n_workers,
+                client=client,
+                timeout=timeout,
+                where=scheduler if isinstance(scheduler, str) else "client",
+                retry_failed=retry_failed,
+            ),
+            dict(progress=progress, on_record=on_record, flush=flush_interval_s, log=log),
+            warn or log,
+        )
+    finally:
+        if own:
+            client.close()
+    res.wall_time_s = time.perf_counter() - start
+    return res
+
+
+def _run_in_folder(study: Study, out: Path, run: dict, hooks: dict, warn) -> StudyRun:
+    """Run the pending cases of ``study`` into ``out`` (see :func:`run_study`)."""
     out.mkdir(parents=True, exist_ok=True)
     cases = study.cases()
     metric_names = study.metric_names()
+    log = hooks["log"]
     with FolderLock(out):
-        latest = read_journal(out)
+        latest = read_journal(out, warn=warn)
         write_study_json(out, study, log)
-        pending, skipped = _pending(cases, latest, metric_names, retry_failed)
-        backend, execute = _executor(pending, workers, scheduler)
+        pending, skipped = _pending(cases, latest, metric_names, run["retry_failed"])
+        backend, execute = _executor(
+            pending, run["workers"], run["client"], run["timeout"], run["where"]
+        )
         log(
             f"study {study.name!r}: {len(cases)} cases; {skipped} already recorded "
             f"(skipped), {len(pending)} to run ({backend})"
         )
-        bar = progress_bar(len(pending), progress, "case", desc=study.name, leave=True)
-        hooks = dict(bar=bar, log=log, on_record=on_record, flush=flush_interval_s)
+        bar = progress_bar(len(pending), hooks["progress"], "case", desc=study.name, leave=True)
+        hooks = dict(bar=bar, log=log, on_record=hooks["on_record"], flush=hooks["flush"])
         counts, files = _record(execute, out, study, cases, latest, pending, **hooks)
     ok = sum(1 for c in cases if latest.get(c.key, {}).get("status") == "ok")
     failed = sum(1 for c in cases if latest.get(c.key, {}).get("status") == "failed")
@@ -456,6 +470,6 @@ def run_study(
         failed=failed,
         skipped=skipped,
         backend=backend,
-        wall_time_s=time.perf_counter() - start,
+        wall_time_s=0.0,
         files={**files, "journal": out / JOURNAL, "study": out / STUDY_JSON},
     )

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
+import itertools
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +13,8 @@ import pytest
 from support.study import mc_study, write
 
 from tdcr_sys import study as st
+from tdcr_sys.cli import main
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import Circle
 from tdcr_sys.simulate import simulate
@@ -261,3 +266,123 @@ def test_bad_study_names_the_key(tmp_path, text, needle):
 def test_example_studies_parse(name, cases, varied):
     study = st.load_study(EXAMPLES / name)
     assert len(study.cases()) == cases and study.varied == varied
+
+
+# -- limits, counted before anything is made ----------------------------------------
+
+
+@pytest.mark.parametrize(
+    "spec, needle",
+    [
+        # (stop - start) / step overflows: this was an OverflowError traceback.
+        ({"start": 0.0, "stop": 1.0, "step": 1e-310}, "gives more than 1e308 values"),
+        ({"start": 0.0, "stop": 1.0, "step": 1e-300}, "gives about 1e+300 values"),
+        ({"start": 0.0, "stop": 1.0, "step": 1e-6}, "gives 1 000 001 values"),
+        ({"start": 0.0, "stop": 1.0, "num": 10_000_000}, "sweep.kp.num must be in [1, 100000]"),
+        (list(range(100_001)), "the list gives 100 001 values"),
+    ],
+)
+def test_a_swept_parameter_takes_at_most_max_sweep_values(spec, needle):
+    with pytest.raises(ParameterError) as exc:
+        st.parse_sweep_values("sweep.kp", spec)
+    assert needle in str(exc.value)
+    assert exc.value.name.startswith("sweep.kp")
+    if "num" not in needle:
+        assert "a swept parameter takes at most 100 000 values" in str(exc.value)
+    assert len(st.parse_sweep_values("k", {"start": 0, "stop": 99_999, "step": 1})) == (
+        st.MAX_SWEEP_VALUES
+    )
+
+
+def test_cases_are_counted_and_refused_before_any_is_made():
+    """Two 100 000-point ranges (1e10 cases) and count = 1e10 used to spin or run out of memory."""
+    big = {"start": 0.1, "stop": 1.0, "num": 100_000}
+    uniform = {"distribution": "uniform", "low": 0.0, "high": 1.0}
+    start = time.perf_counter()
+    with pytest.raises(ParameterError) as exc:
+        st.parse_study({"sweep": {"kp": big, "omega_max": big}})
+    assert "the study has 10 000 000 000 cases (100000 x 100000 grid points x 1 samples)" in str(
+        exc.value
+    )
+    assert "at most 1 000 000 are allowed" in str(exc.value) and exc.value.name == "cases"
+    with pytest.raises(ParameterError, match=r"sample\.count must be in \[1, 1e\+06\]"):
+        st.parse_study({"sample": {"count": 10**10, "seed": 1, "k0": uniform}})
+    with pytest.raises(ParameterError, match="the study has 2 000 000 cases"):
+        st.parse_study(
+            {
+                "sweep": {"kp": {"start": 1, "stop": 2, "num": 200}},
+                "sample": {"count": 10_000, "seed": 1, "k0": uniform},
+            }
+        )
+    assert time.perf_counter() - start < 10
+    assert st.MAX_CASES == 1_000_000
+    # At the limit a study is fine, and its cases are counted without making them.
+    thousand = {"start": 0.0, "stop": 1.0, "num": 1000}
+    ok = st.parse_study({"sweep": {"kp": thousand, "k0": thousand}})
+    assert ok.n_cases == st.MAX_CASES
+    first = list(itertools.islice(ok.iter_cases(), 3))
+    assert [c.index for c in first] == [0, 1, 2] and first[1].values["k0"] > first[0].values["k0"]
+
+
+def test_dry_run_of_a_large_study_makes_only_the_cases_it_prints(tmp_path, capsys):
+    path = write(
+        tmp_path,
+        "[sweep]\nkp = { start = 1, stop = 2, num = 1000 }\n"
+        "k0 = { start = 0, stop = 1, num = 1000 }\n",
+    )
+    start = time.perf_counter()
+    assert main(["study", "run", str(path), "--dry-run"]) == 0
+    assert time.perf_counter() - start < 20  # making 1e6 cases takes about a minute
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("study 'study': 1000000 cases") and out[-1] == "  ... 999990 more"
+    for name in ("step", "num"):
+        bad = write(
+            tmp_path,
+            f"[sweep]\nkp = {{ start = 0.0, stop = 1.0, {name} = "
+            f"{'1e-310' if name == 'step' else '10000000'} }}\n",
+            name=f"{name}.toml",
+        )
+        assert main(["study", "run", str(bad), "--dry-run"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"tdcr-sys: error: {name}.toml: sweep.kp")
+
+
+# -- case keys ---------------------------------------------------------------------
+
+
+def test_negative_zero_is_the_case_of_zero():
+    spec = {"scenario": "circle", "psi_s": [0.0, -0.0], "params": {"kp": 30, "k0": -0.0}}
+    same = {"scenario": "circle", "psi_s": [0.0, 0.0], "params": {"kp": 30, "k0": 0}}
+    assert st.case_key(spec) == st.case_key(same)
+    assert st.canonical_json(spec) == (
+        '{"params":{"k0":0.0,"kp":30.0},"psi_s":[0.0,0.0],"scenario":"circle"}'
+    )
+    study = st.parse_study({"base": {"duration": 0.02}, "sweep": {"k0": [0.0, -0.0, 1.0]}})
+    keys = [c.key for c in study.cases()]
+    assert keys[0] == keys[1] != keys[2]
+
+
+# Keys of every case of the example studies, as written by earlier versions: a change
+# would orphan every study folder run from them.
+EXAMPLE_KEYS = {
+    "disturbance_montecarlo.toml": (
+        "b0cc9a1379bc20538efa02d6810f27503ab13bbb85ff48f66e926e222f4d9563"
+    ),
+    "kp_speed_grid.toml": ("da596cf0f2b44211cf4aceff4ce2b94459199b15dc0c805c1d134b5d613be79b"),
+    "straight_start_montecarlo.toml": (
+        "3a89d7c15df01a55217e8ee212a7b9096b8a769b625783675d49217c6b6a043b"
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_KEYS))
+def test_example_case_keys_do_not_change(name):
+    keys = [c.key for c in st.load_study(EXAMPLES / name).cases()]
+    assert hashlib.sha256("".join(keys).encode()).hexdigest() == EXAMPLE_KEYS[name]
+
+
+def test_a_study_that_is_not_a_table_is_a_parameter_error():
+    """study.json holding ``[]`` was an AttributeError traceback in `study report`."""
+    for data in ([], "x", 5, None):
+        with pytest.raises(ParameterError, match="study.json: a study must be a table"):
+            st.parse_study(data, source="study.json")
