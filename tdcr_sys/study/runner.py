@@ -35,9 +35,9 @@ from tdcr_sys.study.spec import DERIVED_METRICS, LIST_METRICS, STUDY_FIELDS, Stu
 from tdcr_sys.study.storage import (
     JOURNAL,
     STUDY_JSON,
-    FolderLock,
     Journal,
     read_journal,
+    study_lock,
     write_study_json,
     write_tables,
 )
@@ -446,7 +446,7 @@ def _run_in_folder(study: Study, out: Path, run: dict, hooks: dict, warn) -> Stu
     cases = study.cases()
     metric_names = study.metric_names()
     log = hooks["log"]
-    with FolderLock(out):
+    with study_lock(out):
         latest = read_journal(out, warn=warn)
         write_study_json(out, study, log)
         pending, skipped = _pending(cases, latest, metric_names, run["retry_failed"])

@@ -28,8 +28,8 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
-from tdcr_sys.errors import BusyError, ParameterError
-from tdcr_sys.files import atomic_write, jsonable, to_json
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.files import FolderLock, atomic_write, jsonable, to_json
 from tdcr_sys.study.spec import LIST_METRICS, Case, Study, canonical_json, parse_study
 from tdcr_sys.validation import is_number
 
@@ -41,7 +41,7 @@ __all__ = [
     "RESULTS_CSV",
     "STUDY_JSON",
     "Journal",
-    "FolderLock",
+    "study_lock",
     "read_journal",
     "result_rows",
     "write_tables",
@@ -193,41 +193,15 @@ def _close_last_line(path: Path) -> None:
         os.fsync(fh.fileno())
 
 
-class FolderLock:
-    """Exclusive lock on a study folder: two runs must not append to one journal.
+def study_lock(out: Path) -> FolderLock:
+    """The exclusive lock of a study folder: two runs must not append to one journal.
 
     Parameters
     ----------
     out : Path
         The study folder (must exist).
-
-    Raises
-    ------
-    BusyError
-        On entry, if another process holds the lock.
     """
-
-    def __init__(self, out: Path):
-        self.path = out / _LOCK
-        self.fh = None
-
-    def __enter__(self):
-        self.fh = self.path.open("a")
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - Windows: no advisory locks
-            return self
-        try:
-            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self.fh.close()
-            raise BusyError(
-                f"another `study run` is using {str(self.path.parent)!r}; wait for it to finish"
-            ) from None
-        return self
-
-    def __exit__(self, *exc):
-        self.fh.close()
+    return FolderLock(out, _LOCK, holder="study run")
 
 
 def _cell(v):
