@@ -1,0 +1,274 @@
+"""Small Sphinx helpers of the tdcr_sys documentation.
+
+* :func:`api_pages`: what each API reference page documents.
+* :func:`figure_scraper`: gallery images of the matplotlib ``Figure`` objects
+  the package returns (they live outside pyplot, which the stock scraper reads).
+* :class:`ExampleOrder`: the order of the gallery (``within_subsection_order``).
+* :data:`DOCSTRING_FIXES`: stop-gaps for a few package docstrings whose
+  reStructuredText breaks the warnings-as-errors build; each entry names the
+  object and the problem, and is to be deleted once the docstring is fixed
+  in ``tdcr_sys/`` (an entry that no longer matches is reported by the build).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import pkgutil
+import re
+from pathlib import Path
+
+from sphinx.util import logging
+from sphinx_gallery.sorting import _SortKey
+
+logger = logging.getLogger(__name__)
+
+
+def _exports(module) -> list[str]:
+    return list(getattr(module, "__all__", None) or [])
+
+
+def api_pages(top_modules) -> tuple[dict, dict]:
+    """What each API page documents: ``(shown, submodules)``.
+
+    Parameters
+    ----------
+    top_modules : sequence of str
+        The modules and sub-packages of the reference.
+
+    Returns
+    -------
+    shown : dict
+        Module name -> the names of its ``__all__`` its page documents.  A
+        sub-package keeps the names it re-exports from its own modules; each
+        of its modules keeps the names the package does not re-export (the
+        same object under the same name); a module leaves out a function
+        or class it imports from another module of the reference.
+    submodules : dict
+        Sub-package name -> its modules, in file-name order (``cli`` and
+        ``__main__`` are not part of the library reference).
+    """
+    shown: dict = {}
+    submodules: dict = {}
+    for top in top_modules:
+        mod = importlib.import_module(top)
+        if not hasattr(mod, "__path__"):
+            shown[top] = _exports(mod)
+            continue
+        own = []
+        for name in _exports(mod):
+            obj = getattr(mod, name)
+            home = getattr(obj, "__module__", None) if not inspect.ismodule(obj) else None
+            # constants have no __module__: they are the package's own
+            if home is None or home == top or home.startswith(top + "."):
+                own.append(name)
+        shown[top] = own
+        subs = []
+        for info in sorted(pkgutil.iter_modules(mod.__path__), key=lambda i: i.name):
+            if info.name.startswith("_"):
+                continue
+            sub_name = f"{top}.{info.name}"
+            sub = importlib.import_module(sub_name)
+            subs.append(sub_name)
+            shown[sub_name] = [
+                n
+                for n in _exports(sub)
+                if not (n in own and getattr(mod, n, None) is getattr(sub, n, None))
+            ]
+        submodules[top] = subs
+    # A module's page leaves out a function or class it only imports from
+    # another module of the reference that exports it (documented there).
+    for name in list(shown):
+        mod = importlib.import_module(name)
+        if hasattr(mod, "__path__"):
+            continue
+        keep = []
+        for item in shown[name]:
+            obj = getattr(mod, item, None)
+            home = getattr(obj, "__module__", None)
+            if (inspect.isfunction(obj) or inspect.isclass(obj)) and home != name:
+                home_mod = importlib.import_module(home)
+                if home in shown or any(home.startswith(t + ".") for t in top_modules):
+                    if item in _exports(home_mod):
+                        continue
+            keep.append(item)
+        shown[name] = keep
+    return shown, submodules
+
+
+# Gallery order: from the first run to the larger tools.  Scripts not listed
+# come after these, by file name.
+EXAMPLE_ORDER = (
+    "quickstart.py",
+    "custom_trajectory.py",
+    "figures_from_python.py",
+    "stability_point.py",
+    "fmu_cosimulation.py",
+    "small_study.py",
+)
+
+
+class ExampleOrder(_SortKey):
+    """Sort key of the gallery scripts: :data:`EXAMPLE_ORDER`, then by name.
+
+    Parameters
+    ----------
+    src_dir : str or Path
+        The gallery's source folder.
+    """
+
+    def __call__(self, filename) -> tuple:
+        """Position of ``filename`` in the gallery."""
+        name = Path(filename).name
+        if name in EXAMPLE_ORDER:
+            return (EXAMPLE_ORDER.index(name), name)
+        return (len(EXAMPLE_ORDER), name)
+
+
+_BLOCKS_TABLE_OLD = """\
+=============  =====================  ==========================  ==========
+block          inputs                 outputs                     states
+=============  =====================  ==========================  ==========
+trajectory     --                     p_d[0..2], v_d[0..2]        --
+controller     p_d, v_d, p            v_cmd[0..2], e[0..2]        --
+ik             v_cmd, psi             psi_dot[0..5]               --
+tendon_map     psi_dot, psi           q_dot_cmd[0..8]             --
+motor          q_dot_cmd, q           q_dot[0..8], omega[0..8],   --
+                                      hold[0..8]
+plant          q_dot                  p[0..2], psi[0..5], q[0..8] q[0..8]
+=============  =====================  ==========================  =========="""
+_BLOCKS_TABLE_NEW = """\
+=============  =====================  ============================  ==========
+block          inputs                 outputs                       states
+=============  =====================  ============================  ==========
+trajectory     --                     p_d[0..2], v_d[0..2]          --
+controller     p_d, v_d, p            v_cmd[0..2], e[0..2]          --
+ik             v_cmd, psi             psi_dot[0..5]                 --
+tendon_map     psi_dot, psi           q_dot_cmd[0..8]               --
+motor          q_dot_cmd, q           q_dot[0..8], omega[0..8],     --
+                                      hold[0..8]
+plant          q_dot                  p[0..2], psi[0..5], q[0..8]   q[0..8]
+=============  =====================  ============================  =========="""
+
+# Figures already saved, per example script (objects, not ids: ids are reused).
+_SCRAPED: dict = {}
+
+
+def figure_scraper(block, block_vars, gallery_conf, **kwargs):
+    """Save the new pyplot-free ``Figure`` objects of an example's namespace.
+
+    ``tdcr_sys.plotting`` builds figures with matplotlib's ``Figure`` API on
+    an Agg canvas, outside pyplot, so sphinx-gallery's matplotlib scraper
+    does not see ``result.plot()``.  This scraper looks for ``Figure``
+    objects among the example's variables after each code block and saves
+    those it has not seen before.  It runs before the matplotlib scraper,
+    which closes pyplot's figures: a figure seen while pyplot still manages
+    it is left to that scraper, now and later.
+
+    Parameters
+    ----------
+    block : tuple
+        The code block (sphinx-gallery's scraper API).
+    block_vars : dict
+        The example's state: ``example_globals``, ``image_path_iterator``,
+        ``src_file``.
+    gallery_conf : dict
+        sphinx-gallery's configuration.
+    **kwargs
+        Unused.
+
+    Returns
+    -------
+    str
+        The reStructuredText of the images.
+    """
+    from matplotlib.figure import Figure
+    from sphinx_gallery.scrapers import figure_rst
+
+    seen = _SCRAPED.setdefault(block_vars["src_file"], [])
+    paths = []
+    for value in list(block_vars["example_globals"].values()):
+        if not isinstance(value, Figure) or any(value is old for old in seen):
+            continue
+        seen.append(value)
+        if value.canvas.manager is not None:
+            continue  # one of pyplot's: the matplotlib scraper saves it
+        path = next(block_vars["image_path_iterator"])
+        value.savefig(path, dpi=100)
+        paths.append(path)
+    return figure_rst(paths, gallery_conf["src_dir"])
+
+
+# object (where it is defined) -> [(text in its docstring, replacement)].
+# Only these objects are touched, and only by these exact replacements.
+DOCSTRING_FIXES = {
+    # blocks module table: "p[0..2], psi[0..5], q[0..8]" is wider than its
+    # column ("Malformed table. Text in column margin in table line 10");
+    # the same table with a wider outputs column.
+    "tdcr_sys.blocks": [(_BLOCKS_TABLE_OLD, _BLOCKS_TABLE_NEW)],
+    # "name[0] .. name[k-1]" in a summary line: autosummary cuts the summary
+    # at the ". " ("Inline literal start-string without end-string").
+    "tdcr_sys.blocks.signal": [("``name[0] .. name[size-1]``", "``name[0]`` to ``name[size-1]``")],
+    "tdcr_sys.stability.linear.output_rows": [
+        ("``name[0] .. name[n-1]``", "``name[0]`` to ``name[n-1]``")
+    ],
+}
+
+# object (where it is defined) -> bars written bare in its docstring.  A bare
+# |x| is a reStructuredText substitution reference ('Undefined substitution
+# referenced: "x"'); here it means an absolute value, so it is escaped.
+ABSOLUTE_VALUE_BARS = {
+    "tdcr_sys.plotting.simulation.plot_error": ["|e|"],
+    "tdcr_sys.plotting.stability.plot_boundary": ["|e|"],
+    "tdcr_sys.scenarios.Scenario": ["|e|"],
+    "tdcr_sys.simulate.compute_metrics": ["|e|"],
+    "tdcr_sys.stability.analysis": ["|lambda_null(k0 = 1)|"],
+    "tdcr_sys.stability.equilibrium.search_step": ["|lambda|"],
+    "tdcr_sys.stability.linear.saturation_error": ["|e|"],
+    "tdcr_sys.stability.studies.BoundaryConfirmation.plot": ["|e|"],
+    "tdcr_sys.stability.studies.simulate_error": ["|e|"],
+}
+
+
+def _defining_name(name: str, obj) -> str:
+    """``module.qualname`` where ``obj`` is defined (re-exports share one entry)."""
+    module = getattr(obj, "__module__", None)
+    qualname = getattr(obj, "__qualname__", None)
+    if inspect.ismodule(obj) or not (module and qualname):
+        return name
+    return f"{module}.{qualname}"
+
+
+def _escape_bars(text: str, token: str) -> str:
+    # outside inline literals only: split on ``...`` and touch the even parts
+    escaped = "\\" + token[:-1] + "\\|"
+    parts = re.split(r"(``.*?``)", text, flags=re.S)
+    return "".join(p if i % 2 else p.replace(token, escaped) for i, p in enumerate(parts))
+
+
+def _fix_docstring(app, what, name, obj, options, lines):
+    key = _defining_name(name, obj)
+    fixes = DOCSTRING_FIXES.get(key, [])
+    bars = ABSOLUTE_VALUE_BARS.get(key, [])
+    if not (fixes or bars) or not lines:
+        return
+    text = "\n".join(lines) + "\n"
+    for old, new in fixes:
+        if old not in text:
+            logger.info("tdcr_docs: docstring fix for %s no longer applies: %r", key, old)
+        text = text.replace(old, new)
+    for token in bars:
+        text = _escape_bars(text, token)
+    lines[:] = text.splitlines()
+
+
+def setup(app):
+    """Connect the docstring stop-gaps; :class:`ExampleOrder` needs no registration.
+
+    Parameters
+    ----------
+    app : sphinx.application.Sphinx
+        The Sphinx application.
+    """
+    app.connect("autodoc-process-docstring", _fix_docstring, priority=400)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
