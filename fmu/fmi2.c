@@ -1,23 +1,35 @@
 /*
  * FMI 2.0 glue (ModelExchange and CoSimulation) for the TDCR plant of
- * model.c.  Only the fmi2* functions are exported: the library is built
- * with -fvisibility=hidden and fmi2Functions.h marks each of them
- * FMI2_Export (visibility "default"); FMI_API repeats that on the
- * definitions so the export does not depend on the header's variant.
+ * model.c, the one translation unit of the FMI 2.0 FMU: it includes model.c,
+ * whose functions are all static, so the library exports the fmi2*
+ * functions only, with or without -fvisibility=hidden.  fmi2Functions.h and
+ * the other standard headers come from the importer (they are not part of
+ * the FMU); FMI_API marks the definitions visible so the export does not
+ * depend on the header's variant.
  *
  * Bad use is answered with fmi2Error and a logger message, never a crash:
  * every setter validates all of its values before it writes any, so a
- * rejected call leaves the instance exactly as it was.
+ * rejected call leaves the instance exactly as it was and the instance stays
+ * usable.  No output is ever NaN or infinite: a state whose outputs would be
+ * is refused.  Bending past theta_max (model.c's bending limit) is no error:
+ * the call that goes past it returns fmi2Warning and logs which tendon or
+ * segment, once per excursion.
+ *
+ * Time: with stopTimeDefined, fmi2DoStep past stopTime is an error (the
+ * standard).  fmi2SetTime past it (Model Exchange) returns fmi2Warning and
+ * logs it once: variable-step solvers (CVODE in FMPy) evaluate the model
+ * past the end and interpolate back, and an error would stop them; the
+ * model's outputs do not depend on time.  fmi2DoStep must start where the last step ended
+ * (at startTime first): the FMU cannot go back (canGetAndSetFMUstate =
+ * false) and does not skip time, so any other currentCommunicationPoint is
+ * an error.  Both comparisons allow round-off (1e-9 relative).
  */
-#include <math.h>
+#include "model.c"
+
 #include <stdarg.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "fmi2Functions.h"
-#include "model.h"
-#include "tdcr_config.h"
 
 #if defined(__GNUC__)
 #define FMI_API __attribute__((visibility("default")))
@@ -48,12 +60,15 @@ typedef struct {
     fmi2CallbackFunctions cb; /* copied: the caller's struct may not outlive us */
     fmi2Boolean logging_on;
     int prepared; /* solve matrices and initial state match the parameters */
+    int stop_time_defined;
+    double stop_time;     /* s */
+    int warned_stop_time; /* fmi2SetTime past stopTime was logged */
 } Instance;
 
 static void log_msg(Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
     if (inst == NULL || inst->cb.logger == NULL) return;
-    /* errors are always reported; anything else only with debug logging */
-    if (status < fmi2Discard && !inst->logging_on) return;
+    /* warnings and errors are always reported; anything else only with debug logging */
+    if (status < fmi2Warning && !inst->logging_on) return;
     char buf[512];
     va_list ap;
     va_start(ap, fmt);
@@ -64,6 +79,26 @@ static void log_msg(Instance *inst, fmi2Status status, const char *category, con
 }
 
 #define LOG_ERROR(inst, ...) log_msg((inst), fmi2Error, "logStatusError", __VA_ARGS__)
+
+/* The status of a model result (TDCR_OK, TDCR_WARNING, TDCR_ERROR), its message logged. */
+static fmi2Status model_status(Instance *inst, int rc, const char *fn, const char *msg) {
+    if (rc == TDCR_OK) return fmi2OK;
+    if (rc == TDCR_WARNING) {
+        log_msg(inst, fmi2Warning, "logStatusWarning", "%s: %s", fn, msg);
+        return fmi2Warning;
+    }
+    LOG_ERROR(inst, "%s: %s", fn, msg);
+    return fmi2Error;
+}
+
+/* a time t (s) within round-off of the reference time ref (s) */
+static int same_time(double t, double ref) {
+    return fabs(t - ref) <= 1e-9 * fmax(1.0, fabs(ref));
+}
+
+static int past_stop_time(const Instance *inst, double t) {
+    return inst->stop_time_defined && t > inst->stop_time && !same_time(t, inst->stop_time);
+}
 
 static const char *mode_name(int mode) {
     switch (mode) {
@@ -92,11 +127,10 @@ static Instance *allowed(fmi2Component c, int mask, const char *fn) {
 static fmi2Status prepare(Instance *inst, const char *fn) {
     if (inst->prepared) return fmi2OK;
     char msg[256];
-    if (tdcr_prepare(&inst->model, msg, sizeof msg) != 0) {
+    if (tdcr_prepare(&inst->model, msg, sizeof msg) != TDCR_OK) {
         LOG_ERROR(inst, "%s: invalid parameters: %s", fn, msg);
         return fmi2Error;
     }
-    tdcr_reset_state(&inst->model);
     inst->prepared = 1;
     return fmi2OK;
 }
@@ -106,6 +140,9 @@ static void set_start_values(Instance *inst) {
     tdcr_default_params(&inst->model.par);
     inst->prepared = 0;
     inst->time = 0.0;
+    inst->stop_time_defined = 0;
+    inst->stop_time = 0.0;
+    inst->warned_stop_time = 0;
 }
 
 /* Address of the double behind a value reference, or NULL. */
@@ -115,6 +152,7 @@ static double *real_ptr(Instance *inst, fmi2ValueReference vr) {
 
 static int is_input(fmi2ValueReference vr) { return tdcr_is_input(vr); }
 static int is_parameter(fmi2ValueReference vr) { return tdcr_is_parameter(vr); }
+static int is_state(fmi2ValueReference vr) { return tdcr_is_state(vr); }
 
 /* ---------------------------------------------------------------- common */
 
@@ -179,7 +217,8 @@ FMI_API fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, s
     if (inst == NULL) return fmi2Error;
     for (size_t i = 0; i < nCategories; i++) {
         const char *cat = categories ? categories[i] : NULL;
-        if (cat == NULL || (strcmp(cat, "logStatusError") != 0 && strcmp(cat, "logCalls") != 0)) {
+        if (cat == NULL || (strcmp(cat, "logStatusError") != 0 &&
+                            strcmp(cat, "logStatusWarning") != 0 && strcmp(cat, "logCalls") != 0)) {
             LOG_ERROR(inst, "fmi2SetDebugLogging: unknown log category %s", cat ? cat : "(null)");
             return fmi2Error;
         }
@@ -195,12 +234,15 @@ FMI_API fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDef
     (void)tolerance;
     Instance *inst = allowed(c, M_INSTANTIATED, "fmi2SetupExperiment");
     if (inst == NULL) return fmi2Error;
-    if (!isfinite(startTime) || (stopTimeDefined && !(stopTime >= startTime))) {
+    if (!isfinite(startTime) ||
+        (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))) {
         LOG_ERROR(inst, "fmi2SetupExperiment: need a finite startTime <= stopTime, got %g, %g",
                   startTime, stopTime);
         return fmi2Error;
     }
     inst->time = startTime;
+    inst->stop_time_defined = stopTimeDefined ? 1 : 0;
+    inst->stop_time = stopTime;
     return fmi2OK;
 }
 
@@ -253,9 +295,36 @@ FMI_API fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], s
         }
     }
     if (prepare(inst, "fmi2GetReal") != fmi2OK) return fmi2Error;
-    tdcr_update_outputs(&inst->model);
     for (size_t i = 0; i < nvr; i++) value[i] = *real_ptr(inst, vr[i]);
     return fmi2OK;
+}
+
+/* Whether fmi2SetReal may set value reference vr now; if not, why (logged) and 0. */
+static int settable(Instance *inst, fmi2ValueReference vr) {
+    if (is_input(vr)) return 1;
+    if (is_parameter(vr)) {
+        if (inst->mode & (M_INSTANTIATED | M_INIT)) return 1;
+        LOG_ERROR(inst,
+                  "fmi2SetReal: value reference %u is a fixed parameter; it can only be set before "
+                  "fmi2ExitInitializationMode",
+                  (unsigned)vr);
+        return 0;
+    }
+    if (is_state(vr)) {
+        /* FMI 2.0.5, the Model Exchange state table: continuous-time states in CT Mode */
+        if (inst->type == fmi2ModelExchange && inst->mode == M_CONTINUOUS) return 1;
+        LOG_ERROR(inst,
+                  "fmi2SetReal: value reference %u is a continuous-time state and cannot be set "
+                  "in state %s (only in Model Exchange's ContinuousTimeMode; or with "
+                  "fmi2SetContinuousStates)",
+                  (unsigned)vr, mode_name(inst->mode));
+        return 0;
+    }
+    LOG_ERROR(inst,
+              "fmi2SetReal: value reference %u is an output or a calculated variable and cannot be "
+              "set (states: fmi2SetContinuousStates)",
+              (unsigned)vr);
+    return 0;
 }
 
 FMI_API fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -268,7 +337,7 @@ FMI_API fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], s
         LOG_ERROR(inst, "fmi2SetReal: NULL vr[] or value[]");
         return fmi2Error;
     }
-    const int before_init_done = inst->mode & (M_INSTANTIATED | M_INIT);
+    int sets_state = 0;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] >= VR_COUNT) {
             LOG_ERROR(inst, "fmi2SetReal: unknown value reference %u", (unsigned)vr[i]);
@@ -279,27 +348,27 @@ FMI_API fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], s
                       value[i]);
             return fmi2Error;
         }
-        if (is_parameter(vr[i])) {
-            if (!before_init_done) {
-                LOG_ERROR(inst,
-                          "fmi2SetReal: value reference %u is a fixed parameter; it can only be "
-                          "set before fmi2ExitInitializationMode",
-                          (unsigned)vr[i]);
-                return fmi2Error;
-            }
-        } else if (!is_input(vr[i])) {
-            LOG_ERROR(inst,
-                      "fmi2SetReal: value reference %u is an output or a calculated variable and "
-                      "cannot be set (states: fmi2SetContinuousStates)",
-                      (unsigned)vr[i]);
-            return fmi2Error;
+        if (!settable(inst, vr[i])) return fmi2Error;
+        sets_state = sets_state || is_state(vr[i]);
+    }
+    fmi2Status status = fmi2OK;
+    if (sets_state) {
+        double q[TDCR_NQ];
+        char msg[256];
+        memcpy(q, inst->model.q, sizeof q);
+        for (size_t i = 0; i < nvr; i++) {
+            if (is_state(vr[i])) q[vr[i] - VR_Q] = value[i];
         }
+        status = model_status(inst, tdcr_set_state(&inst->model, q, msg, sizeof msg),
+                              "fmi2SetReal", msg);
+        if (status == fmi2Error) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++) {
+        if (is_state(vr[i])) continue;
         *real_ptr(inst, vr[i]) = value[i];
         if (is_parameter(vr[i])) inst->prepared = 0;
     }
-    return fmi2OK;
+    return status;
 }
 
 /* The plant has no Integer, Boolean or String variables. */
@@ -468,6 +537,16 @@ FMI_API fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
         return fmi2Error;
     }
     inst->time = time;
+    if (past_stop_time(inst, time)) {
+        if (!inst->warned_stop_time) {
+            log_msg(inst, fmi2Warning, "logStatusWarning",
+                    "fmi2SetTime: time %.17g s is past stopTime %.17g s (the outputs there are "
+                    "the model's, for a solver that steps over the end; not logged again)",
+                    time, inst->stop_time);
+        }
+        inst->warned_stop_time = 1;
+        return fmi2Warning;
+    }
     return fmi2OK;
 }
 
@@ -482,15 +561,9 @@ FMI_API fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], 
         LOG_ERROR(inst, "fmi2SetContinuousStates: expected %d states, got %u", TDCR_NQ, (unsigned)nx);
         return fmi2Error;
     }
-    for (size_t i = 0; i < nx; i++) {
-        if (!isfinite(x[i])) {
-            LOG_ERROR(inst, "fmi2SetContinuousStates: non-finite state q[%u] = %g", (unsigned)i, x[i]);
-            return fmi2Error;
-        }
-    }
-    memcpy(inst->model.q, x, sizeof inst->model.q);
-    inst->model.outputs_valid = 0;
-    return fmi2OK;
+    char msg[256];
+    return model_status(inst, tdcr_set_state(&inst->model, x, msg, sizeof msg),
+                        "fmi2SetContinuousStates", msg);
 }
 
 FMI_API fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
@@ -593,22 +666,27 @@ FMI_API fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoin
                   communicationStepSize);
         return fmi2Error;
     }
-    TdcrModel *m = &inst->model;
-    double q_new[TDCR_NQ];
-    /* the plant is an integrator: with the input held over the step this is exact */
-    for (int i = 0; i < TDCR_NQ; i++) {
-        q_new[i] = m->q[i] + communicationStepSize * m->q_dot[i];
-        if (!isfinite(q_new[i])) {
-            LOG_ERROR(inst, "fmi2DoStep: q[%d] would overflow (q_dot = %g mm/s, h = %g s)", i,
-                      m->q_dot[i], communicationStepSize);
-            return fmi2Error;
-        }
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    if (!same_time(t, inst->time)) {
+        LOG_ERROR(inst,
+                  "fmi2DoStep: currentCommunicationPoint %.17g s is not where the last step ended "
+                  "(%.17g s; startTime before the first step): the FMU cannot go back in time "
+                  "(canGetAndSetFMUstate = false) nor skip time; fmi2Reset to start over",
+                  t, inst->time);
+        return fmi2Error;
     }
-    memcpy(m->q, q_new, sizeof q_new);
-    m->outputs_valid = 0;
-    /* trust the master's time base (libcosim and others round it) */
-    inst->time = currentCommunicationPoint + communicationStepSize;
-    return fmi2OK;
+    if (past_stop_time(inst, t + h)) {
+        LOG_ERROR(inst, "fmi2DoStep: step to %.17g s passes stopTime %.17g s", t + h,
+                  inst->stop_time);
+        return fmi2Error;
+    }
+    char msg[256];
+    fmi2Status status =
+        model_status(inst, tdcr_step(&inst->model, h, msg, sizeof msg), "fmi2DoStep", msg);
+    if (status == fmi2Error) return fmi2Error;
+    /* the master's time base: libcosim and others round it */
+    inst->time = t + h;
+    return status;
 }
 
 FMI_API fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -3,12 +3,14 @@
  * model.c, the FMI 3 sibling of fmi2.c: the same equations, the same value
  * references (model.h) plus the independent variable "time".
  *
- * Only the fmi3* functions are exported: the library is built with
- * -fvisibility=hidden and fmi3Functions.h marks each of them FMI3_Export
- * (visibility "default"); FMI_API repeats that on the definitions so the
- * export does not depend on the header's variant.  Every function of the
- * FMI 3.0 API exists; the capabilities modelDescription.xml declares false
- * (Scheduled Execution, Event Mode in CoSimulation, clocks, FMU state,
+ * This is the one translation unit of the FMI 3.0 FMU: it includes model.c,
+ * whose functions are all static, so the library exports the fmi3*
+ * functions only, with or without -fvisibility=hidden.  fmi3Functions.h and
+ * the other standard headers come from the importer (FMI 3.0.2, 2.5.1.5:
+ * they are not part of the FMU); FMI_API marks the definitions visible so
+ * the export does not depend on the header's variant.  Every function of
+ * the FMI 3.0 API exists; the capabilities modelDescription.xml declares
+ * false (Scheduled Execution, Event Mode in CoSimulation, clocks, FMU state,
  * directional and adjoint derivatives, per-element dependencies,
  * configuration mode, output derivatives) answer fmi3Error.
  *
@@ -17,20 +19,32 @@
  * rejected call changes no value.  As the standard prescribes (section 2.3,
  * super state "FMU State Setable"), an instance that returned fmi3Error is
  * in state Terminated afterwards: its values stay readable, and fmi3Reset
- * (or fmi3FreeInstance) starts over.
+ * (or fmi3FreeInstance) starts over.  No output is ever NaN or infinite: a
+ * state whose outputs would be is refused.  Bending past theta_max
+ * (model.c's bending limit) is no error: the call that goes past it returns
+ * fmi3Warning and logs which tendon or segment, once per excursion.
+ *
+ * The state machine of FMI 3.0.2 is followed: no getter in Instantiated
+ * (the start values are in modelDescription.xml); continuous-time states
+ * can be set with fmi3SetFloat64 in Event and Continuous-Time Mode (Model
+ * Exchange).  Time: with stopTimeDefined, fmi3DoStep past stopTime is an
+ * error; fmi3SetTime past it returns fmi3Warning and logs it once (a
+ * variable-step solver evaluates past the end and interpolates back; see
+ * fmi2.c).  fmi3DoStep must start where the last step ended
+ * (at startTime first): the FMU cannot go back (canGetAndSetFMUState =
+ * false) and does not skip time.  Both comparisons allow round-off (1e-9
+ * relative).
  *
  * Logging follows the standard too: with loggingOn = false the FMU calls
- * logMessage only to say why an instantiation failed.
+ * logMessage only to say why an instantiation failed; loggingOn = true
+ * enables the errors and warnings.
  */
-#include <math.h>
+#include "model.c"
+
 #include <stdarg.h>
-#include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "fmi3Functions.h"
-#include "model.h"
-#include "tdcr_config.h"
 
 #if defined(__GNUC__)
 #define FMI_API __attribute__((visibility("default")))
@@ -56,8 +70,9 @@ enum {
 #define M_MODEL_EVAL (M_INIT | M_EVENT | M_CONTINUOUS | M_TERMINATED)
 
 /* Log categories of modelDescription.xml, as bit flags. */
-enum { LOG_ERRORS = 1 << 0, LOG_CALLS = 1 << 1 };
-#define LOG_ALL (LOG_ERRORS | LOG_CALLS)
+enum { LOG_ERRORS = 1 << 0, LOG_CALLS = 1 << 1, LOG_WARNINGS = 1 << 2 };
+#define LOG_ALL (LOG_ERRORS | LOG_CALLS | LOG_WARNINGS)
+#define LOG_ON (LOG_ERRORS | LOG_WARNINGS) /* the set that loggingOn = true enables */
 
 typedef struct {
     TdcrModel model;
@@ -65,7 +80,8 @@ typedef struct {
     int mode;
     double time;
     int stop_time_defined;
-    double stop_time;
+    double stop_time;     /* s */
+    int warned_stop_time; /* fmi3SetTime past stopTime was logged */
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
     unsigned log_mask; /* enabled categories; 0 = logging off */
@@ -90,8 +106,10 @@ static void log_msg(Instance *inst, fmi3Status status, unsigned category, const 
     if (inst == NULL || inst->log == NULL || !(inst->log_mask & category)) return;
     va_list ap;
     va_start(ap, fmt);
-    emit(inst->log, inst->env, status, category == LOG_ERRORS ? "logStatusError" : "logCalls",
-         fmt, ap);
+    const char *name = category == LOG_ERRORS     ? "logStatusError"
+                       : category == LOG_WARNINGS ? "logStatusWarning"
+                                                  : "logCalls";
+    emit(inst->log, inst->env, status, name, fmt, ap);
     va_end(ap);
 }
 
@@ -116,6 +134,25 @@ static fmi3Status fail(Instance *inst, const char *fmt, ...) {
     }
     inst->mode = M_TERMINATED;
     return fmi3Error;
+}
+
+/* The status of a model result (TDCR_OK, TDCR_WARNING, TDCR_ERROR), its message logged. */
+static fmi3Status model_status(Instance *inst, int rc, const char *fn, const char *msg) {
+    if (rc == TDCR_OK) return fmi3OK;
+    if (rc == TDCR_WARNING) {
+        log_msg(inst, fmi3Warning, LOG_WARNINGS, "%s: %s", fn, msg);
+        return fmi3Warning;
+    }
+    return fail(inst, "%s: %s", fn, msg);
+}
+
+/* a time t (s) within round-off of the reference time ref (s) */
+static int same_time(double t, double ref) {
+    return fabs(t - ref) <= 1e-9 * fmax(1.0, fabs(ref));
+}
+
+static int past_stop_time(const Instance *inst, double t) {
+    return inst->stop_time_defined && t > inst->stop_time && !same_time(t, inst->stop_time);
 }
 
 static const char *mode_name(int mode) {
@@ -155,10 +192,9 @@ static Instance *allowed_me(fmi3Instance instance, int mask, const char *fn) {
 static fmi3Status prepare(Instance *inst, const char *fn) {
     if (inst->prepared) return fmi3OK;
     char msg[256];
-    if (tdcr_prepare(&inst->model, msg, sizeof msg) != 0) {
+    if (tdcr_prepare(&inst->model, msg, sizeof msg) != TDCR_OK) {
         return fail(inst, "%s: invalid parameters: %s", fn, msg);
     }
-    tdcr_reset_state(&inst->model);
     inst->prepared = 1;
     return fmi3OK;
 }
@@ -170,6 +206,7 @@ static void set_start_values(Instance *inst) {
     inst->time = 0.0;
     inst->stop_time_defined = 0;
     inst->stop_time = 0.0;
+    inst->warned_stop_time = 0;
 }
 
 /* Address of the double behind a value reference, or NULL. */
@@ -180,8 +217,7 @@ static double *real_ptr(Instance *inst, fmi3ValueReference vr) {
 
 static int is_input(fmi3ValueReference vr) { return tdcr_is_input(vr); }
 static int is_parameter(fmi3ValueReference vr) { return tdcr_is_parameter(vr); }
-/* the variables with a start value in modelDescription.xml */
-static int has_start(fmi3ValueReference vr) { return is_input(vr) || is_parameter(vr); }
+static int is_state(fmi3ValueReference vr) { return tdcr_is_state(vr); }
 
 /* Scalar variables only: one value per value reference. */
 static fmi3Status check_vector(Instance *inst, const char *fn, const fmi3ValueReference vr[],
@@ -216,6 +252,8 @@ FMI_API fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggin
         const char *cat = categories[i];
         if (cat != NULL && strcmp(cat, "logStatusError") == 0) {
             mask |= LOG_ERRORS;
+        } else if (cat != NULL && strcmp(cat, "logStatusWarning") == 0) {
+            mask |= LOG_WARNINGS;
         } else if (cat != NULL && strcmp(cat, "logCalls") == 0) {
             mask |= LOG_CALLS;
         } else {
@@ -250,8 +288,8 @@ static Instance *instantiate(fmi3String instanceName, fmi3String instantiationTo
     inst->cosim = cosim;
     inst->env = env;
     inst->log = logMessage;
-    /* the vendor-defined set for loggingOn: the error messages */
-    inst->log_mask = loggingOn ? LOG_ERRORS : 0u;
+    /* the vendor-defined set for loggingOn: the errors and warnings */
+    inst->log_mask = loggingOn ? LOG_ON : 0u;
     inst->mode = M_INSTANTIATED;
     set_start_values(inst);
     log_msg(inst, fmi3OK, LOG_CALLS, "%s: instance %s", fn, instanceName);
@@ -377,71 +415,89 @@ FMI_API fmi3Status fmi3Reset(fmi3Instance instance) {
 
 /* ------------------------------------------------------- getters/setters */
 
+/* FMI 3.0.2, 2.3: no getter in Instantiated (the start values are in modelDescription.xml) */
+#define M_GET (M_INIT | M_EVENT | M_CONTINUOUS | M_STEP | M_TERMINATED)
+#define M_SET (M_INSTANTIATED | M_INIT | M_EVENT | M_CONTINUOUS | M_STEP)
+
 FMI_API fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                   size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
     const char *fn = "fmi3GetFloat64";
-    Instance *inst = allowed(instance, M_ALL, fn);
+    Instance *inst = allowed(instance, M_GET, fn);
     if (inst == NULL) return fmi3Error;
     const fmi3ValueReference *vr = valueReferences;
     if (check_vector(inst, fn, vr, nValueReferences, values, nValues) != fmi3OK) return fmi3Error;
     if (nValueReferences == 0) return fmi3OK;
-    if (inst->mode == M_INSTANTIATED) {
-        /* before initialization only the start values exist */
-        for (size_t i = 0; i < nValueReferences; i++) {
-            if (!has_start(vr[i])) {
-                return fail(inst,
-                            "%s: value reference %u has no start value; it is available from "
-                            "fmi3EnterInitializationMode on",
-                            fn, (unsigned)vr[i]);
-            }
-        }
-    } else {
-        if (prepare(inst, fn) != fmi3OK) return fmi3Error;
-        tdcr_update_outputs(&inst->model);
-    }
+    if (prepare(inst, fn) != fmi3OK) return fmi3Error;
     for (size_t i = 0; i < nValueReferences; i++) values[i] = *real_ptr(inst, vr[i]);
     return fmi3OK;
+}
+
+/* fmi3OK if fmi3SetFloat64 may set value reference vr now; else fail() says why. */
+static fmi3Status settable(Instance *inst, fmi3ValueReference vr) {
+    const char *fn = "fmi3SetFloat64";
+    if (is_input(vr)) return fmi3OK;
+    if (is_parameter(vr)) {
+        if (inst->mode & (M_INSTANTIATED | M_INIT)) return fmi3OK;
+        return fail(inst,
+                    "%s: value reference %u is a fixed parameter; it can only be set before "
+                    "fmi3ExitInitializationMode",
+                    fn, (unsigned)vr);
+    }
+    if (is_state(vr)) {
+        /* FMI 3.0.2: continuous-time states in Event and Continuous-Time Mode (ME) */
+        if (!inst->cosim && (inst->mode & (M_EVENT | M_CONTINUOUS))) return fmi3OK;
+        return fail(inst,
+                    "%s: value reference %u is a continuous-time state and cannot be set in state "
+                    "%s (only in Model Exchange's EventMode and ContinuousTimeMode; or with "
+                    "fmi3SetContinuousStates)",
+                    fn, (unsigned)vr, mode_name(inst->mode));
+    }
+    if (vr == VR_TIME) {
+        return fail(inst,
+                    "%s: value reference %u is the independent variable time; it is set by "
+                    "fmi3EnterInitializationMode, fmi3SetTime and fmi3DoStep",
+                    fn, (unsigned)vr);
+    }
+    return fail(inst,
+                "%s: value reference %u is an output or a calculated variable and cannot be set "
+                "(states: fmi3SetContinuousStates)",
+                fn, (unsigned)vr);
 }
 
 FMI_API fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                   size_t nValueReferences, const fmi3Float64 values[],
                                   size_t nValues) {
     const char *fn = "fmi3SetFloat64";
-    Instance *inst =
-        allowed(instance, M_INSTANTIATED | M_INIT | M_EVENT | M_CONTINUOUS | M_STEP, fn);
+    Instance *inst = allowed(instance, M_SET, fn);
     if (inst == NULL) return fmi3Error;
     const fmi3ValueReference *vr = valueReferences;
     if (check_vector(inst, fn, vr, nValueReferences, values, nValues) != fmi3OK) return fmi3Error;
-    const int before_init_done = inst->mode & (M_INSTANTIATED | M_INIT);
+    int sets_state = 0;
     for (size_t i = 0; i < nValueReferences; i++) {
         if (!isfinite(values[i])) {
             return fail(inst, "%s: value reference %u: non-finite value %g", fn, (unsigned)vr[i],
                         values[i]);
         }
-        if (is_parameter(vr[i])) {
-            if (!before_init_done) {
-                return fail(inst,
-                            "%s: value reference %u is a fixed parameter; it can only be set "
-                            "before fmi3ExitInitializationMode",
-                            fn, (unsigned)vr[i]);
-            }
-        } else if (vr[i] == VR_TIME) {
-            return fail(inst,
-                        "%s: value reference %u is the independent variable time; it is set by "
-                        "fmi3EnterInitializationMode, fmi3SetTime and fmi3DoStep",
-                        fn, (unsigned)vr[i]);
-        } else if (!is_input(vr[i])) {
-            return fail(inst,
-                        "%s: value reference %u is an output or a calculated variable and cannot "
-                        "be set (states: fmi3SetContinuousStates)",
-                        fn, (unsigned)vr[i]);
+        if (settable(inst, vr[i]) != fmi3OK) return fmi3Error;
+        sets_state = sets_state || is_state(vr[i]);
+    }
+    fmi3Status status = fmi3OK;
+    if (sets_state) {
+        double q[TDCR_NQ];
+        char msg[256];
+        memcpy(q, inst->model.q, sizeof q);
+        for (size_t i = 0; i < nValueReferences; i++) {
+            if (is_state(vr[i])) q[vr[i] - VR_Q] = values[i];
         }
+        status = model_status(inst, tdcr_set_state(&inst->model, q, msg, sizeof msg), fn, msg);
+        if (status == fmi3Error) return fmi3Error;
     }
     for (size_t i = 0; i < nValueReferences; i++) {
+        if (is_state(vr[i])) continue;
         *real_ptr(inst, vr[i]) = values[i];
         if (is_parameter(vr[i])) inst->prepared = 0;
     }
-    return fmi3OK;
+    return status;
 }
 
 /* The plant has Float64 variables only. */
@@ -453,9 +509,6 @@ static fmi3Status no_such_vr(fmi3Instance instance, int mask, const char *fn,
     return fail(inst, "%s: unknown value reference %u (the plant has only Float64 variables)", fn,
                 vr ? (unsigned)vr[0] : 0u);
 }
-
-#define M_GET M_ALL
-#define M_SET (M_INSTANTIATED | M_INIT | M_EVENT | M_CONTINUOUS | M_STEP)
 
 #define NO_GETTER(NAME, TYPE)                                                              \
     FMI_API fmi3Status NAME(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr, \
@@ -777,6 +830,16 @@ FMI_API fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
     if (inst == NULL) return fmi3Error;
     if (!isfinite(time)) return fail(inst, "fmi3SetTime: non-finite time %g", time);
     inst->time = time;
+    if (past_stop_time(inst, time)) {
+        if (!inst->warned_stop_time) {
+            log_msg(inst, fmi3Warning, LOG_WARNINGS,
+                    "fmi3SetTime: time %.17g s is past stopTime %.17g s (the outputs there are "
+                    "the model's, for a solver that steps over the end; not logged again)",
+                    time, inst->stop_time);
+        }
+        inst->warned_stop_time = 1;
+        return fmi3Warning;
+    }
     return fmi3OK;
 }
 
@@ -796,14 +859,8 @@ FMI_API fmi3Status fmi3SetContinuousStates(fmi3Instance instance,
     if (inst == NULL) return fmi3Error;
     const fmi3Float64 *x = continuousStates;
     if (check_states(inst, fn, x, nContinuousStates) != fmi3OK) return fmi3Error;
-    for (size_t i = 0; i < nContinuousStates; i++) {
-        if (!isfinite(x[i])) {
-            return fail(inst, "%s: non-finite state q[%u] = %g", fn, (unsigned)i, x[i]);
-        }
-    }
-    memcpy(inst->model.q, x, sizeof inst->model.q);
-    inst->model.outputs_valid = 0;
-    return fmi3OK;
+    char msg[256];
+    return model_status(inst, tdcr_set_state(&inst->model, x, msg, sizeof msg), fn, msg);
 }
 
 FMI_API fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance,
@@ -906,31 +963,29 @@ FMI_API fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunic
     if (!(h > 0.0) || !isfinite(h)) {
         return fail(inst, "fmi3DoStep: communicationStepSize must be finite and > 0 s, got %g", h);
     }
+    if (!same_time(t, inst->time)) {
+        return fail(inst,
+                    "fmi3DoStep: currentCommunicationPoint %.17g s is not where the last step "
+                    "ended (%.17g s; startTime before the first step): the FMU cannot go back in "
+                    "time (canGetAndSetFMUState = false) nor skip time; fmi3Reset to start over",
+                    t, inst->time);
+    }
     /* the standard: computing past stopTime is an error (round-off allowed) */
-    if (inst->stop_time_defined &&
-        t + h > inst->stop_time + 1e-9 * fmax(1.0, fabs(inst->stop_time))) {
+    if (past_stop_time(inst, t + h)) {
         return fail(inst, "fmi3DoStep: step to %.17g s passes stopTime %.17g s", t + h,
                     inst->stop_time);
     }
-    TdcrModel *m = &inst->model;
-    double q_new[TDCR_NQ];
-    /* the plant is an integrator: with the input held over the step this is exact */
-    for (int i = 0; i < TDCR_NQ; i++) {
-        q_new[i] = m->q[i] + h * m->q_dot[i];
-        if (!isfinite(q_new[i])) {
-            return fail(inst, "fmi3DoStep: q[%d] would overflow (q_dot = %g mm/s, h = %g s)", i,
-                        m->q_dot[i], h);
-        }
-    }
-    memcpy(m->q, q_new, sizeof q_new);
-    m->outputs_valid = 0;
-    /* trust the importer's time base, as fmi2.c does */
+    char msg[256];
+    fmi3Status status =
+        model_status(inst, tdcr_step(&inst->model, h, msg, sizeof msg), "fmi3DoStep", msg);
+    if (status == fmi3Error) return fmi3Error;
+    /* the importer's time base, as fmi2.c */
     inst->time = t + h;
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
     *lastSuccessfulTime = inst->time;
-    return fmi3OK;
+    return status;
 }
 
 FMI_API fmi3Status fmi3ActivateModelPartition(fmi3Instance instance,

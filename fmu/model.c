@@ -1,7 +1,24 @@
 /*
- * TDCR FK plant equations (see model.h).  No FMI types here: fmi2.c is
- * the only file that knows about the FMI interface.
+ * TDCR FK plant equations (see model.h).  No FMI types here: fmi2.c and
+ * fmi3.c include this file and are the only ones that know the FMI interface.
+ *
+ * Every formula mirrors tdcr_sys/robot.py operation by operation (same
+ * series below |theta| < 1e-2, same 2 sin^2(theta/2), same summation
+ * order), so the FMU reproduces the Python model to round-off.  That needs
+ * each product and sum rounded on its own: no fused multiply-add, whatever
+ * the compiler flags (gcc ignores the standard pragma, hence its own).  The
+ * sources need IEEE arithmetic, so no -ffast-math.
  */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#elif defined(_MSC_VER)
+#pragma fp_contract(off)
+#else
+#pragma STDC FP_CONTRACT OFF
+#endif
+
 #include "model.h"
 
 #include <math.h>
@@ -13,7 +30,7 @@
 #define TDCR_PI 3.14159265358979323846
 #define TDCR_SERIES_BELOW 1e-2
 
-void tdcr_default_params(TdcrParams *par) {
+static void tdcr_default_params(TdcrParams *par) {
     static const double s[TDCR_NSEG] = TDCR_DEFAULT_S;
     static const double gamma[TDCR_NQ] = TDCR_DEFAULT_GAMMA;
     static const double psi_s[TDCR_NPSI] = TDCR_DEFAULT_PSI_S;
@@ -56,7 +73,8 @@ static int segment_solve(double d, const double g[TDCR_M], double out[2][TDCR_M]
     return 0;
 }
 
-int tdcr_prepare(TdcrModel *m, char *msg, size_t msg_len) {
+/* Check the parameters and compute the per-segment solve matrices; 0 or -1 and msg. */
+static int prepare_geometry(TdcrModel *m, char *msg, size_t msg_len) {
     const TdcrParams *par = &m->par;
     for (int k = 0; k < TDCR_NSEG; k++) {
         if (!(par->S[k] > 0.0)) {
@@ -113,11 +131,10 @@ int tdcr_prepare(TdcrModel *m, char *msg, size_t msg_len) {
             return -1;
         }
     }
-    m->outputs_valid = 0;
     return 0;
 }
 
-void tdcr_tendon_lengths(const TdcrParams *par, const double psi[TDCR_NPSI], double q[TDCR_NQ]) {
+static void tdcr_tendon_lengths(const TdcrParams *par, const double psi[TDCR_NPSI], double q[TDCR_NQ]) {
     double cp[TDCR_NSEG], sp[TDCR_NSEG];
     for (int i = 0; i < TDCR_NSEG; i++) {
         cp[i] = cos(psi[2 * i + 1]);
@@ -137,7 +154,7 @@ void tdcr_tendon_lengths(const TdcrParams *par, const double psi[TDCR_NPSI], dou
     }
 }
 
-void tdcr_config_from_tendons(const TdcrModel *m, const double q[TDCR_NQ], double psi[TDCR_NPSI]) {
+static void tdcr_config_from_tendons(const TdcrModel *m, const double q[TDCR_NQ], double psi[TDCR_NPSI]) {
     const double d = m->par.d;
     double uu[TDCR_NSEG], vv[TDCR_NSEG];
     for (int k = 0; k < TDCR_NSEG; k++) {
@@ -186,7 +203,7 @@ static void bending(double t, double *f1, double *f2, double *vc) {
     *f2 = sin(t) / t;
 }
 
-void tdcr_tip(const TdcrParams *par, const double psi[TDCR_NPSI], double p[3]) {
+static void tdcr_tip(const TdcrParams *par, const double psi[TDCR_NPSI], double p[3]) {
     /* backward pass: r = tip in the frame at the start of segment k */
     double r[3] = {0.0, 0.0, 0.0};
     for (int k = TDCR_NSEG - 1; k >= 0; k--) {
@@ -210,19 +227,133 @@ void tdcr_tip(const TdcrParams *par, const double psi[TDCR_NPSI], double p[3]) {
     p[2] = r[2];
 }
 
-void tdcr_reset_state(TdcrModel *m) {
-    tdcr_tendon_lengths(&m->par, m->par.psi_s, m->q);
-    m->outputs_valid = 0;
+/* Outputs psi and p of state q; TDCR_ERROR (and msg) if one is not finite. */
+static int outputs_of(const TdcrModel *m, const double q[TDCR_NQ], double psi[TDCR_NPSI],
+                      double p[3], char *msg, size_t msg_len) {
+    tdcr_config_from_tendons(m, q, psi);
+    tdcr_tip(&m->par, psi, p);
+    for (int i = 0; i < TDCR_NPSI; i++) {
+        if (!isfinite(psi[i])) {
+            snprintf(msg, msg_len, "the outputs are not finite (psi[%d] = %g): lengths too large",
+                     i, psi[i]);
+            return TDCR_ERROR;
+        }
+    }
+    for (int i = 0; i < 3; i++) {
+        if (!isfinite(p[i])) {
+            snprintf(msg, msg_len, "the outputs are not finite (p[%d] = %g): lengths too large", i,
+                     p[i]);
+            return TDCR_ERROR;
+        }
+    }
+    return TDCR_OK;
 }
 
-void tdcr_update_outputs(TdcrModel *m) {
-    if (m->outputs_valid) return;
-    tdcr_config_from_tendons(m, m->q, m->psi);
-    tdcr_tip(&m->par, m->psi, m->p);
-    m->outputs_valid = 1;
+/*
+ * The bending limit, the rule of tdcr_sys: every tendon within its length
+ * limits of eq. 16 (Robot.tendon_limits) and every segment's theta at most
+ * theta_max.  1 (and what is past it in msg) if q or psi is past it.
+ */
+static int past_bending_limit(const TdcrModel *m, const double q[TDCR_NQ],
+                              const double psi[TDCR_NPSI], char *msg, size_t msg_len) {
+    for (int j = 0; j < TDCR_NQ; j++) {
+        if (q[j] < m->lo[j] || q[j] > m->hi[j]) {
+            snprintf(msg, msg_len,
+                     "tendon q[%d] = %.17g mm is outside its length limits [%.17g, %.17g] mm "
+                     "(|theta| > theta_max = %.17g rad)",
+                     j, q[j], m->lo[j], m->hi[j], m->par.theta_max);
+            return 1;
+        }
+    }
+    for (int k = 0; k < TDCR_NSEG; k++) {
+        if (psi[2 * k] > m->par.theta_max) {
+            snprintf(msg, msg_len, "segment %d bends by theta = %.17g rad > theta_max = %.17g rad",
+                     k, psi[2 * k], m->par.theta_max);
+            return 1;
+        }
+    }
+    return 0;
 }
 
-double *tdcr_real_ptr(TdcrModel *m, unsigned int vr) {
+/*
+ * Check the parameters, compute the solve matrices and the tendon limits,
+ * and set the state to the tendon map of psi_s (its outputs included).
+ * TDCR_OK, or TDCR_ERROR with a one-line reason in msg: bad parameters,
+ * non-finite outputs, or psi_s past the bending limit (as the Python runs).
+ */
+static int tdcr_prepare(TdcrModel *m, char *msg, size_t msg_len) {
+    if (prepare_geometry(m, msg, msg_len) != 0) return TDCR_ERROR;
+    const TdcrParams *par = &m->par;
+    double cum = 0.0;
+    for (int k = 0; k < TDCR_NSEG; k++) {
+        cum += par->S[k];
+        double reach = (double)(k + 1) * par->d * par->theta_max; /* as robot.py */
+        for (int j = 0; j < TDCR_M; j++) {
+            m->lo[TDCR_M * k + j] = cum - reach;
+            m->hi[TDCR_M * k + j] = cum + reach;
+        }
+    }
+    double q[TDCR_NQ], psi[TDCR_NPSI], p[3];
+    tdcr_tendon_lengths(par, par->psi_s, q);
+    for (int j = 0; j < TDCR_NQ; j++) {
+        if (!isfinite(q[j]) || !isfinite(m->lo[j]) || !isfinite(m->hi[j])) {
+            snprintf(msg, msg_len, "the start state is not finite (q[%d] = %g mm): lengths too large",
+                     j, q[j]);
+            return TDCR_ERROR;
+        }
+    }
+    if (outputs_of(m, q, psi, p, msg, msg_len) != TDCR_OK) return TDCR_ERROR;
+    static const char prefix[] = "psi_s is past the bending limit: ";
+    if (msg_len < sizeof prefix) return TDCR_ERROR; /* no room for the reason */
+    memcpy(msg, prefix, sizeof prefix);
+    if (past_bending_limit(m, q, psi, msg + sizeof prefix - 1, msg_len - sizeof prefix + 1)) {
+        return TDCR_ERROR;
+    }
+    msg[0] = '\0';
+    memcpy(m->q, q, sizeof q);
+    memcpy(m->psi, psi, sizeof psi);
+    memcpy(m->p, p, sizeof p);
+    m->past_limit = 0;
+    return TDCR_OK;
+}
+
+/*
+ * Make q the state: TDCR_ERROR (msg; nothing changed) if q or its outputs
+ * are not finite; TDCR_WARNING (msg) when q goes past the bending limit
+ * from within it (once per excursion: the run goes on); else TDCR_OK.
+ */
+static int tdcr_set_state(TdcrModel *m, const double q[TDCR_NQ], char *msg, size_t msg_len) {
+    for (int j = 0; j < TDCR_NQ; j++) {
+        if (!isfinite(q[j])) {
+            snprintf(msg, msg_len, "non-finite state q[%d] = %g", j, q[j]);
+            return TDCR_ERROR;
+        }
+    }
+    double psi[TDCR_NPSI], p[3];
+    if (outputs_of(m, q, psi, p, msg, msg_len) != TDCR_OK) return TDCR_ERROR;
+    int was_past = m->past_limit;
+    m->past_limit = past_bending_limit(m, q, psi, msg, msg_len);
+    memcpy(m->q, q, sizeof m->q);
+    memcpy(m->psi, psi, sizeof psi);
+    memcpy(m->p, p, sizeof p);
+    return (m->past_limit && !was_past) ? TDCR_WARNING : TDCR_OK;
+}
+
+/* One step of h s with q_dot held: q + h q_dot, exact for the integrator. */
+static int tdcr_step(TdcrModel *m, double h, char *msg, size_t msg_len) {
+    double q_new[TDCR_NQ];
+    for (int i = 0; i < TDCR_NQ; i++) {
+        q_new[i] = m->q[i] + h * m->q_dot[i];
+        if (!isfinite(q_new[i])) {
+            snprintf(msg, msg_len, "q[%d] would overflow (q_dot = %g mm/s, h = %g s)", i,
+                     m->q_dot[i], h);
+            return TDCR_ERROR;
+        }
+    }
+    return tdcr_set_state(m, q_new, msg, msg_len);
+}
+
+static double *tdcr_real_ptr(TdcrModel *m, unsigned int vr) {
     if (vr < VR_P) return &m->q_dot[vr - VR_Q_DOT];
     if (vr < VR_PSI) return &m->p[vr - VR_P];
     if (vr < VR_Q) return &m->psi[vr - VR_PSI];
@@ -236,6 +367,8 @@ double *tdcr_real_ptr(TdcrModel *m, unsigned int vr) {
     return NULL;
 }
 
-int tdcr_is_input(unsigned int vr) { return vr < VR_P; }
+static int tdcr_is_input(unsigned int vr) { return vr < VR_P; }
 
-int tdcr_is_parameter(unsigned int vr) { return vr >= VR_S && vr < VR_COUNT; }
+static int tdcr_is_parameter(unsigned int vr) { return vr >= VR_S && vr < VR_COUNT; }
+
+static int tdcr_is_state(unsigned int vr) { return vr >= VR_Q && vr < VR_DER_Q; }

@@ -1,14 +1,14 @@
 /*
- * TDCR FK plant: the equations of the 3-segment tendon-driven continuum
- * robot, free of any FMI type (SPEC sections 2, 3 and 6).
+ * TDCR FK plant: the types and value references of the 3-segment
+ * tendon-driven continuum robot's equations in model.c, free of any FMI type.
  *
  * The plant is an integrator: state q (9 tendon lengths, mm), input q_dot
  * (9, mm/s), dq/dt = q_dot.  Outputs are the tip p (3, mm), the
  * configuration psi (6, rad) from the exact inverse tendon map, and q.
  *
- * Every formula mirrors tdcr_sys/robot.py operation by operation (same
- * series below |theta| < 1e-2, same 2 sin^2(theta/2), same summation
- * order), so the FMU reproduces the Python model to round-off.
+ * model.c is not a translation unit of its own: fmi2.c and fmi3.c each
+ * include it, so that every function of the model is static and the
+ * library exports the FMI functions only, whatever the build flags.
  */
 #ifndef TDCR_MODEL_H
 #define TDCR_MODEL_H
@@ -21,9 +21,9 @@
 #define TDCR_NPSI 6 /* configuration [theta_1, phi_1, ..., phi_3] */
 
 /*
- * Value references, contiguous from 0.  tdcr_sys/fmu.py generates
- * modelDescription.xml from the same layout and refuses to build when the
- * two disagree, so edit both together.
+ * Value references, contiguous from 0.  tdcr_sys/fmi/description.py
+ * generates modelDescription.xml from the same layout and refuses to build
+ * when the two disagree, so edit both together.
  */
 #define VR_Q_DOT 0      /* q_dot[0..8]     input, mm/s          */
 #define VR_P 9          /* p[0..2]         output, mm           */
@@ -37,12 +37,17 @@
 #define VR_PSI_S 50     /* psi_s[0..5]     parameter, rad       */
 #define VR_COUNT 56
 
+/* Results of the model's checks: the FMI glue maps them to OK, Warning, Error. */
+#define TDCR_OK 0
+#define TDCR_WARNING 1
+#define TDCR_ERROR (-1)
+
 /* Robot constants; all are FMI parameters (variability fixed). */
 typedef struct {
     double S[TDCR_NSEG];     /* segment arc lengths, mm (> 0) */
     double d;                /* tendon hole circle radius, mm (> 0) */
     double gamma[TDCR_NQ];   /* hole angle of tendon j of segment k at [3k+j], rad */
-    double theta_max;        /* bending limit, rad, in (0, pi]; informational */
+    double theta_max;        /* bending limit, rad, in (0, pi] */
     double psi_s[TDCR_NPSI]; /* initial configuration, rad */
 } TdcrParams;
 
@@ -50,43 +55,12 @@ typedef struct {
     TdcrParams par;
     /* rows u and v of the inverse of segment k's 3x3 map [c, u, v] -> tendons */
     double solve[TDCR_NSEG][2][TDCR_M];
+    double lo[TDCR_NQ], hi[TDCR_NQ]; /* tendon length limits (eq. 16), mm */
     double q[TDCR_NQ];     /* state, mm */
     double q_dot[TDCR_NQ]; /* input, mm/s */
-    double p[3];           /* cached output, mm */
-    double psi[TDCR_NPSI]; /* cached output, rad */
-    int outputs_valid;     /* p and psi match q */
+    double p[3];           /* output at q, mm */
+    double psi[TDCR_NPSI]; /* output at q, rad */
+    int past_limit;        /* q is bent past theta_max (warned once per excursion) */
 } TdcrModel;
-
-/* The double behind a value reference below VR_COUNT, or NULL; the one map
- * from value references to model variables, shared by fmi2.c and fmi3.c. */
-double *tdcr_real_ptr(TdcrModel *m, unsigned int vr);
-
-/* Causality of a value reference: input (q_dot) or parameter. */
-int tdcr_is_input(unsigned int vr);
-int tdcr_is_parameter(unsigned int vr);
-
-/* The parameter start values of modelDescription.xml (from tdcr_config.h). */
-void tdcr_default_params(TdcrParams *par);
-
-/*
- * Check the parameters and compute the per-segment solve matrices.
- * Returns 0 on success; otherwise writes a one-line reason to msg.
- */
-int tdcr_prepare(TdcrModel *m, char *msg, size_t msg_len);
-
-/* q = tendon map of psi (SPEC section 3); needs only par. */
-void tdcr_tendon_lengths(const TdcrParams *par, const double psi[TDCR_NPSI], double q[TDCR_NQ]);
-
-/* psi = exact inverse tendon map of q; needs tdcr_prepare first. */
-void tdcr_config_from_tendons(const TdcrModel *m, const double q[TDCR_NQ], double psi[TDCR_NPSI]);
-
-/* Tip position (mm) of configuration psi (eq. 5). */
-void tdcr_tip(const TdcrParams *par, const double psi[TDCR_NPSI], double p[3]);
-
-/* Set the state to the tendon map of psi_s (SPEC section 6). */
-void tdcr_reset_state(TdcrModel *m);
-
-/* Recompute p and psi from q if q changed since the last call. */
-void tdcr_update_outputs(TdcrModel *m);
 
 #endif /* TDCR_MODEL_H */

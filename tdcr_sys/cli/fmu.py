@@ -1,11 +1,30 @@
-"""``tdcr-sys fmu``: build the plant FMU, or check one against the Python plant."""
+"""``tdcr-sys fmu``: build the plant FMU, or check one against the Python plant.
+
+``fmu check`` (like ``simulate --plant fmu``) runs the native code inside the
+FMU: check only FMUs you trust.
+"""
 
 from __future__ import annotations
 
 from tdcr_sys.fmi.build import DEFAULT_OUT
+from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
 
 __all__ = ["register", "run", "format_check_report"]
+
+_WARNING = (
+    "Warning: an FMU is a program. 'fmu check' and 'simulate --plant fmu' load the binary "
+    "inside it and run its native code with your rights: use only FMUs you trust."
+)
+_DESCRIPTION = (
+    "Build the forward-kinematics plant as an FMU (FMI 2.0 or 3.0, Model Exchange and "
+    "Co-Simulation, linux64), or check an FMU against the Python plant. " + _WARNING
+)
+_CHECK_DESCRIPTION = (
+    "Validate an FMU with FMPy and simulate it in Model Exchange and Co-Simulation against "
+    f"the Python plant. Archives over {MAX_FMU_BYTES // 2**20} MiB unpacked or with more than "
+    f"{MAX_FMU_FILES} members are refused before extraction. " + _WARNING
+)
 
 
 def register(subparsers) -> None:
@@ -17,7 +36,9 @@ def register(subparsers) -> None:
         The sub-command collection of the ``tdcr-sys`` parser.
     """
     p = subparsers.add_parser(
-        "fmu", help="build or check the FK plant FMU (FMI 2.0 or 3.0, ME + CS)"
+        "fmu",
+        help="build or check the FK plant FMU (FMI 2.0 or 3.0, ME + CS)",
+        description=_DESCRIPTION,
     )
     sub = p.add_subparsers(dest="fmu_command", required=True, parser_class=type(p))
     b = sub.add_parser("build", help="compile and zip the FMU (needs gcc)")
@@ -31,7 +52,11 @@ def register(subparsers) -> None:
         help="FMI version of the FMU (default: 2.0)",
     )
     b.set_defaults(func=run)
-    c = sub.add_parser("check", help="validate with FMPy and simulate in ME and CS")
+    c = sub.add_parser(
+        "check",
+        help="validate with FMPy and simulate in ME and CS (runs the FMU's code)",
+        description=_CHECK_DESCRIPTION,
+    )
     c.add_argument("path", help="the .fmu file")
     c.add_argument("--json", action="store_true", help="print the report as JSON")
     c.set_defaults(func=run)

@@ -15,6 +15,14 @@ The plant integrates the tendon lengths ``q`` (mm) from the tendon rates
 
 The plant names load on first use, so that importing the layout (as the
 command line's ``--help`` does) does not import python-control.
+
+.. warning::
+   :func:`check_fmu` and :class:`FmuPlant` (``tdcr-sys fmu check`` and
+   ``tdcr-sys simulate --plant fmu``) load the binary inside the FMU and run
+   its native code in this process, with its rights: an FMU is a program.
+   Use only FMUs you trust, such as those :func:`build_fmu` makes.  Before
+   anything is extracted, :func:`check_archive` bounds the archive
+   (:data:`MAX_FMU_BYTES` unpacked, :data:`MAX_FMU_FILES` members).
 """
 
 from __future__ import annotations
@@ -22,7 +30,13 @@ from __future__ import annotations
 import importlib
 
 from tdcr_sys.fmi.build import DEFAULT_OUT, build_fmu, compile_sources, write_default_config
-from tdcr_sys.fmi.check import check_fmu, reference_outputs
+from tdcr_sys.fmi.check import (
+    MAX_FMU_BYTES,
+    MAX_FMU_FILES,
+    check_archive,
+    check_fmu,
+    reference_outputs,
+)
 from tdcr_sys.fmi.description import (
     FMI_VERSIONS,
     INPUT_NAMES,
@@ -52,6 +66,9 @@ __all__ = [
     "render_build_description",
     "render_config_header",
     "check_fmu",
+    "check_archive",
+    "MAX_FMU_BYTES",
+    "MAX_FMU_FILES",
     "reference_outputs",
     *_PLANT_NAMES,
 ]

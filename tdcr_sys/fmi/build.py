@@ -5,9 +5,14 @@
 :mod:`tdcr_sys.fmi.description`), copies the C sources of the repository's
 ``fmu/`` folder (``model.c``, the equations, a line-by-line mirror of
 :mod:`tdcr_sys.robot`; ``fmi2.c`` or ``fmi3.c``, the FMI glue of the two
-versions over the same ``model.h``) into ``sources/``, compiles
+versions, each the one translation unit that includes ``model.c``) and
+``buildDescription.xml`` into ``sources/``, compiles
 ``binaries/linux64/tdcr_plant.so`` (FMI 3: ``binaries/x86_64-linux/``) from
 exactly those sources and zips the ``.fmu``.
+
+The standard FMI headers are not part of an FMU's sources (FMI 2.0.5,
+2.3; FMI 3.0.2, 2.5.1.5): the importer supplies them.  For the builds here
+they come from ``fmu/include/`` (:data:`FMI_HEADER_DIR`).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from tdcr_sys.fmi.description import (
     CFLAGS,
     FMI3_SOURCE_FILES,
     FMI_VERSIONS,
+    INCLUDED_FILES,
     MODEL_IDENTIFIER,
     SOURCE_FILES,
     check_c_layout,
@@ -40,6 +46,7 @@ from tdcr_sys.validation import check_choice
 
 __all__ = [
     "FMU_SOURCE_DIR",
+    "FMI_HEADER_DIR",
     "CONFIG_HEADER",
     "DEFAULT_OUT",
     "build_fmu",
@@ -48,10 +55,12 @@ __all__ = [
 ]
 
 FMU_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
-HEADER_FILES = ("model.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
-FMI3_HEADER_FILES = ("model.h", "fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+# the standard headers, which the importer supplies (no part of an FMU's sources/)
+FMI_HEADER_DIR = FMU_SOURCE_DIR / "include"
+HEADER_FILES = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+FMI3_HEADER_FILES = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 CONFIG_HEADER = "tdcr_config.h"
-BUILD_DESCRIPTION = "buildDescription.xml"  # FMI 3: sources/ lists its files here
+BUILD_DESCRIPTION = "buildDescription.xml"  # FMI 3 format; FMI 2.0.4+ may ship it too
 BINARY_DIR = "binaries/linux64"
 FMI3_BINARY_DIR = "binaries/x86_64-linux"  # FMI 3 platform tuple
 DEFAULT_OUT = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
@@ -62,8 +71,8 @@ LDLIBS = ("-lm",)
 class _Variant:
     """What differs between the FMI 2.0 and the FMI 3.0 FMU of the same model."""
 
-    sources: tuple[str, ...]
-    headers: tuple[str, ...]
+    sources: tuple[str, ...]  # compiled
+    headers: tuple[str, ...]  # the standard headers in FMI_HEADER_DIR, not shipped
     binary_dir: str
 
 
@@ -102,6 +111,7 @@ def compile_sources(
     output: str | Path,
     source_files: tuple[str, ...] = SOURCE_FILES,
     compiler: str = "gcc",
+    include_dirs: tuple[str | Path, ...] = (FMI_HEADER_DIR,),
 ) -> Path:
     """Compile the FMU's C sources into a shared library.
 
@@ -115,6 +125,9 @@ def compile_sources(
         The translation units, relative to ``source_dir``.
     compiler : str, optional
         C compiler command (gcc-compatible flags).
+    include_dirs : tuple of str or Path, optional
+        Further include folders, searched after ``source_dir``: the
+        importer's standard FMI headers; default :data:`FMI_HEADER_DIR`.
 
     Returns
     -------
@@ -137,7 +150,10 @@ def compile_sources(
     source_dir = Path(source_dir)
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    cmd = [exe, *CFLAGS, "-I", str(source_dir), "-o", str(output)]
+    cmd = [exe, *CFLAGS, "-I", str(source_dir)]
+    for folder in include_dirs:
+        cmd += ["-I", str(folder)]
+    cmd += ["-o", str(output)]
     cmd += [str(source_dir / f) for f in source_files] + list(LDLIBS)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -177,7 +193,8 @@ def _check_build_host(variant: _Variant) -> None:
             f"build_fmu builds binaries/linux64 only; this is {sys.platform}/{platform.machine()}",
             function="build_fmu",
         )
-    missing = [f for f in variant.sources + variant.headers if not (FMU_SOURCE_DIR / f).is_file()]
+    missing = [f for f in variant.sources + INCLUDED_FILES if not (FMU_SOURCE_DIR / f).is_file()]
+    missing += [f"include/{f}" for f in variant.headers if not (FMI_HEADER_DIR / f).is_file()]
     if missing:
         raise FmuError(
             f"FMU sources missing in {FMU_SOURCE_DIR}: {missing}",
@@ -191,11 +208,10 @@ def _stage(stage: Path, robot: Robot, fmi_version: str, variant: _Variant, compi
     """Write the FMU's files (sources, descriptions, binary) into the folder ``stage``."""
     src = stage / "sources"
     src.mkdir(parents=True)
-    for f in variant.sources + variant.headers:
+    for f in variant.sources + INCLUDED_FILES:
         shutil.copy2(FMU_SOURCE_DIR / f, src / f)
     (src / CONFIG_HEADER).write_text(render_config_header(robot, fmi_version=fmi_version))
-    if fmi_version == "3.0":
-        (src / BUILD_DESCRIPTION).write_text(render_build_description())
+    (src / BUILD_DESCRIPTION).write_text(render_build_description(fmi_version))
     (stage / "modelDescription.xml").write_text(
         render_model_description(robot, fmi_version=fmi_version)
     )
@@ -223,8 +239,9 @@ def build_fmu(
     """Build the plant FMU (ModelExchange + CoSimulation, linux64), FMI 2.0 or 3.0.
 
     Writes ``modelDescription.xml`` and ``sources/`` (the C files of the
-    repository's ``fmu/`` folder plus a ``tdcr_config.h`` for ``robot``;
-    FMI 3 adds ``sources/buildDescription.xml``), compiles
+    repository's ``fmu/`` folder plus a ``tdcr_config.h`` for ``robot`` and
+    ``buildDescription.xml`` with the compiler flags; no standard FMI
+    header, the importer supplies those), compiles
     ``binaries/linux64/tdcr_plant.so`` (FMI 3: ``binaries/x86_64-linux/``)
     from exactly those sources and zips everything.  Both versions compile
     the same ``model.c``; only the FMI glue (``fmi2.c`` or ``fmi3.c``)

@@ -5,10 +5,19 @@ simulates it in ModelExchange and CoSimulation against
 :func:`reference_outputs`; :func:`robot_from_model_description` gives the
 :class:`~tdcr_sys.robot.Robot` whose parameters are an FMU's parameter
 start values, so that any plant FMU is compared with its own robot.
+
+.. warning::
+   Checking an FMU runs its binary: the native code of the ``.so`` inside
+   it, with the rights of the Python process.  Check only FMUs you trust
+   (an FMU is a program, not data).  :func:`check_archive` refuses
+   archives over :data:`MAX_FMU_BYTES` unpacked or with more than
+   :data:`MAX_FMU_FILES` members before anything is extracted.
 """
 
 from __future__ import annotations
 
+import os
+import struct
 import zipfile
 from pathlib import Path
 
@@ -19,6 +28,9 @@ from tdcr_sys.fmi.description import INPUT_NAMES, MODEL_IDENTIFIER, OUTPUT_NAMES
 from tdcr_sys.robot import Robot
 
 __all__ = [
+    "MAX_FMU_BYTES",
+    "MAX_FMU_FILES",
+    "check_archive",
     "check_fmu",
     "reference_outputs",
     "parameter_starts",
@@ -28,6 +40,82 @@ __all__ = [
 # A constant tendon rate (mm/s) that bends all three segments.
 _CHECK_Q_DOT = (-2.0, 1.0, 1.0, 0.5, -1.0, 0.5, 1.5, 0.0, -1.5)
 _CHECK_TOL = 1e-9  # mm (and rad for psi): FMU vs Python to round-off
+
+# The plant FMU is about 0.1 MB; these bounds are generous and stop zip bombs.
+MAX_FMU_BYTES = 64 * 2**20  # the archive and its members unpacked, bytes each
+MAX_FMU_FILES = 1000  # members of the archive
+
+_EOCD = b"PK\x05\x06"  # end of central directory record
+_ZIP64_LOCATOR = b"PK\x06\x07"
+
+
+def _member_count(path: Path) -> int | None:
+    """The member count the zip archive declares (read from its end), or None if no zip."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        f.seek(max(0, size - (22 + 65535)))  # the record and its longest comment
+        tail = f.read()
+        at = tail.rfind(_EOCD)
+        if at < 0 or len(tail) - at < 22:
+            return None
+        count = struct.unpack("<H", tail[at + 10 : at + 12])[0]
+        locator = tail.rfind(_ZIP64_LOCATOR, 0, at)
+        if count == 0xFFFF and locator >= 0 and len(tail) - locator >= 20:
+            f.seek(struct.unpack("<Q", tail[locator + 8 : locator + 16])[0])
+            record = f.read(56)
+            if len(record) == 56:
+                count = struct.unpack("<Q", record[32:40])[0]
+    return count
+
+
+def check_archive(path: str | Path) -> None:
+    """Refuse an FMU archive too large to unpack, before anything is read from it.
+
+    The archive itself, the number of its members (read from the zip's end
+    record, before the member list is loaded) and their unpacked sizes are
+    bounded by :data:`MAX_FMU_BYTES` and :data:`MAX_FMU_FILES`.  A file that
+    is no zip archive passes: reading it reports that.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.fmu`` file.
+
+    Raises
+    ------
+    FmuError
+        If a bound is exceeded (the message says which, and the limit).
+    """
+    path = Path(path)
+    size = os.path.getsize(path)
+    if size > MAX_FMU_BYTES:
+        raise FmuError(
+            f"{path} is {size} bytes; FMU archives are limited to {MAX_FMU_BYTES} bytes",
+            function="extract",
+            path=str(path),
+        )
+    count = _member_count(path)
+    if count is None:
+        return
+    if count > MAX_FMU_FILES:
+        raise FmuError(
+            f"{path} has {count} members; FMU archives are limited to {MAX_FMU_FILES}",
+            function="extract",
+            path=str(path),
+        )
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = zf.infolist()
+    except zipfile.BadZipFile:
+        return
+    unpacked = sum(i.file_size for i in infos)
+    if len(infos) > MAX_FMU_FILES or unpacked > MAX_FMU_BYTES:
+        raise FmuError(
+            f"{path} unpacks to {unpacked} bytes in {len(infos)} members; FMU archives are "
+            f"limited to {MAX_FMU_BYTES} bytes and {MAX_FMU_FILES} members",
+            function="extract",
+            path=str(path),
+        )
 
 
 def reference_outputs(robot: Robot, q) -> np.ndarray:
@@ -129,6 +217,9 @@ def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -
 def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> dict:
     """Validate an FMU with FMPy and simulate it in ModelExchange and CoSimulation.
 
+    This runs the FMU's native code (see the module's warning): check
+    only FMUs you trust.  The archive is bounded first (:func:`check_archive`).
+
     Each mode runs ``stop_time`` s with a constant, bending tendon rate and
     compares every output sample with :func:`reference_outputs` of the
     state ``q0 + t q_dot`` (exact for an integrator, ``q0`` the tendon map of
@@ -155,6 +246,8 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     ------
     FileNotFoundError
         If ``path`` is not a file.
+    FmuError
+        If the archive exceeds the bounds of :func:`check_archive`.
     """
     import fmpy
     from fmpy.validation import validate_fmu
@@ -162,6 +255,7 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no FMU file at {path}")
+    check_archive(path)
     report = {"path": str(path), "problems": [], "modes": {}}
     try:
         report["problems"] = list(validate_fmu(str(path)))

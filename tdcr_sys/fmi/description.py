@@ -17,7 +17,7 @@ name               causality    meaning
 ``S[0..2]``        parameter    segment lengths, mm
 ``d``              parameter    hole circle radius, mm
 ``gamma[0..8]``    parameter    hole angles, rad
-``theta_max``      parameter    bending limit, rad (informational)
+``theta_max``      parameter    bending limit, rad
 ``psi_s[0..5]``    parameter    initial configuration, rad
 =================  ===========  ==========================================
 
@@ -27,6 +27,14 @@ The FMI 3.0 FMU has the same variables with the same value references
 
 The initial state is the tendon map of ``psi_s``.  Outputs depend on the
 states only (no direct feedthrough), derivatives on the inputs only.
+
+The bending limit is the rule of :mod:`tdcr_sys.simulate`: every tendon
+within its length limits (eq. 16, :meth:`~tdcr_sys.robot.Robot.tendon_limits`)
+and every segment's ``theta`` at most ``theta_max``.  A ``psi_s`` past it
+fails initialization (an error, as the Python runs refuse it); a run that
+bends past it goes on, and the call that crosses it returns a warning with a
+``logStatusWarning`` message (once per excursion).  A state whose outputs
+would not be finite is an error: no NaN or infinity reaches an output.
 """
 
 from __future__ import annotations
@@ -46,6 +54,7 @@ __all__ = [
     "FMI_VERSIONS",
     "SOURCE_FILES",
     "FMI3_SOURCE_FILES",
+    "INCLUDED_FILES",
     "CFLAGS",
     "TIME_VALUE_REFERENCE",
     "INPUT_NAMES",
@@ -60,11 +69,15 @@ __all__ = [
 
 MODEL_IDENTIFIER = "tdcr_plant"
 FMI_VERSIONS = ("2.0", "3.0")
-SOURCE_FILES = ("model.c", "fmi2.c")  # FMI 2 lists them in the model description
-FMI3_SOURCE_FILES = ("model.c", "fmi3.c")  # FMI 3 lists them in buildDescription.xml
+# The one translation unit of each version: it includes model.c, whose functions
+# are static, so the library exports the FMI functions whatever the flags.
+SOURCE_FILES = ("fmi2.c",)  # listed in <SourceFiles> and buildDescription.xml
+FMI3_SOURCE_FILES = ("fmi3.c",)  # listed in buildDescription.xml
+INCLUDED_FILES = ("model.c", "model.h")  # shipped in sources/, included, not compiled
 
 # -ffp-contract=off: no fused multiply-add, so the C arithmetic stays the
-# same IEEE operations as robot.py even where the target has FMA.
+# same IEEE operations as robot.py even where the target has FMA (model.c
+# also says so by pragma, for builds with other flags).
 CFLAGS = (
     "-std=c99",
     "-O2",
@@ -371,6 +384,8 @@ def _xml2_header(guid: str) -> list[str]:
     lines += [
         "  <LogCategories>",
         '    <Category name="logStatusError" description="errors (always reported)"/>',
+        '    <Category name="logStatusWarning" description="bending past theta_max (always '
+        'reported)"/>',
         '    <Category name="logCalls" description="informational messages"/>',
         "  </LogCategories>",
         "",
@@ -451,6 +466,8 @@ def _xml3_header(token: str) -> list[str]:
     lines += [
         "  <LogCategories>",
         '    <Category name="logStatusError" description="errors (on with loggingOn)"/>',
+        '    <Category name="logStatusWarning" description="bending past theta_max (on with '
+        'loggingOn)"/>',
         '    <Category name="logCalls" description="informational messages"/>',
         "  </LogCategories>",
         "",
@@ -496,24 +513,41 @@ def _render_xml3(robot: Robot, token: str) -> str:
     return "\n".join(lines)
 
 
-def render_build_description() -> str:
-    """The FMI 3.0 ``sources/buildDescription.xml``: how to compile the shipped sources.
+def render_build_description(fmi_version: str = "3.0") -> str:
+    """The ``sources/buildDescription.xml``: how to compile the shipped sources.
+
+    The format is FMI 3.0's; FMI 2.0.4 and later let an FMI 2.0 FMU ship the
+    same file (it takes precedence over ``<SourceFiles>``).  It names the one
+    translation unit and the flags the FMU's own binary was built with.  The
+    standard headers (``fmi2Functions.h``, ``fmi3Functions.h``, ...) are no
+    part of the FMU: the importer supplies them.  The sources are safe to
+    build with other flags too: all internal functions are static and
+    ``model.c`` turns floating-point contraction off by pragma; they need
+    IEEE arithmetic (no ``-ffast-math``).
+
+    Parameters
+    ----------
+    fmi_version : {"2.0", "3.0"}, optional
+        The FMU's FMI version: which glue file is compiled; default "3.0".
 
     Returns
     -------
     str
         The XML document (FMI 3.0 ``fmiBuildDescription``).
     """
+    check_choice("fmi_version", fmi_version, FMI_VERSIONS)
+    files = SOURCE_FILES if fmi_version == "2.0" else FMI3_SOURCE_FILES
     flags = " ".join(f for f in CFLAGS if f not in ("-shared", "-Wl,--no-undefined"))
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         '<fmiBuildDescription fmiVersion="3.0">',
         f'  <BuildConfiguration modelIdentifier="{MODEL_IDENTIFIER}"',
-        '    description="a shared library of the two C files; -ffp-contract=off keeps the '
-        'arithmetic that of tdcr_sys/robot.py">',
+        f'    description="a shared library of {files[0]} (it includes model.c); the FMI '
+        "headers come from the importer; -ffp-contract=off (also a pragma in model.c) keeps "
+        'the arithmetic that of tdcr_sys/robot.py; no -ffast-math">',
         f'    <SourceFileSet language="C99" compiler="gcc" compilerOptions="{flags}">',
     ]
-    lines += [f'      <SourceFile name="{f}"/>' for f in FMI3_SOURCE_FILES]
+    lines += [f'      <SourceFile name="{f}"/>' for f in files]
     lines += [
         "    </SourceFileSet>",
         '    <Library name="m" external="true" description="the C math library (-lm)"/>',
@@ -527,7 +561,7 @@ def render_build_description() -> str:
 # The banner is part of every FMU's sources/tdcr_config.h, hence of the FMU's
 # bytes: an FMU built from the same robot stays byte-identical.
 _CONFIG_BANNER = (
-    "/* Generated by tdcr_sys.fmu.render_config_header(); do not edit.",
+    "/* Generated by tdcr_sys.fmi.description.render_config_header(); do not edit.",
     " * build_fmu() writes this file anew into every FMU's sources/ from the",
     " * Robot it is given; the copy in the repository is the one for Robot(). */",
 )

@@ -4,6 +4,12 @@
 :func:`tdcr_sys.fmi.build.build_fmu` makes; :class:`FmuPlantBlock` wraps
 one as a discrete python-control block that replaces
 :func:`tdcr_sys.blocks.plant_block` in :func:`tdcr_sys.loop.closed_loop`.
+
+.. warning::
+   An FMU is a program: :class:`FmuPlant` (and ``tdcr-sys simulate --plant
+   fmu``) loads the ``.so`` inside it and runs its native code with the
+   rights of the Python process.  Use only FMUs you trust.  The archive is
+   bounded before it is extracted (:func:`tdcr_sys.fmi.check.check_archive`).
 """
 
 from __future__ import annotations
@@ -11,8 +17,11 @@ from __future__ import annotations
 import collections
 import contextlib
 import ctypes
+import itertools
 import shutil
 import tempfile
+import warnings
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +29,7 @@ import numpy as np
 from tdcr_sys.blocks import Block, signal
 from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.fmi.build import build_fmu
-from tdcr_sys.fmi.check import robot_from_model_description
+from tdcr_sys.fmi.check import check_archive, robot_from_model_description
 from tdcr_sys.fmi.description import INPUT_NAMES, MODEL_IDENTIFIER, OUTPUT_NAMES, PARAMETER_NAMES
 from tdcr_sys.validation import check_array, check_number
 
@@ -28,14 +37,46 @@ __all__ = ["FmuPlant", "FmuPlantBlock", "fmu_plant_block"]
 
 # FMI status from which a log message explains a failed call (fmi2/fmi3 Error, Fatal)
 _ERROR_STATUS = 3
+_WARNING_STATUS = 1  # fmi2Warning, fmi3Warning: the call succeeded, the log says what is off
+
+
+# FMPy's native logger proxy formats the FMU's printf-style message and passes it
+# to ONE process-wide Python logger (the last one registered).  So there is one
+# logger here, never freed, that routes each message by the instance's
+# componentEnvironment to its sink; messages of instances made with FMPy's
+# default callbacks (no environment) are printed, as FMPy's own logger does.
+_SINKS: dict[int, object] = {}
+_NEXT_ENV = itertools.count(1)
+
+
+def _route(env, name, status, category, message) -> None:
+    sink = _SINKS.get(env or 0)
+    if sink is not None:
+        sink.append((int(status), message.decode("utf-8", "replace")))
+    elif not env:
+        from fmpy.fmi1 import printLogMessage
+
+        printLogMessage(env, name, status, category, message)
+
+
+_ROUTER = None  # the fmi2CallbackLoggerTYPE of _route, made on first use
+
+
+class _SinkKeeper:
+    """Keeps an instance's sink routed while referenced (``env``: its componentEnvironment)."""
+
+    def __init__(self, env: int):
+        self.env = env
 
 
 def _collecting_callbacks(sink):
     """FMI 2 callbacks whose logger appends ``(status, message)`` to ``sink``.
 
-    Returns the callbacks struct and the logger object; both must stay
-    referenced while the FMU instance lives.
+    Returns the callbacks struct and a keeper object; both must stay
+    referenced while the FMU instance lives (the sink is dropped with the
+    keeper).
     """
+    global _ROUTER
     from fmpy import calloc, free
     from fmpy.fmi2 import (
         fmi2CallbackAllocateMemoryTYPE,
@@ -45,17 +86,20 @@ def _collecting_callbacks(sink):
     )
     from fmpy.logging import addLoggerProxy
 
-    def log(env, name, status, category, message):
-        sink.append((int(status), message.decode("utf-8", "replace")))
-
-    logger = fmi2CallbackLoggerTYPE(log)
+    if _ROUTER is None:
+        _ROUTER = fmi2CallbackLoggerTYPE(_route)
+    env = next(_NEXT_ENV)
+    _SINKS[env] = sink
     callbacks = fmi2CallbackFunctions()
-    callbacks.logger = logger
+    callbacks.logger = _ROUTER
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    # FMPy's native proxy formats the printf-style message before Python sees it
+    callbacks.componentEnvironment = env
+    # the proxy formats the printf-style message before _route sees it
     addLoggerProxy(ctypes.byref(callbacks))
-    return callbacks, logger
+    keeper = _SinkKeeper(env)
+    weakref.finalize(keeper, _SINKS.pop, env, None)
+    return callbacks, keeper
 
 
 def _collecting_log_message(sink):
@@ -132,7 +176,19 @@ class FmuPlant:
     FileNotFoundError
         If ``path`` is not a file.
     FmuError
-        If the file is no plant FMU or the FMU cannot be instantiated.
+        If the file is no plant FMU, is too large to extract
+        (:func:`~tdcr_sys.fmi.check.check_archive`), its binary is missing or
+        cannot be loaded, or the FMU cannot be instantiated.
+
+    Warns
+    -----
+    RuntimeWarning
+        When a step returns the FMU's warning status (the plant bent past
+        ``theta_max``), quoting the FMU's message.
+
+    Notes
+    -----
+    This runs the FMU's native code: use only FMUs you trust.
 
     Examples
     --------
@@ -159,6 +215,7 @@ class FmuPlant:
         if not path.is_file():
             raise FileNotFoundError(f"no FMU file at {path}")
         self.path = path
+        check_archive(path)
         self._md = _read_plant_description(path)
         self._vr = {v.name: v.valueReference for v in self._md.modelVariables}
         self.robot = robot_from_model_description(self._md)
@@ -178,12 +235,21 @@ class FmuPlant:
     def _open(self, slave_class, instance_name: str) -> None:
         """Load, instantiate and initialize the FMU extracted to ``self._unzip``."""
         vrs = self._vr
-        self._slave = slave_class(
-            guid=self._md.guid,
-            unzipDirectory=self._unzip,
-            modelIdentifier=self._md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
+        ident = self._md.coSimulation.modelIdentifier
+        try:
+            self._slave = slave_class(
+                guid=self._md.guid,
+                unzipDirectory=self._unzip,
+                modelIdentifier=ident,
+                instanceName=instance_name,
+            )
+        except Exception as exc:  # FMPy: a bare Exception, OSError or AttributeError
+            raise FmuError(
+                f"{self.path}: cannot load the FMU's binary for {ident!r} (missing, not a "
+                f"shared library for this platform, or without the FMI functions): {exc}",
+                function="load",
+                path=str(self.path),
+            ) from exc
         # keep the FMU's messages (FMPy's default logger only prints them) so that
         # a failing call can say why
         self.log: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)
@@ -310,6 +376,12 @@ class FmuPlant:
         -------
         ndarray, shape (18,)
             ``[p, psi, q]`` at ``t_{k+1}``: mm, rad, mm.
+
+        Warns
+        -----
+        RuntimeWarning
+            When the step bends the plant past ``theta_max`` (the FMU's
+            warning, once per excursion); the step is taken.
         """
         self._check_open()
         # Only the shape is checked here, once per step of a loop: assigning would
@@ -326,10 +398,14 @@ class FmuPlant:
         with self._fmi_errors(f"step at t = {self.time} s"):
             if self.fmi3:
                 s.fmi3SetFloat64(s.component, self._in_vr, 9, self._in_val, 9)
-                s.fmi3DoStep(s.component, self.time, self.dt, True, *self._do_step_refs)
+                status = s.fmi3DoStep(s.component, self.time, self.dt, True, *self._do_step_refs)
             else:
                 s.fmi2SetReal(s.component, self._in_vr, 9, self._in_val)
-                s.fmi2DoStep(s.component, self.time, self.dt, 1)
+                status = s.fmi2DoStep(s.component, self.time, self.dt, 1)
+        if status == _WARNING_STATUS:
+            said = [m for st, m in self.log if st == _WARNING_STATUS]
+            message = said[-1] if said else "(no message)"
+            warnings.warn(f"FMU step at t = {self.time} s: {message}", RuntimeWarning, stacklevel=2)
         self._k += 1
         return self.outputs()
 
@@ -471,6 +547,15 @@ def fmu_plant_block(path=None, dt: float = 1e-3, name: str = "plant") -> FmuPlan
     -------
     FmuPlantBlock
         With attribute ``fmu`` (the :class:`FmuPlant`).
+
+    Raises
+    ------
+    FmuError
+        If the file is no loadable plant FMU (see :class:`FmuPlant`).
+
+    Notes
+    -----
+    A given FMU's native code runs in this process: use only FMUs you trust.
     """
     if path is None:
         # FmuPlant runs from its own extracted copy: the built .fmu can go at once

@@ -116,6 +116,17 @@ def edited_fmu(fmu_path: Path, out: Path, edit) -> Path:
     return out
 
 
+def replaced_member(fmu_path: Path, out: Path, name: str, data: bytes | None) -> Path:
+    """A copy of the FMU whose member ``name`` holds ``data`` (None: without that member)."""
+    with zipfile.ZipFile(fmu_path) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            if info.filename != name:
+                dst.writestr(info, src.read(info))
+            elif data is not None:
+                dst.writestr(info, data)
+    return out
+
+
 def rezip(folder: Path, out: Path) -> Path:
     """Zip the files under ``folder`` (sorted, relative paths) into the FMU ``out``."""
     with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -48,3 +48,37 @@ def test_cli_errors(tmp_path, capsys):
         main(["fmu", "build", "--out", str(tmp_path / "x.fmu"), "--fmi-version", "1.0"])
     assert info.value.code == 2 and "--fmi-version" in capsys.readouterr().err
     assert not (tmp_path / "x.fmu").exists()
+
+
+def test_cli_broken_fmu_binary_is_one_line_exit_2(tmp_path, capsys):
+    """simulate --plant fmu with an FMU whose binary is not loadable: exit 2, one stderr line."""
+    from support.fmu import replaced_member
+
+    from tdcr_sys.fmi import build_fmu
+
+    fmu = build_fmu(tmp_path / "plant.fmu")
+    broken = replaced_member(fmu, tmp_path / "broken.fmu", "binaries/linux64/tdcr_plant.so", b"x")
+    args = ["simulate", "--duration", "0.1", "--no-companion", "--out", str(tmp_path / "run")]
+    assert main(args + ["--plant", "fmu", "--fmu", str(broken)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot load the FMU's binary" in err[0], err
+    assert "Traceback" not in err[0]
+
+
+def test_cli_check_refuses_an_archive_too_large_to_unpack(tmp_path, capsys):
+    bomb = tmp_path / "bomb.fmu"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as zf:
+        with zf.open("resources/zeros.bin", "w", force_zip64=True) as f:
+            for _ in range(65):
+                f.write(bytes(2**20))
+    assert main(["fmu", "check", str(bomb)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "limited to 67108864 bytes" in err[0], err
+
+
+def test_cli_fmu_help_warns_that_fmus_run_native_code(capsys):
+    for argv in (["fmu", "--help"], ["fmu", "check", "--help"]):
+        with pytest.raises(SystemExit):
+            main(argv)
+        text = " ".join(capsys.readouterr().out.split())
+        assert "run its native code" in text and "FMUs you trust" in text

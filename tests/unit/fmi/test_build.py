@@ -29,7 +29,7 @@ from support.fmu import (
 from tdcr_sys import Robot
 from tdcr_sys import fmi as tfmi
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
-from tdcr_sys.fmi.build import FMU_SOURCE_DIR
+from tdcr_sys.fmi.build import FMI_HEADER_DIR
 from tdcr_sys.fmi.plant import FmuPlant
 
 if shutil.which("gcc") is None:
@@ -87,7 +87,7 @@ def test_build_errors_are_clear(tmp_path):
     broken = tmp_path / "src"
     broken.mkdir()
     (broken / "model.c").write_text("int f(void) { return missing; }\n")
-    (broken / "fmi2.c").write_text("\n")
+    (broken / "fmi2.c").write_text('#include "model.c"\n')
     with pytest.raises(RuntimeError, match="failed to compile") as info:
         tfmi.compile_sources(broken, tmp_path / "x.so")
     assert isinstance(info.value, FmuError) and info.value.status != 0
@@ -114,7 +114,7 @@ def test_default_and_folder_out_paths(tmp_path, monkeypatch):
 
 def _function_names(version: str) -> set[str]:
     header, export, prefix, size = API[version]
-    text = (FMU_SOURCE_DIR / header).read_text()
+    text = (FMI_HEADER_DIR / header).read_text()
     names = set(re.findall(rf"{export}\s+{prefix}\w+TYPE\s+({prefix}\w+)\s*;", text))
     assert len(names) == size  # the complete FMI API of the version
     return names

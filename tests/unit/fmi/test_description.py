@@ -133,8 +133,8 @@ def test_fmi3_archive_build_description_and_sources(fmu3_path):
     (config,) = md.buildConfigurations
     assert config.modelIdentifier == tfmi.MODEL_IDENTIFIER
     files = config.sourceFileSets[0].sourceFiles
-    assert files == ["model.c", "fmi3.c"]  # the FMI 2 FMU's model.c, FMI 3 glue
-    for f in files + ["model.h", "tdcr_config.h", "fmi3Functions.h", "fmi3PlatformTypes.h"]:
+    assert files == ["fmi3.c"]  # the FMI 3 glue, the one translation unit: it includes model.c
+    for f in files + ["model.c", "model.h", "tdcr_config.h"]:
         assert f"sources/{f}" in names
     assert not any("fmi2" in n for n in names)
     with zipfile.ZipFile(fmu3_path) as zf:

@@ -147,10 +147,12 @@ def test_unknown_value_references_are_errors(slave, vrs):
     slave.reset()
     _raises_error(lambda: slave.setFloat64([1000], [0.0]), slave.logged, "unknown value reference")
     slave.reset()
+    slave.enterInitializationMode(startTime=0.0)  # no getter in Instantiated
     _raises_error(lambda: slave.getInt32([0]), slave.logged, "only Float64")
     slave.reset()
     _raises_error(lambda: slave.setBoolean([0], [True]), slave.logged, "only Float64")
     slave.reset()
+    slave.enterInitializationMode(startTime=0.0)
     # one value per value reference: all variables are scalars
     values = (fmi3Float64 * 2)()
     vr = (ctypes.c_uint * 1)(vrs["p[0]"])
@@ -163,9 +165,9 @@ def test_invalid_parameters_fail_initialization(slave, vrs):
     slave.setFloat64([vrs["d"]], [-1.0])
     _raises_error(slave.exitInitializationMode, slave.logged, "d must be > 0")
     slave.reset()  # Terminated: start over, the parameters are the start values again
+    slave.enterInitializationMode(startTime=0.0)
     assert slave.getFloat64([vrs["d"]]) == [4.0]
     slave.setFloat64([vrs["gamma[1]"]], [2.0 * math.pi])  # the same hole as gamma[0] = 0
-    slave.enterInitializationMode(startTime=0.0)
     _raises_error(slave.exitInitializationMode, slave.logged, "coincide")
 
 
@@ -208,9 +210,12 @@ def test_calls_out_of_order_are_errors(unzipped, vrs):
     s = open_instance(unzipped, FMU3Slave, logged)
     s.logged = logged
     try:
-        assert s.getFloat64([vrs["psi_s[0]"]]) == [0.0]  # start values before initialization
-        _raises_error(lambda: s.getFloat64([vrs["p[0]"]]), logged, "no start value")
-        s.reset()
+        # FMI 3.0.2, 2.3: no getter in Instantiated, not even of a start value
+        for name in ("psi_s[0]", "p[0]"):
+            _raises_error(
+                lambda n=name: s.getFloat64([vrs[n]]), logged, "not allowed in state Instantiated"
+            )
+            s.reset()
         _raises_error(lambda: s.doStep(0.0, 1e-3), logged, "not allowed in state Instantiated")
         s.reset()
         s.enterInitializationMode(startTime=0.0)
