@@ -12,6 +12,8 @@ The public names below are loaded on first use, so that ``import tdcr_sys``
 from __future__ import annotations
 
 import importlib
+import sys
+import types
 
 __version__ = "0.1.0"
 
@@ -40,3 +42,25 @@ def __getattr__(name: str):
 
 def __dir__():
     return sorted(set(globals()) | set(_API))
+
+
+class _Package(types.ModuleType):
+    """The package object: a public function is not replaced by its module's namesake.
+
+    Importing the submodule ``tdcr_sys.simulate`` binds it as an attribute of
+    the package; the public name ``tdcr_sys.simulate`` stays the function (as
+    python-control's ``control.timeresp`` module and ``control.step_response``
+    function live apart).  The module is always ``sys.modules["tdcr_sys.simulate"]``.
+    """
+
+    def __setattr__(self, name, value):
+        if (
+            name in _API
+            and isinstance(value, types.ModuleType)
+            and value.__name__ == f"{__name__}.{name}"
+        ):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

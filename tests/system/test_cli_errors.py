@@ -124,12 +124,15 @@ def test_a_failed_run_leaves_no_output_folder_behind(tmp_path, run_cli):
 
 def test_unwritable_out_fails_before_the_run(tmp_path, monkeypatch, capsys):
     """The folder is made (and locked) first: the run never starts when --out cannot be written."""
-    import tdcr_sys.simulate
+    import importlib
+
+    # (the package attribute tdcr_sys.simulate is the function; take the module)
+    simmod = importlib.import_module("tdcr_sys.simulate")
 
     def must_not_run(*args, **kwargs):
         raise AssertionError("the simulation ran before --out was checked")
 
-    monkeypatch.setattr(tdcr_sys.simulate, "simulate", must_not_run)
+    monkeypatch.setattr(simmod, "simulate", must_not_run)
     blocker = tmp_path / "a-file"
     blocker.write_text("")
     assert main(["simulate", "--out", str(blocker / "run")]) == 2

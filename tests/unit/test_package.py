@@ -180,3 +180,14 @@ def test_every_raise_in_the_package_is_a_tdcr_error():
                 if name in plain:
                     found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno} {name}")
     assert not found, found
+
+
+def test_public_simulate_stays_the_function_after_its_module_is_imported():
+    code = (
+        "import tdcr_sys.simulate\n"
+        "from tdcr_sys import simulate\n"
+        "import tdcr_sys\n"
+        "assert callable(simulate) and tdcr_sys.simulate is simulate, simulate\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
