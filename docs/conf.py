@@ -11,7 +11,6 @@ Everything the build generates (``_build/``, the autosummary pages in
 
 from __future__ import annotations
 
-import inspect
 import os
 import shutil
 import sys
@@ -98,15 +97,6 @@ API_MODULES = (
     "tdcr_sys.progress",
 )
 _shown, _submodules = api_pages(API_MODULES)
-# Importing the module tdcr_sys.simulate (just done, to list the API) binds
-# the *module* to the package attribute tdcr_sys.simulate, which then shadows
-# the lazily loaded function `from tdcr_sys import simulate` should give the
-# gallery scripts (they run in this process).  Drop such shadows so the
-# package's lazy loader answers again.  (A package issue, reported; remove
-# this once a submodule import no longer shadows a public name.)
-for _name in tdcr_sys.__all__:
-    if inspect.ismodule(vars(tdcr_sys).get(_name)):
-        del vars(tdcr_sys)[_name]
 autosummary_context = {"tdcr_shown": _shown, "tdcr_submodules": _submodules}
 
 # -- Gallery (sphinx-gallery) --------------------------------------------------

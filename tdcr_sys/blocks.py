@@ -1,21 +1,21 @@
 """The six blocks of the paper's Fig. 3 as python-control systems.
 
-One factory per block (SPEC section 7), each returning a
+One factory per block (docs/model.md, "Blocks and signals"), each returning a
 :class:`control.NonlinearIOSystem` with the block and signal names of the
-SPEC table, so that the blocks are wired by name and can be replaced one
+table below, so that the blocks are wired by name and can be replaced one
 at a time:
 
-=============  =====================  ==========================  ==========
-block          inputs                 outputs                     states
-=============  =====================  ==========================  ==========
-trajectory     --                     p_d[0..2], v_d[0..2]        --
-controller     p_d, v_d, p            v_cmd[0..2], e[0..2]        --
-ik             v_cmd, psi             psi_dot[0..5]               --
-tendon_map     psi_dot, psi           q_dot_cmd[0..8]             --
-motor          q_dot_cmd, q           q_dot[0..8], omega[0..8],   --
+=============  =====================  ============================  ==========
+block          inputs                 outputs                       states
+=============  =====================  ============================  ==========
+trajectory     --                     p_d[0..2], v_d[0..2]          --
+controller     p_d, v_d, p            v_cmd[0..2], e[0..2]          --
+ik             v_cmd, psi             psi_dot[0..5]                 --
+tendon_map     psi_dot, psi           q_dot_cmd[0..8]               --
+motor          q_dot_cmd, q           q_dot[0..8], omega[0..8],     --
                                       hold[0..8]
-plant          q_dot                  p[0..2], psi[0..5], q[0..8] q[0..8]
-=============  =====================  ==========================  ==========
+plant          q_dot                  p[0..2], psi[0..5], q[0..8]   q[0..8]
+=============  =====================  ============================  ==========
 
 Numeric parameters (gains, motor limits, disturbance) go through
 python-control's ``params`` so that ``input_output_response(...,
@@ -59,7 +59,7 @@ __all__ = [
 
 
 def signal(name: str, size: int) -> list[str]:
-    """Indexed signal names ``name[0] .. name[size-1]``.
+    """Indexed signal names ``name[0]`` to ``name[size-1]``.
 
     Parameters
     ----------
@@ -223,7 +223,7 @@ def _dot(a, b) -> float:
 def pseudo_inverse_apply(jac, w, damping: float = 0.0):
     """Apply the (damped) pseudo-inverse of a 3 x N Jacobian to a 3-vector.
 
-    ``J# w`` with ``J# = J^T (J J^T + damping^2 I)^-1`` (SPEC section 4,
+    ``J# w`` with ``J# = J^T (J J^T + damping^2 I)^-1`` (docs/model.md, "Control law",
     corrected eq. 8).  For ``damping = 0`` the least-norm solution is
     computed from a Gram-Schmidt factorisation ``J^T = Q R`` (no squared
     condition number); where ``J`` loses rank (the straight pose) it falls
@@ -416,7 +416,7 @@ def tendon_map_block(robot: Robot, dt: float = 0, name: str = "tendon_map"):
 
 
 def disturbance_vector(robot: Robot, params: dict, t: float) -> list[float]:
-    """Actuation disturbance delta(t) per tendon (SPEC section 5), mm/s.
+    """Actuation disturbance delta(t) per tendon, mm/s.
 
     ``delta_kj = amplitude_k * weight_kj * sin(frequency t + phase)``.
 
@@ -449,9 +449,9 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
     """Motors with speed saturation, hold at the length limits and disturbance (eq. 15).
 
     Per tendon: ``r omega = sat(q_dot_cmd + delta_hat)`` with
-    ``sat`` = clip to ``[-r omega_max, r omega_max]`` (the paper, SPEC
-    section 5), or, with ``saturation = "scale"``, all motors slowed by one
-    common factor so that the fastest runs at its limit (keeps the direction
+    ``sat`` = clip to ``[-r omega_max, r omega_max]`` (the paper), or, with
+    ``saturation = "scale"``, all motors slowed by one common factor so that
+    the fastest runs at its limit (keeps the direction
     of the commanded tendon velocity, hence the task/null-space split); the
     tendon moves at
     ``q_dot = r omega - delta``.  ``delta_hat = compensation * delta``.

@@ -9,7 +9,7 @@ same block objects, the same connection matrix, the same parameters) in
 signal-flow order, once per step.  python-control's generic
 ``_compute_static_io`` instead runs a Jacobi fixed point that evaluates
 every block ``len(syslist) + 1`` times for the outputs and again for the
-state update (SPEC section 12).  Because each block is a deterministic
+state update.  Because each block is a deterministic
 function of its inputs, one ordered pass reaches the same fixed point,
 bit for bit; ``tests/test_loop.py`` checks this against
 ``ct.input_output_response``.
@@ -44,7 +44,7 @@ __all__ = [
     "as_trajectory",
 ]
 
-# Outputs of the closed loop, in this order (SPEC section 7 names).
+# Outputs of the closed loop, in this order (the signal names of docs/model.md).
 LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
 
 
@@ -63,10 +63,10 @@ def closed_loop(
     Parameters
     ----------
     scenario : str, optional
-        ``"circle"`` or ``"spiral"`` (SPEC section 8): sets the trajectory
+        ``"circle"`` or ``"spiral"`` (the paper's experiments): sets the trajectory
         (unless ``trajectory`` is given) and the disturbance frequency.
     disturbance : {"none", "paper", "differential"}, optional
-        Disturbance preset (SPEC section 5).
+        Disturbance preset (docs/model.md, "Disturbance and compensation").
     dt : float, optional
         Sample time, s; 0 builds the continuous-time loop.
     robot : Robot, optional

@@ -1,7 +1,7 @@
 """Constant-curvature kinematics of an n-segment tendon-driven continuum robot.
 
-This module is the single source of truth for every equation of SPEC
-sections 2-4: forward kinematics (eqs. 1-5), the task Jacobian (eq. 7),
+This module is the single source of truth for every kinematic equation of
+the model (docs/model.md): forward kinematics (eqs. 1-5), the task Jacobian (eq. 7),
 the tendon map and its Jacobian (eq. 10, with the corrected
 ``cos(gamma - phi)``), the tendon length limits (eq. 16) and the exact
 inverse map tendon lengths -> configuration.  The blocks, the analysis and
@@ -150,7 +150,7 @@ def _segment(theta: float, phi: float, length: float, derivatives: bool):
     """Rotation, position and (optionally) their psi-derivatives of one segment.
 
     Returns ``(R, P)`` or ``(R, P, dR_dtheta, dP_dtheta, dR_dphi, dP_dphi)``
-    as nested tuples (SPEC section 2, eqs. 2-3).
+    as nested tuples (eqs. 2-3; docs/model.md, "Forward kinematics").
     """
     f1, f2, df1, df2, vc = bending_functions(theta)
     cp = math.cos(phi)
@@ -188,9 +188,10 @@ def _segment(theta: float, phi: float, length: float, derivatives: bool):
 class Robot:
     """Parameters and kinematics of an n-segment tendon-driven continuum robot.
 
-    ``Robot()`` is the paper's robot (SPEC section 1).  The object is
-    immutable and validated on construction; invalid values raise
-    ``ValueError`` naming the value and what is allowed.
+    ``Robot()`` is the paper's robot (docs/model.md, "Robot and parameters").
+    The object is immutable and validated on construction; invalid values
+    raise :class:`tdcr_sys.errors.ParameterError` (a ``ValueError``) naming
+    the value and what is allowed.
 
     Parameters
     ----------
@@ -206,7 +207,7 @@ class Robot:
         Tendons per segment ``m`` (>= 3).  Default 3.
     segment_offset : float, optional
         Angle between the hole pattern of consecutive segments, rad.
-        Default ``2*pi/(n*m)`` (spreads all holes evenly; SPEC section 1).
+        Default ``2*pi/(n*m)`` (spreads all holes evenly; the paper gives no offset).
     hole_angles : array_like, optional
         Explicit ``(n, m)`` hole angles ``gamma_kj``, rad, overriding
         ``segment_offset``.  All ``n*m`` angles must be distinct modulo
@@ -452,7 +453,7 @@ class Robot:
 
     # --------------------------------------------------------------- tendons
     def tendon_lengths(self, psi) -> np.ndarray:
-        """Tendon lengths ``L_kj`` (n*m,), mm (SPEC section 3, corrected eq.).
+        """Tendon lengths ``L_kj`` (n*m,), mm (the tendon map with ``cos(gamma - phi)``).
 
         ``L_kj = sum_{i<=k} (S_i - theta_i d cos(gamma_kj - phi_i))``.
 

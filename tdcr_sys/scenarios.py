@@ -7,7 +7,7 @@ callable, and CSV waypoints interpolated by a C2 cubic spline.
 
 A scenario bundles a trajectory, its duration and the time profile of the
 paper's disturbance; a disturbance preset sets amplitude, per-tendon
-weights and compensation (SPEC section 5).
+weights and compensation (docs/model.md, "Disturbance and compensation").
 """
 
 from __future__ import annotations
@@ -383,7 +383,7 @@ class Scenario:
     dist_frequency : float
         Angular frequency of the paper's disturbance ``sin(w t)``, rad/s.
     settle_by : float or None
-        The paper's settling time, s (|e| < 1 mm from then on).
+        The paper's settling time, s (``|e|`` < 1 mm from then on).
     description : str
         One line for ``tdcr-sys scenarios``.
     """
@@ -415,7 +415,7 @@ SCENARIOS = {
     ),
 }
 
-# Disturbance presets (SPEC section 5): amplitude per segment is the
+# Disturbance presets (docs/model.md, "Disturbance and compensation"): amplitude per segment is the
 # segment number k; "differential" bends the robot and is not compensated.
 DISTURBANCES = {
     "none": {"dist_amplitude": None, "dist_weights": None, "compensation": 1.0},

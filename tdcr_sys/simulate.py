@@ -9,7 +9,7 @@
   (``engine="control"`` runs that one instead, ~10x slower);
 * ``solver="adaptive"``: the continuous loop integrated by scipy's LSODA
   (rtol 1e-6, atol 1e-8: the defaults of ``solve_ivp`` are far too loose
-  for this loop, SPEC section 12), outputs reported on the ``dt`` grid.
+  for this loop), outputs reported on the ``dt`` grid.
 
 Time is always ``t_i = i * dt`` (never accumulated), because the loop is
 sensitive to 1e-14 s changes of t where a bending angle passes near zero.
@@ -182,7 +182,7 @@ def simulate(
     progress: bool = False,
     **params,
 ) -> SimulationResult:
-    """Simulate the closed loop of Fig. 3 (SPEC sections 7-8).
+    """Simulate the closed loop of Fig. 3 (the paper's experiments, docs/model.md).
 
     Parameters
     ----------
@@ -408,7 +408,7 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
     Returns
     -------
     dict
-        ``settling_time_s`` (first time after which |e| < settle_tol for
+        ``settling_time_s`` (first time after which ``|e|`` < settle_tol for
         the rest of the run; None if never), ``max/rms_error_after_settling_mm``,
         ``max_error_after_5s_mm``, ``max_error_mm``, ``final_error_mm``,
         ``max_tendon_limit_violation_mm``, ``tendon_min_mm``,

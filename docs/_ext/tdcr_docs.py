@@ -4,10 +4,6 @@
 * :func:`figure_scraper`: gallery images of the matplotlib ``Figure`` objects
   the package returns (they live outside pyplot, which the stock scraper reads).
 * :class:`ExampleOrder`: the order of the gallery (``within_subsection_order``).
-* :data:`DOCSTRING_FIXES`: stop-gaps for a few package docstrings whose
-  reStructuredText breaks the warnings-as-errors build; each entry names the
-  object and the problem, and is to be deleted once the docstring is fixed
-  in ``tdcr_sys/`` (an entry that no longer matches is reported by the build).
 """
 
 from __future__ import annotations
@@ -15,7 +11,6 @@ from __future__ import annotations
 import importlib
 import inspect
 import pkgutil
-import re
 from pathlib import Path
 
 from sphinx.util import logging
@@ -125,31 +120,6 @@ class ExampleOrder(_SortKey):
         return (len(EXAMPLE_ORDER), name)
 
 
-_BLOCKS_TABLE_OLD = """\
-=============  =====================  ==========================  ==========
-block          inputs                 outputs                     states
-=============  =====================  ==========================  ==========
-trajectory     --                     p_d[0..2], v_d[0..2]        --
-controller     p_d, v_d, p            v_cmd[0..2], e[0..2]        --
-ik             v_cmd, psi             psi_dot[0..5]               --
-tendon_map     psi_dot, psi           q_dot_cmd[0..8]             --
-motor          q_dot_cmd, q           q_dot[0..8], omega[0..8],   --
-                                      hold[0..8]
-plant          q_dot                  p[0..2], psi[0..5], q[0..8] q[0..8]
-=============  =====================  ==========================  =========="""
-_BLOCKS_TABLE_NEW = """\
-=============  =====================  ============================  ==========
-block          inputs                 outputs                       states
-=============  =====================  ============================  ==========
-trajectory     --                     p_d[0..2], v_d[0..2]          --
-controller     p_d, v_d, p            v_cmd[0..2], e[0..2]          --
-ik             v_cmd, psi             psi_dot[0..5]                 --
-tendon_map     psi_dot, psi           q_dot_cmd[0..8]               --
-motor          q_dot_cmd, q           q_dot[0..8], omega[0..8],     --
-                                      hold[0..8]
-plant          q_dot                  p[0..2], psi[0..5], q[0..8]   q[0..8]
-=============  =====================  ============================  =========="""
-
 # Figures already saved, per example script (objects, not ids: ids are reused).
 _SCRAPED: dict = {}
 
@@ -201,74 +171,12 @@ def figure_scraper(block, block_vars, gallery_conf, **kwargs):
 
 # object (where it is defined) -> [(text in its docstring, replacement)].
 # Only these objects are touched, and only by these exact replacements.
-DOCSTRING_FIXES = {
-    # blocks module table: "p[0..2], psi[0..5], q[0..8]" is wider than its
-    # column ("Malformed table. Text in column margin in table line 10");
-    # the same table with a wider outputs column.
-    "tdcr_sys.blocks": [(_BLOCKS_TABLE_OLD, _BLOCKS_TABLE_NEW)],
-    # "name[0] .. name[k-1]" in a summary line: autosummary cuts the summary
-    # at the ". " ("Inline literal start-string without end-string").
-    "tdcr_sys.blocks.signal": [("``name[0] .. name[size-1]``", "``name[0]`` to ``name[size-1]``")],
-    "tdcr_sys.stability.linear.output_rows": [
-        ("``name[0] .. name[n-1]``", "``name[0]`` to ``name[n-1]``")
-    ],
-}
-
-# object (where it is defined) -> bars written bare in its docstring.  A bare
-# |x| is a reStructuredText substitution reference ('Undefined substitution
-# referenced: "x"'); here it means an absolute value, so it is escaped.
-ABSOLUTE_VALUE_BARS = {
-    "tdcr_sys.plotting.simulation.plot_error": ["|e|"],
-    "tdcr_sys.plotting.stability.plot_boundary": ["|e|"],
-    "tdcr_sys.scenarios.Scenario": ["|e|"],
-    "tdcr_sys.simulate.compute_metrics": ["|e|"],
-    "tdcr_sys.stability.analysis": ["|lambda_null(k0 = 1)|"],
-    "tdcr_sys.stability.equilibrium.search_step": ["|lambda|"],
-    "tdcr_sys.stability.linear.saturation_error": ["|e|"],
-    "tdcr_sys.stability.studies.BoundaryConfirmation.plot": ["|e|"],
-    "tdcr_sys.stability.studies.simulate_error": ["|e|"],
-}
-
-
-def _defining_name(name: str, obj) -> str:
-    """``module.qualname`` where ``obj`` is defined (re-exports share one entry)."""
-    module = getattr(obj, "__module__", None)
-    qualname = getattr(obj, "__qualname__", None)
-    if inspect.ismodule(obj) or not (module and qualname):
-        return name
-    return f"{module}.{qualname}"
-
-
-def _escape_bars(text: str, token: str) -> str:
-    # outside inline literals only: split on ``...`` and touch the even parts
-    escaped = "\\" + token[:-1] + "\\|"
-    parts = re.split(r"(``.*?``)", text, flags=re.S)
-    return "".join(p if i % 2 else p.replace(token, escaped) for i, p in enumerate(parts))
-
-
-def _fix_docstring(app, what, name, obj, options, lines):
-    key = _defining_name(name, obj)
-    fixes = DOCSTRING_FIXES.get(key, [])
-    bars = ABSOLUTE_VALUE_BARS.get(key, [])
-    if not (fixes or bars) or not lines:
-        return
-    text = "\n".join(lines) + "\n"
-    for old, new in fixes:
-        if old not in text:
-            logger.info("tdcr_docs: docstring fix for %s no longer applies: %r", key, old)
-        text = text.replace(old, new)
-    for token in bars:
-        text = _escape_bars(text, token)
-    lines[:] = text.splitlines()
-
-
 def setup(app):
-    """Connect the docstring stop-gaps; :class:`ExampleOrder` needs no registration.
+    """Register nothing: :class:`ExampleOrder` and the scraper are named in ``conf.py``.
 
     Parameters
     ----------
     app : sphinx.application.Sphinx
         The Sphinx application.
     """
-    app.connect("autodoc-process-docstring", _fix_docstring, priority=400)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -52,7 +52,7 @@ def plot_tracking(ax, result, backbones: int = 4):
 
 
 def plot_error(ax, result):
-    """(b) Position error components e_x, e_y, e_z and |e| vs time, mm.
+    """(b) Position error components e_x, e_y, e_z and ``|e|`` vs time, mm.
 
     Parameters
     ----------

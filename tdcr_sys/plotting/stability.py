@@ -196,7 +196,7 @@ def plot_gains(g, path) -> Path:
 
 
 def plot_boundary(conf, path) -> Path:
-    """|e| of the nonlinear runs at the Kp boundary (PNG).
+    """``|e|`` of the nonlinear runs at the Kp boundary (PNG).
 
     Parameters
     ----------

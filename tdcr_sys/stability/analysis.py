@@ -10,7 +10,7 @@ At FK(psi0) the continuous loop has exactly -Kp (x3), -k0 (x3), 0 (x3);
 elsewhere -Kp (x3) stays exact while the null-space modes carry the
 curvature of P(psi) = P_d (at (50, 0, 90), psi0 = 0, Kp = 30: -2.789,
 -1.712, -0.524).  The discrete loop has 1 + dt lambda, so its boundary is
-Kp dt = 2 (and k0 dt |lambda_null(k0 = 1)| = 2).  Damped least squares
+Kp dt = 2 (and k0 dt ``|lambda_null(k0 = 1)|`` = 2).  Damped least squares
 (``damping > 0``) moves the equilibrium off target by
 ``(k0/Kp) lambda^2 (J J^T)^-1 J z`` and perturbs the -Kp modes.
 """

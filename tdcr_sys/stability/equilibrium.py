@@ -143,7 +143,7 @@ def _resolve_target(robot: Robot, target, psi0) -> np.ndarray:
 def search_step(kp: float, k0: float) -> float:
     """Euler step of the equilibrium search for these gains, s.
 
-    Explicit Euler is stable for h |lambda| < 2; ``0.2 / rate`` keeps it
+    Explicit Euler is stable for h ``|lambda|`` < 2; ``0.2 / rate`` keeps it
     well inside for the task (-Kp, searched at ``min(Kp, 50)``) and
     null-space (~ -k0 times the curvature) modes; at most 0.01 s.
 

@@ -268,7 +268,7 @@ def common_mode_vectors(robot: Robot) -> np.ndarray:
 
 
 def output_rows(lin, name: str, n: int) -> list[int]:
-    """Row indices of the vector output ``name[0] .. name[n-1]`` of a system.
+    """Row indices of the vector output ``name[0]`` to ``name[n-1]`` of a system.
 
     Parameters
     ----------
@@ -715,8 +715,8 @@ def saturation_error(robot: Robot, psi, kp: float, rate_limit: float) -> dict:
     Returns
     -------
     dict
-        ``worst_direction_mm`` (smallest |e| that saturates some motor),
-        ``best_direction_mm`` (largest |e| before saturation in the best
+        ``worst_direction_mm`` (smallest ``|e|`` that saturates some motor),
+        ``best_direction_mm`` (largest ``|e|`` before saturation in the best
         direction), ``worst_direction`` (unit 3-vector of e), ``rate_limit_mm_s``,
         ``gain_singular_values`` (of ``J_q J#``, tendon mm/s per tip mm/s).
     """

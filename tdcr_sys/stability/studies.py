@@ -181,7 +181,7 @@ def config_with_tip(
 
 
 def simulate_error(eq: Equilibrium, psi_s, dt, steps, kp, **params):
-    """Simulate the discrete loop at ``eq``'s target from ``psi_s``; the result, e and |e|.
+    """Simulate the discrete loop at ``eq``'s target from ``psi_s``; the result, e and ``|e|``.
 
     Parameters
     ----------
@@ -351,7 +351,7 @@ class BoundaryConfirmation:
         return {name: run.to_dict() for name, run in self.runs.items()}
 
     def plot(self, path):
-        """|e| of the runs over the steps as a PNG.
+        """``|e|`` of the runs over the steps as a PNG.
 
         Parameters
         ----------
