@@ -18,6 +18,7 @@ import collections
 import contextlib
 import ctypes
 import itertools
+import os
 import shutil
 import tempfile
 import warnings
@@ -236,6 +237,7 @@ class FmuPlant:
         """Load, instantiate and initialize the FMU extracted to ``self._unzip``."""
         vrs = self._vr
         ident = self._md.coSimulation.modelIdentifier
+        cwd = os.getcwd()  # FMPy changes into the binary's folder and stays there if loading fails
         try:
             self._slave = slave_class(
                 guid=self._md.guid,
@@ -250,6 +252,8 @@ class FmuPlant:
                 function="load",
                 path=str(self.path),
             ) from exc
+        finally:
+            os.chdir(cwd)
         # keep the FMU's messages (FMPy's default logger only prints them) so that
         # a failing call can say why
         self.log: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)

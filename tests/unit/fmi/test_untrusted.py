@@ -94,3 +94,14 @@ def test_archive_limits_are_checked_before_extraction(tmp_path, scratch):
     junk = tmp_path / "junk.fmu"
     junk.write_text("not a zip archive")
     tfmi.check_archive(junk)  # no zip: for the reader to report
+
+
+def test_a_broken_binary_leaves_the_working_directory_alone(fmu2_path, tmp_path, monkeypatch):
+    """FMPy changes into the binary's folder and stays there when loading fails."""
+    import os
+
+    monkeypatch.chdir(tmp_path)
+    bad = replaced_member(fmu2_path, tmp_path / "b.fmu", BINARY["2.0"], b"not ELF")
+    with pytest.raises(FmuError):
+        FmuPlant(bad)
+    assert os.getcwd() == str(tmp_path)
