@@ -35,6 +35,16 @@ fails initialization (an error, as the Python runs refuse it); a run that
 bends past it goes on, and the call that crosses it returns a warning with a
 ``logStatusWarning`` message (once per excursion).  A state whose outputs
 would not be finite is an error: no NaN or infinity reaches an output.
+
+Time: in CoSimulation each ``doStep`` must start where the last one ended
+(``startTime`` first), within round-off: the FMU cannot go back
+(``canGetAndSetFMUstate`` is false) and does not skip time, so other
+communication points are errors, as are steps past a defined ``stopTime``.
+In ModelExchange ``setTime`` past ``stopTime`` returns a warning (logged
+once) instead: variable-step solvers evaluate past the end and interpolate.
+Continuous-time states can be set by value reference where the
+ModelExchange tables allow it (FMI 2.0.5: Continuous-Time Mode; FMI 3.0.2:
+Event and Continuous-Time Mode); FMI 3 getters start in Initialization Mode.
 """
 
 from __future__ import annotations
