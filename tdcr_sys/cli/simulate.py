@@ -64,7 +64,13 @@ def register(subparsers) -> None:
     p.add_argument(
         "--trajectory", type=path_text, metavar="FILE.csv", help="waypoints t,x,y,z (s, mm)"
     )
-    p.add_argument("--plant", choices=["python", "fmu"], default="python")
+    p.add_argument(
+        "--plant",
+        choices=["python", "fmu"],
+        default="python",
+        help="the FK plant in Python, or an FMU (an FMU's native code runs in this process: "
+        "use only FMUs you trust)",
+    )
     p.add_argument(
         "--fmu",
         type=path_text,

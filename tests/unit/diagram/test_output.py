@@ -59,14 +59,16 @@ def test_pictures_carry_no_version_time_or_path(generated):
             assert set(chunks) <= {b"IHDR", b"IDAT", b"IEND", b"PLTE", b"tRNS"}, (fname, chunks)
 
 
-def test_mermaid_copied_into_the_readme_is_current():
-    """A Mermaid block pasted into README.md must be one of the generated ones, verbatim."""
-    readme = REPO / "README.md"
-    text = readme.read_text(encoding="utf-8") if readme.is_file() else ""
-    blocks = re.findall(r"```mermaid\n(.*?)```", text, flags=re.S)
-    pasted = [b for b in blocks if "by `tdcr-sys diagram`" in b]
-    if not pasted:
-        pytest.skip("README.md holds no generated Mermaid diagram")
+def test_mermaid_copied_into_the_docs_is_current():
+    """The Mermaid blocks pasted into README.md and docs/design.md are generated ones, verbatim."""
+    pasted = {}
+    for name in ("README.md", "docs/design.md"):
+        path = REPO / name
+        text = path.read_text(encoding="utf-8") if path.is_file() else ""
+        blocks = re.findall(r"```mermaid\n(.*?)```", text, flags=re.S)
+        pasted[name] = [b for b in blocks if "by `tdcr-sys diagram`" in b]
+    assert any(pasted.values()), "no generated Mermaid diagram in README.md or docs/design.md"
     current = {v for k, v in diagram.diagram_sources().items() if k.endswith(".mmd")}
-    for block in pasted:
-        assert block in current, f"README.md: the Mermaid diagram is stale; paste it anew ({HINT})"
+    for name, blocks in pasted.items():
+        for block in blocks:
+            assert block in current, f"{name}: the Mermaid diagram is stale; paste it anew ({HINT})"
