@@ -77,7 +77,7 @@ def numpy_tip_and_jacobian(psi: np.ndarray, lengths) -> tuple[np.ndarray, np.nda
         f1, f2, df1, df2, vc = numpy_bending(theta)
         cp, sp = np.cos(phi), np.sin(phi)
         st, ct = np.sin(theta), np.cos(theta)
-        # SPEC section 2, with 1 - cos written as vc to keep tiny-theta digits.
+        # eqs. 2-3, with 1 - cos written as vc to keep tiny-theta digits.
         rot = np.array(
             [
                 [1.0 - cp * cp * vc, -sp * cp * vc, cp * st],

@@ -1,11 +1,11 @@
-"""A second, independent implementation of SPEC sections 1-8, for whole-system checks.
+"""A second, independent implementation of the model (docs/model.md), for whole-system checks.
 
-Written from SPEC alone and sharing no code with ``tdcr_sys``: the tip is a
+Written from the model document alone and sharing no code with ``tdcr_sys``: the tip is a
 product of 4x4 homogeneous transforms, every Jacobian is a central finite
 difference, J# is ``np.linalg.pinv``, and tendons -> configuration is a
 per-segment ``np.linalg.lstsq`` with an explicit common-mode unknown. It is
 slow (plain numpy, ~1 ms per step) and meant only to say whether the
-package's loop computes what SPEC says, not to be fast or general.
+package's loop computes what the model says, not to be fast or general.
 
 Units: mm, rad, s.
 """
@@ -68,7 +68,7 @@ def config(q):
         a = np.array([[-D * np.cos(g), -D * np.sin(g), 1.0] for g in GAMMA[k]])
         u, v, _ = np.linalg.lstsq(a, q[3 * k : 3 * k + 3] - known, rcond=None)[0]
         psi[2 * k] = np.hypot(u, v)
-        # SPEC section 8 starts from psi_s = 0: the straight segment's phi is 0, not atan2 noise.
+        # the experiments start from psi_s = 0: the straight segment's phi is 0, not atan2 noise.
         psi[2 * k + 1] = np.arctan2(v, u) if psi[2 * k] > 1e-12 else 0.0
     return psi
 
@@ -106,7 +106,7 @@ def paper_disturbance(omega):
 
 
 def run(trajectory, duration, disturbance=None, kp=30.0, k0=1.0, dt=1e-3):
-    """Fixed-step loop of SPEC sections 4-6 from psi_s = 0; returns (time, |e|), s and mm.
+    """Fixed-step loop (control law, motor, plant) from psi_s = 0; returns (time, |e|), s and mm.
 
     Compensation is on (delta_hat = delta), so the motor runs at
     clip(q_dot_cmd + delta) and the tendon moves at that minus delta. The

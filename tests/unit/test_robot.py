@@ -5,7 +5,7 @@ independent of the module: a numerically integrated backbone (Cosserat-rod
 style kinematics, dR/ds = R hat(u), dp/ds = R e3, with the tendon path
 lengths integrated alongside), a high-precision ``decimal`` evaluation of
 the forward kinematics and of the bending functions' Taylor series, the
-closed-form tendon formula of SPEC section 3 and central finite
+closed-form tendon formula of docs/model.md ("Tendon map") and central finite
 differences.  The module is only ever the thing under test.
 """
 
@@ -62,7 +62,7 @@ def _even_holes(n: int, m: int, offset: float) -> np.ndarray:
 FOUR_SEG_HOLES = _even_holes(4, 4, 0.37)
 
 CASES = {
-    # SPEC section 1: gamma_kj = 2 pi (j-1)/3 + (k-1) 2 pi/9.
+    # docs/model.md, "Robot and parameters": gamma_kj = 2 pi (j-1)/3 + (k-1) 2 pi/9.
     "default": dict(
         kwargs={}, lengths=(50.0, 50.0, 50.0), d=4.0, gamma=_even_holes(3, 3, TWO_PI / 9)
     ),
@@ -222,7 +222,7 @@ def integrate_robot(psi, lengths, d, gamma, points_per_segment: int = 4) -> dict
 
 
 def closed_form_tendons(psi, lengths, d, gamma) -> np.ndarray:
-    """Tendon lengths of SPEC section 3, ``sum_{i<=k} S_i - theta_i d cos(gamma_kj - phi_i)``.
+    """Tendon lengths of the model, ``sum_{i<=k} S_i - theta_i d cos(gamma_kj - phi_i)``.
 
     Parameters
     ----------
@@ -340,7 +340,7 @@ def _dec_sin_cos(x: Decimal) -> tuple[Decimal, Decimal]:
 
 
 def decimal_tip(psi, lengths) -> np.ndarray:
-    """Tip position of SPEC eqs. 2-5 evaluated with 50 significant digits.
+    """Tip position of eqs. 2-5 evaluated with 50 significant digits.
 
     The 0/0 terms use their Taylor series so that theta = 0 and tiny theta
     are exact; the float inputs are converted exactly.
@@ -490,9 +490,9 @@ def _ry(a: float) -> np.ndarray:
 
 
 def test_reference_curvature_convention():
-    """The integrator's curvature reproduces SPEC's Rz(phi) Ry(theta) Rz(-phi).
+    """The integrator's curvature reproduces the model's Rz(phi) Ry(theta) Rz(-phi).
 
-    This pins the reference to the convention of SPEC section 2 (and that it
+    This pins the reference to the convention of eq. 2 (and that it
     bends toward +x at phi = 0) independently of the module.
     """
     psi = np.array([[1.1, 0.0], [1.1, 0.7], [-2.5, -2.0], [math.pi, 3.0], [0.0, 1.0]])
@@ -511,7 +511,7 @@ def test_reference_backbone_is_consistent(integrated):
     """The integrator itself: rotations stay orthonormal, tendon integrals are exact.
 
     The tendon stays parallel to the backbone at a fixed offset, so the
-    closed form of SPEC section 3 is exact for the constant-curvature model;
+    closed form of the tendon map is exact for the constant-curvature model;
     the integral must reproduce it.
     """
     ref, case, psi = integrated["ref"], integrated["case"], integrated["psi"]
@@ -716,7 +716,7 @@ def test_bending_functions_dense_scan_against_series():
     ],
 )
 def test_tip_precision_at_tiny_theta(psi):
-    """SPEC section 2: with 1 - cos theta written literally the tip is ~1e-9 mm off."""
+    """Written literally, 1 - cos theta puts the tip ~1e-9 mm off for tiny theta."""
     exact = decimal_tip(psi, (50.0, 50.0, 50.0))
     assert np.max(np.abs(ROBOT.tip(psi) - exact)) < 1e-12
 
@@ -774,7 +774,7 @@ def test_inverse_at_straight_pose_is_straight():
 def test_inverse_at_straight_pose_returns_exact_zero():
     """Docstring: phi = 0 at theta = 0; the home lengths must give psi = 0 exactly.
 
-    The plant outputs psi from q (SPEC section 6) and the paper's null-space
+    The plant outputs psi from q (the exact inverse) and the paper's null-space
     term uses phi, so a spurious phi at the start pose drives the phi rates.
     """
     for offset in (0.0, 7.0):
