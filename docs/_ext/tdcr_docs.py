@@ -4,6 +4,7 @@
 * :func:`figure_scraper`: gallery images of the matplotlib ``Figure`` objects
   the package returns (they live outside pyplot, which the stock scraper reads).
 * :class:`ExampleOrder`: the order of the gallery (``within_subsection_order``).
+* :func:`setup`: Mermaid blocks (docs/design.md) shown as text.
 """
 
 from __future__ import annotations
@@ -172,11 +173,16 @@ def figure_scraper(block, block_vars, gallery_conf, **kwargs):
 # object (where it is defined) -> [(text in its docstring, replacement)].
 # Only these objects are touched, and only by these exact replacements.
 def setup(app):
-    """Register nothing: :class:`ExampleOrder` and the scraper are named in ``conf.py``.
+    """Show Mermaid sources as plain text (the diagrams themselves are the SVGs).
+
+    :class:`ExampleOrder` and the scraper are named in ``conf.py``.
 
     Parameters
     ----------
     app : sphinx.application.Sphinx
         The Sphinx application.
     """
+    from pygments.lexers.special import TextLexer
+
+    app.add_lexer("mermaid", TextLexer)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
