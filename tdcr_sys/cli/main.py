@@ -68,8 +68,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        # Python's own filters decide what is shown (deprecations stay hidden)
         with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("default")
             code = int(args.func(args) or 0)
         _report_warnings(caught)
         return code
