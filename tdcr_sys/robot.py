@@ -35,7 +35,14 @@ import numpy as np
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.validation import check_array, check_integer, check_names, check_number
 
-__all__ = ["Robot", "ROBOT_FIELDS", "wrap_angle", "wrap_scalar", "bending_functions"]
+__all__ = [
+    "Robot",
+    "ROBOT_FIELDS",
+    "wrap_angle",
+    "wrap_scalar",
+    "bending_functions",
+    "beyond_reach",
+]
 
 _SERIES_BELOW = 1e-2
 
@@ -182,6 +189,35 @@ def _segment(theta: float, phi: float, length: float, derivatives: bool):
     )
     d_pos_p = (-length * sp * f1, length * cp * f1, 0.0)
     return rot, pos, d_rot_t, d_pos_t, d_rot_p, d_pos_p
+
+
+def beyond_reach(point, reach: float):
+    """How far a point lies from the base, if it is beyond ``reach``; else ``None``.
+
+    The tolerance is relative (``reach * (1 + 1e-12)``), so a point exactly on
+    the workspace boundary counts as reachable.  A coordinate beyond the reach
+    decides without computing the (possibly overflowing) norm: the distance
+    is then only known to be more than that coordinate.
+
+    Parameters
+    ----------
+    point : ndarray, shape (3,)
+        Finite tip position, mm.
+    reach : float
+        Largest tip distance from the base, mm.
+
+    Returns
+    -------
+    (float, bool) or None
+        ``(distance, exact)``, mm: the distance, or a lower bound of it when
+        ``exact`` is False.
+    """
+    limit = reach * (1.0 + 1e-12)
+    largest = float(np.max(np.abs(point)))
+    if largest > limit:
+        return largest, False
+    dist = float(np.linalg.norm(point))
+    return (dist, True) if dist > limit else None
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from tdcr_sys.errors import ParameterError, UnreachableError
+from tdcr_sys.robot import beyond_reach
 from tdcr_sys.validation import check_array, check_number
 
 __all__ = [
@@ -495,11 +496,13 @@ def check_reachable(trajectory, times, reach: float) -> None:
         p = np.asarray(trajectory.position(float(t)), dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ParameterError(f"trajectory position at t = {t:g} s is not 3 finite numbers: {p}")
-        dist = float(np.linalg.norm(p))
-        if dist > reach * (1.0 + 1e-12):
+        beyond = beyond_reach(p, reach)
+        if beyond is not None:
+            dist, exact = beyond
+            far = f"{dist:.3f}" if exact else f"more than {dist:g}"
             raise UnreachableError(
                 f"trajectory point unreachable at t = {t:g} s: p_d = "
-                f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) mm is {dist:.3f} mm from the base, "
+                f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) mm is {far} mm from the base, "
                 f"the robot reaches at most {reach:.3f} mm",
                 name="trajectory",
                 value=tuple(p.tolist()),

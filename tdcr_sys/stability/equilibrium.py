@@ -34,7 +34,7 @@ import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
-from tdcr_sys.robot import Robot, wrap_angle
+from tdcr_sys.robot import Robot, beyond_reach, wrap_angle
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
 from tdcr_sys.validation import check_array, check_names, check_number
@@ -117,12 +117,10 @@ def check_reachable(robot: Robot, name: str, value) -> np.ndarray:
     """
     p = check_array(name, value, (3,), what="mm")
     reach = robot.reach()
-    largest = float(np.max(np.abs(p)))
-    # Every coordinate is bounded by the distance, so a coordinate beyond
-    # the reach decides without computing the (possibly overflowing) norm.
-    dist = largest if largest > reach else float(np.linalg.norm(p))
-    if dist > reach * (1.0 + 1e-12):
-        far = f"more than {largest:g}" if largest > reach else f"{dist:.3f}"
+    beyond = beyond_reach(p, reach)
+    if beyond is not None:
+        dist, exact = beyond
+        far = f"{dist:.3f}" if exact else f"more than {dist:g}"
         raise UnreachableError(
             f"{name} ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm is unreachable: it is {far} mm "
             f"from the base, the robot reaches at most {reach:.3f} mm",

@@ -113,3 +113,16 @@ def test_csv_error_names_the_file_line_after_blank_lines(tmp_path):
 def test_csv_path_that_is_a_folder_says_so(tmp_path):
     with pytest.raises(ValueError, match="not a file"):
         WaypointTrajectory.from_csv(tmp_path)
+
+
+def test_a_huge_trajectory_point_is_unreachable_without_overflow():
+    """The reach rule is shared with the stability target check: no norm of a huge value."""
+    import warnings
+
+    from tdcr_sys.errors import UnreachableError
+    from tdcr_sys.scenarios import StaticPoint, check_reachable
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(UnreachableError, match=r"is more than 1e\+308 mm from the base"):
+            check_reachable(StaticPoint((1e308, 1e308, 0.0)), [0.0], 150.0)
