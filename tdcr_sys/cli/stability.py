@@ -6,6 +6,7 @@ line on stderr, through :mod:`tdcr_sys.cli.main`).
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 from tdcr_sys.errors import ParameterError
@@ -30,6 +31,21 @@ _SEARCH_STEPS = "1e+06"
 _SIM_STEPS = "1e+06"
 _SWEEP = "3 to 1000"
 _PATH = "1 to 1000"
+
+# Analyses beyond the eigenvalues, one module each, with three functions:
+# add_arguments(parser), light (no python-control import, so --help stays
+# fast); check(args) -> opt, every range checked before anything runs; and
+# results(an, opt, args), which yields (name, result, texts, plot) like
+# _studies, with plot(folder) -> list of the files it wrote.
+EXTENSIONS = (
+    "tdcr_sys.cli.stability_frequency",
+    "tdcr_sys.cli.stability_disturbance",
+    "tdcr_sys.cli.stability_robustness",
+)
+
+
+def _extensions():
+    return [importlib.import_module(name) for name in EXTENSIONS]
 
 
 def register(subparsers) -> None:
@@ -114,6 +130,8 @@ def register(subparsers) -> None:
         "50), k0)) s, i.e. up to 6667 s at the default gains",
     )
     _add_study_options(p)
+    for ext in _extensions():
+        ext.add_arguments(p)
     p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -183,7 +201,9 @@ def _checked(args) -> dict:
         params["damping"] = damping
     if "saturation" in studies:
         saturation_steps(dt if dt > 0 else STUDY_DT, name="--dt")
+    extensions = {ext.__name__: ext.check(args) for ext in _extensions()}
     return {
+        "extensions": extensions,
         "kp": kp,
         "k0": k0,
         "dt": dt,
@@ -217,7 +237,7 @@ def _no_equilibrium(exc, as_json: bool) -> int:
     return 1
 
 
-def _studies(an, opt, psi0):
+def _studies(an, opt, args):
     """Run the studies asked for, in the order gains, path, saturation.
 
     Yields (name, result, texts, plot) per study as soon as it has run;
@@ -241,7 +261,7 @@ def _studies(an, opt, psi0):
     if "path" in opt["studies"]:
         kw = dict(t_max=opt["t_max"], **opt["params"])
         paths = [
-            path_study(sc, opt["path_n"], opt["kp"], opt["k0"], dt, psi0, **kw)
+            path_study(sc, opt["path_n"], opt["kp"], opt["k0"], dt, args.psi0, **kw)
             for sc in ("circle", "spiral")
         ]
         texts = [format_path_study(ps) for ps in paths]
@@ -249,6 +269,18 @@ def _studies(an, opt, psi0):
     if "saturation" in opt["studies"]:
         ss = saturation_study(an.equilibrium, study_dt)
         yield "saturation", ss, [format_saturation_study(ss)], ss.plot
+    for ext in _extensions():
+        for name, result, texts, plot in ext.results(an, opt["extensions"][ext.__name__], args):
+            yield name, result, texts, _in_folder(plot)
+
+
+def _in_folder(plot):
+    """Adapt an extension's ``plot(folder) -> [files]`` to ``plot(file)``."""
+
+    def write(path):
+        return plot(Path(path).parent)
+
+    return write
 
 
 def run(args) -> int:
@@ -285,13 +317,14 @@ def run(args) -> int:
         plot_dir.mkdir(parents=True, exist_ok=True)
         plots.append(an.plot(plot_dir / "stability_point.png"))
     results = {}
-    for name, result, text, plot in _studies(an, opt, args.psi0):
+    for name, result, text, plot in _studies(an, opt, args):
         results[name] = (
             [r.to_dict() for r in result] if isinstance(result, list) else result.to_dict()
         )
         texts += text
         if plot_dir is not None:
-            plots.append(plot(plot_dir / f"stability_{name}.png"))
+            written = plot(plot_dir / f"stability_{name}.png")
+            plots += written if isinstance(written, list) else [written]
     if results:
         out["studies"] = results
     if plots:
