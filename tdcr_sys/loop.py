@@ -33,7 +33,7 @@ from tdcr_sys.scenarios import (
     disturbance_params,
     get_scenario,
 )
-from tdcr_sys.validation import check_array, check_names
+from tdcr_sys.validation import check_array, check_names, check_number
 
 __all__ = [
     "closed_loop",
@@ -42,6 +42,7 @@ __all__ = [
     "initial_state",
     "has_feedthrough",
     "as_trajectory",
+    "lagged_plant_block",
 ]
 
 # Outputs of the closed loop, in this order (the signal names of docs/model.md).
@@ -56,6 +57,7 @@ def closed_loop(
     trajectory=None,
     plant=None,
     name: str = "tdcr",
+    model_robot: Robot | None = None,
     **params,
 ) -> ct.InterconnectedSystem:
     """The closed loop of Fig. 3 as a python-control interconnected system.
@@ -79,6 +81,13 @@ def closed_loop(
         Replaces the FK plant (same signal names, no direct feedthrough).
     name : str, optional
         Name of the interconnected system.
+    model_robot : Robot, optional
+        The controller's kinematic model, used by the IK (task Jacobian)
+        and the tendon map (tendon Jacobian) only; the plant, the motor
+        limits and the measured ``p``, ``psi`` stay those of ``robot``.
+        Default ``robot`` (a perfect model).  A different model is a model
+        error (e.g. a wrong ``d``, segment length or hole angle); it must
+        have the same numbers of segments and tendons.
     **params
         Block parameters (``kp``, ``k0``, ``psi0``, ``damping``,
         ``objective``, ``omega_max``, ``pulley_radius``, ``dist_*``,
@@ -106,6 +115,7 @@ def closed_loop(
     merged = {"dist_frequency": scen.dist_frequency, **dist, **block_kw}
     merged = validate_params(merged, robot)
     trajectory = scen.trajectory if trajectory is None else as_trajectory(trajectory)
+    model = _model_robot(model_robot, robot)
     defaults = loop_parameters()
     full = {**defaults, **merged}
 
@@ -113,14 +123,14 @@ def closed_loop(
         blocks.trajectory_block(trajectory, dt),
         blocks.controller_block(dt, kp=full["kp"]),
         blocks.ik_block(
-            robot,
+            model,
             dt,
             k0=full["k0"],
             psi0=full["psi0"],
             damping=full["damping"],
             objective=full["objective"],
         ),
-        blocks.tendon_map_block(robot, dt),
+        blocks.tendon_map_block(model, dt),
         blocks.motor_block(robot, dt, **{k: full[k] for k in BLOCK_PARAMS["motor"]}),
         plant if plant is not None else blocks.plant_block(robot, dt),
     ]
@@ -141,6 +151,90 @@ def closed_loop(
     sys.trajectory = trajectory
     sys.scenario = scen
     return sys
+
+
+def _model_robot(model, robot: Robot) -> Robot:
+    """The controller's model: ``robot`` itself, or a Robot of the same sizes."""
+    if model is None:
+        return robot
+    if not isinstance(model, Robot):
+        raise ParameterError(
+            f"model_robot must be a tdcr_sys.Robot, got {model!r}", name="model_robot", value=model
+        )
+    sizes = (model.n_segments, model.tendons_per_segment)
+    if sizes != (robot.n_segments, robot.tendons_per_segment):
+        raise ParameterError(
+            f"model_robot must have the robot's {robot.n_segments} segments of "
+            f"{robot.tendons_per_segment} tendons, got {sizes[0]} of {sizes[1]}",
+            name="model_robot",
+            value=sizes,
+        )
+    return model
+
+
+def lagged_plant_block(robot: Robot, tau: float, dt: float = 0, name: str = "plant"):
+    """The FK plant behind a first-order motor lag: tendons move at a lagged rate.
+
+    States ``q`` (tendon lengths, mm) and ``v`` (tendon rates, mm/s);
+    input ``q_dot`` (the motors' rate, mm/s): ``tau v' = q_dot - v``,
+    ``q' = v``.  In discrete time the exact zero-order-hold step of these
+    equations, so that ``tau = 0`` is the plain plant's ``q + dt q_dot``:
+    ``a = exp(-dt/tau)``, ``v+ = a v + (1 - a) q_dot``,
+    ``q+ = q + tau (1 - a) v + (dt - tau (1 - a)) q_dot``.  Outputs as
+    :func:`tdcr_sys.blocks.plant_block` (no direct feedthrough).
+
+    Parameters
+    ----------
+    robot : Robot
+        Kinematics (inverse tendon map, forward kinematics).
+    tau : float
+        Time constant of the lag, s (> 0).
+    dt : float, optional
+        0 for continuous time, else the sample time in s.
+    name : str, optional
+        Block name.
+
+    Returns
+    -------
+    tdcr_sys.blocks.Block
+        Input ``q_dot`` (mm/s); outputs ``p``, ``psi``, ``q`` as the plain
+        plant; states ``q[0..nm-1]`` (mm), then ``v[0..nm-1]`` (mm/s).
+    """
+    tau = check_number("tau", tau, 0.0, lo_open=True, unit="s")
+    nt = robot.n_tendons
+    inverse = robot.config_from_tendons_list
+    chain = robot._chain
+    step = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
+    if step > 0:
+        a = math.exp(-step / tau)
+        gain_v, gain_u = tau * (1.0 - a), step - tau * (1.0 - a)
+
+        def updfcn(t, x, u, params):
+            q, v = x[:nt], x[nt:]
+            return np.concatenate([q + gain_v * v + gain_u * u, a * v + (1.0 - a) * u])
+
+    else:
+
+        def updfcn(t, x, u, params):
+            return np.concatenate([x[nt:], (u - x[nt:]) / tau])
+
+    def outfcn(t, x, u, params):
+        ql = x[:nt].tolist()
+        psi = inverse(ql)
+        return [*chain(psi, False)[1], *psi, *ql]
+
+    return blocks.Block(
+        updfcn,
+        outfcn,
+        inputs=blocks.signal("q_dot", nt),
+        outputs=blocks.signal("p", 3)
+        + blocks.signal("psi", robot.n_config)
+        + blocks.signal("q", nt),
+        states=blocks.signal("q", nt) + blocks.signal("v", nt),
+        name=name,
+        feedthrough=False,
+        dt=step,
+    )
 
 
 def has_feedthrough(system) -> bool:
