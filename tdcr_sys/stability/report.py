@@ -218,12 +218,11 @@ def format_report(an) -> str:
 def _confirmation_lines(conf) -> list[str]:
     lines = ["  nonlinear check (simulator, small initial error):"]
     for name, r in conf.runs.items():
-        verdict = "converges" if r.converges else ("diverges" if r.diverges else "stays")
         lines.append(
             f"    {name:<22} Kp dt = {r.kp_dt:.4f}, omega_max = {r.omega_max:g}: "
             f"per-step error factor {r.measured_factor:.5f} (linear "
             f"{r.predicted_factor:.5f}), |e| {r.initial_error_mm:.1e} -> "
-            f"{r.final_error_mm:.2e} mm in {r.steps} steps, {verdict}"
+            f"{r.final_error_mm:.2e} mm in {r.steps} steps: {r.behaviour}"
             + (", alternating sign" if r.alternating else "")
             + (f", saturated {100 * r.saturation_fraction:.0f} %" if r.saturation_fraction else "")
         )

@@ -81,6 +81,12 @@ def spectrum(sys, x, dt, robot: Robot, params, eps) -> dict:
     return out
 
 
+# Envelope growth over the last quarter of a boundary run above which the
+# error still grows when the run ends (a linear run at Kp dt = 2.02 grows
+# x2.7 per 50 steps; a saturated one stays within 1e-5).
+_STILL_GROWING = 1.05
+
+
 def _json_spectrum(sp: dict) -> dict:
     return {k: (complex_pairs(v) if isinstance(v, list) else v) for k, v in sp.items()}
 
@@ -269,8 +275,21 @@ class BoundaryRun:
         Per-step factor fitted to the first ``steps`` steps of the run.
     alternating : bool
         The error flips sign every step (oscillation at the Nyquist frequency).
-    converges, diverges : bool
-        ``|e|`` ends below 0.1 or above 10 times its start.
+    growth_at_end : float
+        ``max |e|`` over the last quarter of the run divided by ``max |e|``
+        over the quarter before it: above 1 the error still grows when the
+        run ends, near 1 its envelope has stopped changing.
+    tail_amplitude_mm : float
+        ``max |e|`` over the last quarter of the run, mm.
+    converges : bool
+        ``|e|`` ends below 0.1 times its start.
+    diverges : bool
+        ``|e|`` ends above 10 times its start *and* still grows at the end
+        (``growth_at_end > 1.05``): growth measured to the end of the run.
+    bounded : bool
+        ``|e|`` ends above 10 times its start but its envelope has stopped
+        growing (``growth_at_end <= 1.05``): a bounded oscillation of
+        ``tail_amplitude_mm`` (e.g. the growth caught by motor saturation).
     max_motor_speed_rad_s : float
         Largest motor speed, rad/s.
     saturation_fraction : float
@@ -295,6 +314,9 @@ class BoundaryRun:
     diverges: bool
     max_motor_speed_rad_s: float
     saturation_fraction: float
+    growth_at_end: float = 1.0
+    tail_amplitude_mm: float = 0.0
+    bounded: bool = False
     step: np.ndarray = field(repr=False, default=None)
     error_mm: np.ndarray = field(repr=False, default=None)
 
@@ -313,10 +335,28 @@ class BoundaryRun:
             "alternating",
             "converges",
             "diverges",
+            "bounded",
+            "growth_at_end",
+            "tail_amplitude_mm",
+            "behaviour",
             "max_motor_speed_rad_s",
             "saturation_fraction",
         )
         return {name: getattr(self, name) for name in names}
+
+    @property
+    def behaviour(self) -> str:
+        """What the run shows, in measured words (no "diverges" for a bounded oscillation)."""
+        if self.converges:
+            return f"converges (|e| x{self.final_error_mm / self.initial_error_mm:.2g})"
+        if self.diverges:
+            return f"grows to the end of the run (x{self.growth_at_end:.3g} over its last quarter)"
+        if self.bounded:
+            return (
+                f"grows, then stays a bounded oscillation of {self.tail_amplitude_mm:.3g} mm "
+                f"(envelope x{self.growth_at_end:.4f} over the last quarter)"
+            )
+        return f"stays near its start (|e| x{self.final_error_mm / self.initial_error_mm:.2g})"
 
 
 @dataclass
@@ -371,6 +411,10 @@ def _boundary_run(eq, psi_s, dt, kp, wmax, n, steps, direction) -> BoundaryRun:
     slope = np.polyfit(k[:fit_n][ok[:fit_n]], np.log(en[:fit_n][ok[:fit_n]]), 1)[0]
     along = direction @ e
     flips = np.mean(np.sign(along[1:fit_n]) != np.sign(along[: fit_n - 1]))
+    quarter = max(1, en.size // 4)
+    tail = float(en[-quarter:].max())
+    growth = tail / max(float(en[-2 * quarter : -quarter].max()), 1e-300)
+    grown = bool(en[-1] > 10.0 * en[0])
     return BoundaryRun(
         kp=kp,
         kp_dt=kp * dt,
@@ -383,7 +427,10 @@ def _boundary_run(eq, psi_s, dt, kp, wmax, n, steps, direction) -> BoundaryRun:
         max_error_mm=float(en.max()),
         alternating=bool(flips > 0.9),
         converges=bool(en[-1] < 0.1 * en[0]),
-        diverges=bool(en[-1] > 10.0 * en[0]),
+        diverges=grown and growth > _STILL_GROWING,
+        bounded=grown and growth <= _STILL_GROWING,
+        growth_at_end=growth,
+        tail_amplitude_mm=tail,
         max_motor_speed_rad_s=res.metrics["max_motor_speed_rad_s"],
         saturation_fraction=res.metrics["saturation_fraction"],
         step=k,

@@ -37,6 +37,21 @@ def test_gain_sweep_finds_the_boundary_and_simulation_confirms_it(eq_circle):
     sat = conf.outside_paper_motors
     assert sat.saturation_fraction > 0 and sat.alternating
     assert sat.max_error_mm < 1.0
+    # measured from the trace: the last two quarters of the run have the same
+    # envelope (still x2.7 per quarter for the unsaturated outside run)
+    en = sat.error_mm
+    q = en.size // 4
+    assert en[-q:].max() == pytest.approx(en[-2 * q : -q].max(), rel=1e-3)
+    assert outside.error_mm[-50:].max() > 2.0 * outside.error_mm[-100:-50].max()
+    assert sat.bounded and not sat.diverges
+    assert sat.tail_amplitude_mm == pytest.approx(en[-q:].max())
+    assert sat.final_error_mm > 10 * sat.initial_error_mm  # it did grow first
+    text = st.format_gain_study(g)
+    line = next(ln for ln in text.splitlines() if "outside_paper_motors" in ln)
+    assert "bounded oscillation of" in line and "diverge" not in line
+    assert "grows to the end of the run" in next(
+        ln for ln in text.splitlines() if ln.strip().startswith("outside ")
+    )
 
 
 def test_saturation_limit_of_the_linear_prediction(eq_circle):
