@@ -18,7 +18,14 @@ import numpy as np
 
 from tdcr_sys.errors import BusyError
 
-__all__ = ["jsonable", "to_json", "atomic_write", "atomic_write_set", "FolderLock"]
+__all__ = [
+    "jsonable",
+    "to_json",
+    "atomic_write",
+    "atomic_write_set",
+    "StagedFile",
+    "FolderLock",
+]
 
 
 def jsonable(value):
@@ -64,12 +71,67 @@ def _umask() -> int:
     return mask
 
 
-def _stage(path: Path, data) -> str:
-    """Write ``data`` to a synced temporary file beside ``path``; return its name."""
+def _mkstemp(path: Path):
+    """A new temporary file beside ``path``, with the mode any new file gets: (fd, name)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         # mkstemp creates 0600; a result file gets the mode any new file gets
         os.chmod(tmp, 0o666 & ~_umask())
+    except BaseException:
+        os.close(fd)
+        os.unlink(tmp)
+        raise
+    return fd, tmp
+
+
+class StagedFile:
+    """A temporary file beside ``path``, written bit by bit, that becomes ``path`` when placed.
+
+    For results written while a run goes on (streamed in chunks): the data
+    never sits in memory as a whole.  Give the object as the data of
+    :func:`atomic_write_set`, which syncs it and renames it into place with
+    the rest of its set.  Until then ``path`` is untouched; :meth:`discard`
+    (also on leaving a ``with`` block with an error) removes the temporary
+    file.  The file gets the mode any new file gets (``0666`` less the umask).
+
+    Parameters
+    ----------
+    path : str or Path
+        Final file name; its folder must exist.
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        fd, self.tmp = _mkstemp(self.path)
+        os.close(fd)
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing happens once it is placed or removed)."""
+        if self.tmp is not None and os.path.exists(self.tmp):
+            os.unlink(self.tmp)
+        self.tmp = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if exc_type is not None:
+            self.discard()
+
+
+def _stage(path: Path, data) -> str:
+    """Write ``data`` to a synced temporary file beside ``path``; return its name."""
+    if isinstance(data, StagedFile):
+        if data.tmp is None:
+            raise FileNotFoundError(f"the staged file for {str(path)!r} is gone")
+        fd = os.open(data.tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        return data.tmp
+    fd, tmp = _mkstemp(path)
+    try:
         if callable(data):
             os.close(fd)
             fd = -1
@@ -101,10 +163,11 @@ def atomic_write(path, data) -> Path:
     ----------
     path : str or Path
         Final file name; its folder must exist.
-    data : str, bytes or callable
-        Text (written as UTF-8 with ``\\n`` line ends), bytes, or a function
+    data : str, bytes, callable or StagedFile
+        Text (written as UTF-8 with ``\\n`` line ends), bytes, a function
         ``writer(tmp_path)`` that writes the temporary file itself (e.g.
-        ``pyarrow.parquet.write_table``).
+        ``pyarrow.parquet.write_table``), or a :class:`StagedFile` already
+        written.
 
     Returns
     -------
@@ -114,7 +177,7 @@ def atomic_write(path, data) -> Path:
     return atomic_write_set({path: data})[0]
 
 
-def atomic_write_set(files: dict, seal=None) -> list[Path]:
+def atomic_write_set(files: dict, seal=None, stale=()) -> list[Path]:
     """Write several files so that a reader never sees a mix of old and new ones.
 
     Every file is first written in full to a synced temporary file beside its
@@ -131,6 +194,10 @@ def atomic_write_set(files: dict, seal=None) -> list[Path]:
         Final path -> data (as for :func:`atomic_write`), in writing order.
     seal : str or Path, optional
         The one of ``files`` that certifies the others (e.g. ``summary.json``).
+    stale : sequence of str or Path, optional
+        Files of an old set that the new set does not replace (e.g. a
+        ``result.csv`` when the new results are ``result.parquet``): removed
+        once the old seal is aside, before the new files are placed.
 
     Returns
     -------
@@ -146,6 +213,10 @@ def atomic_write_set(files: dict, seal=None) -> list[Path]:
         if seal is not None and seal.exists():
             aside = seal.with_name(f".{seal.name}.{os.getpid()}.old")
             os.replace(seal, aside)
+        for old in stale:
+            if os.path.exists(old):
+                os.unlink(old)
+                placed += 1  # the old set is broken now: its seal must not come back
         # the seal goes last (sorted is stable: the others keep their order)
         for i in sorted(range(len(paths)), key=lambda i: paths[i] == seal):
             os.replace(staged[i], paths[i])
@@ -161,7 +232,13 @@ def atomic_write_set(files: dict, seal=None) -> list[Path]:
         for tmp in staged:
             if os.path.exists(tmp):
                 os.unlink(tmp)
+        for data in files.values():
+            if isinstance(data, StagedFile):
+                data.tmp = None
         raise
+    for data in files.values():
+        if isinstance(data, StagedFile):
+            data.tmp = None  # placed: nothing left to discard
     return paths
 
 
