@@ -1,0 +1,494 @@
+"""Recording a run while it goes: metrics, result files in chunks, a bounded copy.
+
+:func:`tdcr_sys.simulate.simulate` hands its steps to a :class:`Recorder`
+in chunks of :data:`CHUNK_STEPS`.  The recorder feeds every step to
+:class:`RunningMetrics` (the metrics never need the whole run), every
+``every``-th step to a :class:`ResultStream` (``result.csv`` or
+``result.parquet``, written to a staged file while the run goes on), and
+keeps a copy in memory that is either every step (today's API) or at most
+``max_points`` evenly spaced steps (the figures of a long run).  So memory
+does not grow with the duration unless every step is kept.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from fractions import Fraction
+
+import numpy as np
+
+from tdcr_sys.errors import SolverError
+from tdcr_sys.files import StagedFile
+from tdcr_sys.validation import check_choice, check_integer
+
+__all__ = [
+    "CHUNK_STEPS",
+    "RESULT_FORMATS",
+    "ExactSum",
+    "RunningMetrics",
+    "ResultStream",
+    "Keeper",
+    "Recorder",
+    "kept_indices",
+]
+
+# Steps per chunk: small enough to be negligible in memory (~2 MB), large
+# enough that numpy, not Python, does the work per step.
+CHUNK_STEPS = 4096
+
+RESULT_FORMATS = ("csv", "parquet")
+
+# Rows per Parquet row group (~30 MB of float64 at 60 signals).
+_PARQUET_GROUP = 65_536
+
+# Offset of the binary exponents in ExactSum: 2**-1126 is the weight of the
+# lowest bit of the smallest subnormal double's 53-bit mantissa.
+_EXP_SHIFT = 1126
+
+
+class ExactSum:
+    """The exact sum of many finite doubles, rounded once at the end.
+
+    Each value is split into a 53-bit integer mantissa and a binary
+    exponent; the mantissas (in two 27-bit halves, so that numpy's float
+    sums of a chunk are exact) are summed per exponent and added into one
+    Python integer.  The result is the correctly rounded sum, the same as
+    :func:`math.fsum` of all values, however they are split into chunks.
+    """
+
+    def __init__(self):
+        self.total = 0
+        self.count = 0
+
+    def add(self, values) -> None:
+        """Add finite values (any shape).
+
+        Parameters
+        ----------
+        values : ndarray
+            Finite float64 values.
+        """
+        v = np.asarray(values, dtype=float).ravel()
+        self.count += v.size
+        for start in range(0, v.size, 1 << 24):
+            self._add_part(v[start : start + (1 << 24)])
+
+    def _add_part(self, v):
+        if v.size == 0:
+            return
+        mant, exp = np.frexp(v)
+        m = mant * 2.0**53  # an integer, exactly
+        hi = np.floor(m / 2.0**27)
+        lo = m - hi * 2.0**27
+        idx = exp.astype(np.int64) - 53 + _EXP_SHIFT
+        # < 2**24 values of < 2**27 each: every bin sum is below 2**51, exact
+        sum_hi = np.bincount(idx, weights=hi)
+        sum_lo = np.bincount(idx, weights=lo)
+        for k in np.nonzero(sum_hi + sum_lo)[0]:
+            self.total += ((int(sum_hi[k]) << 27) + int(sum_lo[k])) << int(k)
+
+    def reset(self) -> None:
+        """Start again from zero."""
+        self.total = 0
+        self.count = 0
+
+    def value(self) -> float:
+        """The sum, correctly rounded to a double."""
+        return float(Fraction(self.total, 1 << _EXP_SHIFT))
+
+
+class RunningMetrics:
+    """The metrics of :func:`tdcr_sys.simulate.compute_metrics`, step chunk by step chunk.
+
+    Running maxima, minima and counts, and the settling tail restarted
+    whenever ``|e|`` reaches the settling bound: the result equals
+    ``compute_metrics`` on the whole run exactly.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Output labels of the loop (``e[0]``, ``q[0]``, ``omega[0]``, ``hold[0]``, ...).
+    robot : Robot
+        Gives the tendon limits, mm.
+    params : dict
+        Loop parameters (``omega_max``, rad/s).
+    settle_tol : float, optional
+        Error bound for settling, mm.
+    """
+
+    def __init__(self, labels, robot, params, settle_tol: float = 1.0):
+        self.labels = list(labels)
+        self.tol = float(settle_tol)
+        self.lo, self.hi = robot.tendon_limits()
+        self.wmax = float(params["omega_max"])
+        self.n = 0
+        self.last_above = -1
+        self.tail_max = -math.inf
+        self.tail_sq = ExactSum()
+        self.late_max = None
+        self.err_max = -math.inf
+        self.final = math.nan
+        self.q_min = self.q_max = self.viol = None
+        self.w_max = -math.inf
+        self.sat_any = 0
+        self.sat_each = None
+        self.hold_prev = None
+        self.hold_events = 0
+        self.hold_steps = 0
+
+    def add(self, times, y) -> None:
+        """Take the next steps.
+
+        Parameters
+        ----------
+        times : ndarray, shape (n,)
+            Their times, s.
+        y : ndarray, shape (n_outputs, n)
+            Their outputs.
+        """
+        from tdcr_sys.simulate import Signals
+
+        sig = Signals(zip(self.labels, y))
+        err = np.linalg.norm(sig["e"], axis=0)
+        above = np.nonzero(err >= self.tol)[0]
+        if above.size:
+            self.last_above = self.n + int(above[-1])
+            self.tail_max = -math.inf
+            self.tail_sq.reset()
+            tail = err[above[-1] + 1 :]
+        else:
+            tail = err
+        if tail.size:
+            self.tail_max = max(self.tail_max, float(tail.max()))
+            self.tail_sq.add(tail**2)
+        late = err[times >= 5.0]
+        if late.size:
+            self.late_max = max(self.late_max or -math.inf, float(late.max()))
+        self.err_max = max(self.err_max, float(err.max()))
+        self.final = float(err[-1])
+        self._tendons(sig["q"])
+        self._motors(sig["omega"], sig["hold"])
+        self.n += err.size
+
+    def _tendons(self, q):
+        violation = np.maximum(self.lo[:, None] - q, q - self.hi[:, None]).max(axis=1)
+        if self.q_min is None:
+            self.q_min, self.q_max, self.viol = q.min(axis=1), q.max(axis=1), violation
+        else:
+            self.q_min = np.minimum(self.q_min, q.min(axis=1))
+            self.q_max = np.maximum(self.q_max, q.max(axis=1))
+            self.viol = np.maximum(self.viol, violation)
+
+    def _motors(self, omega, hold_sig):
+        omega = np.abs(omega)
+        self.w_max = max(self.w_max, float(omega.max()))
+        sat = omega >= self.wmax * (1.0 - 1e-12)
+        self.sat_any += int(np.count_nonzero(np.any(sat, axis=0)))
+        each = np.count_nonzero(sat, axis=1)
+        self.sat_each = each if self.sat_each is None else self.sat_each + each
+        hold = hold_sig > 0.5
+        # a hold flag already set before this chunk is no new event
+        prev = np.zeros(hold.shape[0], bool) if self.hold_prev is None else self.hold_prev
+        starts = hold & ~np.column_stack([prev, hold[:, :-1]])
+        self.hold_events += int(np.count_nonzero(starts))
+        self.hold_steps += int(np.count_nonzero(np.any(hold, axis=0)))
+        self.hold_prev = hold[:, -1]
+
+    def result(self, dt: float) -> dict:
+        """The metrics so far, in the order the CLI prints them (see ``compute_metrics``).
+
+        Parameters
+        ----------
+        dt : float
+            Step, s: the settling time is ``k * dt``.
+        """
+        if self.n == 0:
+            raise SolverError("no steps were recorded")
+        m = {}
+        if self.last_above == self.n - 1:
+            m["settling_time_s"] = None
+        else:
+            m["settling_time_s"] = float((self.last_above + 1) * dt)
+        m["max_error_after_5s_mm"] = self.late_max
+        m["max_error_mm"] = self.err_max
+        m["final_error_mm"] = self.final
+        if m["settling_time_s"] is None:
+            m["max_error_after_settling_mm"] = None
+            m["rms_error_after_settling_mm"] = None
+        else:
+            m["max_error_after_settling_mm"] = self.tail_max
+            mean = self.tail_sq.value() / self.tail_sq.count
+            m["rms_error_after_settling_mm"] = float(np.sqrt(mean))
+        m["max_tendon_limit_violation_mm"] = float(max(0.0, self.viol.max()))
+        m["tendon_min_mm"] = self.q_min.tolist()
+        m["tendon_max_mm"] = self.q_max.tolist()
+        m["tendon_margin_mm"] = (-self.viol).tolist()
+        m["max_motor_speed_rad_s"] = self.w_max
+        m["saturation_fraction"] = self.sat_any / self.n
+        m["saturation_fraction_per_motor"] = (self.sat_each / self.n).tolist()
+        m["hold_events"] = self.hold_events
+        m["hold_steps"] = self.hold_steps
+        return m
+
+
+class ResultStream:
+    """A result file written in chunks while the run goes on: ``time`` and every output.
+
+    The rows go to a :class:`tdcr_sys.files.StagedFile` beside ``path``;
+    ``path`` itself appears only when the caller places the staged file
+    (with ``summary.json``, its seal: see
+    :func:`tdcr_sys.simulate.write_results`).  CSV rows are written as
+    ``%.12g``; Parquet holds float64 columns of the same names.
+
+    Parameters
+    ----------
+    path : str or Path
+        Final file name (``.../result.csv``); its folder must exist.
+    fmt : {"csv", "parquet"}, optional
+        File format.
+    every : int, optional
+        Keep the steps ``0, every, 2 every, ...`` (>= 1).
+    """
+
+    def __init__(self, path, fmt: str = "csv", every: int = 1):
+        self.fmt = check_choice("format", fmt, RESULT_FORMATS)
+        self.every = check_integer("record_every", every, 1)
+        self.staged = StagedFile(path)
+        self.path = self.staged.path
+        self.rows = 0
+        self.labels = None
+        self._fh = self._writer = self._hash = None
+        self._pending = []
+        self.info = None
+
+    def open(self, labels) -> None:
+        """Start the file with its columns (called by the run once it knows them).
+
+        Parameters
+        ----------
+        labels : sequence of str
+            Output labels; the first column is ``time``.
+        """
+        self.labels = ["time"] + list(labels)
+        if self.fmt == "csv":
+            self._fh = open(self.staged.tmp, "wb")  # noqa: SIM115 - closed in close()
+            self._hash = hashlib.sha256()
+            self._fmt_row = ",".join(["%.12g"] * len(self.labels))
+            self._emit((",".join(self.labels) + "\n").encode("utf-8"))
+
+    def _emit(self, raw: bytes) -> None:
+        self._fh.write(raw)
+        self._hash.update(raw)
+
+    def write(self, start: int, times, y) -> None:
+        """Write the kept rows of the steps ``start, start + 1, ...``.
+
+        Parameters
+        ----------
+        start : int
+            Index of the first step of the chunk.
+        times : ndarray, shape (n,)
+            Their times, s.
+        y : ndarray, shape (n_outputs, n)
+            Their outputs.
+        """
+        first = (-start) % self.every
+        rows = np.vstack([times[first :: self.every], y[:, first :: self.every]])
+        if rows.shape[1] == 0:
+            return
+        self.rows += rows.shape[1]
+        if self.fmt == "csv":
+            fmt = self._fmt_row
+            text = "\n".join([fmt % tuple(r) for r in rows.T.tolist()]) + "\n"
+            self._emit(text.encode("utf-8"))
+            return
+        self._pending.append(rows)
+        if sum(r.shape[1] for r in self._pending) >= _PARQUET_GROUP:
+            self._flush_parquet()
+
+    def _flush_parquet(self):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if not self._pending:
+            return
+        block = np.hstack(self._pending)
+        self._pending = []
+        table = pa.Table.from_arrays([pa.array(c) for c in block], names=self.labels)
+        if self._writer is None:
+            self._writer = pq.ParquetWriter(self.staged.tmp, table.schema)
+        self._writer.write_table(table)
+
+    def close(self) -> dict:
+        """Finish the file; return what ``summary.json`` records of it.
+
+        Returns
+        -------
+        dict
+            ``file`` (name), ``format``, ``record_every``, ``rows``,
+            ``sha256`` and ``bytes`` of the finished file.
+        """
+        if self.info is not None:
+            return self.info
+        if self.fmt == "csv":
+            self._fh.close()
+            digest = self._hash.hexdigest()
+        else:
+            self._flush_parquet()
+            if self._writer is None:
+                self._empty_parquet()
+            self._writer.close()
+            digest = _file_sha256(self.staged.tmp)
+        self.info = {
+            "file": self.path.name,
+            "format": self.fmt,
+            "record_every": self.every,
+            "rows": self.rows,
+            "sha256": digest,
+            "bytes": os.path.getsize(self.staged.tmp),
+        }
+        return self.info
+
+    def _empty_parquet(self):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        schema = pa.schema([(name, pa.float64()) for name in self.labels])
+        self._writer = pq.ParquetWriter(self.staged.tmp, schema)
+
+    def discard(self) -> None:
+        """Close and remove the staged file (an interrupted or failed run)."""
+        for handle in (self._fh, self._writer):
+            if handle is not None:
+                try:
+                    handle.close()
+                except Exception:  # noqa: BLE001 - the file goes anyway
+                    pass
+        self.staged.discard()
+
+
+def _file_sha256(path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def kept_indices(n: int, max_points: int | None) -> tuple[int, int]:
+    """Stride and count of the kept copy of ``n`` steps.
+
+    Parameters
+    ----------
+    n : int
+        Number of recorded steps (``steps + 1``).
+    max_points : int or None
+        At most this many kept steps (>= 2), or None: every step.
+
+    Returns
+    -------
+    (int, int)
+        The stride ``s`` (steps ``0, s, 2 s, ...`` and always the last) and
+        the number of kept steps.
+    """
+    if max_points is None or n <= max_points:
+        return 1, n
+    stride = -(-(n - 1) // (max_points - 1))
+    count = (n - 1) // stride + 1 + (1 if (n - 1) % stride else 0)
+    return stride, count
+
+
+class Keeper:
+    """The in-memory copy of a run: every step, or evenly spaced ones and the last.
+
+    Parameters
+    ----------
+    n : int
+        Number of steps to come (``steps + 1``).
+    n_outputs, n_states : int
+        Rows of the outputs and states.
+    max_points : int or None
+        At most this many kept steps, or None: every step.
+    """
+
+    def __init__(self, n: int, n_outputs: int, n_states: int, max_points: int | None):
+        self.n = n
+        self.stride, count = kept_indices(n, max_points)
+        self.index = np.empty(count, dtype=np.int64)
+        self.y = np.empty((n_outputs, count))
+        self.x = np.empty((n_states, count))
+        self.filled = 0
+
+    def add(self, start: int, y, x) -> None:
+        """Copy the kept steps of a chunk.
+
+        Parameters
+        ----------
+        start : int
+            Index of the chunk's first step.
+        y, x : ndarray
+            The chunk's outputs and states (one column per step).
+        """
+        idx = np.arange(start, start + y.shape[1])
+        keep = (idx % self.stride == 0) | (idx == self.n - 1)
+        k = int(np.count_nonzero(keep))
+        sl = slice(self.filled, self.filled + k)
+        self.index[sl] = idx[keep]
+        self.y[:, sl] = y[:, keep]
+        self.x[:, sl] = x[:, keep]
+        self.filled += k
+
+
+class Recorder:
+    """Where a run's steps go: metrics (every step), a result file, the kept copy.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Output labels of the loop.
+    metrics : RunningMetrics
+        Takes every step.
+    keeper : Keeper
+        The in-memory copy.
+    stream : ResultStream, optional
+        The result file, if the run writes one.
+    """
+
+    def __init__(self, labels, metrics, keeper, stream=None):
+        self.labels = list(labels)
+        self.metrics = metrics
+        self.keeper = keeper
+        self.stream = stream
+        if stream is not None:
+            stream.open(self.labels)
+
+    def add(self, start: int, times, y, x) -> None:
+        """Take a chunk of steps.
+
+        Parameters
+        ----------
+        start : int
+            Index of the chunk's first step.
+        times : ndarray, shape (n,)
+            Their times, s.
+        y, x : ndarray
+            Their outputs and states, one column per step.
+
+        Raises
+        ------
+        SolverError
+            At the first step with a non-finite output or state.
+        """
+        bad = ~(np.all(np.isfinite(y), axis=0) & np.all(np.isfinite(x), axis=0))
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise SolverError(
+                f"the simulation produced non-finite values at t = {times[k]:g} s "
+                f"(step {start + k})"
+            )
+        self.metrics.add(times, y)
+        self.keeper.add(start, y, x)
+        if self.stream is not None:
+            self.stream.write(start, times, y)
