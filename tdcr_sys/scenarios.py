@@ -16,12 +16,13 @@ import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
 from tdcr_sys.errors import ParameterError, UnreachableError
 from tdcr_sys.robot import beyond_reach
-from tdcr_sys.validation import check_array, check_number
+from tdcr_sys.validation import check_array, check_choice, check_number
 
 __all__ = [
     "Circle",
@@ -35,7 +36,13 @@ __all__ = [
     "get_scenario",
     "disturbance_params",
     "check_reachable",
+    "trajectory_name",
+    "check_run_name",
+    "TRAJECTORY_ENDS",
 ]
+
+# What a waypoint path does when a run lasts longer than its last waypoint.
+TRAJECTORY_ENDS = ("error", "hold")
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,7 @@ class Circle:
         Height, mm.
     """
 
+    name: ClassVar[str] = "circle"
     radius: float = 50.0
     period: float = 30.0
     z: float = 90.0
@@ -100,6 +108,7 @@ class Spiral:
         Factor of the height term, mm per rad (the paper's 5).
     """
 
+    name: ClassVar[str] = "spiral"
     radius: float = 50.0
     period: float = 50.0
     z0: float = 120.0
@@ -152,6 +161,7 @@ class StaticPoint:
         The target, mm (default the circle's start point (50, 0, 90)).
     """
 
+    name: ClassVar[str] = "point"
     point: tuple = (50.0, 0.0, 90.0)
 
     def __post_init__(self):
@@ -196,6 +206,7 @@ class FunctionTrajectory:
         Difference step, s.
     """
 
+    name: ClassVar[str] = "custom"
     func: object
     derivative: object = None
     h: float = 1e-5
@@ -246,7 +257,11 @@ class FunctionTrajectory:
 class WaypointTrajectory:
     """Waypoints ``(t, x, y, z)`` interpolated by a C2 cubic spline (scipy).
 
-    Outside ``[t_0, t_end]`` the first/last point is held with zero velocity.
+    Before ``t_0`` the first point is held with zero velocity.  After
+    ``t_end`` the path either ends (``end="error"``, the default: asking for
+    a later time is a :class:`~tdcr_sys.errors.ParameterError`, and
+    :func:`tdcr_sys.simulate.simulate` refuses a longer run before it
+    starts) or holds its last point with zero velocity (``end="hold"``).
 
     Parameters
     ----------
@@ -254,14 +269,24 @@ class WaypointTrajectory:
         Strictly increasing times, s (N >= 2).
     points : array_like, shape (N, 3)
         Tip positions, mm.
+    name : str, optional
+        Name of the path in results, printouts and file names (``from_csv``:
+        the file's stem); no path separators.
+    end : {"error", "hold"}, optional
+        What the path does after its last waypoint (see above).
     """
 
     times: tuple
     points: tuple
+    name: str = "custom"
+    end: str = "error"
     _spline: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         from scipy.interpolate import CubicSpline
+
+        check_choice("end", self.end, TRAJECTORY_ENDS)
+        check_run_name(self.name)
 
         t = check_array("waypoint times", self.times, what="s")
         if t.ndim != 1 or t.size < 2:
@@ -282,17 +307,21 @@ class WaypointTrajectory:
         object.__setattr__(self, "_spline", CubicSpline(t, p, axis=0, bc_type=bc))
 
     @classmethod
-    def from_csv(cls, path) -> WaypointTrajectory:
+    def from_csv(cls, path, end: str = "error") -> WaypointTrajectory:
         """Read a CSV with header columns ``t, x, y, z`` (s, mm); other columns are ignored.
 
         The file is UTF-8 (a leading byte order mark is allowed); each of
-        ``t, x, y, z`` must appear once in the header.
+        ``t, x, y, z`` must appear once in the header.  The path is named
+        after the file's stem (``figure8.csv`` -> ``"figure8"``).
 
         Parameters
         ----------
         path : str or Path
             The CSV file.
+        end : {"error", "hold"}, optional
+            What the path does after its last waypoint (see the class).
         """
+        check_choice("end", end, TRAJECTORY_ENDS)
         path = Path(path)
         if path.exists() and not path.is_file():
             raise ParameterError(f"trajectory file {str(path)!r} is not a file (a folder?)")
@@ -338,7 +367,32 @@ class WaypointTrajectory:
                 f"trajectory CSV {path.name!r} needs at least 2 rows, got {len(rows)}"
             )
         arr = np.array(rows)
-        return cls(arr[:, 0], arr[:, 1:])
+        return cls(arr[:, 0], arr[:, 1:], name=path.stem or "custom", end=end)
+
+    def covers(self, t: float) -> bool:
+        """Whether the path is defined at t (s): always with ``end="hold"``.
+
+        ``t = i * dt`` may pass the last waypoint time by a rounding error
+        (``300 * 0.001 > 0.3``); that is still the last point.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
+        t_end = self.times[-1]
+        return self.end == "hold" or t <= t_end + 1e-9 * max(1.0, abs(t_end))
+
+    def _check_time(self, t):
+        if not self.covers(t):
+            raise ParameterError(
+                f"trajectory {self.name!r} ends at t = {self.times[-1]:g} s (end='error'); "
+                f"asked for t = {t:g} s: shorten the run or use end='hold' "
+                "(--trajectory-end hold) to hold its last point",
+                name="trajectory",
+                value=t,
+                allowed=f"t <= {self.times[-1]:g} s",
+            )
 
     def position(self, t: float):
         """Interpolated position at t (s), mm.
@@ -348,6 +402,7 @@ class WaypointTrajectory:
         t : float
             Time, s.
         """
+        self._check_time(t)
         tc = min(max(t, self.times[0]), self.times[-1])
         return tuple(self._spline(tc).tolist())
 
@@ -359,6 +414,7 @@ class WaypointTrajectory:
         t : float
             Time, s.
         """
+        self._check_time(t)
         if t < self.times[0] or t > self.times[-1]:
             return (0.0, 0.0, 0.0)
         return tuple(self._spline(t, 1).tolist())
@@ -478,6 +534,52 @@ def disturbance_params(name: str, n_segments: int, tendons_per_segment: int) -> 
         w = (w + [fill] * tendons_per_segment)[:tendons_per_segment]
         out["dist_weights"] = tuple(tuple(w) for _ in range(n_segments))
     return out
+
+
+def trajectory_name(trajectory, scenario) -> str:
+    """The name a run's trajectory goes by in results, printouts and file names.
+
+    Parameters
+    ----------
+    trajectory : object or None
+        The run's trajectory (``None``: the scenario's own).
+    scenario : str or Scenario
+        The run's scenario.
+
+    Returns
+    -------
+    str
+        The scenario's name for its own path; the trajectory's ``name``
+        (``"circle"``, ``"spiral"``, ``"point"``, a CSV file's stem);
+        ``"custom"`` for a callable or any object without a name.
+    """
+    if trajectory is None:
+        return get_scenario(scenario).name
+    name = getattr(trajectory, "name", None)
+    return name if isinstance(name, str) and name else "custom"
+
+
+def check_run_name(name) -> str:
+    """Refuse a run name that cannot be part of a file name.
+
+    Parameters
+    ----------
+    name : str
+        A run or trajectory name (e.g. a CSV file's stem).
+
+    Returns
+    -------
+    str
+        ``name``.
+    """
+    if not isinstance(name, str) or name in ("", ".", "..") or any(c in name for c in "/\\\0"):
+        raise ParameterError(
+            f"name must be a non-empty text usable in a file name (no '/', '\\' or NUL), "
+            f"got {name!r}",
+            name="name",
+            value=name,
+        )
+    return name
 
 
 def check_reachable(trajectory, times, reach: float) -> None:
