@@ -13,11 +13,16 @@
 
 Time is always ``t_i = i * dt`` (never accumulated), because the loop is
 sensitive to 1e-14 s changes of t where a bending angle passes near zero.
+
+The steps go through a :class:`tdcr_sys.recording.Recorder` in chunks: the
+metrics are computed from every step as the run goes, a result file can be
+streamed to disk meanwhile (``stream=``), and the result holds one copy of
+the data, of every step or of at most ``max_points`` steps.
 """
 
 from __future__ import annotations
 
-import hashlib
+import math
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,25 +30,47 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from tdcr_sys.errors import ParameterError, ResultsExistError, SolverError
+from tdcr_sys.errors import ParameterError, ResultsExistError
 from tdcr_sys.files import atomic_write_set, jsonable, to_json
 from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
 from tdcr_sys.progress import progress_bar
-from tdcr_sys.scenarios import check_reachable, get_scenario
-from tdcr_sys.validation import check_array, check_choice, check_number
+from tdcr_sys.recording import (
+    CHUNK_STEPS,
+    RESULT_FORMATS,
+    Keeper,
+    Recorder,
+    ResultStream,
+    RunningMetrics,
+)
+from tdcr_sys.scenarios import check_reachable, get_scenario, trajectory_name
+from tdcr_sys.validation import check_array, check_choice, check_integer, check_number
 
 __all__ = [
     "simulate",
     "SimulationResult",
     "compute_metrics",
     "write_results",
+    "summary_dict",
+    "result_file_names",
     "SUMMARY_KEYS",
     "MAX_STEPS",
+    "MAX_STEPS_IN_MEMORY",
+    "KEEP_POINTS",
 ]
 
-# Longest run, in steps (just over an hour at the paper's 1 ms): the results
-# are held in memory, about 1.5 kB per step.
-MAX_STEPS = 4_000_000
+# Longest run, in steps (about 11 h at the paper's 1 ms).  Memory no longer
+# grows with the steps when the kept copy is bounded (max_points), so the
+# bound is the computing time: about 0.5 ms a step, some 6 hours of it.
+MAX_STEPS = 40_000_000
+
+# Longest run that keeps every step in memory (about 560 B a step: 60
+# outputs and 9 states as float64, ~2.2 GB at this bound); also the bound of
+# the adaptive solver and of engine="control", which hold the whole run.
+MAX_STEPS_IN_MEMORY = 4_000_000
+
+# The bounded copy of a long run for its figures (the CLI's max_points):
+# a 50 s run at 1 ms is kept whole, a longer one evenly thinned.
+KEEP_POINTS = 50_001
 
 SUMMARY_KEYS = (
     "settling_time_s",
@@ -85,33 +112,62 @@ class Signals(dict):
 
 @dataclass
 class SimulationResult:
-    """Result of :func:`simulate`.
+    """Result of :func:`simulate`: one copy of the run's data.
 
     Attributes
     ----------
-    response : control.TimeResponseData
-        python-control's named response (outputs, states).
     time : ndarray
-        Sample times, s.
+        Sample times of the kept steps, s (``t = i * dt``).
     outputs : Signals
-        Named outputs (``outputs['p[0]']``, ``outputs['q']``), mm, rad, s.
+        Named outputs (``outputs['p[0]']``, ``outputs['q']``), mm, rad, s;
+        rows are views of one array.
     states : ndarray
         Plant states (tendon lengths, mm), shape (n_states, N).
     metrics : dict
-        See :func:`compute_metrics`.
+        See :func:`compute_metrics`; always from every step of the run.
     params : dict
-        Scenario, disturbance, dt, solver and all block parameters.
+        Name, scenario, trajectory, disturbance, dt, solver and all block
+        parameters.
     system : control.InterconnectedSystem
         The simulated loop (``system.robot``, ``system.params``).
+    name : str
+        The run's name: its trajectory's (the scenario's own path, a CSV
+        file's stem, ``custom`` for a callable); figure and file names
+        start with it.
+    stride : int
+        The kept steps are ``0, stride, 2 stride, ...`` and the last one (1:
+        every step; more when ``max_points`` thinned a long run).
+    result_file : dict or None
+        What was streamed to disk during the run (see
+        :class:`tdcr_sys.recording.ResultStream`), else None.
     """
 
-    response: object
     time: np.ndarray
     outputs: Signals
     states: np.ndarray
     metrics: dict
     params: dict = field(default_factory=dict)
     system: object = None
+    name: str = "run"
+    stride: int = 1
+    result_file: dict | None = None
+
+    @property
+    def response(self):
+        """python-control's named response of the kept steps (built on each access)."""
+        labels = list(self.outputs.keys())
+        return ct.TimeResponseData(
+            self.time,
+            np.vstack([self.outputs[k] for k in labels]),
+            self.states,
+            np.zeros((0, self.time.size)),
+            output_labels=labels,
+            state_labels=list(getattr(self.system, "state_labels", [])) or None,
+            input_labels=[],
+            sysname=getattr(self.system, "name", None),
+            title=f"tdcr_sys {self.name} / {self.params.get('disturbance')}",
+            issiso=False,
+        )
 
     def plot(self, companion=None):
         """The paper-style 2x2 figure of this run (Fig. 4/5): a matplotlib Figure.
@@ -126,8 +182,8 @@ class SimulationResult:
 
         return paper_figure(self, companion)
 
-    def write(self, out_dir, force: bool = False) -> dict:
-        """Write ``result.csv`` and ``summary.json`` into ``out_dir`` (see :func:`write_results`).
+    def write(self, out_dir, force: bool = False, **kwargs) -> dict:
+        """Write the result file and ``summary.json`` into ``out_dir`` (see :func:`write_results`).
 
         Parameters
         ----------
@@ -135,26 +191,78 @@ class SimulationResult:
             Output folder (created if missing).
         force : bool, optional
             Overwrite existing results.
+        **kwargs
+            ``fmt``, ``record_every``, ``companion`` of :func:`write_results`.
         """
-        return write_results(self, out_dir, force=force)
+        return write_results(self, out_dir, force=force, **kwargs)
+
+    def to_payload(self) -> dict:
+        """Plain data of the run (arrays, dicts) to send to another process (no system).
+
+        Returns
+        -------
+        dict
+            Everything but ``system``; see :meth:`from_payload`.
+        """
+        labels = list(self.outputs.keys())
+        return {
+            "time": self.time,
+            "labels": labels,
+            "y": np.vstack([self.outputs[k] for k in labels]),
+            "states": self.states,
+            "metrics": self.metrics,
+            "params": self.params,
+            "name": self.name,
+            "stride": self.stride,
+        }
+
+    @classmethod
+    def from_payload(cls, payload: dict, system=None) -> SimulationResult:
+        """The run again from :meth:`to_payload`'s data.
+
+        Parameters
+        ----------
+        payload : dict
+            As returned by :meth:`to_payload`.
+        system : control.InterconnectedSystem, optional
+            The loop (systems cannot be pickled: rebuild it where it is needed).
+        """
+        y = payload["y"]
+        return cls(
+            payload["time"],
+            Signals(zip(payload["labels"], y)),
+            payload["states"],
+            payload["metrics"],
+            payload["params"],
+            system,
+            payload["name"],
+            payload["stride"],
+        )
 
 
-def _check_dt_duration(dt, duration, solver, source=""):
+def _check_dt_duration(dt, duration, solver, source="", limit=MAX_STEPS):
     dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
     try:
         duration = check_number("duration", duration, 0.0, lo_open=True, unit="s")
     except ParameterError as exc:
         raise ParameterError(f"{exc}{source}", name="duration", value=duration) from None
     ratio = duration / dt
-    if not ratio <= MAX_STEPS:
+    if not ratio <= limit:
+        why = (
+            "with every step kept in memory (max_points=None, the adaptive solver or "
+            "engine='control'); stream the run to disk with a bounded copy "
+            "(simulate(..., stream=..., max_points=...), or the CLI), use a larger dt, "
+            "or split the run"
+            if limit < MAX_STEPS
+            else "use a larger dt, or split the run into shorter runs, each started "
+            "from the last one's configuration (psi_s)"
+        )
         raise ParameterError(
             f"duration / dt = {duration:g} s / {dt:g} s = {ratio:.3g} steps; at most "
-            f"{MAX_STEPS:,} steps are allowed in one run (memory grows with the steps: "
-            f"{MAX_STEPS * dt:g} s at this dt); use a larger dt, or split the run into "
-            "shorter runs, each started from the last one's configuration (psi_s)",
+            f"{limit:,} steps are allowed in one run ({limit * dt:g} s at this dt) {why}",
             name="duration",
             value=duration,
-            allowed=f"duration / dt <= {MAX_STEPS}",
+            allowed=f"duration / dt <= {limit}",
         )
     steps = round(ratio)
     if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
@@ -180,6 +288,8 @@ def simulate(
     psi_s=None,
     engine: str = "fast",
     progress: bool = False,
+    stream=None,
+    max_points: int | None = None,
     **params,
 ) -> SimulationResult:
     """Simulate the closed loop of Fig. 3 (the paper's experiments, docs/model.md).
@@ -187,18 +297,21 @@ def simulate(
     Parameters
     ----------
     scenario : str, optional
-        ``"circle"`` or ``"spiral"``.
+        ``"circle"`` or ``"spiral"``: the trajectory (unless ``trajectory``
+        is given) and the disturbance frequency.
     disturbance : {"none", "paper", "differential"}, optional
         Disturbance preset.
     dt : float, optional
         Step (fixed solver) or output grid (adaptive solver), s (> 0).
     duration : float, optional
-        Run length, s; default the scenario's (30 s circle, 50 s spiral).
-        Must be a whole multiple of ``dt``.
+        Run length, s; default the trajectory's (a waypoint path's last
+        time) or the scenario's (30 s circle, 50 s spiral).  Must be a whole
+        multiple of ``dt``.
     solver : {"fixed", "adaptive"}, optional
         Discrete loop at ``dt``, or continuous loop with LSODA.
     trajectory : object, optional
-        Replaces the scenario's trajectory (see :mod:`tdcr_sys.scenarios`).
+        Replaces the scenario's trajectory (see :mod:`tdcr_sys.scenarios`);
+        the run is named after it (:func:`tdcr_sys.scenarios.trajectory_name`).
     robot : Robot, optional
         Robot geometry (default the paper's).
     plant : control.InputOutputSystem, optional
@@ -210,6 +323,14 @@ def simulate(
         ``input_output_response`` (reference, slow).
     progress : bool, optional
         Show a progress bar.
+    stream : tdcr_sys.recording.ResultStream, optional
+        A result file the steps are written to while the run goes on; it is
+        finished (not placed) when the run ends, and removed if the run
+        fails.  Place it with :func:`write_results` (``stream=``).
+    max_points : int, optional
+        Keep at most this many evenly spaced steps (and the last) in memory
+        (>= 2); default every step.  The metrics are always computed from
+        every step.
     **params
         Block parameters and robot fields, see
         :func:`tdcr_sys.loop.closed_loop`.
@@ -219,8 +340,12 @@ def simulate(
     SimulationResult
     """
     scen = get_scenario(scenario)
-    steps, dt, duration = _run_length(scen, trajectory, dt, duration, solver)
+    if max_points is not None:
+        max_points = check_integer("max_points", max_points, 2)
     check_choice("engine", engine, ("fast", "control"))
+    whole = max_points is None or solver != "fixed" or engine == "control"
+    limit = MAX_STEPS_IN_MEMORY if whole else MAX_STEPS
+    steps, dt, duration = _run_length(scen, trajectory, dt, duration, solver, limit)
     if engine == "control" and solver != "fixed":
         raise ParameterError(
             "engine='control' needs solver='fixed' (the adaptive solver has one engine)",
@@ -237,57 +362,67 @@ def simulate(
         plant=plant,
         **params,
     )
-    times = np.arange(steps + 1) * dt
-    check_reachable(sys.trajectory, times, sys.robot.reach())
+    _check_path_covers(sys.trajectory, steps * dt, duration)
+    for a in range(0, steps + 1, 100_000):
+        block = np.arange(a, min(steps + 1, a + 100_000)) * dt
+        check_reachable(sys.trajectory, block, sys.robot.reach())
     psi_start, x0 = _start_state(sys, psi_s)
-    start = _time.perf_counter()
-    if solver == "fixed" and engine == "control":
-        resp = ct.input_output_response(sys, times, 0, x0)
-        y, x = resp.outputs, resp.states
-    elif solver == "fixed":
-        y, x = _run_fixed(sys, times, x0, progress)
-    else:
-        y, x = _run_adaptive(sys, times, x0, progress)
-    wall = _time.perf_counter() - start
-    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(x))):
-        raise SolverError("the simulation produced non-finite values")
+    name = trajectory_name(None if trajectory is None else sys.trajectory, scen)
     record = {
+        "name": name,
         "scenario": scen.name,
+        "trajectory": name,
+        "trajectory_type": type(sys.trajectory).__name__,
+        "trajectory_end": getattr(sys.trajectory, "end", None),
         "disturbance": disturbance,
         "dt": dt,
         "duration": duration,
         "solver": solver,
         "engine": engine,
-        "trajectory": type(sys.trajectory).__name__,
         "robot": sys.robot.as_dict(),
         "psi_s": psi_start,
         **{k: jsonable(v) for k, v in sys.params.items()},
     }
-    return _result(sys, record, times, y, x, wall)
-
-
-def _result(sys, record, times, y, x, wall):
-    """The run as a :class:`SimulationResult`: named response and metrics."""
-    resp = ct.TimeResponseData(
-        times,
-        y,
-        x,
-        np.zeros((0, times.size)),
-        output_labels=sys.output_labels,
-        state_labels=sys.state_labels,
-        input_labels=[],
-        sysname=sys.name,
-        title=f"tdcr_sys {record['scenario']} / {record['disturbance']}",
-        issiso=False,
+    keeper = Keeper(steps + 1, sys.noutputs, sys.nstates, max_points)
+    metrics = RunningMetrics(sys.output_labels, sys.robot, sys.params, settle_tol=1.0)
+    try:
+        rec = Recorder(sys.output_labels, metrics, keeper, stream)
+        start = _time.perf_counter()
+        _RUNNERS[(solver, engine if solver == "fixed" else "fast")](
+            sys, steps, dt, x0, progress, rec
+        )
+        wall = _time.perf_counter() - start
+        info = stream.close() if stream is not None else None
+    except BaseException:
+        if stream is not None:
+            stream.discard()
+        raise
+    m = metrics.result(dt)
+    m["wall_time_s"] = wall
+    m["steps"] = int(steps)
+    outputs = Signals(zip(sys.output_labels, keeper.y))
+    return SimulationResult(
+        keeper.index * dt, outputs, keeper.x, m, record, sys, name, keeper.stride, info
     )
-    outputs = Signals(zip(sys.output_labels, y))
-    metrics = compute_metrics(times, outputs, sys.robot, sys.params, settle_tol=1.0)
-    metrics["wall_time_s"] = wall
-    metrics["steps"] = int(times.size - 1)
-    return SimulationResult(resp, times, outputs, x, metrics, record, sys)
 
 
-def _run_length(scen, trajectory, dt, duration, solver):
+def _check_path_covers(trajectory, t_last, duration):
+    """Refuse, before the run, a run longer than a path that ends (``end="error"``)."""
+    covers = getattr(trajectory, "covers", None)
+    if covers is None or covers(t_last):
+        return
+    end = trajectory.times[-1]
+    raise ParameterError(
+        f"the run lasts {duration:g} s but trajectory {trajectory.name!r} ends at "
+        f"{end:g} s; give --duration {end:g} (duration={end:g}) or less, or hold its "
+        "last point with --trajectory-end hold (end='hold')",
+        name="duration",
+        value=duration,
+        allowed=f"<= {end:g} s",
+    )
+
+
+def _run_length(scen, trajectory, dt, duration, solver, limit=MAX_STEPS):
     """``(steps, dt, duration)`` of a run; the duration defaults to the path's own."""
     source = ""
     if duration is None:
@@ -296,7 +431,7 @@ def _run_length(scen, trajectory, dt, duration, solver):
         if own:
             # the user gave no duration: say where this one came from
             source = " (the trajectory's last waypoint time; give a duration that is)"
-    steps = _check_dt_duration(dt, duration, solver, source)
+    steps = _check_dt_duration(dt, duration, solver, source, limit)
     return steps, float(dt), float(duration)
 
 
@@ -344,27 +479,42 @@ def _check_plant_timebase(plant, loop_dt):
     )
 
 
-def _run_fixed(sys, times, x0, progress):
+def _chunks(steps, dt):
+    """``(start, times)`` of the step chunks of a run: ``t_i = i * dt``."""
+    for a in range(0, steps + 1, CHUNK_STEPS):
+        yield a, np.arange(a, min(steps + 1, a + CHUNK_STEPS)) * dt
+
+
+def _run_fixed(sys, steps, dt, x0, progress, rec):
     ev = LoopEvaluator(sys)
-    n = times.size
-    y = np.empty((sys.noutputs, n))
-    x = np.empty((sys.nstates, n))
     xk = np.array(x0, dtype=float)
-    bar = progress_bar(n, progress, "step")
-    for i in range(n):
-        x[:, i] = xk
-        yk, xk = ev.step(times[i], xk)
-        y[:, i] = yk
-        if bar is not None and i % 500 == 0:
-            bar.update(500 if i else 1)
+    bar = progress_bar(steps + 1, progress, "step")
+    for a, times in _chunks(steps, dt):
+        y = np.empty((sys.noutputs, times.size))
+        x = np.empty((sys.nstates, times.size))
+        for j, t in enumerate(times.tolist()):
+            x[:, j] = xk
+            yk, xk = ev.step(t, xk)
+            y[:, j] = yk
+        rec.add(a, times, y, x)
+        if bar is not None:
+            bar.update(times.size)
     if bar is not None:
         bar.close()
-    return y, x
 
 
-def _run_adaptive(sys, times, x0, progress):
+def _run_control(sys, steps, dt, x0, progress, rec):
+    resp = ct.input_output_response(sys, np.arange(steps + 1) * dt, 0, x0)
+    for a, times in _chunks(steps, dt):
+        rec.add(a, times, resp.outputs[:, a : a + times.size], resp.states[:, a : a + times.size])
+
+
+def _run_adaptive(sys, steps, dt, x0, progress, rec):
     from scipy.integrate import solve_ivp
 
+    from tdcr_sys.errors import SolverError
+
+    times = np.arange(steps + 1) * dt
     ev = LoopEvaluator(sys)
     bar = progress_bar(int(round(times[-1] * 100)), progress, "cs")
     last = [0]
@@ -382,15 +532,27 @@ def _run_adaptive(sys, times, x0, progress):
         bar.close()
     if not sol.success:
         raise SolverError(f"adaptive solver failed: {sol.message}")
-    x = sol.y
-    y = np.empty((sys.noutputs, times.size))
-    for i, t in enumerate(times):
-        y[:, i] = ev.output(t, x[:, i])
-    return y, x
+    for a, tc in _chunks(steps, dt):
+        x = sol.y[:, a : a + tc.size]
+        y = np.empty((sys.noutputs, tc.size))
+        for j, t in enumerate(tc.tolist()):
+            y[:, j] = ev.output(t, x[:, j])
+        rec.add(a, tc, y, x)
+
+
+_RUNNERS = {
+    ("fixed", "fast"): _run_fixed,
+    ("fixed", "control"): _run_control,
+    ("adaptive", "fast"): _run_adaptive,
+}
 
 
 def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> dict:
-    """Tracking, constraint and actuator metrics of a run.
+    """Tracking, constraint and actuator metrics of a run held in memory.
+
+    :func:`simulate` computes the same metrics while the run goes on
+    (:class:`tdcr_sys.recording.RunningMetrics`, equal to this function
+    exactly); this one takes a whole run's arrays.
 
     Parameters
     ----------
@@ -408,10 +570,12 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
     Returns
     -------
     dict
-        ``settling_time_s`` (first time after which ``|e|`` < settle_tol for
-        the rest of the run; None if never), ``max/rms_error_after_settling_mm``,
+        In the order they are printed: ``settling_time_s`` (first time after
+        which ``|e|`` < settle_tol for the rest of the run; None if never),
         ``max_error_after_5s_mm``, ``max_error_mm``, ``final_error_mm``,
-        ``max_tendon_limit_violation_mm``, ``tendon_min_mm``,
+        ``max/rms_error_after_settling_mm`` (< settle_tol by definition; the
+        mean square as the correctly rounded sum, :func:`math.fsum`, over the
+        count), ``max_tendon_limit_violation_mm``, ``tendon_min_mm``,
         ``tendon_max_mm``, ``tendon_margin_mm`` (per tendon, min distance to
         its limits; negative = outside), ``max_motor_speed_rad_s``,
         ``saturation_fraction`` (steps with any motor at its speed limit),
@@ -426,20 +590,18 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
         k_settle = None
     else:
         k_settle = int(above[-1] + 1)
-    m = {}
-    if k_settle is None:
-        m["settling_time_s"] = None
-        m["max_error_after_settling_mm"] = None
-        m["rms_error_after_settling_mm"] = None
-    else:
-        tail = err[k_settle:]
-        m["settling_time_s"] = float(times[k_settle])
-        m["max_error_after_settling_mm"] = float(tail.max())
-        m["rms_error_after_settling_mm"] = float(np.sqrt(np.mean(tail**2)))
+    m = {"settling_time_s": None if k_settle is None else float(times[k_settle])}
     late = err[times >= 5.0]
     m["max_error_after_5s_mm"] = float(late.max()) if late.size else None
     m["max_error_mm"] = float(err.max())
     m["final_error_mm"] = float(err[-1])
+    if k_settle is None:
+        m["max_error_after_settling_mm"] = None
+        m["rms_error_after_settling_mm"] = None
+    else:
+        tail = err[k_settle:]
+        m["max_error_after_settling_mm"] = float(tail.max())
+        m["rms_error_after_settling_mm"] = float(np.sqrt(math.fsum(tail**2) / tail.size))
     q = outputs["q"]
     lo, hi = robot.tendon_limits()
     violation = np.maximum(lo[:, None] - q, q - hi[:, None])
@@ -459,17 +621,68 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
     return m
 
 
-def write_results(result: SimulationResult, out_dir, force: bool = False) -> dict:
-    """Write ``result.csv`` and ``summary.json`` atomically into ``out_dir``, as a pair.
+def result_file_names() -> list[str]:
+    """Names of every result file a run may write (its results in each format, its seal)."""
+    return [f"result.{fmt}" for fmt in RESULT_FORMATS] + ["summary.json"]
 
-    Both files are written in full to temporary files first; then the old
-    ``summary.json`` (the pair's seal, which records the SHA-256 and size of
-    the ``result.csv`` it describes) is removed, the new ``result.csv`` is
-    renamed into place and the new ``summary.json`` last (see
+
+def summary_dict(result: SimulationResult, result_file: dict, companion=None) -> dict:
+    """The content of ``summary.json``: each metric once, the companion's, the file's seal.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    result_file : dict
+        What :meth:`tdcr_sys.recording.ResultStream.close` returned.
+    companion : SimulationResult, optional
+        The run with the other disturbance setting.
+
+    Returns
+    -------
+    dict
+        ``name``, ``params``, the metrics (top level, as
+        ``result.metrics``), ``companion`` (``name``, ``disturbance``,
+        ``metrics``; None without one) and ``result_file`` (``file``,
+        ``format``, ``record_every``, ``rows``, ``sha256``, ``bytes``).
+    """
+    summary = {"name": result.name, "params": result.params, **result.metrics}
+    summary["companion"] = (
+        None
+        if companion is None
+        else {
+            "name": companion.name,
+            "disturbance": companion.params.get("disturbance"),
+            "metrics": companion.metrics,
+        }
+    )
+    summary["result_file"] = result_file
+    return summary
+
+
+def write_results(
+    result: SimulationResult,
+    out_dir,
+    force: bool = False,
+    *,
+    fmt: str = "csv",
+    record_every: int = 1,
+    companion=None,
+    stream=None,
+) -> dict:
+    """Write the result file and ``summary.json`` atomically into ``out_dir``, as a pair.
+
+    The result file (``result.csv`` or ``result.parquet``) is the run's
+    ``stream`` if it was streamed to disk during the run, else written now
+    from the result in chunks.  Both files are complete temporary files
+    first; then the old ``summary.json`` (the pair's seal, which records the
+    SHA-256 and size of the result file it describes) is moved aside, the
+    result file of the other format (an older run's) removed, the new result
+    file renamed into place and the new ``summary.json`` last (see
     :func:`tdcr_sys.files.atomic_write_set`).  So whatever happens (an
-    error, SIGKILL), a folder never shows one run's ``result.csv`` beside
-    another run's ``summary.json``; a ``result.csv`` without a
-    ``summary.json`` is an incomplete run.
+    error, SIGKILL), a folder never shows one run's result file beside
+    another run's ``summary.json``; a result file without a ``summary.json``
+    is an incomplete run.
 
     Parameters
     ----------
@@ -479,26 +692,73 @@ def write_results(result: SimulationResult, out_dir, force: bool = False) -> dic
         Output folder (created if missing).
     force : bool, optional
         Overwrite existing results in ``out_dir``.
+    fmt : {"csv", "parquet"}, optional
+        Format of the result file written from ``result`` (without ``stream``).
+    record_every : int, optional
+        Write the steps ``0, N, 2N, ...`` only (>= 1; without ``stream``).
+    companion : SimulationResult, optional
+        The run with the other disturbance setting: its metrics go into
+        ``summary.json``.
+    stream : tdcr_sys.recording.ResultStream, optional
+        The result file streamed during the run (``simulate(stream=...)``),
+        in ``out_dir``.
 
     Returns
     -------
     dict
-        Paths written, by kind.
+        Paths written: ``"results"`` (and ``"csv"`` or ``"parquet"``), ``"json"``.
     """
     out = Path(out_dir)
-    csv_path, json_path = out / "result.csv", out / "summary.json"
-    if not force and (csv_path.exists() or json_path.exists()):
-        raise ResultsExistError(
-            f"output folder {str(out)!r} already holds results; use --force to overwrite"
-        )
+    json_path = out / "summary.json"
+    if not force:
+        existing = [n for n in result_file_names() if (out / n).exists()]
+        if existing:
+            raise ResultsExistError(
+                f"output folder {str(out)!r} already holds results ({', '.join(existing)}); "
+                "use --force to overwrite"
+            )
     out.mkdir(parents=True, exist_ok=True)
-    labels = list(result.outputs.keys())
-    data = np.vstack([result.time] + [result.outputs[k] for k in labels]).T
-    header = ",".join(["time"] + labels)
-    lines = [header]
-    lines += [",".join(f"{v:.12g}" for v in row) for row in data]
-    text = ("\n".join(lines) + "\n").encode("utf-8")
-    summary = {"params": result.params, "metrics": result.metrics, **result.metrics}
-    summary["result_csv"] = {"sha256": hashlib.sha256(text).hexdigest(), "bytes": len(text)}
-    atomic_write_set({csv_path: text, json_path: to_json(summary) + "\n"}, seal=json_path)
-    return {"csv": csv_path, "json": json_path}
+    if stream is None:
+        stream = _stream_from_memory(result, out, fmt, record_every)
+    try:
+        if stream.path.parent.resolve() != out.resolve():
+            raise ParameterError(
+                f"the streamed result file {str(stream.path)!r} is not in {str(out)!r}"
+            )
+        info = stream.close()
+        summary = summary_dict(result, info, companion)
+        stale = [out / n for n in result_file_names()[:-1] if n != stream.path.name]
+        atomic_write_set(
+            {stream.path: stream.staged, json_path: to_json(summary) + "\n"},
+            seal=json_path,
+            stale=stale,
+        )
+    except BaseException:
+        stream.discard()
+        raise
+    return {"results": stream.path, stream.fmt: stream.path, "json": json_path}
+
+
+def _stream_from_memory(result, out, fmt, record_every):
+    """The result file of a run held in memory, written in chunks."""
+    if result.stride != 1:
+        raise ParameterError(
+            f"this result keeps every {result.stride}-th step only (max_points); "
+            "to write every step, stream the run to disk while it runs "
+            "(simulate(..., stream=ResultStream(...)))",
+            name="result",
+        )
+    fmt = check_choice("format", fmt, RESULT_FORMATS)
+    stream = ResultStream(out / f"result.{fmt}", fmt, record_every)
+    try:
+        labels = list(result.outputs.keys())
+        stream.open(labels)
+        n = result.time.size
+        for a in range(0, n, CHUNK_STEPS):
+            b = min(n, a + CHUNK_STEPS)
+            y = np.vstack([result.outputs[k][a:b] for k in labels])
+            stream.write(a, result.time[a:b], y)
+    except BaseException:
+        stream.discard()
+        raise
+    return stream

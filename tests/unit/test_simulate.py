@@ -169,10 +169,25 @@ def test_wrong_argument_types_are_named_errors(call, needle):
 )
 def test_huge_step_counts_are_refused_before_allocating(kwargs):
     """A clear limit (not a MemoryError or OverflowError), checked before any allocation."""
-    from tdcr_sys.simulate import MAX_STEPS
+    from tdcr_sys.simulate import MAX_STEPS, MAX_STEPS_IN_MEMORY
 
-    with pytest.raises(ValueError, match=rf"at most {MAX_STEPS:,} steps"):
+    with pytest.raises(ValueError, match=rf"at most {MAX_STEPS_IN_MEMORY:,} steps.*in memory"):
         simulate("circle", **kwargs)
+    with pytest.raises(ValueError, match=rf"at most {MAX_STEPS:,} steps"):
+        simulate("circle", max_points=1000, **kwargs)
+
+
+def test_a_bounded_copy_lifts_the_in_memory_step_limit_only():
+    """Between the two limits a run needs a bounded copy (checked before the run starts)."""
+    from tdcr_sys.simulate import MAX_STEPS, MAX_STEPS_IN_MEMORY
+
+    assert MAX_STEPS > MAX_STEPS_IN_MEMORY
+    duration = (MAX_STEPS_IN_MEMORY + 1) * 1e-3
+    with pytest.raises(ValueError, match="in memory"):
+        simulate("circle", duration=duration)
+    # the adaptive solver holds its whole run, bounded copy or not
+    with pytest.raises(ValueError, match="in memory"):
+        simulate("circle", duration=duration, solver="adaptive", max_points=1000)
 
 
 @pytest.mark.parametrize("failing_rename, left", [(2, "old pair"), (3, "new csv alone")])
@@ -210,6 +225,7 @@ def test_summary_json_seals_its_result_csv(tmp_path):
     import json
 
     paths = write_results(simulate("circle", duration=0.05), tmp_path / "run")
-    seal = json.loads(paths["json"].read_text())["result_csv"]
+    seal = json.loads(paths["json"].read_text())["result_file"]
     raw = paths["csv"].read_bytes()
-    assert seal == {"sha256": hashlib.sha256(raw).hexdigest(), "bytes": len(raw)}
+    assert seal["sha256"] == hashlib.sha256(raw).hexdigest() and seal["bytes"] == len(raw)
+    assert seal["file"] == "result.csv" and seal["rows"] == 51 == len(raw.splitlines()) - 1
