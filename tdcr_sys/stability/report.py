@@ -299,6 +299,23 @@ def format_path_study(ps) -> str:
     return "\n".join(lines)
 
 
+def _crossing_line(c) -> str:
+    """One bisected crossing of the saturation study."""
+    pct = f"{100 * c['level']:g} %"
+    if c["e0_mm"] is None:
+        return f"  deviation {pct}: not bracketed by the grid's initial errors"
+    lo, hi = c["bracket_mm"]
+    how = (
+        f"bisected {c['bisection_runs']} times between the grid's "
+        f"{c['grid_bracket_mm'][0]:.4g} and {c['grid_bracket_mm'][1]:.4g} mm"
+        if c["bisection_runs"]
+        else "between two grid points, not bisected (no steps left in the budget)"
+    )
+    return (
+        f"  deviation {pct} crossed at e0 = {c['e0_mm']:.4g} mm (+-{(hi - lo) / 2:.1g} mm; {how})"
+    )
+
+
 def format_saturation_study(ss) -> str:
     """Text summary of a saturation study.
 
@@ -321,11 +338,7 @@ def format_saturation_study(ss) -> str:
             f"{r.max_deviation:>19.2e} {_num(r.t_95_sim_s, '{:.3f}'):>11} "
             f"{_num(r.t_95_lin_s, '{:.3f}'):>11}"
         )
-    lines.append(
-        f"  the linear prediction holds (deviation < 1 %) up to e0 = "
-        f"{_num(ss.linear_up_to_mm, '{:.3g}')} mm and fails (> 5 %) from "
-        f"{_num(ss.nonlinear_from_mm, '{:.3g}')} mm"
-    )
+    lines += [_crossing_line(c) for c in ss.crossings]
     h = ss.from_home
     if h:
         lines.append(

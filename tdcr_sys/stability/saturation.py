@@ -3,7 +3,9 @@
 From the equilibrium the tip is displaced along the direction that
 saturates a motor first, by growing multiples of the predicted saturation
 error, and the simulator's discrete loop is compared with the linear
-prediction ``e_k = e0 (1 - Kp dt)^k``.
+prediction ``e_k = e0 (1 - Kp dt)^k``.  The initial errors where the
+deviation crosses 1 % and 5 % are found by bisection between the grid
+points that bracket them (a grid point is not a crossing).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import numpy as np
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.stability.equilibrium import Equilibrium
-from tdcr_sys.stability.limits import check_dt, check_sim_steps
+from tdcr_sys.stability.limits import SIM_STEPS_MAX, check_dt, check_sim_steps
 from tdcr_sys.stability.linear import motor_rate_limit, saturation_error
 from tdcr_sys.stability.studies import config_with_tip, first_below, simulate_error
 from tdcr_sys.validation import check_array, check_bool, check_number
@@ -25,6 +27,11 @@ __all__ = ["SaturationRun", "SaturationStudy", "saturation_study", "saturation_s
 DEFAULT_FACTORS = (0.25, 0.5, 0.9, 1.1, 2.0, 5.0, 10.0, 20.0)
 # Loop time of the run from the straight pose, s.
 _HOME_DURATION = 8.0
+# Deviations whose crossing is bisected: "linear within 1 %" and "off by 5 %".
+LEVELS = (0.01, 0.05)
+# Bisection halvings per crossing (the grid bracket shrinks 256 times),
+# fewer where the step budget left after the grid runs allows fewer.
+BISECTION_STEPS = 8
 
 
 # ---------------------------------------------------------------------------
@@ -100,9 +107,16 @@ class SaturationStudy:
     runs : list of SaturationRun
         One per initial error size.
     linear_up_to_mm : float or None
-        Largest e0 with deviation < 1 %, mm.
+        e0 where the deviation crosses 1 % (bisected; the midpoint of the
+        final bracket), mm; None where no pair of grid points brackets it.
     nonlinear_from_mm : float or None
-        Smallest e0 with deviation > 5 %, mm.
+        e0 where the deviation crosses 5 % (bisected), mm; None likewise.
+    crossings : list of dict
+        Per level (0.01, 0.05): ``level``, ``e0_mm`` (as above),
+        ``bracket_mm`` (``[below, above]``: deviation below and at or above
+        the level), ``grid_bracket_mm`` (the grid points it started from),
+        ``bisection_runs`` and ``deviations`` (``[e0_mm, deviation]`` of
+        each bisection run).
     from_home : dict or None
         The paper's start (straight pose to the target): ``initial_error_mm``,
         ``t_below_1mm_sim_s``, ``t_below_1mm_lin_s``, ``saturation_fraction``,
@@ -117,6 +131,7 @@ class SaturationStudy:
     linear_up_to_mm: float | None
     nonlinear_from_mm: float | None
     from_home: dict | None = None
+    crossings: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """JSON-ready (``from_home`` only where it was run)."""
@@ -128,6 +143,7 @@ class SaturationStudy:
             "runs": [r.to_dict() for r in self.runs],
             "linear_up_to_mm": self.linear_up_to_mm,
             "nonlinear_from_mm": self.nonlinear_from_mm,
+            "crossings": self.crossings,
         }
         if self.from_home is not None:
             out["from_home"] = self.from_home
@@ -168,6 +184,28 @@ def _saturation_run(eq, f, e_sat, u, dt, steps, rho) -> SaturationRun:
         error_mm=en,
         linear_mm=lin,
     )
+
+
+def _crossing(level, runs, deviation, halvings) -> dict:
+    """e0 (mm) where ``deviation(e0)`` crosses ``level``: bisection inside the grid's bracket."""
+    pts = sorted((r.e0_mm, r.max_deviation) for r in runs)
+    out = {"level": level, "e0_mm": None, "bracket_mm": None, "grid_bracket_mm": None}
+    out.update(bisection_runs=0, deviations=[])
+    pair = next(((a, b) for (a, da), (b, db) in zip(pts, pts[1:]) if da < level <= db), None)
+    if pair is None:
+        return out
+    lo, hi = pair
+    out["grid_bracket_mm"] = [lo, hi]
+    for _ in range(halvings):
+        mid = 0.5 * (lo + hi)
+        dev = deviation(mid)
+        out["deviations"].append([mid, dev])
+        if dev < level:
+            lo = mid
+        else:
+            hi = mid
+    out.update(e0_mm=0.5 * (lo + hi), bracket_mm=[lo, hi], bisection_runs=halvings)
+    return out
 
 
 def saturation_steps(
@@ -241,7 +279,10 @@ def saturation_study(
     (:func:`tdcr_sys.stability.linear.saturation_error`; of its two signs
     the one towards the base), for ``e0 = factor * e_sat``; the discrete
     loop (the simulator) then runs for ``duration``.  The linear prediction
-    is ``e_k = e0 (1 - Kp dt)^k``.
+    is ``e_k = e0 (1 - Kp dt)^k``.  Where two neighbouring factors bracket
+    a deviation of 1 % (or 5 %), up to :data:`BISECTION_STEPS` more runs
+    bisect the bracket (as many as the step budget left after the grid
+    allows: none at the shortest dt).
 
     Parameters
     ----------
@@ -282,15 +323,27 @@ def saturation_study(
     rho = 1.0 - eq.kp * dt
     e_sat = sat["worst_direction_mm"]
     runs = [_saturation_run(eq, f, e_sat, u, dt, steps, rho) for f in factors]
-    linear = [r.e0_mm for r in runs if r.max_deviation < 0.01]
-    nonlin = [r.e0_mm for r in runs if r.max_deviation > 0.05]
+
+    seen = {}
+
+    def deviation(e0):
+        # both levels usually start from the same grid bracket: share its runs
+        if e0 not in seen:
+            seen[e0] = _saturation_run(eq, e0 / e_sat, e_sat, u, dt, steps, rho).max_deviation
+        return seen[e0]
+
+    # The bisection runs share the study's step budget with the grid runs.
+    spare = SIM_STEPS_MAX - saturation_steps(dt, factors.size, duration, from_home)
+    halvings = min(BISECTION_STEPS, spare // (len(LEVELS) * steps))
+    crossings = [_crossing(lev, runs, deviation, halvings) for lev in LEVELS]
     return SaturationStudy(
         dt=dt,
         e_sat_mm=e_sat,
         e_sat_best_direction_mm=sat["best_direction_mm"],
         direction=u.tolist(),
         runs=runs,
-        linear_up_to_mm=max(linear) if linear else None,
-        nonlinear_from_mm=min(nonlin) if nonlin else None,
+        linear_up_to_mm=crossings[0]["e0_mm"],
+        nonlinear_from_mm=crossings[1]["e0_mm"],
         from_home=_from_home(eq, dt) if from_home else None,
+        crossings=crossings,
     )

@@ -63,6 +63,24 @@ def test_saturation_limit_of_the_linear_prediction(eq_circle):
     assert not small.saturated and small.max_deviation < 1e-3
     assert large.saturated and large.max_deviation > 0.02
     assert large.t_95_sim_s > large.t_95_lin_s
+    # the 1 % and 5 % crossings are bisected, not grid points: rerun the
+    # simulator just below and just above each and see the level crossed
+    for c, found in zip(ss.crossings, (ss.linear_up_to_mm, ss.nonlinear_from_mm)):
+        assert c["bisection_runs"] == st.saturation.BISECTION_STEPS
+        lo, hi = c["bracket_mm"]
+        assert found == pytest.approx((lo + hi) / 2) and small.e0_mm < lo < hi < large.e0_mm
+        assert hi - lo == pytest.approx((large.e0_mm - small.e0_mm) / 2**8)
+        below, above = st.saturation_study(
+            eq_circle,
+            1e-3,
+            factors=(lo / ss.e_sat_mm, hi / ss.e_sat_mm),
+            duration=0.4,
+            from_home=False,
+        ).runs
+        assert below.max_deviation < c["level"] <= above.max_deviation
+    assert ss.linear_up_to_mm < ss.nonlinear_from_mm
+    text = st.format_saturation_study(ss)
+    assert f"deviation 1 % crossed at e0 = {ss.linear_up_to_mm:.4g} mm" in text
 
 
 @pytest.mark.parametrize(
