@@ -75,7 +75,9 @@ class StabilityAnalysis:
         See :func:`tdcr_sys.stability.linear.saturation_error`.
     stable : bool
         All task-space and null-space modes asymptotically stable (the three
-        common modes are marginal and neither controllable nor observable).
+        common modes are marginal integrators, unobservable from (p, psi)
+        and uncontrollable from v_cmd, but driven by the motor inputs and
+        an uncompensated disturbance).
     verdict : str
         One paragraph.
     checks : dict
@@ -210,10 +212,16 @@ def verdict(modes, dt, eq, sat, ranks) -> tuple[bool, str]:
     n = ranks["closed_loop"]["states"]
     cm = (
         f"The {counts['common']} common-mode modes ({group_summary(modes, 'common')}) are "
-        f"marginal but neither controllable nor observable (ranks: actuated plant "
-        f"controllability {ranks['actuated_plant'].get('controllability')}/{n}, closed-loop "
-        f"observability from (p, psi) {ranks['closed_loop']['observability_p_psi']}/{n}): "
-        f"uniform tendon offsets the loop neither sees nor changes."
+        f"marginal: unobservable from (p, psi) (closed loop "
+        f"{ranks['closed_loop']['observability_p_psi']}/{n}) and uncontrollable from v_cmd "
+        f"(actuated plant {ranks['actuated_plant'].get('controllability')}/{n}), but "
+        f"controllable pure integrators from the motor inputs q_dot (plant "
+        f"{ranks['plant'].get('controllability')}/{n}) and so from the disturbance, unless it "
+        f"is compensated exactly: a uniform tendon rate on a segment integrates into its "
+        f"tendon lengths and the loop does not react. The loop is not bounded-input stable "
+        f"from the disturbance to q: an uncompensated constant one drifts a segment's "
+        f"tendons at its rate until one reaches a length limit (tdcr-sys stability "
+        f"--disturbance)."
     )
     valid = (
         f"Valid while no motor saturates (|e| below {sat['worst_direction_mm']:.3g} mm in the "

@@ -159,3 +159,18 @@ def test_discrete_loop_outside_the_boundary_is_unstable(eq_circle):
     assert not an.stable
     assert "UNSTABLE" in an.verdict and "Kp dt" in an.verdict
     assert an.to_dict()["stable"] is False
+
+
+def test_verdict_names_the_common_mode_drift_as_what_it_is(an_circle):
+    # Uniform change of one segment's three tendons: independent of the package.
+    cm = np.kron(np.eye(3), np.ones((3, 1))) / math.sqrt(3.0)
+    # pure integrators: A v = 0, so a constant rate along v integrates without bound
+    assert np.max(np.abs(an_circle.a_matrix @ cm)) < 1e-8
+    text = an_circle.verdict
+    assert "neither controllable nor observable" not in text
+    assert "not bounded-input stable from the disturbance to q" in text
+    r = an_circle.ranks
+    assert r["plant"]["controllability"] == 9 and r["actuated_plant"]["controllability"] == 6
+    assert "controllable pure integrators from the motor inputs q_dot (plant 9/9)" in text
+    assert "uncontrollable from v_cmd (actuated plant 6/9)" in text
+    assert "unobservable from (p, psi) (closed loop 6/9)" in text
