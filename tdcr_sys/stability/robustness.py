@@ -51,6 +51,7 @@ __all__ = [
     "error_equilibrium",
     "stability_measure",
     "error_linearization",
+    "simulate_states",
     "simulate_deviation",
     "ConfirmationRun",
     "StableRange",
@@ -334,6 +335,53 @@ def _run_time(rate: float, dt: float) -> float:
     return round(t / dt) * dt if dt else t
 
 
+def simulate_states(sys, x0, duration: float, dt: float, samples: int = 400):
+    """States of the nonlinear loop from ``x0`` over ``duration``.
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        A loop without inputs.
+    x0 : array_like
+        Start state (mm, and mm/s for a lag's rates).
+    duration : float
+        Simulated time, s (a whole number of steps when discrete).
+    dt : float
+        0: ``scipy.integrate.solve_ivp`` (LSODA, rtol 1e-8, atol 1e-11:
+        the loop is stiff where a model error makes the task modes fast)
+        on the continuous loop; else the discrete loop stepped
+        ``duration/dt`` times.
+    samples : int, optional
+        About how many time samples to return (discrete: every k-th step,
+        0 keeps every step).
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Times (s, equally spaced) and states, shape (len(times), nstates).
+    """
+    ev = LoopEvaluator(sys)
+    x0 = np.asarray(x0, dtype=float)
+    if dt:
+        n = int(round(duration / dt))
+        keep = max(1, n // samples) if samples else 1
+        n = (n // keep) * keep
+        t, xs, x = [0.0], [x0], x0
+        for k in range(1, n + 1):
+            x = ev.rhs(0.0, x)
+            if k % keep == 0:
+                t.append(k * dt)
+                xs.append(x)
+        return np.array(t), np.array(xs)
+    from scipy.integrate import solve_ivp
+
+    t_eval = np.linspace(0.0, duration, samples + 1)
+    sol = solve_ivp(
+        ev.rhs, (0.0, duration), x0, t_eval=t_eval, rtol=1e-8, atol=1e-11, method="LSODA"
+    )
+    return sol.t, sol.y.T
+
+
 def simulate_deviation(sys, x_eq, dx, duration: float, dt: float, robot: Robot):
     """The nonlinear loop from ``x_eq + dx``: times and configuration deviation.
 
@@ -348,9 +396,8 @@ def simulate_deviation(sys, x_eq, dx, duration: float, dt: float, robot: Robot):
     duration : float
         Simulated time, s (a whole number of steps when discrete).
     dt : float
-        0: ``scipy.integrate.solve_ivp`` (LSODA, rtol 1e-8) on the
-        continuous loop; else the discrete loop stepped ``duration/dt``
-        times.
+        0 for the continuous loop, else the sample time, s (see
+        :func:`simulate_states`).
     robot : Robot
         The plant's kinematics (``psi`` from the tendon lengths).
 
@@ -360,28 +407,9 @@ def simulate_deviation(sys, x_eq, dx, duration: float, dt: float, robot: Robot):
         Times (s) and ``|psi(t) - psi_eq|`` (rad): the deviation modulo the
         common modes, which ``psi`` does not see.
     """
-    ev = LoopEvaluator(sys)
     x_eq = np.asarray(x_eq, dtype=float)
-    x0 = x_eq + np.asarray(dx, dtype=float)
+    t, xs = simulate_states(sys, x_eq + np.asarray(dx, dtype=float), duration, dt)
     nt = robot.n_tendons
-    if dt:
-        n = int(round(duration / dt))
-        keep = max(1, n // 400)
-        t, xs, x = [0.0], [x0], x0
-        for k in range(1, n + 1):
-            x = ev.rhs(0.0, x)
-            if k % keep == 0 or k == n:
-                t.append(k * dt)
-                xs.append(x)
-        t, xs = np.array(t), np.array(xs)
-    else:
-        from scipy.integrate import solve_ivp
-
-        t_eval = np.linspace(0.0, duration, 401)
-        sol = solve_ivp(
-            ev.rhs, (0.0, duration), x0, t_eval=t_eval, rtol=1e-8, atol=1e-11, method="LSODA"
-        )
-        t, xs = sol.t, sol.y.T
     psi_eq = robot.config_from_tendons(x_eq[:nt])
     dev = np.array([_psi_distance(robot.config_from_tendons(x[:nt]), psi_eq) for x in xs])
     return t, dev
