@@ -87,6 +87,8 @@ RC = {
     "ps.fonttype": 42,
     "svg.fonttype": "none",
     "savefig.bbox": None,
+    # Fixed ids in SVG files: the same figure gives the same bytes.
+    "svg.hashsalt": "tdcr_sys",
 }
 
 
@@ -241,7 +243,17 @@ def save_formats(fig, stem, formats=("png",), dpi: int | None = None) -> list[Pa
     """
     stem = Path(stem)
     dpi = check_dpi(dpi)
-    return [
-        save_figure(fig, stem.with_name(f"{stem.name}.{fmt}"), dpi=dpi)
-        for fmt in check_formats(formats)
-    ]
+    formats = check_formats(formats)
+    engine = fig.get_layout_engine()
+    files = [save_figure(fig, stem.with_name(f"{stem.name}.{formats[0]}"), dpi=dpi)]
+    if len(formats) > 1 and engine is not None:
+        # The layout found for the first file serves the others: every
+        # format shows the same layout, and it is not searched again.
+        fig.set_layout_engine("none")
+    try:
+        for fmt in formats[1:]:
+            files.append(save_figure(fig, stem.with_name(f"{stem.name}.{fmt}"), dpi=dpi))
+    finally:
+        if engine is not None:
+            fig.set_layout_engine(engine)
+    return files
