@@ -18,6 +18,7 @@ __all__ = [
     "format_gain_study",
     "format_path_study",
     "format_saturation_study",
+    "format_disturbance",
 ]
 
 
@@ -347,4 +348,99 @@ def format_saturation_study(ss) -> str:
             f"{h['t_below_1mm_lin_s']:.3f} s linear (motors saturated "
             f"{100 * h['saturation_fraction']:.0f} % of the steps)"
         )
+    return "\n".join(lines)
+
+
+def _time(t) -> str:
+    return "not in the run" if t is None else f"{t:.3f} s"
+
+
+def _gain_lines(da) -> list[str]:
+    lines = ["  linear gains at the paper's frequencies (steady-state amplitudes):"]
+    for g in da.gains:
+        means = fmt_vec(g.common_mode_amplitude_mm)
+        integ = fmt_vec(g.integrator_mm)
+        lines.append(
+            f"    {g.time_domain:<10} c = {g.compensation:<4g} omega = {g.omega_rad_s:.4g} rad/s: "
+            f"|e| {max(g.e_amplitude_mm):.2g} mm, segment means {means} mm (integrator "
+            f"(1 - c) a / omega: {integ} mm), largest gain to e {g.max_gain_e:.3g}, to q "
+            f"{g.max_gain_q:.4g} mm per mm/s"
+        )
+    return lines
+
+
+def _integrator_lines(da) -> list[str]:
+    lines = ["  common-mode integrator (uniform delta on one segment -> its mean tendon length):"]
+    for cm in da.integrator:
+        gains = sorted({round(v, 6) for row in cm["scaled_gain"] for v in row})
+        lines.append(
+            f"    {cm['time_domain']:<10} c = {cm['compensation']:<4g} "
+            f"omega |H| = {', '.join(f'{v:g}' for v in gains)} at every frequency "
+            f"(pure integrator: 1 - c = {1 - cm['compensation']:g}); into other segments "
+            f"{cm['coupling']:.1g}, into e {cm['to_e_mm_per_mm_s']:.1g} mm per mm/s; "
+            f"{cm['poles_at_integrator']} poles at the integrator"
+        )
+    return lines
+
+
+def _run_lines(da) -> list[str]:
+    lines = ["  fixed-target runs from the equilibrium (simulated | linear model):"]
+    for r in da.runs:
+        what = f"omega = {r.omega_rad_s:.4g} rad/s" if r.omega_rad_s else "constant delta"
+        lines.append(
+            f"    {r.case:<8} c = {r.compensation:<4g} ({what}, {r.duration_s:g} s): peak drift "
+            f"{fmt_vec(r.peak_drift_sim_mm)} | {fmt_vec(r.peak_drift_lin_mm)} mm, rate "
+            f"{fmt_vec(r.drift_rate_sim_mm_s)} | {fmt_vec(r.drift_rate_lin_mm_s)} mm/s; a tendon "
+            f"at its limit after {_time(r.time_to_limit_sim_s)} | {_time(r.time_to_limit_lin_s)}; "
+            f"held {100 * r.hold_fraction:.1f} % of the steps; max |e| "
+            f"{r.max_error_before_limit_sim_mm:.2g} mm before the limit, "
+            f"{r.max_error_sim_mm:.3g} mm in all"
+        )
+    for s in da.scenario:
+        sim = fmt_vec(s["common_mode_range_sim_mm"])
+        integ = fmt_vec(s["common_mode_range_integrator_mm"])
+        lines.append(
+            f"    paper's {s['scenario']} run, c = {s['compensation']:g} ({s['duration_s']:g} s "
+            f"from the straight pose): segment means move over {sim} mm (integrator alone "
+            f"{integ} mm); a tendon held {100 * s['hold_fraction']:.1f} % of the steps; "
+            f"smallest tendon margin {s['min_tendon_margin_mm']:.2f} mm"
+        )
+    return lines
+
+
+def format_disturbance(da) -> str:
+    """Text summary of a disturbance analysis.
+
+    Parameters
+    ----------
+    da : DisturbanceAnalysis
+        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
+    """
+    lines = [
+        f"disturbance analysis at target {fmt_vec(da.target)} mm: delta per tendon "
+        f"{fmt_vec(da.shape_mm_s)} mm/s times sin(omega t + phase), compensation c in "
+        f"{fmt_vec(da.compensations)}, runs at dt = {da.dt:g} s; tendon margin "
+        f"{da.tendon_margin_mm:.2f} mm"
+    ]
+    lines += _gain_lines(da) + _integrator_lines(da) + _run_lines(da)
+    spread = (
+        "uniform on each segment's tendons, so it reaches only the common modes"
+        if da.uniform
+        else "not uniform: its common part drifts the tendons, the rest bends the robot "
+        "and the loop rejects it"
+    )
+    lines.append(
+        f"  verdict: the disturbance is {spread}. From the disturbance the common modes are "
+        "pure integrators of (1 - c) delta, unobservable from p and psi: the loop does not "
+        "react to them. It is therefore "
+        + ("" if da.bibo_stable_to_q else "not ")
+        + "bounded-input stable from the disturbance to q"
+        + ("" if da.bibo_stable_to_q else " for c < 1 (a constant delta drifts q without bound")
+        + (
+            ""
+            if da.bibo_stable_to_q
+            else ", until a tendon reaches a length limit and its motor holds)"
+        )
+        + "."
+    )
     return "\n".join(lines)

@@ -1,0 +1,136 @@
+"""Figures of the disturbance analysis: gains over frequency, drift and tendon margins over time.
+
+:class:`tdcr_sys.stability.disturbance.DisturbanceAnalysis` hands off to
+:func:`plot_disturbance` through its ``.plot(folder)``.  Figures are built
+with :func:`tdcr_sys.plotting.style.new_figure` (no pyplot).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_figure
+
+__all__ = ["plot_disturbance", "plot_gains", "plot_runs"]
+
+# Below this ratio |e| / |q| the tip-error response (to a uniform
+# disturbance) is differencing noise of the linearization, not a gain worth
+# a line on a log axis.
+_E_FLOOR = 1e-6
+
+
+def plot_gains(da, path) -> Path:
+    """Disturbance amplitude in the tendons and the tip error over frequency (PNG).
+
+    Parameters
+    ----------
+    da : DisturbanceAnalysis
+        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
+    path : str or Path
+        File to write.
+    """
+    from tdcr_sys.stability.disturbance import PAPER_FREQUENCIES
+
+    fig = new_figure(width=7.0, height=4.2, layout="constrained")
+    ax = fig.subplots()
+    omega = da.bode["omega"]
+    shape = np.asarray(da.shape_mm_s).reshape(-1, 3)
+    notes = []
+    for i, c in enumerate(da.compensations):
+        col = SEGMENT_COLORS[i % len(SEGMENT_COLORS)]
+        b = da.bode[c]
+        ax.loglog(omega, b["q_mm"], "-", color=col, lw=2, label=f"largest tendon, c = {c:g}")
+        if c < 1:
+            ax.loglog(
+                omega,
+                (1 - c) * np.max(np.abs(shape.mean(axis=1))) / omega,
+                ":",
+                color="k",
+                lw=1,
+                label="integrator (1 - c) a / omega" if i == 0 else None,
+            )
+        if np.max(b["e_mm"] / np.maximum(b["q_mm"], 1e-300)) > _E_FLOOR:
+            ax.loglog(omega, b["e_mm"], "--", color=col, label=f"tip error |e|, c = {c:g}")
+        else:
+            notes.append(f"c = {c:g}: |e| < {_E_FLOOR:g} |q| (numerically 0) at every frequency")
+    for w, name in zip(PAPER_FREQUENCIES, ("circle 2 pi/30", "spiral 1")):
+        ax.axvline(w, color="0.5", lw=0.8, ls="-.")
+        ax.text(w, ax.get_ylim()[0], f" {name} rad/s", rotation=90, va="bottom", fontsize=7)
+    if notes:
+        ax.text(0.99, 0.98, "\n".join(notes), transform=ax.transAxes, ha="right", va="top")
+    ax.set_xlabel("disturbance frequency omega [rad/s]")
+    ax.set_ylabel("steady-state amplitude [mm]")
+    ax.set_title("linear loop: response to delta = a sin(omega t) (continuous model)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="lower left")
+    return save_figure(fig, path)
+
+
+def _run_panel(ax, r, legend: bool):
+    for k in range(r.drift_sim_mm.shape[0]):
+        col = SEGMENT_COLORS[k % len(SEGMENT_COLORS)]
+        ax.plot(
+            r.time, r.drift_sim_mm[k], "-", color=col, lw=2, label=f"segment {k + 1} drift, sim"
+        )
+        ax.plot(r.time, r.drift_lin_mm[k], "--", color=col, lw=1, label=f"segment {k + 1}, linear")
+    ax.plot(r.time, r.margin_sim_mm, "-", color="k", lw=1.5, label="smallest tendon margin, sim")
+    ax.plot(r.time, r.margin_lin_mm, "--", color="k", lw=1, label="margin, linear model")
+    ax.axhline(0.0, color="r", lw=0.8, label="length limit (margin 0)")
+    if r.time_to_limit_sim_s is not None:
+        ax.axvline(r.time_to_limit_sim_s, color="r", ls=":", lw=1)
+    what = f"omega = {r.omega_rad_s:.3g} rad/s" if r.omega_rad_s else "constant delta"
+    ax.set_title(f"{r.case} ({what}), c = {r.compensation:g}", fontsize=9)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("mm")
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(fontsize=6, loc="lower left")
+
+
+def plot_runs(da, path) -> Path:
+    """Common-mode drift and smallest tendon margin of each run, simulated and linear (PNG).
+
+    Parameters
+    ----------
+    da : DisturbanceAnalysis
+        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
+    path : str or Path
+        File to write.
+    """
+    cases = list(dict.fromkeys(r.case for r in da.runs))
+    comps = list(dict.fromkeys(r.compensation for r in da.runs))
+    fig = new_figure(width=4.2 * len(comps), height=2.8 * len(cases) + 0.6, layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(cases), len(comps), squeeze=False))
+    for r in da.runs:
+        i, j = cases.index(r.case), comps.index(r.compensation)
+        _run_panel(axes[i, j], r, legend=(i == 0 and j == 0))
+    fig.suptitle(
+        "fixed target, from the equilibrium: drift of each segment's mean tendon length "
+        "(red dotted: a tendon reaches its limit)",
+        fontsize=9,
+    )
+    return save_figure(fig, path)
+
+
+def plot_disturbance(da, folder) -> list:
+    """Both figures of a disturbance analysis in ``folder``.
+
+    Parameters
+    ----------
+    da : DisturbanceAnalysis
+        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
+    folder : str or Path
+        Existing folder.
+
+    Returns
+    -------
+    list of Path
+        ``stability_disturbance_gains.png`` and ``stability_disturbance_runs.png``.
+    """
+    folder = Path(folder)
+    out = [plot_gains(da, folder / "stability_disturbance_gains.png")]
+    if da.runs:
+        out.append(plot_runs(da, folder / "stability_disturbance_runs.png"))
+    return out
