@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import sys
 from pathlib import Path
@@ -9,10 +10,37 @@ from pathlib import Path
 from tdcr_sys.errors import ParameterError, ResultsExistError
 from tdcr_sys.files import FolderLock
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
-from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
-from tdcr_sys.validation import finite_float, nonneg_float, path_text, positive_float
+from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
+from tdcr_sys.recording import RESULT_FORMATS
+from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
+from tdcr_sys.validation import (
+    finite_float,
+    nonneg_float,
+    path_text,
+    positive_float,
+    positive_int,
+)
 
 __all__ = ["register", "run", "format_metrics"]
+
+
+def _figure_formats(text: str) -> tuple:
+    """argparse type: a comma list of figure formats (of ``FORMATS``), repeats dropped."""
+    items = [w.strip().lower() for w in text.split(",")]
+    bad = [w for w in items if w not in FORMATS]
+    if bad or not items:
+        raise argparse.ArgumentTypeError(
+            f"unknown figure format(s) {bad}; allowed: a comma list of {', '.join(FORMATS)}"
+        )
+    return tuple(dict.fromkeys(items))
+
+
+def _dpi(text: str) -> int:
+    """argparse type: the raster resolution, an integer in [MIN_DPI, MAX_DPI]."""
+    v = positive_int(text)
+    if not MIN_DPI <= v <= MAX_DPI:
+        raise argparse.ArgumentTypeError(f"must be in [{MIN_DPI}, {MAX_DPI}] dpi, got {text!r}")
+    return v
 
 
 def register(subparsers) -> None:
@@ -62,7 +90,18 @@ def register(subparsers) -> None:
     p.add_argument("--duration", type=positive_float, help="run length, s")
     p.add_argument("--solver", choices=["fixed", "adaptive"], default="fixed")
     p.add_argument(
-        "--trajectory", type=path_text, metavar="FILE.csv", help="waypoints t,x,y,z (s, mm)"
+        "--trajectory",
+        type=path_text,
+        metavar="FILE.csv",
+        help="waypoints t,x,y,z (s, mm); the run is named after the file's stem",
+    )
+    p.add_argument(
+        "--trajectory-end",
+        dest="trajectory_end",
+        choices=list(TRAJECTORY_ENDS),
+        default="error",
+        help="a run longer than the --trajectory path: refuse it before it starts "
+        "(error, default) or hold the path's last point (hold)",
     )
     p.add_argument(
         "--plant",
@@ -82,18 +121,53 @@ def register(subparsers) -> None:
         "--out",
         type=path_text,
         metavar="DIR",
-        help="write result.csv, summary.json and figures (summary.json last: it seals the pair)",
+        help="write result.csv (or .parquet), summary.json and figures; the result file "
+        "is streamed to disk while the run goes on, summary.json written last seals it",
+    )
+    p.add_argument(
+        "--results-format",
+        dest="results_format",
+        choices=list(RESULT_FORMATS),
+        default=None,
+        help="format of the result file in --out (default csv)",
+    )
+    p.add_argument(
+        "--record-every",
+        dest="record_every",
+        type=positive_int,
+        metavar="N",
+        default=None,
+        help="write every N-th step (0, N, 2N, ...) to the result file (default 1: every "
+        "step); the metrics are still computed from every step",
     )
     p.add_argument("--force", action="store_true", help="overwrite results and figures in --out")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument(
-        "--no-companion", action="store_true", help="skip the second run for the other tendon panel"
+        "--figure-format",
+        dest="figure_format",
+        type=_figure_formats,
+        metavar="FMT[,FMT]",
+        default=None,
+        help=f"figure file formats, a comma list of {', '.join(FORMATS)} (default png)",
+    )
+    p.add_argument(
+        "--dpi",
+        type=_dpi,
+        metavar="N",
+        default=None,
+        help=f"resolution of PNG figures, dots per inch, {MIN_DPI} to {MAX_DPI} (default {DPI})",
+    )
+    p.add_argument(
+        "--no-companion",
+        action="store_true",
+        help="skip the second run with the other disturbance setting (panel d, and its "
+        "metrics in the printout and summary.json); it runs on a second core when there is one",
     )
     p.set_defaults(func=run)
 
 
 def format_metrics(metrics: dict) -> str:
-    """The metrics as aligned ``name  value`` lines (lists to 3 decimals, None as never).
+    """The metrics as aligned ``name  value`` lines (lists to 3 decimals; None: never / n/a).
 
     Parameters
     ----------
@@ -107,24 +181,52 @@ def format_metrics(metrics: dict) -> str:
         elif isinstance(val, float):
             val = f"{val:.6g}"
         elif val is None:
-            val = "never"
+            # only the settling time can be "never"; the others are undefined then
+            val = "never" if key == "settling_time_s" else "n/a"
         rows.append((key, str(val)))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
 
 
+def _run_name(args) -> str:
+    """The run's name before it runs: the CSV's stem or the scenario (see trajectory_name)."""
+    if args.trajectory:
+        from tdcr_sys.scenarios import check_run_name
+
+        return check_run_name(Path(args.trajectory).stem or "custom")
+    return args.scenario
+
+
 def _output_files(args) -> list[str]:
     """The files this run writes into --out (results, and figures unless --no-figures)."""
-    names = ["result.csv", "summary.json"]
+    from tdcr_sys.simulate import result_file_names
+
+    names = result_file_names()
     if not args.no_figures:
         from tdcr_sys.plotting.simulation import figure_names
 
-        names += figure_names(args.scenario)
+        names += figure_names(_run_name(args), args.figure_format or ("png",))
     return names
 
 
 def _check_options(args, out) -> None:
     """Refuse clashing options and existing results before any FMU build or run."""
+    unused = [
+        flag
+        for flag, val, needs in (
+            ("--results-format", args.results_format, out is not None),
+            ("--record-every", args.record_every, out is not None),
+            ("--figure-format", args.figure_format, out is not None and not args.no_figures),
+            ("--dpi", args.dpi, out is not None and not args.no_figures),
+        )
+        if val is not None and not needs
+    ]
+    if unused:
+        raise ParameterError(
+            f"{unused[0]} is only used when files are written (--out DIR"
+            + (", without --no-figures)" if unused[0] in ("--figure-format", "--dpi") else ")"),
+            name=unused[0],
+        )
     if out is not None and not args.force:
         existing = [n for n in _output_files(args) if (out / n).exists()]
         if existing:
@@ -183,11 +285,15 @@ def run(args) -> int:
 
 
 def _simulate(args, out) -> int:
-    """The run itself, its printout and its files (the folder is locked)."""
+    """The run itself, its companion, printout and files (the folder is locked)."""
+    from tdcr_sys.companion import CompanionRun
+    from tdcr_sys.recording import ResultStream
     from tdcr_sys.scenarios import WaypointTrajectory
-    from tdcr_sys.simulate import simulate, write_results
+    from tdcr_sys.simulate import KEEP_POINTS, simulate, write_results
 
-    traj = WaypointTrajectory.from_csv(args.trajectory) if args.trajectory else None
+    traj = None
+    if args.trajectory:
+        traj = WaypointTrajectory.from_csv(args.trajectory, end=args.trajectory_end)
     params = {}
     for name in ("kp", "k0", "damping", "objective", "omega_max", "saturation"):
         val = getattr(args, name)
@@ -195,14 +301,7 @@ def _simulate(args, out) -> int:
             params[name] = val
     if args.psi0 is not None:
         params["psi0"] = args.psi0
-
-    def plant():
-        if args.plant != "fmu":
-            return None
-        from tdcr_sys.fmi.plant import fmu_plant_block
-
-        return fmu_plant_block(args.fmu, dt=args.dt)
-
+    plant_spec = {"fmu": args.fmu, "dt": args.dt} if args.plant == "fmu" else None
     common = dict(
         scenario=args.scenario,
         dt=args.dt,
@@ -210,26 +309,67 @@ def _simulate(args, out) -> int:
         solver=args.solver,
         trajectory=traj,
         psi_s=args.psi_s,
-        progress=sys.stderr.isatty(),
         **params,
     )
-    result = simulate(disturbance=args.disturbance, plant=plant(), **common)
+    other = "paper" if args.disturbance == "none" else "none"
+    job, stream = None, None
+    try:
+        if not args.no_companion:
+            job = CompanionRun(dict(common, disturbance=other), plant_spec)
+        if out is not None:
+            fmt = args.results_format or "csv"
+            stream = ResultStream(out / f"result.{fmt}", fmt, args.record_every or 1)
+        result = simulate(
+            disturbance=args.disturbance,
+            plant=_plant(plant_spec),
+            progress=sys.stderr.isatty(),
+            stream=stream,
+            max_points=KEEP_POINTS,
+            **common,
+        )
+        _print_run(result, args)
+        companion = job.result() if job is not None else None
+        if companion is not None:
+            print()
+            _print_run(companion, args, "companion: ")
+        if out is None:
+            return 0
+        paths = write_results(result, out, force=True, companion=companion, stream=stream)
+        print(f"wrote {paths['results']} and {paths['json']}")
+        if not args.no_figures:
+            _figures(result, out, companion, args)
+    finally:
+        if job is not None:
+            job.stop()
+        if stream is not None:
+            stream.discard()  # nothing happens once the file is in place
+    return 0
+
+
+def _plant(plant_spec):
+    if plant_spec is None:
+        return None
+    from tdcr_sys.fmi.plant import fmu_plant_block
+
+    return fmu_plant_block(plant_spec["fmu"], dt=plant_spec["dt"])
+
+
+def _print_run(result, args, prefix: str = "") -> None:
+    p = result.params
     print(
-        f"{args.scenario} / {args.disturbance} "
-        f"({args.solver}, dt = {args.dt} s, plant = {args.plant})"
+        f"{prefix}{result.name} / {p['disturbance']} (scenario {p['scenario']}, "
+        f"{args.solver}, dt = {args.dt} s, plant = {args.plant})"
     )
     print(format_metrics(result.metrics))
-    if out is None:
-        return 0
-    paths = write_results(result, out, force=True)
-    print(f"wrote {paths['csv']} and {paths['json']}")
-    if not args.no_figures:
-        from tdcr_sys.plotting.simulation import write_figures
 
-        companion = None
-        if not args.no_companion:
-            other = "paper" if args.disturbance == "none" else "none"
-            companion = simulate(disturbance=other, plant=plant(), **common)
-        files = write_figures(result, out, companion)
-        print("figures: " + ", ".join(str(f) for f in files))
-    return 0
+
+def _figures(result, out, companion, args) -> None:
+    from tdcr_sys.plotting.simulation import write_figures
+
+    kwargs = {}
+    if args.figure_format is not None:
+        kwargs["formats"] = args.figure_format
+    if args.dpi is not None:
+        kwargs["dpi"] = args.dpi
+    files = write_figures(result, out, companion, **kwargs)
+    print("figures: " + ", ".join(str(f) for f in files))
