@@ -2,9 +2,9 @@
 
 Every test under ``tests/system/`` (the paper's experiments, co-simulation,
 the command line end to end) is marked ``slow``, so ``pytest -m "not slow"``
-runs the fast tier (tests/unit/) alone.  The experiments share their long
-runs through a cache, one per scenario, so each scenario's tests run on one
-worker of pytest-xdist.
+runs the fast tier (tests/unit/) alone.  Tests that share a cached long run
+carry the same ``xdist_group`` mark, so that run is made once, on one worker
+of pytest-xdist (``--dist loadgroup``).
 """
 
 import subprocess
@@ -19,21 +19,38 @@ SYSTEM = Path(__file__).parent / "system"
 
 
 def pytest_collection_modifyitems(config, items):
-    """Mark the system tier ``slow``; keep the experiments' shared runs on one worker."""
+    """Mark the system tier ``slow``."""
     for item in items:
-        path = Path(str(item.fspath))
-        if SYSTEM in path.parents:
+        if SYSTEM in Path(str(item.fspath)).parents:
             item.add_marker(pytest.mark.slow)
-        if path.name == "test_experiments.py":
-            # the cached runs are per scenario: a group each
-            scenario = "spiral" if "spiral" in item.name else "circle"
-            item.add_marker(pytest.mark.xdist_group(f"experiments-{scenario}"))
 
 
 @pytest.fixture(scope="session")
 def robot() -> Robot:
     """The paper's robot (immutable, so one instance serves every test)."""
     return Robot()
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run ``tdcr-sys ARGS...`` in this process; returns a CompletedProcess.
+
+    The same parser, error policy and output as the program (``main`` is what
+    the console script calls), without a new interpreter's ~2 s of imports:
+    for the many bad-input checks. ``run_cli`` runs the real program.
+    """
+    from tdcr_sys.cli.main import main
+
+    def run(*args, timeout: float | None = None):
+        capsys.readouterr()
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exc:  # argparse's own usage errors
+            code = exc.code if isinstance(exc.code, int) else 2
+        out, err = capsys.readouterr()
+        return subprocess.CompletedProcess(["tdcr-sys", *args], code, out, err)
+
+    return run
 
 
 @pytest.fixture

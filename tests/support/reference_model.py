@@ -4,7 +4,7 @@ Written from the model document alone and sharing no code with ``tdcr_sys``: the
 product of 4x4 homogeneous transforms, every Jacobian is a central finite
 difference, J# is ``np.linalg.pinv``, and tendons -> configuration is a
 per-segment ``np.linalg.lstsq`` with an explicit common-mode unknown. It is
-slow (plain numpy, ~1 ms per step) and meant only to say whether the
+slow (plain numpy, ~0.3 ms per step) and meant only to say whether the
 package's loop computes what the model says, not to be fast or general.
 
 Units: mm, rad, s.
@@ -19,42 +19,63 @@ RATE_LIMIT = 0.5 * 10.0  # omega_max * pulley radius, mm/s
 
 
 def _rz(a):
+    """Rotations about z, (n, 3, 3), of the angles a (n,)."""
     c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    r = np.zeros((len(a), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 1, 0], r[:, 1, 1], r[:, 2, 2] = c, -s, s, c, 1.0
+    return r
 
 
 def _segment(theta, phi, length):
-    """Homogeneous transform of one constant-curvature segment, R = Rz(phi) Ry(theta) Rz(-phi)."""
+    """Transforms (n, 4, 4) of constant-curvature segments, R = Rz(phi) Ry(theta) Rz(-phi).
+
+    theta and phi are (n,): every configuration of a batch at once (the
+    finite-difference Jacobians evaluate 12 configurations per step).
+    """
     c, s = np.cos(theta), np.sin(theta)
-    ry = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-    t = np.eye(4)
-    t[:3, :3] = _rz(phi) @ ry @ _rz(-phi)
-    if abs(theta) < 1e-8:  # the chord tends to the straight segment; error O(theta) * 1e-8 mm
-        t[:3, 3] = [0.0, 0.0, length]
-    else:
-        t[:3, 3] = length * np.array(
-            [np.cos(phi) * (1 - c) / theta, np.sin(phi) * (1 - c) / theta, s / theta]
-        )
+    ry = np.zeros((len(theta), 3, 3))
+    ry[:, 0, 0], ry[:, 0, 2], ry[:, 1, 1], ry[:, 2, 0], ry[:, 2, 2] = c, s, 1.0, -s, c
+    t = np.zeros((len(theta), 4, 4))
+    t[:, 3, 3] = 1.0
+    t[:, :3, :3] = _rz(phi) @ ry @ _rz(-phi)
+    # the chord tends to the straight segment; error O(theta) * 1e-8 mm
+    straight = np.abs(theta) < 1e-8
+    safe = np.where(straight, 1.0, theta)
+    t[:, 0, 3] = np.where(straight, 0.0, length * np.cos(phi) * (1 - c) / safe)
+    t[:, 1, 3] = np.where(straight, 0.0, length * np.sin(phi) * (1 - c) / safe)
+    t[:, 2, 3] = np.where(straight, length, length * s / safe)
     return t
+
+
+def _tips(psis):
+    """Tip positions (n, 3), mm, of configurations psis (n, 6)."""
+    t = np.broadcast_to(np.eye(4), (len(psis), 4, 4))
+    for k in range(3):
+        t = t @ _segment(psis[:, 2 * k], psis[:, 2 * k + 1], S[k])
+    return t[:, :3, 3]
 
 
 def tip(psi):
     """Tip position (3,), mm, of psi = [theta_1, phi_1, ..., phi_3]."""
-    t = np.eye(4)
+    return _tips(np.asarray(psi, dtype=float)[None, :])[0]
+
+
+def _tendons(psis):
+    """Tendon lengths (n, 9), mm: L_kj = sum_{i<=k} S_i - theta_i d cos(gamma_kj - phi_i)."""
+    theta, phi = psis[:, 0::2], psis[:, 1::2]  # (n, 3) each
+    out = np.empty((len(psis), 9))
     for k in range(3):
-        t = t @ _segment(psi[2 * k], psi[2 * k + 1], S[k])
-    return t[:3, 3]
+        for j in range(3):
+            i = np.arange(k + 1)
+            out[:, 3 * k + j] = np.sum(
+                S[i] - theta[:, i] * D * np.cos(GAMMA[k, j] - phi[:, i]), axis=1
+            )
+    return out
 
 
 def tendons(psi):
     """Tendon lengths (9,), mm: L_kj = sum_{i<=k} S_i - theta_i d cos(gamma_kj - phi_i)."""
-    return np.array(
-        [
-            sum(S[i] - psi[2 * i] * D * np.cos(GAMMA[k, j] - psi[2 * i + 1]) for i in range(k + 1))
-            for k in range(3)
-            for j in range(3)
-        ]
-    )
+    return _tendons(np.asarray(psi, dtype=float)[None, :])[0]
 
 
 def config(q):
@@ -74,7 +95,10 @@ def config(q):
 
 
 def _jac(f, x, h=1e-6):
-    return np.array([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]).T
+    """Central-difference Jacobian of the batch function f at x (all 2 n points in one call)."""
+    steps = h * np.eye(len(x))
+    values = f(np.vstack([x + steps, x - steps]))
+    return (values[: len(x)] - values[len(x) :]).T / (2 * h)
 
 
 def _wrap(a):
@@ -121,11 +145,11 @@ def run(trajectory, duration, disturbance=None, kp=30.0, k0=1.0, dt=1e-3):
         p_d, v_d = trajectory(t)
         e = p_d - tip(psi)
         err[i] = np.linalg.norm(e)
-        jac = _jac(tip, psi)
+        jac = _jac(_tips, psi)
         jinv = np.linalg.pinv(jac)
         pull = _wrap(-psi)  # psi0 - psi with psi0 = 0
         psi_dot = jinv @ (v_d + kp * e) + k0 * (np.eye(6) - jinv @ jac) @ pull
-        q_dot_cmd = _jac(tendons, psi) @ psi_dot
+        q_dot_cmd = _jac(_tendons, psi) @ psi_dot
         delta = np.zeros(9) if disturbance is None else disturbance(t)
         q = q + dt * (np.clip(q_dot_cmd + delta, -RATE_LIMIT, RATE_LIMIT) - delta)
     return time, err

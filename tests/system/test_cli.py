@@ -71,8 +71,8 @@ def test_existing_results_need_force(tmp_path, capsys):
         (["nonsense"], "invalid choice"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(args, needle, run_cli):
-    proc = run_cli(*args)
+def test_bad_input_exits_2_with_one_line(args, needle, cli):
+    proc = cli(*args)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert lines and needle in proc.stderr
@@ -80,7 +80,7 @@ def test_bad_input_exits_2_with_one_line(args, needle, run_cli):
     assert len([ln for ln in lines if "error" in ln]) == 1
 
 
-def test_trajectory_csv(tmp_path, run_cli):
+def test_trajectory_csv(tmp_path, cli):
     path = tmp_path / "path.csv"
     path.write_text("t,x,y,z\n0,40,0,120\n1,40,10,118\n2,35,20,115\n")
     out = tmp_path / "run"
@@ -89,14 +89,14 @@ def test_trajectory_csv(tmp_path, run_cli):
     assert summary["steps"] == 2000
     bad = tmp_path / "bad.csv"
     bad.write_text("t,x,y\n0,1,2\n")
-    proc = run_cli("simulate", "--trajectory", str(bad))
+    proc = cli("simulate", "--trajectory", str(bad))
     assert proc.returncode == 2 and "lacks column" in proc.stderr
 
 
-def test_unreachable_trajectory_reports_time_and_point(tmp_path, run_cli):
+def test_unreachable_trajectory_reports_time_and_point(tmp_path, cli):
     path = tmp_path / "far.csv"
     path.write_text("t,x,y,z\n0,40,0,120\n1,120,0,120\n")
-    proc = run_cli("simulate", "--trajectory", str(path))
+    proc = cli("simulate", "--trajectory", str(path))
     assert proc.returncode == 2
     assert "unreachable at t = " in proc.stderr and "mm from the base" in proc.stderr
 
@@ -115,8 +115,8 @@ def test_scenarios_lists_presets(capsys):
         (["simulate", "--plant", "fmu", "--solver", "adaptive"], "--solver fixed"),
     ],
 )
-def test_options_that_would_be_ignored_or_clash_are_errors(args, needle, run_cli):
-    proc = run_cli(*args, "--duration", "0.01")
+def test_options_that_would_be_ignored_or_clash_are_errors(args, needle, cli):
+    proc = cli(*args, "--duration", "0.01")
     assert proc.returncode == 2
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1

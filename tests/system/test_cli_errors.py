@@ -89,25 +89,25 @@ def test_cli_unknown_fmu_path_is_a_clean_error(tmp_path):
         ["--dt", "5e-324"],
     ],
 )
-def test_huge_runs_exit_2_with_one_line(args, run_cli):
-    proc = run_cli("simulate", *args, timeout=60)
+def test_huge_runs_exit_2_with_one_line(args, cli):
+    proc = cli("simulate", *args, timeout=60)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "steps are allowed" in lines[0], proc.stderr
 
 
 @pytest.mark.parametrize("option", ["--out", "--trajectory", "--fmu"])
-def test_empty_path_options_are_errors(option, run_cli):
+def test_empty_path_options_are_errors(option, cli):
     """`--out ""` used to exit 0 writing nothing, `--trajectory ""` ran the default circle."""
-    proc = run_cli("simulate", "--duration", "0.01", option, "", timeout=60)
+    proc = cli("simulate", "--duration", "0.01", option, "", timeout=60)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and option in lines[0] and "file or folder name" in lines[0]
 
 
-def test_solver_warnings_do_not_add_lines_to_an_error(run_cli):
+def test_solver_warnings_do_not_add_lines_to_an_error(cli):
     """An absurd motor limit makes LSODA warn and fail: the user sees the error line only."""
-    proc = run_cli(
+    proc = cli(
         "simulate", "--solver", "adaptive", "--omega-max", "1e300", "--duration", "1", timeout=120
     )
     assert proc.returncode == 2
@@ -115,9 +115,9 @@ def test_solver_warnings_do_not_add_lines_to_an_error(run_cli):
     assert len(lines) == 1 and lines[0].startswith("tdcr-sys: error:"), proc.stderr
 
 
-def test_a_failed_run_leaves_no_output_folder_behind(tmp_path, run_cli):
+def test_a_failed_run_leaves_no_output_folder_behind(tmp_path, cli):
     out = tmp_path / "new"
-    proc = run_cli("simulate", "--duration", "1e12", "--out", str(out), timeout=60)
+    proc = cli("simulate", "--duration", "1e12", "--out", str(out), timeout=60)
     assert proc.returncode == 2
     assert not out.exists()
 
@@ -139,11 +139,11 @@ def test_unwritable_out_fails_before_the_run(tmp_path, monkeypatch, capsys):
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
-def test_figures_follow_the_overwrite_rule(tmp_path, run_cli):
+def test_figures_follow_the_overwrite_rule(tmp_path, cli):
     out = tmp_path / "run"
     out.mkdir()
     (out / "circle_figure.png").write_bytes(b"mine")
-    proc = run_cli("simulate", "--duration", "0.01", "--out", str(out), timeout=120)
+    proc = cli("simulate", "--duration", "0.01", "--out", str(out), timeout=120)
     assert proc.returncode == 2 and "circle_figure.png" in proc.stderr and "--force" in proc.stderr
     assert (out / "circle_figure.png").read_bytes() == b"mine"
     assert not (out / "result.csv").exists()

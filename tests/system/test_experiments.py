@@ -13,9 +13,24 @@ from tdcr_sys.simulate import simulate
 DT = 1e-3
 
 
+def run(scenario, disturbance, solver="fixed", **kw):
+    """The run at DT, made once per process (keyword order and defaults do not matter)."""
+    return _run(scenario, disturbance, solver, tuple(sorted(kw.items())))
+
+
 @functools.cache
-def run(scenario, disturbance, **kw):
-    return simulate(scenario, disturbance, dt=DT, **kw)
+def _run(scenario, disturbance, solver, kw):
+    return simulate(scenario, disturbance, dt=DT, solver=solver, **dict(kw))
+
+
+def shares(scenario, disturbance, solver="fixed"):
+    """Mark: the test uses the cached 30 s run; its sharers stay on one xdist worker."""
+    return pytest.mark.xdist_group(f"{scenario}-{disturbance}-{solver}")
+
+
+def sharing(*values, **run):
+    """A parameter set of a test that uses the cached run ``run``."""
+    return pytest.param(*values, marks=shares(**run))
 
 
 def one_step_motion(result):
@@ -31,7 +46,13 @@ def check_guarantees(result):
     assert m["max_motor_speed_rad_s"] <= 0.5 * (1 + 1e-12)
 
 
-@pytest.mark.parametrize("disturbance", ["none", "paper"])
+@pytest.mark.parametrize(
+    "disturbance",
+    [
+        sharing("none", scenario="circle", disturbance="none"),
+        sharing("paper", scenario="circle", disturbance="paper"),
+    ],
+)
 def test_circle_settles_by_paper_time(disturbance):
     r = run("circle", disturbance)
     m = r.metrics
@@ -42,14 +63,21 @@ def test_circle_settles_by_paper_time(disturbance):
     check_guarantees(r)
 
 
+@shares("spiral", "none", "adaptive")
 def test_spiral_continuous_loop_settles_by_paper_time():
     r = run("spiral", "none", solver="adaptive")
     assert r.metrics["settling_time_s"] <= 3.0
     assert r.metrics["max_error_after_settling_mm"] < 1.0
 
 
-@pytest.mark.parametrize("solver", ["fixed", "adaptive"])
-@pytest.mark.parametrize("disturbance", ["none", "paper"])
+@pytest.mark.parametrize(
+    "disturbance, solver",
+    [
+        sharing(dist, solver, scenario="spiral", disturbance=dist, solver=solver)
+        for dist in ("none", "paper")
+        for solver in ("fixed", "adaptive")
+    ],
+)
 def test_spiral_settles_by_the_paper_time(disturbance, solver):
     """The paper's "3 s", given to one significant figure: |e| < 1 mm for good by 3.5 s.
 
@@ -66,23 +94,32 @@ def test_spiral_settles_by_the_paper_time(disturbance, solver):
 
 @pytest.mark.parametrize(
     "scenario, disturbance, omega",
-    [("circle", "none", None), ("spiral", "none", None), ("spiral", "paper", 1.0)],
+    [
+        sharing("circle", "none", None, scenario="circle", disturbance="none"),
+        sharing("spiral", "none", None, scenario="spiral", disturbance="none"),
+        sharing("spiral", "paper", 1.0, scenario="spiral", disturbance="paper"),
+    ],
 )
 def test_loop_matches_an_independent_implementation_of_spec(scenario, disturbance, omega):
     """The package's loop against tests/support/reference_model.py (no shared code) for 4 s.
 
     This is what pins the spiral's settling times to the model itself: both
     implementations give the same |e| to ~1e-7 mm, including the null-space
-    saturation episode that makes the spiral miss the paper's 3.0 s.
+    saturation episode that makes the spiral miss the paper's 3.0 s. The
+    first 4 s of the shared 30 s run are compared (a run does not depend on
+    its length); its settling time equals the reference's because |e| stays
+    below 1 mm after 4 s (asserted on the whole run).
     """
-    duration = 4.0
-    r = run(scenario, disturbance, duration=duration)
+    r = run(scenario, disturbance)
     assert r.metrics["hold_events"] == 0  # the reference leaves the length-limit hold out
     trajectory = spec.circle if scenario == "circle" else spec.spiral
     dist = None if omega is None else spec.paper_disturbance(omega)
-    time, err = spec.run(trajectory, duration, disturbance=dist)
-    np.testing.assert_array_equal(r.time, time)
-    np.testing.assert_allclose(np.linalg.norm(r.outputs["e"], axis=0), err, rtol=0, atol=1e-6)
+    time, err = spec.run(trajectory, 4.0, disturbance=dist)
+    n = len(time)
+    np.testing.assert_array_equal(r.time[:n], time)
+    e = np.linalg.norm(r.outputs["e"], axis=0)
+    np.testing.assert_allclose(e[:n], err, rtol=0, atol=1e-6)
+    assert e[n:].max() < 1.0
     assert r.metrics["settling_time_s"] == pytest.approx(spec.settling_time(time, err), abs=1e-9)
 
 
@@ -115,7 +152,13 @@ def test_spiral_settling_is_decided_by_the_clip_at_the_straight_start():
     assert max(scale) - min(scale) < 1.0
 
 
-@pytest.mark.parametrize("disturbance", ["none", "paper"])
+@pytest.mark.parametrize(
+    "disturbance",
+    [
+        sharing("none", scenario="spiral", disturbance="none"),
+        sharing("paper", scenario="spiral", disturbance="paper"),
+    ],
+)
 def test_spiral_tracks_within_bounds(disturbance):
     """Regression guard on the measured spiral: settled by 3.2 s at 1 ms, then within 1 mm."""
     r = run("spiral", disturbance)
@@ -167,6 +210,7 @@ def test_error_decays_at_rate_kp_while_unsaturated(kp, k0, floor):
     assert abs(-slope - expected) / expected < 0.01
 
 
+@shares("circle", "none")
 def test_continuous_and_discrete_circle_agree_after_transient():
     fixed = run("circle", "none")
     adaptive = run("circle", "none", solver="adaptive")

@@ -139,10 +139,10 @@ def test_cli_studies_write_plots(tmp_path, capsys):
         (["--dt", "1e-5", "--study", "saturation"], "would simulate 2000000 loop steps"),
     ],
 )
-def test_cli_out_of_range_values_exit_2_with_one_line_before_running(run_cli, args, says):
-    # As a user runs it: one stderr line, no numpy warning, no traceback,
-    # and refused before the equilibrium search (a few seconds at most).
-    res = run_cli("stability", *args, "--json", timeout=120)
+def test_cli_out_of_range_values_exit_2_with_one_line_before_running(cli, args, says):
+    # One stderr line, no numpy warning, no traceback, and refused before
+    # the equilibrium search (a few seconds at most).
+    res = cli("stability", *args, "--json")
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1, res.stderr

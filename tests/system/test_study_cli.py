@@ -238,16 +238,16 @@ def test_progress_bars_only_on_a_terminal(tmp_path, capsys, monkeypatch):
     assert seen == [False, True, False]
 
 
-def test_an_unknown_scheduler_fails_before_the_folder_is_made(tmp_path, run_cli):
+def test_an_unknown_scheduler_fails_before_the_folder_is_made(tmp_path, cli):
     pytest.importorskip("dask.distributed")
     path = write(tmp_path, "[base]\nduration = 0.02\n")
     out = tmp_path / "out"
-    proc = run_cli("study", "run", str(path), "--out", str(out), "--scheduler", "bogus://x")
+    proc = cli("study", "run", str(path), "--out", str(out), "--scheduler", "bogus://x")
     assert proc.returncode == 2
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and "cannot connect to the Dask scheduler 'bogus://x'" in err[0]
     assert not out.exists()
-    proc = run_cli(
+    proc = cli(
         "study",
         "run",
         str(path),
