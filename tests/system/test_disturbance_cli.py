@@ -1,0 +1,73 @@
+"""End-to-end tests of ``tdcr-sys stability --disturbance``: JSON, text, plots, bad input.
+
+The expected drift comes from the integrator in closed form: with c = 0 a
+constant disturbance of k mm/s on segment k's tendons shortens them at
+k mm/s (the Euler plant, exactly).
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from tdcr_sys.cli import main
+from tdcr_sys.cli import stability_disturbance as ext
+from tdcr_sys.stability import disturbance as dist
+
+
+def call_main(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse syntax errors
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_disturbance_json_text_and_plots(tmp_path, capsys):
+    common = ["stability", "--disturbance", "--dist-dt", "0.01", "--dist-compensation", "0"]
+    common += ["--dist-cases", "constant", "--dist-duration", "3"]
+    rc, out, err = call_main(common + ["--json", "--plot", str(tmp_path)], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    d = data["studies"]["disturbance"]
+    assert d["bibo_stable_to_q"] is False and d["compensations"] == [0.0]
+    (run,) = d["runs"]
+    assert run["case"] == "constant" and run["duration_s"] == pytest.approx(3.0)
+    assert np.allclose(run["drift_rate_sim_mm_s"], [1.0, 2.0, 3.0], rtol=1e-9)
+    assert np.allclose(run["peak_drift_sim_mm"], [3.0, 6.0, 9.0], rtol=1e-9)
+    for name in ("stability_disturbance_gains.png", "stability_disturbance_runs.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert str(tmp_path / name) in data["plots"]
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--dist-compensation", "1.5"], "--dist-compensation must be in [0, 1]"),
+        (["--dist-dt", "0"], "--dist-dt must be > 0"),
+        (["--dist-dt", "2"], "--dist-dt must be in [1e-05, 1] s"),
+        (["--dist-dt", "1e-5"], "loop steps"),
+        (["--dist-duration", "-1"], "--dist-duration must be in"),
+    ],
+)
+def test_bad_disturbance_options_exit_2_with_one_line_before_running(
+    args, says, capsys, monkeypatch
+):
+    def _ran(*a, **k):
+        raise AssertionError("the analysis ran before the options were checked")
+
+    monkeypatch.setattr("tdcr_sys.stability.analyze", _ran)
+    rc, out, err = call_main(["stability", "--disturbance", *args, "--json"], capsys)
+    assert rc == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and says in lines[0], err
+    assert out == ""
+
+
+def test_help_names_the_options_and_the_cases_match_the_library(capsys):
+    rc, out, _ = call_main(["stability", "--help"], capsys)
+    assert rc == 0
+    for opt in ("--disturbance", "--dist-compensation", "--dist-scenario", "--dist-dt"):
+        assert opt in out
+    assert ext.CASES == tuple(dist.CASES)
