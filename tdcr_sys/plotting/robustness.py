@@ -15,7 +15,15 @@ import numpy as np
 
 from tdcr_sys.plotting.style import new_figure, save_figure
 
-__all__ = ["plot_ranges", "plot_runs", "plot_agreement"]
+__all__ = [
+    "ranges_figure",
+    "runs_figure",
+    "agreement_figure",
+    "write_figure",
+    "plot_ranges",
+    "plot_runs",
+    "plot_agreement",
+]
 
 _LABELS = {
     "d": "model's d / robot's d",
@@ -64,15 +72,46 @@ def _symlog(kind: str) -> dict:
     return {"linthresh": 1e-3} if kind == "tau" else {}
 
 
+def write_figure(fig, folder, stem: str, formats=("png",), dpi=None) -> list:
+    """Write ``fig`` as ``folder/stem.<format>`` for each format; return the files.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    folder : str or Path
+        Existing folder.
+    stem : str
+        File name without suffix.
+    formats : sequence of str, optional
+        ``"png"``, ``"pdf"``, ``"svg"`` (checked by the caller).
+    dpi : int, optional
+        Resolution of PNG files, dots per inch (None: the house default).
+    """
+    kw = {} if dpi is None else {"dpi": dpi}
+    return [save_figure(fig, Path(folder) / f"{stem}.{fmt}", **kw) for fmt in formats]
+
+
 def plot_ranges(study, folder) -> Path:
-    """Stability measure over each model error, with the stable range and the runs (PNG).
+    """Write :func:`ranges_figure` as ``robustness_ranges.png``.
 
     Parameters
     ----------
     study : tdcr_sys.stability.robustness.RobustnessStudy
         The result.
     folder : str or Path
-        Existing folder; writes ``robustness_ranges.png``.
+        Existing folder.
+    """
+    return write_figure(ranges_figure(study), folder, "robustness_ranges")[0]
+
+
+def ranges_figure(study):
+    """Stability measure over each model error, with the stable range and the runs.
+
+    Parameters
+    ----------
+    study : tdcr_sys.stability.robustness.RobustnessStudy
+        The result.
     """
     kinds = list(study.ranges)
     cols = min(2, len(kinds))
@@ -89,18 +128,29 @@ def plot_ranges(study, folder) -> Path:
         f"Stable ranges of model errors in the controller\n({where}, Kp = {study.kp:g} 1/s, "
         f"k0 = {study.k0:g} 1/s)"
     )
-    return save_figure(fig, Path(folder) / "robustness_ranges.png", dpi=150)
+    return fig
 
 
 def plot_runs(study, folder) -> Path:
-    """Configuration deviation of the confirmation runs, nonlinear and linearized (PNG).
+    """Write :func:`runs_figure` as ``robustness_runs.png``.
 
     Parameters
     ----------
     study : tdcr_sys.stability.robustness.RobustnessStudy
         The result.
     folder : str or Path
-        Existing folder; writes ``robustness_runs.png``.
+        Existing folder.
+    """
+    return write_figure(runs_figure(study), folder, "robustness_runs")[0]
+
+
+def runs_figure(study):
+    """Configuration deviation of the confirmation runs, nonlinear and linearized.
+
+    Parameters
+    ----------
+    study : tdcr_sys.stability.robustness.RobustnessStudy
+        The result.
     """
     kinds = list(study.ranges)
     cols = min(2, len(kinds))
@@ -114,6 +164,12 @@ def plot_runs(study, folder) -> Path:
             label = f"{kind} = {run.value:.4g}"
             ax.semilogy(run.time, run.deviation, "-", color=color, label=f"{label}: nonlinear")
             ax.semilogy(run.time, run.linear_deviation, "--", color=color, label="linearized")
+        if r.runs:
+            # An unstable linearized run grows without bound (to 1e150 and
+            # more): the axis follows the nonlinear runs, which stay bounded.
+            peak = max(float(np.max(run.deviation)) for run in r.runs)
+            low = min(float(np.min(run.deviation[run.deviation > 0])) for run in r.runs)
+            ax.set_ylim(max(0.5 * low, 1e-8 * peak), 10.0 * peak)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("|psi - psi_eq| [rad]")
         ax.set_title(_TITLES[kind])
@@ -123,9 +179,10 @@ def plot_runs(study, folder) -> Path:
     for ax in axes[len(kinds) :]:
         ax.set_visible(False)
     fig.suptitle(
-        "Confirmation runs from a 0.01 mm tip offset\n(solid: nonlinear loop, dashed: linearized)"
+        "Confirmation runs from a 0.01 mm tip offset\n(solid: nonlinear loop, dashed: "
+        "linearized, clipped at 10x the nonlinear peak)"
     )
-    return save_figure(fig, Path(folder) / "robustness_runs.png", dpi=150)
+    return fig
 
 
 def _response_axes(ax, r) -> None:
@@ -166,14 +223,25 @@ def _disagreement_axes(ax, r) -> None:
 
 
 def plot_agreement(study, folder) -> Path:
-    """Linear versus nonlinear responses and the disagreement over the offset (PNG).
+    """Write :func:`agreement_figure` as ``agreement.png``.
 
     Parameters
     ----------
     study : tdcr_sys.stability.agreement.AgreementStudy
         The result.
     folder : str or Path
-        Existing folder; writes ``agreement.png``.
+        Existing folder.
+    """
+    return write_figure(agreement_figure(study), folder, "agreement")[0]
+
+
+def agreement_figure(study):
+    """Linear versus nonlinear responses and the disagreement over the offset.
+
+    Parameters
+    ----------
+    study : tdcr_sys.stability.agreement.AgreementStudy
+        The result.
     """
     kinds = list(study.ranges)
     fig = new_figure(width=7.0, height=5.4, layout="constrained")
@@ -183,4 +251,4 @@ def plot_agreement(study, folder) -> Path:
         _disagreement_axes(axes[1, j], study.ranges[kind])
     where = f"discrete loop, dt = {study.dt:g} s" if study.dt else "continuous loop"
     fig.suptitle(f"Linearized versus nonlinear loop ({where}, Kp = {study.kp:g} 1/s)")
-    return save_figure(fig, Path(folder) / "agreement.png", dpi=150)
+    return fig

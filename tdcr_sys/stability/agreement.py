@@ -408,17 +408,21 @@ class AgreementStudy:
             "ranges": {k: r.to_dict() for k, r in self.ranges.items()},
         }
 
-    def plot(self, folder) -> list:
-        """Responses at the 1 % and 5 % offsets and the disagreement over the offset (PNG).
+    def plot(self, folder, formats=("png",), dpi=None) -> list:
+        """Responses at the 1 % and 5 % offsets and the disagreement over the offset.
 
         Parameters
         ----------
         folder : str or Path
-            Existing folder for ``agreement.png``.
+            Existing folder for ``agreement.<format>``.
+        formats : sequence of str, optional
+            ``"png"``, ``"pdf"``, ``"svg"``.
+        dpi : int, optional
+            Resolution of PNG files, dots per inch.
         """
-        from tdcr_sys.plotting.robustness import plot_agreement
+        from tdcr_sys.plotting.robustness import agreement_figure, write_figure
 
-        return [plot_agreement(self, folder)]
+        return write_figure(agreement_figure(self), folder, "agreement", formats, dpi)
 
 
 def agreement_study(eq: Equilibrium, dt: float = 0.0, kinds=OFFSET_KINDS) -> AgreementStudy:

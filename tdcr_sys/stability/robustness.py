@@ -723,18 +723,24 @@ class RobustnessStudy:
             "ranges": {k: r.to_dict() for k, r in self.ranges.items()},
         }
 
-    def plot(self, folder) -> list:
-        """The stability measure over each error, and the confirmation runs (PNGs).
+    def plot(self, folder, formats=("png",), dpi=None) -> list:
+        """The stability measure over each error, and the confirmation runs.
 
         Parameters
         ----------
         folder : str or Path
-            Existing folder for ``robustness_ranges.png`` and
-            ``robustness_runs.png``.
+            Existing folder for ``robustness_ranges.<format>`` and
+            ``robustness_runs.<format>``.
+        formats : sequence of str, optional
+            ``"png"``, ``"pdf"``, ``"svg"``.
+        dpi : int, optional
+            Resolution of PNG files, dots per inch.
         """
-        from tdcr_sys.plotting.robustness import plot_ranges, plot_runs
+        from tdcr_sys.plotting.robustness import ranges_figure, runs_figure, write_figure
 
-        return [plot_ranges(self, folder), plot_runs(self, folder)]
+        return write_figure(
+            ranges_figure(self), folder, "robustness_ranges", formats, dpi
+        ) + write_figure(runs_figure(self), folder, "robustness_runs", formats, dpi)
 
 
 def robustness_study(eq: Equilibrium, dt: float, kinds=MODEL_ERRORS, confirm_runs: bool = True):
