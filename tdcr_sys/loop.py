@@ -119,21 +119,7 @@ def closed_loop(
     defaults = loop_parameters()
     full = {**defaults, **merged}
 
-    syslist = [
-        blocks.trajectory_block(trajectory, dt),
-        blocks.controller_block(dt, kp=full["kp"]),
-        blocks.ik_block(
-            model,
-            dt,
-            k0=full["k0"],
-            psi0=full["psi0"],
-            damping=full["damping"],
-            objective=full["objective"],
-        ),
-        blocks.tendon_map_block(model, dt),
-        blocks.motor_block(robot, dt, **{k: full[k] for k in BLOCK_PARAMS["motor"]}),
-        plant if plant is not None else blocks.plant_block(robot, dt),
-    ]
+    syslist = _blocks(trajectory, dt, robot, model, full, plant)
     outlist = []
     for sig in LOOP_OUTPUTS:
         size = _signal_size(syslist, sig)
@@ -151,6 +137,25 @@ def closed_loop(
     sys.trajectory = trajectory
     sys.scenario = scen
     return sys
+
+
+def _blocks(trajectory, dt: float, robot: Robot, model: Robot, full: dict, plant) -> list:
+    """The six blocks of the loop; the IK and tendon map use the controller's ``model``."""
+    return [
+        blocks.trajectory_block(trajectory, dt),
+        blocks.controller_block(dt, kp=full["kp"]),
+        blocks.ik_block(
+            model,
+            dt,
+            k0=full["k0"],
+            psi0=full["psi0"],
+            damping=full["damping"],
+            objective=full["objective"],
+        ),
+        blocks.tendon_map_block(model, dt),
+        blocks.motor_block(robot, dt, **{k: full[k] for k in BLOCK_PARAMS["motor"]}),
+        plant if plant is not None else blocks.plant_block(robot, dt),
+    ]
 
 
 def _model_robot(model, robot: Robot) -> Robot:
