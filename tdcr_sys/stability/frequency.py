@@ -508,17 +508,19 @@ class FrequencyAnalysis:
             "cuts": {k: v.to_dict() for k, v in self.cuts.items()},
         }
 
-    def plot(self, folder) -> list:
+    def plot(self, folder, dpi: int | None = None) -> list:
         """Bode, Nyquist and singular-value plots of each cut as PNGs in ``folder``.
 
         Parameters
         ----------
         folder : str or Path
             An existing folder.
+        dpi : int, optional
+            Resolution, dots per inch (None: the house default).
         """
         from tdcr_sys.plotting.frequency import plot_frequency
 
-        return plot_frequency(self, folder)
+        return plot_frequency(self, folder, dpi=dpi)
 
 
 def frequency_analysis(

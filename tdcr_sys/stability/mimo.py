@@ -46,6 +46,7 @@ __all__ = [
     "disk_margin",
     "disk_gain_phase",
     "sensitivity_margins",
+    "minimal_siso",
     "siso_margins",
     "loop_at_a_time",
     "simultaneous_delay_margin",
@@ -375,6 +376,19 @@ def sensitivity_margins(sens, comp, loop, omega) -> dict:
             "phase_margin_deg": math.degrees(2 * math.asin(min(a / 2, 1.0))),
         },
     }
+
+
+def minimal_siso(sys) -> ct.StateSpace:
+    """The controllable and observable part of a SISO system (orthogonal projections).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        SISO system, continuous or discrete.
+    """
+    dt = sys.dt if sys.isdtime(strict=True) else 0.0
+    a, b, c, d = _minimal_siso(sys.A, sys.B, sys.C, sys.D, dt)
+    return ct.ss(a, b, c, d, dt if dt else 0)
 
 
 def siso_margins(sys, w_lo: float, w_hi: float) -> dict:
