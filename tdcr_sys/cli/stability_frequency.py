@@ -1,8 +1,19 @@
-"""``tdcr-sys stability`` options of the frequency analysis (placeholder until it lands)."""
+"""``tdcr-sys stability`` options of the frequency analysis (``--frequency``, ``--cut``).
+
+The loop transfer at the controller output (``v_cmd``), at the motors
+(``motor``) and the disturbance response (``disturbance``), with
+loop-at-a-time and simultaneous margins; see
+:mod:`tdcr_sys.stability.frequency`.  Nothing numeric is imported until an
+analysis runs, so ``--help`` stays light.
+"""
 
 from __future__ import annotations
 
-__all__ = ["add_arguments", "check", "results"]
+__all__ = ["add_arguments", "check", "results", "CUT_NAMES"]
+
+# The cuts of tdcr_sys.stability.frequency.CUTS, written out for --help (a
+# test holds them to the constant).
+CUT_NAMES = ("v_cmd", "motor", "disturbance")
 
 
 def add_arguments(p) -> None:
@@ -13,6 +24,28 @@ def add_arguments(p) -> None:
     p : argparse.ArgumentParser
         The ``stability`` parser.
     """
+    g = p.add_argument_group("frequency analysis")
+    g.add_argument(
+        "--frequency",
+        action="store_true",
+        help="loop transfers L, S, T, loop-at-a-time and simultaneous margins (||S||inf, "
+        "min sigma(I + L), disk and delay margins) and the disturbance response at the "
+        "cuts of --cut (default all three); plots with --plot",
+    )
+    g.add_argument(
+        "--cut",
+        action="append",
+        metavar="CUT",
+        help=f"where to cut the loop (repeatable; implies --frequency): {', '.join(CUT_NAMES)}",
+    )
+    g.add_argument(
+        "--frequency-compensation",
+        type=float,
+        default=0.0,
+        metavar="C",
+        help="share c of the disturbance the motors cancel in the disturbance cut, in [0, 1] "
+        "(0: the loop alone rejects it)",
+    )
 
 
 def check(args) -> dict:
@@ -22,20 +55,45 @@ def check(args) -> dict:
     ----------
     args : argparse.Namespace
         Parsed ``stability`` arguments.
+
+    Raises
+    ------
+    ParameterError
+        For a cut not in :data:`CUT_NAMES` or a compensation outside [0, 1].
     """
-    return {}
+    from tdcr_sys.validation import check_choice, check_number
+
+    cuts = []
+    for cut in args.cut or []:
+        cut = check_choice("--cut", cut, CUT_NAMES)
+        if cut not in cuts:
+            cuts.append(cut)
+    run = bool(args.frequency or cuts)
+    comp = check_number("--frequency-compensation", args.frequency_compensation, 0.0, 1.0)
+    return {"run": run, "cuts": tuple(cuts) or CUT_NAMES, "compensation": comp}
 
 
 def results(an, opt, args):
-    """Yield (name, result, texts, plot) for each analysis asked for.
+    """Yield ``("frequency", analysis, texts, plot)`` when the analysis is asked for.
 
     Parameters
     ----------
     an : tdcr_sys.stability.StabilityAnalysis
-        The analysis at the operating point.
+        The analysis at the operating point (its sample time is used).
     opt : dict
         What :func:`check` returned.
     args : argparse.Namespace
         Parsed ``stability`` arguments.
     """
-    yield from ()
+    if not opt["run"]:
+        return
+    from tdcr_sys.stability.frequency import frequency_analysis
+    from tdcr_sys.stability.frequency_report import format_frequency
+
+    fa = frequency_analysis(an.equilibrium, opt["cuts"], an.dt, opt["compensation"])
+    dpi = getattr(args, "dpi", None)
+
+    def plot(folder):
+        return fa.plot(folder, dpi=dpi)
+
+    yield "frequency", fa, [format_frequency(fa)], plot
