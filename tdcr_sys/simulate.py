@@ -364,6 +364,7 @@ def simulate(
     )
     _check_path_covers(sys.trajectory, steps * dt, duration)
     for a in range(0, steps + 1, 100_000):
+        # in blocks: the times of a long run are never all in memory
         block = np.arange(a, min(steps + 1, a + 100_000)) * dt
         check_reachable(sys.trajectory, block, sys.robot.reach())
     psi_start, x0 = _start_state(sys, psi_s)
@@ -372,13 +373,18 @@ def simulate(
         "name": name,
         "scenario": scen.name,
         "trajectory": name,
+        **dict(disturbance=disturbance, dt=dt, duration=duration, solver=solver, engine=engine),
+    }
+    return _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
+
+
+def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points):
+    """Run the loop through a recorder; the result of its kept steps and metrics."""
+    dt, solver, engine = record["dt"], record["solver"], record["engine"]
+    record = {
+        **record,
         "trajectory_type": type(sys.trajectory).__name__,
         "trajectory_end": getattr(sys.trajectory, "end", None),
-        "disturbance": disturbance,
-        "dt": dt,
-        "duration": duration,
-        "solver": solver,
-        "engine": engine,
         "robot": sys.robot.as_dict(),
         "psi_s": psi_start,
         **{k: jsonable(v) for k, v in sys.params.items()},
@@ -402,7 +408,7 @@ def simulate(
     m["steps"] = int(steps)
     outputs = Signals(zip(sys.output_labels, keeper.y))
     return SimulationResult(
-        keeper.index * dt, outputs, keeper.x, m, record, sys, name, keeper.stride, info
+        keeper.index * dt, outputs, keeper.x, m, record, sys, record["name"], keeper.stride, info
     )
 
 

@@ -117,6 +117,12 @@ def register(subparsers) -> None:
         default=None,
         help="FMU for --plant fmu (default: build one)",
     )
+    _add_output_options(p)
+    p.set_defaults(func=run)
+
+
+def _add_output_options(p) -> None:
+    """The options of what is written and how (results, figures, companion)."""
     p.add_argument(
         "--out",
         type=path_text,
@@ -163,7 +169,6 @@ def register(subparsers) -> None:
         help="skip the second run with the other disturbance setting (panel d, and its "
         "metrics in the printout and summary.json); it runs on a second core when there is one",
     )
-    p.set_defaults(func=run)
 
 
 def format_metrics(metrics: dict) -> str:
