@@ -132,9 +132,38 @@ def register(subparsers) -> None:
     _add_study_options(p)
     for ext in _extensions():
         ext.add_arguments(p)
-    p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
+    _add_figure_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
+
+
+def _add_figure_options(p) -> None:
+    """Add ``--plot DIR`` and the format and resolution of its figures.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``stability`` parser.
+    """
+    from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
+
+    p.add_argument(
+        "--plot",
+        metavar="DIR",
+        help="write the figures into DIR: stability_point and one per study",
+    )
+    p.add_argument(
+        "--figure-format",
+        default="png",
+        metavar="FMT[,FMT]",
+        help=f"figure formats of --plot, comma-separated: {', '.join(FORMATS)} (png; pdf and "
+        "svg are vector files)",
+    )
+    p.add_argument(
+        "--dpi",
+        type=int,
+        help=f"resolution of PNG figures, dots per inch, {MIN_DPI} to {MAX_DPI} ({DPI})",
+    )
 
 
 def _add_study_options(p) -> None:
@@ -187,11 +216,17 @@ def _checked(args) -> dict:
     kp = limits.check_kp(args.kp, "--kp")
     k0 = limits.check_k0(args.k0, "--k0")
     dt = limits.check_dt(args.dt, "--dt")
+    from tdcr_sys.plotting.style import check_dpi, check_formats
+
     plot_dir = None
     if args.plot:
         plot_dir = Path(args.plot)
         if plot_dir.exists() and not plot_dir.is_dir():
             raise ParameterError(f"--plot {args.plot!r} exists and is not a folder", name="--plot")
+    figures = {
+        "formats": check_formats(args.figure_format, "--figure-format"),
+        "dpi": check_dpi(args.dpi, "--dpi"),
+    }
     studies = set(args.study or [])
     if "all" in studies:
         studies = set(STUDIES)
@@ -215,6 +250,7 @@ def _checked(args) -> dict:
         "studies": studies,
         "params": params,
         "plot_dir": plot_dir,
+        "figures": figures,
     }
 
 
@@ -241,9 +277,10 @@ def _studies(an, opt, args):
     """Run the studies asked for, in the order gains, path, saturation.
 
     Yields (name, result, texts, plot) per study as soon as it has run;
-    ``plot(path)`` writes its PNG.
+    ``plot(stem)`` writes its figure as ``stem.<format>`` per format.
     """
-    from tdcr_sys.plotting.stability import plot_path
+    from tdcr_sys.plotting import stability as figures
+    from tdcr_sys.plotting.style import save_formats
     from tdcr_sys.stability import (
         format_gain_study,
         format_path_study,
@@ -253,11 +290,14 @@ def _studies(an, opt, args):
         saturation_study,
     )
 
+    def writer(draw, result):
+        return lambda stem: save_formats(draw(result), stem, **opt["figures"])
+
     dt = opt["dt"]
     study_dt = dt if dt > 0 else STUDY_DT
     if "gains" in opt["studies"]:
         g = gain_study(an.equilibrium, study_dt, n=opt["sweep_n"])
-        yield "gains", g, [format_gain_study(g)], g.plot
+        yield "gains", g, [format_gain_study(g)], writer(figures.gains_figure, g)
     if "path" in opt["studies"]:
         kw = dict(t_max=opt["t_max"], **opt["params"])
         paths = [
@@ -265,10 +305,10 @@ def _studies(an, opt, args):
             for sc in ("circle", "spiral")
         ]
         texts = [format_path_study(ps) for ps in paths]
-        yield "path", paths, texts, lambda path: plot_path(paths, path)
+        yield "path", paths, texts, writer(figures.path_figure, paths)
     if "saturation" in opt["studies"]:
         ss = saturation_study(an.equilibrium, study_dt)
-        yield "saturation", ss, [format_saturation_study(ss)], ss.plot
+        yield "saturation", ss, [format_saturation_study(ss)], writer(figures.saturation_figure, ss)
     for ext in _extensions():
         for name, result, texts, plot in ext.results(an, opt["extensions"][ext.__name__], args):
             yield name, result, texts, _in_folder(plot)
@@ -314,8 +354,11 @@ def run(args) -> int:
     plots = []
     plot_dir = opt["plot_dir"]
     if plot_dir is not None:
+        from tdcr_sys.plotting.stability import point_figure
+        from tdcr_sys.plotting.style import save_formats
+
         plot_dir.mkdir(parents=True, exist_ok=True)
-        plots.append(an.plot(plot_dir / "stability_point.png"))
+        plots += save_formats(point_figure(an), plot_dir / "stability_point", **opt["figures"])
     results = {}
     for name, result, text, plot in _studies(an, opt, args):
         results[name] = (
@@ -323,7 +366,7 @@ def run(args) -> int:
         )
         texts += text
         if plot_dir is not None:
-            written = plot(plot_dir / f"stability_{name}.png")
+            written = plot(plot_dir / f"stability_{name}")
             plots += written if isinstance(written, list) else [written]
     if results:
         out["studies"] = results

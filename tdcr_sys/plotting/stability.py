@@ -1,8 +1,14 @@
 """Figures of the stability analysis: eigenvalue maps, the gain study, paths and saturation.
 
 The result objects of :mod:`tdcr_sys.stability` hand off to these functions
-through their ``.plot(path)`` methods.  Figures are built with
-:func:`tdcr_sys.plotting.style.new_figure` (no pyplot) and written as PNG.
+through their ``.plot(path)`` methods.  Each ``*_figure`` function returns
+a matplotlib Figure in the house style (:mod:`tdcr_sys.plotting.style`, no
+pyplot); each ``plot_*`` function writes one, its format from the file's
+suffix (``.png``, ``.pdf``, ``.svg``).
+
+Eigenvalues that coincide (the null-space modes do not depend on
+:math:`K_p`, a repeated mode sits on one point) are drawn with markers of
+different shape and size and labelled with their multiplicity.
 """
 
 from __future__ import annotations
@@ -12,10 +18,34 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.plotting.style import MODE_COLORS, new_figure, save_figure
+from tdcr_sys.plotting.labels import label
+from tdcr_sys.plotting.style import COLUMN_IN, MODE_COLORS, PAGE_IN, new_figure, save_figure, styled
 from tdcr_sys.stability.report import fmt_vec
 
-__all__ = ["plot_point", "plot_gains", "plot_boundary", "plot_path", "plot_saturation"]
+__all__ = [
+    "plot_point",
+    "plot_gains",
+    "plot_boundary",
+    "plot_path",
+    "plot_saturation",
+    "point_figure",
+    "gains_figure",
+    "boundary_figure",
+    "path_figure",
+    "saturation_figure",
+    "MODE_LABELS",
+]
+
+# Legend text of each kind of linear mode.
+MODE_LABELS = {"task": "task space", "null": "null space", "common": "common mode"}
+# Marker of each kind: shapes and sizes differ, so coinciding modes stay visible.
+_MODE_MARKERS = {
+    "task": {"marker": "o", "ms": 5, "mfc": MODE_COLORS["task"]},
+    "null": {"marker": "^", "ms": 8, "mfc": "none", "mew": 1.2},
+    "common": {"marker": "s", "ms": 10, "mfc": "none", "mew": 1.0},
+}
+_KPDT = "$K_p\\,\\Delta t$"
+_K0DT = "$k_0\\,\\Delta t$"
 
 
 def _unit_circle(ax):
@@ -23,102 +53,187 @@ def _unit_circle(ax):
     ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
 
 
-def _mode_axes(ax, modes, title, disc, dt):
-    """One eigenvalue map: the s-plane, the z-plane, or the zoom on the slow modes."""
+def _multiplicities(ax, z, color) -> None:
+    """Write ``x n`` beside an eigenvalue that n modes share."""
+    if z.size < 2:
+        return
+    scale = max(float(np.abs(z).max()), 1e-12)
+    keys = np.round(z / scale, 6)
+    for k in dict.fromkeys(keys.tolist()):
+        n = int(np.sum(keys == k))
+        if n > 1:
+            w = complex(k) * scale
+            ax.annotate(
+                f"\u00d7{n}",
+                (w.real, w.imag),
+                xytext=(4, 3),
+                textcoords="offset points",
+                fontsize=7,
+                color=color,
+            )
+
+
+def _draw_modes(ax, modes, counts: bool = True) -> None:
     for kind in ("task", "null", "common"):
         z = np.array([m.eigenvalue for m in modes if m.kind == kind])
         if z.size:
             ax.plot(
                 z.real,
                 z.imag,
-                "o" if kind != "common" else "s",
+                ls="none",
                 color=MODE_COLORS[kind],
-                ms=8,
-                mfc="none" if kind == "common" else MODE_COLORS[kind],
-                label=kind,
+                label=f"{MODE_LABELS[kind]} ({z.size})",
+                **_MODE_MARKERS[kind],
             )
+            if counts:
+                _multiplicities(ax, z, MODE_COLORS[kind])
+
+
+def _mode_axes(ax, modes, kind_of_plot, dt):
+    """One eigenvalue map: ``"s"`` plane, ``"z"`` plane, ``"s-zoom"`` or ``"z-zoom"``."""
+    # The z-plane overview crowds every slow mode at z = 1: counts go in its zoom.
+    _draw_modes(ax, modes, counts=kind_of_plot != "z")
+    disc = kind_of_plot.startswith("z")
     ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(0 if not disc else 1, color="k", lw=0.5, ls=":")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best")
+    ax.axvline(1 if disc else 0, color="k", lw=0.5, ls=":")
+    ax.grid(True)
     if disc:
         _unit_circle(ax)
-        ax.set_title(f"discrete loop dt = {dt:g} s, z-plane")
         ax.set_xlabel("Re z")
         ax.set_ylabel("Im z")
-        ax.set_aspect("equal", adjustable="datalim")
-    elif title:
-        ax.set_title(title)
+    else:
         ax.set_xlabel("Re s [1/s]")
         ax.set_ylabel("Im s [1/s]")
+    if kind_of_plot == "z":
+        ax.set_title(f"discrete loop, $\\Delta t$ = {dt:g} s: z-plane")
+        ax.set_aspect("equal", adjustable="datalim")
+    elif kind_of_plot == "s":
+        ax.set_title("continuous loop: s-plane")
+    elif kind_of_plot == "z-zoom":
+        # The slow modes sit within k0 dt of z = 1, far closer than the task modes.
+        near = [m.eigenvalue for m in modes if m.kind != "task"] or [1.0]
+        span = max(max(abs(1 - w.real) for w in near), max(abs(w.imag) for w in near), 1e-6)
+        ax.set_xlim(1 - 1.4 * span, 1 + 0.5 * span)
+        ax.set_ylim(-0.7 * span, 0.7 * span)
+        ax.ticklabel_format(axis="x", useOffset=1.0)
+        ax.set_title("zoom near z = 1: null-space and common modes")
     else:
-        ax.set_title("null-space and common modes (zoom)")
         lo = min([m.eigenvalue.real for m in modes if m.kind != "task"] + [-1.0])
         ax.set_xlim(1.2 * lo, -0.2 * lo)
         ax.set_ylim(-0.5 * abs(lo), 0.5 * abs(lo))
-        ax.set_xlabel("Re s [1/s]")
+        ax.set_title("zoom: null-space and common modes")
+    ax.legend(loc="upper left")
 
 
-def plot_point(an, path) -> Path:
-    """Eigenvalue map of one analysis (PNG).
+@styled
+def point_figure(an):
+    """Eigenvalue maps of one analysis: a matplotlib Figure.
+
+    Continuous loop: the s-plane and a zoom on the slow modes; discrete
+    loop: the s-plane of the continuous loop, the z-plane and a zoom near
+    z = 1, where the slow modes of a 1 ms loop crowd.
+
+    Parameters
+    ----------
+    an : StabilityAnalysis
+        From :func:`tdcr_sys.stability.analyze`.
+    """
+    panels = [(an.modes_continuous, "s")]
+    panels += (
+        [(an.modes, "z"), (an.modes, "z-zoom")] if an.dt else [(an.modes_continuous, "s-zoom")]
+    )
+    fig = new_figure(PAGE_IN, 3.0 if len(panels) == 3 else 3.3, layout="constrained")
+    for ax, (modes, kind) in zip(fig.subplots(1, len(panels)), panels):
+        _mode_axes(ax, modes, kind, an.dt)
+    eq = an.equilibrium
+    fig.suptitle(
+        f"target {fmt_vec(eq.target, 4)} mm, $K_p$ = {eq.kp:g} 1/s, $k_0$ = {eq.k0:g} 1/s: "
+        + ("stable" if an.stable else "not stable")
+    )
+    return fig
+
+
+def plot_point(an, path, dpi: int | None = None) -> Path:
+    """Write the eigenvalue maps of one analysis (:func:`point_figure`).
 
     Parameters
     ----------
     an : StabilityAnalysis
         From :func:`tdcr_sys.stability.analyze`.
     path : str or Path
-        PNG file to write.
+        File to write (``.png``, ``.pdf`` or ``.svg``).
+    dpi : int, optional
+        Resolution of a PNG file, dots per inch (default 300).
     """
-    fig = new_figure(10, 4.2, layout="constrained")
-    axes = fig.subplots(1, 2)
-    for ax, modes, title, disc in (
-        (axes[0], an.modes_continuous, "continuous loop, s-plane", False),
-        (axes[1], an.modes if an.dt else an.modes_continuous, "", bool(an.dt)),
-    ):
-        _mode_axes(ax, modes, title, disc, an.dt)
-    eq = an.equilibrium
-    fig.suptitle(
-        f"target {fmt_vec(eq.target, 4)} mm, Kp = {eq.kp:g}, k0 = {eq.k0:g}: "
-        + ("stable" if an.stable else "not stable")
-    )
-    return save_figure(fig, path)
+    return save_figure(point_figure(an), path, dpi=dpi)
 
 
 def _kp_locus(fig, ax, g):
     from matplotlib import cm
+    from matplotlib.lines import Line2D
 
     kpdt = np.array([r["kp_dt"] for r in g.kp_sweep])
     norm = cm.colors.Normalize(kpdt.min(), kpdt.max())
-    for kind, marker in (("task", "o"), ("null", "^")):
-        for r in g.kp_sweep:
-            z = np.array([complex(*v) for v in r[kind]])
+    for r in g.kp_sweep:
+        z = np.array([complex(*v) for v in r["task"]])
+        ax.scatter(z.real, z.imag, color=cm.viridis(norm(r["kp_dt"])), marker="o", s=14, zorder=2)
+    null = np.array([[complex(*v) for v in r["null"]] for r in g.kp_sweep])
+    fixed = null.size and float(np.abs(null - null[:1]).max()) < 1e-9
+    handles = [
+        Line2D([], [], ls="none", marker="o", color="0.4", label=f"task space (colour: {_KPDT})")
+    ]
+    if fixed:
+        # The null-space modes do not move with Kp: one hollow marker per mode.
+        ax.plot(
+            null[0].real,
+            null[0].imag,
+            ls="none",
+            color=MODE_COLORS["null"],
+            zorder=3,
+            **_MODE_MARKERS["null"],
+        )
+        _multiplicities(ax, null[0], MODE_COLORS["null"])
+        text = f"null space \u00d7{null.shape[1]} (any $K_p$)"
+    else:
+        for row, r in zip(null, g.kp_sweep):
             ax.scatter(
-                z.real, z.imag, c=[cm.viridis(norm(r["kp_dt"]))] * z.size, marker=marker, s=18
+                row.real,
+                row.imag,
+                facecolors="none",
+                marker="^",
+                s=40,
+                zorder=3,
+                edgecolors=[cm.viridis(norm(r["kp_dt"]))] * row.size,
             )
+        text = f"null space (colour: {_KPDT})"
+    handles.append(
+        Line2D([], [], ls="none", color=MODE_COLORS["null"], label=text, **_MODE_MARKERS["null"])
+    )
     _unit_circle(ax)
-    ax.set_title("eigenvalues over Kp (o task, ^ null space), colour = Kp dt")
+    ax.set_title(f"eigenvalues over {_KPDT}")
     ax.set_xlabel("Re z")
     ax.set_ylabel("Im z")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cm.viridis), ax=ax, label="Kp dt")
+    ax.grid(True)
+    ax.legend(handles=handles, loc="lower left")
+    fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cm.viridis), ax=ax, label=_KPDT)
     return kpdt
 
 
 def _kp_radius(ax, g, kpdt):
-    ax.plot(kpdt, [r["radius"] for r in g.kp_sweep], "b.-", label="spectral radius (task, null)")
-    ax.axhline(1.0, color="k", lw=0.8)
+    ax.plot(kpdt, [r["radius"] for r in g.kp_sweep], "b.-", label="spectral radius")
+    ax.axhline(1.0, color="k", lw=0.8, label="|z| = 1")
     if g.kp_boundary_dt is not None:
         ax.axvline(
             g.kp_boundary_dt,
             color="r",
             ls="--",
-            label=f"boundary Kp dt = {g.kp_boundary_dt:.5f}",
+            label=f"boundary {_KPDT} = {g.kp_boundary_dt:.5f}",
         )
-    ax.set_xlabel("Kp dt")
-    ax.set_ylabel("max |z|")
-    ax.set_title("stability boundary over Kp")
-    ax.grid(alpha=0.3)
+    ax.set_xlabel(_KPDT)
+    ax.set_ylabel("max |z| (task and null-space modes)")
+    ax.set_title(f"stability boundary over {_KPDT}")
+    ax.grid(True)
     ax.legend()
 
 
@@ -131,27 +246,28 @@ def _k0_lines(ax, g):
                 [sorted(v[0] for v in r["null"])[j] for r in g.k0_sweep],
                 ".-",
                 color=MODE_COLORS["null"],
+                label="null-space modes" if j == 0 else None,
             )
         ax.plot(
             k0dt,
             [r["task"][0][0] for r in g.k0_sweep],
             "-",
             color=MODE_COLORS["task"],
-            label="task (Kp fixed)",
+            label="task space ($K_p$ fixed)",
         )
-        ax.axhline(-1.0, color="k", lw=0.8)
+        ax.axhline(-1.0, color="k", lw=0.8, label="z = -1")
         if g.k0_boundary is not None:
             ax.axvline(
                 g.k0_boundary * g.dt,
                 color="r",
                 ls="--",
-                label=f"boundary k0 = {g.k0_boundary:.4g} 1/s",
+                label=f"boundary $k_0$ = {g.k0_boundary:.4g} 1/s",
             )
-        ax.set_xlabel("k0 dt")
-        ax.set_ylabel("Re z (null-space modes)")
+        ax.set_xlabel(_K0DT)
+        ax.set_ylabel("Re z")
         ax.legend()
-    ax.set_title("null-space eigenvalues over k0 (real)")
-    ax.grid(alpha=0.3)
+    ax.set_title(f"null-space eigenvalues over {_K0DT} (real)")
+    ax.grid(True)
 
 
 def _boundary_runs(ax, conf):
@@ -163,54 +279,108 @@ def _boundary_runs(ax, conf):
             r.step,
             r.error_mm,
             "--" if name == "outside" else "-",
-            lw=2.5 if name == "outside" else 1.5,
-            label=f"{name}: Kp dt = {r.kp_dt:.3f}, omega_max = {r.omega_max:g}",
+            lw=2.0 if name == "outside" else 1.2,
+            label=f"{label(name)}: {_KPDT} = {r.kp_dt:.3f},\n"
+            f"$\\omega_{{max}}$ = {r.omega_max:g} rad/s",
             zorder=3 if name == "outside" else 2,
         )
     ax.set_xlabel("step")
     ax.set_ylabel("|e| [mm]")
     ax.set_title("nonlinear simulation at the boundary")
-    ax.grid(alpha=0.3, which="both")
+    ax.grid(True, which="major")
     if runs:
-        ax.legend(fontsize=8)
+        ax.legend(loc="center right")
+    else:
+        ax.text(
+            0.5,
+            0.5,
+            "no nonlinear check in this study",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+        )
 
 
-def plot_gains(g, path) -> Path:
-    """Root-locus style plot of a gain study (PNG).
+@styled
+def gains_figure(g):
+    """Root-locus style figure of a gain study: a matplotlib Figure.
+
+    Parameters
+    ----------
+    g : GainStudy
+        From :func:`tdcr_sys.stability.gain_study`.
+    """
+    fig = new_figure(PAGE_IN, 6.4, layout="constrained")
+    axes = fig.subplots(2, 2)
+    kpdt = _kp_locus(fig, axes[0, 0], g)
+    _kp_radius(axes[0, 1], g, kpdt)
+    _k0_lines(axes[1, 0], g)
+    _boundary_runs(axes[1, 1], g.confirmation)
+    fig.suptitle(f"gain study, discrete loop $\\Delta t$ = {g.dt:g} s")
+    return fig
+
+
+def plot_gains(g, path, dpi: int | None = None) -> Path:
+    """Write the figure of a gain study (:func:`gains_figure`).
 
     Parameters
     ----------
     g : GainStudy
         From :func:`tdcr_sys.stability.gain_study`.
     path : str or Path
-        PNG file to write.
+        File to write (``.png``, ``.pdf`` or ``.svg``).
+    dpi : int, optional
+        Resolution of a PNG file, dots per inch (default 300).
     """
-    fig = new_figure(12, 9, layout="constrained")
-    axes = fig.subplots(2, 2)
-    kpdt = _kp_locus(fig, axes[0, 0], g)
-    _kp_radius(axes[0, 1], g, kpdt)
-    _k0_lines(axes[1, 0], g)
-    _boundary_runs(axes[1, 1], g.confirmation)
-    fig.suptitle(f"gain study, discrete loop dt = {g.dt:g} s")
-    return save_figure(fig, path)
+    return save_figure(gains_figure(g), path, dpi=dpi)
 
 
-def plot_boundary(conf, path) -> Path:
-    """``|e|`` of the nonlinear runs at the Kp boundary (PNG).
+@styled
+def boundary_figure(conf):
+    """``|e|`` of the nonlinear runs at the Kp boundary: a matplotlib Figure.
+
+    Parameters
+    ----------
+    conf : BoundaryConfirmation
+        From :func:`tdcr_sys.stability.confirm_boundary`.
+    """
+    fig = new_figure(COLUMN_IN, 2.8, layout="constrained")
+    _boundary_runs(fig.subplots(), conf)
+    return fig
+
+
+def plot_boundary(conf, path, dpi: int | None = None) -> Path:
+    """Write the figure of the nonlinear boundary check (:func:`boundary_figure`).
 
     Parameters
     ----------
     conf : BoundaryConfirmation
         From :func:`tdcr_sys.stability.confirm_boundary`.
     path : str or Path
-        PNG file to write.
+        File to write (``.png``, ``.pdf`` or ``.svg``).
+    dpi : int, optional
+        Resolution of a PNG file, dots per inch (default 300).
     """
-    fig = new_figure(6, 4.5, layout="constrained")
-    _boundary_runs(fig.subplots(), conf)
-    return save_figure(fig, path)
+    return save_figure(boundary_figure(conf), path, dpi=dpi)
+
+
+def _symlog_axis(ax, values) -> None:
+    """A symlog y axis with ticks at 1, 2 and 5 per decade, in plain numbers."""
+    from matplotlib.ticker import FuncFormatter, SymmetricalLogLocator
+
+    finite = np.abs(np.asarray(values, dtype=float))
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    # Linear below the slowest mode's decade, so every mode is on the log part.
+    lin = 10.0 ** math.floor(math.log10(finite.min())) if finite.size else 1.0
+    ax.set_yscale("symlog", linthresh=lin, linscale=0.5)
+    ax.yaxis.set_major_locator(SymmetricalLogLocator(linthresh=lin, base=10, subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_locator(SymmetricalLogLocator(linthresh=lin, base=10, subs=range(1, 10)))
 
 
 def _path_column(axes, j, ps):
+    from matplotlib.transforms import blended_transform_factory
+
     ax = axes[0, j]
     pts = ps.points
     t_all = np.array([p["t"] for p in pts])
@@ -220,93 +390,150 @@ def _path_column(axes, j, ps):
         # NaN where there is no equilibrium, so the lines break at gaps.
         return np.array([fn(p) if p["equilibrium"] else np.nan for p in pts])
 
+    shown = []
     if ok.any():
         n_null = len(next(p for p in pts if p["equilibrium"])["null_continuous"])
         for i in range(n_null):
+            y = column(lambda p, i=i: sorted(z[0] for z in p["null_continuous"])[i])
             ax.plot(
                 t_all,
-                column(lambda p, i=i: sorted(z[0] for z in p["null_continuous"])[i]),
+                y,
                 "^-",
                 color=MODE_COLORS["null"],
+                mfc="none",
                 label="null space" if i == 0 else None,
             )
+            shown.append(y)
         if ps.dt:
             task = column(lambda p, h=ps.dt: math.log(abs(p["task"][0][0])) / h)
         else:
             task = column(lambda p: p["task"][0][0])
         ax.plot(t_all, task, "o-", color=MODE_COLORS["task"], label="task space")
+        shown.append(task)
     if (~ok).any():
-        ax.plot(t_all[~ok], np.zeros(int((~ok).sum())), "rx", ms=9, label="no clean equilibrium")
-    ax.set_title(f"{ps.scenario}: eigenvalues at frozen targets")
-    ax.set_ylabel("Re s [1/s] (symlog)")
-    ax.set_yscale("symlog", linthresh=1.0)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+        # Along the top edge: a point without an equilibrium has no eigenvalue.
+        top = blended_transform_factory(ax.transData, ax.transAxes)
+        ax.plot(
+            t_all[~ok],
+            np.full(int((~ok).sum()), 0.96),
+            "x",
+            color="tab:red",
+            ms=7,
+            transform=top,
+            clip_on=False,
+            label="no clean equilibrium (no eigenvalues)",
+        )
+    name = {"circle": "circle", "spiral": "spiral"}.get(ps.scenario, ps.scenario)
+    ax.set_title(f"{name}: eigenvalues at frozen targets")
+    ax.set_ylabel("Re s [1/s], symlog")
+    _symlog_axis(ax, np.concatenate(shown) if shown else [])
+    ax.grid(True, which="major")
+    ax.legend(loc="lower left")
     ax = axes[1, j]
     if ok.any():
-        ax.plot(t_all, column(lambda p: p["min_theta"]), "k.-", label="min theta_k [rad]")
+        ax.plot(
+            t_all,
+            column(lambda p: p["min_theta"]),
+            "k.-",
+            label="smallest bending angle $\\theta_k$ [rad]",
+        )
         ax.plot(
             t_all,
             column(lambda p: p["sigma_min_J"] / 50.0),
             "g.-",
-            label="sigma_min(J) / 50 mm",
+            label="$\\sigma_{min}(J)$ / 50 mm",
         )
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    ax.set_xlabel("t on the path [s]")
+        ax.legend()
+    ax.grid(True)
+    ax.set_xlabel("time on the path [s]")
+    ax.set_title("distance from singular configurations")
 
 
-def plot_path(studies: list, path) -> Path:
-    """Eigenvalues along the paths of path studies, one column each (PNG).
+@styled
+def path_figure(studies: list):
+    """Eigenvalues along the paths of path studies, one column each: a matplotlib Figure.
+
+    Parameters
+    ----------
+    studies : list of PathStudy
+        From :func:`tdcr_sys.stability.path_study`.
+    """
+    width = min(PAGE_IN, COLUMN_IN * len(studies))
+    fig = new_figure(width, 5.0, layout="constrained")
+    axes = np.array(fig.subplots(2, len(studies), squeeze=False))
+    for j, ps in enumerate(studies):
+        _path_column(axes, j, ps)
+    return fig
+
+
+def plot_path(studies: list, path, dpi: int | None = None) -> Path:
+    """Write the figure of path studies (:func:`path_figure`).
 
     Parameters
     ----------
     studies : list of PathStudy
         From :func:`tdcr_sys.stability.path_study`.
     path : str or Path
-        PNG file to write.
+        File to write (``.png``, ``.pdf`` or ``.svg``).
+    dpi : int, optional
+        Resolution of a PNG file, dots per inch (default 300).
     """
-    fig = new_figure(6 * len(studies), 7, layout="constrained")
-    axes = np.array(fig.subplots(2, len(studies), squeeze=False))
-    for j, ps in enumerate(studies):
-        _path_column(axes, j, ps)
-    return save_figure(fig, path)
+    return save_figure(path_figure(studies), path, dpi=dpi)
 
 
-def plot_saturation(ss, path) -> Path:
-    """Error decay against the linear prediction for growing initial errors (PNG).
+@styled
+def saturation_figure(ss):
+    """Error decay against the linear prediction for growing initial errors: a matplotlib Figure.
+
+    Parameters
+    ----------
+    ss : SaturationStudy
+        From :func:`tdcr_sys.stability.saturation_study`.
+    """
+    fig = new_figure(PAGE_IN, 3.0, layout="constrained")
+    ax0, ax1 = fig.subplots(1, 2)
+    for r in ss.runs:
+        ax0.semilogy(
+            r.time,
+            r.error_mm / r.error_mm[0],
+            label=f"$e_0$ = {r.e0_mm:.3g} mm" + (" (saturated)" if r.saturated else ""),
+        )
+    t, lin = ss.runs[0].time, ss.runs[0].linear_mm
+    ax0.semilogy(t, lin / lin[0], "k--", lw=1.5, label="linear: $(1 - K_p\\,\\Delta t)^k$")
+    ax0.set_ylim(1e-6, 2)
+    ax0.set_xlim(0, min(t[-1], 1.0))
+    ax0.set_xlabel("time [s]")
+    ax0.set_ylabel("$|e| / e_0$")
+    ax0.set_title("tip error after an initial offset")
+    ax0.grid(True, which="major")
+    ax0.legend(loc="upper right", ncol=2)
+    e0 = [r.e0_mm for r in ss.runs]
+    ax1.loglog(
+        e0,
+        [max(r.max_deviation, 1e-9) for r in ss.runs],
+        "bo-",
+        label="largest deviation from linear",
+    )
+    ax1.axvline(ss.e_sat_mm, color="r", ls="--", label=f"predicted saturation {ss.e_sat_mm:.3g} mm")
+    ax1.axhline(0.01, color="k", lw=0.6, label="1 %")
+    ax1.set_xlabel("initial error $e_0$ [mm]")
+    ax1.set_ylabel("$\\max\\,|e - e_{lin}|\\,/\\,e_0$")
+    ax1.set_title("where the linear prediction stops holding")
+    ax1.grid(True, which="major")
+    ax1.legend()
+    return fig
+
+
+def plot_saturation(ss, path, dpi: int | None = None) -> Path:
+    """Write the figure of a saturation study (:func:`saturation_figure`).
 
     Parameters
     ----------
     ss : SaturationStudy
         From :func:`tdcr_sys.stability.saturation_study`.
     path : str or Path
-        PNG file to write.
+        File to write (``.png``, ``.pdf`` or ``.svg``).
+    dpi : int, optional
+        Resolution of a PNG file, dots per inch (default 300).
     """
-    fig = new_figure(12, 4.5, layout="constrained")
-    ax0, ax1 = fig.subplots(1, 2)
-    for r in ss.runs:
-        ax0.semilogy(
-            r.time,
-            r.error_mm / r.error_mm[0],
-            label=f"e0 = {r.e0_mm:.3g} mm" + (" (sat.)" if r.saturated else ""),
-        )
-    t, lin = ss.runs[0].time, ss.runs[0].linear_mm
-    ax0.semilogy(t, lin / lin[0], "k--", lw=2, label="linear: (1 - Kp dt)^k")
-    ax0.set_ylim(1e-6, 2)
-    ax0.set_xlim(0, min(t[-1], 1.0))
-    ax0.set_xlabel("t [s]")
-    ax0.set_ylabel("|e| / e0")
-    ax0.set_title("tip error after an initial offset")
-    ax0.grid(alpha=0.3, which="both")
-    ax0.legend(fontsize=7)
-    e0 = [r.e0_mm for r in ss.runs]
-    ax1.loglog(e0, [max(r.max_deviation, 1e-9) for r in ss.runs], "bo-")
-    ax1.axvline(ss.e_sat_mm, color="r", ls="--", label=f"predicted saturation {ss.e_sat_mm:.3g} mm")
-    ax1.axhline(0.01, color="k", lw=0.6)
-    ax1.set_xlabel("initial error e0 [mm]")
-    ax1.set_ylabel("max |e - e_lin| / e0")
-    ax1.set_title("where the linear prediction stops holding")
-    ax1.grid(alpha=0.3, which="both")
-    ax1.legend()
-    return save_figure(fig, path)
+    return save_figure(saturation_figure(ss), path, dpi=dpi)

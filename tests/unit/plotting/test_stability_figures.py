@@ -1,0 +1,165 @@
+"""Stability figures, checked on the figure objects with hand-made study results.
+
+The analysis itself is tested in tests/unit/stability; here the inputs are
+small results with known eigenvalues, so each property of a figure (where
+a marker is, which ticks an axis has) has an answer known in advance.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from tdcr_sys.plotting import stability as fs
+from tdcr_sys.stability.path import PathStudy
+from tdcr_sys.stability.studies import GainStudy
+
+
+def _analysis(dt=1e-3):
+    kp, k0 = 30.0, 1.0
+    modes = []
+    for kind, s_values in (
+        ("task", [-kp] * 3),
+        ("null", [-1.0, -2.0, -3.0]),
+        ("common", [0.0] * 3),
+    ):
+        for s in s_values:
+            z = complex(np.exp(s * dt)) if dt else complex(s)
+            modes.append(SimpleNamespace(kind=kind, eigenvalue=z, s=complex(s)))
+    cont = [SimpleNamespace(kind=m.kind, eigenvalue=m.s) for m in modes]
+    eq = SimpleNamespace(target=np.array([50.0, 0.0, 90.0]), kp=kp, k0=k0)
+    return SimpleNamespace(modes=modes, modes_continuous=cont, dt=dt, equilibrium=eq, stable=True)
+
+
+def _gains(null_moves=False):
+    sweep = []
+    for kpdt in np.linspace(0.1, 2.5, 7):
+        null = [[1 - d * (1 + (kpdt if null_moves else 0)), 0.0] for d in (0.001, 0.002, 0.003)]
+        sweep.append(
+            {
+                "kp": kpdt / 1e-3,
+                "kp_dt": kpdt,
+                "task": [[1 - kpdt, 0.0]] * 3,
+                "null": null,
+                "common": [[1.0, 0.0]] * 3,
+                "radius": max(1.0, abs(1 - kpdt)),
+            }
+        )
+    return GainStudy(dt=1e-3, kp_sweep=sweep, kp_boundary=2000.0, kp_boundary_dt=2.0)
+
+
+def _path(missing=(2,)):
+    points = []
+    for i, t in enumerate(np.linspace(0, 30, 6)):
+        if i in missing:
+            points.append({"t": t, "equilibrium": False, "reason": "x", "stable": False})
+            continue
+        points.append(
+            {
+                "t": t,
+                "equilibrium": True,
+                "task": [[-30.0, 0.0]] * 3,
+                "null_continuous": [[-0.05, 0.0], [-1.0, 0.0], [-3.0, 0.0]],
+                "min_theta": 0.3,
+                "sigma_min_J": 40.0,
+            }
+        )
+    return PathStudy("circle", 0.0, 30.0, 1.0, points, True, len(points) - len(missing), None)
+
+
+def _labels(fig):
+    return [
+        t.get_text()
+        for ax in fig.get_axes()
+        if ax.get_legend()
+        for t in ax.get_legend().get_texts()
+    ]
+
+
+def test_point_figure_has_a_zoom_near_z_1_showing_every_slow_mode():
+    fig = fs.point_figure(_analysis())
+    s_ax, z_ax, zoom = fig.get_axes()
+    assert "zoom near z = 1" in zoom.get_title()
+    lo, hi = zoom.get_xlim()
+    slow = [np.exp(-d * 1e-3) for d in (1.0, 2.0, 3.0)] + [1.0]
+    assert all(lo < z < hi for z in slow)
+    # the zoom spreads the slow modes over at least a tenth of its width each
+    assert (max(slow) - min(slow)) / (hi - lo) > 0.1
+    assert not lo < np.exp(-30e-3) < hi  # the task modes are far outside it
+
+
+def test_coinciding_modes_are_drawn_distinguishably_and_counted():
+    fig = fs.point_figure(_analysis(dt=0.0))
+    ax = fig.get_axes()[0]
+    markers = {
+        line.get_label(): (line.get_marker(), line.get_markersize()) for line in ax.get_lines()
+    }
+    kinds = [markers[k] for k in ("task space (3)", "null space (3)", "common mode (3)")]
+    assert len({m for m, _ in kinds}) == 3 and len({s for _, s in kinds}) == 3
+    counts = [t.get_text() for t in ax.texts]
+    assert counts.count("\u00d73") == 2  # three task modes at -30, three common at 0
+
+
+def test_null_space_fixed_over_kp_is_said_once_and_moving_is_coloured():
+    fixed = fs.gains_figure(_gains())
+    assert any("any $K_p$" in t for t in _labels(fixed))
+    moving = fs.gains_figure(_gains(null_moves=True))
+    assert any("null space (colour" in t for t in _labels(moving))
+    ax = moving.get_axes()[0]
+    # one hollow triangle set per Kp value: distinguishable from the filled task dots
+    hollow = [c for c in ax.collections if c.get_facecolor().size == 0]
+    assert len(hollow) == 7
+
+
+def test_gain_figure_without_a_nonlinear_check_says_so():
+    fig = fs.gains_figure(_gains())
+    texts = [t.get_text() for t in fig.get_axes()[3].texts]
+    assert texts == ["no nonlinear check in this study"]
+
+
+def test_no_clean_equilibrium_is_marked_on_the_top_edge_not_at_zero():
+    fig = fs.path_figure([_path()])
+    ax = fig.get_axes()[0]
+    line = next(li for li in ax.get_lines() if li.get_label().startswith("no clean equilibrium"))
+    assert list(line.get_xdata()) == [12.0]
+    assert list(line.get_ydata()) == [0.96]  # axes fraction
+    assert line.get_transform().contains_branch_seperately(ax.transAxes)[1]
+
+
+def test_symlog_axis_has_ticks_in_every_decade():
+    fig = fs.path_figure([_path()])
+    fig.canvas.draw()
+    ax = fig.get_axes()[0]
+    lo, hi = ax.get_ylim()
+    ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
+    assert len(ticks) >= 6
+    labels = [t.get_text() for t in ax.get_yticklabels() if t.get_text()]
+    assert "-0.05" in labels or "-0.1" in labels  # the slow mode's decade is labelled
+    assert not any("10^" in s or "$" in s for s in labels)
+
+
+def test_labels_have_no_raw_identifiers():
+    texts = []
+    for fig in (fs.gains_figure(_gains()), fs.path_figure([_path()]), fs.point_figure(_analysis())):
+        fig.canvas.draw()
+        texts += [t.get_text() for t in fig.findobj(lambda a: hasattr(a, "get_text"))]
+    raw = [t for t in texts if "_" in t and "$" not in t]
+    assert not raw
+
+
+@pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
+def test_plot_functions_write_the_format_of_the_suffix(tmp_path, suffix):
+    out = fs.plot_path([_path()], tmp_path / f"path{suffix}", dpi=60)
+    head = out.read_bytes()[:5]
+    assert head == {".png": b"\x89PNG\r", ".pdf": b"%PDF-", ".svg": b"<?xml"}[suffix]
+
+
+def test_stability_cli_refuses_a_bad_figure_format_before_analysing(tmp_path, cli):
+    proc = cli("stability", "--plot", str(tmp_path / "p"), "--figure-format", "png,gif")
+    assert proc.returncode == 2
+    assert "--figure-format" in proc.stderr and "svg" in proc.stderr
+    proc = cli("stability", "--plot", str(tmp_path / "p"), "--dpi", "20")
+    assert proc.returncode == 2 and "--dpi" in proc.stderr
+    assert not (tmp_path / "p").exists()
