@@ -352,7 +352,7 @@ def format_saturation_study(ss) -> str:
 
 
 def _time(t) -> str:
-    return "not in the run" if t is None else f"{t:.3f} s"
+    return "never in the run" if t is None else f"{t:.3f} s"
 
 
 def _gain_lines(da) -> list[str]:
@@ -384,14 +384,17 @@ def _integrator_lines(da) -> list[str]:
 
 
 def _run_lines(da) -> list[str]:
-    lines = ["  fixed-target runs from the equilibrium (simulated | linear model):"]
+    lines = [
+        "  fixed-target runs from the equilibrium (simulated | linear model; the linear model "
+        "has no length limits, so after the first one only the simulation holds):"
+    ]
     for r in da.runs:
         what = f"omega = {r.omega_rad_s:.4g} rad/s" if r.omega_rad_s else "constant delta"
         lines.append(
             f"    {r.case:<8} c = {r.compensation:<4g} ({what}, {r.duration_s:g} s): peak drift "
             f"{fmt_vec(r.peak_drift_sim_mm)} | {fmt_vec(r.peak_drift_lin_mm)} mm, rate "
-            f"{fmt_vec(r.drift_rate_sim_mm_s)} | {fmt_vec(r.drift_rate_lin_mm_s)} mm/s; a tendon "
-            f"at its limit after {_time(r.time_to_limit_sim_s)} | {_time(r.time_to_limit_lin_s)}; "
+            f"{fmt_vec(r.drift_rate_sim_mm_s)} | {fmt_vec(r.drift_rate_lin_mm_s)} mm/s; first "
+            f"tendon at a limit: {_time(r.time_to_limit_sim_s)} | {_time(r.time_to_limit_lin_s)}; "
             f"held {100 * r.hold_fraction:.1f} % of the steps; max |e| "
             f"{r.max_error_before_limit_sim_mm:.2g} mm before the limit, "
             f"{r.max_error_sim_mm:.3g} mm in all"

@@ -132,7 +132,9 @@ def test_text_says_what_the_runs_show(da):
     text = format_disturbance(da)
     assert "not bounded-input stable from the disturbance to q" in text
     r = _run(da, "constant", 0.0)
-    assert f"a tendon at its limit after {r.time_to_limit_sim_s:.3f} s" in text
+    t = f"{r.time_to_limit_sim_s:.3f} s"
+    assert f"first tendon at a limit: {t} | {t}" in text
+    assert "first tendon at a limit: never in the run | never in the run" in text  # spiral
     assert "only the common modes" in text
     d = da.to_dict()
     assert d["bibo_stable_to_q"] is False and len(d["runs"]) == 4
