@@ -403,8 +403,12 @@ class WaypointTrajectory:
             Time, s.
         """
         self._check_time(t)
-        tc = min(max(t, self.times[0]), self.times[-1])
-        return tuple(self._spline(tc).tolist())
+        # held points are the waypoints themselves, not the spline's rounding of them
+        if t >= self.times[-1]:
+            return self.points[-1]
+        if t <= self.times[0]:
+            return self.points[0]
+        return tuple(self._spline(t).tolist())
 
     def velocity(self, t: float):
         """Spline derivative at t (s), mm/s; zero outside the waypoint span.

@@ -126,3 +126,55 @@ def test_a_huge_trajectory_point_is_unreachable_without_overflow():
         warnings.simplefilter("error")
         with pytest.raises(UnreachableError, match=r"is more than 1e\+308 mm from the base"):
             check_reachable(StaticPoint((1e308, 1e308, 0.0)), [0.0], 150.0)
+
+
+def test_every_trajectory_has_the_name_its_runs_go_by(tmp_path):
+    from tdcr_sys.scenarios import StaticPoint, trajectory_name
+
+    path = tmp_path / "figure8.csv"
+    path.write_text("t,x,y,z\n0,40,0,120\n1,40,10,118\n")
+
+    class Plain:
+        def position(self, t):
+            return (40.0, 0.0, 110.0)
+
+        def velocity(self, t):
+            return (0.0, 0.0, 0.0)
+
+    assert trajectory_name(None, "spiral") == "spiral"
+    assert trajectory_name(Circle(radius=40), "spiral") == "circle"
+    assert trajectory_name(StaticPoint(), "circle") == "point"
+    assert trajectory_name(FunctionTrajectory(lambda t: (0, 0, 1)), "circle") == "custom"
+    assert trajectory_name(Plain(), "circle") == "custom"
+    assert trajectory_name(WaypointTrajectory.from_csv(path), "circle") == "figure8"
+    assert WaypointTrajectory([0, 1], [[0, 0, 1]] * 2).name == "custom"
+    for bad in ("", "a/b", "..", 5):
+        with pytest.raises(ValueError, match="name must be"):
+            WaypointTrajectory([0, 1], [[0, 0, 1]] * 2, name=bad)
+
+
+def test_a_waypoint_path_ends_with_an_error_or_holds_its_last_point():
+    pts = [[40, 0, 120], [40, 10, 118], [35, 20, 115]]
+    ends = WaypointTrajectory([0, 0.005, 0.009], pts)
+    assert ends.end == "error"
+    # i * dt passes the last time by a rounding error: still the last point
+    assert 9 * 0.001 > 0.009 and ends.covers(9 * 0.001)
+    assert ends.position(9 * 0.001) == pytest.approx((35, 20, 115))
+    with pytest.raises(ValueError, match=r"ends at t = 0\.009 s.*t = 0\.4 s.*end='hold'"):
+        ends.position(0.4)
+    with pytest.raises(ValueError, match="ends at"):
+        ends.velocity(0.4)
+    holds = WaypointTrajectory([0, 0.005, 0.009], pts, end="hold")
+    assert holds.covers(1e9)
+    assert holds.position(7.0) == (35.0, 20.0, 115.0) and holds.velocity(7.0) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="end"):
+        WaypointTrajectory([0, 1], pts[:2], end="loop")
+
+
+def test_a_run_longer_than_its_path_is_refused_with_both_durations():
+    pts = [[40, 0, 120], [40, 10, 118]]
+    with pytest.raises(ValueError, match=r"lasts 0\.5 s.*ends at 0\.2 s.*hold"):
+        simulate(trajectory=WaypointTrajectory([0, 0.2], pts), duration=0.5)
+    res = simulate(trajectory=WaypointTrajectory([0, 0.2], pts, end="hold"), duration=0.3)
+    assert np.allclose(res.outputs["p_d"][:, 200:], np.array(pts[-1])[:, None])
+    assert res.params["trajectory_end"] == "hold" and res.name == "custom"

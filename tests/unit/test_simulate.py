@@ -229,3 +229,51 @@ def test_summary_json_seals_its_result_csv(tmp_path):
     raw = paths["csv"].read_bytes()
     assert seal["sha256"] == hashlib.sha256(raw).hexdigest() and seal["bytes"] == len(raw)
     assert seal["file"] == "result.csv" and seal["rows"] == 51 == len(raw.splitlines()) - 1
+
+
+def test_a_callable_trajectory_is_named_custom_not_after_the_scenario():
+    res = simulate("spiral", trajectory=lambda t: (40.0, 0.0, 110.0), duration=0.01)
+    assert res.name == "custom" == res.params["trajectory"]
+    assert res.params["scenario"] == "spiral" and res.params["name"] == "custom"
+    assert simulate("spiral", duration=0.01).name == "spiral"
+    assert simulate("circle", trajectory=(40.0, 0.0, 110.0), duration=0.01).name == "point"
+
+
+def test_summary_holds_each_metric_once_and_the_companion_metrics(tmp_path):
+    import json
+
+    res = simulate("circle", duration=0.05)
+    comp = simulate("circle", "paper", duration=0.05)
+    paths = write_results(res, tmp_path / "run", companion=comp)
+    summary = json.loads(paths["json"].read_text())
+    assert "metrics" not in summary
+    assert {k: summary[k] for k in res.metrics} == json.loads(json.dumps(res.metrics))
+    assert summary["companion"]["disturbance"] == "paper"
+    assert summary["companion"]["metrics"] == json.loads(json.dumps(comp.metrics))
+    assert summary["name"] == "circle" and summary["result_file"]["file"] == "result.csv"
+    paths = write_results(res, tmp_path / "alone")
+    assert json.loads(paths["json"].read_text())["companion"] is None
+
+
+def test_results_in_another_format_replace_the_old_file(tmp_path):
+    import pyarrow.parquet as pq
+
+    res = simulate("circle", duration=0.05)
+    out = tmp_path / "run"
+    write_results(res, out)
+    from tdcr_sys.errors import ResultsExistError
+
+    with pytest.raises(ResultsExistError, match="already holds results"):
+        write_results(res, out, fmt="parquet")
+    paths = write_results(res, out, force=True, fmt="parquet", record_every=10)
+    assert sorted(p.name for p in out.iterdir()) == ["result.parquet", "summary.json"]
+    table = pq.read_table(paths["parquet"])
+    assert np.array_equal(table.column("q[2]").to_numpy(), res.outputs["q[2]"][::10])
+
+
+def test_a_thinned_result_is_not_written_as_if_it_were_every_step(tmp_path):
+    res = simulate("circle", duration=0.05, max_points=10)
+    assert res.stride > 1
+    with pytest.raises(ValueError, match="every 6-th step only"):
+        write_results(res, tmp_path / "run")
+    assert not list((tmp_path / "run").glob("*"))
