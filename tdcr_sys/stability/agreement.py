@@ -338,7 +338,7 @@ def _level_offset(eq, s: _Setup, found: dict, level: float):
             found[a] = _run(eq, s, a)
         return found[a].disagreement - level
 
-    return float(brentq(excess, lo, hi, xtol=XTOL * hi, rtol=XTOL)), False
+    return float(brentq(excess, lo, hi, xtol=1e-12, rtol=XTOL)), False
 
 
 def agreement_range(eq: Equilibrium, kind: str, dt: float = 0.0, levels=LEVELS) -> AgreementRange:

@@ -628,7 +628,7 @@ def _find_end(eq, dt, kind, side, level, scan):
         m = excess(v)
         scan.append((v, m + level))
         if m >= 0.0:
-            end = brentq(excess, min(prev, v), max(prev, v), xtol=XTOL * max(abs(v), 1e-3))
+            end = brentq(excess, min(prev, v), max(prev, v), xtol=1e-12, rtol=XTOL)
             return float(end), False
         prev = v
     return (float(values[-1]) if values else float(NOMINAL[kind])), True
