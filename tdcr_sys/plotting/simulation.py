@@ -248,9 +248,9 @@ def plot_error(ax, result, companion=None, log_ax=None):
         log_ax.semilogy(run.time[ss], np.maximum(norm[ss], 1e-9), **style, label=_dist_label(run))
     log_ax.axhline(1.0, color="tab:red", lw=0.8, ls=":", label="1 mm band")
     _settling_line(log_ax, result)
-    # Room above the start error (<= the reach) for the legend.
-    log_ax.set_ylim(1e-6, 1e5)
-    log_ax.set_yticks([1e-6, 1e-4, 1e-2, 1, 1e2, 1e4])
+    # Free decades above the start error (< the reach, 150 mm) hold the legend.
+    log_ax.set_ylim(1e-6, 1e7)
+    log_ax.set_yticks([1e-6, 1e-4, 1e-2, 1, 1e2])
     log_ax.set_ylabel("|e| [mm], log")
     log_ax.set_xlabel("time [s]")
     log_ax.grid(True, which="major")
