@@ -5,6 +5,7 @@ import shutil
 
 import numpy as np
 import pytest
+from support.runs import run, sharing
 
 from tdcr_sys.cli import main
 from tdcr_sys.simulate import simulate
@@ -19,13 +20,16 @@ def fmu_path(tmp_path_factory):
     return build_fmu(tmp_path_factory.mktemp("fmu") / "tdcr_plant.fmu")
 
 
-@pytest.mark.parametrize("disturbance", ["none", "differential"])
+@pytest.mark.parametrize(
+    "disturbance",
+    [sharing(d, scenario="circle", disturbance=d) for d in ("none", "differential")],
+)
 def test_cosimulated_circle_reproduces_the_python_run(fmu_path, disturbance):
     from tdcr_sys.fmi.plant import fmu_plant_block
 
     plant = fmu_plant_block(fmu_path, dt=1e-3)
     co = simulate("circle", disturbance, plant=plant)
-    ref = simulate("circle", disturbance)
+    ref = run("circle", disturbance)
     assert [s.name for s in co.system.syslist] == [s.name for s in ref.system.syslist]
     assert co.system.syslist[-1] is plant
     assert np.abs(co.outputs["p"] - ref.outputs["p"]).max() <= 1e-6

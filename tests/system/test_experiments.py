@@ -1,36 +1,14 @@
 """Whole-system runs of the paper's experiments on the interconnected model."""
 
-import functools
 import math
 
 import numpy as np
 import pytest
 from support import reference_model as spec
+from support.runs import DT, run, shares, sharing
 
 from tdcr_sys.robot import Robot
 from tdcr_sys.simulate import simulate
-
-DT = 1e-3
-
-
-def run(scenario, disturbance, solver="fixed", **kw):
-    """The run at DT, made once per process (keyword order and defaults do not matter)."""
-    return _run(scenario, disturbance, solver, tuple(sorted(kw.items())))
-
-
-@functools.cache
-def _run(scenario, disturbance, solver, kw):
-    return simulate(scenario, disturbance, dt=DT, solver=solver, **dict(kw))
-
-
-def shares(scenario, disturbance, solver="fixed"):
-    """Mark: the test uses the cached 30 s run; its sharers stay on one xdist worker."""
-    return pytest.mark.xdist_group(f"{scenario}-{disturbance}-{solver}")
-
-
-def sharing(*values, **run):
-    """A parameter set of a test that uses the cached run ``run``."""
-    return pytest.param(*values, marks=shares(**run))
 
 
 def one_step_motion(result):
@@ -175,7 +153,10 @@ def test_min_bending_objective_settles_spiral_fast():
     assert m["max_error_after_settling_mm"] < 1.0
 
 
-@pytest.mark.parametrize("scenario", ["circle", "spiral"])
+@pytest.mark.parametrize(
+    "scenario",
+    [sharing(sc, scenario=sc, disturbance="differential") for sc in ("circle", "spiral")],
+)
 def test_differential_disturbance_bends_the_robot_and_is_rejected(scenario):
     r = run(scenario, "differential")
     assert r.metrics["max_error_after_5s_mm"] < 2.0

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from support.runs import run, shares
 
 from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import Circle
@@ -73,9 +74,10 @@ def test_phi_crossing_pi_keeps_the_loop_finite(objective):
     assert res.metrics["final_error_mm"] < 1e-3
 
 
+@shares("circle")
 def test_theta_passing_through_zero_in_the_circle():
     """Segment 3 bends through straight ~40 times in the circle: phi flips by pi, all finite."""
-    res = simulate("circle", duration=30.0)
+    res = run("circle")
     phi3 = res.outputs["psi"][5]
     assert (np.abs(np.diff(phi3)) > 1.0).sum() >= 10
     assert_guarantees(res)
