@@ -260,7 +260,7 @@ def _live_block(a: np.ndarray, robot: Robot, dt: float) -> np.ndarray:
 def error_linearization(eq: Equilibrium, dt: float, kind: str, value: float, eps: float = 1e-4):
     """The loop with a model error, its equilibrium, linearization and stability measure.
 
-    The measure is the largest |z| (discrete) or real part (continuous,
+    The measure is the largest ``|z|`` (discrete) or real part (continuous,
     1/s) of the modes other than the three common modes (see the module
     docstring); the loop is stable where it is < 1 (discrete) or < 0.
 
@@ -311,7 +311,7 @@ def stability_measure(eq: Equilibrium, dt: float, kind: str, value: float, eps: 
 
 
 def _decay_rate(measure: float, dt: float) -> float:
-    """The measure as a rate, 1/s (ln |z| / dt in discrete time)."""
+    """The measure as a rate, 1/s (``ln |z| / dt`` in discrete time)."""
     return math.log(max(measure, 1e-300)) / dt if dt else measure
 
 
@@ -416,7 +416,7 @@ def simulate_deviation(sys, x_eq, dx, duration: float, dt: float, robot: Robot):
 
 
 def _psi_distance(psi, psi_eq) -> float:
-    """|psi - psi_eq| with the phi differences wrapped, rad."""
+    """``|psi - psi_eq|`` with the phi differences wrapped, rad."""
     d = np.asarray(psi) - np.asarray(psi_eq)
     d[1::2] = (d[1::2] + math.pi) % (2.0 * math.pi) - math.pi
     return float(np.linalg.norm(d))
@@ -435,7 +435,7 @@ class ConfirmationRun:
     expected_stable : bool
         What the linearization says (measure < 1, or < 0).
     measure : float
-        The linearization's stability measure there (|z|, or 1/s).
+        The linearization's stability measure there (``|z|``, or 1/s).
     duration_s : float
         Simulated time, s.
     linear_ratio : float

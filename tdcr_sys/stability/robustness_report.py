@@ -16,7 +16,7 @@ __all__ = ["format_robustness", "format_agreement", "describe_run"]
 _WHAT = {
     "d": "hole-circle radius d of the controller's model (factor on the robot's d)",
     "length": "segment lengths of the controller's model (factor on every S_k)",
-    "hole_angle": "every hole angle of the controller's model offset by (rad)",
+    "hole_angle": "offset of every hole angle of the controller's model (rad)",
     "tau": "first-order motor lag, not modelled by the controller (time constant, s)",
 }
 
