@@ -98,7 +98,7 @@ def test_constant_disturbance_reaches_the_limit_when_the_margin_says(da, eq_circ
     assert _run(da, "constant", 0.0).time_to_limit_sim_s is not None
 
 
-def test_linear_gain_matches_a_sinusoid_fitted_to_the_simulated_tip_error(eq_circle):
+def test_linear_gain_and_phase_match_a_sinusoid_fitted_to_the_simulated_tip_error(eq_circle):
     # A differential disturbance (1, 0, 0) bends the robot: the loop must reject it,
     # and the linearized gain must be what the nonlinear loop does.
     shape = dl.disturbance_shape(ROBOT, weights=(1.0, 0.0, 0.0))
@@ -121,10 +121,14 @@ def test_linear_gain_matches_a_sinusoid_fitted_to_the_simulated_tip_error(eq_cir
     t = np.arange(n + 1) * DT
     late = t > 2 * math.pi  # after the transient (task modes: 1/Kp = 0.03 s)
     basis = np.column_stack([np.sin(t[late]), np.cos(t[late]), np.ones(late.sum())])
+    h = dl.frequency_response(lin, [1.0])[dl.output_rows(lin, "e", 3), :, 0] @ shape
     for axis in range(3):
         coef, *_ = np.linalg.lstsq(basis, e[axis, late], rcond=None)
-        amp = math.hypot(coef[0], coef[1])
+        # A sin(t + phi) = A cos(phi) sin(t) + A sin(phi) cos(t)
+        amp, phase = math.hypot(coef[0], coef[1]), math.atan2(coef[1], coef[0])
         assert amp == pytest.approx(g.e_amplitude_mm[axis], rel=2e-3, abs=1e-6)
+        assert abs(h[axis]) == pytest.approx(g.e_amplitude_mm[axis])
+        assert abs(np.angle(np.exp(1j * (phase - np.angle(h[axis]))))) < 5e-3
     assert max(g.e_amplitude_mm) > 0.1  # a real signal, not noise
 
 
