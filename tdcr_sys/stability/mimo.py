@@ -115,23 +115,35 @@ def frequency_grid(poles, dt: float, n: int = GRID_POINTS) -> np.ndarray:
 
 
 def _refine(func, omega, values, largest: bool, w_max: float):
-    """Polish the grid's extreme of ``func`` by a bounded search between its neighbours."""
+    """Polish the grid's extreme of ``func``: a dense local grid, then a bounded search.
+
+    The extreme of a singular value can sit on a kink (two singular values
+    crossing), where a bounded search alone may stop short; the local grid
+    brackets it first.
+    """
     from scipy.optimize import minimize_scalar
 
+    sign = -1.0 if largest else 1.0
     i = int(np.argmax(values) if largest else np.argmin(values))
     lo = math.log(omega[max(i - 1, 0)])
     hi = math.log(min(omega[min(i + 1, len(omega) - 1)], w_max))
     best_w, best = float(omega[i]), float(values[i])
-    if hi > lo:
-        sign = -1.0 if largest else 1.0
-        res = minimize_scalar(
-            lambda x: sign * func(math.exp(x)),
-            bounds=(lo, hi),
-            method="bounded",
-            options={"xatol": _REFINE_XTOL},
-        )
-        if sign * res.fun < sign * best:
-            best_w, best = math.exp(float(res.x)), float(sign * res.fun)
+    if hi <= lo:
+        return best, best_w
+    local = np.linspace(lo, hi, 41)
+    vals = np.array([sign * func(math.exp(x)) for x in local])
+    j = int(np.argmin(vals))
+    if vals[j] < sign * best:
+        best_w, best = math.exp(float(local[j])), float(sign * vals[j])
+    bounds = (float(local[max(j - 1, 0)]), float(local[min(j + 1, len(local) - 1)]))
+    res = minimize_scalar(
+        lambda x: sign * func(math.exp(x)),
+        bounds=bounds,
+        method="bounded",
+        options={"xatol": _REFINE_XTOL},
+    )
+    if res.fun < sign * best:
+        best_w, best = math.exp(float(res.x)), float(sign * res.fun)
     return best, best_w
 
 

@@ -1,0 +1,150 @@
+"""The loop's cuts against their closed forms and against the closed loop's own linearization.
+
+At the ``v_cmd`` cut ``J J# = I`` gives ``L = Kp/s I`` (continuous, phase
+margin 90 deg) and ``Kp dt/(z - 1) I`` (1 ms loop: gain margin
+``2/(Kp dt)`` at the Nyquist frequency).  At the motor cut ``L = -A/s``
+with ``A`` the closed loop's dynamics from :func:`tdcr_sys.stability.analyze`
+(a second interconnect), and the common modes pass through ``S``
+unchanged.  The disturbance's common mode is a pure integrator with gain
+``1 - c``.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from tdcr_sys.stability import frequency as fq
+from tdcr_sys.stability import mimo
+from tdcr_sys.stability.linear import common_mode_vectors
+
+DT = 1e-3
+OMEGAS = (0.3, 3.0, 30.0, 300.0)
+
+
+@pytest.fixture(scope="module")
+def vcmd_c(eq_circle):
+    return fq.cut_margins(fq.loop_transfer(eq_circle, "v_cmd", 0.0))
+
+
+@pytest.fixture(scope="module")
+def vcmd_d(eq_circle):
+    return fq.cut_margins(fq.loop_transfer(eq_circle, "v_cmd", DT))
+
+
+@pytest.fixture(scope="module")
+def motor_c(eq_circle):
+    return fq.loop_transfer(eq_circle, "motor", 0.0)
+
+
+@pytest.fixture(scope="module")
+def motor_d_margins(eq_circle):
+    return fq.cut_margins(fq.loop_transfer(eq_circle, "motor", DT))
+
+
+def test_vcmd_cut_is_kp_over_s(vcmd_c, eq_circle):
+    kp = eq_circle.kp
+    for w in OMEGAS:
+        got = mimo.evaluate(vcmd_c.transfer.L, w)
+        assert np.max(np.abs(got - kp / (1j * w) * np.eye(3))) < 1e-6 * kp / w
+
+
+def test_vcmd_continuous_margins_are_90_deg_and_infinite_gain(vcmd_c, eq_circle):
+    kp = eq_circle.kp
+    for ch in vcmd_c.channels:
+        assert ch["gain_margin"] is None
+        assert ch["phase_margin_deg"] == pytest.approx(90.0, abs=1e-4)
+        assert ch["gain_crossover_rad_s"] == pytest.approx(kp, rel=1e-6)
+        assert ch["delay_margin_s"] == pytest.approx(math.pi / (2 * kp), rel=1e-5)
+    sim = vcmd_c.mimo
+    assert sim["delay_margin_s"] == pytest.approx(math.pi / (2 * kp), rel=1e-5)
+    # |S| = w/sqrt(w^2 + Kp^2) < 1, approaching 1 at the top of the grid
+    assert 0.999 < sim["S_inf"] <= 1 + 1e-6
+    # balanced disk of Kp/s: |S - 1/2| = 1/2 at every frequency, alpha = 2
+    assert sim["disk_balanced"]["alpha"] == pytest.approx(2.0, rel=1e-5)
+    assert sim["disk_balanced"]["phase_margin_deg"] == pytest.approx(90.0, abs=1e-3)
+
+
+def test_vcmd_discrete_margins_match_kp_dt_over_z_minus_1(vcmd_d, eq_circle):
+    a = eq_circle.kp * DT
+    wc = 2 / DT * math.asin(a / 2)
+    for ch in vcmd_d.channels:
+        assert ch["gain_margin"] == pytest.approx(2 / a, rel=1e-6)
+        assert ch["phase_crossover_rad_s"] == pytest.approx(math.pi / DT, rel=1e-9)
+        assert ch["gain_crossover_rad_s"] == pytest.approx(wc, rel=1e-6)
+        assert ch["phase_margin_deg"] == pytest.approx(90 - math.degrees(wc * DT / 2), abs=1e-4)
+        assert ch["delay_margin_samples"] == pytest.approx(
+            (math.pi / 2 - wc * DT / 2) / wc / DT, rel=1e-5
+        )
+    sim = vcmd_d.mimo
+    assert sim["S_inf"] == pytest.approx(2 / (2 - a), rel=1e-6)
+    assert sim["min_sigma_I_plus_L"] == pytest.approx(1 - a / 2, rel=1e-6)
+    assert vcmd_d.analytic["gain_margin"] == pytest.approx(2 / a)
+
+
+def test_motor_cut_is_minus_a_over_s(motor_c, an_circle):
+    a_loop = an_circle.a_matrix
+    for w in OMEGAS:
+        got = mimo.evaluate(motor_c.L, w) * (1j * w)
+        assert np.max(np.abs(got + a_loop)) < 1e-6 * np.max(np.abs(a_loop))
+
+
+def test_common_modes_pass_through_s_and_not_t(motor_c, eq_circle):
+    v = common_mode_vectors(eq_circle.robot)
+    for w in OMEGAS:
+        s, t = mimo.evaluate(motor_c.S, w), mimo.evaluate(motor_c.T, w)
+        assert np.max(np.abs(s @ v - v)) < 1e-8
+        assert np.max(np.abs(t @ v)) < 1e-8
+        # ... from either side (the common mode is a left null vector of L too)
+        assert np.max(np.abs(v.T @ s - v.T)) < 1e-8
+
+
+def test_motor_cut_loop_at_a_time_is_one_over_s_ii_minus_one(motor_c):
+    for i in (0, 4, 8):
+        li = mimo.loop_at_a_time(motor_c.L, i)
+        for w in OMEGAS:
+            expect = 1 / mimo.evaluate(motor_c.S, w)[i, i] - 1
+            assert mimo.evaluate(li, w)[0, 0] == pytest.approx(expect, rel=1e-8)
+
+
+def test_motor_cut_simultaneous_margins(motor_d_margins, vcmd_d):
+    sim = motor_d_margins.mimo
+    # 1/||S||inf and min sigma(I + L) are two routes to one number
+    assert sim["min_sigma_I_plus_L"] == pytest.approx(1 / sim["S_inf"], rel=1e-6)
+    # the task modes' eigenloci Kp dt/(z - 1) set the delay shared by all nine motors
+    assert sim["delay_margin_s"] == pytest.approx(vcmd_d.mimo["delay_margin_s"], rel=1e-5)
+    # independent perturbations are tolerated at least as well as coupled ones
+    assert sim["disk_balanced"]["alpha"] >= sim["disk_balanced_full_block"]["alpha"] * (1 - 1e-9)
+    assert sim["S_inf"] > 1.0  # the cut is coupled: unlike v_cmd, S peaks above 1
+
+
+def test_motor_disk_margin_matches_python_control_with_slycot(motor_d_margins):
+    pytest.importorskip("slycot")
+    import control as ct
+
+    omega = motor_d_margins.omega[::3]
+    dm, _, _ = ct.disk_margins(motor_d_margins.transfer.L, omega)
+    assert motor_d_margins.mimo["disk_balanced"]["alpha"] == pytest.approx(dm, rel=1e-3)
+
+
+@pytest.mark.parametrize("comp", [0.0, 0.5])
+def test_disturbance_common_mode_is_an_integrator(eq_circle, comp):
+    dr = fq.disturbance_response(eq_circle, 0.0, comp, frequencies=(0.2, 2.0))
+    for row in dr.common_mode["per_frequency"]:
+        assert row["q_gain_times_omega"] == pytest.approx(1 - comp, rel=1e-6)
+    assert dr.common_mode["integrator_poles"] == 3
+    for g in dr.gains:
+        # the paper's shape is uniform per segment: it never reaches the tip
+        assert g["paper_shape_e_mm"] < 1e-6
+        # each segment k integrates k mm/s: |q| = sqrt(3 (1 + 4 + 9)) (1 - c)/omega
+        expect = math.sqrt(3 * 14) * (1 - comp) / g["omega_rad_s"]
+        assert g["paper_shape_q_mm"] == pytest.approx(expect, rel=1e-6)
+
+
+def test_bad_cut_and_compensation_are_refused(eq_circle):
+    from tdcr_sys.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="cut"):
+        fq.loop_transfer(eq_circle, "plant")
+    with pytest.raises(ParameterError, match="compensation"):
+        fq.disturbance_response(eq_circle, 0.0, 1.5)
