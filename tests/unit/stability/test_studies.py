@@ -70,13 +70,13 @@ def test_saturation_limit_of_the_linear_prediction(eq_circle):
         lo, hi = c["bracket_mm"]
         assert found == pytest.approx((lo + hi) / 2) and small.e0_mm < lo < hi < large.e0_mm
         assert hi - lo == pytest.approx((large.e0_mm - small.e0_mm) / 2**8)
-        below, above = st.saturation_study(
-            eq_circle,
-            1e-3,
-            factors=(lo / ss.e_sat_mm, hi / ss.e_sat_mm),
-            duration=0.4,
-            from_home=False,
-        ).runs
+        # one run each: a single factor brackets nothing, so nothing is bisected
+        below, above = (
+            st.saturation_study(
+                eq_circle, 1e-3, factors=(e / ss.e_sat_mm,), duration=0.4, from_home=False
+            ).runs[0]
+            for e in (lo, hi)
+        )
         assert below.max_deviation < c["level"] <= above.max_deviation
     assert ss.linear_up_to_mm < ss.nonlinear_from_mm
     text = st.format_saturation_study(ss)
