@@ -116,3 +116,13 @@ def test_path_study_circle_points_are_stable(tmp_path):
         assert max(z[0] for z in p["null_continuous"]) < 0
     out = ps.plot(tmp_path / "path.png")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_saturation_crossings_not_bracketed_by_the_grid_are_not_invented(eq_circle):
+    # both starts stay unsaturated: no pair of grid points brackets 1 % or 5 %
+    ss = st.saturation_study(eq_circle, 1e-3, factors=(0.25, 0.5), duration=0.05, from_home=False)
+    assert ss.linear_up_to_mm is None and ss.nonlinear_from_mm is None
+    assert all(c["bisection_runs"] == 0 and c["bracket_mm"] is None for c in ss.crossings)
+    assert "deviation 1 %: not bracketed by the grid's initial errors" in (
+        st.format_saturation_study(ss)
+    )
