@@ -1,0 +1,86 @@
+"""End-to-end tests of ``tdcr-sys stability --frequency``: JSON, text, plots, bad options.
+
+The numbers are checked against the closed forms of the ``v_cmd`` cut of
+the 1 ms loop (``L = Kp dt/(z - 1) I``): gain margin ``2/(Kp dt)`` at the
+Nyquist frequency and ``||S||inf = 2/(2 - Kp dt)``.
+"""
+
+import json
+import math
+
+import pytest
+
+from tdcr_sys.cli import main
+from tdcr_sys.cli.stability_frequency import CUT_NAMES
+from tdcr_sys.stability.frequency import CUTS
+
+KP, DT = 30.0, 1e-3
+
+
+def call_main(argv, capsys):
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse syntax errors
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_help_names_the_library_cuts():
+    assert CUT_NAMES == CUTS
+
+
+def test_json_plots_and_text(tmp_path, capsys):
+    argv = ["stability", "--dt", str(DT), "--cut", "v_cmd", "--cut", "disturbance"]
+    rc, out, err = call_main(argv + ["--json", "--plot", str(tmp_path)], capsys)
+    assert rc == 0, err
+    data = json.loads(out)
+    fa = data["studies"]["frequency"]
+    assert sorted(fa["cuts"]) == ["disturbance", "v_cmd"]
+    v = fa["cuts"]["v_cmd"]
+    a = KP * DT
+    for ch in v["loop_at_a_time"]:
+        assert ch["gain_margin"] == pytest.approx(2 / a, rel=1e-6)
+        assert ch["phase_crossover_rad_s"] == pytest.approx(math.pi / DT, rel=1e-9)
+    assert v["simultaneous"]["S_inf"] == pytest.approx(2 / (2 - a), rel=1e-6)
+    assert v["simultaneous"]["delay_margin_samples"] == pytest.approx(51.858, abs=1e-2)
+    dist = fa["cuts"]["disturbance"]
+    assert dist["common_mode"]["integrator_poles"] == 3
+    names = {p.split("/")[-1] for p in data["plots"]}
+    for name in (
+        "frequency_v_cmd_sigma.png",
+        "frequency_v_cmd_bode.png",
+        "frequency_v_cmd_nyquist.png",
+        "frequency_disturbance.png",
+    ):
+        assert name in names
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_text_says_what_each_number_is(capsys):
+    rc, out, err = call_main(["stability", "--frequency", "--cut", "v_cmd"], capsys)
+    assert rc == 0, err
+    for text in (
+        "frequency analysis (continuous loop",
+        "loop-at-a-time",
+        "||S||inf",
+        "min sigma(I + L)",
+        "disk margin",
+        "one delay in every channel",
+        "analytic (L = Kp/s I)",
+    ):
+        assert text in out
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--cut", "plant"], "--cut"),
+        (["--frequency", "--frequency-compensation", "1.5"], "--frequency-compensation"),
+    ],
+)
+def test_bad_options_exit_2_before_running(args, says, capsys):
+    rc, out, err = call_main(["stability", *args], capsys)
+    assert rc == 2
+    assert says in err and len(err.strip().splitlines()) == 1
+    assert out == ""
