@@ -305,8 +305,8 @@ class AgreementRange:
         }
 
 
-def _scan(eq, s: _Setup, found: dict) -> float:
-    """Run the doubling offsets until every level is exceeded; return the last offset run."""
+def _scan(eq, s: _Setup, found: dict, top: float) -> float:
+    """Run the doubling offsets until the disagreement reaches ``top``; return the last offset."""
     first, count = SCAN[s.kind]
     offset = first
     for _ in range(count):
@@ -315,7 +315,7 @@ def _scan(eq, s: _Setup, found: dict) -> float:
         except ParameterError:
             # no configuration with this offset within the tendon limits
             break
-        if found[offset].disagreement >= max(LEVELS):
+        if found[offset].disagreement >= top:
             break
         offset *= 2.0
     return max(found)
@@ -362,7 +362,7 @@ def agreement_range(eq: Equilibrium, kind: str, dt: float = 0.0, levels=LEVELS) 
     levels = tuple(check_number("level", lv, 0.0, 1.0, lo_open=True, hi_open=True) for lv in levels)
     s = _setup(eq, kind, dt)
     found: dict = {}
-    _scan(eq, s, found)
+    _scan(eq, s, found, max(levels))
     limits, is_open = {}, {}
     for lv in levels:
         limits[lv], is_open[lv] = _level_offset(eq, s, found, lv)

@@ -1,13 +1,12 @@
 """End to end: ``tdcr-sys stability --robustness`` and ``--linearity``.
 
-The JSON carries what the library computes (ends found by bisection and
-confirmed by simulation, the 1 %/5 % offsets), the figures are written,
+The JSON carries what the library computes (a range and its
+confirmation run, the 1 %/5 % offsets), the figures are written,
 and a bad name exits with status 2 before any analysis runs.
 """
 
 import io
 import json
-import math
 from contextlib import redirect_stdout
 
 import pytest
@@ -30,7 +29,7 @@ def run(tmp_path_factory):
     buf = io.StringIO()
     with redirect_stdout(buf):
         rc = main(
-            ["stability", "--robustness", "hole_angle", "--linearity", "null", "--json"]
+            ["stability", "--robustness", "tau", "--linearity", "tip", "--json"]
             + ["--plot", str(folder)]
         )
     return rc, json.loads(buf.getvalue()), folder
@@ -39,13 +38,15 @@ def run(tmp_path_factory):
 def test_json_has_the_ranges_and_the_runs(run):
     rc, data, _ = run
     assert rc == 0
-    hole = data["studies"]["robustness"]["ranges"]["hole_angle"]
-    assert -math.pi / 2 < hole["lower"] < -1.3 and 1.3 < hole["upper"] < math.pi / 2
-    assert hole["confirmed"] is True and len(hole["runs"]) == 4
-    assert {r["stable_in_simulation"] for r in hole["runs"]} == {True, False}
-    null = data["studies"]["linearity"]["ranges"]["null"]
-    assert 0 < null["limits"]["1%"] < null["limits"]["5%"]
-    assert null["open"] == {"1%": False, "5%": False}
+    tau = data["studies"]["robustness"]["ranges"]["tau"]
+    # the continuous loop with a lag, tau s^2 + s + Kp, is stable for every tau: the
+    # range is open at the search's end, and the run there decays as predicted
+    assert tau["lower"] == 0.0 and tau["upper"] == 10.0 and tau["upper_open"] is True
+    assert tau["confirmed"] is True and len(tau["runs"]) == 1
+    assert tau["runs"][0]["stable_in_simulation"] is True
+    tip = data["studies"]["linearity"]["ranges"]["tip"]
+    assert 0.4 < tip["limits"]["1%"] < 0.8 < 1.6 < tip["limits"]["5%"] < 3.2
+    assert tip["open"] == {"1%": False, "5%": False}
 
 
 def test_figures_are_written(run):

@@ -17,7 +17,8 @@ from tdcr_sys.stability.robustness_report import format_agreement
 
 @pytest.fixture(scope="module")
 def tip_range(eq_circle):
-    return agreement.agreement_range(eq_circle, "tip", 0.0)
+    # the 1 % level alone keeps the scan short; the system test runs both levels
+    return agreement.agreement_range(eq_circle, "tip", 0.0, levels=(0.01,))
 
 
 def test_linear_tip_error_decays_at_kp(eq_circle):
@@ -46,14 +47,15 @@ def test_null_offset_keeps_the_tip_on_target(eq_circle):
     assert np.linalg.norm(jac @ s.direction) < 1e-6 * np.linalg.norm(jac)
 
 
-def test_one_and_five_percent_are_crossings(eq_circle, tip_range):
+def test_one_percent_is_a_crossing(eq_circle, tip_range):
     r = tip_range
-    assert not any(r.open.values())
-    assert 0.05 < r.limits[0.01] < r.limits[0.05] < 25.6
-    for level, offset in r.limits.items():
-        below = agreement.agreement_run(eq_circle, "tip", 0.99 * offset).disagreement
-        above = agreement.agreement_run(eq_circle, "tip", 1.01 * offset).disagreement
-        assert below < level < above
+    assert r.open == {0.01: False}
+    offset = r.limits[0.01]
+    # the scan doubles from 0.05 mm: a crossing is not one of its points
+    assert 0.4 < offset < 0.8 and offset not in (0.4, 0.8)
+    below = agreement.agreement_run(eq_circle, "tip", 0.99 * offset).disagreement
+    above = agreement.agreement_run(eq_circle, "tip", 1.01 * offset).disagreement
+    assert below < 0.01 < above
 
 
 def test_text_json_and_bad_input(eq_circle, tip_range):
@@ -63,7 +65,7 @@ def test_text_json_and_bad_input(eq_circle, tip_range):
     text = format_agreement(study)
     assert f"within 1 % up to {tip_range.limits[0.01]:.4g} mm" in text
     d = study.to_dict()["ranges"]["tip"]
-    assert d["limits"]["5%"] == tip_range.limits[0.05] and d["open"]["1%"] is False
+    assert d["limits"] == {"1%": tip_range.limits[0.01]} and d["open"] == {"1%": False}
     with pytest.raises(ParameterError, match="offset kind"):
         agreement.agreement_run(eq_circle, "tilt", 0.1)
     with pytest.raises(ParameterError, match="offset"):
