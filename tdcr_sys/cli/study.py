@@ -75,7 +75,32 @@ def register(subparsers) -> None:
         "--margin", type=finite_float, default=1.0, help="tendon margin counted as at the limit, mm"
     )
     q.add_argument("--bins", type=positive_int, help="bins per sampled heat-map axis")
+    _add_figure_options(q)
     q.set_defaults(func=run)
+
+
+def _add_figure_options(q) -> None:
+    """Add ``--figure-format`` and ``--dpi`` to ``study report``.
+
+    Parameters
+    ----------
+    q : argparse.ArgumentParser
+        The ``study report`` parser.
+    """
+    from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
+
+    q.add_argument(
+        "--figure-format",
+        default="png",
+        metavar="FMT[,FMT]",
+        help=f"figure formats, comma-separated: {', '.join(FORMATS)} (png; pdf and svg are "
+        "vector files; report.md shows the PNG, else the SVG)",
+    )
+    q.add_argument(
+        "--dpi",
+        type=int,
+        help=f"resolution of PNG figures, dots per inch, {MIN_DPI} to {MAX_DPI} ({DPI})",
+    )
 
 
 def run(args) -> int:
@@ -150,8 +175,12 @@ def _run(args) -> int:
 
 
 def _report(args) -> int:
+    from tdcr_sys.plotting.style import check_dpi, check_formats
     from tdcr_sys.study import report
 
+    # Checked before the folder is read, with the options' names.
+    formats = check_formats(args.figure_format, "--figure-format")
+    dpi = check_dpi(args.dpi, "--dpi")
     rep = report(
         args.dir,
         x=args.x,
@@ -160,6 +189,8 @@ def _report(args) -> int:
         top=args.top,
         margin_mm=args.margin,
         bins=args.bins,
+        formats=formats,
+        dpi=dpi,
     )
     print(rep.markdown, end="")
     print(f"wrote {len(rep.files)} files in {args.dir}")

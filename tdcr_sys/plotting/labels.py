@@ -57,6 +57,10 @@ METRIC_LABELS = {
     "max_motor_speed_rad_s": ("max motor speed", "rad/s"),
     "saturation_fraction": ("fraction of steps saturated", ""),
     "max_saturation_fraction_per_motor": ("max fraction saturated, per motor", ""),
+    "tendon_min_mm": ("shortest length, tendon", "mm"),
+    "tendon_max_mm": ("longest length, tendon", "mm"),
+    "tendon_margin_mm": ("margin to the limits, tendon", "mm"),
+    "saturation_fraction_per_motor": ("fraction of steps saturated, motor", ""),
     "hold_events": ("hold events", ""),
     "hold_steps": ("steps held", ""),
     "wall_time_s": ("wall time", "s"),
@@ -73,7 +77,7 @@ RUN_LABELS = {
 _SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_mm", "mm"), ("_s", "s"), ("_rad", "rad"))
 
 
-def label(name: str, unit: bool = True) -> str:
+def label(name: str, unit: bool = True, plain: bool = False) -> str:
     """The label of a parameter, metric or run name, with its unit in brackets.
 
     Parameters
@@ -82,6 +86,8 @@ def label(name: str, unit: bool = True) -> str:
         Identifier, e.g. ``"omega_max"`` or ``"tendon_min_mm[3]"``.
     unit : bool, optional
         Append ``[unit]`` when there is one.
+    plain : bool, optional
+        Plain text without matplotlib's math markup (for Markdown, logs).
 
     Returns
     -------
@@ -102,5 +108,9 @@ def label(name: str, unit: bool = True) -> str:
         entry = (text.replace("_", " "), u)
     text, u = entry
     if index:
-        text = f"{text}, element {int(index[1:-1]) + 1}"
+        # Per-tendon metrics end in "tendon"/"motor": the element completes them.
+        number = int(index[1:-1]) + 1
+        text = f"{text} {number}" if text.endswith(("tendon", "motor")) else f"{text} [{number}]"
+    if plain:
+        text = re.sub(r"[${}]", "", text).replace("\\", "")
     return f"{text} [{u}]" if unit and u else text

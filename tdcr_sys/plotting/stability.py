@@ -376,6 +376,9 @@ def _symlog_axis(ax, values) -> None:
     ax.yaxis.set_major_locator(SymmetricalLogLocator(linthresh=lin, base=10, subs=(1.0, 2.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_locator(SymmetricalLogLocator(linthresh=lin, base=10, subs=range(1, 10)))
+    # Room at both ends (in the scaled space): no mode runs along an edge.
+    ax.margins(y=0.1)
+    ax.autoscale_view()
 
 
 def _path_column(axes, j, ps):
@@ -428,7 +431,8 @@ def _path_column(axes, j, ps):
     ax.set_ylabel("Re s [1/s], symlog")
     _symlog_axis(ax, np.concatenate(shown) if shown else [])
     ax.grid(True, which="major")
-    ax.legend(loc="lower left")
+    # Between the slow modes and the task modes: the empty decades.
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 0.14))
     ax = axes[1, j]
     if ok.any():
         ax.plot(
@@ -443,7 +447,7 @@ def _path_column(axes, j, ps):
             "g.-",
             label="$\\sigma_{min}(J)$ / 50 mm",
         )
-        ax.legend()
+        ax.legend(loc="best")
     ax.grid(True)
     ax.set_xlabel("time on the path [s]")
     ax.set_title("distance from singular configurations")
@@ -496,17 +500,18 @@ def saturation_figure(ss):
         ax0.semilogy(
             r.time,
             r.error_mm / r.error_mm[0],
-            label=f"$e_0$ = {r.e0_mm:.3g} mm" + (" (saturated)" if r.saturated else ""),
+            label=f"{r.e0_mm:.3g} mm" + (" (saturated)" if r.saturated else ""),
         )
     t, lin = ss.runs[0].time, ss.runs[0].linear_mm
-    ax0.semilogy(t, lin / lin[0], "k--", lw=1.5, label="linear: $(1 - K_p\\,\\Delta t)^k$")
+    ax0.semilogy(t, lin / lin[0], "k--", lw=1.5, label="linear $(1 - K_p\\,\\Delta t)^k$")
     ax0.set_ylim(1e-6, 2)
     ax0.set_xlim(0, min(t[-1], 1.0))
     ax0.set_xlabel("time [s]")
     ax0.set_ylabel("$|e| / e_0$")
     ax0.set_title("tip error after an initial offset")
     ax0.grid(True, which="major")
-    ax0.legend(loc="upper right", ncol=2)
+    # Beside the axes: the decays fill the axes from corner to corner.
+    ax0.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), title="initial error $e_0$")
     e0 = [r.e0_mm for r in ss.runs]
     ax1.loglog(
         e0,

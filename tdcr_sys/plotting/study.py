@@ -1,10 +1,13 @@
-"""Figures of a study report (PNG): metrics vs one parameter, heat maps over two.
+"""Figures of a study report (PNG, PDF, SVG): metrics vs one parameter, heat maps over two.
 
 ``vs_<param>.png`` shows each metric against one varied parameter: the
-cases as points, the mean as a line and a +-1 std band over the other
-parameters and samples, one line per value of another swept parameter
-(if it has few values).  ``heatmap_<metric>__<x>__<y>.png`` shows the mean
-of a metric over two parameters; a sampled (continuous) parameter is
+cases as points, the mean as a line and, where several cases share a
+value, a +-1 std band over the other parameters and samples (the title
+says whether there is one), one line per value of another swept
+parameter (if it has few values).  Parameters and metrics are shown by
+their labels with units (:mod:`tdcr_sys.plotting.labels`).
+``heatmap_<metric>__<x>__<y>.png`` shows the mean of a metric over two
+parameters; a sampled (continuous) parameter is
 binned, its cases drawn as dots; cells holding a case at the tendon
 limits (:func:`tdcr_sys.study.storage.at_limit`) are hatched.
 :meth:`tdcr_sys.study.report.Report.plot` hands off to this module.
@@ -19,7 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.plotting.style import new_figure, save_figure
+from tdcr_sys.plotting.labels import label
+from tdcr_sys.plotting.style import (
+    PAGE_IN,
+    check_dpi,
+    check_formats,
+    new_figure,
+    save_formats,
+    styled,
+)
 from tdcr_sys.study.storage import at_limit, has_value
 
 __all__ = ["plot_vs", "plot_heatmap", "report_figures", "write_figures"]
@@ -97,8 +108,8 @@ def _group(report, param: str) -> str | None:
     return others[0] if others else None
 
 
-def _draw_group(ax, axis: _Axis, pts, color, label) -> None:
-    """Points, mean line and +-1 std band of one group of cases."""
+def _draw_group(ax, axis: _Axis, pts, color, text) -> bool:
+    """Points, mean line and +-1 std band of one group of cases; True if a band has width."""
     xs = [axis.coord(x) if not axis.numeric else float(x) for x, y in pts if has_value(y)]
     ys = [float(y) for x, y in pts if has_value(y)]
     ax.scatter(xs, ys, s=10, color=color, alpha=0.35, lw=0)
@@ -114,10 +125,14 @@ def _draw_group(ax, axis: _Axis, pts, color, label) -> None:
         stats = [_stats([y for x, y in pts if x == v]) for v in axis.values]
     mean = np.array([s[0] for s in stats])
     std = np.array([s[1] for s in stats])
-    ax.plot(xc, mean, "-o", color=color, ms=3, lw=1.3, label=label)
-    ax.fill_between(xc, mean - std, mean + std, color=color, alpha=0.15, lw=0)
+    ax.plot(xc, mean, "-o", color=color, ms=3, lw=1.3, label=text)
+    repeated = any(s[2] > 1 for s in stats)
+    if repeated:
+        ax.fill_between(xc, mean - std, mean + std, color=color, alpha=0.15, lw=0)
+    return repeated
 
 
+@styled
 def plot_vs(report, param: str):
     """Every plotted metric of a study against one varied parameter: a matplotlib Figure.
 
@@ -137,22 +152,35 @@ def plot_vs(report, param: str):
     axis = _Axis(param, rows, param in study.sampled, bins)
     ncols = min(3, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
-    fig = new_figure(4.6 * ncols, 3.4 * nrows, layout="constrained")
+    fig = new_figure(min(PAGE_IN, 2.45 * ncols), 0.4 + 2.0 * nrows, layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     groups = [None] if gaxis is None else gaxis.values
     colors = [f"C{i % 10}" for i in range(len(groups))]
     ok = [r for r in rows if r.get("status") == "ok"]
+    banded = False
     for ax, metric in zip(axes, metrics):
         for g, color in zip(groups, colors):
             sel = [r for r in ok if g is None or r.get(group) == g]
-            label = None if g is None else f"{group} = {gaxis.labels[gaxis.values.index(g)]}"
+            text = None if g is None else f"{gaxis.labels[gaxis.values.index(g)]}"
             pts = [(r[param], r.get(metric)) for r in sel if r.get(param) is not None]
-            _draw_group(ax, axis, pts, color, label)
+            banded |= _draw_group(ax, axis, pts, color, text)
         missing = sum(1 for r in rows if not has_value(r.get(metric)))
-        ax.set_title(metric + (f"  ({missing} n/a)" if missing else ""), fontsize=9)
-        ax.set_xlabel(param)
+        ax.set_title(label(metric) + (f" ({missing} n/a)" if missing else ""))
+        if missing == len(rows):
+            # Nothing to draw: say why instead of showing an empty frame.
+            why = "never settled within the run" if metric == "settling_time_s" else "no values"
+            ax.text(
+                0.5,
+                0.5,
+                f"no case has a value:\n{why}",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+            )
+            ax.set_yticks([])
+        ax.set_xlabel(label(param))
         if not axis.numeric:
-            ax.set_xticks(range(len(axis)), axis.labels, fontsize=8)
+            ax.set_xticks(range(len(axis)), axis.labels)
         elif _log_scale(axis) and missing < len(rows):
             # a log axis needs data: a metric without values keeps the linear axis
             ax.set_xscale("log")
@@ -160,8 +188,9 @@ def plot_vs(report, param: str):
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
     if gaxis is not None:
-        axes[0].legend(fontsize=7)
-    fig.suptitle(f"{study.name}: metrics vs {param} (line: mean, band: \u00b1 1 std)", fontsize=10)
+        axes[0].legend(title=label(group))
+    spread = "line: mean, band: \u00b1 1 std" if banded else "one case per value: no spread"
+    fig.suptitle(f"{study.name}: metrics vs {label(param, unit=False)} (dots: cases; {spread})")
     return fig
 
 
@@ -238,7 +267,7 @@ def _mark_cells(ax, mesh, cell_rows, z, xa: _Axis, ya: _Axis, metric, margin_mm)
                 # Light text on the dark end of viridis, dark text elsewhere.
                 shade = mesh.norm(z[j, i]) if not math.isnan(z[j, i]) else 1.0
                 color = "white" if shade < 0.5 else "black"
-                ax.text(cx, cy, text, ha="center", va="center", fontsize=7, color=color)
+                ax.text(cx, cy, text, ha="center", va="center", color=color)
     return limit_cells
 
 
@@ -250,6 +279,7 @@ def _draw_samples(ax, rows, xa: _Axis, ya: _Axis) -> None:
     ax.scatter(xs, ys, s=6, color="white", edgecolors="black", linewidths=0.3, alpha=0.8)
 
 
+@styled
 def plot_heatmap(report, metric: str, axes: tuple | None = None):
     """Mean of one metric over the report's two heat-map parameters: a matplotlib Figure.
 
@@ -270,21 +300,23 @@ def plot_heatmap(report, metric: str, axes: tuple | None = None):
     xa, ya = axes if axes is not None else _heatmap_axes(report)
     nx, ny = len(xa), len(ya)
     cell_rows, z = _cells(rows, xa, ya, metric)
-    fig = new_figure(1.0 + 0.9 * max(nx, 4), 1.2 + 0.6 * max(ny, 4), layout="constrained")
+    fig = new_figure(
+        min(PAGE_IN, 1.6 + 0.55 * max(nx, 4)), 1.3 + 0.38 * max(ny, 4), layout="constrained"
+    )
     ax = fig.subplots()
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")
     mesh = ax.pcolormesh(xa.edges, ya.edges, np.ma.masked_invalid(z), cmap=cmap, shading="flat")
-    fig.colorbar(mesh, ax=ax, label=metric + " (mean)")
+    fig.colorbar(mesh, ax=ax, label=label(metric) + ", mean")
     limit_cells = _mark_cells(ax, mesh, cell_rows, z, xa, ya, metric, margin_mm)
     for a, setter, lim in ((xa, ax.set_xticks, ax.set_xlim), (ya, ax.set_yticks, ax.set_ylim)):
         if not a.continuous:
-            setter(range(len(a)), a.labels, fontsize=8)
+            setter(range(len(a)), a.labels)
         lim(a.edges[0], a.edges[-1])
     if xa.continuous or ya.continuous:
         _draw_samples(ax, rows, xa, ya)
-    ax.set_xlabel(xa.name + (" (binned)" if xa.continuous else ""))
-    ax.set_ylabel(ya.name + (" (binned)" if ya.continuous else ""))
-    ax.set_title(f"{study.name}: {metric}", fontsize=10)
+    ax.set_xlabel(label(xa.name) + (", binned" if xa.continuous else ""))
+    ax.set_ylabel(label(ya.name) + (", binned" if ya.continuous else ""))
+    ax.set_title(f"{study.name}: {label(metric, unit=False)}")
     handles = [
         Patch(
             fill=False,
@@ -294,7 +326,7 @@ def plot_heatmap(report, metric: str, axes: tuple | None = None):
             f"{limit_cells} cell(s)",
         )
     ]
-    fig.legend(handles=handles, loc="outside lower center", fontsize=7, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", frameon=False)
     return fig
 
 
@@ -321,8 +353,8 @@ def report_figures(report) -> Iterator[tuple[str, object]]:
         yield name, plot_heatmap(report, m, axes)
 
 
-def write_figures(report, out_dir) -> list[Path]:
-    """Write the report's figures as PNG files into ``out_dir``.
+def write_figures(report, out_dir, formats=("png",), dpi: int | None = None) -> list[Path]:
+    """Write the report's figures into ``out_dir``, once per format.
 
     Parameters
     ----------
@@ -330,11 +362,20 @@ def write_figures(report, out_dir) -> list[Path]:
         The report.
     out_dir : str or Path
         Folder (must exist).
+    formats : str or sequence of str, optional
+        Any of ``"png"``, ``"pdf"``, ``"svg"``.
+    dpi : int, optional
+        Resolution of PNG files, dots per inch (default 300).
 
     Returns
     -------
     list of Path
-        Files written, in the order of :func:`report_figures`.
+        Files written, in the order of :func:`report_figures`, each
+        figure's formats in the order given.
     """
+    formats, dpi = check_formats(formats), check_dpi(dpi)
     out = Path(out_dir)
-    return [save_figure(fig, out / name) for name, fig in report_figures(report)]
+    files = []
+    for name, fig in report_figures(report):
+        files += save_formats(fig, out / Path(name).stem, formats, dpi)
+    return files

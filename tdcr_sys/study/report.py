@@ -1,10 +1,11 @@
 """The report of a study folder: figures and a markdown table of the best and worst cases.
 
 :func:`report` reads a study folder (see :mod:`tdcr_sys.study.storage`),
-writes PNG figures (metrics vs each parameter with the spread over the
-others, heat maps over two parameters with the cases at the tendon limits
-hatched; drawn by :mod:`tdcr_sys.plotting.study`) and ``report.md``, and
-returns a :class:`Report`.
+writes figures (PNG, PDF or SVG: metrics vs each parameter with the spread
+over the others, heat maps over two parameters with the cases at the
+tendon limits hatched; drawn by :mod:`tdcr_sys.plotting.study`) and
+``report.md``, which shows the figures (Markdown images), and returns a
+:class:`Report`.
 """
 
 from __future__ import annotations
@@ -60,9 +61,9 @@ class Report:
     Parameters
     ----------
     files : list of Path
-        PNG figures and ``report.md`` written.
+        Figures (each in every format asked for) and ``report.md`` written.
     markdown : str
-        The report text (best/worst table, failures, figure list).
+        The report text (best/worst table, failures, the figures as images).
     study : Study
         The study last run in the folder.
     rows : list of dict
@@ -112,7 +113,7 @@ class Report:
         return dict(report_figures(self))
 
     def to_markdown(self) -> str:
-        """The markdown report: counts, best/worst tables, failed cases, the figure list."""
+        """The markdown report: counts, best/worst tables, failed cases, the figures as images."""
         return _report_markdown(self)
 
     def to_dict(self) -> dict:
@@ -167,9 +168,50 @@ def _report_markdown(rep: Report) -> str:
     if failed:
         lines += [f"## Failed cases ({len(failed)})", ""]
         lines += [_md_table(["case"] + study.varied + ["error"], failed[: 2 * top]), ""]
-    lines += ["## Figures", ""]
-    lines += [f"- `{Path(f).relative_to(rep.out_dir)}`" for f in rep.files]
+    lines += _figure_markdown(rep)
     return "\n".join(lines) + "\n"
+
+
+# Formats a Markdown viewer shows inline, in the order they are preferred.
+_INLINE = (".png", ".svg")
+
+
+def _figure_caption(stem: str) -> str:
+    """Alt text of a report figure from its file name (``vs_kp``, ``heatmap_m__x__y``)."""
+    from tdcr_sys.plotting.labels import label
+
+    if stem.startswith("vs_"):
+        return f"metrics vs {label(stem[3:], unit=False, plain=True)}"
+    parts = stem[len("heatmap_") :].split("__")
+    if stem.startswith("heatmap_") and len(parts) == 3:
+        m, x, y = (label(p, unit=False, plain=True) for p in parts)
+        return f"{m} over {x} and {y}"
+    return stem
+
+
+def _figure_markdown(rep: Report) -> list[str]:
+    """The figures as Markdown images (PNG, else SVG), the other formats as links."""
+    stems: dict[str, list[Path]] = {}
+    for f in rep.files:
+        f = Path(f)
+        if f.name != REPORT_MD:
+            stems.setdefault(f.stem, []).append(f)
+    if not stems:
+        return []
+    lines = ["## Figures", ""]
+    for stem, files in stems.items():
+        names = {f.suffix: f.relative_to(rep.out_dir).as_posix() for f in files}
+        shown = next((names[s] for s in _INLINE if s in names), None)
+        caption = _figure_caption(stem)
+        if shown is not None:
+            lines += [f"![{caption}]({shown})", ""]
+        others = [f"[{n}]({n})" for s, n in names.items() if n != shown]
+        lines += (
+            [(f"{caption}: " if shown is None else "Also as ") + ", ".join(others), ""]
+            if others
+            else []
+        )
+    return lines
 
 
 def _check_axes(study: Study, x, y) -> None:
@@ -243,15 +285,18 @@ def report(
     top: int = 5,
     margin_mm: float = 1.0,
     bins: int | None = None,
+    formats=("png",),
+    dpi: int | None = None,
 ) -> Report:
     """Plots and a best/worst table of a study folder.
 
     Writes ``vs_<param>.png`` (each metric vs one parameter: points, mean
-    and a +-1 std band over the other parameters and samples, one line per
-    value of another swept parameter), ``heatmap_<metric>__<x>__<y>.png``
-    (mean of each metric over two parameters; sampled parameters are
-    binned; cells with a case at the tendon limits are hatched, see
-    :func:`at_limit`) and ``report.md``.
+    and, where cases repeat a value, a +-1 std band over the other
+    parameters and samples, one line per value of another swept
+    parameter), ``heatmap_<metric>__<x>__<y>.png`` (mean of each metric
+    over two parameters; sampled parameters are binned; cells with a case
+    at the tendon limits are hatched, see :func:`at_limit`), each also as
+    PDF or SVG if asked, and ``report.md``, which shows the figures.
 
     Parameters
     ----------
@@ -268,6 +313,10 @@ def report(
         Tendon margin below which a case counts as at the limits, mm.
     bins : int, optional
         Bins per continuous heat-map axis (default: about 4 cases per cell).
+    formats : str or sequence of str, optional
+        Figure formats: any of ``"png"``, ``"pdf"``, ``"svg"``.
+    dpi : int, optional
+        Resolution of PNG figures, dots per inch (default 300).
 
     Returns
     -------
@@ -281,10 +330,12 @@ def report(
         For a folder without finished cases or options that do not fit the study.
     """
     from tdcr_sys.plotting.study import write_figures
+    from tdcr_sys.plotting.style import check_dpi, check_formats
 
+    formats, dpi = check_formats(formats), check_dpi(dpi)
     out = Path(out_dir)
     rep = _prepare(out, x, y, rank, top, margin_mm, bins)
-    rep.files = write_figures(rep, out)
+    rep.files = write_figures(rep, out, formats, dpi)
     rep.markdown = rep.to_markdown()
     rep.files.append(atomic_write(out / REPORT_MD, rep.markdown))
     return rep

@@ -1,0 +1,110 @@
+"""Study report figures and report.md: labels, the spread band, formats, embedded images."""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+
+import pytest
+from support.study import grid_study
+
+from tdcr_sys import study as st
+from tdcr_sys.plotting import study as fs
+from tdcr_sys.plotting.labels import label
+
+SHORT = st.Base(scenario="circle", disturbance="paper", dt=1e-3, duration=0.02)
+
+
+@pytest.fixture(scope="module")
+def sampled(tmp_path_factory):
+    """kp x omega_max with two samples of the phase each: repeated cases per value."""
+    out = tmp_path_factory.mktemp("study") / "grid"
+    sample = st.Sample(count=2, seed=5, params={"dist_phase": st.Uniform(0, 6)})
+    st.run_study(grid_study(base=SHORT, sample=sample), out, workers=1)
+    return out
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    """One case per kp value, and a metric without any value (never settles in 0.02 s)."""
+    out = tmp_path_factory.mktemp("study") / "sweep"
+    study = grid_study(
+        base=SHORT, sweep={"kp": [10, 20, 40]}, metrics=["max_error_mm", "settling_time_s"]
+    )
+    st.run_study(study, out, workers=1)
+    return out
+
+
+def _report(out, **kw):
+    return st.report(out, margin_mm=1.0, **kw)
+
+
+@pytest.fixture(scope="module")
+def rep_sampled(sampled):
+    return _report(sampled, formats="svg")
+
+
+@pytest.fixture(scope="module")
+def rep_sweep(sweep):
+    return _report(sweep, formats="svg")
+
+
+def test_band_is_promised_only_with_repeated_cases(rep_sampled, rep_sweep):
+    fig = fs.plot_vs(rep_sampled, "kp")
+    assert "band: \u00b1 1 std" in fig._suptitle.get_text()
+    fig = fs.plot_vs(rep_sweep, "kp")
+    assert "std" not in fig._suptitle.get_text() and "no spread" in fig._suptitle.get_text()
+    assert not any(type(c).__name__ == "FillBetweenPolyCollection" for c in fig.axes[0].collections)
+
+
+def test_a_metric_without_values_says_so_instead_of_an_empty_frame(rep_sweep):
+    fig = fs.plot_vs(rep_sweep, "kp")
+    ax = next(a for a in fig.axes if a.get_title().startswith(label("settling_time_s")))
+    assert any("never settled" in t.get_text() for t in ax.texts)
+
+
+def test_axes_and_legends_show_labels_with_units_not_identifiers(rep_sampled):
+    figs = dict(fs.report_figures(rep_sampled))
+    vs = figs["vs_kp.png"]
+    assert vs.axes[0].get_xlabel() == "gain $K_p$ [1/s]"
+    assert vs.axes[0].get_legend().get_title().get_text() == label("omega_max")
+    heat = figs["heatmap_max_error_mm__kp__omega_max.png"]
+    texts = [heat.axes[0].get_xlabel(), heat.axes[0].get_ylabel(), heat.axes[0].get_title()]
+    texts += [heat.axes[1].get_ylabel()]  # the colour bar
+    for fig in figs.values():
+        texts += [ax.get_title() for ax in fig.axes] + [ax.get_xlabel() for ax in fig.axes]
+    raw = [t for t in texts if re.search(r"[a-z]_[a-z]", t.replace("$", " ")) and "$" not in t]
+    assert not raw
+    assert "[rad/s]" in heat.axes[0].get_ylabel()
+
+
+def test_report_md_embeds_every_figure(sampled):
+    rep = _report(sampled, formats=("png", "svg"))
+    pngs = sorted(p.name for p in rep.files if p.suffix == ".png")
+    images = re.findall(r"!\[[^\]]+\]\(([^)]+)\)", rep.markdown)
+    assert sorted(images) == pngs and pngs
+    for name in pngs:
+        stem = name[:-4]
+        assert f"Also as [{stem}.svg]({stem}.svg)" in rep.markdown
+    assert "$" not in "".join(re.findall(r"!\[([^\]]+)\]", rep.markdown))  # plain alt text
+    for p in rep.files:
+        if p.suffix == ".svg":
+            assert ET.parse(p).getroot().tag.endswith("svg")
+
+
+def test_svg_only_report_shows_the_svg(rep_sweep):
+    assert "![metrics vs gain K_p](vs_kp.svg)" in rep_sweep.markdown
+    assert {p.suffix for p in rep_sweep.files} == {".svg", ".md"}
+
+
+def test_study_report_cli_takes_formats_and_dpi(sweep, rep_sweep, cli):
+    width_in = rep_sweep.plot()["vs_kp.png"].get_figwidth()
+    proc = cli("study", "report", str(sweep), "--figure-format", "png,pdf", "--dpi", "60")
+    assert proc.returncode == 0, proc.stderr
+    png = (sweep / "vs_kp.png").read_bytes()
+    assert int.from_bytes(png[16:20], "big") == round(60 * width_in)
+    assert (sweep / "vs_kp.pdf").read_bytes()[:5] == b"%PDF-"
+    proc = cli("study", "report", str(sweep), "--figure-format", "gif")
+    assert proc.returncode == 2 and "--figure-format" in proc.stderr
+    proc = cli("study", "report", str(sweep), "--dpi", "5000")
+    assert proc.returncode == 2 and "--dpi" in proc.stderr
