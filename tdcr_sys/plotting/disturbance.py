@@ -13,7 +13,7 @@ import numpy as np
 
 from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_figure
 
-__all__ = ["plot_disturbance", "plot_gains", "plot_runs"]
+__all__ = ["plot_disturbance", "gains_figure", "runs_figure"]
 
 # Below this ratio |e| / |q| the tip-error response (to a uniform
 # disturbance) is differencing noise of the linearization, not a gain worth
@@ -21,15 +21,17 @@ __all__ = ["plot_disturbance", "plot_gains", "plot_runs"]
 _E_FLOOR = 1e-6
 
 
-def plot_gains(da, path) -> Path:
-    """Disturbance amplitude in the tendons and the tip error over frequency (PNG).
+def gains_figure(da):
+    """Disturbance amplitude in the tendons and the tip error over frequency.
 
     Parameters
     ----------
     da : DisturbanceAnalysis
         From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
-    path : str or Path
-        File to write.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     from tdcr_sys.stability.disturbance import PAPER_FREQUENCIES
 
@@ -65,7 +67,7 @@ def plot_gains(da, path) -> Path:
     ax.set_title("linear loop: response to delta = a sin(omega t) (continuous model)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="lower left")
-    return save_figure(fig, path)
+    return fig
 
 
 def _run_panel(ax, r, legend: bool):
@@ -89,15 +91,17 @@ def _run_panel(ax, r, legend: bool):
         ax.legend(fontsize=6, loc="lower left")
 
 
-def plot_runs(da, path) -> Path:
-    """Common-mode drift and smallest tendon margin of each run, simulated and linear (PNG).
+def runs_figure(da):
+    """Common-mode drift and smallest tendon margin of each run, simulated and linear.
 
     Parameters
     ----------
     da : DisturbanceAnalysis
-        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
-    path : str or Path
-        File to write.
+        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis` (with runs).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     cases = list(dict.fromkeys(r.case for r in da.runs))
     comps = list(dict.fromkeys(r.compensation for r in da.runs))
@@ -111,11 +115,11 @@ def plot_runs(da, path) -> Path:
         "(red dotted: a tendon reaches its limit)",
         fontsize=9,
     )
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_disturbance(da, folder) -> list:
-    """Both figures of a disturbance analysis in ``folder``.
+def plot_disturbance(da, folder, formats=("png",), dpi: int | None = None) -> list:
+    """Both figures of a disturbance analysis in ``folder``, once per format.
 
     Parameters
     ----------
@@ -123,14 +127,23 @@ def plot_disturbance(da, folder) -> list:
         From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
     folder : str or Path
         Existing folder.
+    formats : sequence of str, optional
+        File formats (``png``, ``pdf``, ``svg``).
+    dpi : int, optional
+        Resolution of PNG files, dots per inch (None: the house default).
 
     Returns
     -------
     list of Path
-        ``stability_disturbance_gains.png`` and ``stability_disturbance_runs.png``.
+        ``stability_disturbance_gains.<format>`` and
+        ``stability_disturbance_runs.<format>``.
     """
     folder = Path(folder)
-    out = [plot_gains(da, folder / "stability_disturbance_gains.png")]
+    figures = {"stability_disturbance_gains": gains_figure(da)}
     if da.runs:
-        out.append(plot_runs(da, folder / "stability_disturbance_runs.png"))
-    return out
+        figures["stability_disturbance_runs"] = runs_figure(da)
+    return [
+        save_figure(fig, folder / f"{name}.{fmt}", dpi=dpi)
+        for name, fig in figures.items()
+        for fmt in formats
+    ]

@@ -139,13 +139,17 @@ class DisturbanceAnalysis:
             "scenario": self.scenario,
         }
 
-    def plot(self, folder) -> list:
+    def plot(self, folder, formats=("png",), dpi: int | None = None) -> list:
         """Write the figures into ``folder`` (see :mod:`tdcr_sys.plotting.disturbance`).
 
         Parameters
         ----------
         folder : str or Path
             Existing folder.
+        formats : sequence of str, optional
+            File formats (``png``, ``pdf``, ``svg``).
+        dpi : int, optional
+            Resolution of PNG files, dots per inch.
 
         Returns
         -------
@@ -153,7 +157,7 @@ class DisturbanceAnalysis:
         """
         from tdcr_sys.plotting.disturbance import plot_disturbance
 
-        return plot_disturbance(self, folder)
+        return plot_disturbance(self, folder, formats, dpi)
 
 
 def _durations(cases, duration) -> dict:

@@ -27,7 +27,8 @@ def call_main(argv, capsys):
 def test_disturbance_json_text_and_plots(tmp_path, capsys):
     common = ["stability", "--disturbance", "--dist-dt", "0.01", "--dist-compensation", "0"]
     common += ["--dist-cases", "constant", "--dist-duration", "3"]
-    rc, out, err = call_main(common + ["--json", "--plot", str(tmp_path)], capsys)
+    argv = common + ["--json", "--plot", str(tmp_path), "--figure-format", "png,svg"]
+    rc, out, err = call_main(argv, capsys)
     assert rc == 0, err
     data = json.loads(out)
     d = data["studies"]["disturbance"]
@@ -36,9 +37,11 @@ def test_disturbance_json_text_and_plots(tmp_path, capsys):
     assert run["case"] == "constant" and run["duration_s"] == pytest.approx(3.0)
     assert np.allclose(run["drift_rate_sim_mm_s"], [1.0, 2.0, 3.0], rtol=1e-9)
     assert np.allclose(run["peak_drift_sim_mm"], [3.0, 6.0, 9.0], rtol=1e-9)
-    for name in ("stability_disturbance_gains.png", "stability_disturbance_runs.png"):
-        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert str(tmp_path / name) in data["plots"]
+    for name in ("stability_disturbance_gains", "stability_disturbance_runs"):
+        png, svg = tmp_path / f"{name}.png", tmp_path / f"{name}.svg"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert b"<svg" in svg.read_bytes()[:1000]
+        assert {str(png), str(svg)} <= set(data["plots"])
 
 
 @pytest.mark.parametrize(
