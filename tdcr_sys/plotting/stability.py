@@ -53,11 +53,11 @@ def _unit_circle(ax):
     ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
 
 
-def _multiplicities(ax, z, color) -> None:
-    """Write ``x n`` beside an eigenvalue that n modes share."""
+def _multiplicities(ax, z, color, scale: float | None = None) -> None:
+    """Write ``x n`` beside an eigenvalue that n modes share (equal to 1e-6 of ``scale``)."""
     if z.size < 2:
         return
-    scale = max(float(np.abs(z).max()), 1e-12)
+    scale = max(float(np.abs(z).max()) if scale is None else scale, 1e-12)
     keys = np.round(z / scale, 6)
     for k in dict.fromkeys(keys.tolist()):
         n = int(np.sum(keys == k))
@@ -74,6 +74,8 @@ def _multiplicities(ax, z, color) -> None:
 
 
 def _draw_modes(ax, modes, counts: bool = True) -> None:
+    # One scale for all kinds: modes at 1e-16 and -1e-16 of a 30 1/s loop coincide.
+    scale = max((abs(m.eigenvalue) for m in modes), default=1.0)
     for kind in ("task", "null", "common"):
         z = np.array([m.eigenvalue for m in modes if m.kind == kind])
         if z.size:
@@ -86,7 +88,7 @@ def _draw_modes(ax, modes, counts: bool = True) -> None:
                 **_MODE_MARKERS[kind],
             )
             if counts:
-                _multiplicities(ax, z, MODE_COLORS[kind])
+                _multiplicities(ax, z, MODE_COLORS[kind], scale)
 
 
 def _mode_axes(ax, modes, kind_of_plot, dt):
@@ -116,7 +118,7 @@ def _mode_axes(ax, modes, kind_of_plot, dt):
         ax.set_xlim(1 - 1.4 * span, 1 + 0.5 * span)
         ax.set_ylim(-0.7 * span, 0.7 * span)
         ax.ticklabel_format(axis="x", useOffset=1.0)
-        ax.set_title("zoom near z = 1: null-space and common modes")
+        ax.set_title("zoom near z = 1 (slow modes)")
     else:
         lo = min([m.eigenvalue.real for m in modes if m.kind != "task"] + [-1.0])
         ax.set_xlim(1.2 * lo, -0.2 * lo)
@@ -289,7 +291,7 @@ def _boundary_runs(ax, conf):
     ax.set_title("nonlinear simulation at the boundary")
     ax.grid(True, which="major")
     if runs:
-        ax.legend(loc="center right")
+        ax.legend(loc="lower right")
     else:
         ax.text(
             0.5,
@@ -523,9 +525,10 @@ def saturation_figure(ss):
     ax1.axhline(0.01, color="k", lw=0.6, label="1 %")
     ax1.set_xlabel("initial error $e_0$ [mm]")
     ax1.set_ylabel("$\\max\\,|e - e_{lin}|\\,/\\,e_0$")
-    ax1.set_title("where the linear prediction stops holding")
+    ax1.set_title("where the linear prediction fails")
     ax1.grid(True, which="major")
-    ax1.legend()
+    # Large errors deviate much: the lower right stays free.
+    ax1.legend(loc="lower right")
     return fig
 
 
