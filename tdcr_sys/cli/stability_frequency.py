@@ -28,7 +28,7 @@ def add_arguments(p) -> None:
     g.add_argument(
         "--frequency",
         action="store_true",
-        help="loop transfers L, S, T, loop-at-a-time and simultaneous margins (||S||inf, "
+        help="loop transfers L, S, T, loop-at-a-time and simultaneous margins (peak of S, "
         "min sigma(I + L), disk and delay margins) and the disturbance response at the "
         "cuts of --cut (default all three); plots with --plot",
     )

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import control as ct
@@ -32,16 +33,16 @@ _SYSTEM_STYLE = {"L": "tab:blue", "S": "tab:red", "T": "tab:green"}
 _CHANNEL_LIMIT = 9
 
 
+@contextmanager
 def _quiet():
     """Silence python-control's warnings while it draws.
 
     It warns about frequencies it extends on its own and about the
     encirclement count of integrators at s = 0; neither changes the curves.
     """
-    ctx = warnings.catch_warnings()
-    ctx.__enter__()
-    warnings.simplefilter("ignore")
-    return ctx
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield
 
 
 def _title(cm) -> str:
@@ -65,15 +66,12 @@ def plot_singular_values(cm, path, dpi: int | None = None) -> Path:
     ax = fig.subplots(1, 1)
     lt = cm.transfer
     omega = cm.omega
-    ctx = _quiet()
-    try:
+    with _quiet():
         for key, sys in (("L", lt.L), ("S", lt.S), ("T", lt.T)):
             resp = ct.singular_values_response(sys, omega)
             ct.singular_values_plot(
                 resp, ax=ax, title=False, color=_SYSTEM_STYLE[key], label=f"sigma({key})"
             )
-    finally:
-        ctx.__exit__(None, None, None)
     sim = cm.mimo
     ax.axhline(sim["S_inf"], color="tab:red", ls=":", lw=0.8)
     ax.annotate(
@@ -155,12 +153,9 @@ def plot_channels_bode(cm, path, dpi: int | None = None) -> Path:
     systems, names = _channel_systems(cm)
     fig = new_figure(width=PAGE_IN, height=5.0, layout="constrained")
     axes = fig.subplots(2, 1, sharex=True, squeeze=False)
-    ctx = _quiet()
-    try:
+    with _quiet():
         resp = [ct.frequency_response(s, cm.omega) for s in systems]
         ct.bode_plot(resp, ax=axes, title=False, dB=True, label=names, legend_loc="lower left")
-    finally:
-        ctx.__exit__(None, None, None)
     axes[0, 0].axhline(0.0, color="k", lw=0.6)
     axes[1, 0].axhline(-180.0, color="k", lw=0.6)
     axes[0, 0].set_ylabel("|l_i| [dB]")
@@ -189,8 +184,7 @@ def plot_channels_nyquist(cm, path, dpi: int | None = None) -> Path:
     systems, names = _channel_systems(cm)
     fig = new_figure(width=PAGE_IN, height=3.4, layout="constrained")
     ax = fig.subplots(1, 1)
-    ctx = _quiet()
-    try:
+    with _quiet():
         ct.nyquist_plot(
             systems,
             omega=cm.omega,
@@ -201,8 +195,6 @@ def plot_channels_nyquist(cm, path, dpi: int | None = None) -> Path:
             warn_encirclements=False,
             warn_nyquist=False,
         )
-    finally:
-        ctx.__exit__(None, None, None)
     alpha = cm.mimo["min_sigma_I_plus_L"]
     th = np.linspace(0, 2 * math.pi, 300)
     ax.plot(
@@ -252,8 +244,7 @@ def plot_disturbance(dr, path, dpi: int | None = None) -> Path:
     q_rows = [i for i, lab in enumerate(sys.output_labels) if lab.startswith("q[")]
     fig = new_figure(width=PAGE_IN, height=3.6, layout="constrained")
     ax = fig.subplots(1, 1)
-    ctx = _quiet()
-    try:
+    with _quiet():
         for rows, color, label in (
             (e_rows, "tab:blue", "sigma(delta -> e), mm per mm/s"),
             (q_rows, "tab:orange", "sigma(delta -> q), mm per mm/s"),
@@ -261,8 +252,6 @@ def plot_disturbance(dr, path, dpi: int | None = None) -> Path:
             part = ct.ss(sys.A, sys.B, sys.C[rows], sys.D[rows], sys.dt)
             resp = ct.singular_values_response(part, dr.omega)
             ct.singular_values_plot(resp, ax=ax, title=False, color=color, label=label)
-    finally:
-        ctx.__exit__(None, None, None)
     for g in dr.gains:
         ax.axvline(g["omega_rad_s"], color="k", ls=":", lw=0.8)
         ax.annotate(

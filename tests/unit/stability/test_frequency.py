@@ -148,3 +148,35 @@ def test_bad_cut_and_compensation_are_refused(eq_circle):
         fq.loop_transfer(eq_circle, "plant")
     with pytest.raises(ParameterError, match="compensation"):
         fq.disturbance_response(eq_circle, 0.0, 1.5)
+
+
+def _unstable_modes(loop, n: int) -> int:
+    """Eigenvalues outside the unit circle of the discrete loop with n samples of delay.
+
+    The three common modes stay at z = 1 (up to 3e-11 of difference noise)
+    whatever the delay: the loop does not see them, so they are not counted.
+    """
+    import control as ct
+
+    m = loop.ninputs
+    shift = np.eye(n, k=-1)
+    first, last = np.zeros((n, 1)), np.zeros((1, n))
+    first[0, 0], last[0, -1] = 1.0, 1.0
+    delay = ct.ss(
+        np.kron(np.eye(m), shift),
+        np.kron(np.eye(m), first),
+        np.kron(np.eye(m), last),
+        np.zeros((m, m)),
+        loop.dt,
+    )
+    closed = ct.feedback(loop * delay, ct.ss([], [], [], np.eye(m)))
+    return int(np.sum(np.abs(np.linalg.eigvals(closed.A)) > 1.0 + 1e-8))
+
+
+def test_motor_cut_delay_margin_against_the_delayed_loop(motor_d_margins):
+    """N whole samples of delay in all nine motors: stable up to the margin, not beyond."""
+    n_ok = math.floor(motor_d_margins.mimo["delay_margin_samples"])
+    loop = motor_d_margins.transfer.L
+    assert _unstable_modes(loop, n_ok) == 0
+    # the three task modes cross together
+    assert _unstable_modes(loop, n_ok + 1) >= 3
