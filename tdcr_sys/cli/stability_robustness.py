@@ -40,7 +40,7 @@ def add_arguments(p) -> None:
         "length = factor on the segment lengths, hole_angle = offset of every hole "
         "angle (rad), tau = an unmodelled first-order motor lag (s); found on the "
         "linearization by bisection and confirmed by simulation inside and outside each "
-        "end (about 15 s for all four on the continuous loop, 1 min at --dt 0.001)",
+        "end (seconds to a minute of CPU time, longest at --dt 0.001)",
     )
     p.add_argument(
         "--linearity",
@@ -50,7 +50,7 @@ def add_arguments(p) -> None:
         help="linearized versus nonlinear response, comma-separated from "
         f"{', '.join(OFFSET_KINDS)} or all (the default): the tip offset (mm) and the "
         "null-space offset (rad) up to which they agree within 1 %% and 5 %%, found by "
-        "bisection (about 10 s on the continuous loop, 1 min at --dt 0.001)",
+        "bisection (seconds to a minute of CPU time, longest at --dt 0.001)",
     )
 
 
