@@ -11,6 +11,7 @@ to disk and a bounded in-memory copy it should be flat.
     python bench/bench_memory.py                      # 30 s, 300 s, 3600 s circle
     python bench/bench_memory.py --durations 30 300   # shorter
     python bench/bench_memory.py --companion          # with the companion run (2 cores)
+    python bench/bench_memory.py --api --durations 30 # and simulate()'s bytes per step
 
 Without --companion the runs pass --no-companion (one core, half the
 computing time); the figures are written in every run.
@@ -42,14 +43,38 @@ def peak_rss(cmd: list[str]) -> tuple[float, float, int]:
     return usage.ru_maxrss / 1024.0, wall, proc.returncode
 
 
+def api_bytes_per_step(durations=(10.0, 20.0)) -> float:
+    """Bytes per step that ``simulate()`` holds at its peak (tracemalloc; slope of two runs).
+
+    Both runs are many step chunks long, so the fixed chunk buffers cancel.
+    """
+    import tracemalloc
+
+    from tdcr_sys.simulate import simulate
+
+    simulate("circle", duration=0.01)  # imports and first-call caches outside the measure
+    peaks = []
+    for duration in durations:
+        tracemalloc.start()
+        res = simulate("circle", duration=duration)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        del res
+    return (peaks[1] - peaks[0]) / ((durations[1] - durations[0]) / 1e-3)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--durations", type=float, nargs="+", default=[30.0, 300.0, 3600.0])
     parser.add_argument("--companion", action="store_true", help="keep the companion run")
     parser.add_argument("--format", choices=["csv", "parquet"], default="csv")
     parser.add_argument("--record-every", type=int, default=1)
+    parser.add_argument("--api", action="store_true", help="also simulate()'s bytes per step")
     args = parser.parse_args()
     py = sys.executable
+    if args.api:
+        per_step = api_bytes_per_step()
+        print(f"simulate() in Python, every step kept: {per_step:7.0f} B per step (tracemalloc)")
     base, wall, _ = peak_rss([py, "-c", "import tdcr_sys.simulate"])
     print(f"baseline  import tdcr_sys.simulate       peak RSS {base:7.1f} MB  ({wall:.1f} s)")
     with tempfile.TemporaryDirectory() as tmp:
