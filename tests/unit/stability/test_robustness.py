@@ -48,10 +48,10 @@ def test_lagged_plant_discrete_step_is_the_exact_zoh_step(robot):
     m[nt : 2 * nt, nt : 2 * nt] = -np.eye(nt) / tau
     m[nt : 2 * nt, 2 * nt :] = np.eye(nt) / tau
     expected = (expm(m * DT) @ np.concatenate([x, u]))[: 2 * nt]
-    assert np.allclose(plant._rhs(0.0, x, u), expected, rtol=0, atol=1e-12)
+    assert np.allclose(plant.dynamics(0.0, x, u), expected, rtol=0, atol=1e-12)
     # the outputs are the plain plant's
     plain = blocks.plant_block(robot, DT)
-    assert np.allclose(plant._out(0.0, x, u), plain._out(0.0, q, u), atol=0)
+    assert np.allclose(plant.output(0.0, x, u), plain.output(0.0, q, u), atol=0)
 
 
 def test_lagged_plant_continuous_rates_and_tau_check(robot):
@@ -59,7 +59,7 @@ def test_lagged_plant_continuous_rates_and_tau_check(robot):
     plant = lagged_plant_block(robot, tau, 0)
     x = np.concatenate([robot.tendon_lengths(robot.home()), np.ones(nt)])
     u = np.full(nt, 3.0)
-    assert np.allclose(plant._rhs(0.0, x, u), np.concatenate([np.ones(nt), np.full(nt, 40.0)]))
+    assert np.allclose(plant.dynamics(0.0, x, u), np.concatenate([np.ones(nt), np.full(nt, 40.0)]))
     with pytest.raises(ParameterError, match="tau"):
         lagged_plant_block(robot, 0.0, DT)
 
