@@ -48,8 +48,10 @@ MODE_COLORS = {"task": "tab:blue", "null": "tab:orange", "common": "tab:gray"}
 FORMATS = ("png", "pdf", "svg")
 # Raster resolution, dots per inch: a journal's minimum for line art is 300.
 DPI = 300
-# The same resolution under its earlier name (the diagram renderer uses it).
-PNG_DPI = DPI
+# Resolution of the block diagrams' PNG files (Graphviz), dots per inch: the
+# committed pictures of docs/ are drawn at it, so it stays apart from DPI.
+PNG_DPI = 110
+# Range of --dpi: below 50 nothing is legible, above 1200 files grow for nothing.
 MIN_DPI, MAX_DPI = 50, 1200
 # Print widths, inches: one column and the full page of a two-column journal.
 COLUMN_IN = 3.5
@@ -147,7 +149,7 @@ def new_figure(width: float, height: float, layout: str | None = None):
     return fig
 
 
-def check_formats(formats) -> tuple[str, ...]:
+def check_formats(formats, name: str = "figure format") -> tuple[str, ...]:
     """The figure formats asked for, checked against :data:`FORMATS`.
 
     Parameters
@@ -155,6 +157,8 @@ def check_formats(formats) -> tuple[str, ...]:
     formats : str or sequence of str
         ``"png"``, ``"png,pdf"`` or ``("png", "svg")``; case is ignored,
         repeats are dropped.
+    name : str, optional
+        Name of the option in error messages.
 
     Returns
     -------
@@ -172,26 +176,28 @@ def check_formats(formats) -> tuple[str, ...]:
     items = formats.split(",") if isinstance(formats, str) else list(formats)
     out = []
     for item in items:
-        fmt = check_choice("figure format", str(item).strip().lower().lstrip("."), FORMATS)
+        fmt = check_choice(name, str(item).strip().lower().lstrip("."), FORMATS)
         if fmt not in out:
             out.append(fmt)
     if not out:
         raise ParameterError(
-            f"figure format: give at least one of {', '.join(FORMATS)}",
-            name="formats",
+            f"{name}: give at least one of {', '.join(FORMATS)}",
+            name=name,
             value=formats,
             allowed=FORMATS,
         )
     return tuple(out)
 
 
-def check_dpi(dpi) -> int:
+def check_dpi(dpi, name: str = "dpi") -> int:
     """The raster resolution asked for (None: :data:`DPI`), dots per inch.
 
     Parameters
     ----------
     dpi : int or None
         Dots per inch of PNG files, 50 to 1200.
+    name : str, optional
+        Name of the option in error messages.
 
     Raises
     ------
@@ -200,7 +206,7 @@ def check_dpi(dpi) -> int:
     """
     from tdcr_sys.validation import check_integer
 
-    return DPI if dpi is None else check_integer("dpi", dpi, MIN_DPI, MAX_DPI)
+    return DPI if dpi is None else check_integer(name, dpi, MIN_DPI, MAX_DPI)
 
 
 def save_figure(fig, path, dpi: int = DPI, **kwargs) -> Path:
