@@ -26,7 +26,10 @@ def test_simulate_writes_csv_summary_and_figures(tmp_path):
     assert summary["steps"] == 2000
     assert summary["params"]["scenario"] == "circle"
     assert summary["params"]["psi_s"] == [0.0] * 6
-    for name in ("circle_figure.png", "circle_c_tendons.png", "circle_d_tendons.png"):
+    from tdcr_sys.plotting.simulation import figure_names
+
+    # every figure the run names, the companion's panel (d) too
+    for name in figure_names("circle"):
         assert (out / name).stat().st_size > 10_000
     assert not list(out.glob(".*.tmp"))
 
