@@ -153,24 +153,18 @@ def test_bad_cut_and_compensation_are_refused(eq_circle):
 def _unstable_modes(loop, n: int) -> int:
     """Eigenvalues outside the unit circle of the discrete loop with n samples of delay.
 
-    The three common modes stay at z = 1 (up to 3e-11 of difference noise)
-    whatever the delay: the loop does not see them, so they are not counted.
+    States: the loop's and a shift register of n samples per channel; the
+    delayed output of the register drives the loop, minus the loop's output
+    enters it.  The three common modes stay at z = 1 (up to 3e-11 of
+    difference noise) whatever the delay: the loop does not see them, so
+    they are not counted.
     """
-    import control as ct
-
     m = loop.ninputs
-    shift = np.eye(n, k=-1)
-    first, last = np.zeros((n, 1)), np.zeros((1, n))
-    first[0, 0], last[0, -1] = 1.0, 1.0
-    delay = ct.ss(
-        np.kron(np.eye(m), shift),
-        np.kron(np.eye(m), first),
-        np.kron(np.eye(m), last),
-        np.zeros((m, m)),
-        loop.dt,
-    )
-    closed = ct.feedback(loop * delay, ct.ss([], [], [], np.eye(m)))
-    return int(np.sum(np.abs(np.linalg.eigvals(closed.A)) > 1.0 + 1e-8))
+    shift = np.kron(np.eye(m), np.eye(n, k=-1))
+    first = np.kron(np.eye(m), np.eye(n, 1))
+    last = np.kron(np.eye(m), np.eye(1, n, n - 1))
+    a_cl = np.block([[loop.A, loop.B @ last], [-first @ loop.C, shift]])
+    return int(np.sum(np.abs(np.linalg.eigvals(a_cl)) > 1.0 + 1e-8))
 
 
 def test_motor_cut_delay_margin_against_the_delayed_loop(motor_d_margins):
@@ -180,3 +174,14 @@ def test_motor_cut_delay_margin_against_the_delayed_loop(motor_d_margins):
     assert _unstable_modes(loop, n_ok) == 0
     # the three task modes cross together
     assert _unstable_modes(loop, n_ok + 1) >= 3
+
+
+def test_discrete_cut_is_the_zero_order_hold_of_the_continuous_one(motor_c, motor_d_margins):
+    """ct.c2d(L, dt, "zoh") of the continuous cut equals the cut of the 1 ms loop itself."""
+    import control as ct
+
+    zoh = ct.c2d(motor_c.L, DT, "zoh")
+    lin_d = motor_d_margins.transfer.L
+    for w in OMEGAS:
+        a, b = mimo.evaluate(zoh, w), mimo.evaluate(lin_d, w)
+        assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))

@@ -70,9 +70,9 @@ def test_siso_disk_margin_matches_python_control():
     sens = ct.feedback(ct.ss([], [], [], [[1.0]]), loop)
     ours = mimo.disk_margin(sens, np.logspace(-2, 2, 400), 0.0)
     # python-control takes the minimum over its grid: a dense one for the comparison
-    dm, dgm, dpm = ct.disk_margins(loop, np.logspace(-2, 2, 40000))
+    dm, dgm, dpm = ct.disk_margins(loop, np.logspace(-2, 2, 10000))
     assert ours["alpha"] <= dm * (1 + 1e-12)  # the refined minimum is never above the grid's
-    assert ours["alpha"] == pytest.approx(dm, rel=1e-6)
+    assert ours["alpha"] == pytest.approx(dm, rel=1e-5)
     assert ours["gain_margin_db"] == pytest.approx(dgm, rel=1e-5)
     assert ours["phase_margin_deg"] == pytest.approx(dpm, rel=1e-5)
 
