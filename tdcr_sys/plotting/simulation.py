@@ -328,6 +328,27 @@ def _disturbance_signal(run):
     return t, delta
 
 
+def _difference(disturbed, clean):
+    """Times and tendon lengths of ``disturbed`` minus those of ``clean``, mm.
+
+    Runs kept on different grids (another step or record stride) are
+    compared at the disturbed run's samples within the clean run's span.
+    """
+    t, q = disturbed.time, disturbed.outputs["q"]
+    tc, qc = clean.time, clean.outputs["q"]
+    if t.shape == tc.shape and np.array_equal(t, tc):
+        return t, q - qc
+    keep = (t >= tc[0]) & (t <= tc[-1])
+    if not keep.any():
+        raise ParameterError(
+            "companion: the two runs do not overlap in time; their tendon lengths cannot be "
+            "compared",
+            name="companion",
+        )
+    t = t[keep]
+    return t, q[:, keep] - np.array([np.interp(t, tc, row) for row in qc])
+
+
 @styled
 def plot_disturbance(ax, disturbed, clean=None, diff_ax=None):
     """(d) The disturbance delta(t) on each tendon, mm/s, and its effect on the tendon lengths, mm.
@@ -357,19 +378,12 @@ def plot_disturbance(ax, disturbed, clean=None, diff_ax=None):
     if diff_ax is None or clean is None:
         ax.set_xlabel("time [s]")
         return
-    if clean.outputs["q"].shape != disturbed.outputs["q"].shape:
-        raise ParameterError(
-            "companion: the two runs need the same time grid to compare their tendon lengths",
-            name="companion",
-        )
     ax.tick_params(labelbottom=False)
-    dq = disturbed.outputs["q"] - clean.outputs["q"]
-    s = _stride(dq.shape[1])
+    t, dq = _difference(disturbed, clean)
+    s = _stride(t.size)
     for i in range(n * m):
         k, j = divmod(i, m)
-        diff_ax.plot(
-            disturbed.time[s], dq[i, s], color=SEGMENT_COLORS[k % 5], ls=TENDON_STYLES[j % 4]
-        )
+        diff_ax.plot(t[s], dq[i, s], color=SEGMENT_COLORS[k % 5], ls=TENDON_STYLES[j % 4])
     peak = float(np.abs(dq).max())
     diff_ax.set_title(f"effect: $q - q_{{undisturbed}}$ (largest {peak:.2g} mm)", loc="left")
     diff_ax.set_ylabel("$\\Delta q$ [mm]")

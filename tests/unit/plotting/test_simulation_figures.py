@@ -171,6 +171,21 @@ def test_disturbance_panel_draws_delta_and_the_difference(figure, clean, disturb
     assert line.get_ydata() == pytest.approx(dq[8, :: math.ceil(dq.shape[1] / 4000)])
 
 
+def test_runs_on_different_grids_are_compared_at_common_times(clean, disturbed):
+    import copy
+
+    thin = copy.copy(clean)
+    thin.time = clean.time[::7]
+    thin.outputs = {"q": clean.outputs["q"][:, ::7]}
+    t, dq = ps._difference(disturbed, thin)
+    assert t[0] == 0.0 and t[-1] <= thin.time[-1]
+    # the thinned run is interpolated linearly between its samples
+    expect = disturbed.outputs["q"][:, : t.size] - np.array(
+        [np.interp(t, thin.time, row) for row in thin.outputs["q"]]
+    )
+    assert dq == pytest.approx(expect)
+
+
 def test_no_axes_is_empty(figure, clean):
     for fig in (figure, ps.paper_figure(clean)):
         for ax in fig.get_axes():
