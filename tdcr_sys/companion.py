@@ -48,7 +48,12 @@ def _run(kwargs, plant_spec):
         from tdcr_sys.fmi.plant import fmu_plant_block
 
         plant = fmu_plant_block(plant_spec["fmu"], dt=plant_spec["dt"])
-    return simulate(plant=plant, max_points=KEEP_POINTS, progress=False, **kwargs)
+    try:
+        return simulate(plant=plant, max_points=KEEP_POINTS, progress=False, **kwargs)
+    finally:
+        if plant is not None:
+            # a child process ends with os._exit: no finalizer would delete the FMU's files
+            plant.fmu.close()
 
 
 def _child(conn, kwargs, plant_spec, parent):
