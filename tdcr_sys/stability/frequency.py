@@ -279,7 +279,7 @@ class CutMargins:
             "cut": self.cut,
             "signal": _CUT_TEXT[self.cut],
             "dt": self.dt,
-            "channels_names": self.transfer.channels,
+            "channel_names": self.transfer.channels,
             "loop_at_a_time": self.channels,
             "simultaneous": self.mimo,
             "analytic": self.analytic,
