@@ -59,8 +59,10 @@ def check(args) -> dict:
     Raises
     ------
     ParameterError
-        For a cut not in :data:`CUT_NAMES` or a compensation outside [0, 1].
+        For a cut not in :data:`CUT_NAMES`, a compensation outside [0, 1], or a
+        compensation without the disturbance cut.
     """
+    from tdcr_sys.errors import ParameterError
     from tdcr_sys.validation import check_choice, check_number
 
     cuts = []
@@ -69,8 +71,17 @@ def check(args) -> dict:
         if cut not in cuts:
             cuts.append(cut)
     run = bool(args.frequency or cuts)
+    cuts = tuple(cuts) or CUT_NAMES
     comp = check_number("--frequency-compensation", args.frequency_compensation, 0.0, 1.0)
-    return {"run": run, "cuts": tuple(cuts) or CUT_NAMES, "compensation": comp}
+    if comp and not (run and "disturbance" in cuts):
+        # An option that would change nothing is refused rather than ignored.
+        raise ParameterError(
+            "--frequency-compensation acts only on the disturbance cut: give it with "
+            "--frequency or --cut disturbance",
+            name="--frequency-compensation",
+            value=comp,
+        )
+    return {"run": run, "cuts": cuts, "compensation": comp}
 
 
 def results(an, opt, args):

@@ -77,6 +77,8 @@ def test_text_says_what_each_number_is(capsys):
     [
         (["--cut", "plant"], "--cut"),
         (["--frequency", "--frequency-compensation", "1.5"], "--frequency-compensation"),
+        (["--cut", "motor", "--frequency-compensation", "0.5"], "--frequency-compensation"),
+        (["--frequency-compensation", "0.5"], "--frequency-compensation"),
     ],
 )
 def test_bad_options_exit_2_before_running(args, says, capsys):
