@@ -240,8 +240,13 @@ def test_files_are_written_per_format_and_vector_files_are_valid(written, clean,
             assert int.from_bytes(data[16:20], "big") == round(50 * size[0])
         elif f.suffix == ".pdf":
             assert data.startswith(b"%PDF-") and data.rstrip().endswith(b"%%EOF")
+            # fonts embedded as TrueType, never as type 3 (refused by publishers)
+            assert b"/FontFile2" in data and b"/Type3" not in data
         else:
-            assert ET.parse(f).getroot().tag == "{http://www.w3.org/2000/svg}svg"
+            root = ET.parse(f).getroot()
+            assert root.tag == "{http://www.w3.org/2000/svg}svg"
+            # text stays text (editable), not glyph paths
+            assert any(True for _ in root.iter("{http://www.w3.org/2000/svg}text"))
 
 
 def test_vector_files_are_reproducible(tmp_path, clean):
