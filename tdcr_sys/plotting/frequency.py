@@ -73,21 +73,20 @@ def plot_singular_values(cm, path, dpi: int | None = None) -> Path:
                 resp, ax=ax, title=False, color=_SYSTEM_STYLE[key], label=f"sigma({key})"
             )
     sim = cm.mimo
-    ax.axhline(sim["S_inf"], color="tab:red", ls=":", lw=0.8)
-    ax.annotate(
-        f"||S||inf = {sim['S_inf']:.4g} at {sim['S_peak_rad_s']:.4g} rad/s",
-        (sim["S_peak_rad_s"], sim["S_inf"]),
-        textcoords="offset points",
-        xytext=(5, 6),
+    ax.axhline(
+        sim["S_inf"],
         color="tab:red",
+        ls=":",
+        lw=0.8,
+        label=f"||S||inf = {sim['S_inf']:.4g} at {sim['S_peak_rad_s']:.4g} rad/s",
     )
     ax.set_xlabel("frequency [rad/s]")
     ax.set_ylabel("singular value [factor]")
     hidden = _sigma_limits(ax, [lt.L, lt.S, lt.T], omega)
     ax.set_title(
         _title(cm)
-        + "\nevery singular value of L (loop transfer), S = (I + L)^-1, T = L (I + L)^-1"
-        + (f"; {hidden}" if hidden else "")
+        + "\nsingular values of L, S = (I + L)^-1 and T = L (I + L)^-1"
+        + (f"\n{hidden}" if hidden else "")
     )
     _legend_once(ax)
     return save_figure(fig, path, dpi=dpi)
@@ -163,8 +162,7 @@ def plot_channels_bode(cm, path, dpi: int | None = None) -> Path:
     axes[1, 0].set_xlabel("frequency [rad/s]")
     pm = min(c["phase_margin_deg"] for c in cm.channels if c["phase_margin_deg"] is not None)
     axes[0, 0].set_title(
-        _title(cm) + "\nl_i: channel i broken, the others closed; "
-        f"smallest phase margin {pm:.2f} deg"
+        _title(cm) + f"\nl_i: channel i broken, the others closed; smallest PM {pm:.2f} deg"
     )
     return save_figure(fig, path, dpi=dpi)
 
@@ -267,10 +265,10 @@ def plot_disturbance(dr, path, dpi: int | None = None) -> Path:
     )
     ax.set_xlabel("frequency [rad/s]")
     ax.set_ylabel("gain [mm per mm/s]")
-    where = f"discrete loop, dt = {dr.dt:g} s" if dr.dt else "continuous loop"
+    where = f"dt = {dr.dt:g} s" if dr.dt else "continuous"
     ax.set_title(
-        f"tendon-rate disturbance delta to tip error e and tendon lengths q\n({where}, "
-        f"compensation c = {dr.compensation:g}); dotted: the paper's disturbance frequencies"
+        f"disturbance delta to tip error e and tendon lengths q ({where}, c = "
+        f"{dr.compensation:g})\ndotted: the paper's disturbance frequencies"
     )
     _legend_once(ax)
     return save_figure(fig, path, dpi=dpi)
