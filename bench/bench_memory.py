@@ -72,9 +72,6 @@ def main() -> None:
     parser.add_argument("--api", action="store_true", help="also simulate()'s bytes per step")
     args = parser.parse_args()
     py = sys.executable
-    if args.api:
-        per_step = api_bytes_per_step()
-        print(f"simulate() in Python, every step kept: {per_step:7.0f} B per step (tracemalloc)")
     base, wall, _ = peak_rss([py, "-c", "import tdcr_sys.simulate"])
     print(f"baseline  import tdcr_sys.simulate       peak RSS {base:7.1f} MB  ({wall:.1f} s)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -96,6 +93,10 @@ def main() -> None:
             )
             for p in out.glob("result.*"):
                 p.unlink()  # a 1-hour CSV is 2.5 GB: do not keep it until the end
+    if args.api:
+        # last: a child's ru_maxrss includes this process's memory before the child's exec
+        per_step = api_bytes_per_step()
+        print(f"simulate() in Python, every step kept: {per_step:7.0f} B per step (tracemalloc)")
 
 
 if __name__ == "__main__":
