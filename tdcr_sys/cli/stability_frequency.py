@@ -99,7 +99,6 @@ def results(an, opt, args):
     if not opt["run"]:
         return
     from tdcr_sys.stability.frequency import frequency_analysis
-    from tdcr_sys.stability.frequency_report import format_frequency
 
     fa = frequency_analysis(an.equilibrium, opt["cuts"], an.dt, opt["compensation"])
     dpi = getattr(args, "dpi", None)
@@ -107,4 +106,4 @@ def results(an, opt, args):
     def plot(folder):
         return fa.plot(folder, dpi=dpi)
 
-    yield "frequency", fa, [format_frequency(fa)], plot
+    yield "frequency", fa, [fa.report()], plot

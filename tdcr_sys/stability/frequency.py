@@ -508,6 +508,12 @@ class FrequencyAnalysis:
             "cuts": {k: v.to_dict() for k, v in self.cuts.items()},
         }
 
+    def report(self) -> str:
+        """The text of :func:`tdcr_sys.stability.frequency_report.format_frequency`."""
+        from tdcr_sys.stability.frequency_report import format_frequency
+
+        return format_frequency(self)
+
     def plot(self, folder, dpi: int | None = None) -> list:
         """Bode, Nyquist and singular-value plots of each cut as PNGs in ``folder``.
 
