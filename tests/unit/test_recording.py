@@ -232,3 +232,11 @@ def test_stream_options_are_checked(tmp_path):
     with pytest.raises(ValueError, match="max_points"):
         simulate("circle", duration=0.01, max_points=1)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_run_refused_before_its_first_step_removes_its_staged_file(tmp_path):
+    stream = ResultStream(tmp_path / "result.csv")
+    assert len(list(tmp_path.iterdir())) == 1  # the staged file
+    with pytest.raises(ValueError, match="kp"):
+        simulate("circle", duration=0.01, kp=-1.0, stream=stream)
+    assert list(tmp_path.iterdir()) == []
