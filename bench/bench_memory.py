@@ -92,7 +92,7 @@ def main() -> None:
                 flush=True,
             )
             for p in out.glob("result.*"):
-                p.unlink()  # a 1-hour CSV is 2.5 GB: do not keep it until the end
+                p.unlink()  # a 1-hour CSV is 2.8 GB: do not keep it until the end
     if args.api:
         # last: a child's ru_maxrss includes this process's memory before the child's exec
         per_step = api_bytes_per_step()
