@@ -251,7 +251,8 @@ class CutMargins:
         ``python_control`` (``ct.stability_margins`` of the same channel).
     mimo : dict
         ``S_inf``, ``T_inf`` (factors) with their frequencies,
-        ``min_sigma_I_plus_L``, ``guaranteed_from_min_sigma``, the disk
+        ``closed_loop_unstable_poles`` (the guarantees below are None when
+        it is not 0), ``min_sigma_I_plus_L``, ``guaranteed_from_min_sigma``, the disk
         margins ``disk_balanced`` (diagonal perturbations, mu upper bound)
         and ``disk_balanced_full_block`` (any coupled perturbation), and
         ``delay_margin_s`` / ``delay_margin_samples`` for one delay in every
@@ -316,6 +317,14 @@ def _analytic(lt: LoopTransfer) -> dict:
     }
 
 
+def _unstable_poles(lt: LoopTransfer) -> int:
+    """Closed-loop poles outside the stability region (the common modes at 0 or 1 are not)."""
+    poles = lt.S.poles()
+    if lt.dt:
+        return int(np.sum(np.abs(poles) > 1.0 + 1e-8))
+    return int(np.sum(poles.real > 1e-8 * max(1.0, float(np.max(np.abs(poles), initial=0.0)))))
+
+
 def cut_margins(lt: LoopTransfer, omega=None) -> CutMargins:
     """Margins of one cut: loop-at-a-time per channel and simultaneous (MIMO).
 
@@ -334,8 +343,15 @@ def cut_margins(lt: LoopTransfer, omega=None) -> CutMargins:
     for name, ch in zip(lt.channels, channels):
         ch["channel"] = name
     sim = mimo.sensitivity_margins(lt.S, lt.T, lt.L, omega)
-    sim["disk_balanced"] = mimo.disk_margin(lt.S, omega, 0.0, structured=True)
-    sim["disk_balanced_full_block"] = mimo.disk_margin(lt.S, omega, 0.0, structured=False)
+    sim["closed_loop_unstable_poles"] = _unstable_poles(lt)
+    if sim["closed_loop_unstable_poles"]:
+        # Margins measure the distance to instability of a stable loop; for
+        # an unstable one the guarantees do not hold and are not reported.
+        sim["guaranteed_from_min_sigma"] = None
+        sim["disk_balanced"] = sim["disk_balanced_full_block"] = None
+    else:
+        sim["disk_balanced"] = mimo.disk_margin(lt.S, omega, 0.0, structured=True)
+        sim["disk_balanced_full_block"] = mimo.disk_margin(lt.S, omega, 0.0, structured=False)
     tau, w_tau = mimo.simultaneous_delay_margin(lt.L, omega)
     sim["delay_margin_s"] = tau
     sim["delay_margin_samples"] = None if tau is None or not lt.dt else tau / lt.dt

@@ -34,6 +34,21 @@ def _channel_line(ch: dict) -> str:
     )
 
 
+def _guarantees(sim: dict) -> list:
+    g = sim["guaranteed_from_min_sigma"]
+    disk, full = sim["disk_balanced"], sim["disk_balanced_full_block"]
+    return [
+        f"  min sigma(I + L) = {sim['min_sigma_I_plus_L']:.5g} at "
+        f"{sim['min_sigma_at_rad_s']:.4g} rad/s: guarantees "
+        f"gain x [{g['gain_min']:.4g}, {_num(g['gain_max'], '.4g', 'unbounded')}], phase "
+        f"+-{g['phase_margin_deg']:.2f} deg",
+        f"  disk margin, each channel on its own (mu upper bound): alpha = {disk['alpha']:.5g} "
+        f"at {disk['at_rad_s']:.4g} rad/s: {_gains(disk)}",
+        f"  disk margin, any coupled perturbation (full block): alpha = {full['alpha']:.5g}: "
+        f"{_gains(full)}",
+    ]
+
+
 def format_cut(cm) -> str:
     """The margins of one loop cut as text.
 
@@ -44,29 +59,29 @@ def format_cut(cm) -> str:
     """
     d = cm.to_dict()
     sim = d["simultaneous"]
-    g = sim["guaranteed_from_min_sigma"]
     lines = [
         f"cut {d['cut']}: {d['signal']}",
         " loop-at-a-time (one channel broken, the others closed):",
     ]
     lines += [_channel_line(ch) for ch in d["loop_at_a_time"]]
-    disk, full = sim["disk_balanced"], sim["disk_balanced_full_block"]
     lines += [
         " simultaneous (all channels at once):",
         f"  ||S||inf = {sim['S_inf']:.5g} at {sim['S_peak_rad_s']:.4g} rad/s, ||T||inf = "
         f"{sim['T_inf']:.5g} at {sim['T_peak_rad_s']:.4g} rad/s",
-        f"  min sigma(I + L) = {sim['min_sigma_I_plus_L']:.5g} at "
-        f"{sim['min_sigma_at_rad_s']:.4g} rad/s: guarantees "
-        f"gain x [{g['gain_min']:.4g}, {_num(g['gain_max'], '.4g', 'unbounded')}], phase "
-        f"+-{g['phase_margin_deg']:.2f} deg",
-        f"  disk margin, each channel on its own (mu upper bound): alpha = {disk['alpha']:.5g} "
-        f"at {disk['at_rad_s']:.4g} rad/s: {_gains(disk)}",
-        f"  disk margin, any coupled perturbation (full block): alpha = {full['alpha']:.5g}: "
-        f"{_gains(full)}",
+    ]
+    if sim["closed_loop_unstable_poles"]:
+        lines.append(
+            f"  the closed loop is NOT stable ({sim['closed_loop_unstable_poles']} unstable "
+            f"poles): min sigma(I + L) = {sim['min_sigma_I_plus_L']:.5g} and the disk margins "
+            "guarantee nothing"
+        )
+    else:
+        lines += _guarantees(sim)
+    lines.append(
         "  one delay in every channel: "
         f"{_delay(sim['delay_margin_s'], sim['delay_margin_samples'])} (crossover "
-        f"{_num(sim['delay_crossover_rad_s'], '.4g', '-')} rad/s)",
-    ]
+        f"{_num(sim['delay_crossover_rad_s'], '.4g', '-')} rad/s)"
+    )
     a = d["analytic"]
     if a and "gain_crossover_rad_s" in a:
         lines.append(

@@ -185,3 +185,16 @@ def test_discrete_cut_is_the_zero_order_hold_of_the_continuous_one(motor_c, moto
     for w in OMEGAS:
         a, b = mimo.evaluate(zoh, w), mimo.evaluate(lin_d, w)
         assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))
+
+
+def test_an_unstable_loop_gets_no_guarantees(eq_circle):
+    """Kp dt = 2.5: each axis' gain margin is 2/(Kp dt) = 0.8 (< 1), nothing is guaranteed."""
+    cm = fq.cut_margins(fq.loop_transfer(eq_circle.with_kp(2500.0), "v_cmd", DT))
+    assert cm.mimo["closed_loop_unstable_poles"] == 3
+    assert cm.mimo["guaranteed_from_min_sigma"] is None
+    assert cm.mimo["disk_balanced"] is None
+    for ch in cm.channels:
+        assert ch["gain_margin"] == pytest.approx(0.8, rel=1e-6)
+    from tdcr_sys.stability.frequency_report import format_cut
+
+    assert "NOT stable (3 unstable poles)" in format_cut(cm)
