@@ -190,7 +190,7 @@ def plot_tracking(ax, result, backbones: int = 4, legend: bool = True):
     for i, k in enumerate(np.linspace(0, psi.shape[1] - 1, backbones).astype(int)):
         pts = robot.backbone(psi[:, k], 10)
         shade = str(round(0.75 - 0.55 * i / max(1, backbones - 1), 2))
-        ax.plot(*pts.T, color=shade, lw=0.9, zorder=1, label=f"robot at t = {t[k]:.3g} s")
+        ax.plot(*pts.T, color=shade, lw=0.9, zorder=1, label=f"robot at {t[k]:.3g} s")
         shapes.append(pts.T)
     ax.plot(*p[:, s], "-", color="tab:blue", lw=1.6, zorder=2, label="actual $P$")
     ax.plot(*pd[:, s], "--", color="tab:red", lw=1.0, zorder=3, label="desired $P_d$")
@@ -421,10 +421,24 @@ def draw_panel(target, panel: str, result, companion=None) -> None:
     clean, dist = _runs(result, companion)
     target.suptitle(panel_title(panel, result, companion), x=0.02, ha="left", fontsize=8)
     if panel == "a":
-        ax = target.add_subplot(projection="3d")
+        # The legend gets a row of its own, anchored at its bottom: the layout
+        # does not see the 3-D axis labels, which reach below the axes.
+        grid = target.add_gridspec(2, 1, height_ratios=(1.0, 0.3))
+        ax = target.add_subplot(grid[0], projection="3d")
         plot_tracking(ax, result, legend=False)
+        lax = target.add_subplot(grid[1])
+        lax.axis("off")
         handles, labels = ax.get_legend_handles_labels()
-        target.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False)
+        lax.legend(
+            handles,
+            labels,
+            loc="lower center",
+            ncol=3,
+            frameon=False,
+            borderaxespad=0,
+            handlelength=1.6,
+            columnspacing=1.2,
+        )
     elif panel == "b":
         ax, log_ax = target.subplots(2, 1, sharex=True)
         plot_error(ax, result, companion, log_ax=log_ax)

@@ -118,7 +118,7 @@ def test_3d_panel_has_equal_scales_and_marks_the_start_points(figure, clean):
     assert box / box[0] == pytest.approx(ranges / ranges[0], rel=1e-6)
     labels = _legend_labels(_panel(figure, "(a)"))
     assert "$P_s$ (start)" in labels and "$P_d(0)$" in labels
-    assert sum(lab.startswith("robot at t = ") for lab in labels) == 4
+    assert sum(lab.startswith("robot at ") for lab in labels) == 4
     # the desired path is drawn above the actual one
     lines = {line.get_label(): line for line in ax.get_lines()}
     assert not ax.computed_zorder
@@ -134,6 +134,24 @@ def test_error_panel_shows_both_runs_and_the_settling_time(figure, clean, distur
     assert f"settled from {ts:.3g} s" in labels
     log_ax = b.axes[1]
     assert log_ax.get_yscale() == "log"
+
+
+def test_3d_axis_labels_stay_clear_of_the_legend(figure, clean, disturbed):
+    from matplotlib.legend import Legend
+
+    for fig in (figure, ps.panel_figure("a", clean, disturbed)):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        ax = next(a for a in fig.get_axes() if a.name == "3d")
+        legend = next(lg for lg in fig.findobj(Legend) if "$P_d(0)$" in _legend_labels_of(lg))
+        box = legend.get_window_extent(renderer)
+        for label in (ax.xaxis.label, ax.yaxis.label, ax.zaxis.label):
+            assert not label.get_window_extent(renderer).overlaps(box), label.get_text()
+        assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1  # not cut at the page edge
+
+
+def _legend_labels_of(legend) -> list[str]:
+    return [t.get_text() for t in legend.get_texts()]
 
 
 def test_no_legend_or_title_overlaps_another_one(figure):
@@ -189,6 +207,9 @@ def test_runs_on_different_grids_are_compared_at_common_times(clean, disturbed):
 def test_no_axes_is_empty(figure, clean):
     for fig in (figure, ps.paper_figure(clean)):
         for ax in fig.get_axes():
+            if ax.name != "3d" and not ax.axison:  # a frameless legend holder
+                assert ax.get_legend() is not None
+                continue
             assert ax.get_lines() or ax.collections, ax.get_title()
 
 
