@@ -54,6 +54,9 @@ __all__ = [
     "output_rows",
     "loop_ranks",
     "actuated_plant",
+    "minimal_siso_matrices",
+    "frequency_response_matrices",
+    "siso_grid_margins",
     "loop_margins",
     "saturation_error",
 ]
@@ -557,22 +560,51 @@ def actuated_plant(loop) -> ct.InterconnectedSystem:
     return sys
 
 
-def _minimal_siso(a, b, c, d, dt):
-    """Controllable-and-observable part of (A, b, c, d) by orthogonal projections."""
+def minimal_siso_matrices(a, b, c, d, dt):
+    """``(A, b, c, d)`` of the controllable and observable part of a SISO realization.
+
+    By orthogonal projections; the units stay those of the input.
+
+    Parameters
+    ----------
+    a, b, c, d : ndarray
+        State-space matrices (n, n), (n, 1), (1, n), (1, 1); the states in
+        mm (tendon lengths), the input and output in the channel's unit.
+    dt : float
+        Sample time, s (0 = continuous).
+    """
     vc, _ = controllable_subspace(a, b, dt)
     a1, b1, c1 = vc.T @ a @ vc, vc.T @ b, c @ vc
     _, obs = unobservable_subspace(a1, c1, dt)
     return obs.T @ a1 @ obs, obs.T @ b1, c1 @ obs, d
 
 
-def _freq_resp(a, b, c, d, omega, dt):
-    """Frequency response C (x I - A)^-1 B + D at x = j omega or exp(j omega dt)."""
+def frequency_response_matrices(a, b, c, d, omega, dt) -> np.ndarray:
+    """Frequency response ``C (x I - A)^-1 B + D`` at ``x = j omega`` or ``exp(j omega dt)``.
+
+    Parameters
+    ----------
+    a, b, c, d : array_like
+        State-space matrices (n, n), (n, m), (p, n), (p, m).
+    omega : float or array_like
+        Frequencies, rad/s (discrete: at most ``pi/dt``).
+    dt : float
+        Sample time, s (0 = continuous).
+
+    Returns
+    -------
+    ndarray (n_omega, p, m), complex
+        In the output's unit per input unit.
+    """
+    a, b, c, d = (np.asarray(v, dtype=float) for v in (a, b, c, d))
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    x = np.exp(1j * omega * dt) if dt else 1j * omega
     n = a.shape[0]
-    out = []
-    for w in np.atleast_1d(omega):
-        x = np.exp(1j * w * dt) if dt else 1j * w
-        out.append(c @ np.linalg.solve(x * np.eye(n) - a, b) + d if n else d.astype(complex))
-    return np.array(out)
+    if n == 0:
+        return np.repeat(d.astype(complex)[None], omega.size, axis=0)
+    # One batched solve for all frequencies (the same LAPACK solve per point).
+    lhs = x[:, None, None] * np.eye(n) - a
+    return c @ np.linalg.solve(lhs, np.broadcast_to(b, (omega.size, *b.shape))) + d
 
 
 def _phase_margin(resp, grid, logmag):
@@ -612,7 +644,7 @@ def _gain_margin(resp, grid, vals, dt):
     return float(gm), float(wp)
 
 
-def _siso_margins(a, b, c, d, dt, w_lo, w_hi):
+def siso_grid_margins(a, b, c, d, dt, w_lo, w_hi) -> dict:
     """Gain and phase margins of one loop channel from its frequency response.
 
     python-control's ``stability_margins`` mis-reads the loop's integrator
@@ -620,13 +652,30 @@ def _siso_margins(a, b, c, d, dt, w_lo, w_hi):
     crossover at omega = 0); this searches the response on a grid from
     ``w_lo`` to ``w_hi`` (the Nyquist frequency for discrete loops) and
     refines crossings with Brent's method.
+
+    Parameters
+    ----------
+    a, b, c, d : ndarray
+        SISO loop transfer (negative-feedback convention), e.g. from
+        :func:`minimal_siso_matrices`.
+    dt : float
+        Sample time, s (0 = continuous).
+    w_lo, w_hi : float
+        Frequency range searched, rad/s, ``0 < w_lo < w_hi``.
+
+    Returns
+    -------
+    dict
+        ``gain_margin`` (factor; None = no phase crossover),
+        ``gain_margin_db``, ``phase_crossover_rad_s``, ``phase_margin_deg``
+        and ``gain_crossover_rad_s`` (None = no gain crossover).
     """
 
     def resp(w):
-        return complex(_freq_resp(a, b, c, d, [w], dt)[0].squeeze())
+        return complex(frequency_response_matrices(a, b, c, d, w, dt)[0].squeeze())
 
     grid = np.logspace(math.log10(w_lo), math.log10(w_hi), 1500)
-    vals = np.array([resp(w) for w in grid])
+    vals = frequency_response_matrices(a, b, c, d, grid, dt)[:, 0, 0]
     logmag = np.log(np.abs(vals) + 1e-300)
     pm, wc = _phase_margin(resp, grid, logmag)
     gm, wp = _gain_margin(resp, grid, vals, dt)
@@ -665,7 +714,7 @@ def loop_margins(lin_open: ct.StateSpace, dt: float, kp: float) -> dict:
         ``gain_crossover_rad_s``, ``phase_crossover_rad_s``, ``order`` of
         the minimal channel), ``coupling``, ``min_sigma_I_plus_L``.
     """
-    idx = [lin_open.output_labels.index(f"v_fb[{i}]") for i in range(3)]
+    idx = output_rows(lin_open, "v_fb", 3)
     a = lin_open.A
     b = lin_open.B
     c = -lin_open.C[idx]
@@ -674,12 +723,12 @@ def loop_margins(lin_open: ct.StateSpace, dt: float, kp: float) -> dict:
     w_lo = 1e-4 * min(max(kp, 1e-3), w_hi)
     channels = []
     for i in range(3):
-        ar, br, cr, dr = _minimal_siso(a, b[:, [i]], c[[i]], d[[i]][:, [i]], dt)
-        m = _siso_margins(ar, br, cr, dr, dt, w_lo, w_hi)
+        ar, br, cr, dr = minimal_siso_matrices(a, b[:, [i]], c[[i]], d[[i]][:, [i]], dt)
+        m = siso_grid_margins(ar, br, cr, dr, dt, w_lo, w_hi)
         m["order"] = int(ar.shape[0])
         channels.append(m)
     grid = np.logspace(math.log10(w_lo), math.log10(w_hi), 400)
-    resp = _freq_resp(a, b, c, d, grid, dt)
+    resp = frequency_response_matrices(a, b, c, d, grid, dt)
     diag = np.abs(np.einsum("kii->ki", resp))
     off = np.abs(resp - np.einsum("kii,ij->kij", resp, np.eye(3)))
     coupling = float(np.max(off / np.maximum(diag[:, :, None], 1e-300)))

@@ -34,7 +34,11 @@ import math
 import control as ct
 import numpy as np
 
-from tdcr_sys.stability.linear import _minimal_siso, _siso_margins
+from tdcr_sys.stability.linear import (
+    frequency_response_matrices,
+    minimal_siso_matrices,
+    siso_grid_margins,
+)
 
 __all__ = [
     "evaluate",
@@ -72,11 +76,7 @@ def evaluate(sys, omega: float) -> np.ndarray:
     -------
     ndarray (p, m), complex
     """
-    x = np.exp(1j * omega * sys.dt) if sys.isdtime(strict=True) else 1j * omega
-    a, b, c, d = sys.A, sys.B, sys.C, sys.D
-    if a.shape[0] == 0:
-        return d.astype(complex)
-    return c @ np.linalg.solve(x * np.eye(a.shape[0]) - a, b) + d
+    return response(sys, omega)[0]
 
 
 def response(sys, omega) -> np.ndarray:
@@ -89,7 +89,8 @@ def response(sys, omega) -> np.ndarray:
     omega : array_like
         Frequencies, rad/s.
     """
-    return np.array([evaluate(sys, float(w)) for w in np.atleast_1d(omega)])
+    dt = sys.dt if sys.isdtime(strict=True) else 0.0
+    return frequency_response_matrices(sys.A, sys.B, sys.C, sys.D, omega, dt)
 
 
 def frequency_grid(poles, dt: float, n: int = GRID_POINTS) -> np.ndarray:
@@ -171,7 +172,7 @@ def peak_gain(sys, omega) -> tuple[float, float]:
     def sigma_max(w):
         return float(np.linalg.svd(evaluate(sys, w), compute_uv=False)[0])
 
-    vals = np.array([sigma_max(w) for w in omega])
+    vals = np.linalg.svd(response(sys, omega), compute_uv=False)[:, 0]
     return _refine(sigma_max, omega, vals, True, _w_max(sys, omega))
 
 
@@ -193,7 +194,7 @@ def min_return_difference(loop, omega) -> tuple[float, float]:
     def sigma_min(w):
         return float(np.linalg.svd(eye + evaluate(loop, w), compute_uv=False)[-1])
 
-    vals = np.array([sigma_min(w) for w in omega])
+    vals = np.linalg.svd(eye + response(loop, omega), compute_uv=False)[:, -1]
     return _refine(sigma_min, omega, vals, False, _w_max(loop, omega))
 
 
@@ -399,7 +400,7 @@ def minimal_siso(sys) -> ct.StateSpace:
         SISO system, continuous or discrete.
     """
     dt = sys.dt if sys.isdtime(strict=True) else 0.0
-    a, b, c, d = _minimal_siso(sys.A, sys.B, sys.C, sys.D, dt)
+    a, b, c, d = minimal_siso_matrices(sys.A, sys.B, sys.C, sys.D, dt)
     return ct.ss(a, b, c, d, dt if dt else 0)
 
 
@@ -430,8 +431,8 @@ def siso_margins(sys, w_lo: float, w_hi: float) -> dict:
         minimal realization: gm, pm, wcg, wcp).
     """
     dt = sys.dt if sys.isdtime(strict=True) else 0.0
-    a, b, c, d = _minimal_siso(sys.A, sys.B, sys.C, sys.D, dt)
-    out = _siso_margins(a, b, c, d, dt, w_lo, w_hi)
+    a, b, c, d = minimal_siso_matrices(sys.A, sys.B, sys.C, sys.D, dt)
+    out = siso_grid_margins(a, b, c, d, dt, w_lo, w_hi)
     pm, wc = out["phase_margin_deg"], out["gain_crossover_rad_s"]
     delay = None if pm is None or not wc else math.radians(pm) / wc
     out["delay_margin_s"] = delay
@@ -500,7 +501,7 @@ def simultaneous_delay_margin(loop, omega) -> tuple[float | None, float | None]:
     def outside(w):
         return int(np.sum(np.abs(np.linalg.eigvals(evaluate(loop, w))) > 1.0))
 
-    counts = [outside(w) for w in omega]
+    counts = np.sum(np.abs(np.linalg.eigvals(response(loop, omega))) > 1.0, axis=1)
     best = (None, None)
     for j in np.nonzero(np.diff(counts))[0]:
         lo, hi = float(omega[j]), float(omega[j + 1])
