@@ -20,13 +20,14 @@ import numpy as np
 
 from tdcr_sys.plotting.style import PAGE_IN, new_figure, save_figure
 from tdcr_sys.stability import mimo
+from tdcr_sys.stability.linear import output_rows
 
 __all__ = [
     "plot_frequency",
     "plot_singular_values",
     "plot_channels_bode",
     "plot_channels_nyquist",
-    "plot_disturbance",
+    "plot_disturbance_response",
 ]
 
 _SYSTEM_STYLE = {"L": "tab:blue", "S": "tab:red", "T": "tab:green"}
@@ -225,7 +226,7 @@ def _nyquist_limits(ax):
     ax.set_ylim(max(min(ys), -5.0) - pad, min(max(ys), 5.0) + pad)
 
 
-def plot_disturbance(dr, path, dpi: int | None = None) -> Path:
+def plot_disturbance_response(dr, path, dpi: int | None = None) -> Path:
     """Singular values of the disturbance maps to e and to q, with the paper's frequencies (PNG).
 
     Parameters
@@ -238,8 +239,7 @@ def plot_disturbance(dr, path, dpi: int | None = None) -> Path:
         Resolution, dots per inch (None: the house default).
     """
     sys = dr.system
-    e_rows = [sys.output_labels.index(f"e[{i}]") for i in range(3)]
-    q_rows = [i for i, lab in enumerate(sys.output_labels) if lab.startswith("q[")]
+    e_rows, q_rows = output_rows(sys, "e", 3), output_rows(sys, "q", sys.ninputs)
     fig = new_figure(width=PAGE_IN, height=3.6, layout="constrained")
     ax = fig.subplots(1, 1)
     with _quiet():
@@ -293,7 +293,7 @@ def plot_frequency(fa, folder, dpi: int | None = None) -> list[Path]:
     out = []
     for name, res in fa.cuts.items():
         if name == "disturbance":
-            out.append(plot_disturbance(res, folder / "frequency_disturbance.png", dpi))
+            out.append(plot_disturbance_response(res, folder / "frequency_disturbance.png", dpi))
             continue
         out.append(plot_singular_values(res, folder / f"frequency_{name}_sigma.png", dpi))
         out.append(plot_channels_bode(res, folder / f"frequency_{name}_bode.png", dpi))

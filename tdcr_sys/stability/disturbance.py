@@ -46,12 +46,12 @@ from tdcr_sys.stability.disturbance_linear import (
     disturbance_gains,
     disturbance_model,
     disturbance_shape,
-    frequency_response,
-    output_rows,
 )
 from tdcr_sys.stability.disturbance_runs import DisturbanceRun, disturbance_run, scenario_run
 from tdcr_sys.stability.equilibrium import Equilibrium
 from tdcr_sys.stability.limits import check_dt, check_eps, check_sim_steps
+from tdcr_sys.stability.linear import output_rows
+from tdcr_sys.stability.mimo import response
 from tdcr_sys.validation import check_array, check_choice, check_number
 
 __all__ = [
@@ -225,10 +225,10 @@ def _bode(eq, shape, comps, eps) -> dict:
     out = {"omega": omega}
     for c in comps:
         lin, _ = disturbance_model(eq, 0.0, c, eps)
-        h = frequency_response(lin, omega)
-        e = np.abs(np.einsum("oiw,i->ow", h[output_rows(lin, "e", 3)], shape))
-        q = np.abs(np.einsum("oiw,i->ow", h[output_rows(lin, "q", eq.robot.n_tendons)], shape))
-        out[c] = {"e_mm": np.linalg.norm(e, axis=0), "q_mm": q.max(axis=0)}
+        h = response(lin, omega) @ shape  # (n_omega, outputs)
+        e = np.abs(h[:, output_rows(lin, "e", 3)])
+        q = np.abs(h[:, output_rows(lin, "q", eq.robot.n_tendons)])
+        out[c] = {"e_mm": np.linalg.norm(e, axis=1), "q_mm": q.max(axis=1)}
     return out
 
 

@@ -6,7 +6,10 @@ block's own output function (saturation, compensation and hold are the
 motor's); :func:`disturbance_model` linearizes it with ``ct.linearize``
 (central differences); :func:`disturbance_gains` and
 :func:`common_mode_integrator` read its frequency response
-(``ct.frequency_response``).  Used by :mod:`tdcr_sys.stability.disturbance`.
+(:func:`tdcr_sys.stability.mimo.response`).  Used by
+:mod:`tdcr_sys.stability.disturbance` and, for the disturbance cut, by
+:mod:`tdcr_sys.stability.frequency`; :data:`PAPER_FREQUENCIES` and
+:func:`disturbance_shape` live here for both.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ import numpy as np
 
 from tdcr_sys import blocks
 from tdcr_sys.stability.equilibrium import Equilibrium, fixed_target_loop
-from tdcr_sys.stability.linear import linearize_system
+from tdcr_sys.stability.linear import linearize_system, output_rows
+from tdcr_sys.stability.mimo import response
 from tdcr_sys.validation import check_array
 
 __all__ = [
@@ -32,8 +36,6 @@ __all__ = [
     "disturbed_loop",
     "disturbance_model",
     "segment_means",
-    "output_rows",
-    "frequency_response",
     "disturbance_gains",
     "common_mode_integrator",
 ]
@@ -190,35 +192,6 @@ def segment_means(robot) -> np.ndarray:
     return np.kron(np.eye(robot.n_segments), np.ones((1, m)) / m)
 
 
-def output_rows(lin, name: str, n: int) -> list[int]:
-    """Rows of outputs ``name[0..n-1]`` of a linearized system.
-
-    Parameters
-    ----------
-    lin : control.StateSpace
-        With output labels.
-    name : str
-        Signal name (``e``, ``q``).
-    n : int
-        Its size.
-    """
-    return [lin.output_labels.index(f"{name}[{i}]") for i in range(n)]
-
-
-def frequency_response(lin, omega) -> np.ndarray:
-    """Complex response (nout, nin, nw) of ``lin`` at ``omega``, from ``ct.frequency_response``.
-
-    Parameters
-    ----------
-    lin : control.StateSpace
-        Continuous or discrete.
-    omega : array_like
-        Frequencies, rad/s.
-    """
-    resp = ct.frequency_response(lin, np.atleast_1d(np.asarray(omega, dtype=float)))
-    return np.asarray(resp.complex).reshape(lin.noutputs, lin.ninputs, -1)
-
-
 @dataclass
 class DisturbanceGain:
     """Linear steady-state response to ``delta = shape sin(omega t)`` at one frequency.
@@ -276,10 +249,10 @@ def disturbance_gains(lin, robot, shape, compensation: float, frequencies) -> li
     """
     means = segment_means(robot)
     e_rows, q_rows = output_rows(lin, "e", 3), output_rows(lin, "q", robot.n_tendons)
-    h = frequency_response(lin, frequencies)
+    h = response(lin, frequencies)
     out = []
     for i, w in enumerate(frequencies):
-        he, hq = h[e_rows, :, i], h[q_rows, :, i]
+        he, hq = h[i][e_rows], h[i][q_rows]
         out.append(
             DisturbanceGain(
                 time_domain="discrete" if lin.dt else "continuous",
@@ -324,14 +297,14 @@ def common_mode_integrator(lin, robot, frequencies) -> dict:
     means = segment_means(robot)
     uniform = means.T * robot.tendons_per_segment  # (9, n): 1 on segment k's tendons
     e_rows, q_rows = output_rows(lin, "e", 3), output_rows(lin, "q", nt)
-    h = frequency_response(lin, frequencies)
+    h = response(lin, frequencies)
     scaled, coupling, to_e = [], 0.0, 0.0
     for i, w in enumerate(frequencies):
         gain = np.abs(np.exp(1j * w * lin.dt) - 1.0) / lin.dt if lin.dt else w
-        cm = np.abs(means @ h[q_rows, :, i] @ uniform) * gain
+        cm = np.abs(means @ h[i][q_rows] @ uniform) * gain
         scaled.append(np.diag(cm).tolist())
         coupling = max(coupling, float(np.max(cm - np.diag(np.diag(cm)))))
-        to_e = max(to_e, float(np.max(np.abs(h[e_rows, :, i] @ uniform))))
+        to_e = max(to_e, float(np.max(np.abs(h[i][e_rows] @ uniform))))
     at = 1.0 if lin.dt else 0.0
     return {
         "frequencies": [float(w) for w in frequencies],

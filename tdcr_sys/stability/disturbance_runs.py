@@ -16,13 +16,9 @@ import control as ct
 import numpy as np
 
 from tdcr_sys.loop import LoopEvaluator
-from tdcr_sys.stability.disturbance_linear import (
-    CASES,
-    disturbance_model,
-    output_rows,
-    segment_means,
-)
+from tdcr_sys.stability.disturbance_linear import CASES, disturbance_model, segment_means
 from tdcr_sys.stability.equilibrium import Equilibrium, fixed_target_loop
+from tdcr_sys.stability.linear import output_rows
 
 __all__ = ["DisturbanceRun", "disturbance_run", "scenario_run"]
 

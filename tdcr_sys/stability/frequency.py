@@ -16,11 +16,13 @@ differences of ``ct.linearize``); no matrix is written by hand:
   disturbance enter.  ``L = -A/s`` with ``A`` the closed loop's dynamics;
   its three common-mode directions are in the null space of ``L`` on both
   sides, so ``S = I`` there at every frequency.
-* ``disturbance``: not a cut but the closed loop with an input ``delta``
-  (mm/s per tendon) acting as the motor model does (``q_dot = r omega -
-  delta``, compensated by ``c delta``), to the tip error ``e`` (mm) and the
-  tendon lengths ``q`` (mm).  The common mode is a pure integrator from
-  ``delta`` to ``q``: ``|q| = (1 - c) |delta| / omega``.
+* ``disturbance``: not a cut but the closed loop with the disturbance
+  ``delta`` (mm/s per tendon) as input of the motor block's own output
+  function (saturation, compensation ``c`` and hold are the motor's:
+  :func:`tdcr_sys.stability.disturbance_linear.disturbance_model`), to the
+  tip error ``e`` (mm) and the tendon lengths ``q`` (mm).  The common mode
+  is a pure integrator from ``delta`` to ``q``: ``|q| = (1 - c) |delta| / omega``
+  (:func:`tdcr_sys.stability.disturbance_linear.common_mode_integrator`).
 
 ``L``, ``S = (I + L)^-1`` and ``T = L (I + L)^-1`` are python-control
 ``StateSpace`` objects (``ct.feedback``); margins are loop-at-a-time (one
@@ -38,15 +40,20 @@ import numpy as np
 
 from tdcr_sys import blocks
 from tdcr_sys.stability import mimo
+from tdcr_sys.stability.disturbance_linear import (
+    PAPER_FREQUENCIES,
+    common_mode_integrator,
+    disturbance_model,
+    disturbance_shape,
+)
 from tdcr_sys.stability.equilibrium import Equilibrium
-from tdcr_sys.stability.linear import actuated_plant, linearize_system
+from tdcr_sys.stability.linear import actuated_plant, linearize_system, output_rows
 from tdcr_sys.validation import check_choice, check_number
 
 __all__ = [
     "CUTS",
     "PAPER_FREQUENCIES",
     "motor_cut_plant",
-    "disturbance_system",
     "LoopTransfer",
     "loop_transfer",
     "CutMargins",
@@ -58,8 +65,6 @@ __all__ = [
 ]
 
 CUTS = ("v_cmd", "motor", "disturbance")
-# The paper's disturbance frequencies: the circle's 2 pi/30 and the spiral's 1 rad/s.
-PAPER_FREQUENCIES = (2 * math.pi / 30, 1.0)
 _CUT_TEXT = {
     "v_cmd": "controller output v_cmd (mm/s), 3 task axes",
     "motor": "plant input q_dot (mm/s), the 9 motor-driven tendon rates",
@@ -74,15 +79,15 @@ def _owners(loop) -> dict:
     return owner
 
 
-def _rewired(loop, keep_cut: bool, ext: str, outlist: list, outputs: list, name: str):
-    """The loop's blocks with an external input at the plant's ``q_dot`` (cut or added to)."""
+def _rewired(loop, ext: str, outlist: list, outputs: list, name: str):
+    """The loop's blocks cut at the plant's ``q_dot``, driven there by an external input."""
     owner = _owners(loop)
     nt = loop.robot.n_tendons
     conns = [
         [f"{s.name}.{lab}", f"{owner[lab]}.{lab}"]
         for s in loop.syslist
         for lab in s.input_labels
-        if keep_cut or not (s.name == "plant" and lab.startswith("q_dot["))
+        if not (s.name == "plant" and lab.startswith("q_dot["))
     ]
     with warnings.catch_warnings():
         # The rewired loop leaves some outputs (omega, hold, ...) unused on purpose.
@@ -117,35 +122,12 @@ def motor_cut_plant(loop) -> ct.InterconnectedSystem:
     nt = loop.robot.n_tendons
     return _rewired(
         loop,
-        False,
         "u_in",
         blocks.signal("motor.q_dot", nt)
         + blocks.signal("plant.p", 3)
         + blocks.signal("plant.q", nt),
         blocks.signal("u_fb", nt) + blocks.signal("p", 3) + blocks.signal("q", nt),
         "motor_cut",
-    )
-
-
-def disturbance_system(loop) -> ct.InterconnectedSystem:
-    """The closed loop with an extra tendon-rate input ``w`` added at the plant input.
-
-    ``q_dot(plant) = q_dot(motor) + w``; the motor model's disturbance is
-    ``w = -(1 - c) delta``.  Outputs ``e`` (mm) and ``q`` (mm).
-
-    Parameters
-    ----------
-    loop : control.InterconnectedSystem
-        From :func:`tdcr_sys.loop.closed_loop`.
-    """
-    nt = loop.robot.n_tendons
-    return _rewired(
-        loop,
-        True,
-        "w",
-        blocks.signal("controller.e", 3) + blocks.signal("plant.q", nt),
-        blocks.signal("e", 3) + blocks.signal("q", nt),
-        "disturbed_loop",
     )
 
 
@@ -222,7 +204,7 @@ def loop_transfer(eq: Equilibrium, cut: str, dt: float = 0.0, eps: float = 1e-4)
     else:
         sys, n, ret = motor_cut_plant(loop), loop.robot.n_tendons, "u_fb"
     lin = linearize_system(sys, x, np.zeros(n), eps=eps)
-    rows = [lin.output_labels.index(f"{ret}[{i}]") for i in range(n)]
+    rows = output_rows(lin, ret, n)
     chans = [lab.replace("_in", "") for lab in lin.input_labels]
     tb = dt if dt else 0
     loop_l = ct.ss(lin.A, lin.B, -lin.C[rows], -lin.D[rows], tb, inputs=chans, outputs=chans)
@@ -370,17 +352,22 @@ class DisturbanceResponse:
     compensation : float
         c: the motors add ``c delta`` (so ``(1 - c) delta`` acts).
     system : control.StateSpace
-        ``delta`` (mm/s, 9) to ``e`` (mm, 3) and ``q`` (mm, 9).
+        ``delta`` (mm/s, 9) to ``e`` (mm, 3) and ``q`` (mm, 9): the rows
+        ``e`` and ``q`` of :func:`tdcr_sys.stability.disturbance_linear.disturbance_model`.
     gains : list of dict
         At each frequency (rad/s): the largest gain to ``e`` and to ``q``
         (mm per mm/s, any direction of ``delta``), and the amplitudes of
         ``e`` and ``q`` under the paper's disturbance shape (segment ``k``:
         ``k`` mm/s on each of its tendons).
     common_mode : dict
-        The common-mode integrator: ``|q| omega / |delta|`` for a uniform
-        ``delta`` on one segment (``1 - c`` for a pure integrator) at each
-        frequency, and the poles of the ``delta -> q`` map at 0 (continuous)
-        or 1 (discrete).
+        The common-mode integrator
+        (:func:`tdcr_sys.stability.disturbance_linear.common_mode_integrator`):
+        per frequency ``q_gain_times_omega``, the scaled gain ``omega |H|``
+        (discrete ``|z - 1| |H| / dt``) from a uniform ``delta`` on segment
+        1 to its mean tendon length (``1 - c`` for a pure integrator), and
+        ``per_segment``, the same for each segment; ``coupling`` (largest
+        scaled gain into another segment), ``to_e_mm_per_mm_s`` and
+        ``integrator_poles`` (poles within 1e-6 of 0, or of 1 when discrete).
     omega : ndarray
         Grid of the plots, rad/s.
     """
@@ -402,12 +389,6 @@ class DisturbanceResponse:
             "gains": self.gains,
             "common_mode": self.common_mode,
         }
-
-
-def _paper_shape(robot) -> np.ndarray:
-    """The paper's disturbance direction: segment k's tendons all get amplitude k (mm/s)."""
-    m = robot.tendons_per_segment
-    return np.repeat(np.arange(1, robot.n_segments + 1, dtype=float), m)
 
 
 def disturbance_response(
@@ -435,29 +416,27 @@ def disturbance_response(
     """
     dt = check_number("dt", dt, 0.0)
     c = check_number("compensation", compensation, 0.0, 1.0)
-    loop, x = _state(eq, dt)
-    nt = loop.robot.n_tendons
-    lin = linearize_system(disturbance_system(loop), x, np.zeros(nt), eps=eps)
-    outs = lin.output_labels
+    top = math.pi / dt if dt else None
+    freqs = [
+        check_number("frequency", w, 0.0, top, lo_open=True, unit="rad/s") for w in frequencies
+    ]
+    lin, _ = disturbance_model(eq, dt, c, eps)
+    robot = eq.robot
+    rows = output_rows(lin, "e", 3) + output_rows(lin, "q", robot.n_tendons)
     dist = ct.ss(
         lin.A,
-        -(1.0 - c) * lin.B,
-        lin.C,
-        -(1.0 - c) * lin.D,
-        dt if dt else 0,
-        inputs=blocks.signal("delta", nt),
-        outputs=outs,
+        lin.B,
+        lin.C[rows],
+        lin.D[rows],
+        lin.dt,
+        inputs=list(lin.input_labels),
+        outputs=[lin.output_labels[i] for i in rows],
         name="disturbance_to_e_q",
     )
-    e_rows = [outs.index(f"e[{i}]") for i in range(3)]
-    q_rows = [outs.index(f"q[{i}]") for i in range(nt)]
-    shape = _paper_shape(loop.robot)
+    e_rows, q_rows = list(range(3)), list(range(3, len(rows)))
+    shape = disturbance_shape(robot)
     gains = []
-    for w in frequencies:
-        w = check_number(
-            "frequency", w, 0.0, math.pi / dt if dt else None, lo_open=True, unit="rad/s"
-        )
-        h = mimo.evaluate(dist, w)
+    for w, h in zip(freqs, mimo.response(dist, freqs)):
         gains.append(
             {
                 "omega_rad_s": w,
@@ -468,31 +447,21 @@ def disturbance_response(
             }
         )
     omega = mimo.frequency_grid(dist.poles(), dt)
-    cm = _common_mode(dist, q_rows, loop.robot, frequencies, dt)
-    return DisturbanceResponse(dt, c, dist, gains, cm, omega)
+    return DisturbanceResponse(dt, c, dist, gains, _common_mode(lin, robot, freqs), omega)
 
 
-def _common_mode(dist, q_rows, robot, frequencies, dt) -> dict:
-    m = robot.tendons_per_segment
-    v = np.zeros(robot.n_tendons)
-    v[:m] = 1.0
-    rows = []
-    for w in frequencies:
-        h = mimo.evaluate(dist, w)[q_rows] @ v
-        # Distance on the unit circle (discrete) or from 0 (continuous) per rad/s.
-        scale = abs(np.exp(1j * w * dt) - 1.0) / dt if dt else w
-        rows.append(
-            {
-                "omega_rad_s": float(w),
-                "q_gain_times_omega": float(np.linalg.norm(h) / np.linalg.norm(v) * scale),
-            }
-        )
-    poles = dist.poles()
-    s_poles = np.log(poles.astype(complex)) / dt if dt else poles
+def _common_mode(lin, robot, frequencies) -> dict:
+    """The keys of the disturbance cut's ``common_mode`` from :func:`common_mode_integrator`."""
+    cm = common_mode_integrator(lin, robot, frequencies)
+    rows = [
+        {"omega_rad_s": w, "q_gain_times_omega": seg[0], "per_segment": seg}
+        for w, seg in zip(cm["frequencies"], cm["scaled_gain"])
+    ]
     return {
         "per_frequency": rows,
-        # Poles at s = 0 (z = 1) up to the differences' noise, 1/s.
-        "integrator_poles": int(np.sum(np.abs(s_poles) < 1e-6)),
+        "integrator_poles": cm["poles_at_integrator"],
+        "coupling": cm["coupling"],
+        "to_e_mm_per_mm_s": cm["to_e_mm_per_mm_s"],
         "text": "a uniform disturbance on a segment's tendons is integrated into its "
         "tendon lengths: |q| = (1 - c) |delta| / omega, unbounded for a constant delta",
     }

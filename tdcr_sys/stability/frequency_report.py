@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["format_frequency", "format_cut", "format_disturbance"]
+__all__ = ["format_frequency", "format_cut", "format_disturbance_response"]
 
 
 def _num(value, fmt: str = ".4g", none: str = "infinite") -> str:
@@ -92,7 +92,7 @@ def format_cut(cm) -> str:
     return "\n".join(lines)
 
 
-def format_disturbance(dr) -> str:
+def format_disturbance_response(dr) -> str:
     """The disturbance response as text.
 
     Parameters
@@ -136,5 +136,5 @@ def format_frequency(fa) -> str:
     where = f"discrete loop, dt = {fa.dt:g} s" if fa.dt else "continuous loop"
     parts = [f"frequency analysis ({where}, Kp = {fa.kp:g} 1/s)"]
     for name, res in fa.cuts.items():
-        parts.append(format_disturbance(res) if name == "disturbance" else format_cut(res))
+        parts.append(format_disturbance_response(res) if name == "disturbance" else format_cut(res))
     return "\n".join(parts)

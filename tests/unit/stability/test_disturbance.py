@@ -18,6 +18,8 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.stability import disturbance as dist
 from tdcr_sys.stability import disturbance_linear as dl
 from tdcr_sys.stability import disturbance_runs as dr
+from tdcr_sys.stability import mimo
+from tdcr_sys.stability.linear import output_rows
 from tdcr_sys.stability.report import format_disturbance
 
 DT = 0.01  # Kp dt = 0.3: the discrete loop is well inside its boundary
@@ -121,7 +123,7 @@ def test_linear_gain_and_phase_match_a_sinusoid_fitted_to_the_simulated_tip_erro
     t = np.arange(n + 1) * DT
     late = t > 2 * math.pi  # after the transient (task modes: 1/Kp = 0.03 s)
     basis = np.column_stack([np.sin(t[late]), np.cos(t[late]), np.ones(late.sum())])
-    h = dl.frequency_response(lin, [1.0])[dl.output_rows(lin, "e", 3), :, 0] @ shape
+    h = mimo.response(lin, [1.0])[0][output_rows(lin, "e", 3)] @ shape
     for axis in range(3):
         coef, *_ = np.linalg.lstsq(basis, e[axis, late], rcond=None)
         # A sin(t + phi) = A cos(phi) sin(t) + A sin(phi) cos(t)
