@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_figure
+from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_formats
 
 __all__ = ["plot_disturbance", "gains_figure", "runs_figure"]
 
@@ -143,7 +143,5 @@ def plot_disturbance(da, folder, formats=("png",), dpi: int | None = None) -> li
     if da.runs:
         figures["stability_disturbance_runs"] = runs_figure(da)
     return [
-        save_figure(fig, folder / f"{name}.{fmt}", dpi=dpi)
-        for name, fig in figures.items()
-        for fmt in formats
+        f for name, fig in figures.items() for f in save_formats(fig, folder / name, formats, dpi)
     ]

@@ -13,13 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.plotting.style import new_figure, save_figure
+from tdcr_sys.plotting.style import new_figure, save_formats
 
 __all__ = [
     "ranges_figure",
     "runs_figure",
     "agreement_figure",
-    "write_figure",
     "plot_ranges",
     "plot_runs",
     "plot_agreement",
@@ -72,26 +71,6 @@ def _symlog(kind: str) -> dict:
     return {"linthresh": 1e-3} if kind == "tau" else {}
 
 
-def write_figure(fig, folder, stem: str, formats=("png",), dpi=None) -> list:
-    """Write ``fig`` as ``folder/stem.<format>`` for each format; return the files.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-        The figure.
-    folder : str or Path
-        Existing folder.
-    stem : str
-        File name without suffix.
-    formats : sequence of str, optional
-        ``"png"``, ``"pdf"``, ``"svg"`` (checked by the caller).
-    dpi : int, optional
-        Resolution of PNG files, dots per inch (None: the house default).
-    """
-    kw = {} if dpi is None else {"dpi": dpi}
-    return [save_figure(fig, Path(folder) / f"{stem}.{fmt}", **kw) for fmt in formats]
-
-
 def plot_ranges(study, folder) -> Path:
     """Write :func:`ranges_figure` as ``robustness_ranges.png``.
 
@@ -102,7 +81,7 @@ def plot_ranges(study, folder) -> Path:
     folder : str or Path
         Existing folder.
     """
-    return write_figure(ranges_figure(study), folder, "robustness_ranges")[0]
+    return save_formats(ranges_figure(study), Path(folder) / "robustness_ranges")[0]
 
 
 def ranges_figure(study):
@@ -141,7 +120,7 @@ def plot_runs(study, folder) -> Path:
     folder : str or Path
         Existing folder.
     """
-    return write_figure(runs_figure(study), folder, "robustness_runs")[0]
+    return save_formats(runs_figure(study), Path(folder) / "robustness_runs")[0]
 
 
 def runs_figure(study):
@@ -232,7 +211,7 @@ def plot_agreement(study, folder) -> Path:
     folder : str or Path
         Existing folder.
     """
-    return write_figure(agreement_figure(study), folder, "agreement")[0]
+    return save_formats(agreement_figure(study), Path(folder) / "agreement")[0]
 
 
 def agreement_figure(study):

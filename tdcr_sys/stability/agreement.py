@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -420,9 +421,10 @@ class AgreementStudy:
         dpi : int, optional
             Resolution of PNG files, dots per inch.
         """
-        from tdcr_sys.plotting.robustness import agreement_figure, write_figure
+        from tdcr_sys.plotting.robustness import agreement_figure
+        from tdcr_sys.plotting.style import save_formats
 
-        return write_figure(agreement_figure(self), folder, "agreement", formats, dpi)
+        return save_formats(agreement_figure(self), Path(folder) / "agreement", formats, dpi)
 
 
 def agreement_study(eq: Equilibrium, dt: float = 0.0, kinds=OFFSET_KINDS) -> AgreementStudy:

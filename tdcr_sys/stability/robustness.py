@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -738,11 +739,13 @@ class RobustnessStudy:
         dpi : int, optional
             Resolution of PNG files, dots per inch.
         """
-        from tdcr_sys.plotting.robustness import ranges_figure, runs_figure, write_figure
+        from tdcr_sys.plotting.robustness import ranges_figure, runs_figure
+        from tdcr_sys.plotting.style import save_formats
 
-        return write_figure(
-            ranges_figure(self), folder, "robustness_ranges", formats, dpi
-        ) + write_figure(runs_figure(self), folder, "robustness_runs", formats, dpi)
+        folder = Path(folder)
+        return save_formats(
+            ranges_figure(self), folder / "robustness_ranges", formats, dpi
+        ) + save_formats(runs_figure(self), folder / "robustness_runs", formats, dpi)
 
 
 def robustness_study(eq: Equilibrium, dt: float, kinds=MODEL_ERRORS, confirm_runs: bool = True):
