@@ -3,9 +3,10 @@ The paper's figures from Python
 ===============================
 
 ``SimulationResult.plot()`` draws the 2x2 figure of the paper's Fig. 4/5:
-(a) 3-D tracking, (b) position error, (c) tendon lengths without and (d)
-with the disturbance.  Panels (c) and (d) need two runs, one without and
-one with the disturbance: pass the other as ``companion``.  The functions
+(a) 3-D tracking, (b) position error, (c) tendon lengths, and (d) the
+disturbance and what it changes in the tendon lengths.  Panel (d) needs two
+runs, one without and one with the disturbance: pass the other as
+``companion``.  The functions
 behind it (:mod:`tdcr_sys.plotting.simulation`) draw single panels into
 your own axes.
 
