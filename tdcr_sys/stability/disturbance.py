@@ -220,11 +220,11 @@ def _checked_inputs(cases, compensations, scenario):
     return cases, comps
 
 
-def _bode(eq, shape, comps, eps) -> dict:
+def _bode(eq, shape, models: dict) -> dict:
+    """The continuous models' ``|e|`` and largest ``|q|`` under ``shape``, per c (``models``)."""
     omega = np.logspace(math.log10(_GRID[0]), math.log10(_GRID[1]), _GRID[2])
     out = {"omega": omega}
-    for c in comps:
-        lin, _ = disturbance_model(eq, 0.0, c, eps)
+    for c, lin in models.items():
         h = response(lin, omega) @ shape  # (n_omega, outputs)
         e = np.abs(h[:, output_rows(lin, "e", 3)])
         q = np.abs(h[:, output_rows(lin, "q", eq.robot.n_tendons)])
@@ -286,10 +286,11 @@ def disturbance_analysis(
     analysis_steps(dt, cases, len(comps), duration, scenario)
     lens = _durations(cases, duration)
     robot = eq.robot
-    gains, integ, runs, scen = [], [], [], []
+    gains, integ, runs, scen, continuous = [], [], [], [], {}
     for c in comps:
         for step in (0.0, dt):
             lin, x = disturbance_model(eq, step, c, eps)
+            continuous.setdefault(c, lin)
             gains += disturbance_gains(lin, robot, shape, c, PAPER_FREQUENCIES)
             cm = common_mode_integrator(lin, robot, PAPER_FREQUENCIES)
             integ.append({"compensation": c, "time_domain": gains[-1].time_domain, **cm})
@@ -308,5 +309,5 @@ def disturbance_analysis(
         integrator=integ,
         runs=runs,
         scenario=scen,
-        bode=_bode(eq, shape, comps, eps),
+        bode=_bode(eq, shape, continuous),
     )
