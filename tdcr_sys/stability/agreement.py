@@ -41,7 +41,7 @@ from tdcr_sys.stability.linear import (
     output_rows,
     saturation_error,
 )
-from tdcr_sys.stability.robustness import simulate_states
+from tdcr_sys.stability.robustness import RangeStudy, simulate_states
 from tdcr_sys.stability.studies import config_with_tip
 from tdcr_sys.validation import check_choice, check_number
 
@@ -382,7 +382,7 @@ def agreement_range(eq: Equilibrium, kind: str, dt: float = 0.0, levels=LEVELS) 
 
 
 @dataclass
-class AgreementStudy:
+class AgreementStudy(RangeStudy):
     """Linear-versus-nonlinear agreement at one operating point.
 
     Attributes
@@ -394,20 +394,6 @@ class AgreementStudy:
     ranges : dict
         ``"tip"`` and ``"null"`` -> :class:`AgreementRange`.
     """
-
-    dt: float
-    kp: float
-    k0: float
-    ranges: dict
-
-    def to_dict(self) -> dict:
-        """JSON-ready: the loop and each range."""
-        return {
-            "dt": self.dt,
-            "kp": self.kp,
-            "k0": self.k0,
-            "ranges": {k: r.to_dict() for k, r in self.ranges.items()},
-        }
 
     def plot(self, folder, formats=("png",), dpi=None) -> list:
         """Responses at the 1 % and 5 % offsets and the disagreement over the offset.

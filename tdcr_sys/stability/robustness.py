@@ -58,6 +58,7 @@ __all__ = [
     "ConfirmationRun",
     "confirm",
     "StableRange",
+    "RangeStudy",
     "RobustnessStudy",
     "stable_range",
     "robustness_study",
@@ -699,8 +700,11 @@ def stable_range(eq: Equilibrium, dt: float, kind: str, confirm_runs: bool = Tru
 
 
 @dataclass
-class RobustnessStudy:
-    """Stable ranges of every model error at one operating point.
+class RangeStudy:
+    """Ranges found at one operating point: the loop and one range per name.
+
+    The common part of :class:`RobustnessStudy` and
+    :class:`tdcr_sys.stability.agreement.AgreementStudy`.
 
     Attributes
     ----------
@@ -709,7 +713,7 @@ class RobustnessStudy:
     kp, k0 : float
         Gains, 1/s.
     ranges : dict
-        Model error name -> :class:`StableRange`.
+        Name -> a range with ``to_dict()``.
     """
 
     dt: float
@@ -725,6 +729,21 @@ class RobustnessStudy:
             "k0": self.k0,
             "ranges": {k: r.to_dict() for k, r in self.ranges.items()},
         }
+
+
+@dataclass
+class RobustnessStudy(RangeStudy):
+    """Stable ranges of every model error at one operating point.
+
+    Attributes
+    ----------
+    dt : float
+        Sample time of the analysed loop, s (0 = continuous).
+    kp, k0 : float
+        Gains, 1/s.
+    ranges : dict
+        Model error name -> :class:`StableRange`.
+    """
 
     def plot(self, folder, formats=("png",), dpi=None) -> list:
         """The stability measure over each error, and the confirmation runs.
