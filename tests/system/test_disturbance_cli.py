@@ -5,32 +5,25 @@ constant disturbance of k mm/s on segment k's tendons shortens them at
 k mm/s (the Euler plant, exactly).
 """
 
-import json
-
 import numpy as np
 import pytest
+from support import stability_cli
+from support.stability_cli import call_main
 
-from tdcr_sys.cli import main
 from tdcr_sys.cli import stability_disturbance as ext
 from tdcr_sys.stability import disturbance as dist
 
 
-def call_main(argv, capsys):
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse syntax errors
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    return stability_cli.frequency_and_disturbance_run(tmp_path_factory)
 
 
-def test_disturbance_json_text_and_plots(tmp_path, capsys):
-    common = ["stability", "--disturbance", "--dist-dt", "0.01", "--dist-compensation", "0"]
-    common += ["--dist-cases", "constant", "--dist-duration", "3"]
-    argv = common + ["--json", "--plot", str(tmp_path), "--figure-format", "png,svg"]
-    rc, out, err = call_main(argv, capsys)
+def test_disturbance_json_text_and_plots(shared):
+    # --disturbance --dist-dt 0.01 --dist-compensation 0 --dist-cases constant
+    # --dist-duration 3 --figure-format png,svg, beside --frequency in one run
+    rc, data, tmp_path, err = shared
     assert rc == 0, err
-    data = json.loads(out)
     d = data["studies"]["disturbance"]
     assert d["bibo_stable_to_q"] is False and d["compensations"] == [0.0]
     (run,) = d["runs"]

@@ -5,36 +5,30 @@ the 1 ms loop (``L = Kp dt/(z - 1) I``): gain margin ``2/(Kp dt)`` at the
 Nyquist frequency and ``||S||inf = 2/(2 - Kp dt)``.
 """
 
-import json
 import math
 
 import pytest
+from support import stability_cli
+from support.stability_cli import call_main
 
-from tdcr_sys.cli import main
 from tdcr_sys.cli.stability_frequency import CUT_NAMES
 from tdcr_sys.stability.frequency import CUTS
 
-KP, DT = 30.0, 1e-3
-
-
-def call_main(argv, capsys):
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse syntax errors
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
+KP, DT = 30.0, stability_cli.FREQUENCY_DT
 
 
 def test_help_names_the_library_cuts():
     assert CUT_NAMES == CUTS
 
 
-def test_json_plots_and_text(tmp_path, capsys):
-    argv = ["stability", "--dt", str(DT), "--cut", "v_cmd", "--cut", "disturbance"]
-    rc, out, err = call_main(argv + ["--json", "--plot", str(tmp_path)], capsys)
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    return stability_cli.frequency_and_disturbance_run(tmp_path_factory)
+
+
+def test_json_plots_and_text(shared):
+    rc, data, folder, err = shared
     assert rc == 0, err
-    data = json.loads(out)
     fa = data["studies"]["frequency"]
     assert sorted(fa["cuts"]) == ["disturbance", "v_cmd"]
     v = fa["cuts"]["v_cmd"]
@@ -46,6 +40,9 @@ def test_json_plots_and_text(tmp_path, capsys):
     assert v["simultaneous"]["delay_margin_samples"] == pytest.approx(51.858, abs=1e-2)
     dist = fa["cuts"]["disturbance"]
     assert dist["common_mode"]["integrator_poles"] == 3
+    # the cut's common mode is the disturbance model's: 1 - c per segment, c = 0 here
+    for row in dist["common_mode"]["per_frequency"]:
+        assert row["per_segment"] == pytest.approx([1.0] * 3, rel=1e-6)
     names = {p.split("/")[-1] for p in data["plots"]}
     for name in (
         "frequency_v_cmd_sigma.png",
@@ -54,11 +51,12 @@ def test_json_plots_and_text(tmp_path, capsys):
         "frequency_disturbance.png",
     ):
         assert name in names
-        assert (tmp_path / name).stat().st_size > 10_000
+        assert (folder / name).stat().st_size > 10_000
 
 
 def test_text_says_what_each_number_is(capsys):
-    rc, out, err = call_main(["stability", "--frequency", "--cut", "v_cmd"], capsys)
+    argv = ["stability", *stability_cli.START, "--frequency", "--cut", "v_cmd"]
+    rc, out, err = call_main(argv, capsys)
     assert rc == 0, err
     for text in (
         "frequency analysis (continuous loop",

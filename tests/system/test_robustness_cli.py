@@ -5,34 +5,20 @@ confirmation run, the 1 %/5 % offsets), the figures are written,
 and a bad name exits with status 2 before any analysis runs.
 """
 
-import io
 import json
-from contextlib import redirect_stdout
 
 import pytest
-
-from tdcr_sys.cli import main
-
-
-def call_main(argv, capsys):
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse syntax errors
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
+from support import stability_cli
+from support.stability_cli import call_main
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("robustness")
-    buf = io.StringIO()
-    with redirect_stdout(buf):
-        rc = main(
-            ["stability", "--robustness", "tau", "--linearity", "tip", "--json"]
-            + ["--plot", str(folder)]
-        )
-    return rc, json.loads(buf.getvalue()), folder
+    argv = ["stability", *stability_cli.START, "--robustness", "tau", "--linearity", "tip"]
+    rc, out, err = stability_cli.run_cli(argv + ["--json", "--plot", str(folder), "--dpi", "60"])
+    assert rc == 0, err
+    return rc, json.loads(out), folder
 
 
 def test_json_has_the_ranges_and_the_runs(run):

@@ -9,19 +9,10 @@ import json
 
 import numpy as np
 import pytest
+from support.stability_cli import call_main
 from support.stability_reference import CIRCLE_START, NULL_AT_CIRCLE_START, PSI0_A, ROBOT
 
 from tdcr_sys import stability as st
-from tdcr_sys.cli import main
-
-
-def call_main(argv, capsys):
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse syntax errors
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def test_cli_json_has_the_documented_keys(capsys):

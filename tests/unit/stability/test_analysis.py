@@ -129,7 +129,10 @@ def test_reused_equilibrium_refuses_other_target_psi0_or_parameters(eq_circle, e
     # for (undamped, at the equilibrium's target) or accept misspelled names.
     with pytest.raises(ParameterError, match=match):
         st.analyze(equilibrium=eq_circle, **extra)
-    # the equilibrium's own values are fine
+
+
+def test_reused_equilibrium_accepts_its_own_target_psi0_and_parameters(eq_circle):
+    # one analysis for all the refusals above: the same call every time
     an = st.analyze(equilibrium=eq_circle, target=CIRCLE_START, psi0=np.zeros(6), damping=0.0)
     assert an.stable
 

@@ -22,7 +22,7 @@ from tdcr_sys.stability import mimo
 from tdcr_sys.stability.linear import output_rows
 from tdcr_sys.stability.report import format_disturbance
 
-DT = 0.01  # Kp dt = 0.3: the discrete loop is well inside its boundary
+DT = 0.02  # Kp dt = 0.6: the discrete loop is well inside its boundary (2), and runs are short
 PAPER = np.repeat([1.0, 2.0, 3.0], 3)  # a_k = k mm/s on each tendon of segment k
 
 
@@ -147,7 +147,7 @@ def test_text_says_what_the_runs_show(da):
 
 
 def test_plots_are_written(da, tmp_path):
-    files = da.plot(tmp_path)
+    files = da.plot(tmp_path, dpi=60)
     assert [f.name for f in files] == [
         "stability_disturbance_gains.png",
         "stability_disturbance_runs.png",

@@ -38,8 +38,9 @@ def motor_c(eq_circle):
 
 
 @pytest.fixture(scope="module")
-def motor_d_margins(eq_circle):
-    return fq.cut_margins(fq.loop_transfer(eq_circle, "motor", DT))
+def motor_d_margins(motor_cut_1ms):
+    assert motor_cut_1ms.dt == DT
+    return fq.cut_margins(motor_cut_1ms)
 
 
 def test_vcmd_cut_is_kp_over_s(vcmd_c, eq_circle):

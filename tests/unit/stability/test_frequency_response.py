@@ -31,14 +31,30 @@ FIT_S = 2.1  # one period at the lowest frequency tested
 
 
 @pytest.fixture(scope="module")
-def motor_cut(eq_circle):
-    return fq.loop_transfer(eq_circle, "motor", DT)
+def motor_cut(motor_cut_1ms):
+    assert motor_cut_1ms.dt == DT
+    return motor_cut_1ms
 
 
 @pytest.fixture(scope="module")
 def disturbed(eq_circle):
     _, x_d = eq_circle.discrete(DT)
     return x_d, fq.disturbance_response(eq_circle, DT, 0.0).system
+
+
+@pytest.fixture(scope="module")
+def measured(eq_circle, disturbed):
+    """The fit of each (tendon, omega) run, each run once per module."""
+    x_d, dist = disturbed
+    cache = {}
+
+    def get(tendon, omega):
+        if (tendon, omega) not in cache:
+            x0 = _periodic_start(x_d, dist, tendon, omega)
+            cache[tendon, omega] = _measure(eq_circle, x0, tendon, omega)
+        return cache[tendon, omega]
+
+    return get
 
 
 def _periodic_start(x_d, dist, tendon, omega):
@@ -94,11 +110,8 @@ def _measure(eq, x0, tendon: int, omega: float):
 
 
 @pytest.mark.parametrize(("tendon", "omega"), [(0, 3.0), (4, 13.0), (8, 100.0)])
-def test_sensitivity_column_matches_the_nonlinear_loop(
-    eq_circle, motor_cut, disturbed, tendon, omega
-):
-    x_d, dist = disturbed
-    h_u, h_cmd = _measure(eq_circle, _periodic_start(x_d, dist, tendon, omega), tendon, omega)
+def test_sensitivity_column_matches_the_nonlinear_loop(motor_cut, measured, tendon, omega):
+    h_u, h_cmd = measured(tendon, omega)
     s_col = mimo.evaluate(motor_cut.S, omega)[:, tendon]
     t_col = mimo.evaluate(motor_cut.T, omega)[:, tendon]
     # delta enters as w = -delta at the plant input: q_dot = S w, q_dot_cmd = q_dot - w = -T w
@@ -112,9 +125,8 @@ def test_sensitivity_column_matches_the_nonlinear_loop(
     assert abs(math.remainder(np.angle(measured_s[k]) - np.angle(s_col[k]), 2 * math.pi)) < 1e-4
 
 
-def test_a_wrong_model_would_fail(eq_circle, motor_cut, disturbed):
+def test_a_wrong_model_would_fail(motor_cut, measured):
     """The measurement separates neighbouring frequencies: S at 13 rad/s is not S at 12."""
-    x_d, dist = disturbed
-    h_u, _ = _measure(eq_circle, _periodic_start(x_d, dist, 4, 13.0), 4, 13.0)
+    h_u, _ = measured(4, 13.0)
     s_near = mimo.evaluate(motor_cut.S, 12.0)[:, 4]
     assert np.max(np.abs(-h_u - s_near)) > 1e-2 * np.linalg.norm(s_near)
