@@ -71,6 +71,17 @@ def _symlog(kind: str) -> dict:
     return {"linthresh": 1e-3} if kind == "tau" else {}
 
 
+def _grid(n: int):
+    """A figure with one panel per range, two to a row; panels past ``n`` hidden."""
+    cols = min(2, n)
+    rows = math.ceil(n / cols)
+    fig = new_figure(width=7.0, height=2.6 * rows + 0.6, layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
 def plot_ranges(study, folder) -> Path:
     """Write :func:`ranges_figure` as ``robustness_ranges.png``.
 
@@ -93,14 +104,9 @@ def ranges_figure(study):
         The result.
     """
     kinds = list(study.ranges)
-    cols = min(2, len(kinds))
-    rows = math.ceil(len(kinds) / cols)
-    fig = new_figure(width=7.0, height=2.6 * rows + 0.6, layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
+    fig, axes = _grid(len(kinds))
     for ax, kind in zip(axes, kinds):
         _range_axes(ax, study.ranges[kind])
-    for ax in axes[len(kinds) :]:
-        ax.set_visible(False)
     axes[0].legend(loc="best", fontsize="small")
     where = f"discrete loop, dt = {study.dt:g} s" if study.dt else "continuous loop"
     fig.suptitle(
@@ -132,10 +138,7 @@ def runs_figure(study):
         The result.
     """
     kinds = list(study.ranges)
-    cols = min(2, len(kinds))
-    rows = math.ceil(len(kinds) / cols)
-    fig = new_figure(width=7.0, height=2.6 * rows + 0.6, layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, cols, squeeze=False)).ravel()
+    fig, axes = _grid(len(kinds))
     for ax, kind in zip(axes, kinds):
         r = study.ranges[kind]
         for i, run in enumerate(r.runs):
@@ -155,8 +158,6 @@ def runs_figure(study):
         ax.grid(alpha=0.3, which="both")
         if r.runs:
             ax.legend(loc="best", fontsize="x-small")
-    for ax in axes[len(kinds) :]:
-        ax.set_visible(False)
     fig.suptitle(
         "Confirmation runs from a 0.01 mm tip offset\n(solid: nonlinear loop, dashed: "
         "linearized, clipped at 10x the nonlinear peak)"
