@@ -66,8 +66,12 @@ def test_other_target_task_modes_stay_minus_kp_and_null_modes_match_the_measured
         (ROBOT.tip(PSI0_A) + np.array([3.0, -2.0, 4.0]), PSI0_A, 20.0, 2.0),
     ],
 )
-def test_null_modes_match_an_independent_linearization_of_eq11(target, psi0, kp, k0):
-    an = st.analyze(target=target, psi0=psi0, kp=kp, k0=k0)
+def test_null_modes_match_an_independent_linearization_of_eq11(target, psi0, kp, k0, request):
+    if np.array_equal(target, CIRCLE_START) and not psi0.any() and (kp, k0) == (30.0, 1.0):
+        # the session's analysis is this point's (found from the straight pose)
+        an = request.getfixturevalue("an_circle")
+    else:
+        an = st.analyze(target=target, psi0=psi0, kp=kp, k0=k0)
     eq = an.equilibrium
     null_ref, all_ref = null_flow_eigenvalues(eq.psi, target, psi0, kp, k0)
     assert np.allclose(sorted_real(an.eigenvalues_of("null")), null_ref, atol=1e-6)
