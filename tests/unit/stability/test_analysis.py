@@ -33,8 +33,12 @@ from tdcr_sys.errors import ParameterError
     "kp, k0, psi0",
     [(30.0, 1.0, PSI0_A), (10.0, 3.0, PSI0_B), (45.0, 0.5, PSI0_C), (5.0, 5.0, PSI0_A)],
 )
-def test_target_fk_psi0_gives_minus_kp_minus_k0_and_zero(kp, k0, psi0):
-    an = st.analyze(psi0=psi0, kp=kp, k0=k0)
+def test_target_fk_psi0_gives_minus_kp_minus_k0_and_zero(kp, k0, psi0, request):
+    if psi0 is PSI0_A and (kp, k0) == (30.0, 1.0):
+        # the session's search for this point (from straight, the default gains)
+        an = st.analyze(equilibrium=request.getfixturevalue("eq_psi0"))
+    else:
+        an = st.analyze(psi0=psi0, kp=kp, k0=k0)
     # the operating point was found (search from straight) and is psi0's pose
     assert np.allclose(ROBOT.forward(an.equilibrium.psi), ROBOT.forward(psi0), atol=1e-9)
     eig = an.eigenvalues

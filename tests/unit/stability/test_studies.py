@@ -87,11 +87,14 @@ def test_saturation_limit_of_the_linear_prediction(eq_circle):
     "target, psi0, factors",
     [(None, PSI0_A, (10.0, 20.0)), ((20.0, 0.0, 148.0), None, (2.0, 5.0))],
 )
-def test_saturation_study_starts_at_the_requested_error(target, psi0, factors):
+def test_saturation_study_starts_at_the_requested_error(target, psi0, factors, request):
     # Large offsets send plain Newton steps through theta = 0 and past pi: the
     # run would fail ("psi_s puts tendons outside their length limits") or
     # silently start mm (up to 150 mm) away from e0.
-    eq = st.find_equilibrium(target=target, psi0=psi0)
+    if target is None and psi0 is PSI0_A:
+        eq = request.getfixturevalue("eq_psi0")  # the same search, shared
+    else:
+        eq = st.find_equilibrium(target=target, psi0=psi0)
     ss = st.saturation_study(eq, 1e-3, factors=factors, duration=0.02, from_home=False)
     assert [r.factor for r in ss.runs] == list(factors)
     for run in ss.runs:
