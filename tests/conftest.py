@@ -7,22 +7,39 @@ carry the same ``xdist_group`` mark, so that run is made once, on one worker
 of pytest-xdist (``--dist loadgroup``).
 """
 
+import os
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+# One BLAS thread per process, set before numpy loads (here, in every xdist
+# worker, and inherited by the CLI subprocesses): the suite already runs one
+# worker per core, and BLAS threads on top of that cost several times the
+# CPU on a 2-core machine for the same results.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from tdcr_sys.robot import Robot
+import pytest  # noqa: E402 (after the BLAS settings)
+
+from tdcr_sys.robot import Robot  # noqa: E402
 
 SYSTEM = Path(__file__).parent / "system"
 
 
 def pytest_collection_modifyitems(config, items):
-    """Mark the system tier ``slow``."""
+    """Mark the system tier ``slow`` and run it first.
+
+    Its long runs then start at once on both xdist workers and the many
+    short unit tests fill the gaps at the end, instead of one worker
+    finishing a 20 s run while the other waits.
+    """
+    system = []
     for item in items:
         if SYSTEM in Path(str(item.fspath)).parents:
             item.add_marker(pytest.mark.slow)
+            system.append(item)
+    first = set(system)
+    items[:] = system + [item for item in items if item not in first]
 
 
 @pytest.fixture(scope="session")

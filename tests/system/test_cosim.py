@@ -78,7 +78,7 @@ def test_cli_plant_fmu_writes_the_same_results(fmu_path, tmp_path):
     a, b = tmp_path / "fmu", tmp_path / "py"
     args = ["simulate", "--duration", "3", "--no-companion"]
     assert main(args + ["--plant", "fmu", "--fmu", str(fmu_path), "--out", str(a)]) == 0
-    assert main(args + ["--out", str(b)]) == 0
+    assert main(args + ["--no-figures", "--out", str(b)]) == 0  # the figures: run a
     sa = json.loads((a / "summary.json").read_text())
     sb = json.loads((b / "summary.json").read_text())
     for key in ("settling_time_s", "max_error_after_settling_mm", "saturation_fraction"):
