@@ -18,6 +18,7 @@ from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np
 
+from support.blas import one_blas_thread
 from tdcr_sys.cli import main
 
 # The equilibrium at the circle's start (50, 0, 90) found from the straight
@@ -59,7 +60,8 @@ _RUNS: dict = {}
 def call_main(argv: list, capsys) -> tuple[int, str, str]:
     """``main(argv)`` under pytest's ``capsys``: exit status, stdout and stderr."""
     try:
-        rc = main(argv)
+        with one_blas_thread():
+            rc = main(argv)
     except SystemExit as exc:  # argparse syntax errors
         rc = exc.code
     out, err = capsys.readouterr()
@@ -69,7 +71,7 @@ def call_main(argv: list, capsys) -> tuple[int, str, str]:
 def run_cli(argv: list) -> tuple[int, str, str]:
     """``main(argv)``: exit status, stdout and stderr (argparse's exits included)."""
     out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
+    with redirect_stdout(out), redirect_stderr(err), one_blas_thread():
         try:
             rc = main(argv)
         except SystemExit as exc:

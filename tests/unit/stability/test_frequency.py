@@ -10,7 +10,6 @@ unchanged.  The disturbance's common mode is a pure integrator with gain
 """
 
 import math
-from contextlib import nullcontext
 
 import numpy as np
 import pytest
@@ -152,19 +151,6 @@ def test_bad_cut_and_compensation_are_refused(eq_circle):
         fq.disturbance_response(eq_circle, 0.0, 1.5)
 
 
-def _one_blas_thread():
-    """One BLAS thread for the delayed loop's eigenvalues, where threadpoolctl is installed.
-
-    The matrix has some 500 rows: OpenBLAS's threads then cost several
-    times the single thread's CPU on a shared machine and gain nothing.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def _unstable_modes(loop, n: int) -> int:
     """Eigenvalues outside the unit circle of the discrete loop with n samples of delay.
 
@@ -179,8 +165,7 @@ def _unstable_modes(loop, n: int) -> int:
     first = np.kron(np.eye(m), np.eye(n, 1))
     last = np.kron(np.eye(m), np.eye(1, n, n - 1))
     a_cl = np.block([[loop.A, loop.B @ last], [-first @ loop.C, shift]])
-    with _one_blas_thread():
-        return int(np.sum(np.abs(np.linalg.eigvals(a_cl)) > 1.0 + 1e-8))
+    return int(np.sum(np.abs(np.linalg.eigvals(a_cl)) > 1.0 + 1e-8))
 
 
 def test_motor_cut_delay_margin_against_the_delayed_loop(motor_d_margins):
