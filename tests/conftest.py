@@ -49,22 +49,12 @@ def robot() -> Robot:
 
 
 @pytest.fixture
-def cli(capsys):
-    """Run ``tdcr-sys ARGS...`` in this process; returns a CompletedProcess.
-
-    The same parser, error policy and output as the program (``main`` is what
-    the console script calls), without a new interpreter's ~2 s of imports:
-    for the many bad-input checks. ``run_cli`` runs the real program.
-    """
-    from tdcr_sys.cli.main import main
+def cli():
+    """Run ``tdcr-sys ARGS...`` in this process (``support.cli.run_main``): a CompletedProcess."""
+    from support.cli import run_main
 
     def run(*args, timeout: float | None = None):
-        capsys.readouterr()
-        try:
-            code = main([str(a) for a in args])
-        except SystemExit as exc:  # argparse's own usage errors
-            code = exc.code if isinstance(exc.code, int) else 2
-        out, err = capsys.readouterr()
+        code, out, err = run_main(args)
         return subprocess.CompletedProcess(["tdcr-sys", *args], code, out, err)
 
     return run

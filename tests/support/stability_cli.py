@@ -12,14 +12,11 @@ subject of ``test_stability_cli.py``.
 
 from __future__ import annotations
 
-import io
 import json
-from contextlib import redirect_stderr, redirect_stdout
 
 import numpy as np
 
-from support.blas import one_blas_thread
-from tdcr_sys.cli import main
+from support.cli import run_main
 
 # The equilibrium at the circle's start (50, 0, 90) found from the straight
 # pose (Kp = 30, k0 = 1, psi0 = 0), to 5 decimals, rad.
@@ -57,32 +54,15 @@ FREQUENCY_AND_DISTURBANCE = [
 _RUNS: dict = {}
 
 
-def call_main(argv: list, capsys) -> tuple[int, str, str]:
-    """``main(argv)`` under pytest's ``capsys``: exit status, stdout and stderr."""
-    try:
-        with one_blas_thread():
-            rc = main(argv)
-    except SystemExit as exc:  # argparse syntax errors
-        rc = exc.code
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def run_cli(argv: list) -> tuple[int, str, str]:
-    """``main(argv)``: exit status, stdout and stderr (argparse's exits included)."""
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err), one_blas_thread():
-        try:
-            rc = main(argv)
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
+def call_main(argv: list, capsys=None) -> tuple[int, str, str]:
+    """``main(argv)`` in this process: exit status, stdout and stderr."""
+    return run_main(argv)
 
 
 def frequency_and_disturbance_run(tmp_path_factory) -> tuple[int, dict, object, str]:
     """The shared run: exit status, its JSON, its plot folder and stderr (once per session)."""
     if "fd" not in _RUNS:
         folder = tmp_path_factory.mktemp("stability_cli")
-        rc, out, err = run_cli([*FREQUENCY_AND_DISTURBANCE, "--plot", str(folder)])
+        rc, out, err = run_main([*FREQUENCY_AND_DISTURBANCE, "--plot", str(folder)])
         _RUNS["fd"] = (rc, json.loads(out) if rc == 0 else {}, folder, err)
     return _RUNS["fd"]

@@ -9,6 +9,7 @@ import json
 
 import pytest
 from support import stability_cli
+from support.cli import run_main
 from support.stability_cli import call_main
 
 
@@ -16,7 +17,7 @@ from support.stability_cli import call_main
 def run(tmp_path_factory):
     folder = tmp_path_factory.mktemp("robustness")
     argv = ["stability", *stability_cli.START, "--robustness", "tau", "--linearity", "tip"]
-    rc, out, err = stability_cli.run_cli(argv + ["--json", "--plot", str(folder), "--dpi", "60"])
+    rc, out, err = run_main(argv + ["--json", "--plot", str(folder), "--dpi", "60"])
     assert rc == 0, err
     return rc, json.loads(out), folder
 

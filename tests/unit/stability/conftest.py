@@ -7,17 +7,10 @@ which the frequency tests read from two files.
 """
 
 import pytest
-from support.blas import one_blas_thread
 from support.stability_reference import PSI0_A
 
 from tdcr_sys import stability as st
 from tdcr_sys.stability import frequency as fq
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _one_blas_thread():
-    with one_blas_thread():
-        yield
 
 
 @pytest.fixture(scope="session")
