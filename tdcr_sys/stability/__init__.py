@@ -14,18 +14,37 @@ Layers:
 * :mod:`~tdcr_sys.stability.studies`, :mod:`~tdcr_sys.stability.path`,
   :mod:`~tdcr_sys.stability.saturation`: gain, path and saturation
   studies, each a result object with ``.to_dict()`` and ``.plot(path)``.
-* :mod:`~tdcr_sys.stability.report`: the text of all of them.
+* :mod:`~tdcr_sys.stability.mimo`, :mod:`~tdcr_sys.stability.frequency`:
+  loop transfers L, S, T at the v_cmd, motor and disturbance cuts, and
+  their margins; text in :mod:`~tdcr_sys.stability.frequency_report`.
+* :mod:`~tdcr_sys.stability.disturbance_linear`,
+  :mod:`~tdcr_sys.stability.disturbance_runs`,
+  :mod:`~tdcr_sys.stability.disturbance`: the disturbance as an input, its
+  gains, the common-mode drift and the time to a tendon limit.
+* :mod:`~tdcr_sys.stability.robustness`, :mod:`~tdcr_sys.stability.agreement`:
+  stable ranges of model errors and a motor lag; where the linearization
+  agrees with the nonlinear loop; text in
+  :mod:`~tdcr_sys.stability.robustness_report`.
+* :mod:`~tdcr_sys.stability.report`: the text of the others.
 * :mod:`~tdcr_sys.stability.limits`: the allowed ranges of gains, sample
   time, search time, point and step counts, checked before anything runs.
 """
 
 from tdcr_sys.errors import NoEquilibriumError
+from tdcr_sys.stability.agreement import AgreementStudy, agreement_study
 from tdcr_sys.stability.analysis import StabilityAnalysis, analyze
+from tdcr_sys.stability.disturbance import DisturbanceAnalysis, disturbance_analysis
 from tdcr_sys.stability.equilibrium import (
     DEFAULT_TARGET,
     Equilibrium,
     find_equilibrium,
     nullspace_term,
+)
+from tdcr_sys.stability.frequency import (
+    FrequencyAnalysis,
+    cut_margins,
+    frequency_analysis,
+    loop_transfer,
 )
 from tdcr_sys.stability.linear import (
     Mode,
@@ -37,11 +56,13 @@ from tdcr_sys.stability.linear import (
 )
 from tdcr_sys.stability.path import PathStudy, path_study
 from tdcr_sys.stability.report import (
+    format_disturbance,
     format_gain_study,
     format_path_study,
     format_report,
     format_saturation_study,
 )
+from tdcr_sys.stability.robustness import RobustnessStudy, robustness_study
 from tdcr_sys.stability.saturation import SaturationStudy, saturation_study
 from tdcr_sys.stability.studies import (
     BoundaryConfirmation,
@@ -78,4 +99,15 @@ __all__ = [
     "format_gain_study",
     "format_path_study",
     "format_saturation_study",
+    "FrequencyAnalysis",
+    "frequency_analysis",
+    "loop_transfer",
+    "cut_margins",
+    "DisturbanceAnalysis",
+    "disturbance_analysis",
+    "format_disturbance",
+    "RobustnessStudy",
+    "robustness_study",
+    "AgreementStudy",
+    "agreement_study",
 ]
