@@ -161,9 +161,10 @@ def test_differential_disturbance_bends_the_robot_and_is_rejected(scenario):
     r = run(scenario, "differential")
     assert r.metrics["max_error_after_5s_mm"] < 2.0
     check_guarantees(r)
-    # open loop (Kp = 0): the disturbance really moves the tip
-    dist = run(scenario, "differential", kp=0.0, duration=10.0)
-    clean = run(scenario, "none", kp=0.0, duration=10.0)
+    # open loop (Kp = 0): the disturbance really moves the tip (by 29 mm on the
+    # circle and 61 mm on the spiral within 3 s)
+    dist = run(scenario, "differential", kp=0.0, duration=3.0)
+    clean = run(scenario, "none", kp=0.0, duration=3.0)
     gap = np.linalg.norm(dist.outputs["p"] - clean.outputs["p"], axis=0)
     assert gap.max() > 10.0
 
