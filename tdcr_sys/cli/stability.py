@@ -36,7 +36,8 @@ _PATH = "1 to 1000"
 # add_arguments(parser), light (no python-control import, so --help stays
 # fast); check(args) -> opt, every range checked before anything runs; and
 # results(an, opt, args), which yields (name, result, texts, plot) like
-# _studies, with plot(folder) -> list of the files it wrote.
+# _studies, with plot(folder, formats, dpi) -> list of the files it wrote
+# (--figure-format and --dpi, checked here once).
 EXTENSIONS = (
     "tdcr_sys.cli.stability_frequency",
     "tdcr_sys.cli.stability_disturbance",
@@ -311,14 +312,14 @@ def _studies(an, opt, args):
         yield "saturation", ss, [format_saturation_study(ss)], writer(figures.saturation_figure, ss)
     for ext in _extensions():
         for name, result, texts, plot in ext.results(an, opt["extensions"][ext.__name__], args):
-            yield name, result, texts, _in_folder(plot)
+            yield name, result, texts, _in_folder(plot, opt["figures"])
 
 
-def _in_folder(plot):
-    """Adapt an extension's ``plot(folder) -> [files]`` to ``plot(file)``."""
+def _in_folder(plot, figures):
+    """Adapt an extension's ``plot(folder, formats, dpi) -> [files]`` to ``plot(stem)``."""
 
-    def write(path):
-        return plot(Path(path).parent)
+    def write(stem):
+        return plot(Path(stem).parent, figures["formats"], figures["dpi"])
 
     return write
 

@@ -118,16 +118,7 @@ def check(args) -> dict:
         duration = check_number("--dist-duration", duration, dt, 1e6 * dt, unit="s")
     cases = tuple(dict.fromkeys(args.dist_cases))
     analysis_steps(dt, cases, len(comps), duration, args.dist_scenario, name="--dist-dt")
-    figures = {}
-    if getattr(args, "figure_format", None) is not None:
-        from tdcr_sys.plotting.style import check_dpi, check_formats
-
-        figures = {
-            "formats": check_formats(args.figure_format, "--figure-format"),
-            "dpi": check_dpi(getattr(args, "dpi", None), "--dpi"),
-        }
     return {
-        "figures": figures,
         "dt": dt,
         "compensations": comps,
         "cases": cases,
@@ -154,11 +145,5 @@ def results(an, opt, args):
     from tdcr_sys.stability.disturbance import disturbance_analysis
     from tdcr_sys.stability.report import format_disturbance
 
-    figures = opt.get("figures", {})
-    kw = {k: v for k, v in opt.items() if k != "figures"}
-    da = disturbance_analysis(an.equilibrium, **kw)
-
-    def plot(folder):
-        return da.plot(folder, **figures)
-
-    yield "disturbance", da, [format_disturbance(da)], plot
+    da = disturbance_analysis(an.equilibrium, **opt)
+    yield "disturbance", da, [format_disturbance(da)], da.plot

@@ -101,9 +101,4 @@ def results(an, opt, args):
     from tdcr_sys.stability.frequency import frequency_analysis
 
     fa = frequency_analysis(an.equilibrium, opt["cuts"], an.dt, opt["compensation"])
-    dpi = getattr(args, "dpi", None)
-
-    def plot(folder):
-        return fa.plot(folder, dpi=dpi)
-
-    yield "frequency", fa, [fa.report()], plot
+    yield "frequency", fa, [fa.report()], fa.plot

@@ -19,7 +19,6 @@ __all__ = ["add_arguments", "check", "results", "MODEL_ERRORS", "OFFSET_KINDS"]
 # does not import the analysis (a test holds them equal).
 MODEL_ERRORS = ("d", "length", "hole_angle", "tau")
 OFFSET_KINDS = ("tip", "null")
-_FORMATS = ("png", "pdf", "svg")
 
 
 def add_arguments(p) -> None:
@@ -79,22 +78,16 @@ def check(args) -> dict:
     Returns
     -------
     dict
-        ``robustness`` and ``linearity``: tuples of names, or None;
-        ``formats`` and ``dpi`` of the figures.
+        ``robustness`` and ``linearity``: tuples of names, or None.
 
     Raises
     ------
     ParameterError
         For a name that is not allowed, naming the option and the names.
     """
-    # --figure-format and --dpi are the stability command's own options
-    # (checked there); read them here so the figures follow them.
-    fmt = getattr(args, "figure_format", None) or "png"
     return {
         "robustness": _names("--robustness", args.robustness, MODEL_ERRORS + ("all",)),
         "linearity": _names("--linearity", args.linearity, OFFSET_KINDS + ("all",)),
-        "formats": _names("--figure-format", fmt.lower(), _FORMATS),
-        "dpi": getattr(args, "dpi", None),
     }
 
 
@@ -117,19 +110,10 @@ def results(an, opt, args):
 
         kinds = [k for k in opt["robustness"] if k != "all"] or list(MODEL_ERRORS)
         study = robustness_study(an.equilibrium, an.dt, kinds)
-        yield "robustness", study, [format_robustness(study)], _writer(study, opt)
+        yield "robustness", study, [format_robustness(study)], study.plot
     if opt.get("linearity"):
         from tdcr_sys.stability.agreement import agreement_study
 
         kinds = [k for k in opt["linearity"] if k != "all"] or list(OFFSET_KINDS)
         study = agreement_study(an.equilibrium, an.dt, kinds)
-        yield "linearity", study, [format_agreement(study)], _writer(study, opt)
-
-
-def _writer(study, opt):
-    """``plot(folder)`` writing the study's figures in the formats asked for."""
-
-    def plot(folder):
-        return study.plot(folder, formats=opt["formats"], dpi=opt["dpi"])
-
-    return plot
+        yield "linearity", study, [format_agreement(study)], study.plot

@@ -18,7 +18,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from tdcr_sys.plotting.style import PAGE_IN, new_figure, save_figure
+from tdcr_sys.plotting.style import PAGE_IN, new_figure, save_formats
 from tdcr_sys.stability import mimo
 from tdcr_sys.stability.linear import output_rows
 
@@ -51,17 +51,24 @@ def _title(cm) -> str:
     return f"loop cut at {cm.cut} ({where})"
 
 
-def plot_singular_values(cm, path, dpi: int | None = None) -> Path:
+def plot_singular_values(cm, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
     """Singular values of L, S and T at one cut over frequency (PNG).
 
     Parameters
     ----------
     cm : tdcr_sys.stability.frequency.CutMargins
         Margins of one cut (holds L, S and T).
-    path : str or Path
-        File to write.
+    stem : str or Path
+        File name without suffix (its folder must exist).
+    formats : sequence of str, optional
+        Formats to write, of ``tdcr_sys.plotting.style.FORMATS``.
     dpi : int, optional
-        Resolution, dots per inch (None: the house default).
+        Resolution of PNG files, dots per inch (None: the house default).
+
+    Returns
+    -------
+    list of Path
+        The files written, one per format.
     """
     fig = new_figure(width=PAGE_IN, height=3.6, layout="constrained")
     ax = fig.subplots(1, 1)
@@ -90,7 +97,7 @@ def plot_singular_values(cm, path, dpi: int | None = None) -> Path:
         + (f"\n{hidden}" if hidden else "")
     )
     _legend_once(ax)
-    return save_figure(fig, path, dpi=dpi)
+    return save_formats(fig, stem, formats, dpi)
 
 
 def _sigma_limits(ax, systems, omega) -> str:
@@ -138,17 +145,24 @@ def _channel_systems(cm) -> tuple[list, list]:
     return systems, lt.channels[:n]
 
 
-def plot_channels_bode(cm, path, dpi: int | None = None) -> Path:
+def plot_channels_bode(cm, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
     """Bode plot of each channel's loop transfer with the other channels closed (PNG).
 
     Parameters
     ----------
     cm : tdcr_sys.stability.frequency.CutMargins
         Margins of one cut.
-    path : str or Path
-        File to write.
+    stem : str or Path
+        File name without suffix (its folder must exist).
+    formats : sequence of str, optional
+        Formats to write, of ``tdcr_sys.plotting.style.FORMATS``.
     dpi : int, optional
-        Resolution, dots per inch (None: the house default).
+        Resolution of PNG files, dots per inch (None: the house default).
+
+    Returns
+    -------
+    list of Path
+        The files written, one per format.
     """
     systems, names = _channel_systems(cm)
     fig = new_figure(width=PAGE_IN, height=5.0, layout="constrained")
@@ -165,20 +179,27 @@ def plot_channels_bode(cm, path, dpi: int | None = None) -> Path:
     axes[0, 0].set_title(
         _title(cm) + f"\nl_i: channel i broken, the others closed; smallest PM {pm:.2f} deg"
     )
-    return save_figure(fig, path, dpi=dpi)
+    return save_formats(fig, stem, formats, dpi)
 
 
-def plot_channels_nyquist(cm, path, dpi: int | None = None) -> Path:
+def plot_channels_nyquist(cm, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
     """Nyquist plot of each channel's loop transfer with the others closed, and the disk (PNG).
 
     Parameters
     ----------
     cm : tdcr_sys.stability.frequency.CutMargins
         Margins of one cut.
-    path : str or Path
-        File to write.
+    stem : str or Path
+        File name without suffix (its folder must exist).
+    formats : sequence of str, optional
+        Formats to write, of ``tdcr_sys.plotting.style.FORMATS``.
     dpi : int, optional
-        Resolution, dots per inch (None: the house default).
+        Resolution of PNG files, dots per inch (None: the house default).
+
+    Returns
+    -------
+    list of Path
+        The files written, one per format.
     """
     systems, names = _channel_systems(cm)
     fig = new_figure(width=PAGE_IN, height=3.4, layout="constrained")
@@ -210,7 +231,7 @@ def plot_channels_nyquist(cm, path, dpi: int | None = None) -> Path:
     ax.set_aspect("equal", adjustable="box")
     ax.set_title(_title(cm) + "\nl_i: channel i broken, the others closed (dashed: omega < 0)")
     _legend_once(ax, outside=True)
-    return save_figure(fig, path, dpi=dpi)
+    return save_formats(fig, stem, formats, dpi)
 
 
 def _nyquist_limits(ax):
@@ -226,17 +247,24 @@ def _nyquist_limits(ax):
     ax.set_ylim(max(min(ys), -5.0) - pad, min(max(ys), 5.0) + pad)
 
 
-def plot_disturbance_response(dr, path, dpi: int | None = None) -> Path:
+def plot_disturbance_response(dr, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
     """Singular values of the disturbance maps to e and to q, with the paper's frequencies (PNG).
 
     Parameters
     ----------
     dr : tdcr_sys.stability.frequency.DisturbanceResponse
         The disturbance response.
-    path : str or Path
-        File to write.
+    stem : str or Path
+        File name without suffix (its folder must exist).
+    formats : sequence of str, optional
+        Formats to write, of ``tdcr_sys.plotting.style.FORMATS``.
     dpi : int, optional
-        Resolution, dots per inch (None: the house default).
+        Resolution of PNG files, dots per inch (None: the house default).
+
+    Returns
+    -------
+    list of Path
+        The files written, one per format.
     """
     sys = dr.system
     e_rows, q_rows = output_rows(sys, "e", 3), output_rows(sys, "q", sys.ninputs)
@@ -271,14 +299,14 @@ def plot_disturbance_response(dr, path, dpi: int | None = None) -> Path:
         f"{dr.compensation:g})\ndotted: the paper's disturbance frequencies"
     )
     _legend_once(ax)
-    return save_figure(fig, path, dpi=dpi)
+    return save_formats(fig, stem, formats, dpi)
 
 
-def plot_frequency(fa, folder, dpi: int | None = None) -> list[Path]:
+def plot_frequency(fa, folder, formats=("png",), dpi: int | None = None) -> list[Path]:
     """All plots of a frequency analysis into ``folder``; return the files.
 
-    Per loop cut ``frequency_<cut>_sigma.png``, ``_bode.png`` and
-    ``_nyquist.png``; for the disturbance ``frequency_disturbance.png``.
+    Per loop cut ``frequency_<cut>_sigma``, ``_bode`` and ``_nyquist``; for
+    the disturbance ``frequency_disturbance``; one file per format each.
 
     Parameters
     ----------
@@ -286,16 +314,19 @@ def plot_frequency(fa, folder, dpi: int | None = None) -> list[Path]:
         The analysis.
     folder : str or Path
         An existing folder.
+    formats : sequence of str, optional
+        Formats to write, of ``tdcr_sys.plotting.style.FORMATS``.
     dpi : int, optional
-        Resolution, dots per inch (None: the house default).
+        Resolution of PNG files, dots per inch (None: the house default).
     """
     folder = Path(folder)
     out = []
     for name, res in fa.cuts.items():
         if name == "disturbance":
-            out.append(plot_disturbance_response(res, folder / "frequency_disturbance.png", dpi))
+            out += plot_disturbance_response(res, folder / "frequency_disturbance", formats, dpi)
             continue
-        out.append(plot_singular_values(res, folder / f"frequency_{name}_sigma.png", dpi))
-        out.append(plot_channels_bode(res, folder / f"frequency_{name}_bode.png", dpi))
-        out.append(plot_channels_nyquist(res, folder / f"frequency_{name}_nyquist.png", dpi))
+        stem = folder / f"frequency_{name}"
+        out += plot_singular_values(res, f"{stem}_sigma", formats, dpi)
+        out += plot_channels_bode(res, f"{stem}_bode", formats, dpi)
+        out += plot_channels_nyquist(res, f"{stem}_nyquist", formats, dpi)
     return out

@@ -499,19 +499,21 @@ class FrequencyAnalysis:
 
         return format_frequency(self)
 
-    def plot(self, folder, dpi: int | None = None) -> list:
-        """Bode, Nyquist and singular-value plots of each cut as PNGs in ``folder``.
+    def plot(self, folder, formats=("png",), dpi: int | None = None) -> list:
+        """Bode, Nyquist and singular-value plots of each cut into ``folder``.
 
         Parameters
         ----------
         folder : str or Path
             An existing folder.
+        formats : sequence of str, optional
+            Formats to write (``"png"``, ``"pdf"``, ``"svg"``).
         dpi : int, optional
-            Resolution, dots per inch (None: the house default).
+            Resolution of PNG files, dots per inch (None: the house default).
         """
         from tdcr_sys.plotting.frequency import plot_frequency
 
-        return plot_frequency(self, folder, dpi=dpi)
+        return plot_frequency(self, folder, formats, dpi)
 
 
 def frequency_analysis(

@@ -44,14 +44,16 @@ def test_json_plots_and_text(shared):
     for row in dist["common_mode"]["per_frequency"]:
         assert row["per_segment"] == pytest.approx([1.0] * 3, rel=1e-6)
     names = {p.split("/")[-1] for p in data["plots"]}
-    for name in (
-        "frequency_v_cmd_sigma.png",
-        "frequency_v_cmd_bode.png",
-        "frequency_v_cmd_nyquist.png",
-        "frequency_disturbance.png",
+    # every plot in each format of --figure-format png,svg
+    for stem in (
+        "frequency_v_cmd_sigma",
+        "frequency_v_cmd_bode",
+        "frequency_v_cmd_nyquist",
+        "frequency_disturbance",
     ):
-        assert name in names
-        assert (folder / name).stat().st_size > 10_000
+        assert {f"{stem}.png", f"{stem}.svg"} <= names
+        assert (folder / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert b"<svg" in (folder / f"{stem}.svg").read_bytes()[:1000]
 
 
 def test_text_says_what_each_number_is(capsys):
