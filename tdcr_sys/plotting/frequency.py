@@ -52,7 +52,7 @@ def _title(cm) -> str:
 
 
 def plot_singular_values(cm, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
-    """Singular values of L, S and T at one cut over frequency (PNG).
+    """Singular values of L, S and T at one cut over frequency.
 
     Parameters
     ----------
@@ -146,7 +146,7 @@ def _channel_systems(cm) -> tuple[list, list]:
 
 
 def plot_channels_bode(cm, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
-    """Bode plot of each channel's loop transfer with the other channels closed (PNG).
+    """Bode plot of each channel's loop transfer with the other channels closed.
 
     Parameters
     ----------
@@ -183,7 +183,7 @@ def plot_channels_bode(cm, stem, formats=("png",), dpi: int | None = None) -> li
 
 
 def plot_channels_nyquist(cm, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
-    """Nyquist plot of each channel's loop transfer with the others closed, and the disk (PNG).
+    """Nyquist plot of each channel's loop transfer with the others closed, and the disk.
 
     Parameters
     ----------
@@ -248,7 +248,7 @@ def _nyquist_limits(ax):
 
 
 def plot_disturbance_response(dr, stem, formats=("png",), dpi: int | None = None) -> list[Path]:
-    """Singular values of the disturbance maps to e and to q, with the paper's frequencies (PNG).
+    """Singular values of the disturbance maps to e and to q, with the paper's frequencies.
 
     Parameters
     ----------
