@@ -24,6 +24,7 @@ from tdcr_sys.files import StagedFile
 from tdcr_sys.validation import check_choice, check_integer
 
 __all__ = [
+    "Signals",
     "CHUNK_STEPS",
     "RESULT_FORMATS",
     "ExactSum",
@@ -46,6 +47,31 @@ _PARQUET_GROUP = 65_536
 # Offset of the binary exponents in ExactSum: 2**-1126 is the weight of the
 # lowest bit of the smallest subnormal double's 53-bit mantissa.
 _EXP_SHIFT = 1126
+
+
+class Signals(dict):
+    """Named outputs: ``sig['p[0]']`` is one signal, ``sig['p']`` the stacked vector (k, N)."""
+
+    def __missing__(self, key):
+        rows = [self[f"{key}[{i}]"] for i in range(self._count(key))]
+        if not rows:
+            raise KeyError(f"no signal {key!r}; signals: {sorted(self.vectors())}")
+        return np.vstack(rows)
+
+    def _count(self, key):
+        n = 0
+        while f"{key}[{n}]" in self.keys():
+            n += 1
+        return n
+
+    def vectors(self) -> list[str]:
+        """Names of the vector signals (``p``, ``psi``, ...)."""
+        seen = []
+        for k in self.keys():
+            base = k.split("[")[0]
+            if base not in seen:
+                seen.append(base)
+        return seen
 
 
 class ExactSum:
@@ -148,8 +174,6 @@ class RunningMetrics:
         y : ndarray, shape (n_outputs, n)
             Their outputs.
         """
-        from tdcr_sys.simulate import Signals
-
         sig = Signals(zip(self.labels, y))
         err = np.linalg.norm(sig["e"], axis=0)
         above = np.nonzero(err >= self.tol)[0]

@@ -33,7 +33,7 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
 from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
 from tdcr_sys.progress import progress_bar
-from tdcr_sys.recording import CHUNK_STEPS, Keeper, Recorder, RunningMetrics
+from tdcr_sys.recording import CHUNK_STEPS, Keeper, Recorder, RunningMetrics, Signals
 from tdcr_sys.results import result_file_names, summary_dict, write_results
 from tdcr_sys.scenarios import check_reachable, get_scenario, trajectory_name
 from tdcr_sys.validation import check_array, check_choice, check_integer, check_number
@@ -76,31 +76,6 @@ SUMMARY_KEYS = (
     "wall_time_s",
     "steps",
 )
-
-
-class Signals(dict):
-    """Named outputs: ``sig['p[0]']`` is one signal, ``sig['p']`` the stacked vector (k, N)."""
-
-    def __missing__(self, key):
-        rows = [self[f"{key}[{i}]"] for i in range(self._count(key))]
-        if not rows:
-            raise KeyError(f"no signal {key!r}; signals: {sorted(self.vectors())}")
-        return np.vstack(rows)
-
-    def _count(self, key):
-        n = 0
-        while f"{key}[{n}]" in self.keys():
-            n += 1
-        return n
-
-    def vectors(self) -> list[str]:
-        """Names of the vector signals (``p``, ``psi``, ...)."""
-        seen = []
-        for k in self.keys():
-            base = k.split("[")[0]
-            if base not in seen:
-                seen.append(base)
-        return seen
 
 
 @dataclass

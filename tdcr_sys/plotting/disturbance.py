@@ -33,8 +33,6 @@ def gains_figure(da):
     -------
     matplotlib.figure.Figure
     """
-    from tdcr_sys.stability.disturbance import PAPER_FREQUENCIES
-
     fig = new_figure(width=7.0, height=4.2, layout="constrained")
     ax = fig.subplots()
     omega = da.bode["omega"]
@@ -57,7 +55,9 @@ def gains_figure(da):
             ax.loglog(omega, b["e_mm"], "--", color=col, label=f"tip error |e|, c = {c:g}")
         else:
             notes.append(f"c = {c:g}: |e| < {_E_FLOOR:g} |q| (numerically 0) at every frequency")
-    for w, name in zip(PAPER_FREQUENCIES, ("circle 2 pi/30", "spiral 1")):
+    # the frequencies the analysis reports its gains at (the paper's two)
+    analysed = sorted({g.omega_rad_s for g in da.gains})
+    for w, name in zip(analysed, ("circle 2 pi/30", "spiral 1")):
         ax.axvline(w, color="0.5", lw=0.8, ls="-.")
         ax.text(w, ax.get_ylim()[0], f" {name} rad/s", rotation=90, va="bottom", fontsize=7)
     if notes:
