@@ -9,19 +9,15 @@ functions through their ``.plot(folder)`` methods.  Matplotlib's
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.plotting.style import new_figure, save_formats
+from tdcr_sys.plotting.style import new_figure
 
 __all__ = [
     "ranges_figure",
     "runs_figure",
     "agreement_figure",
-    "plot_ranges",
-    "plot_runs",
-    "plot_agreement",
 ]
 
 _LABELS = {
@@ -82,19 +78,6 @@ def _grid(n: int):
     return fig, axes
 
 
-def plot_ranges(study, folder) -> Path:
-    """Write :func:`ranges_figure` as ``robustness_ranges.png``.
-
-    Parameters
-    ----------
-    study : tdcr_sys.stability.robustness.RobustnessStudy
-        The result.
-    folder : str or Path
-        Existing folder.
-    """
-    return save_formats(ranges_figure(study), Path(folder) / "robustness_ranges")[0]
-
-
 def ranges_figure(study):
     """Stability measure over each model error, with the stable range and the runs.
 
@@ -114,19 +97,6 @@ def ranges_figure(study):
         f"k0 = {study.k0:g} 1/s)"
     )
     return fig
-
-
-def plot_runs(study, folder) -> Path:
-    """Write :func:`runs_figure` as ``robustness_runs.png``.
-
-    Parameters
-    ----------
-    study : tdcr_sys.stability.robustness.RobustnessStudy
-        The result.
-    folder : str or Path
-        Existing folder.
-    """
-    return save_formats(runs_figure(study), Path(folder) / "robustness_runs")[0]
 
 
 def runs_figure(study):
@@ -200,19 +170,6 @@ def _disagreement_axes(ax, r) -> None:
     ax.set_ylabel("max |y_nl - y_lin| / max |y_lin| [%]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="best", fontsize="x-small")
-
-
-def plot_agreement(study, folder) -> Path:
-    """Write :func:`agreement_figure` as ``agreement.png``.
-
-    Parameters
-    ----------
-    study : tdcr_sys.stability.agreement.AgreementStudy
-        The result.
-    folder : str or Path
-        Existing folder.
-    """
-    return save_formats(agreement_figure(study), Path(folder) / "agreement")[0]
 
 
 def agreement_figure(study):

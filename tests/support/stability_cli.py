@@ -1,6 +1,6 @@
 """Calls of ``tdcr-sys stability`` for the CLI tests, and one run they share.
 
-:func:`call_main` runs the command in-process under ``capsys``.  A run that
+The tests run the command in-process (``support.cli.run_main``).  A run that
 finds an equilibrium, analyses it and draws every figure is most of a CLI
 test's cost, so the tests of ``--frequency`` and ``--disturbance`` read one
 run with both options (:func:`frequency_and_disturbance_run`, made once
@@ -52,11 +52,6 @@ FREQUENCY_AND_DISTURBANCE = [
 ]
 
 _RUNS: dict = {}
-
-
-def call_main(argv: list, capsys=None) -> tuple[int, str, str]:
-    """``main(argv)`` in this process: exit status, stdout and stderr."""
-    return run_main(argv)
 
 
 def frequency_and_disturbance_run(tmp_path_factory) -> tuple[int, dict, object, str]:

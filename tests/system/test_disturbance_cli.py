@@ -8,7 +8,7 @@ k mm/s (the Euler plant, exactly).
 import numpy as np
 import pytest
 from support import stability_cli
-from support.stability_cli import call_main
+from support.cli import run_main
 
 from tdcr_sys.cli import stability_disturbance as ext
 from tdcr_sys.stability import disturbance as dist
@@ -54,7 +54,7 @@ def test_bad_disturbance_options_exit_2_with_one_line_before_running(
         raise AssertionError("the analysis ran before the options were checked")
 
     monkeypatch.setattr("tdcr_sys.stability.analyze", _ran)
-    rc, out, err = call_main(["stability", "--disturbance", *args, "--json"], capsys)
+    rc, out, err = run_main(["stability", "--disturbance", *args, "--json"])
     assert rc == 2, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and says in lines[0], err
@@ -62,7 +62,7 @@ def test_bad_disturbance_options_exit_2_with_one_line_before_running(
 
 
 def test_help_names_the_options_and_the_cases_match_the_library(capsys):
-    rc, out, _ = call_main(["stability", "--help"], capsys)
+    rc, out, _ = run_main(["stability", "--help"])
     assert rc == 0
     for opt in ("--disturbance", "--dist-compensation", "--dist-scenario", "--dist-dt"):
         assert opt in out

@@ -9,7 +9,7 @@ import math
 
 import pytest
 from support import stability_cli
-from support.stability_cli import call_main
+from support.cli import run_main
 
 from tdcr_sys.cli.stability_frequency import CUT_NAMES
 from tdcr_sys.stability.frequency import CUTS
@@ -58,7 +58,7 @@ def test_json_plots_and_text(shared):
 
 def test_text_says_what_each_number_is(capsys):
     argv = ["stability", *stability_cli.START, "--frequency", "--cut", "v_cmd"]
-    rc, out, err = call_main(argv, capsys)
+    rc, out, err = run_main(argv)
     assert rc == 0, err
     for text in (
         "frequency analysis (continuous loop",
@@ -82,7 +82,7 @@ def test_text_says_what_each_number_is(capsys):
     ],
 )
 def test_bad_options_exit_2_before_running(args, says, capsys):
-    rc, out, err = call_main(["stability", *args], capsys)
+    rc, out, err = run_main(["stability", *args])
     assert rc == 2
     assert says in err and len(err.strip().splitlines()) == 1
     assert out == ""

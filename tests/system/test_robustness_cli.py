@@ -10,7 +10,6 @@ import json
 import pytest
 from support import stability_cli
 from support.cli import run_main
-from support.stability_cli import call_main
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +52,6 @@ def test_figures_are_written(run):
     ],
 )
 def test_bad_names_exit_2_naming_the_option(args, option, capsys):
-    rc, out, err = call_main(["stability", *args], capsys)
+    rc, out, err = run_main(["stability", *args])
     assert rc == 2 and out == ""
     assert option in err and "must be one of" in err

@@ -9,14 +9,14 @@ import json
 
 import numpy as np
 import pytest
-from support.stability_cli import call_main
+from support.cli import run_main
 from support.stability_reference import CIRCLE_START, NULL_AT_CIRCLE_START, PSI0_A, ROBOT
 
 from tdcr_sys import stability as st
 
 
 def test_cli_json_has_the_documented_keys(capsys):
-    rc, out, err = call_main(["stability", "--json"], capsys)
+    rc, out, err = run_main(["stability", "--json"])
     assert rc == 0, err
     data = json.loads(out)
     for key in ("eigenvalues", "operating_point", "stable"):
@@ -31,7 +31,7 @@ def test_cli_json_has_the_documented_keys(capsys):
 
 def test_cli_psi0_sets_the_target_and_dt_gives_discrete_eigenvalues(capsys):
     argv = ["stability", "--psi0", *map(str, PSI0_A), "--kp", "20", "--k0", "2", "--json"]
-    rc, out, err = call_main(argv + ["--dt", "0.002"], capsys)
+    rc, out, err = run_main(argv + ["--dt", "0.002"])
     assert rc == 0, err
     data = json.loads(out)
     assert np.allclose(data["operating_point"]["p"], ROBOT.tip(PSI0_A), atol=1e-9)
@@ -43,14 +43,14 @@ def test_cli_psi0_sets_the_target_and_dt_gives_discrete_eigenvalues(capsys):
 
 
 def test_cli_table_for_people(capsys):
-    rc, out, err = call_main(["stability", "--target", "50", "0", "90"], capsys)
+    rc, out, err = run_main(["stability", "--target", "50", "0", "90"])
     assert rc == 0, err
     for text in ("eigenvalue", "task", "null", "common", "ranks", "margin", "verdict: STABLE"):
         assert text in out
 
 
 def test_cli_no_clean_equilibrium_says_so(capsys):
-    rc, out, err = call_main(["stability", "--target", "30", "0", "135", "--json"], capsys)
+    rc, out, err = run_main(["stability", "--target", "30", "0", "135", "--json"])
     assert rc == 1
     data = json.loads(out)
     assert data["equilibrium_found"] is False and data["stable"] is False
@@ -73,7 +73,7 @@ def test_cli_no_clean_equilibrium_says_so(capsys):
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(args, capsys):
-    rc, out, err = call_main(["stability", *args, "--json"], capsys)
+    rc, out, err = run_main(["stability", *args, "--json"])
     assert rc == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
@@ -99,7 +99,7 @@ def test_cli_studies_write_plots(tmp_path, capsys):
         str(tmp_path / "plots"),
         "--json",
     ]
-    rc, out, err = call_main(argv, capsys)
+    rc, out, err = run_main(argv)
     assert rc == 0, err
     data = json.loads(out)
     assert data["studies"]["gains"]["kp_boundary_dt"] == pytest.approx(2.0, rel=0.01)
@@ -143,7 +143,7 @@ def test_cli_out_of_range_values_exit_2_with_one_line_before_running(cli, args, 
 
 
 def test_cli_help_states_every_limit(capsys):
-    rc, out, _ = call_main(["stability", "--help"], capsys)
+    rc, out, _ = run_main(["stability", "--help"])
     assert rc == 0
     text = " ".join(out.split())
     for limit in (
