@@ -32,6 +32,18 @@ def cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def _block_sigterm():
+    """Block SIGTERM in this thread; the mask to restore (None where masks do not exist)."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
+        return None
+    return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+
+
+def _restore_mask(mask) -> None:
+    if mask is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
 def _watch_parent(parent: int) -> None:
     """End this child when the process that started it is gone (killed, say)."""
     while True:
@@ -60,6 +72,10 @@ def _child(conn, kwargs, plant_spec, parent):
     # the caller stops this process; Ctrl-C in a terminal reaches it too
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # SIGTERM was blocked across the fork (see CompanionRun): one sent since
+    # then ends this process now, by the default action
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     try:
         message = ("ok", _run(kwargs, plant_spec).to_payload())
@@ -101,7 +117,16 @@ class CompanionRun:
                 name="tdcr-sys companion",
                 daemon=True,
             )
-            self.proc.start()
+            # Until _child resets it, a forked child has the caller's SIGTERM
+            # handler, which unwinds like Ctrl-C: a SIGTERM from stop() in that
+            # window made the child return into the caller's own code (the
+            # command line, or a test runner) and carry on as a copy of it.
+            # Blocked here, such a signal waits until the child has reset it.
+            blocked = _block_sigterm()
+            try:
+                self.proc.start()
+            finally:
+                _restore_mask(blocked)
             child_end.close()
 
     def result(self):

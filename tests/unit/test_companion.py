@@ -45,3 +45,39 @@ def test_stop_ends_a_running_child():
 
 def test_cores_counts_this_process_cores():
     assert cores() >= 1
+
+
+class _Unwind(BaseException):
+    """What the command line's SIGTERM handler raises (like ``cli.main.Terminated``)."""
+
+
+def test_a_sigterm_at_once_ends_the_child_not_a_copy_of_the_caller():
+    """stop() right after the fork, while the caller's SIGTERM handler unwinds.
+
+    The forked child has that handler until it resets its own: a SIGTERM in
+    that window used to unwind the child back into the caller's code (a CLI
+    test then returned 143 from a copy of the test runner).
+    """
+    import os
+    import signal
+
+    def unwind(signum, frame):
+        raise _Unwind
+
+    me = os.getpid()
+    previous = signal.signal(signal.SIGTERM, unwind)
+    try:
+        for _ in range(30):
+            try:
+                job = CompanionRun({"scenario": "circle", "duration": 600.0}, parallel=True)
+                proc = job.proc
+                job.stop()
+            except _Unwind:
+                if os.getpid() != me:
+                    os._exit(77)  # the child ran the caller's code: a defect
+                raise
+            if os.getpid() != me:
+                os._exit(77)
+            assert proc.exitcode == -signal.SIGTERM, proc.exitcode
+    finally:
+        signal.signal(signal.SIGTERM, previous)
