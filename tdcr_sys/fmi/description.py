@@ -83,7 +83,8 @@ FMI_VERSIONS = ("2.0", "3.0")
 # are static, so the library exports the FMI functions whatever the flags.
 SOURCE_FILES = ("fmi2.c",)  # listed in <SourceFiles> and buildDescription.xml
 FMI3_SOURCE_FILES = ("fmi3.c",)  # listed in buildDescription.xml
-INCLUDED_FILES = ("model.c", "model.h")  # shipped in sources/, included, not compiled
+# shipped in sources/, included, not compiled
+INCLUDED_FILES = ("model.c", "model.h", "kinematics.c")
 
 # -ffp-contract=off: no fused multiply-add, so the C arithmetic stays the
 # same IEEE operations as robot.py even where the target has FMA (model.c
