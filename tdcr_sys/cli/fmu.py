@@ -60,6 +60,9 @@ def register(subparsers) -> None:
     c.add_argument("path", help="the .fmu file")
     c.add_argument("--json", action="store_true", help="print the report as JSON")
     c.set_defaults(func=run)
+    from tdcr_sys.cli import fmu_ssp
+
+    fmu_ssp.register(sub)
 
 
 def format_check_report(report: dict) -> str:
