@@ -25,6 +25,7 @@ __all__ = [
     "SolverError",
     "FmuError",
     "ToolNotFoundError",
+    "BuildError",
     "ResultsExistError",
     "BusyError",
 ]
@@ -153,6 +154,25 @@ class ToolNotFoundError(TdcrError, FileNotFoundError):
     message : str
         Which tool, and how to install it.
     """
+
+
+class BuildError(TdcrError, RuntimeError):
+    """The package's C sources did not compile into a shared library.
+
+    Parameters
+    ----------
+    message : str
+        The compiler, its exit status and its first lines of output.
+    command : list of str, optional
+        The compiler command that failed.
+    status : int, optional
+        The compiler's exit status.
+    """
+
+    def __init__(self, message: str, *, command=None, status=None):
+        super().__init__(message)
+        self.command = command
+        self.status = status
 
 
 class ResultsExistError(TdcrError, FileExistsError):
