@@ -1,0 +1,453 @@
+"""The loop as a fixed-step co-simulation master runs it, in Python and in libcosim and Ecos.
+
+libcosim (``fixed_step_algorithm``) and Ecos (``fixed_step_algorithm``)
+both run the SSP package of :mod:`tdcr_sys.fmi.ssp` as a Jacobi master
+(read from their sources and measured, docs/guide/ssp.md):
+
+* initialization: in initialization mode, the outputs are read and
+  passed to the connected inputs as many times as there are FMUs, so at
+  ``t_0`` the controller sees the plant's start outputs ``h(q_0)`` and the
+  plant gets ``q_dot = g(t_0, h(q_0))``, as in the all-Python loop;
+* step ``k`` (``t_k -> t_k+1``): every FMU steps with the inputs it holds;
+  then the outputs are read and passed on.  The plant integrates ``q_k+1
+  = q_k + dt u_k``; the controller (no state, direct feedthrough: its
+  outputs at a communication point are the blocks' at that time for the
+  inputs it holds) is read at ``t_k+1`` while it still holds the plant's
+  outputs of ``t_k``.
+
+So for ``k >= 1`` the plant's rate is ``u_k = g(t_k, h(q_k-1))``: the
+controller acts at the right time on a measurement one sample old.  The
+all-Python loop has ``u_k = g(t_k, h(q_k))``.  :func:`jacobi_plant_block`
+is the plant with exactly that one-sample measurement delay (and the
+initial exchange), so that ``simulate(..., plant=jacobi_plant_block(...))``
+runs the master's semantics with the existing evaluator, and
+:func:`simulate_jacobi` does that for a scenario.  :func:`run_ssp` runs the
+package itself in libcosim or Ecos (in a subprocess) and returns what was
+read after each step.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import textwrap
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tdcr_sys.blocks import Block, signal
+from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
+from tdcr_sys.robot import Robot
+from tdcr_sys.validation import check_choice, check_integer, check_number
+
+__all__ = [
+    "IMPORTERS",
+    "JacobiPlantBlock",
+    "jacobi_plant_block",
+    "simulate_jacobi",
+    "plant_tip",
+    "CosimRun",
+    "run_ssp",
+    "default_record",
+]
+
+IMPORTERS = ("libcosim", "ecos")
+
+
+class JacobiPlantBlock(Block):
+    """The FK plant as a Jacobi master couples it: its outputs reach the controller one step late.
+
+    States ``q`` (tendon lengths, mm), updated as
+    :func:`tdcr_sys.blocks.plant_block`'s (``q_k+1 = q_k + dt q_dot_k``,
+    the plant FMU's step); outputs ``p`` (mm), ``psi`` (rad), ``q`` (mm)
+    of the *previous* state ``q_k-1`` (the value a fixed-step master read
+    after the previous step and hands the controller at ``t_k``), and of
+    ``q_0`` itself at the initial state (the master's initial exchange).
+    No direct feedthrough.
+
+    The previous state is kept by the block, per state it reached (a state
+    python-control asks for again gets the same outputs); a state it did
+    not reach by a step is taken as an initial state.  The true tip of a
+    run's states is :func:`plant_tip`.
+
+    Parameters
+    ----------
+    robot : Robot
+        Kinematics (inverse tendon map, forward kinematics).
+    dt : float
+        Sample time, s (> 0).
+    name : str, optional
+        Block name.
+    """
+
+    def __init__(self, robot: Robot, dt: float, name: str = "plant"):
+        if not isinstance(robot, Robot):
+            raise ParameterError(f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot")
+        step = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+        nt = robot.n_tendons
+        inverse = robot.config_from_tendons_list
+        chain = robot._chain
+        self._previous: dict[bytes, np.ndarray] = {}
+
+        def updfcn(t, x, u, params):
+            x_new = x + step * u
+            self._previous[x_new.tobytes()] = np.array(x, dtype=float)
+            return x_new
+
+        def outfcn(t, x, u, params):
+            seen = self._previous.get(np.asarray(x, dtype=float).tobytes())
+            ql = (x if seen is None else seen).tolist()
+            psi = inverse(ql)
+            return [*chain(psi, False)[1], *psi, *ql]
+
+        super().__init__(
+            updfcn,
+            outfcn,
+            inputs=signal("q_dot", nt),
+            outputs=signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt),
+            states=signal("q", nt),
+            name=name,
+            feedthrough=False,
+            dt=step,
+        )
+        self.robot = robot
+
+    def forget(self) -> None:
+        """Drop the remembered states (before a new run from another start)."""
+        self._previous.clear()
+
+
+def jacobi_plant_block(robot: Robot | None = None, dt: float = 1e-3, name: str = "plant"):
+    """The plant with a fixed-step master's one-sample measurement delay.
+
+    See :class:`JacobiPlantBlock`.
+
+    Parameters
+    ----------
+    robot : Robot, optional
+        Robot geometry (default the paper's).
+    dt : float, optional
+        Sample time, s (> 0).
+    name : str, optional
+        Block name.
+
+    Returns
+    -------
+    JacobiPlantBlock
+    """
+    return JacobiPlantBlock(Robot() if robot is None else robot, dt, name)
+
+
+def simulate_jacobi(scenario="circle", disturbance: str = "none", dt: float = 1e-3, **kwargs):
+    """:func:`tdcr_sys.simulate.simulate` with the semantics of libcosim's and Ecos's master.
+
+    Parameters
+    ----------
+    scenario : str, optional
+        ``"circle"`` or ``"spiral"``.
+    disturbance : {"none", "paper", "differential"}, optional
+        Disturbance preset.
+    dt : float, optional
+        Step, s (the SSP's communication step).
+    **kwargs
+        Further arguments of :func:`~tdcr_sys.simulate.simulate`
+        (``duration``, ``psi_s``, ``robot``, block parameters); not
+        ``plant`` or ``solver``.
+
+    Returns
+    -------
+    SimulationResult
+        Its outputs are the loop's signals as the controller saw them
+        (``p``, ``psi``, ``q`` one step late); its states the plant's;
+        the plant's tip at each step is :func:`plant_tip` of it.
+    """
+    from tdcr_sys.simulate import simulate
+
+    for key in ("plant", "solver"):
+        if key in kwargs:
+            raise ParameterError(f"simulate_jacobi sets {key} itself", name=key)
+    robot = kwargs.get("robot")
+    if robot is None:
+        from tdcr_sys.parameters import split_params
+
+        robot_kw, _ = split_params({k: v for k, v in kwargs.items() if k != "robot"})
+        robot = Robot(**robot_kw)
+    plant = jacobi_plant_block(robot, dt)
+    return simulate(scenario, disturbance, dt=dt, plant=plant, **kwargs)
+
+
+def plant_tip(result) -> np.ndarray:
+    """The plant's own tip at each kept step of a run, from its states.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run (its ``states`` are the tendon lengths, mm, and its system
+        has the robot).
+
+    Returns
+    -------
+    ndarray
+        Shape (3, N), mm: the plant's output ``p`` at the states (the same
+        operations as :func:`tdcr_sys.blocks.plant_block`).
+    """
+    robot = result.system.robot
+    inverse, chain = robot.config_from_tendons_list, robot._chain
+    q = np.asarray(result.states)[: robot.n_tendons]
+    return np.array([chain(inverse(col.tolist()), False)[1] for col in q.T]).T
+
+
+# ------------------------------------------------------------ the importers
+
+_LIBCOSIM_SCRIPT = textwrap.dedent(
+    """
+    import json, sys
+    import numpy as np
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    ssp, case, out = sys.argv[1], json.load(open(sys.argv[2])), sys.argv[3]
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(ssp, step_size=round(case["dt"] * 1e9))  # ns
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(observer=obs)
+    index = {i.name.decode(): i.index for i in ex.slave_infos()}
+    reads = []
+    for element, names in case["record"]:
+        if element not in index:
+            sys.exit(f"libcosim: the SSP has no component {element!r}")
+        ref = {v.name.decode(): v.reference for v in ex.slave_variables(index[element])}
+        missing = [n for n in names if n not in ref]
+        if missing:
+            sys.exit(f"libcosim: component {element!r} has no variables {missing}")
+        reads.append((index[element], [ref[n] for n in names]))
+    rows = np.empty((case["steps"], sum(len(r) for _, r in reads)))
+    for k in range(case["steps"]):
+        if not ex.step(1):
+            sys.exit(f"libcosim: step {k} failed")
+        rows[k] = [v for idx, refs in reads for v in obs.last_real_values(idx, refs)]
+    np.save(out, rows)
+    """
+)
+
+_ECOS_SCRIPT = textwrap.dedent(
+    """
+    import json, sys
+    import numpy as np
+    from ecospy import EcosLib, EcosSimulation
+
+    ssp, case, out = sys.argv[1], json.load(open(sys.argv[2])), sys.argv[3]
+    EcosLib.set_log_level("warn")
+    sim = EcosSimulation(ssp_path=ssp, step_size=case["dt"])
+    if not sim.init(parameter_set=case["parameter_set"]):
+        sys.exit("Ecos: init failed")
+    ids = [f"{element}::{n}" for element, names in case["record"] for n in names]
+    rows = np.empty((case["steps"], len(ids)))
+    for k in range(case["steps"]):
+        sim.step()
+        rows[k] = [sim.get_real(i) for i in ids]
+    sim.terminate()
+    np.save(out, rows)
+    """
+)
+
+
+def default_record() -> list[tuple[str, list[str]]]:
+    """What :func:`run_ssp` reads by default: the plant's and the controller's signals.
+
+    Returns
+    -------
+    list of (str, list of str)
+        ``plant``: ``p``, ``psi``, ``q`` and its input ``q_dot``;
+        ``controller``: ``q_dot``, ``p_d``, ``e``, ``q_dot_cmd``,
+        ``omega``, ``hold`` (indexed names).
+    """
+
+    def names(*sigs):
+        return [f"{s}[{i}]" for s, n in sigs for i in range(n)]
+
+    return [
+        ("plant", names(("p", 3), ("psi", 6), ("q", 9), ("q_dot", 9))),
+        (
+            "controller",
+            names(("q_dot", 9), ("p_d", 3), ("e", 3), ("q_dot_cmd", 9), ("omega", 9), ("hold", 9)),
+        ),
+    ]
+
+
+@dataclass
+class CosimRun:
+    """What an importer read after each step of an SSP run.
+
+    Attributes
+    ----------
+    importer : str
+        ``libcosim`` or ``ecos``.
+    time : ndarray
+        ``t_k = k dt`` of the rows, k = 1..steps, s.
+    values : dict
+        ``"element.variable"`` -> ndarray (steps,), as read after each
+        step.  Outputs are the same in both importers; an *input* read
+        after step k is, in libcosim, the value the FMU held during step
+        k and, in Ecos, the value passed on for step k+1 (Ecos passes the
+        values on before it returns).  Ecos reads the controller's outputs
+        again after that hand-over (for the new inputs); libcosim returns
+        those read right after the step.
+    wall_time_s : float
+        The importer process's run time, s.
+    """
+
+    importer: str
+    time: np.ndarray
+    values: dict
+    wall_time_s: float
+
+    def signal(self, element: str, name: str) -> np.ndarray:
+        """An indexed signal, shape (size, steps): ``signal("plant", "p")`` is the tip, mm.
+
+        Parameters
+        ----------
+        element : str
+            Component name.
+        name : str
+            Signal name without index (``p``, ``q_dot``...).
+        """
+        rows, i = [], 0
+        while f"{element}.{name}[{i}]" in self.values:
+            rows.append(self.values[f"{element}.{name}[{i}]"])
+            i += 1
+        if not rows:
+            raise ParameterError(
+                f"the run recorded no {element}.{name}[...]", name=f"{element}.{name}"
+            )
+        return np.array(rows)
+
+
+def _tbb_library_dir() -> Path | None:
+    """Folder of libtbb.so.12 from the ``tbb`` wheel (ecospy's libecosc.so needs it)."""
+    try:
+        files = importlib.metadata.files("tbb") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.name == "libtbb.so.12":
+            return Path(f.locate()).resolve().parent
+    return None
+
+
+def _importer_env(importer: str) -> dict:
+    module = {"libcosim": "libcosimpy", "ecos": "ecospy"}[importer]
+    if importlib.util.find_spec(module) is None:
+        raise ToolNotFoundError(
+            f"running the SSP in {importer} needs {module} (pip install {module})"
+        )
+    env = dict(os.environ)
+    if importer == "ecos":
+        tbb = _tbb_library_dir()
+        if tbb is None:
+            raise ToolNotFoundError("ecospy needs libtbb.so.12: pip install tbb")
+        # the loader reads LD_LIBRARY_PATH at process start only: hence the subprocess
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(
+            p for p in (str(tbb), env.get("LD_LIBRARY_PATH", "")) if p
+        )
+    return env
+
+
+def run_ssp(
+    ssp: str | Path,
+    importer: str = "libcosim",
+    steps: int = 30_000,
+    dt: float = 1e-3,
+    record=None,
+    timeout: float = 600.0,
+) -> CosimRun:
+    """Run an SSP package in libcosim or Ecos (a subprocess); what was read after each step.
+
+    Parameters
+    ----------
+    ssp : str or Path
+        The ``.ssp`` (e.g. from :func:`tdcr_sys.fmi.ssp.build_ssp`).
+    importer : {"libcosim", "ecos"}, optional
+        libcosim (``libcosimpy``: ``CosimExecution.from_ssp_file``, its
+        fixed-step algorithm) or Ecos (``ecospy``: ``EcosSimulation``
+        from the SSP, parameter set :data:`tdcr_sys.fmi.ssp.PARAMETER_SET`).
+    steps : int, optional
+        Number of steps (30 000: the 30 s circle at 1 ms).
+    dt : float, optional
+        Communication step, s.
+    record : list of (str, list of str), optional
+        ``(element, variable names)`` to read; default :func:`default_record`.
+    timeout : float, optional
+        Bound of the importer's run time, s.
+
+    Returns
+    -------
+    CosimRun
+
+    Raises
+    ------
+    ToolNotFoundError
+        If the importer's package is not installed.
+    FmuError
+        If the importer fails (its message quoted) or times out.
+
+    Notes
+    -----
+    The importer loads the FMUs' native code: use only packages you trust.
+    """
+    import time as _time
+
+    from tdcr_sys.fmi.ssp import PARAMETER_SET
+
+    check_choice("importer", importer, IMPORTERS)
+    steps = check_integer("steps", steps, 1)
+    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+    ssp = Path(ssp).resolve()
+    if not ssp.is_file():
+        raise ParameterError(f"no SSP package at {ssp}", name="ssp", value=str(ssp))
+    record = default_record() if record is None else [(e, list(n)) for e, n in record]
+    env = _importer_env(importer)
+    script = _LIBCOSIM_SCRIPT if importer == "libcosim" else _ECOS_SCRIPT
+    case = {"dt": dt, "steps": steps, "record": record, "parameter_set": PARAMETER_SET}
+    with tempfile.TemporaryDirectory(prefix="tdcr_cosim_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "run.py").write_text(script)
+        (tmp / "case.json").write_text(json.dumps(case))
+        start = _time.perf_counter()
+        try:
+            proc = subprocess.run(
+                [
+                    sys.executable,
+                    str(tmp / "run.py"),
+                    str(ssp),
+                    str(tmp / "case.json"),
+                    str(tmp / "rows.npy"),
+                ],
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+                env=env,
+                cwd=tmp,
+            )
+        except subprocess.TimeoutExpired as exc:
+            raise FmuError(f"{importer} did not finish {steps} steps in {timeout:g} s") from exc
+        wall = _time.perf_counter() - start
+        if proc.returncode != 0 or not (tmp / "rows.npy").is_file():
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-5:]
+            raise FmuError(
+                f"{importer} failed to run {ssp.name} (exit status {proc.returncode}): "
+                + " | ".join(tail),
+                status=proc.returncode,
+                path=str(ssp),
+            )
+        rows = np.load(tmp / "rows.npy")
+    keys = [f"{e}.{n}" for e, names in record for n in names]
+    values = {k: rows[:, j].copy() for j, k in enumerate(keys)}
+    return CosimRun(importer, np.arange(1, steps + 1) * dt, values, wall)
