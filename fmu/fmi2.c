@@ -1,6 +1,8 @@
 /*
- * FMI 2.0 glue (ModelExchange and CoSimulation) for the TDCR plant of
- * model.c, the one translation unit of the FMI 2.0 FMU: it includes model.c,
+ * FMI 2.0 glue (ModelExchange and CoSimulation) shared by the TDCR FMUs, the
+ * one translation unit of an FMI 2.0 FMU: it includes the FMU's model file
+ * (plant.c, the plant of model.c; or controller.c, the controller blocks of
+ * blocks.c, when the FMU's tdcr_config.h defines TDCR_FMU_CONTROLLER),
  * whose functions are all static, so the library exports the fmi2*
  * functions only, with or without -fvisibility=hidden.  fmi2Functions.h and
  * the other standard headers come from the importer (they are not part of
@@ -18,13 +20,34 @@
  * Time: with stopTimeDefined, fmi2DoStep past stopTime is an error (the
  * standard).  fmi2SetTime past it (Model Exchange) returns fmi2Warning and
  * logs it once: variable-step solvers (CVODE in FMPy) evaluate the model
- * past the end and interpolate back, and an error would stop them; the
- * model's outputs do not depend on time.  fmi2DoStep must start where the last step ended
+ * past the end and interpolate back, and an error would stop them.  fmi2DoStep must start where the last step ended
  * (at startTime first): the FMU cannot go back (canGetAndSetFMUstate =
  * false) and does not skip time, so any other currentCommunicationPoint is
  * an error.  Both comparisons allow round-off (1e-9 relative).
+ *
+ * The model file defines the type FmuModel, the macros FMU_GUID, FMU_WHAT
+ * (a name for messages), FMU_NX (continuous states), FMU_VR_END (one past
+ * the last value reference), FMU_HAS_INTEGERS, the enums of variable types
+ * (FMU_REAL, FMU_INTEGER, FMU_BOOLEAN) and causalities (FMU_INPUT,
+ * FMU_OUTPUT, FMU_PARAMETER, FMU_STATE, FMU_LOCAL), and these hooks, each
+ * returning TDCR_OK, TDCR_WARNING or TDCR_ERROR with a message where it
+ * can fail:
+ *   fmu_type(vr), fmu_causality(vr), fmu_real(m, vr), fmu_int(m, vr)
+ *   fmu_start_values(m)                  every variable at its start value
+ *   fmu_prepare(m, resources, msg, n)    check the parameters (resources:
+ *                                        the FMU's resources folder or NULL)
+ *   fmu_update(m, t, msg, n)             make the outputs those of time t
+ *   fmu_inputs_changed(m)                an input was set
+ *   fmu_step(m, t, h, msg, n)            advance from t to t + h
+ *   fmu_state_index(vr), fmu_get_states(m, x), fmu_set_states(m, x, msg, n),
+ *   fmu_get_derivatives(m, dx)           the continuous states (FMU_NX)
  */
-#include "model.c"
+#include "tdcr_config.h"
+#if defined(TDCR_FMU_CONTROLLER)
+#include "controller.c"
+#else
+#include "plant.c"
+#endif
 
 #include <stdarg.h>
 #include <stdlib.h>
@@ -51,8 +74,12 @@ enum {
 #define M_ANY_AFTER_INST (M_INIT | M_EVENT | M_CONTINUOUS | M_STEP | M_TERMINATED | M_ERROR)
 #define M_ALL (M_INSTANTIATED | M_ANY_AFTER_INST)
 
+/* room for the continuous states, also for a model without any */
+#define NX_ALLOC (FMU_NX > 0 ? FMU_NX : 1)
+#define MSG_LEN 512
+
 typedef struct {
-    TdcrModel model;
+    FmuModel model;
     fmi2Type type;
     int mode;
     double time;
@@ -63,13 +90,14 @@ typedef struct {
     int stop_time_defined;
     double stop_time;     /* s */
     int warned_stop_time; /* fmi2SetTime past stopTime was logged */
+    char *resources;      /* the resources folder as a path, or NULL */
 } Instance;
 
 static void log_msg(Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
     if (inst == NULL || inst->cb.logger == NULL) return;
     /* warnings and errors are always reported; anything else only with debug logging */
     if (status < fmi2Warning && !inst->logging_on) return;
-    char buf[512];
+    char buf[1024];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
@@ -126,8 +154,8 @@ static Instance *allowed(fmi2Component c, int mask, const char *fn) {
 /* Make the solve matrices, the initial state and the outputs current. */
 static fmi2Status prepare(Instance *inst, const char *fn) {
     if (inst->prepared) return fmi2OK;
-    char msg[256];
-    if (tdcr_prepare(&inst->model, msg, sizeof msg) != TDCR_OK) {
+    char msg[MSG_LEN];
+    if (fmu_prepare(&inst->model, inst->resources, msg, sizeof msg) != TDCR_OK) {
         LOG_ERROR(inst, "%s: invalid parameters: %s", fn, msg);
         return fmi2Error;
     }
@@ -136,8 +164,7 @@ static fmi2Status prepare(Instance *inst, const char *fn) {
 }
 
 static void set_start_values(Instance *inst) {
-    memset(&inst->model, 0, sizeof inst->model);
-    tdcr_default_params(&inst->model.par);
+    fmu_start_values(&inst->model);
     inst->prepared = 0;
     inst->time = 0.0;
     inst->stop_time_defined = 0;
@@ -147,12 +174,63 @@ static void set_start_values(Instance *inst) {
 
 /* Address of the double behind a value reference, or NULL. */
 static double *real_ptr(Instance *inst, fmi2ValueReference vr) {
-    return tdcr_real_ptr(&inst->model, vr);
+    return fmu_real(&inst->model, vr);
 }
 
-static int is_input(fmi2ValueReference vr) { return tdcr_is_input(vr); }
-static int is_parameter(fmi2ValueReference vr) { return tdcr_is_parameter(vr); }
-static int is_state(fmi2ValueReference vr) { return tdcr_is_state(vr); }
+static int is_input(fmi2ValueReference vr) { return fmu_causality(vr) == FMU_INPUT; }
+static int is_parameter(fmi2ValueReference vr) { return fmu_causality(vr) == FMU_PARAMETER; }
+static int is_state(fmi2ValueReference vr) { return fmu_causality(vr) == FMU_STATE; }
+
+/* Make the outputs those of the current time and inputs (the controller's feedthrough). */
+static fmi2Status update(Instance *inst, const char *fn) {
+    char msg[MSG_LEN];
+    if (fmu_update(&inst->model, inst->time, msg, sizeof msg) != TDCR_OK) {
+        LOG_ERROR(inst, "%s: %s", fn, msg);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+static int hex_digit(char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/*
+ * The resources folder of an fmuResourceLocation URI (file:///path,
+ * file://localhost/path or file:/path, percent-encoded), as a new string,
+ * or NULL if there is none or it is no file URI.
+ */
+static char *resource_path(const char *uri) {
+    if (uri == NULL) return NULL;
+    const char *p;
+    if (strncmp(uri, "file://localhost/", 17) == 0) {
+        p = uri + 16;
+    } else if (strncmp(uri, "file:///", 8) == 0) {
+        p = uri + 7;
+    } else if (strncmp(uri, "file:/", 6) == 0) {
+        p = uri + 5;
+    } else {
+        return NULL;
+    }
+    size_t n = strlen(p);
+    char *out = (char *)malloc(n + 1);
+    if (out == NULL) return NULL;
+    size_t j = 0;
+    for (size_t i = 0; i < n; i++) {
+        int hi = i + 2 < n ? hex_digit(p[i + 1]) : -1, lo = i + 2 < n ? hex_digit(p[i + 2]) : -1;
+        if (p[i] == '%' && hi >= 0 && lo >= 0) {
+            out[j++] = (char)(hi * 16 + lo);
+            i += 2;
+        } else {
+            out[j++] = p[i];
+        }
+    }
+    out[j] = '\0';
+    return out;
+}
 
 /* ---------------------------------------------------------------- common */
 
@@ -164,7 +242,6 @@ FMI_API fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                                       fmi2String fmuResourceLocation,
                                       const fmi2CallbackFunctions *functions, fmi2Boolean visible,
                                       fmi2Boolean loggingOn) {
-    (void)fmuResourceLocation; /* the plant needs no resources */
     (void)visible;
     if (functions == NULL || functions->logger == NULL) return NULL;
     if (instanceName == NULL || instanceName[0] == '\0') {
@@ -177,12 +254,12 @@ FMI_API fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                           "logStatusError", "fmi2Instantiate: unknown fmuType %d", (int)fmuType);
         return NULL;
     }
-    if (fmuGUID == NULL || strcmp(fmuGUID, TDCR_GUID) != 0) {
+    if (fmuGUID == NULL || strcmp(fmuGUID, FMU_GUID) != 0) {
         functions->logger(functions->componentEnvironment, instanceName, fmi2Error,
                           "logStatusError",
                           "fmi2Instantiate: GUID %s does not match this binary's %s "
                           "(modelDescription.xml and binary come from different builds)",
-                          fmuGUID ? fmuGUID : "(null)", TDCR_GUID);
+                          fmuGUID ? fmuGUID : "(null)", FMU_GUID);
         return NULL;
     }
     Instance *inst = (Instance *)calloc(1, sizeof(Instance));
@@ -194,6 +271,7 @@ FMI_API fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
         return NULL;
     }
     memcpy(inst->name, instanceName, n);
+    inst->resources = resource_path(fmuResourceLocation);
     inst->cb = *functions;
     inst->type = fmuType;
     inst->logging_on = loggingOn;
@@ -208,6 +286,7 @@ FMI_API void fmi2FreeInstance(fmi2Component c) {
     Instance *inst = (Instance *)c;
     if (inst == NULL) return;
     free(inst->name);
+    free(inst->resources);
     free(inst);
 }
 
@@ -288,13 +367,16 @@ FMI_API fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], s
         LOG_ERROR(inst, "fmi2GetReal: NULL vr[] or value[]");
         return fmi2Error;
     }
+    int outputs = 0;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= VR_COUNT) {
+        if (vr[i] >= FMU_VR_END || fmu_type(vr[i]) != FMU_REAL) {
             LOG_ERROR(inst, "fmi2GetReal: unknown value reference %u", (unsigned)vr[i]);
             return fmi2Error;
         }
+        outputs = outputs || fmu_causality(vr[i]) == FMU_OUTPUT;
     }
     if (prepare(inst, "fmi2GetReal") != fmi2OK) return fmi2Error;
+    if (outputs && update(inst, "fmi2GetReal") != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < nvr; i++) value[i] = *real_ptr(inst, vr[i]);
     return fmi2OK;
 }
@@ -339,7 +421,7 @@ FMI_API fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], s
     }
     int sets_state = 0;
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= VR_COUNT) {
+        if (vr[i] >= FMU_VR_END || fmu_type(vr[i]) != FMU_REAL) {
             LOG_ERROR(inst, "fmi2SetReal: unknown value reference %u", (unsigned)vr[i]);
             return fmi2Error;
         }
@@ -353,13 +435,13 @@ FMI_API fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], s
     }
     fmi2Status status = fmi2OK;
     if (sets_state) {
-        double q[TDCR_NQ];
-        char msg[256];
-        memcpy(q, inst->model.q, sizeof q);
+        double q[NX_ALLOC];
+        char msg[MSG_LEN];
+        fmu_get_states(&inst->model, q);
         for (size_t i = 0; i < nvr; i++) {
-            if (is_state(vr[i])) q[vr[i] - VR_Q] = value[i];
+            if (is_state(vr[i])) q[fmu_state_index(vr[i])] = value[i];
         }
-        status = model_status(inst, tdcr_set_state(&inst->model, q, msg, sizeof msg),
+        status = model_status(inst, fmu_set_states(&inst->model, q, msg, sizeof msg),
                               "fmi2SetReal", msg);
         if (status == fmi2Error) return fmi2Error;
     }
@@ -367,33 +449,80 @@ FMI_API fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], s
         if (is_state(vr[i])) continue;
         *real_ptr(inst, vr[i]) = value[i];
         if (is_parameter(vr[i])) inst->prepared = 0;
+        if (is_input(vr[i])) fmu_inputs_changed(&inst->model);
     }
     return status;
 }
 
-/* The plant has no Integer, Boolean or String variables. */
+/* An error for a variable the FMU does not have (String variables: none has any). */
 static fmi2Status no_such_vr(fmi2Component c, int mask, const char *fn, size_t nvr,
                              const fmi2ValueReference vr[]) {
     Instance *inst = allowed(c, mask, fn);
     if (inst == NULL) return fmi2Error;
     if (nvr == 0) return fmi2OK;
-    LOG_ERROR(inst, "%s: unknown value reference %u (the plant has only Real variables)", fn,
-              vr ? (unsigned)vr[0] : 0u);
+    if (FMU_HAS_INTEGERS) {
+        LOG_ERROR(inst, "%s: unknown value reference %u (%s has no variable of this type)", fn,
+                  vr ? (unsigned)vr[0] : 0u, FMU_WHAT);
+    } else {
+        LOG_ERROR(inst, "%s: unknown value reference %u (%s has only Real variables)", fn,
+                  vr ? (unsigned)vr[0] : 0u, FMU_WHAT);
+    }
     return fmi2Error;
 }
 
 #define M_SET_OTHER (M_INSTANTIATED | M_INIT | M_EVENT | M_STEP)
 
+/*
+ * Get (set = 0) or set (set = 1) Integer or Boolean (type) variables; all
+ * of them are fixed parameters.  A set validates every value reference
+ * before it writes any.
+ */
+static fmi2Status int_values(fmi2Component c, int mask, const char *fn, int type,
+                             const fmi2ValueReference vr[], size_t nvr, int *get,
+                             const int *set) {
+    if (!FMU_HAS_INTEGERS) return no_such_vr(c, mask, fn, nvr, vr);
+    Instance *inst = allowed(c, mask, fn);
+    if (inst == NULL) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    if (vr == NULL || (get == NULL && set == NULL)) {
+        LOG_ERROR(inst, "%s: NULL vr[] or value[]", fn);
+        return fmi2Error;
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= FMU_VR_END || fmu_type(vr[i]) != type) {
+            LOG_ERROR(inst, "%s: unknown value reference %u (no %s variable)", fn,
+                      (unsigned)vr[i], type == FMU_INTEGER ? "Integer" : "Boolean");
+            return fmi2Error;
+        }
+        if (set != NULL && !(inst->mode & (M_INSTANTIATED | M_INIT))) {
+            LOG_ERROR(inst,
+                      "%s: value reference %u is a fixed parameter; it can only be set before "
+                      "fmi2ExitInitializationMode",
+                      fn, (unsigned)vr[i]);
+            return fmi2Error;
+        }
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        int *p = fmu_int(&inst->model, vr[i]);
+        if (set != NULL) {
+            /* a Boolean is fmi2True (1) or fmi2False (0) */
+            *p = type == FMU_BOOLEAN ? (set[i] != 0) : set[i];
+            inst->prepared = 0;
+        } else {
+            get[i] = *p;
+        }
+    }
+    return fmi2OK;
+}
+
 FMI_API fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                   fmi2Integer value[]) {
-    (void)value;
-    return no_such_vr(c, M_ANY_AFTER_INST, "fmi2GetInteger", nvr, vr);
+    return int_values(c, M_ANY_AFTER_INST, "fmi2GetInteger", FMU_INTEGER, vr, nvr, value, NULL);
 }
 
 FMI_API fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                   fmi2Boolean value[]) {
-    (void)value;
-    return no_such_vr(c, M_ANY_AFTER_INST, "fmi2GetBoolean", nvr, vr);
+    return int_values(c, M_ANY_AFTER_INST, "fmi2GetBoolean", FMU_BOOLEAN, vr, nvr, value, NULL);
 }
 
 FMI_API fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -404,14 +533,12 @@ FMI_API fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[],
 
 FMI_API fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                   const fmi2Integer value[]) {
-    (void)value;
-    return no_such_vr(c, M_SET_OTHER, "fmi2SetInteger", nvr, vr);
+    return int_values(c, M_SET_OTHER, "fmi2SetInteger", FMU_INTEGER, vr, nvr, NULL, value);
 }
 
 FMI_API fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                   const fmi2Boolean value[]) {
-    (void)value;
-    return no_such_vr(c, M_SET_OTHER, "fmi2SetBoolean", nvr, vr);
+    return int_values(c, M_SET_OTHER, "fmi2SetBoolean", FMU_BOOLEAN, vr, nvr, NULL, value);
 }
 
 FMI_API fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -553,16 +680,16 @@ FMI_API fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
 FMI_API fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     Instance *inst = allowed(c, M_CONTINUOUS, "fmi2SetContinuousStates");
     if (inst == NULL) return fmi2Error;
-    if (x == NULL) {
+    if (x == NULL && !(nx == 0 && FMU_NX == 0)) {
         LOG_ERROR(inst, "fmi2SetContinuousStates: NULL x[]");
         return fmi2Error;
     }
-    if (nx != TDCR_NQ) {
-        LOG_ERROR(inst, "fmi2SetContinuousStates: expected %d states, got %u", TDCR_NQ, (unsigned)nx);
+    if (nx != FMU_NX) {
+        LOG_ERROR(inst, "fmi2SetContinuousStates: expected %d states, got %u", FMU_NX, (unsigned)nx);
         return fmi2Error;
     }
-    char msg[256];
-    return model_status(inst, tdcr_set_state(&inst->model, x, msg, sizeof msg),
+    char msg[MSG_LEN];
+    return model_status(inst, fmu_set_states(&inst->model, x, msg, sizeof msg),
                         "fmi2SetContinuousStates", msg);
 }
 
@@ -570,15 +697,15 @@ FMI_API fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], s
     Instance *inst = allowed(c, M_INIT | M_EVENT | M_CONTINUOUS | M_TERMINATED | M_ERROR,
                              "fmi2GetDerivatives");
     if (inst == NULL) return fmi2Error;
-    if (derivatives == NULL) {
+    if (derivatives == NULL && !(nx == 0 && FMU_NX == 0)) {
         LOG_ERROR(inst, "fmi2GetDerivatives: NULL derivatives[]");
         return fmi2Error;
     }
-    if (nx != TDCR_NQ) {
-        LOG_ERROR(inst, "fmi2GetDerivatives: expected %d states, got %u", TDCR_NQ, (unsigned)nx);
+    if (nx != FMU_NX) {
+        LOG_ERROR(inst, "fmi2GetDerivatives: expected %d states, got %u", FMU_NX, (unsigned)nx);
         return fmi2Error;
     }
-    memcpy(derivatives, inst->model.q_dot, sizeof inst->model.q_dot); /* dq/dt = q_dot */
+    fmu_get_derivatives(&inst->model, derivatives);
     return fmi2OK;
 }
 
@@ -588,8 +715,8 @@ FMI_API fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicat
                              "fmi2GetEventIndicators");
     if (inst == NULL) return fmi2Error;
     if (ni != 0) {
-        LOG_ERROR(inst, "fmi2GetEventIndicators: the plant has no event indicators, asked for %u",
-                  (unsigned)ni);
+        LOG_ERROR(inst, "fmi2GetEventIndicators: %s has no event indicators, asked for %u",
+                  FMU_WHAT, (unsigned)ni);
         return fmi2Error;
     }
     return fmi2OK;
@@ -599,16 +726,16 @@ FMI_API fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t
     Instance *inst = allowed(c, M_INIT | M_EVENT | M_CONTINUOUS | M_TERMINATED | M_ERROR,
                              "fmi2GetContinuousStates");
     if (inst == NULL) return fmi2Error;
-    if (x == NULL) {
+    if (x == NULL && !(nx == 0 && FMU_NX == 0)) {
         LOG_ERROR(inst, "fmi2GetContinuousStates: NULL x[]");
         return fmi2Error;
     }
-    if (nx != TDCR_NQ) {
-        LOG_ERROR(inst, "fmi2GetContinuousStates: expected %d states, got %u", TDCR_NQ, (unsigned)nx);
+    if (nx != FMU_NX) {
+        LOG_ERROR(inst, "fmi2GetContinuousStates: expected %d states, got %u", FMU_NX, (unsigned)nx);
         return fmi2Error;
     }
     if (prepare(inst, "fmi2GetContinuousStates") != fmi2OK) return fmi2Error;
-    memcpy(x, inst->model.q, sizeof inst->model.q);
+    fmu_get_states(&inst->model, x);
     return fmi2OK;
 }
 
@@ -616,12 +743,12 @@ FMI_API fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x
                                                      size_t nx) {
     Instance *inst = allowed(c, M_ALL, "fmi2GetNominalsOfContinuousStates");
     if (inst == NULL) return fmi2Error;
-    if (x_nominal == NULL) {
+    if (x_nominal == NULL && !(nx == 0 && FMU_NX == 0)) {
         LOG_ERROR(inst, "fmi2GetNominalsOfContinuousStates: NULL x_nominal[]");
         return fmi2Error;
     }
-    if (nx != TDCR_NQ) {
-        LOG_ERROR(inst, "fmi2GetNominalsOfContinuousStates: expected %d states, got %u", TDCR_NQ, (unsigned)nx);
+    if (nx != FMU_NX) {
+        LOG_ERROR(inst, "fmi2GetNominalsOfContinuousStates: expected %d states, got %u", FMU_NX, (unsigned)nx);
         return fmi2Error;
     }
     for (size_t i = 0; i < nx; i++) x_nominal[i] = 1.0; /* no nominal attribute: default 1 */
@@ -680,9 +807,9 @@ FMI_API fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoin
                   inst->stop_time);
         return fmi2Error;
     }
-    char msg[256];
+    char msg[MSG_LEN];
     fmi2Status status =
-        model_status(inst, tdcr_step(&inst->model, h, msg, sizeof msg), "fmi2DoStep", msg);
+        model_status(inst, fmu_step(&inst->model, t, h, msg, sizeof msg), "fmi2DoStep", msg);
     if (status == fmi2Error) return fmi2Error;
     /* the master's time base: libcosim and others round it */
     inst->time = t + h;
@@ -725,7 +852,7 @@ FMI_API fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s,
         LOG_ERROR(inst, "fmi2GetBooleanStatus: only fmi2Terminated is available");
         return fmi2Error;
     }
-    *value = fmi2False; /* the plant never asks to stop */
+    *value = fmi2False; /* the FMUs never ask to stop */
     return fmi2OK;
 }
 

@@ -1,9 +1,11 @@
 /*
- * FMI 3.0 glue (ModelExchange and CoSimulation) for the TDCR plant of
- * model.c, the FMI 3 sibling of fmi2.c: the same equations, the same value
- * references (model.h) plus the independent variable "time".
+ * FMI 3.0 glue (ModelExchange and CoSimulation) shared by the TDCR FMUs, the
+ * FMI 3 sibling of fmi2.c: the same model files and hooks (see fmi2.c), the
+ * same value references (model.h, controller.h) plus the independent
+ * variable "time".
  *
- * This is the one translation unit of the FMI 3.0 FMU: it includes model.c,
+ * This is the one translation unit of an FMI 3.0 FMU: it includes the
+ * FMU's model file (plant.c or controller.c, chosen by tdcr_config.h),
  * whose functions are all static, so the library exports the fmi3*
  * functions only, with or without -fvisibility=hidden.  fmi3Functions.h and
  * the other standard headers come from the importer (FMI 3.0.2, 2.5.1.5:
@@ -39,7 +41,12 @@
  * logMessage only to say why an instantiation failed; loggingOn = true
  * enables the errors and warnings.
  */
-#include "model.c"
+#include "tdcr_config.h"
+#if defined(TDCR_FMU_CONTROLLER)
+#include "controller.c"
+#else
+#include "plant.c"
+#endif
 
 #include <stdarg.h>
 #include <stdlib.h>
@@ -53,8 +60,11 @@
 #endif
 
 /* The independent variable "time" (s) follows the model's variables. */
-#define VR_TIME VR_COUNT
-#define VR_END (VR_COUNT + 1)
+#define VR_TIME FMU_VR_END
+#define VR_END (FMU_VR_END + 1)
+/* room for the continuous states, also for a model without any */
+#define NX_ALLOC (FMU_NX > 0 ? FMU_NX : 1)
+#define MSG_LEN 512
 
 /* Instance modes of the FMI 3.0 state machine, as bit flags for masks. */
 enum {
@@ -75,7 +85,7 @@ enum { LOG_ERRORS = 1 << 0, LOG_CALLS = 1 << 1, LOG_WARNINGS = 1 << 2 };
 #define LOG_ON (LOG_ERRORS | LOG_WARNINGS) /* the set that loggingOn = true enables */
 
 typedef struct {
-    TdcrModel model;
+    FmuModel model;
     int cosim; /* 1: CoSimulation, 0: ModelExchange */
     int mode;
     double time;
@@ -86,12 +96,13 @@ typedef struct {
     fmi3LogMessageCallback log;
     unsigned log_mask; /* enabled categories; 0 = logging off */
     int prepared;      /* solve matrices and initial state match the parameters */
+    char *resources;   /* the resourcePath given at instantiation, or NULL */
 } Instance;
 
 /* Format, escape '#' (FMI 3 marks value references as #vr#) and send. */
 static void emit(fmi3LogMessageCallback log, fmi3InstanceEnvironment env, fmi3Status status,
                  const char *category, const char *fmt, va_list ap) {
-    char buf[512], out[1024];
+    char buf[1024], out[2048];
     vsnprintf(buf, sizeof buf, fmt, ap);
     size_t j = 0;
     for (size_t i = 0; buf[i] != '\0' && j + 2 < sizeof out; i++) {
@@ -191,8 +202,8 @@ static Instance *allowed_me(fmi3Instance instance, int mask, const char *fn) {
 /* Make the solve matrices, the initial state and the outputs current. */
 static fmi3Status prepare(Instance *inst, const char *fn) {
     if (inst->prepared) return fmi3OK;
-    char msg[256];
-    if (tdcr_prepare(&inst->model, msg, sizeof msg) != TDCR_OK) {
+    char msg[MSG_LEN];
+    if (fmu_prepare(&inst->model, inst->resources, msg, sizeof msg) != TDCR_OK) {
         return fail(inst, "%s: invalid parameters: %s", fn, msg);
     }
     inst->prepared = 1;
@@ -200,8 +211,7 @@ static fmi3Status prepare(Instance *inst, const char *fn) {
 }
 
 static void set_start_values(Instance *inst) {
-    memset(&inst->model, 0, sizeof inst->model);
-    tdcr_default_params(&inst->model.par);
+    fmu_start_values(&inst->model);
     inst->prepared = 0;
     inst->time = 0.0;
     inst->stop_time_defined = 0;
@@ -212,12 +222,23 @@ static void set_start_values(Instance *inst) {
 /* Address of the double behind a value reference, or NULL. */
 static double *real_ptr(Instance *inst, fmi3ValueReference vr) {
     if (vr == VR_TIME) return &inst->time;
-    return tdcr_real_ptr(&inst->model, vr);
+    return fmu_real(&inst->model, vr);
 }
 
-static int is_input(fmi3ValueReference vr) { return tdcr_is_input(vr); }
-static int is_parameter(fmi3ValueReference vr) { return tdcr_is_parameter(vr); }
-static int is_state(fmi3ValueReference vr) { return tdcr_is_state(vr); }
+static int is_input(fmi3ValueReference vr) { return fmu_causality(vr) == FMU_INPUT; }
+static int is_parameter(fmi3ValueReference vr) { return fmu_causality(vr) == FMU_PARAMETER; }
+static int is_state(fmi3ValueReference vr) { return fmu_causality(vr) == FMU_STATE; }
+/* the Float64 variables: the model's Real ones and time */
+static int is_float64(fmi3ValueReference vr) { return vr == VR_TIME || fmu_type(vr) == FMU_REAL; }
+
+/* Make the outputs those of the current time and inputs (the controller's feedthrough). */
+static fmi3Status update(Instance *inst, const char *fn) {
+    char msg[MSG_LEN];
+    if (fmu_update(&inst->model, inst->time, msg, sizeof msg) != TDCR_OK) {
+        return fail(inst, "%s: %s", fn, msg);
+    }
+    return fmi3OK;
+}
 
 /* Scalar variables only: one value per value reference. */
 static fmi3Status check_vector(Instance *inst, const char *fn, const fmi3ValueReference vr[],
@@ -267,23 +288,34 @@ FMI_API fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggin
 }
 
 static Instance *instantiate(fmi3String instanceName, fmi3String instantiationToken,
-                             fmi3Boolean loggingOn, fmi3InstanceEnvironment env,
+                             fmi3String resourcePath, fmi3Boolean loggingOn,
+                             fmi3InstanceEnvironment env,
                              fmi3LogMessageCallback logMessage, int cosim, const char *fn) {
     if (instanceName == NULL || instanceName[0] == '\0') {
         log_instantiate(logMessage, env, "%s: missing instance name", fn);
         return NULL;
     }
-    if (instantiationToken == NULL || strcmp(instantiationToken, TDCR_GUID) != 0) {
+    if (instantiationToken == NULL || strcmp(instantiationToken, FMU_GUID) != 0) {
         log_instantiate(logMessage, env,
                         "%s: instantiationToken %s does not match this binary's %s "
                         "(modelDescription.xml and binary come from different builds)",
-                        fn, instantiationToken ? instantiationToken : "(null)", TDCR_GUID);
+                        fn, instantiationToken ? instantiationToken : "(null)", FMU_GUID);
         return NULL;
     }
     Instance *inst = (Instance *)calloc(1, sizeof(Instance));
     if (inst == NULL) {
         log_instantiate(logMessage, env, "%s: out of memory", fn);
         return NULL;
+    }
+    if (resourcePath != NULL) {
+        size_t n = strlen(resourcePath) + 1;
+        inst->resources = (char *)malloc(n);
+        if (inst->resources == NULL) {
+            free(inst);
+            log_instantiate(logMessage, env, "%s: out of memory", fn);
+            return NULL;
+        }
+        memcpy(inst->resources, resourcePath, n);
     }
     inst->cosim = cosim;
     inst->env = env;
@@ -302,10 +334,9 @@ FMI_API fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
                                                   fmi3Boolean loggingOn,
                                                   fmi3InstanceEnvironment instanceEnvironment,
                                                   fmi3LogMessageCallback logMessage) {
-    (void)resourcePath; /* the plant needs no resources */
     (void)visible;
-    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage,
-                       0, "fmi3InstantiateModelExchange");
+    return instantiate(instanceName, instantiationToken, resourcePath, loggingOn,
+                       instanceEnvironment, logMessage, 0, "fmi3InstantiateModelExchange");
 }
 
 FMI_API fmi3Instance fmi3InstantiateCoSimulation(
@@ -314,7 +345,6 @@ FMI_API fmi3Instance fmi3InstantiateCoSimulation(
     fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
     size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
     fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-    (void)resourcePath;
     (void)visible;
     (void)earlyReturnAllowed; /* fmi3DoStep never returns early */
     (void)requiredIntermediateVariables;
@@ -332,8 +362,8 @@ FMI_API fmi3Instance fmi3InstantiateCoSimulation(
                         fn, (unsigned)nRequiredIntermediateVariables);
         return NULL;
     }
-    return instantiate(instanceName, instantiationToken, loggingOn, instanceEnvironment, logMessage,
-                       1, fn);
+    return instantiate(instanceName, instantiationToken, resourcePath, loggingOn,
+                       instanceEnvironment, logMessage, 1, fn);
 }
 
 FMI_API fmi3Instance fmi3InstantiateScheduledExecution(
@@ -356,7 +386,10 @@ FMI_API fmi3Instance fmi3InstantiateScheduledExecution(
 }
 
 FMI_API void fmi3FreeInstance(fmi3Instance instance) {
-    free(instance); /* free(NULL) is a no-op, as the standard asks */
+    Instance *inst = (Instance *)instance;
+    if (inst == NULL) return; /* a no-op, as the standard asks */
+    free(inst->resources);
+    free(inst);
 }
 
 FMI_API fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
@@ -427,7 +460,16 @@ FMI_API fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReferenc
     const fmi3ValueReference *vr = valueReferences;
     if (check_vector(inst, fn, vr, nValueReferences, values, nValues) != fmi3OK) return fmi3Error;
     if (nValueReferences == 0) return fmi3OK;
+    int outputs = 0;
+    for (size_t i = 0; i < nValueReferences; i++) {
+        if (!is_float64(vr[i])) {
+            return fail(inst, "%s: value reference %u is no Float64 variable", fn,
+                        (unsigned)vr[i]);
+        }
+        outputs = outputs || fmu_causality(vr[i]) == FMU_OUTPUT;
+    }
     if (prepare(inst, fn) != fmi3OK) return fmi3Error;
+    if (outputs && update(inst, fn) != fmi3OK) return fmi3Error;
     for (size_t i = 0; i < nValueReferences; i++) values[i] = *real_ptr(inst, vr[i]);
     return fmi3OK;
 }
@@ -474,6 +516,10 @@ FMI_API fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReferenc
     if (check_vector(inst, fn, vr, nValueReferences, values, nValues) != fmi3OK) return fmi3Error;
     int sets_state = 0;
     for (size_t i = 0; i < nValueReferences; i++) {
+        if (!is_float64(vr[i])) {
+            return fail(inst, "%s: value reference %u is no Float64 variable", fn,
+                        (unsigned)vr[i]);
+        }
         if (!isfinite(values[i])) {
             return fail(inst, "%s: value reference %u: non-finite value %g", fn, (unsigned)vr[i],
                         values[i]);
@@ -483,31 +529,106 @@ FMI_API fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReferenc
     }
     fmi3Status status = fmi3OK;
     if (sets_state) {
-        double q[TDCR_NQ];
-        char msg[256];
-        memcpy(q, inst->model.q, sizeof q);
+        double q[NX_ALLOC];
+        char msg[MSG_LEN];
+        fmu_get_states(&inst->model, q);
         for (size_t i = 0; i < nValueReferences; i++) {
-            if (is_state(vr[i])) q[vr[i] - VR_Q] = values[i];
+            if (is_state(vr[i])) q[fmu_state_index(vr[i])] = values[i];
         }
-        status = model_status(inst, tdcr_set_state(&inst->model, q, msg, sizeof msg), fn, msg);
+        status = model_status(inst, fmu_set_states(&inst->model, q, msg, sizeof msg), fn, msg);
         if (status == fmi3Error) return fmi3Error;
     }
     for (size_t i = 0; i < nValueReferences; i++) {
         if (is_state(vr[i])) continue;
         *real_ptr(inst, vr[i]) = values[i];
         if (is_parameter(vr[i])) inst->prepared = 0;
+        if (is_input(vr[i])) fmu_inputs_changed(&inst->model);
     }
     return status;
 }
 
-/* The plant has Float64 variables only. */
+/* An error for a variable type the FMU does not have. */
 static fmi3Status no_such_vr(fmi3Instance instance, int mask, const char *fn,
                              const fmi3ValueReference vr[], size_t nvr) {
     Instance *inst = allowed(instance, mask, fn);
     if (inst == NULL) return fmi3Error;
     if (nvr == 0) return fmi3OK;
-    return fail(inst, "%s: unknown value reference %u (the plant has only Float64 variables)", fn,
-                vr ? (unsigned)vr[0] : 0u);
+    if (FMU_HAS_INTEGERS) {
+        return fail(inst, "%s: unknown value reference %u (%s has only Float64, Int32 and "
+                    "Boolean variables)", fn, vr ? (unsigned)vr[0] : 0u, FMU_WHAT);
+    }
+    return fail(inst, "%s: unknown value reference %u (%s has only Float64 variables)", fn,
+                vr ? (unsigned)vr[0] : 0u, FMU_WHAT);
+}
+
+/*
+ * The Int32 (type FMU_INTEGER) and Boolean (FMU_BOOLEAN) variables, all of
+ * them fixed parameters: check every value reference, then copy between
+ * the model's int and the caller's array (get or set, one of them NULL).
+ */
+static fmi3Status int_values(fmi3Instance instance, int mask, const char *fn, int type,
+                             const fmi3ValueReference vr[], size_t nvr, size_t nValues,
+                             fmi3Int32 *get_i, const fmi3Int32 *set_i, fmi3Boolean *get_b,
+                             const fmi3Boolean *set_b) {
+    if (!FMU_HAS_INTEGERS) return no_such_vr(instance, mask, fn, vr, nvr);
+    Instance *inst = allowed(instance, mask, fn);
+    if (inst == NULL) return fmi3Error;
+    const void *values = get_i ? (const void *)get_i
+                         : set_i ? (const void *)set_i
+                         : get_b ? (const void *)get_b
+                                 : (const void *)set_b;
+    if (nValues != nvr) {
+        return fail(inst, "%s: %u value references but nValues = %u (all variables are scalars)",
+                    fn, (unsigned)nvr, (unsigned)nValues);
+    }
+    if (nvr == 0) return fmi3OK;
+    if (vr == NULL || values == NULL) return fail(inst, "%s: NULL valueReferences[] or values[]", fn);
+    int setting = set_i != NULL || set_b != NULL;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= FMU_VR_END || fmu_type(vr[i]) != type) {
+            return fail(inst, "%s: unknown value reference %u (no %s variable)", fn,
+                        (unsigned)vr[i], type == FMU_INTEGER ? "Int32" : "Boolean");
+        }
+        if (setting && !(inst->mode & (M_INSTANTIATED | M_INIT))) {
+            return fail(inst,
+                        "%s: value reference %u is a fixed parameter; it can only be set before "
+                        "fmi3ExitInitializationMode",
+                        fn, (unsigned)vr[i]);
+        }
+    }
+    for (size_t i = 0; i < nvr; i++) {
+        int *p = fmu_int(&inst->model, vr[i]);
+        if (set_i != NULL) *p = (int)set_i[i];
+        if (set_b != NULL) *p = set_b[i] ? 1 : 0;
+        if (get_i != NULL) get_i[i] = (fmi3Int32)*p;
+        if (get_b != NULL) get_b[i] = *p ? fmi3True : fmi3False;
+        if (setting) inst->prepared = 0;
+    }
+    return fmi3OK;
+}
+
+FMI_API fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                fmi3Int32 values[], size_t nValues) {
+    return int_values(instance, M_GET, "fmi3GetInt32", FMU_INTEGER, vr, nvr, nValues, values,
+                      NULL, NULL, NULL);
+}
+
+FMI_API fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                const fmi3Int32 values[], size_t nValues) {
+    return int_values(instance, M_SET, "fmi3SetInt32", FMU_INTEGER, vr, nvr, nValues, NULL,
+                      values, NULL, NULL);
+}
+
+FMI_API fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                  fmi3Boolean values[], size_t nValues) {
+    return int_values(instance, M_GET, "fmi3GetBoolean", FMU_BOOLEAN, vr, nvr, nValues, NULL,
+                      NULL, values, NULL);
+}
+
+FMI_API fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                  const fmi3Boolean values[], size_t nValues) {
+    return int_values(instance, M_SET, "fmi3SetBoolean", FMU_BOOLEAN, vr, nvr, nValues, NULL,
+                      NULL, NULL, values);
 }
 
 #define NO_GETTER(NAME, TYPE)                                                              \
@@ -531,11 +652,9 @@ NO_GETTER(fmi3GetInt8, fmi3Int8)
 NO_GETTER(fmi3GetUInt8, fmi3UInt8)
 NO_GETTER(fmi3GetInt16, fmi3Int16)
 NO_GETTER(fmi3GetUInt16, fmi3UInt16)
-NO_GETTER(fmi3GetInt32, fmi3Int32)
 NO_GETTER(fmi3GetUInt32, fmi3UInt32)
 NO_GETTER(fmi3GetInt64, fmi3Int64)
 NO_GETTER(fmi3GetUInt64, fmi3UInt64)
-NO_GETTER(fmi3GetBoolean, fmi3Boolean)
 NO_GETTER(fmi3GetString, fmi3String)
 
 NO_SETTER(fmi3SetFloat32, fmi3Float32)
@@ -543,11 +662,9 @@ NO_SETTER(fmi3SetInt8, fmi3Int8)
 NO_SETTER(fmi3SetUInt8, fmi3UInt8)
 NO_SETTER(fmi3SetInt16, fmi3Int16)
 NO_SETTER(fmi3SetUInt16, fmi3UInt16)
-NO_SETTER(fmi3SetInt32, fmi3Int32)
 NO_SETTER(fmi3SetUInt32, fmi3UInt32)
 NO_SETTER(fmi3SetInt64, fmi3Int64)
 NO_SETTER(fmi3SetUInt64, fmi3UInt64)
-NO_SETTER(fmi3SetBoolean, fmi3Boolean)
 NO_SETTER(fmi3SetString, fmi3String)
 
 FMI_API fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
@@ -573,7 +690,7 @@ static fmi3Status unsupported(fmi3Instance instance, const char *fn, const char 
     return fail((Instance *)instance, "%s: not supported (%s)", fn, why);
 }
 
-#define NO_CLOCKS "the plant has no clocks"
+#define NO_CLOCKS FMU_WHAT " has no clocks"
 
 FMI_API fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                 fmi3Clock values[]) {
@@ -689,11 +806,11 @@ FMI_API fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance,
 }
 
 FMI_API fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
-    return unsupported(instance, "fmi3EnterConfigurationMode", "the plant has no structural parameters");
+    return unsupported(instance, "fmi3EnterConfigurationMode", FMU_WHAT " has no structural parameters");
 }
 
 FMI_API fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
-    return unsupported(instance, "fmi3ExitConfigurationMode", "the plant has no structural parameters");
+    return unsupported(instance, "fmi3ExitConfigurationMode", FMU_WHAT " has no structural parameters");
 }
 
 FMI_API fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference vr[],
@@ -844,9 +961,10 @@ FMI_API fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
 }
 
 static fmi3Status check_states(Instance *inst, const char *fn, const void *x, size_t nx) {
+    if (nx == 0 && FMU_NX == 0) return fmi3OK; /* nothing to copy: NULL is fine */
     if (x == NULL) return fail(inst, "%s: NULL array", fn);
-    if (nx != TDCR_NQ) {
-        return fail(inst, "%s: expected %d states, got %u", fn, TDCR_NQ, (unsigned)nx);
+    if (nx != FMU_NX) {
+        return fail(inst, "%s: expected %d states, got %u", fn, FMU_NX, (unsigned)nx);
     }
     return fmi3OK;
 }
@@ -859,8 +977,8 @@ FMI_API fmi3Status fmi3SetContinuousStates(fmi3Instance instance,
     if (inst == NULL) return fmi3Error;
     const fmi3Float64 *x = continuousStates;
     if (check_states(inst, fn, x, nContinuousStates) != fmi3OK) return fmi3Error;
-    char msg[256];
-    return model_status(inst, tdcr_set_state(&inst->model, x, msg, sizeof msg), fn, msg);
+    char msg[MSG_LEN];
+    return model_status(inst, fmu_set_states(&inst->model, x, msg, sizeof msg), fn, msg);
 }
 
 FMI_API fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance,
@@ -870,7 +988,7 @@ FMI_API fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance,
     Instance *inst = allowed_me(instance, M_MODEL_EVAL, fn);
     if (inst == NULL) return fmi3Error;
     if (check_states(inst, fn, derivatives, nContinuousStates) != fmi3OK) return fmi3Error;
-    memcpy(derivatives, inst->model.q_dot, sizeof inst->model.q_dot); /* dq/dt = q_dot */
+    fmu_get_derivatives(&inst->model, derivatives);
     return fmi3OK;
 }
 
@@ -880,8 +998,8 @@ FMI_API fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eve
     Instance *inst = allowed_me(instance, M_MODEL_EVAL, "fmi3GetEventIndicators");
     if (inst == NULL) return fmi3Error;
     if (nEventIndicators != 0) {
-        return fail(inst, "fmi3GetEventIndicators: the plant has no event indicators, asked for %u",
-                    (unsigned)nEventIndicators);
+        return fail(inst, "fmi3GetEventIndicators: %s has no event indicators, asked for %u",
+                    FMU_WHAT, (unsigned)nEventIndicators);
     }
     return fmi3OK;
 }
@@ -893,7 +1011,7 @@ FMI_API fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 co
     if (inst == NULL) return fmi3Error;
     if (check_states(inst, fn, continuousStates, nContinuousStates) != fmi3OK) return fmi3Error;
     if (prepare(inst, fn) != fmi3OK) return fmi3Error;
-    memcpy(continuousStates, inst->model.q, sizeof inst->model.q);
+    fmu_get_states(&inst->model, continuousStates);
     return fmi3OK;
 }
 
@@ -922,7 +1040,7 @@ FMI_API fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance,
     if (nContinuousStates == NULL) {
         return fail(inst, "fmi3GetNumberOfContinuousStates: NULL argument");
     }
-    *nContinuousStates = TDCR_NQ;
+    *nContinuousStates = FMU_NX;
     return fmi3OK;
 }
 
@@ -975,9 +1093,9 @@ FMI_API fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunic
         return fail(inst, "fmi3DoStep: step to %.17g s passes stopTime %.17g s", t + h,
                     inst->stop_time);
     }
-    char msg[256];
+    char msg[MSG_LEN];
     fmi3Status status =
-        model_status(inst, tdcr_step(&inst->model, h, msg, sizeof msg), "fmi3DoStep", msg);
+        model_status(inst, fmu_step(&inst->model, t, h, msg, sizeof msg), "fmi3DoStep", msg);
     if (status == fmi3Error) return fmi3Error;
     /* the importer's time base, as fmi2.c */
     inst->time = t + h;

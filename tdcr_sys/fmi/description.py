@@ -84,7 +84,7 @@ FMI_VERSIONS = ("2.0", "3.0")
 SOURCE_FILES = ("fmi2.c",)  # listed in <SourceFiles> and buildDescription.xml
 FMI3_SOURCE_FILES = ("fmi3.c",)  # listed in buildDescription.xml
 # shipped in sources/, included, not compiled
-INCLUDED_FILES = ("model.c", "model.h", "kinematics.c")
+INCLUDED_FILES = ("plant.c", "model.c", "model.h", "kinematics.c")
 
 # -ffp-contract=off: no fused multiply-add, so the C arithmetic stays the
 # same IEEE operations as robot.py even where the target has FMA (model.c
