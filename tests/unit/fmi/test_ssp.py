@@ -1,0 +1,234 @@
+"""The SSP writer and checker (tdcr_sys.fmi.ssp) and the master semantics (tdcr_sys.cosim).
+
+A system of two plant FMUs coupled through their states (A.q -> B.q_dot,
+B.q -> A.q_dot) has a closed-form answer for each master: the Jacobi
+recursion ``a+ = a + dt b, b+ = b + dt a`` and the Gauss-Seidel one differ
+in the first step, so it tells which one libcosim and Ecos run, and that
+both apply the .ssd's parameter sets, independently of the controller FMU.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+import zipfile
+
+import numpy as np
+import pytest
+
+from tdcr_sys import Robot
+from tdcr_sys.cosim import jacobi_plant_block, plant_tip, run_ssp, simulate_jacobi
+from tdcr_sys.errors import FmuError, ParameterError
+from tdcr_sys.fmi.ssp import (
+    SSD_NAME,
+    Component,
+    check_ssp,
+    loop_connections,
+    validate_ssd,
+    write_ssp,
+)
+
+if shutil.which("gcc") is None:
+    pytest.skip("gcc is not installed: the FMU cannot be built", allow_module_level=True)
+pytest.importorskip("fmpy")
+pytest.importorskip("lxml")
+
+DT = 1e-3
+PSI_A = [0.3, 0.2, 0.0, 0.0, 0.0, 0.0]
+PSI_B = [0.0, 0.0, 0.1, -0.4, 0.0, 0.0]
+
+
+def _coupling():
+    return [("A", f"q[{i}]", "B", f"q_dot[{i}]") for i in range(9)] + [
+        ("B", f"q[{i}]", "A", f"q_dot[{i}]") for i in range(9)
+    ]
+
+
+@pytest.fixture(scope="module")
+def two_fmus(fmu2_path, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("two")
+    b = folder / "plant_b.fmu"
+    shutil.copy(fmu2_path, b)
+    return fmu2_path, b
+
+
+def _components(two_fmus, **extra):
+    a, b = two_fmus
+    pa = {f"psi_s[{i}]": x for i, x in enumerate(PSI_A)}
+    pb = {f"psi_s[{i}]": x for i, x in enumerate(PSI_B)}
+    return [Component("A", a, pa | extra), Component("B", b, pb)]
+
+
+@pytest.fixture(scope="module")
+def two_ssp(two_fmus, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ssp") / "two.ssp"
+    return write_ssp(out, _components(two_fmus), _coupling(), dt=DT, stop_time=0.01)
+
+
+def test_written_package_holds_the_ssd_and_both_fmus(two_ssp, two_fmus):
+    with zipfile.ZipFile(two_ssp) as zf:
+        names = set(zf.namelist())
+        text = zf.read(SSD_NAME).decode()
+        assert zf.read("resources/plant_b.fmu") == two_fmus[1].read_bytes()
+    assert names == {SSD_NAME, "resources/tdcr_plant.fmu", "resources/plant_b.fmu"}
+    validate_ssd(text)  # SSP 1.0 schema
+    assert text.count("<ssd:Connection ") == 18
+    info = check_ssp(two_ssp)
+    assert info == {
+        "components": {"A": "resources/tdcr_plant.fmu", "B": "resources/plant_b.fmu"},
+        "connections": 18,
+        "parameters": {"A": 6, "B": 6},
+    }
+
+
+def test_schema_refuses_a_broken_ssd(two_ssp):
+    with zipfile.ZipFile(two_ssp) as zf:
+        text = zf.read(SSD_NAME).decode()
+    validate_ssd(text)
+    with pytest.raises(ParameterError, match="SSP 1.0 schema"):
+        validate_ssd(text.replace('version="1.0" name="tdcr_loop"', 'name="tdcr_loop"'))
+    with pytest.raises(ParameterError, match="SSP 1.0 schema"):
+        validate_ssd(text.replace("<ssc:Real/>", "<ssc:Float64/>", 1))
+    with pytest.raises(ParameterError, match="well-formed"):
+        validate_ssd(text[:-40])
+
+
+def test_missing_fmu_is_refused(two_fmus, tmp_path):
+    comps = _components(two_fmus)
+    comps[1].fmu = tmp_path / "nowhere.fmu"
+    with pytest.raises(FmuError, match="component 'B' is missing"):
+        write_ssp(tmp_path / "x.ssp", comps, _coupling())
+    assert not (tmp_path / "x.ssp").exists()
+
+
+def test_connection_to_a_variable_that_does_not_exist_is_refused(two_fmus, tmp_path):
+    bad = _coupling()
+    bad[3] = ("A", "q[3]", "B", "q_dott[3]")
+    with pytest.raises(ParameterError, match=r"component 'B'.*no variable 'q_dott\[3\]'"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus), bad)
+    bad[3] = ("A", "q[3]", "C", "q_dot[3]")
+    with pytest.raises(ParameterError, match="component 'C'"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus), bad)
+    bad[3] = ("A", "q[3]", "B", "q[3]")  # an output as the end of a connection
+    with pytest.raises(ParameterError, match="causality 'output', a connection needs an input"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus), bad)
+    bad[3] = ("A", "q[4]", "B", "q_dot[4]")  # B.q_dot[4] then has two sources
+    with pytest.raises(ParameterError, match="connected twice"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus), bad)
+    assert not (tmp_path / "x.ssp").exists()
+
+
+def test_unknown_or_mistyped_parameter_is_refused(two_fmus, tmp_path):
+    with pytest.raises(ParameterError, match="no parameter 'psi_z'"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus, psi_z=1.0), _coupling())
+    with pytest.raises(ParameterError, match="causality 'output'"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus, **{"p[0]": 1.0}), _coupling())
+    with pytest.raises(ParameterError, match="is a Real"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus, d="3"), _coupling())
+    with pytest.raises(ParameterError, match="finite"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus, d=float("nan")), _coupling())
+
+
+def test_check_refuses_a_tampered_package(two_ssp, tmp_path):
+    def tampered(name, edit):
+        out = tmp_path / name
+        with zipfile.ZipFile(two_ssp) as src, zipfile.ZipFile(out, "w") as dst:
+            for item in src.infolist():
+                data = edit(item.filename, src.read(item))
+                if data is not None:
+                    dst.writestr(item, data)
+        return out
+
+    no_fmu = tampered("a.ssp", lambda n, d: None if n.endswith("plant_b.fmu") else d)
+    with pytest.raises(FmuError, match="component 'B' is missing"):
+        check_ssp(no_fmu)
+    renamed = tampered(
+        "b.ssp",
+        lambda n, d: (
+            d.replace(b'endConnector="q_dot[2]"', b'endConnector="qdot[2]"') if n == SSD_NAME else d
+        ),
+    )
+    with pytest.raises(ParameterError, match=r"no variable 'qdot\[2\]'"):
+        check_ssp(renamed)
+    no_ssd = tampered("c.ssp", lambda n, d: None if n == SSD_NAME else d)
+    with pytest.raises(ParameterError, match="holds no SystemStructure.ssd"):
+        check_ssp(no_ssd)
+
+
+def test_loop_connections_join_plant_and_controller_by_name():
+    conns = loop_connections()
+    assert len(conns) == 3 + 6 + 9 + 9
+    assert ("plant", "psi[5]", "controller", "psi[5]") in conns
+    assert ("controller", "q_dot[8]", "plant", "q_dot[8]") in conns
+    assert len({c[3] for c in conns if c[2] == "plant"}) == 9
+
+
+# ------------------------------------------------- the masters' semantics
+
+
+def _recursions(robot, steps):
+    """A's and B's q after each step: Jacobi and Gauss-Seidel (A first)."""
+    qa, qb = robot.tendon_lengths(np.array(PSI_A)), robot.tendon_lengths(np.array(PSI_B))
+    out = {}
+    for kind in ("jacobi", "gauss-seidel"):
+        a, b, rows = qa.copy(), qb.copy(), []
+        for _ in range(steps):
+            a_new = a + DT * b
+            b = b + DT * (a if kind == "jacobi" else a_new)
+            a = a_new
+            rows.append(np.concatenate([a, b]))
+        out[kind] = np.array(rows)
+    return out
+
+
+@pytest.mark.parametrize("importer", ["libcosim", "ecos"])
+def test_importer_is_a_jacobi_master_that_applies_the_parameters(two_ssp, importer):
+    module = {"libcosim": "libcosimpy", "ecos": "ecospy"}[importer]
+    if importlib.util.find_spec(module) is None:
+        pytest.skip(f"{module} is not installed")
+    steps = 8
+    record = [(el, [f"q[{i}]" for i in range(9)]) for el in ("A", "B")]
+    run = run_ssp(two_ssp, importer, steps=steps, dt=DT, record=record, timeout=120)
+    got = np.vstack([run.signal("A", "q"), run.signal("B", "q")]).T
+    expected = _recursions(Robot(), steps)
+    assert np.array_equal(got, expected["jacobi"])  # the FMU's q + dt q_dot, exactly
+    assert np.abs(got - expected["gauss-seidel"]).max() > 1e-4
+    assert np.array_equal(run.time, np.arange(1, steps + 1) * DT)
+
+
+def test_run_ssp_reports_an_importer_failure(two_ssp, tmp_path):
+    if importlib.util.find_spec("libcosimpy") is None:
+        pytest.skip("libcosimpy is not installed")
+    with pytest.raises(FmuError, match="no variables"):
+        run_ssp(two_ssp, "libcosim", steps=2, record=[("A", ["nothing[0]"])], timeout=120)
+    with pytest.raises(ParameterError, match="no SSP package"):
+        run_ssp(tmp_path / "none.ssp", "libcosim", steps=2)
+
+
+# --------------------------------------------- the Python side, same semantics
+
+
+def test_jacobi_plant_outputs_the_previous_state(robot):
+    block = jacobi_plant_block(robot, DT)
+    q0 = robot.tendon_lengths(np.array([0.2, 0.1, 0.0, 0.3, -0.2, 0.1]))
+    u = np.linspace(-2.0, 2.0, 9)
+    assert np.array_equal(block._out(0.0, q0, u), block._out(0.0, q0, -u))  # no feedthrough
+    y0 = np.array(block._out(0.0, q0, u))
+    q1 = block._rhs(0.0, q0, u)
+    assert np.array_equal(q1, q0 + DT * u)
+    assert np.array_equal(np.array(block._out(DT, q1, u)), y0)  # one step late
+    q2 = block._rhs(DT, q1, u)
+    assert np.array_equal(np.array(block._out(2 * DT, q2, u))[9:], q1)
+    assert np.array_equal(np.array(block._out(DT, q1, u)), y0)  # asked again: the same
+    assert np.abs(y0[:3] - robot.tip(robot.config_from_tendons(q0))).max() <= 1e-9
+
+
+def test_jacobi_loop_is_the_loop_with_a_one_step_late_measurement():
+    """The controller's inputs at t_k are the plant's outputs of t_k-1; python-control agrees."""
+    fast = simulate_jacobi("spiral", "paper", duration=0.3)
+    tip = plant_tip(fast)
+    assert np.array_equal(fast.outputs["p"][:, 1:], tip[:, :-1])
+    assert np.array_equal(fast.outputs["p"][:, 0], tip[:, 0])
+    ref = simulate_jacobi("spiral", "paper", duration=0.3, engine="control")
+    assert np.array_equal(ref.outputs["p"], fast.outputs["p"])
+    assert np.array_equal(ref.states, fast.states)
