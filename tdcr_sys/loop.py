@@ -134,6 +134,8 @@ def closed_loop(
         dt=(dt if dt > 0 else 0),
     )
     sys.robot = robot
+    # the controller's kinematic model, for runners that do not read it off the blocks
+    sys.model_robot = model
     sys.trajectory = trajectory
     sys.scenario = scen
     return sys

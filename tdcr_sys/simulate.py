@@ -49,6 +49,7 @@ __all__ = [
     "MAX_STEPS",
     "MAX_STEPS_IN_MEMORY",
     "KEEP_POINTS",
+    "ENGINES",
 ]
 
 # Longest run, in steps (about 11 h at the paper's 1 ms).  Memory no longer
@@ -64,6 +65,10 @@ MAX_STEPS_IN_MEMORY = 4_000_000
 # The bounded copy of a long run for its figures (the CLI's max_points):
 # a 50 s run at 1 ms is kept whole, a longer one evenly thinned.
 KEEP_POINTS = 50_001
+
+# The engines of the fixed solver: the signal-flow evaluator (default),
+# python-control's input_output_response (the reference), the loop in C.
+ENGINES = ("fast", "control", "compiled")
 
 SUMMARY_KEYS = (
     "settling_time_s",
@@ -286,9 +291,11 @@ def simulate(
         Replaces the FK plant (same signals).
     psi_s : array_like, optional
         Start configuration, rad (default straight, ``P_s = [0, 0, 150]``).
-    engine : {"fast", "control"}, optional
-        Fixed solver only: the signal-flow evaluator, or python-control's
-        ``input_output_response`` (reference, slow).
+    engine : {"fast", "control", "compiled"}, optional
+        Fixed solver only: the signal-flow evaluator, python-control's
+        ``input_output_response`` (reference, slow), or the same loop in C
+        (:mod:`tdcr_sys.compiled.engine`, built on first use; the built-in
+        plant and trajectories only).
     progress : bool, optional
         Show a progress bar.
     stream : tdcr_sys.recording.ResultStream, optional
@@ -337,7 +344,7 @@ def _simulate(
     scen = get_scenario(scenario)
     if max_points is not None:
         max_points = check_integer("max_points", max_points, 2)
-    check_choice("engine", engine, ("fast", "control"))
+    check_choice("engine", engine, ENGINES)
     whole = max_points is None or solver != "fixed" or engine == "control"
     limit = MAX_STEPS_IN_MEMORY if whole else MAX_STEPS
     steps, dt, duration = _run_length(scen, trajectory, dt, duration, solver, limit)
@@ -347,6 +354,10 @@ def _simulate(
             name="engine",
             value=engine,
         )
+    if engine == "compiled":
+        from tdcr_sys.compiled.engine import check_compiled
+
+        check_compiled(plant, solver)
     _check_plant_timebase(plant, dt if solver == "fixed" else 0)
     sys = closed_loop(
         scen,
@@ -358,10 +369,17 @@ def _simulate(
         **params,
     )
     _check_path_covers(sys.trajectory, steps * dt, duration)
-    for a in range(0, steps + 1, 100_000):
-        # in blocks: the times of a long run are never all in memory
-        block = np.arange(a, min(steps + 1, a + 100_000)) * dt
-        check_reachable(sys.trajectory, block, sys.robot.reach())
+    if engine == "compiled":
+        from tdcr_sys.compiled.engine import check_compiled, compiled_reachable
+
+        check_compiled(trajectory=sys.trajectory)
+        # the same check from the C trajectory: the Python one is most of a short run
+        compiled_reachable(sys, steps, dt)
+    else:
+        for a in range(0, steps + 1, 100_000):
+            # in blocks: the times of a long run are never all in memory
+            block = np.arange(a, min(steps + 1, a + 100_000)) * dt
+            check_reachable(sys.trajectory, block, sys.robot.reach())
     psi_start, x0 = _start_state(sys, psi_s)
     name = trajectory_name(None if trajectory is None else sys.trajectory, scen)
     record = {
@@ -510,6 +528,12 @@ def _run_control(sys, steps, dt, x0, progress, rec):
         rec.add(a, times, resp.outputs[:, a : a + times.size], resp.states[:, a : a + times.size])
 
 
+def _run_compiled(sys, steps, dt, x0, progress, rec):
+    from tdcr_sys.compiled.engine import run_compiled
+
+    run_compiled(sys, steps, dt, x0, progress, rec)
+
+
 def _run_adaptive(sys, steps, dt, x0, progress, rec):
     from scipy.integrate import solve_ivp
 
@@ -544,6 +568,7 @@ def _run_adaptive(sys, steps, dt, x0, progress, rec):
 _RUNNERS = {
     ("fixed", "fast"): _run_fixed,
     ("fixed", "control"): _run_control,
+    ("fixed", "compiled"): _run_compiled,
     ("adaptive", "fast"): _run_adaptive,
 }
 

@@ -90,6 +90,15 @@ def register(subparsers) -> None:
     p.add_argument("--duration", type=positive_float, help="run length, s")
     p.add_argument("--solver", choices=["fixed", "adaptive"], default="fixed")
     p.add_argument(
+        "--engine",
+        choices=["fast", "control", "compiled"],
+        default="fast",
+        help="what steps the fixed-step loop: the Python blocks in signal-flow order "
+        "(fast, default), python-control's input_output_response (control, the slow "
+        "reference) or the same loop in C (compiled, built on first use; Python plant "
+        "and built-in trajectories only)",
+    )
+    p.add_argument(
         "--trajectory",
         type=path_text,
         metavar="FILE.csv",
@@ -243,6 +252,17 @@ def _check_options(args, out) -> None:
         raise ParameterError(
             "--fmu PATH is only used with --plant fmu (the plant is 'python')", name="--fmu"
         )
+    if args.engine != "fast" and args.solver != "fixed":
+        raise ParameterError(
+            f"--engine {args.engine} needs --solver fixed (the adaptive solver has one engine)",
+            name="--engine",
+        )
+    if args.engine == "compiled" and args.plant != "python":
+        raise ParameterError(
+            "--engine compiled runs the Python plant's C mirror; --plant fmu needs "
+            "--engine fast or control",
+            name="--engine",
+        )
     if args.plant == "fmu" and args.solver != "fixed":
         raise ParameterError(
             "--plant fmu needs --solver fixed (the FMU is stepped at --dt; "
@@ -312,6 +332,7 @@ def _simulate(args, out) -> int:
         dt=args.dt,
         duration=args.duration,
         solver=args.solver,
+        engine=args.engine,
         trajectory=traj,
         psi_s=args.psi_s,
         **params,
@@ -363,7 +384,9 @@ def _print_run(result, args, prefix: str = "") -> None:
     p = result.params
     print(
         f"{prefix}{result.name} / {p['disturbance']} (scenario {p['scenario']}, "
-        f"{args.solver}, dt = {args.dt} s, plant = {args.plant})"
+        f"{args.solver}, dt = {args.dt} s, plant = {args.plant}"
+        + ("" if args.engine == "fast" else f", engine {args.engine}")
+        + ")"
     )
     print(format_metrics(result.metrics))
 

@@ -58,6 +58,14 @@ def register(subparsers) -> None:
         "the study file, else none; local workers only)",
     )
     r.add_argument(
+        "--engine",
+        choices=["fast", "control", "compiled"],
+        default=None,
+        help="what steps each case: the Python blocks (fast), python-control (control) or "
+        "the loop in C (compiled, about 100x faster); default: [run] engine of the study "
+        "file, else fast",
+    )
+    r.add_argument(
         "--retry-failed", action="store_true", help="run the cases recorded as failed again"
     )
     r.add_argument(
@@ -158,6 +166,7 @@ def _run(args) -> int:
             log=lambda msg: print(msg, flush=True),
             case_timeout_s=args.case_timeout,
             warn=_warn,
+            engine=args.engine,
         )
     except _Terminated:
         print("tdcr-sys: terminated (SIGTERM); the recorded cases are kept", file=sys.stderr)

@@ -41,7 +41,7 @@ from tdcr_sys.study.storage import (
     write_study_json,
     write_tables,
 )
-from tdcr_sys.validation import check_integer, check_number
+from tdcr_sys.validation import check_choice, check_integer, check_number
 
 __all__ = ["run_case", "run_study", "StudyRun"]
 
@@ -99,8 +99,9 @@ def run_case(payload: dict) -> dict:
     Parameters
     ----------
     payload : dict
-        ``key``, ``spec`` (see :class:`tdcr_sys.study.spec.Case`) and
-        ``metrics`` (names).
+        ``key``, ``spec`` (see :class:`tdcr_sys.study.spec.Case`),
+        ``metrics`` (names) and optionally ``engine`` (of
+        :func:`~tdcr_sys.simulate.simulate`; default ``"fast"``).
 
     Returns
     -------
@@ -114,7 +115,8 @@ def run_case(payload: dict) -> dict:
 
     start = time.perf_counter()
     try:
-        result = simulate(**_simulate_kwargs(payload["spec"]))
+        kwargs = _simulate_kwargs(payload["spec"])
+        result = simulate(**kwargs, engine=payload.get("engine", "fast"))
         metrics = _extract_metrics(result.metrics, payload["metrics"])
         status, error = "ok", None
     except Exception as exc:  # a failing case is a result, not a crash
@@ -248,14 +250,19 @@ def _is_done(rec, metric_names, retry_failed: bool) -> bool:
     return True
 
 
-def _pending(cases, latest: dict, metric_names, retry_failed: bool) -> tuple[list, int]:
+def _pending(
+    cases, latest: dict, metric_names, retry_failed: bool, engine: str = "fast"
+) -> tuple[list, int]:
     """Payloads of the cases to run (each key once) and the number already done."""
     pending, seen = [], set()
     for c in cases:
         if c.key in seen or _is_done(latest.get(c.key), metric_names, retry_failed):
             continue
         seen.add(c.key)
-        pending.append({"key": c.key, "spec": c.spec, "metrics": metric_names})
+        payload = {"key": c.key, "spec": c.spec, "metrics": metric_names}
+        if engine != "fast":
+            payload["engine"] = engine
+        pending.append(payload)
     skipped = sum(1 for c in cases if _is_done(latest.get(c.key), metric_names, retry_failed))
     return pending, skipped
 
@@ -269,6 +276,18 @@ def _executor(pending: list[dict], n_workers: int, client, timeout_s, where) -> 
         return "serial", _run_serial(pending)
     # A case with a time limit runs in a worker process, which can be stopped.
     return f"processes({n})", run_local(run_case, pending, n, timeout_s)
+
+
+def _engine(study: Study, engine) -> str:
+    """The engine of the cases, checked; the compiled one built (or found) here."""
+    from tdcr_sys.simulate import ENGINES
+
+    engine = check_choice("engine", study.engine if engine is None else engine, ENGINES)
+    if engine == "compiled":
+        from tdcr_sys.compiled.engine import library
+
+        library()
+    return engine
 
 
 def _settings(workers, scheduler, case_timeout_s, study: Study) -> tuple[int, float | None]:
@@ -355,6 +374,7 @@ def run_study(
     log=None,
     case_timeout_s: float | None = None,
     warn=None,
+    engine: str | None = None,
 ) -> StudyRun:
     """Run (or resume) a study into a folder.
 
@@ -400,6 +420,10 @@ def run_study(
     warn : callable, optional
         ``warn(str)`` for problems that do not stop the run, such as
         skipped invalid journal lines (default: ``log``).
+    engine : {"fast", "control", "compiled"}, optional
+        What steps each case (default: the study's ``[run] engine``, else
+        ``"fast"``); ``"compiled"`` is built here once before the workers
+        start, so that a missing compiler fails the run, not every case.
 
     Returns
     -------
@@ -418,6 +442,7 @@ def run_study(
     start = time.perf_counter()
     log = log or (lambda msg: None)
     n_workers, timeout = _settings(workers, scheduler, case_timeout_s, study)
+    engine = _engine(study, engine)
     client, own = _dask_client(scheduler) if scheduler is not None else (None, False)
     try:
         res = _run_in_folder(
@@ -429,6 +454,7 @@ def run_study(
                 timeout=timeout,
                 where=scheduler if isinstance(scheduler, str) else "client",
                 retry_failed=retry_failed,
+                engine=engine,
             ),
             dict(progress=progress, on_record=on_record, flush=flush_interval_s, log=log),
             warn or log,
@@ -449,7 +475,7 @@ def _run_in_folder(study: Study, out: Path, run: dict, hooks: dict, warn) -> Stu
     with study_lock(out):
         latest = read_journal(out, warn=warn)
         write_study_json(out, study, log)
-        pending, skipped = _pending(cases, latest, metric_names, run["retry_failed"])
+        pending, skipped = _pending(cases, latest, metric_names, run["retry_failed"], run["engine"])
         backend, execute = _executor(
             pending, run["workers"], run["client"], run["timeout"], run["where"]
         )

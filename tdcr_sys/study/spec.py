@@ -30,6 +30,7 @@ written as a small TOML file (:func:`load_study`) or built from
 
     [run]
     timeout = 120.0               # s per case (optional; see run_study)
+    engine = "compiled"           # the loop in C (optional; default "fast")
 
 Parameter names: ``scenario``, ``disturbance``, ``dt``, ``duration``,
 ``solver``, ``psi_s``, the block parameters of
@@ -349,6 +350,11 @@ class Study:
     case_timeout_s : float or None
         Per-case time limit, s (``[run] timeout`` in TOML; None: no limit);
         see :func:`tdcr_sys.study.runner.run_study`.
+    engine : {"fast", "control", "compiled"}
+        What steps each case's loop (``[run] engine`` in TOML; default
+        ``"fast"``); see :func:`tdcr_sys.simulate.simulate`.  Not part of a
+        case's key: the engines give the same results (to 1e-9 mm for the
+        compiled one), so a folder run with one is resumed with another.
 
     Raises
     ------
@@ -364,6 +370,7 @@ class Study:
     metrics: list = field(default_factory=lambda: list(DEFAULT_METRICS))
     description: str = ""
     case_timeout_s: float | None = None
+    engine: str = "fast"
 
     def __post_init__(self):
         if isinstance(self.base, Mapping):
@@ -406,6 +413,9 @@ class Study:
             self.case_timeout_s = check_number(
                 "run.timeout", self.case_timeout_s, 0.0, lo_open=True, unit="s"
             )
+        from tdcr_sys.simulate import ENGINES
+
+        check_choice("run.engine", self.engine, ENGINES)
         self._check_case_count()
 
     def _check_case_count(self):
@@ -632,8 +642,13 @@ class Study:
                 **({"seed": self.sample.seed} if self.sample.seed is not None else {}),
                 **{k: v.to_dict() for k, v in self.sample.params.items()},
             }
+        run = {}
         if self.case_timeout_s is not None:
-            d["run"] = {"timeout": self.case_timeout_s}
+            run["timeout"] = self.case_timeout_s
+        if self.engine != "fast":
+            run["engine"] = self.engine
+        if run:
+            d["run"] = run
         return d
 
     def metric_names(self) -> list[str]:
@@ -682,12 +697,18 @@ def _short(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def _run_timeout(run: Mapping):
-    """``[run] timeout`` (s per case), or None; the table has no other key."""
-    unknown = sorted(set(run) - {"timeout"})
+_RUN_KEYS = ("timeout", "engine")
+
+
+def _run_table(run: Mapping) -> dict:
+    """``[run]``: ``timeout`` (s per case, or None) and ``engine``; no other key."""
+    unknown = sorted(set(run) - set(_RUN_KEYS))
     if unknown:
-        raise _error(f"run.{unknown[0]}", "unknown key; allowed: timeout", unknown[0], ["timeout"])
-    return run.get("timeout")
+        allowed = ", ".join(_RUN_KEYS)
+        raise _error(
+            f"run.{unknown[0]}", f"unknown key; allowed: {allowed}", unknown[0], list(_RUN_KEYS)
+        )
+    return {"case_timeout_s": run.get("timeout"), "engine": run.get("engine", "fast")}
 
 
 def parse_study(data: Mapping, source: str = "study") -> Study:
@@ -697,7 +718,8 @@ def parse_study(data: Mapping, source: str = "study") -> Study:
     ----------
     data : dict
         Top-level keys ``name``, ``description``, ``metrics`` and the tables
-        ``base``, ``sweep``, ``sample`` and ``run`` (``timeout``, s per case).
+        ``base``, ``sweep``, ``sample`` and ``run`` (``timeout``, s per case;
+        ``engine``).
     source : str, optional
         Name used in error messages (e.g. the file name).
 
@@ -734,7 +756,7 @@ def parse_study(data: Mapping, source: str = "study") -> Study:
             sweep=dict(data.get("sweep", {})),
             sample=sample,
             metrics=data.get("metrics", list(DEFAULT_METRICS)),
-            case_timeout_s=_run_timeout(data.get("run", {})),
+            **_run_table(data.get("run", {})),
         )
     except (TypeError, ValueError) as exc:
         raise in_context(source, exc) from None

@@ -1,0 +1,298 @@
+/*
+ * TDCR compiled engine: the whole loop of Fig. 3 (trajectory, controller,
+ * IK, tendon map, motor, plant) stepped in C, many steps per call.
+ *
+ * The one translation unit of the shared library "tdcr_engine" that
+ * tdcr_sys/compiled/engine.py loads with ctypes: it includes the plant
+ * (model.c) and the controller blocks (blocks.c), whose functions stay
+ * static, and exports tdcr_engine_run, tdcr_engine_positions and
+ * tdcr_engine_floor only.
+ *
+ * A step is what tdcr_sys.loop.LoopEvaluator.step does on the discrete
+ * loop, in its signal-flow order: the trajectory and the plant's outputs
+ * (functions of the state) first, then the controller, the IK, the tendon
+ * map and the motor; then x[k+1] = x[k] + dt q_dot[k] (blocks.plant_block).
+ * Time is t_k = k dt, never accumulated (as tdcr_sys.simulate), because the
+ * loop is sensitive to 1e-14 s changes of t where a bending angle passes
+ * near zero.  Every block output is checked for a non-finite value in the
+ * order Python checks them (tdcr_sys.blocks.Block), so that a run stops at
+ * the same block, signal and step.
+ */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#elif defined(__GNUC__)
+#pragma GCC optimize("fp-contract=off")
+#elif defined(_MSC_VER)
+#pragma fp_contract(off)
+#else
+#pragma STDC FP_CONTRACT OFF
+#endif
+
+#if defined(__GNUC__)
+/* the FMI accessors of model.c are not the engine's: unused here, on purpose */
+#pragma GCC diagnostic ignored "-Wunused-function"
+#endif
+
+#include "model.c"
+#include "blocks.c"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#if defined(_WIN32)
+#define TDCR_EXPORT __declspec(dllexport)
+#else
+#define TDCR_EXPORT __attribute__((visibility("default")))
+#endif
+
+/* Loop outputs per step, in the order of tdcr_sys.loop.LOOP_OUTPUTS. */
+#define ENG_NOUT (3 + 3 + 3 + TDCR_NPSI + TDCR_NQ + TDCR_NQ + TDCR_NQ + TDCR_NQ + TDCR_NQ)
+
+/* Blocks, numbered as closed_loop's syslist (the Python side names them). */
+#define ENG_TRAJECTORY 0
+#define ENG_CONTROLLER 1
+#define ENG_IK 2
+#define ENG_TENDON_MAP 3
+#define ENG_MOTOR 4
+#define ENG_PLANT 5
+
+/* Results of a run. */
+#define ENG_OK 0
+#define ENG_NONFINITE 1  /* a block output is not finite: block, signal, step, value */
+#define ENG_PATH_ENDED 2 /* the waypoint path ended before t_step (end = "error") */
+#define ENG_BAD_ARGS 3   /* a NULL pointer, n < 0, dt not > 0 */
+
+/* Where a run stopped and why (mirrored by tdcr_sys.compiled.engine.Status). */
+typedef struct {
+    int status;  /* ENG_* */
+    int block;   /* ENG_TRAJECTORY .. ENG_PLANT */
+    int signal;  /* index into that block's outputs */
+    long step;   /* k of t_k = k dt */
+    double value;
+    char msg[256];
+} TdcrEngineStatus;
+
+/* Everything a step needs; the caller owns all of it. */
+typedef struct {
+    const TdcrModel *plant;           /* params, solve, lo/hi of the plant's robot */
+    const TdcrGeometry *model;        /* the controller's model (IK, tendon map) */
+    const TdcrControllerParams *ctrl;
+    const TdcrIkParams *ik;
+    const TdcrMotorParams *motor;
+    const TdcrTrajectory *traj;
+    double dt;
+} Loop;
+
+/* First non-finite of v[0..n-1], or -1. */
+static int first_nonfinite(const double *v, int n) {
+    for (int i = 0; i < n; i++) {
+        if (!isfinite(v[i])) return i;
+    }
+    return -1;
+}
+
+/* Record a non-finite output of `block` at index `i` of its output list. */
+static int nonfinite(TdcrEngineStatus *st, int block, int i, long k, double value) {
+    st->status = ENG_NONFINITE;
+    st->block = block;
+    st->signal = i;
+    st->step = k;
+    st->value = value;
+    snprintf(st->msg, sizeof st->msg, "block %d produced a non-finite value on output %d", block,
+             i);
+    return ENG_NONFINITE;
+}
+
+/* The outputs of one step, laid out as the blocks' output lists. */
+typedef struct {
+    double traj[6];               /* p_d, v_d */
+    double plant[3 + TDCR_NPSI + TDCR_NQ]; /* p, psi, q */
+    double ctrl[6];               /* v_cmd, e */
+    double psi_dot[TDCR_NPSI];
+    double q_dot_cmd[TDCR_NQ];
+    double motor[3 * TDCR_NQ];    /* q_dot, omega, hold */
+} StepOut;
+
+/*
+ * One step at t_k from state x: the outputs, or a non-finite/path-ended
+ * status.  check = 0 skips the finiteness checks (the floor of the bench).
+ */
+static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
+                     TdcrEngineStatus *st, int check) {
+    double t = (double)k * L->dt;
+    int i;
+    if (tdcr_trajectory(L->traj, t, o->traj, o->traj + 3) != TDCR_OK) {
+        st->status = ENG_PATH_ENDED;
+        st->block = ENG_TRAJECTORY;
+        st->signal = 0;
+        st->step = k;
+        st->value = t;
+        snprintf(st->msg, sizeof st->msg, "the path ended before t = %.17g s", t);
+        return ENG_PATH_ENDED;
+    }
+    if (check && (i = first_nonfinite(o->traj, 6)) >= 0)
+        return nonfinite(st, ENG_TRAJECTORY, i, k, o->traj[i]);
+    /* the plant's outputs depend on its state only: evaluated before the controller */
+    double *p = o->plant, *psi = o->plant + 3, *q = o->plant + 3 + TDCR_NPSI;
+    tdcr_config_from_tendons(L->plant, x, psi);
+    tdcr_tip(&L->plant->par, psi, p);
+    memcpy(q, x, sizeof(double) * TDCR_NQ);
+    if (check && (i = first_nonfinite(o->plant, 3 + TDCR_NPSI + TDCR_NQ)) >= 0)
+        return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
+    tdcr_controller(L->ctrl, o->traj, o->traj + 3, p, o->ctrl, o->ctrl + 3);
+    if (check && (i = first_nonfinite(o->ctrl, 6)) >= 0)
+        return nonfinite(st, ENG_CONTROLLER, i, k, o->ctrl[i]);
+    tdcr_ik(L->model, L->ik, o->ctrl, psi, o->psi_dot);
+    if (check && (i = first_nonfinite(o->psi_dot, TDCR_NPSI)) >= 0)
+        return nonfinite(st, ENG_IK, i, k, o->psi_dot[i]);
+    tdcr_tendon_map(L->model, o->psi_dot, psi, o->q_dot_cmd);
+    if (check && (i = first_nonfinite(o->q_dot_cmd, TDCR_NQ)) >= 0)
+        return nonfinite(st, ENG_TENDON_MAP, i, k, o->q_dot_cmd[i]);
+    tdcr_motor(L->motor, t, o->q_dot_cmd, x, o->motor, o->motor + TDCR_NQ,
+               o->motor + 2 * TDCR_NQ);
+    if (check && (i = first_nonfinite(o->motor, 3 * TDCR_NQ)) >= 0)
+        return nonfinite(st, ENG_MOTOR, i, k, o->motor[i]);
+    return ENG_OK;
+}
+
+/* Steps gathered before they are copied into the caller's rows. */
+#define ENG_BLOCK 16
+
+/* Copy `cols` gathered steps, the first being step b0 of the call, into y and xs. */
+static void flush_block(double *y, long n, long b0, int cols, double blk_y[ENG_NOUT][ENG_BLOCK],
+                        double *xs, double blk_x[TDCR_NQ][ENG_BLOCK]) {
+    if (y != NULL) {
+        for (int r = 0; r < ENG_NOUT; r++) memcpy(y + r * n + b0, blk_y[r], sizeof(double) * cols);
+    }
+    if (xs != NULL) {
+        for (int i = 0; i < TDCR_NQ; i++) memcpy(xs + i * n + b0, blk_x[i], sizeof(double) * cols);
+    }
+}
+
+static int check_args(const Loop *L, long n, const double *x, TdcrEngineStatus *st) {
+    if (st == NULL) return ENG_BAD_ARGS;
+    memset(st, 0, sizeof *st);
+    if (L->plant == NULL || L->model == NULL || L->ctrl == NULL || L->ik == NULL ||
+        L->motor == NULL || L->traj == NULL || x == NULL || n < 0 || !(L->dt > 0.0) ||
+        !isfinite(L->dt)) {
+        st->status = ENG_BAD_ARGS;
+        snprintf(st->msg, sizeof st->msg, "bad arguments (NULL pointer, n < 0 or dt not > 0)");
+        return ENG_BAD_ARGS;
+    }
+    return ENG_OK;
+}
+
+/*
+ * Run steps k = k0 .. k0 + n - 1 from state x (9, mm), which is updated
+ * in place to x[k0 + n].  Per step j (0-based in this call) the loop
+ * outputs go to y[r * n + j] for output row r (60 rows in the order of
+ * LOOP_OUTPUTS: p, p_d, e, psi, q, q_dot_cmd, q_dot, omega, hold) and the
+ * state before the step to xs[i * n + j], i.e. C-contiguous (60, n) and
+ * (9, n) arrays, as tdcr_sys.recording.Recorder.add takes them.  y or xs
+ * NULL: not written.  On a stop at step k (status != ENG_OK, details in
+ * *st) the steps before k are written and x holds x[k].
+ */
+TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *model,
+                                const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
+                                const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                double dt, long k0, long n, double *x, double *y, double *xs,
+                                TdcrEngineStatus *st) {
+    Loop L = {plant, model, ctrl, ik, motor, traj, dt};
+    if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
+    double xk[TDCR_NQ];
+    memcpy(xk, x, sizeof xk);
+    StepOut o;
+    /*
+     * Steps are gathered in blocks of ENG_BLOCK columns and copied out a row
+     * at a time: writing one step's 69 values straight into 69 rows n apart
+     * touches 69 cache lines per step and cost a fifth of the run.
+     */
+    double blk_y[ENG_NOUT][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK];
+    long b0 = 0; /* first step of the block in blk_* */
+    int rc = ENG_OK;
+    long j = 0;
+    for (; j < n; j++) {
+        long k = k0 + j;
+        rc = loop_step(&L, k, xk, &o, st, 1);
+        if (rc != ENG_OK) break;
+        int c = (int)(j - b0);
+        for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
+        /* rows in LOOP_OUTPUTS order from the blocks' own output lists */
+        const double *src[] = {o.plant, o.traj, o.ctrl + 3, o.plant + 3,
+                               o.plant + 3 + TDCR_NPSI, o.q_dot_cmd, o.motor,
+                               o.motor + TDCR_NQ, o.motor + 2 * TDCR_NQ};
+        static const int len[] = {3, 3, 3, TDCR_NPSI, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ};
+        int r = 0;
+        for (int s = 0; s < 9; s++) {
+            for (int i = 0; i < len[s]; i++, r++) blk_y[r][c] = src[s][i];
+        }
+        /* the discrete plant: x + dt u, one rounding per operation as numpy */
+        for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + dt * o.motor[i];
+        if (c == ENG_BLOCK - 1 || j == n - 1) {
+            flush_block(y, n, b0, c + 1, blk_y, xs, blk_x);
+            b0 = j + 1;
+        }
+    }
+    if (rc != ENG_OK && j > b0) flush_block(y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
+    memcpy(x, xk, sizeof xk);
+    return rc;
+}
+
+/*
+ * The desired positions p_d at t_k = k dt, k = k0 .. k0 + n - 1, into
+ * out[3 * j + a] (mm): the reachability check of a run before it starts,
+ * from the same trajectory code the run uses.  ENG_PATH_ENDED (st->step)
+ * where the path has ended.
+ */
+TDCR_EXPORT int tdcr_engine_positions(const TdcrTrajectory *traj, double dt, long k0, long n,
+                                      double *out, TdcrEngineStatus *st) {
+    if (st == NULL) return ENG_BAD_ARGS;
+    memset(st, 0, sizeof *st);
+    if (traj == NULL || out == NULL || n < 0 || !(dt > 0.0)) {
+        st->status = ENG_BAD_ARGS;
+        snprintf(st->msg, sizeof st->msg, "bad arguments (NULL pointer, n < 0 or dt not > 0)");
+        return ENG_BAD_ARGS;
+    }
+    double v[3];
+    for (long j = 0; j < n; j++) {
+        long k = k0 + j;
+        double t = (double)k * dt;
+        if (tdcr_trajectory(traj, t, out + 3 * j, v) != TDCR_OK) {
+            st->status = ENG_PATH_ENDED;
+            st->step = k;
+            st->value = t;
+            return ENG_PATH_ENDED;
+        }
+    }
+    return ENG_OK;
+}
+
+/*
+ * The floor of the bench: the same steps as tdcr_engine_run, without
+ * recording and without the finiteness checks.  x is updated in place;
+ * returns ENG_OK or where a path ended.
+ */
+TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *model,
+                                  const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
+                                  const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                  double dt, long k0, long n, double *x, TdcrEngineStatus *st) {
+    Loop L = {plant, model, ctrl, ik, motor, traj, dt};
+    if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
+    double xk[TDCR_NQ];
+    memcpy(xk, x, sizeof xk);
+    StepOut o;
+    for (long j = 0; j < n; j++) {
+        int rc = loop_step(&L, k0 + j, xk, &o, st, 0);
+        if (rc != ENG_OK) {
+            memcpy(x, xk, sizeof xk);
+            return rc;
+        }
+        for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + dt * o.motor[i];
+    }
+    memcpy(x, xk, sizeof xk);
+    return ENG_OK;
+}
+
+/* Rows of y per step, for the Python side to check its layout against. */
+TDCR_EXPORT int tdcr_engine_noutputs(void) { return ENG_NOUT; }

@@ -1,0 +1,375 @@
+"""The compiled engine: the whole loop of Fig. 3 in C, one call per chunk of steps.
+
+``simulate(..., engine="compiled")`` runs the loop that
+:func:`tdcr_sys.loop.closed_loop` built, not in its Python blocks but in
+the C mirror of them (``fmu/blocks.c``, the plant ``fmu/model.c``), stepped
+by ``fmu/engine.c``: one ctypes call per chunk of
+:data:`tdcr_sys.recording.CHUNK_STEPS` steps, written into numpy arrays that
+go to the run's :class:`~tdcr_sys.recording.Recorder` as the Python
+engine's chunks do (same metrics, result files and kept copy; memory stays
+bounded).  The numbers come from the structs filled from the loop's own
+robot, model robot, parameters and trajectory
+(:mod:`tdcr_sys.compiled.structs`), so the Python blocks stay the one
+readable reference and the C code its mirror.
+
+The shared library is built on first use from the package's C sources
+(:func:`tdcr_sys.compiled.build.shared_library`), cached and rebuilt when
+those sources change.
+
+What it runs: the fixed-step discrete loop of the built-in plant with a
+built-in trajectory (circle, spiral, fixed point, waypoints).  A
+replacement plant (``plant=``, e.g. the FMU), the adaptive solver and a
+Python trajectory (a callable or an object of one's own) need the Python
+engines.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+
+from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError
+from tdcr_sys.recording import CHUNK_STEPS
+from tdcr_sys.robot import beyond_reach
+from tdcr_sys.scenarios import Circle, Spiral, StaticPoint, WaypointTrajectory, check_reachable
+
+__all__ = [
+    "run_compiled",
+    "floor_seconds",
+    "check_compiled",
+    "compiled_reachable",
+    "library",
+    "LoopStructs",
+    "Status",
+    "COMPILED_TRAJECTORIES",
+]
+
+# Trajectories the C code has a mirror of (blocks.h, TDCR_TRAJ_*).
+COMPILED_TRAJECTORIES = (Circle, Spiral, StaticPoint, WaypointTrajectory)
+
+# Results of fmu/engine.c's functions (ENG_*).
+_OK, _NONFINITE, _PATH_ENDED, _BAD_ARGS = 0, 1, 2, 3
+
+_LIB = None
+
+
+class Status(ctypes.Structure):
+    """Where a C run stopped and why (``TdcrEngineStatus`` of fmu/engine.c)."""
+
+    _fields_ = [
+        ("status", ctypes.c_int),
+        ("block", ctypes.c_int),
+        ("signal", ctypes.c_int),
+        ("step", ctypes.c_long),
+        ("value", ctypes.c_double),
+        ("msg", ctypes.c_char * 256),
+    ]
+
+
+def library() -> ctypes.CDLL:
+    """The engine's shared library: built on first use, rebuilt when the C sources change.
+
+    Returns
+    -------
+    ctypes.CDLL
+        ``tdcr_engine`` with the argument types of its functions set.
+
+    Raises
+    ------
+    ToolNotFoundError
+        When it has to be built and no C compiler is found.
+    BuildError
+        When the sources do not compile.
+    """
+    global _LIB
+    from tdcr_sys.compiled.build import shared_library
+
+    # asked each time (a hash of the sources, well under a millisecond), so that
+    # changed sources give a new library also in a long-lived process
+    lib = shared_library("engine.c", "tdcr_engine")
+    if lib is not _LIB:
+        ptr = ctypes.c_void_p
+        dbl_p = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+        out_p = ctypes.c_void_p  # None allowed: not written
+        run_args = [ptr] * 6 + [ctypes.c_double, ctypes.c_long, ctypes.c_long, dbl_p]
+        lib.tdcr_engine_run.argtypes = run_args + [out_p, out_p, ctypes.POINTER(Status)]
+        lib.tdcr_engine_run.restype = ctypes.c_int
+        lib.tdcr_engine_floor.argtypes = run_args + [ctypes.POINTER(Status)]
+        lib.tdcr_engine_floor.restype = ctypes.c_int
+        lib.tdcr_engine_positions.argtypes = [
+            ptr,
+            ctypes.c_double,
+            ctypes.c_long,
+            ctypes.c_long,
+            dbl_p,
+            ctypes.POINTER(Status),
+        ]
+        lib.tdcr_engine_positions.restype = ctypes.c_int
+        lib.tdcr_engine_noutputs.argtypes = []
+        lib.tdcr_engine_noutputs.restype = ctypes.c_int
+        _LIB = lib
+    return lib
+
+
+def check_compiled(plant=None, solver: str = "fixed", trajectory=None) -> None:
+    """Refuse, before anything runs, what the compiled engine does not run.
+
+    Parameters
+    ----------
+    plant : object, optional
+        A replacement plant (not allowed).
+    solver : str, optional
+        ``"fixed"`` only.
+    trajectory : object, optional
+        The loop's trajectory object; one of :data:`COMPILED_TRAJECTORIES`.
+
+    Raises
+    ------
+    ParameterError
+        Saying what is allowed.
+    """
+    if plant is not None:
+        raise ParameterError(
+            "engine='compiled' runs the built-in FK plant in C; a replacement plant "
+            "(plant=..., e.g. the FMU) needs engine='fast' or 'control'",
+            name="plant",
+            value=plant,
+            allowed="plant=None with engine='compiled'",
+        )
+    if solver != "fixed":
+        raise ParameterError(
+            f"engine='compiled' needs solver='fixed' (the discrete loop), got solver={solver!r}; "
+            "the adaptive solver runs with engine='fast'",
+            name="solver",
+            value=solver,
+            allowed="fixed",
+        )
+    if trajectory is not None and type(trajectory) not in COMPILED_TRAJECTORIES:
+        kinds = ", ".join(t.__name__ for t in COMPILED_TRAJECTORIES)
+        raise ParameterError(
+            f"engine='compiled' runs the built-in trajectories ({kinds}) in C; "
+            f"this {type(trajectory).__name__} (e.g. a Python callable) needs engine='fast'",
+            name="trajectory",
+            value=trajectory,
+            allowed=kinds,
+        )
+
+
+class LoopStructs:
+    """The C structs of one loop, filled from ``sys`` and kept alive together.
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        A loop of :func:`tdcr_sys.loop.closed_loop` (``robot``,
+        ``model_robot``, ``params``, ``trajectory``).
+    """
+
+    def __init__(self, sys):
+        from tdcr_sys.compiled import structs
+
+        robot = sys.robot
+        model = getattr(sys, "model_robot", None) or robot
+        check_compiled(trajectory=sys.trajectory)
+        if robot.n_segments != 3 or robot.tendons_per_segment != 3:
+            raise ParameterError(
+                "engine='compiled' runs the paper's layout of 3 segments of 3 tendons; "
+                f"this robot has {robot.n_segments} of {robot.tendons_per_segment}: "
+                "use engine='fast'",
+                name="robot",
+                value=(robot.n_segments, robot.tendons_per_segment),
+            )
+        params = sys.params
+        self.plant = structs.plant_model(robot)
+        self.model = structs.geometry(model)
+        self.ctrl = structs.controller_params(params)
+        self.ik = structs.ik_params(params, model)
+        self.motor = structs.motor_params(params, robot)
+        # the spline's arrays live as long as this object (the struct points into them)
+        self.traj = structs.trajectory(sys.trajectory)
+        self.trajectory = sys.trajectory
+        self.pointers = tuple(
+            ctypes.cast(ctypes.pointer(s), ctypes.c_void_p)
+            for s in (self.plant, self.model, self.ctrl, self.ik, self.motor, self.traj)
+        )
+
+    @classmethod
+    def of(cls, sys) -> LoopStructs:
+        """The structs of ``sys``, made once per loop (the reach check and the run share them).
+
+        Parameters
+        ----------
+        sys : control.InterconnectedSystem
+            A loop of :func:`tdcr_sys.loop.closed_loop` (its parameters are
+            fixed when it is built).
+        """
+        loop = getattr(sys, "_compiled_structs", None)
+        if loop is None:
+            loop = cls(sys)
+            sys._compiled_structs = loop
+        return loop
+
+
+def _raise_status(st: Status, sys, dt: float, loop: LoopStructs):
+    """The Python engine's error for a C stop (same type, same message)."""
+    t = float(st.step * dt)
+    if st.status == _NONFINITE:
+        block = sys.syslist[st.block]
+        sig = block.output_labels[st.signal]
+        raise NonFiniteError(
+            f"block {block.name!r} produced a non-finite value {st.value} on signal "
+            f"{sig!r} at t = {t:.6g} s",
+            block=block.name,
+            signal=sig,
+            time=t,
+            value=st.value,
+        )
+    if st.status == _PATH_ENDED:
+        # the trajectory's own check says it in its own words
+        loop.trajectory.position(t)
+    raise SolverError(f"the compiled engine stopped at step {st.step}: {st.msg.decode()}")
+
+
+def compiled_reachable(sys, steps: int, dt: float) -> None:
+    """:func:`tdcr_sys.scenarios.check_reachable` of a run's times, with the C trajectory.
+
+    The desired positions of every ``t_i = i dt`` come from the engine's
+    trajectory code in chunks (the Python check costs ~10 us a point, the
+    largest part of a short compiled run); at the first point beyond the
+    reach the Python check runs on that time alone, so the error is the
+    same.
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        The loop.
+    steps : int
+        The run's last step index.
+    dt : float
+        Step, s.
+
+    Raises
+    ------
+    UnreachableError
+        At the first point beyond the robot's reach.
+    """
+    lib = library()
+    loop = LoopStructs.of(sys)
+    reach = sys.robot.reach()
+    limit = reach * (1.0 + 1e-12)
+    st = Status()
+    for a in range(0, steps + 1, CHUNK_STEPS):
+        n = min(steps + 1, a + CHUNK_STEPS) - a
+        pts = np.empty((n, 3))
+        rc = lib.tdcr_engine_positions(loop.pointers[5], dt, a, n, pts, ctypes.byref(st))
+        if rc == _PATH_ENDED:
+            _raise_status(st, sys, dt, loop)
+        if rc != _OK:
+            raise SolverError(f"the compiled engine refused the trajectory: {st.msg.decode()}")
+        bad = ~np.all(np.isfinite(pts), axis=1) | np.any(np.abs(pts) > limit, axis=1)
+        bad |= np.einsum("ij,ij->i", pts, pts) > limit * limit
+        for j in np.nonzero(bad)[0]:
+            # decide with the Python rule (exact norm), which also words the error
+            t = float((a + j) * dt)
+            p = np.asarray(sys.trajectory.position(t), dtype=float)
+            if not np.all(np.isfinite(p)) or beyond_reach(p, reach) is not None:
+                check_reachable(sys.trajectory, [t], reach)
+
+
+def run_compiled(sys, steps, dt, x0, progress, rec):
+    """Run the loop in C: a runner of :func:`tdcr_sys.simulate.simulate` (``engine="compiled"``).
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        The discrete loop of :func:`tdcr_sys.loop.closed_loop`.
+    steps : int
+        Last step index (the run has ``steps + 1`` samples, ``t_i = i dt``).
+    dt : float
+        Step, s.
+    x0 : ndarray
+        Start state (tendon lengths, mm).
+    progress : bool
+        Show a progress bar (per chunk).
+    rec : tdcr_sys.recording.Recorder
+        Takes the chunks.
+
+    Raises
+    ------
+    NonFiniteError
+        Naming block, signal and time, as the Python engine.
+    ParameterError
+        When a waypoint path ends before the run (``end="error"``).
+    """
+    from tdcr_sys.progress import progress_bar
+
+    lib = library()
+    loop = LoopStructs.of(sys)
+    nout = lib.tdcr_engine_noutputs()
+    if nout != sys.noutputs or sys.nstates != 9:
+        raise SolverError(
+            f"the compiled engine writes {nout} outputs and 9 states; this loop has "
+            f"{sys.noutputs} and {sys.nstates}"
+        )
+    x = np.array(x0, dtype=float)
+    st = Status()
+    bar = progress_bar(steps + 1, progress, "step")
+    # One pair of chunk buffers for the whole run: fresh 2 MB arrays per chunk
+    # cost page faults worth half the C time; the recorder copies what it keeps
+    # (the kept steps, the result file's rows), so a buffer may be refilled.
+    buffers = {}
+    try:
+        for a in range(0, steps + 1, CHUNK_STEPS):
+            times = np.arange(a, min(steps + 1, a + CHUNK_STEPS)) * dt
+            n = times.size
+            if n not in buffers:
+                buffers[n] = (np.empty((nout, n)), np.empty((9, n)))
+            y, xs = buffers[n]
+            rc = lib.tdcr_engine_run(
+                *loop.pointers, dt, a, n, x, y.ctypes.data, xs.ctypes.data, ctypes.byref(st)
+            )
+            if rc != _OK:
+                # as the Python engine: the chunk of the stop is not recorded
+                _raise_status(st, sys, dt, loop)
+            rec.add(a, times, y, xs)
+            if bar is not None:
+                bar.update(n)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def floor_seconds(sys, steps: int, dt: float, x0, repeat: int = 3) -> float:
+    """Best wall time, s, of the loop's C steps alone (no recording, no checks).
+
+    The bench's floor: the same maths as :func:`run_compiled` in one call.
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        The loop.
+    steps : int
+        Last step index.
+    dt : float
+        Step, s.
+    x0 : array_like
+        Start state, mm.
+    repeat : int, optional
+        Runs timed; the fastest counts.
+    """
+    import time
+
+    lib = library()
+    loop = LoopStructs.of(sys)
+    st = Status()
+    best = math.inf
+    for _ in range(repeat):
+        x = np.array(x0, dtype=float)
+        start = time.perf_counter()
+        rc = lib.tdcr_engine_floor(*loop.pointers, dt, 0, steps + 1, x, ctypes.byref(st))
+        best = min(best, time.perf_counter() - start)
+        if rc != _OK:
+            _raise_status(st, sys, dt, loop)
+    return best
