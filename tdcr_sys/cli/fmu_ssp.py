@@ -1,8 +1,22 @@
-"""``tdcr-sys fmu build-ssp``: the whole Fig. 3 loop as an SSP package (plant and controller FMUs)."""
+"""``tdcr-sys fmu build-ssp``: the whole Fig. 3 loop as an SSP package (plant and controller)."""
 
 from __future__ import annotations
 
+from tdcr_sys.fmi.description import FMI_VERSIONS
+from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
+from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
+from tdcr_sys.validation import finite_float, nonneg_float, positive_float
+
 __all__ = ["register", "run"]
+
+_DESCRIPTION = (
+    "Build the closed loop of Fig. 3 as an SSP 1.0 package: SystemStructure.ssd and, in "
+    "resources/, the plant FMU and the controller FMU, connected by name (plant p, psi, q "
+    "-> controller; controller q_dot -> plant), with the start pose and the loop parameters "
+    "as a parameter set. Runs in libcosim (cosim run, libcosimpy) and Ecos (ecospy). Every "
+    "connection and parameter is checked against the FMUs' model descriptions and the .ssd "
+    "against the SSP 1.0 schema before the package is written."
+)
 
 
 def register(sub) -> None:
@@ -16,8 +30,37 @@ def register(sub) -> None:
     p = sub.add_parser(
         "build-ssp",
         help="build the closed loop as an SSP 1.0 package (both FMUs, needs gcc)",
+        description=_DESCRIPTION,
     )
-    p.add_argument("--out", default=None, help="output .ssp")
+    p.add_argument("--out", default=None, help="output .ssp (default: build/tdcr_loop.ssp)")
+    p.add_argument("--scenario", choices=list(SCENARIOS), default="circle")
+    p.add_argument("--disturbance", choices=list(DISTURBANCES), default="none")
+    p.add_argument(
+        "--psi-s",
+        dest="psi_s",
+        type=finite_float,
+        nargs=6,
+        metavar="A",
+        help="the plant's start configuration theta_1 phi_1 ... phi_3, rad (default straight)",
+    )
+    p.add_argument("--dt", type=positive_float, default=1e-3, help="step, s (default 0.001)")
+    p.add_argument("--duration", type=positive_float, help="stop time of the default experiment, s")
+    p.add_argument("--kp", type=nonneg_float, help="proportional gain, 1/s (default 30)")
+    p.add_argument("--k0", type=nonneg_float, help="null-space gain, 1/s (default 1)")
+    p.add_argument("--objective", choices=list(IK_OBJECTIVES), help="null-space objective")
+    p.add_argument("--damping", type=nonneg_float, help="damped least squares lambda, mm")
+    p.add_argument(
+        "--omega-max", dest="omega_max", type=positive_float, help="motor speed limit, rad/s"
+    )
+    p.add_argument("--saturation", choices=list(SATURATIONS), help="motor saturation")
+    p.add_argument(
+        "--fmi-version",
+        choices=FMI_VERSIONS,
+        default="2.0",
+        help="FMI version of both FMUs (default 2.0: what libcosim and Ecos run)",
+    )
+    p.add_argument("--plant-fmu", help="use this plant FMU instead of building one")
+    p.add_argument("--controller-fmu", help="use this controller FMU instead of building one")
     p.set_defaults(func=run)
 
 
@@ -31,5 +74,22 @@ def run(args) -> int:
     """
     from tdcr_sys.fmi.ssp import build_ssp
 
-    print(build_ssp(args.out))
+    params = {
+        k: getattr(args, k)
+        for k in ("kp", "k0", "objective", "damping", "omega_max", "saturation")
+        if getattr(args, k) is not None
+    }
+    path = build_ssp(
+        args.out,
+        scenario=args.scenario,
+        disturbance=args.disturbance,
+        psi_s=args.psi_s,
+        dt=args.dt,
+        duration=args.duration,
+        fmi_version=args.fmi_version,
+        plant_fmu=args.plant_fmu,
+        controller_fmu=args.controller_fmu,
+        **params,
+    )
+    print(path)
     return 0

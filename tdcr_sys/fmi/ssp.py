@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from xml.sax.saxutils import quoteattr
 
+import numpy as np
+
 from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.files import atomic_write
 from tdcr_sys.validation import check_number
@@ -53,6 +55,8 @@ __all__ = [
     "check_ssp",
     "validate_ssd",
     "write_ssp",
+    "controller_parameters",
+    "build_ssp",
 ]
 
 SSD_NAME = "SystemStructure.ssd"
@@ -562,3 +566,181 @@ def write_ssp(
 
     out.parent.mkdir(parents=True, exist_ok=True)
     return atomic_write(out, write)
+
+
+# ------------------------------------------------------ the Fig. 3 package
+
+_OBJECTIVE_CODES = {"paper": 0, "min-bending": 1}  # controller.h TDCR_OBJ_*
+_SATURATION_CODES = {"clip": 0, "scale": 1}  # TDCR_SAT_*
+
+
+def _indexed(name: str, values) -> dict:
+    return {f"{name}[{i}]": float(v) for i, v in enumerate(values)}
+
+
+def controller_parameters(
+    scenario="circle", disturbance: str = "none", robot=None, **params
+) -> dict:
+    """The controller FMU's parameter values of a run of :func:`tdcr_sys.simulate.simulate`.
+
+    The run's parameters are resolved and checked as
+    :func:`tdcr_sys.loop.closed_loop` does (scenario, disturbance preset,
+    block parameters), then written as the controller FMU's variables:
+    ``kp`` (or ``kp_matrix`` with ``use_kp_matrix``), ``k0``, ``psi0`` (0
+    for None), ``damping``, ``objective`` (0 paper, 1 min-bending),
+    ``omega_max``, ``pulley_radius``, ``dist_amplitude`` (0 for None),
+    ``dist_weights`` (1 for None), ``dist_frequency``, ``dist_phase``,
+    ``compensation``, ``hold_at_limits``, ``saturation`` (0 clip, 1
+    scale), the geometry ``S``, ``d``, ``gamma``, ``theta_max`` and the
+    trajectory (``trajectory`` 0 circle: ``radius``, ``period``, ``z``; 1
+    spiral: also ``drop``, ``z`` the start height).
+
+    Parameters
+    ----------
+    scenario : {"circle", "spiral"}, optional
+        The paper's experiment (its trajectory and disturbance frequency).
+    disturbance : {"none", "paper", "differential"}, optional
+        Disturbance preset.
+    robot : Robot, optional
+        The robot (default the paper's); the controller's model is the robot.
+    **params
+        Block parameters (``kp``, ``k0``, ``omega_max``...).
+
+    Returns
+    -------
+    dict
+        FMU variable name -> value (float, int or bool), mm, rad, s.
+
+    Raises
+    ------
+    ParameterError
+        For a parameter :func:`~tdcr_sys.loop.closed_loop` refuses.
+    """
+    from tdcr_sys.loop import closed_loop
+    from tdcr_sys.scenarios import Circle, Spiral
+
+    sys = closed_loop(scenario, disturbance, dt=1e-3, robot=robot, **params)
+    full, rob, traj = sys.params, sys.robot, sys.trajectory
+    out = {}
+    kp = full["kp"]
+    if isinstance(kp, float):
+        out |= {"kp": kp, "use_kp_matrix": False}
+    else:
+        out |= _indexed("kp_matrix", np.ravel(kp)) | {"use_kp_matrix": True}
+    out["k0"] = float(full["k0"])
+    out |= _indexed("psi0", [0.0] * 6 if full["psi0"] is None else full["psi0"])
+    out["damping"] = float(full["damping"])
+    out["objective"] = _OBJECTIVE_CODES[full["objective"]]
+    out["omega_max"] = float(full["omega_max"])
+    out["pulley_radius"] = float(full["pulley_radius"])
+    amp = full["dist_amplitude"]
+    out |= _indexed("dist_amplitude", [0.0] * 3 if amp is None else amp)
+    w = full["dist_weights"]
+    out |= _indexed("dist_weights", [1.0] * 9 if w is None else np.ravel(w))
+    out["dist_frequency"] = float(full["dist_frequency"])
+    out["dist_phase"] = float(full["dist_phase"])
+    out["compensation"] = float(full["compensation"])
+    out["hold_at_limits"] = bool(full["hold"])
+    out["saturation"] = _SATURATION_CODES[full["saturation"]]
+    out |= _indexed("S", rob.segment_lengths) | {"d": float(rob.d)}
+    out |= _indexed("gamma", rob.gamma.ravel()) | {"theta_max": float(rob.theta_max)}
+    if isinstance(traj, Circle):
+        out |= {"trajectory": 0, "radius": traj.radius, "period": traj.period, "z": traj.z}
+    elif isinstance(traj, Spiral):
+        out |= {"trajectory": 1, "radius": traj.radius, "period": traj.period}
+        out |= {"z": traj.z0, "drop": traj.drop}
+    else:  # pragma: no cover - the scenarios have a circle or a spiral
+        raise ParameterError(f"no controller FMU trajectory for {traj!r}", name="scenario")
+    return out
+
+
+def build_ssp(
+    out: str | Path | None = None,
+    scenario="circle",
+    disturbance: str = "none",
+    psi_s=None,
+    dt: float = 1e-3,
+    duration: float | None = None,
+    robot=None,
+    fmi_version: str = "2.0",
+    plant_fmu: str | Path | None = None,
+    controller_fmu: str | Path | None = None,
+    **params,
+) -> Path:
+    """Build the Fig. 3 loop as an SSP 1.0 package: both FMUs, connected, parameterized.
+
+    Parameters
+    ----------
+    out : str or Path, optional
+        The ``.ssp`` to write; default :data:`DEFAULT_SSP` in the current
+        folder.
+    scenario : {"circle", "spiral"}, optional
+        The paper's experiment: the controller's trajectory and, for the
+        default experiment, the run length.
+    disturbance : {"none", "paper", "differential"}, optional
+        Disturbance preset (the controller's motor parameters).
+    psi_s : array_like, optional
+        The plant's start configuration, rad (default straight).
+    dt : float, optional
+        The communication step of the default experiment, s.
+    duration : float, optional
+        The default experiment's stop time, s (default the scenario's).
+    robot : Robot, optional
+        The robot of both FMUs (default the paper's).
+    fmi_version : {"2.0", "3.0"}, optional
+        FMI version of the FMUs built (libcosim and Ecos run 2.0).
+    plant_fmu, controller_fmu : str or Path, optional
+        Use these FMUs instead of building them (they are checked all the same).
+    **params
+        Block parameters (``kp``, ``k0``, ``omega_max``...), as for
+        :func:`tdcr_sys.simulate.simulate`.
+
+    Returns
+    -------
+    Path
+        The package written.
+
+    Raises
+    ------
+    ParameterError
+        For a parameter out of range, or an FMU whose variables do not fit
+        the connections or parameters (the message says which).
+    FmuError
+        If a given FMU is missing or unreadable, or a build fails.
+    ToolNotFoundError
+        If the compiler (or lxml, for the schema) is missing.
+    """
+    from tdcr_sys.robot import Robot
+    from tdcr_sys.scenarios import get_scenario
+    from tdcr_sys.validation import check_array
+
+    robot = Robot() if robot is None else robot
+    scen = get_scenario(scenario)
+    ctrl = controller_parameters(scen, disturbance, robot, **params)
+    psi = [0.0] * 6 if psi_s is None else check_array("psi_s", psi_s, (6,)).tolist()
+    plant_params = _indexed("psi_s", psi)
+    if duration is None:
+        duration = scen.duration
+    stop = check_number("duration", duration, 0.0, lo_open=True, unit="s")
+    out = DEFAULT_SSP if out is None else Path(out)
+    with tempfile.TemporaryDirectory(prefix="tdcr_ssp_") as tmp:
+        if plant_fmu is None:
+            from tdcr_sys.fmi.build import build_fmu
+
+            plant_fmu = build_fmu(Path(tmp) / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
+        if controller_fmu is None:
+            controller_fmu = _build_controller(Path(tmp), robot, fmi_version)
+        components = [
+            Component("plant", Path(plant_fmu), plant_params),
+            Component("controller", Path(controller_fmu), ctrl),
+        ]
+        return write_ssp(out, components, loop_connections(), dt=dt, stop_time=stop)
+
+
+def _build_controller(folder: Path, robot, fmi_version: str) -> Path:
+    """The controller FMU built into ``folder`` (helper C's build of tdcr_sys.fmi.build)."""
+    from tdcr_sys.fmi import build
+
+    return build.build_controller_fmu(
+        folder / "tdcr_controller.fmu", robot, fmi_version=fmi_version
+    )
