@@ -1,4 +1,4 @@
-"""Building the plant FMU: sources staged, compiled with gcc, zipped.
+"""Building the plant and the controller FMUs: sources staged, compiled with gcc, zipped.
 
 :func:`build_fmu` writes ``modelDescription.xml`` and the parameter header
 ``tdcr_config.h`` from a :class:`~tdcr_sys.robot.Robot` (texts of
@@ -9,6 +9,11 @@ versions, each the one translation unit that includes ``model.c``) and
 ``buildDescription.xml`` into ``sources/``, compiles
 ``binaries/linux64/tdcr_plant.so`` (FMI 3: ``binaries/x86_64-linux/``) from
 exactly those sources and zips the ``.fmu``.
+
+:func:`build_controller_fmu` builds the controller FMU the same way from
+the same glue, with ``controller.c`` (the model file of the controller
+blocks of ``blocks.c``) instead of ``plant.c``; its ``tdcr_config.h`` and
+``modelDescription.xml`` carry the loop settings it is built with.
 
 The standard FMI headers are not part of an FMU's sources (FMI 2.0.5,
 2.3; FMI 3.0.2, 2.5.1.5): the importer supplies them.  For the builds here
@@ -30,15 +35,23 @@ from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
 from tdcr_sys.files import atomic_write
 from tdcr_sys.fmi.description import (
     CFLAGS,
+    CONTROLLER_IDENTIFIER,
+    CONTROLLER_INCLUDED_FILES,
     FMI3_SOURCE_FILES,
     FMI_VERSIONS,
     INCLUDED_FILES,
     MODEL_IDENTIFIER,
     SOURCE_FILES,
+    WAYPOINT_FILE,
     check_c_layout,
+    check_controller_c_layout,
     check_robot,
+    controller_start_values,
     render_build_description,
     render_config_header,
+    render_controller_build_description,
+    render_controller_config_header,
+    render_controller_model_description,
     render_model_description,
 )
 from tdcr_sys.robot import Robot
@@ -50,6 +63,8 @@ __all__ = [
     "CONFIG_HEADER",
     "DEFAULT_OUT",
     "build_fmu",
+    "build_controller_fmu",
+    "FMU_MODELS",
     "compile_sources",
     "write_default_config",
 ]
@@ -64,6 +79,8 @@ BUILD_DESCRIPTION = "buildDescription.xml"  # FMI 3 format; FMI 2.0.4+ may ship 
 BINARY_DIR = "binaries/linux64"
 FMI3_BINARY_DIR = "binaries/x86_64-linux"  # FMI 3 platform tuple
 DEFAULT_OUT = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
+CONTROLLER_DEFAULT_OUT = Path("build") / f"{CONTROLLER_IDENTIFIER}.fmu"
+FMU_MODELS = ("plant", "controller")
 LDLIBS = ("-lm",)
 
 
@@ -171,11 +188,12 @@ def compile_sources(
     return output
 
 
-def _out_path(out_path) -> Path:
+def _out_path(out_path, identifier: str = MODEL_IDENTIFIER) -> Path:
     """The ``.fmu`` file ``build_fmu`` writes for its ``out_path`` argument."""
-    out = Path(out_path) if out_path is not None else Path.cwd() / DEFAULT_OUT
+    default = Path("build") / f"{identifier}.fmu"
+    out = Path(out_path) if out_path is not None else Path.cwd() / default
     if out.is_dir():
-        out = out / f"{MODEL_IDENTIFIER}.fmu"
+        out = out / f"{identifier}.fmu"
     if out.suffix != ".fmu":
         raise ParameterError(
             f"out_path must end in .fmu, got {str(out)!r}",
@@ -288,3 +306,120 @@ def build_fmu(
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(out, lambda partial: _zip_folder(stage, partial))
     return out
+
+
+def build_controller_fmu(
+    out_path: str | Path | None = None,
+    robot: Robot | None = None,
+    compiler: str = "gcc",
+    fmi_version: str = "2.0",
+    *,
+    scenario="circle",
+    trajectory=None,
+    disturbance: str = "none",
+    waypoint_file: bool = False,
+    **params,
+) -> Path:
+    """Build the controller FMU (ModelExchange + CoSimulation, linux64), FMI 2.0 or 3.0.
+
+    The five controller-side blocks of Fig. 3 (trajectory, controller, IK,
+    tendon map, motor) in C (``fmu/blocks.c``) behind the same FMI glue as
+    the plant.  Inputs ``p``, ``psi``, ``q`` (the plant's outputs), outputs
+    ``q_dot`` (the plant's input) and ``p_d``, ``e``, ``q_dot_cmd``,
+    ``omega``, ``hold``.  Every loop parameter is an FMU parameter whose
+    start value is the setting given here (default: the paper's circle
+    experiment, as ``tdcr-sys simulate --scenario circle``); see
+    :func:`tdcr_sys.fmi.description.controller_start_values`.
+
+    Parameters
+    ----------
+    out_path : str or Path, optional
+        The ``.fmu`` to write, or an existing folder to put
+        ``tdcr_controller.fmu`` in; default ``build/tdcr_controller.fmu``.
+    robot : Robot, optional
+        The controller's robot (3 segments of 3 tendons); default ``Robot()``.
+    compiler : str, optional
+        C compiler command, default ``gcc``.
+    fmi_version : {"2.0", "3.0"}, optional
+        FMI version of the FMU; default "2.0".
+    scenario : str, optional
+        ``"circle"`` or ``"spiral"``: the path and the disturbance frequency.
+    trajectory : Circle, Spiral, StaticPoint or WaypointTrajectory, optional
+        Replaces the scenario's path.
+    disturbance : {"none", "paper", "differential"}, optional
+        Disturbance preset.
+    waypoint_file : bool, optional
+        Ship waypoints as ``resources/waypoints.csv`` instead of parameters
+        (always so for more than 32 waypoints).
+    **params
+        Loop parameters (``kp``, ``k0``, ``psi0``, ``damping``, ``objective``,
+        ``omega_max``, ``pulley_radius``, ``dist_*``, ``compensation``,
+        ``hold``, ``saturation``), checked as the Python loop checks them.
+
+    Returns
+    -------
+    Path
+        The FMU written.
+
+    Raises
+    ------
+    ParameterError
+        For a bad setting, robot, FMI version or ``out_path``.
+    ToolNotFoundError
+        If the compiler is missing.
+    FmuError
+        If the platform is not linux64, the C sources are incomplete or
+        compilation fails.
+    """
+    variant = _variant(fmi_version)
+    robot = check_robot(robot)
+    starts, csv_text = controller_start_values(
+        robot, scenario, trajectory, disturbance, waypoint_file, **params
+    )
+    out = _out_path(out_path, CONTROLLER_IDENTIFIER)
+    _check_controller_host(variant)
+    with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
+        stage = Path(tmp) / "fmu"
+        src = stage / "sources"
+        src.mkdir(parents=True)
+        for f in variant.sources + CONTROLLER_INCLUDED_FILES:
+            shutil.copy2(FMU_SOURCE_DIR / f, src / f)
+        (src / CONFIG_HEADER).write_text(
+            render_controller_config_header(starts, fmi_version=fmi_version)
+        )
+        (src / BUILD_DESCRIPTION).write_text(render_controller_build_description(fmi_version))
+        (stage / "modelDescription.xml").write_text(
+            render_controller_model_description(starts, fmi_version=fmi_version)
+        )
+        if csv_text is not None:
+            (stage / "resources").mkdir()
+            (stage / "resources" / WAYPOINT_FILE).write_text(csv_text)
+        compile_sources(
+            src,
+            stage / variant.binary_dir / f"{CONTROLLER_IDENTIFIER}.so",
+            source_files=variant.sources,
+            compiler=compiler,
+        )
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, lambda partial: _zip_folder(stage, partial))
+    return out
+
+
+def _check_controller_host(variant: _Variant) -> None:
+    """As :func:`_check_build_host`, for the controller's sources."""
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        raise FmuError(
+            f"build_controller_fmu builds binaries/linux64 only; this is "
+            f"{sys.platform}/{platform.machine()}",
+            function="build_controller_fmu",
+        )
+    files = variant.sources + CONTROLLER_INCLUDED_FILES
+    missing = [f for f in files if not (FMU_SOURCE_DIR / f).is_file()]
+    missing += [f"include/{f}" for f in variant.headers if not (FMI_HEADER_DIR / f).is_file()]
+    if missing:
+        raise FmuError(
+            f"FMU sources missing in {FMU_SOURCE_DIR}: {missing}",
+            function="build_controller_fmu",
+            path=str(FMU_SOURCE_DIR),
+        )
+    check_controller_c_layout(FMU_SOURCE_DIR / "controller.h")
