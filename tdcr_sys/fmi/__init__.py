@@ -1,4 +1,4 @@
-"""The forward-kinematics plant as an FMU (FMI 2.0 or 3.0, ModelExchange + CoSimulation).
+"""The plant and the controller of Fig. 3 as FMUs (FMI 2.0 or 3.0, ModelExchange + CoSimulation).
 
 The plant integrates the tendon lengths ``q`` (mm) from the tendon rates
 ``q_dot`` (mm/s) and outputs the tip ``p`` (mm), the configuration ``psi``
@@ -11,7 +11,11 @@ The plant integrates the tendon lengths ``q`` (mm) from the tendon rates
 * :mod:`~tdcr_sys.fmi.check`: :func:`check_fmu` validates and simulates an
   FMU with FMPy against the Python plant;
 * :mod:`~tdcr_sys.fmi.plant`: :class:`FmuPlant` steps an FMU in
-  CoSimulation, :class:`FmuPlantBlock` puts it into the closed loop.
+  CoSimulation, :class:`FmuPlantBlock` puts it into the closed loop;
+* the controller FMU (the trajectory, controller, IK, tendon map and motor
+  blocks in C, ``fmu/controller.c``): :func:`build_controller_fmu` builds
+  it, :mod:`~tdcr_sys.fmi.controller`'s :class:`FmuController` evaluates it
+  and :func:`fmu_controller_block` is its python-control block.
 
 The plant names load on first use, so that importing the layout (as the
 command line's ``--help`` does) does not import python-control.
@@ -29,7 +33,14 @@ from __future__ import annotations
 
 import importlib
 
-from tdcr_sys.fmi.build import DEFAULT_OUT, build_fmu, compile_sources, write_default_config
+from tdcr_sys.fmi.build import (
+    DEFAULT_OUT,
+    FMU_MODELS,
+    build_controller_fmu,
+    build_fmu,
+    compile_sources,
+    write_default_config,
+)
 from tdcr_sys.fmi.check import (
     MAX_FMU_BYTES,
     MAX_FMU_FILES,
@@ -38,6 +49,11 @@ from tdcr_sys.fmi.check import (
     reference_outputs,
 )
 from tdcr_sys.fmi.description import (
+    CONTROLLER_IDENTIFIER,
+    CONTROLLER_INPUT_NAMES,
+    CONTROLLER_OUTPUT_NAMES,
+    CONTROLLER_PARAMETER_NAMES,
+    CONTROLLER_TIME_VALUE_REFERENCE,
     FMI_VERSIONS,
     INPUT_NAMES,
     MODEL_IDENTIFIER,
@@ -49,7 +65,15 @@ from tdcr_sys.fmi.description import (
     render_model_description,
 )
 
-_PLANT_NAMES = ("FmuPlant", "FmuPlantBlock", "fmu_plant_block")
+_LAZY = {
+    "FmuPlant": "tdcr_sys.fmi.plant",
+    "FmuPlantBlock": "tdcr_sys.fmi.plant",
+    "fmu_plant_block": "tdcr_sys.fmi.plant",
+    "FmuController": "tdcr_sys.fmi.controller",
+    "FmuControllerBlock": "tdcr_sys.fmi.controller",
+    "fmu_controller_block": "tdcr_sys.fmi.controller",
+}
+_PLANT_NAMES = tuple(_LAZY)
 
 __all__ = [
     "MODEL_IDENTIFIER",
@@ -60,6 +84,13 @@ __all__ = [
     "PARAMETER_NAMES",
     "DEFAULT_OUT",
     "build_fmu",
+    "build_controller_fmu",
+    "FMU_MODELS",
+    "CONTROLLER_IDENTIFIER",
+    "CONTROLLER_INPUT_NAMES",
+    "CONTROLLER_OUTPUT_NAMES",
+    "CONTROLLER_PARAMETER_NAMES",
+    "CONTROLLER_TIME_VALUE_REFERENCE",
     "compile_sources",
     "write_default_config",
     "render_model_description",
@@ -77,7 +108,7 @@ __all__ = [
 def __getattr__(name: str):
     if name not in _PLANT_NAMES:
         raise AttributeError(f"module 'tdcr_sys.fmi' has no attribute {name!r}")
-    value = getattr(importlib.import_module("tdcr_sys.fmi.plant"), name)
+    value = getattr(importlib.import_module(_LAZY[name]), name)
     globals()[name] = value
     return value
 
