@@ -36,7 +36,6 @@ at the rank-deficient straight pose).
 from __future__ import annotations
 
 import math
-from operator import mul
 
 import control as ct
 import numpy as np
@@ -216,8 +215,27 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
 
 
 def _dot(a, b) -> float:
-    """Dot product of two float sequences (map/sum run in C, unlike a generator)."""
-    return sum(map(mul, a, b))
+    """Dot product of two float sequences: a plain left-to-right sum from 0.0.
+
+    Not ``sum()``, which is compensated (Neumaier) from Python 3.12 on: the
+    C blocks (fmu/blocks.c) do this plain sum, so the two agree bit for bit
+    on every Python version (the 0.0 start is that of ``sum()`` up to 3.11,
+    signs of zero included).  Unrolled for the paper's 6 configuration
+    angles, which is also faster than ``sum(map(mul, a, b))``.
+
+    Parameters
+    ----------
+    a, b : sequence of float
+        Equal lengths.
+    """
+    if len(a) == 6:
+        a0, a1, a2, a3, a4, a5 = a
+        b0, b1, b2, b3, b4, b5 = b
+        return 0.0 + a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5
+    acc = 0.0
+    for x, y in zip(a, b):
+        acc += x * y
+    return acc
 
 
 def pseudo_inverse_apply(jac, w, damping: float = 0.0):

@@ -381,3 +381,13 @@ def test_unsupported_trajectory_and_robot_are_refused():
         cblocks.CBlocks(Robot(segment_lengths=(50.0, 50.0)), params_of())
     with pytest.raises(ParameterError, match="3 segments of 3 tendons"):
         cblocks.CBlocks(ROBOT, params_of(), model_robot=Robot(tendons_per_segment=4))
+
+
+@pytest.mark.parametrize("n", [6, 4, 3])
+def test_python_dot_is_the_plain_sum_of_the_c_code(n):
+    """blocks._dot is the plain left-to-right sum from 0.0 that blocks.c's dot_n does, not
+    sum()'s compensated one (Python >= 3.12), which would give 1.0 here."""
+    a = [1e16, 1.0, -1e16, 0.0, 0.0, 0.0][:n]
+    assert pyblocks._dot(a, [1.0] * n) == 0.0
+    zero = pyblocks._dot([-0.0] * n, [1.0] * n)
+    assert zero == 0.0 and math.copysign(1.0, zero) == 1.0  # 0.0 + (-0.0) is +0.0
