@@ -48,12 +48,14 @@ from tdcr_sys.fmi.check import (
     check_fmu,
     reference_outputs,
 )
-from tdcr_sys.fmi.description import (
+from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
     CONTROLLER_INPUT_NAMES,
     CONTROLLER_OUTPUT_NAMES,
     CONTROLLER_PARAMETER_NAMES,
     CONTROLLER_TIME_VALUE_REFERENCE,
+)
+from tdcr_sys.fmi.description import (
     FMI_VERSIONS,
     INPUT_NAMES,
     MODEL_IDENTIFIER,

@@ -33,25 +33,27 @@ from pathlib import Path
 
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
 from tdcr_sys.files import atomic_write
-from tdcr_sys.fmi.description import (
-    CFLAGS,
+from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
     CONTROLLER_INCLUDED_FILES,
+    WAYPOINT_FILE,
+    check_controller_c_layout,
+    controller_start_values,
+    render_controller_build_description,
+    render_controller_config_header,
+    render_controller_model_description,
+)
+from tdcr_sys.fmi.description import (
+    CFLAGS,
     FMI3_SOURCE_FILES,
     FMI_VERSIONS,
     INCLUDED_FILES,
     MODEL_IDENTIFIER,
     SOURCE_FILES,
-    WAYPOINT_FILE,
     check_c_layout,
-    check_controller_c_layout,
     check_robot,
-    controller_start_values,
     render_build_description,
     render_config_header,
-    render_controller_build_description,
-    render_controller_config_header,
-    render_controller_model_description,
     render_model_description,
 )
 from tdcr_sys.robot import Robot

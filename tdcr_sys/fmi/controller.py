@@ -32,7 +32,7 @@ import numpy as np
 from tdcr_sys.blocks import Block, signal
 from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.fmi.check import check_archive
-from tdcr_sys.fmi.description import (
+from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
     CONTROLLER_INPUT_NAMES,
     CONTROLLER_OUTPUT_NAMES,
