@@ -152,3 +152,28 @@ def test_struct_layout_equals_c(clib):
         assert ctypes.sizeof(cls) == c_layout[(name, "")], name
         for field in fields:
             assert getattr(cls, field).offset == c_layout[(name, field)], (name, field)
+
+
+def test_same_numbers_with_fused_multiply_add_allowed(clib, cache, monkeypatch):
+    """blocks.c and kinematics.c turn contraction off by pragma: built with -march=native
+    (FMA on this x86-64), without -ffp-contract=off and in GNU C (-std=c99 alone turns
+    contraction off), the IK gives the same bits (without the pragmas it does not)."""
+    import numpy as np
+
+    from tdcr_sys.robot import Robot
+
+    plain = ("-ffp-contract=off", "-std=c99")
+    flags = tuple(f for f in build.CFLAGS if f not in plain) + ("-march=native",)
+    rng = np.random.default_rng(7)
+    psi = rng.uniform(0.0, 2.0, (500, 6))
+    v = rng.normal(0.0, 10.0, (500, 3))
+    robot = Robot()
+    reference = cblocks.CBlocks(robot).ik(v, psi)
+    monkeypatch.setattr(build, "CFLAGS", flags)
+    monkeypatch.setattr(build.fmi_build, "CFLAGS", flags)
+    monkeypatch.setattr(cblocks, "_LIB", None)
+    path = build.build_library(SOURCE, NAME)
+    assert path.parent == cache
+    native = cblocks.CBlocks(robot)
+    assert native.lib._name == str(path)
+    assert np.array_equal(native.ik(v, psi), reference)
