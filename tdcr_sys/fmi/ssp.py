@@ -55,7 +55,6 @@ __all__ = [
     "check_ssp",
     "validate_ssd",
     "write_ssp",
-    "controller_parameters",
     "build_ssp",
 ]
 
@@ -570,87 +569,17 @@ def write_ssp(
 
 # ------------------------------------------------------ the Fig. 3 package
 
-_OBJECTIVE_CODES = {"paper": 0, "min-bending": 1}  # controller.h TDCR_OBJ_*
-_SATURATION_CODES = {"clip": 0, "scale": 1}  # TDCR_SAT_*
+_CASTS = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
-def _indexed(name: str, values) -> dict:
-    return {f"{name}[{i}]": float(v) for i, v in enumerate(values)}
-
-
-def controller_parameters(
-    scenario="circle", disturbance: str = "none", robot=None, **params
-) -> dict:
-    """The controller FMU's parameter values of a run of :func:`tdcr_sys.simulate.simulate`.
-
-    The run's parameters are resolved and checked as
-    :func:`tdcr_sys.loop.closed_loop` does (scenario, disturbance preset,
-    block parameters), then written as the controller FMU's variables:
-    ``kp`` (or ``kp_matrix`` with ``use_kp_matrix``), ``k0``, ``psi0`` (0
-    for None), ``damping``, ``objective`` (0 paper, 1 min-bending),
-    ``omega_max``, ``pulley_radius``, ``dist_amplitude`` (0 for None),
-    ``dist_weights`` (1 for None), ``dist_frequency``, ``dist_phase``,
-    ``compensation``, ``hold_at_limits``, ``saturation`` (0 clip, 1
-    scale), the geometry ``S``, ``d``, ``gamma``, ``theta_max`` and the
-    trajectory (``trajectory`` 0 circle: ``radius``, ``period``, ``z``; 1
-    spiral: also ``drop``, ``z`` the start height).
-
-    Parameters
-    ----------
-    scenario : {"circle", "spiral"}, optional
-        The paper's experiment (its trajectory and disturbance frequency).
-    disturbance : {"none", "paper", "differential"}, optional
-        Disturbance preset.
-    robot : Robot, optional
-        The robot (default the paper's); the controller's model is the robot.
-    **params
-        Block parameters (``kp``, ``k0``, ``omega_max``...).
-
-    Returns
-    -------
-    dict
-        FMU variable name -> value (float, int or bool), mm, rad, s.
-
-    Raises
-    ------
-    ParameterError
-        For a parameter :func:`~tdcr_sys.loop.closed_loop` refuses.
-    """
-    from tdcr_sys.loop import closed_loop
-    from tdcr_sys.scenarios import Circle, Spiral
-
-    sys = closed_loop(scenario, disturbance, dt=1e-3, robot=robot, **params)
-    full, rob, traj = sys.params, sys.robot, sys.trajectory
+def _parameter_set(fmu: Path, element: str, starts: dict) -> dict:
+    """The values of ``starts`` that are parameters of ``fmu``, typed as the FMU declares them."""
+    variables = _fmu_variables(fmu, element)
     out = {}
-    kp = full["kp"]
-    if isinstance(kp, float):
-        out |= {"kp": kp, "use_kp_matrix": False}
-    else:
-        out |= _indexed("kp_matrix", np.ravel(kp)) | {"use_kp_matrix": True}
-    out["k0"] = float(full["k0"])
-    out |= _indexed("psi0", [0.0] * 6 if full["psi0"] is None else full["psi0"])
-    out["damping"] = float(full["damping"])
-    out["objective"] = _OBJECTIVE_CODES[full["objective"]]
-    out["omega_max"] = float(full["omega_max"])
-    out["pulley_radius"] = float(full["pulley_radius"])
-    amp = full["dist_amplitude"]
-    out |= _indexed("dist_amplitude", [0.0] * 3 if amp is None else amp)
-    w = full["dist_weights"]
-    out |= _indexed("dist_weights", [1.0] * 9 if w is None else np.ravel(w))
-    out["dist_frequency"] = float(full["dist_frequency"])
-    out["dist_phase"] = float(full["dist_phase"])
-    out["compensation"] = float(full["compensation"])
-    out["hold_at_limits"] = bool(full["hold"])
-    out["saturation"] = _SATURATION_CODES[full["saturation"]]
-    out |= _indexed("S", rob.segment_lengths) | {"d": float(rob.d)}
-    out |= _indexed("gamma", rob.gamma.ravel()) | {"theta_max": float(rob.theta_max)}
-    if isinstance(traj, Circle):
-        out |= {"trajectory": 0, "radius": traj.radius, "period": traj.period, "z": traj.z}
-    elif isinstance(traj, Spiral):
-        out |= {"trajectory": 1, "radius": traj.radius, "period": traj.period}
-        out |= {"z": traj.z0, "drop": traj.drop}
-    else:  # pragma: no cover - the scenarios have a circle or a spiral
-        raise ParameterError(f"no controller FMU trajectory for {traj!r}", name="scenario")
+    for pname, value in starts.items():
+        causality, _, typ = variables.get(pname, (None, None, None))
+        if causality == "parameter":
+            out[pname] = _CASTS[typ](value)
     return out
 
 
@@ -662,6 +591,7 @@ def build_ssp(
     dt: float = 1e-3,
     duration: float | None = None,
     robot=None,
+    trajectory=None,
     fmi_version: str = "2.0",
     plant_fmu: str | Path | None = None,
     controller_fmu: str | Path | None = None,
@@ -669,24 +599,34 @@ def build_ssp(
 ) -> Path:
     """Build the Fig. 3 loop as an SSP 1.0 package: both FMUs, connected, parameterized.
 
+    The controller FMU is built with the run's settings as its start
+    values (:func:`tdcr_sys.fmi.build.build_controller_fmu`), and the same
+    values (:func:`tdcr_sys.fmi.controller_description.controller_start_values`, its
+    parameters only) are the controller's parameter set in the ``.ssd``,
+    beside the plant's start pose ``psi_s``: the package says what it runs,
+    and a given FMU of other start values runs these settings all the same.
+
     Parameters
     ----------
     out : str or Path, optional
         The ``.ssp`` to write; default :data:`DEFAULT_SSP` in the current
         folder.
     scenario : {"circle", "spiral"}, optional
-        The paper's experiment: the controller's trajectory and, for the
-        default experiment, the run length.
+        The paper's experiment: the controller's trajectory, the
+        disturbance frequency and the default experiment's stop time.
     disturbance : {"none", "paper", "differential"}, optional
         Disturbance preset (the controller's motor parameters).
     psi_s : array_like, optional
         The plant's start configuration, rad (default straight).
     dt : float, optional
-        The communication step of the default experiment, s.
+        The communication step of the default experiment, s (> 0).
     duration : float, optional
         The default experiment's stop time, s (default the scenario's).
     robot : Robot, optional
         The robot of both FMUs (default the paper's).
+    trajectory : object, optional
+        Replaces the scenario's path (a Circle, Spiral, StaticPoint or
+        WaypointTrajectory; see the controller FMU).
     fmi_version : {"2.0", "3.0"}, optional
         FMI version of the FMUs built (libcosim and Ecos run 2.0).
     plant_fmu, controller_fmu : str or Path, optional
@@ -710,37 +650,47 @@ def build_ssp(
     ToolNotFoundError
         If the compiler (or lxml, for the schema) is missing.
     """
+    from tdcr_sys.fmi.build import build_controller_fmu, build_fmu
+    from tdcr_sys.fmi.controller_description import controller_start_values
     from tdcr_sys.robot import Robot
     from tdcr_sys.scenarios import get_scenario
     from tdcr_sys.validation import check_array
 
     robot = Robot() if robot is None else robot
     scen = get_scenario(scenario)
-    ctrl = controller_parameters(scen, disturbance, robot, **params)
+    starts, _ = controller_start_values(robot, scen, trajectory, disturbance, False, **params)
     psi = [0.0] * 6 if psi_s is None else check_array("psi_s", psi_s, (6,)).tolist()
-    plant_params = _indexed("psi_s", psi)
-    if duration is None:
-        duration = scen.duration
-    stop = check_number("duration", duration, 0.0, lo_open=True, unit="s")
+    lo, hi = robot.tendon_limits()
+    q0 = robot.tendon_lengths(np.array(psi))
+    if np.any(q0 < lo) or np.any(q0 > hi):
+        raise ParameterError(
+            f"psi_s puts tendons outside their length limits (theta_max = {robot.theta_max:g})",
+            name="psi_s",
+            value=psi,
+        )
+    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+    stop = check_number(
+        "duration", scen.duration if duration is None else duration, 0.0, lo_open=True, unit="s"
+    )
     out = DEFAULT_SSP if out is None else Path(out)
     with tempfile.TemporaryDirectory(prefix="tdcr_ssp_") as tmp:
         if plant_fmu is None:
-            from tdcr_sys.fmi.build import build_fmu
-
             plant_fmu = build_fmu(Path(tmp) / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
         if controller_fmu is None:
-            controller_fmu = _build_controller(Path(tmp), robot, fmi_version)
+            controller_fmu = build_controller_fmu(
+                Path(tmp) / "tdcr_controller.fmu",
+                robot,
+                fmi_version=fmi_version,
+                scenario=scen,
+                trajectory=trajectory,
+                disturbance=disturbance,
+                **params,
+            )
+        plant_fmu, controller_fmu = Path(plant_fmu), Path(controller_fmu)
         components = [
-            Component("plant", Path(plant_fmu), plant_params),
-            Component("controller", Path(controller_fmu), ctrl),
+            Component("plant", plant_fmu, {f"psi_s[{i}]": float(x) for i, x in enumerate(psi)}),
+            Component(
+                "controller", controller_fmu, _parameter_set(controller_fmu, "controller", starts)
+            ),
         ]
         return write_ssp(out, components, loop_connections(), dt=dt, stop_time=stop)
-
-
-def _build_controller(folder: Path, robot, fmi_version: str) -> Path:
-    """The controller FMU built into ``folder`` (helper C's build of tdcr_sys.fmi.build)."""
-    from tdcr_sys.fmi import build
-
-    return build.build_controller_fmu(
-        folder / "tdcr_controller.fmu", robot, fmi_version=fmi_version
-    )
