@@ -1,4 +1,4 @@
-"""``tdcr-sys fmu``: build the plant FMU, or check one against the Python plant.
+"""``tdcr-sys fmu``: build the plant or the controller FMU, or check one against Python.
 
 ``fmu check`` (like ``simulate --plant fmu``) runs the native code inside the
 FMU: check only FMUs you trust.
@@ -6,9 +6,12 @@ FMU: check only FMUs you trust.
 
 from __future__ import annotations
 
-from tdcr_sys.fmi.build import DEFAULT_OUT
+from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS
 from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
+from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
+from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
+from tdcr_sys.validation import finite_float, nonneg_float, positive_float
 
 __all__ = ["register", "run", "format_check_report"]
 
@@ -17,13 +20,14 @@ _WARNING = (
     "inside it and run its native code with your rights: use only FMUs you trust."
 )
 _DESCRIPTION = (
-    "Build the forward-kinematics plant as an FMU (FMI 2.0 or 3.0, Model Exchange and "
-    "Co-Simulation, linux64), or check an FMU against the Python plant. " + _WARNING
+    "Build the forward-kinematics plant or the controller (trajectory, controller, IK, tendon "
+    "map, motor) as an FMU (FMI 2.0 or 3.0, Model Exchange and Co-Simulation, linux64), or "
+    "check an FMU against the Python blocks. " + _WARNING
 )
 _CHECK_DESCRIPTION = (
     "Validate an FMU with FMPy and simulate it in Model Exchange and Co-Simulation against "
-    f"the Python plant. Archives over {MAX_FMU_BYTES // 2**20} MiB unpacked or with more than "
-    f"{MAX_FMU_FILES} members are refused before extraction. " + _WARNING
+    f"the Python plant or controller blocks. Archives over {MAX_FMU_BYTES // 2**20} MiB "
+    f"unpacked or with more than {MAX_FMU_FILES} members are refused before extraction. " + _WARNING
 )
 
 
@@ -37,14 +41,25 @@ def register(subparsers) -> None:
     """
     p = subparsers.add_parser(
         "fmu",
-        help="build or check the FK plant FMU (FMI 2.0 or 3.0, ME + CS)",
+        help="build or check the FK plant or the controller FMU (FMI 2.0 or 3.0, ME + CS)",
         description=_DESCRIPTION,
     )
     sub = p.add_subparsers(dest="fmu_command", required=True, parser_class=type(p))
     b = sub.add_parser("build", help="compile and zip the FMU (needs gcc)")
     b.add_argument(
-        "--out", default=None, help=f"output .fmu (default: {DEFAULT_OUT} in the current folder)"
+        "--out",
+        default=None,
+        help=f"output .fmu (default: {DEFAULT_OUT} or build/tdcr_controller.fmu in the current "
+        "folder)",
     )
+    b.add_argument(
+        "--model",
+        choices=FMU_MODELS,
+        default="plant",
+        help="plant (default) or controller: the five controller blocks of Fig. 3, with the "
+        "settings below as its parameters' start values",
+    )
+    _controller_options(b)
     b.add_argument(
         "--fmi-version",
         choices=FMI_VERSIONS,
@@ -63,6 +78,55 @@ def register(subparsers) -> None:
     from tdcr_sys.cli import fmu_ssp
 
     fmu_ssp.register(sub)
+
+
+def _controller_options(b) -> None:
+    """The loop settings of ``fmu build --model controller`` (as ``tdcr-sys simulate``)."""
+    g = b.add_argument_group("controller settings (--model controller)")
+    g.add_argument("--scenario", choices=list(SCENARIOS), default="circle")
+    g.add_argument("--disturbance", choices=list(DISTURBANCES), default="none")
+    g.add_argument("--kp", type=nonneg_float, help="proportional gain, 1/s (default 30)")
+    g.add_argument("--k0", type=nonneg_float, help="null-space gain, 1/s (default 1)")
+    g.add_argument("--psi0", type=finite_float, nargs=6, metavar="A", help="null-space target, rad")
+    g.add_argument("--objective", choices=list(IK_OBJECTIVES), help="null-space objective")
+    g.add_argument("--damping", type=nonneg_float, help="damped least squares lambda, mm")
+    g.add_argument("--omega-max", dest="omega_max", type=positive_float, help="rad/s")
+    g.add_argument("--saturation", choices=list(SATURATIONS), help="motor saturation")
+    g.add_argument("--trajectory", help="a CSV of waypoints t, x, y, z (s, mm) as the path")
+    g.add_argument(
+        "--trajectory-end",
+        dest="trajectory_end",
+        choices=TRAJECTORY_ENDS,
+        default="error",
+        help="after the last waypoint: an error (default) or hold the last point",
+    )
+    g.add_argument(
+        "--waypoint-file",
+        dest="waypoint_file",
+        action="store_true",
+        help="ship the waypoints as resources/waypoints.csv, not as parameters",
+    )
+
+
+def _build_controller(args):
+    from tdcr_sys.fmi.build import build_controller_fmu
+
+    trajectory = None
+    if args.trajectory:
+        from tdcr_sys.scenarios import WaypointTrajectory
+
+        trajectory = WaypointTrajectory.from_csv(args.trajectory, end=args.trajectory_end)
+    names = ("kp", "k0", "psi0", "objective", "damping", "omega_max", "saturation")
+    params = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    return build_controller_fmu(
+        args.out,
+        fmi_version=args.fmi_version,
+        scenario=args.scenario,
+        trajectory=trajectory,
+        disturbance=args.disturbance,
+        waypoint_file=args.waypoint_file,
+        **params,
+    )
 
 
 def format_check_report(report: dict) -> str:
@@ -94,13 +158,17 @@ def run(args) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed ``fmu build`` (``out``, ``fmi_version``) or ``fmu check``
+        Parsed ``fmu build`` (``out``, ``fmi_version``, ``model`` and the
+        controller settings) or ``fmu check``
         (``path``, ``json``) arguments.
     """
     if args.fmu_command == "build":
         from tdcr_sys.fmi.build import build_fmu
 
-        print(build_fmu(args.out, fmi_version=args.fmi_version))
+        if args.model == "controller":
+            print(_build_controller(args))
+        else:
+            print(build_fmu(args.out, fmi_version=args.fmi_version))
         return 0
     from tdcr_sys.files import to_json
     from tdcr_sys.fmi.check import check_fmu

@@ -1,8 +1,10 @@
-"""Checking an FMU of the plant against the Python model, and reading its parameters back.
+"""Checking an FMU of the plant or the controller against the Python model.
 
 :func:`check_fmu` validates an FMU of either FMI version with FMPy and
 simulates it in ModelExchange and CoSimulation against
-:func:`reference_outputs`; :func:`robot_from_model_description` gives the
+:func:`reference_outputs` (the plant) or the Python blocks of
+:mod:`tdcr_sys.blocks` (the controller, :func:`controller_reference`);
+:func:`robot_from_model_description` gives the
 :class:`~tdcr_sys.robot.Robot` whose parameters are an FMU's parameter
 start values, so that any plant FMU is compared with its own robot.
 
@@ -35,6 +37,8 @@ __all__ = [
     "reference_outputs",
     "parameter_starts",
     "robot_from_model_description",
+    "controller_settings",
+    "controller_reference",
 ]
 
 # A constant tendon rate (mm/s) that bends all three segments.
@@ -265,6 +269,8 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
         return report
     try:
         md = fmpy.read_model_description(str(path))
+        if md.coSimulation is not None and md.coSimulation.modelIdentifier == _CONTROLLER:
+            return _check_controller(path, md, report, stop_time, step)
         robot = robot_from_model_description(md)
         psi_s = [parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
         q_start = robot.tendon_lengths(psi_s)
@@ -274,5 +280,172 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
         return report
     for mode in ("ModelExchange", "CoSimulation"):
         report["modes"][mode] = _check_mode(path, mode, robot, q_start, stop_time, step)
+    report["ok"] = not report["problems"] and all(m["ok"] for m in report["modes"].values())
+    return report
+
+
+# ------------------------------------------------------------ controller
+
+_CONTROLLER = "tdcr_controller"  # controller_description.CONTROLLER_IDENTIFIER
+
+
+def controller_settings(md, path: str | Path | None = None) -> tuple:
+    """The Python loop's settings of a controller FMU's parameter start values.
+
+    Parameters
+    ----------
+    md : fmpy.model_description.ModelDescription
+        The controller FMU's model description.
+    path : str or Path, optional
+        The ``.fmu``; needed for ``trajectory`` = 4 (its
+        ``resources/waypoints.csv``).
+
+    Returns
+    -------
+    (Robot, trajectory, dict)
+        The robot (mm, rad), the trajectory object and the loop parameters
+        (names of :data:`tdcr_sys.parameters.BLOCK_PARAMS`).
+    """
+    import tempfile
+
+    from tdcr_sys.fmi.controller_description import (
+        END_CODES,
+        OBJECTIVE_CODES,
+        SATURATION_CODES,
+        WAYPOINT_FILE,
+    )
+    from tdcr_sys.scenarios import Circle, Spiral, StaticPoint, WaypointTrajectory
+
+    def value(v):
+        if v.type == "Boolean":
+            return v.start in (True, "true", "1", 1)
+        return int(v.start) if v.type in ("Integer", "Int32") else float(v.start)
+
+    s = {v.name: value(v) for v in md.modelVariables if v.causality == "parameter"}
+
+    def vec(base, n):
+        return [s[f"{base}[{i}]"] for i in range(n)]
+
+    d = s["d"]
+    gamma = vec("gamma", 9)
+    robot = Robot(
+        segment_lengths=tuple(vec("S", 3)),
+        d=d,
+        disc_radius=max(5.0, 2.0 * d),
+        hole_angles=tuple(tuple(gamma[3 * k : 3 * k + 3]) for k in range(3)),
+        theta_max=s["theta_max"],
+    )
+    kp = np.reshape(vec("kp_matrix", 9), (3, 3)).tolist() if s["use_kp_matrix"] else s["kp"]
+    amp = vec("dist_amplitude", 3)
+    params = {
+        "kp": kp,
+        "k0": s["k0"],
+        "psi0": vec("psi0", 6),
+        "damping": s["damping"],
+        "objective": OBJECTIVE_CODES[s["objective"]],
+        "omega_max": s["omega_max"],
+        "pulley_radius": s["pulley_radius"],
+        "dist_amplitude": amp if any(a != 0.0 for a in amp) else None,
+        "dist_weights": np.reshape(vec("dist_weights", 9), (3, 3)).tolist(),
+        "dist_frequency": s["dist_frequency"],
+        "dist_phase": s["dist_phase"],
+        "compensation": s["compensation"],
+        "hold": s["hold_at_limits"],
+        "saturation": SATURATION_CODES[s["saturation"]],
+    }
+    kind, end = s["trajectory"], END_CODES[s["trajectory_end"]]
+    if kind == 0:
+        traj = Circle(s["radius"], s["period"], s["z"])
+    elif kind == 1:
+        traj = Spiral(s["radius"], s["period"], s["z"], s["drop"])
+    elif kind == 2:
+        traj = StaticPoint(tuple(vec("point", 3)))
+    elif kind == 3:
+        n = s["n_waypoints"]
+        points = np.array([vec(f"waypoint_{a}", 32)[:n] for a in "xyz"]).T
+        traj = WaypointTrajectory(vec("waypoint_t", 32)[:n], points, name="waypoints", end=end)
+    else:
+        with zipfile.ZipFile(path) as zf, tempfile.TemporaryDirectory() as tmp:
+            csv = Path(tmp) / WAYPOINT_FILE
+            csv.write_bytes(zf.read(f"resources/{WAYPOINT_FILE}"))
+            traj = WaypointTrajectory.from_csv(csv, end=end)
+    return robot, traj, params
+
+
+def controller_reference(robot: Robot, trajectory, params: dict):
+    """The Python blocks' chain trajectory -> controller -> ik -> tendon_map -> motor.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's robot.
+    trajectory : object
+        The path (``position(t)``, ``velocity(t)``).
+    params : dict
+        Loop parameters (missing ones take their defaults).
+
+    Returns
+    -------
+    callable
+        ``f(t, p, psi, q) -> ndarray (42,)``: ``[q_dot, p_d, e, q_dot_cmd,
+        omega, hold]`` at time ``t`` (s), the controller FMU's outputs in
+        their order.
+    """
+    from tdcr_sys import blocks
+    from tdcr_sys.parameters import BLOCK_PARAMS, loop_parameters
+
+    full = {**loop_parameters(), **params}
+    traj = blocks.trajectory_block(trajectory)
+    ctrl = blocks.controller_block(kp=full["kp"])
+    ik_keys = ("k0", "psi0", "damping", "objective")
+    ik = blocks.ik_block(robot, **{k: full[k] for k in ik_keys})
+    tmap = blocks.tendon_map_block(robot)
+    motor = blocks.motor_block(robot, **{k: full[k] for k in BLOCK_PARAMS["motor"]})
+
+    def outputs(t, p, psi, q):
+        pv = traj.output(t, [], [])
+        c = ctrl.output(t, [], np.r_[pv, p])
+        psi_dot = ik.output(t, [], np.r_[c[:3], psi])
+        q_dot_cmd = tmap.output(t, [], np.r_[psi_dot, psi])
+        m = motor.output(t, [], np.r_[q_dot_cmd, q])
+        return np.r_[m[:9], pv[:3], c[3:], q_dot_cmd, m[9:]]
+
+    return outputs
+
+
+def _check_controller(path: Path, md, report: dict, stop_time: float, step: float) -> dict:
+    """Simulate the controller FMU in both interfaces with its start inputs against Python."""
+    import fmpy
+
+    from tdcr_sys.fmi.controller_description import CONTROLLER_OUTPUT_NAMES
+
+    try:
+        robot, traj, params = controller_settings(md, path)
+        ref = controller_reference(robot, traj, params)
+        starts = {v.name: float(v.start) for v in md.modelVariables if v.causality == "input"}
+    except Exception as exc:  # reported, not raised
+        report["problems"].append(f"cannot read the controller's settings: {exc}")
+        report["ok"] = False
+        return report
+    u = [np.array([starts[f"{n}[{i}]"] for i in range(k)]) for n, k in (("p", 3), ("psi", 6))]
+    q = np.array([starts[f"q[{i}]"] for i in range(9)])
+    for mode in ("ModelExchange", "CoSimulation"):
+        kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
+        try:
+            res = fmpy.simulate_fmu(
+                str(path),
+                fmi_type=mode,
+                stop_time=stop_time,
+                output_interval=step,
+                output=list(CONTROLLER_OUTPUT_NAMES),
+                **kwargs,
+            )
+            got = np.array([res[n] for n in CONTROLLER_OUTPUT_NAMES]).T
+            want = np.array([ref(t, u[0], u[1], q) for t in res["time"]])
+            err = float(np.max(np.abs(got - want) / np.maximum(1.0, np.abs(want))))
+            entry = {"ok": bool(err <= _CHECK_TOL), "steps": int(len(res) - 1), "max_error": err}
+        except Exception as exc:  # a failing FMU is a report, not a crash
+            entry = {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+        report["modes"][mode] = entry
     report["ok"] = not report["problems"] and all(m["ok"] for m in report["modes"].values())
     return report
