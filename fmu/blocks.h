@@ -100,6 +100,8 @@ typedef struct {
  * int  tdcr_trajectory(const TdcrTrajectory *tr, double t,
  *                      double p_d[3], double v_d[3]);
  *        TDCR_OK, or TDCR_ERROR when the path has ended before t.
+ *        (Also TDCR_ERROR for t = NaN, an unknown kind or a spline without
+ *        knots; p_d and v_d are then not written.)
  * void tdcr_controller(const TdcrControllerParams *c, const double p_d[3],
  *                      const double v_d[3], const double p[3],
  *                      double v_cmd[3], double e[3]);
@@ -112,6 +114,21 @@ typedef struct {
  * void tdcr_motor(const TdcrMotorParams *mp, double t,
  *                 const double q_dot_cmd[TDCR_NQ], const double q[TDCR_NQ],
  *                 double q_dot[TDCR_NQ], double omega[TDCR_NQ], double hold[TDCR_NQ]);
+ *
+ * blocks.c includes kinematics.c (the plant's too), which has, as robot.py:
+ *
+ * void bending_functions(double t, double *f1, double *f2, double *df1,
+ *                        double *df2, double *vc);   df1, df2 may be NULL
+ * void tdcr_chain(const double S[TDCR_NSEG], const double psi[TDCR_NPSI],
+ *                 double tip[3], double cols[TDCR_NPSI][3]);
+ *        Robot._chain: the tip and, unless cols is NULL, the task Jacobian
+ *        by columns (cols[c][r] = J[r][c]).
+ * void tdcr_tip(const TdcrParams *par, const double psi[TDCR_NPSI], double p[3]);
+ * void tdcr_tendon_lengths(const TdcrParams *par, const double psi[TDCR_NPSI],
+ *                          double q[TDCR_NQ]);
+ *
+ * fmu/blocks_api.c is the shared library "tdcr_blocks" of these functions
+ * for ctypes (tdcr_sys/compiled/blocks.py).
  */
 
 #endif /* TDCR_BLOCKS_H */
