@@ -1,0 +1,153 @@
+"""The SSP package of the whole loop in libcosim and Ecos against the Python loop.
+
+Each importer runs the 30 s circle once (module fixtures, in a subprocess),
+the Python run with the masters' semantics (tdcr_sys.cosim.simulate_jacobi,
+the Python blocks) once, the all-Python loop is the shared run of
+support.runs.  What is shown:
+
+* libcosim and Ecos equal the Python Jacobi run (the plant's tip within
+  1e-9 mm over the first 10 s); over the whole 30 s the difference stays
+  below 1e-3 mm: the third segment passes within 2e-6 rad of straight at
+  t = 15.4 s, where the loop amplifies 1e-16 s of master time or 1e-12 of
+  the C IK's pseudo-inverse (the two importers themselves differ there by
+  as much); the all-Python loop moves by 5e-5 mm there for a 1e-13 rad
+  change of its start.
+* The plant's rate in the SSP run is the controller's output of the Python
+  Jacobi run at the same step, in both importers.
+* The SSP run differs from the all-Python loop by what the delay explains:
+  after the approach (t >= 2 s) by v dt (the tip's travel in one step).
+* The parameter set of the .ssd is applied: an SSP whose controller FMU
+  was built for another disturbance runs the disturbance of its set.
+"""
+
+import importlib.util
+import math
+import shutil
+
+import numpy as np
+import pytest
+from support.runs import run, shares
+
+from tdcr_sys.cosim import plant_tip, run_ssp, simulate_jacobi
+
+pytestmark = [
+    pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc to build the FMUs"),
+    pytest.mark.skipif(importlib.util.find_spec("lxml") is None, reason="needs lxml"),
+    shares("circle"),  # with the all-Python circle's worker: that run is made once
+]
+
+DT = 1e-3
+STEPS = 30_000
+RECORD = [
+    ("plant", [f"p[{i}]" for i in range(3)] + [f"q_dot[{i}]" for i in range(9)]),
+    ("controller", [f"q_dot[{i}]" for i in range(9)]),
+]
+
+
+def _need(module):
+    if importlib.util.find_spec(module) is None:
+        pytest.skip(f"{module} is not installed (pip install -e '.[test]')")
+
+
+@pytest.fixture(scope="module")
+def ssp(tmp_path_factory):
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    return build_ssp(tmp_path_factory.mktemp("ssp") / "tdcr_loop.ssp")
+
+
+@pytest.fixture(scope="module")
+def jacobi():
+    return simulate_jacobi("circle", "none", dt=DT, duration=STEPS * DT)
+
+
+@pytest.fixture(scope="module")
+def jacobi_tip(jacobi):
+    """The plant's tip of the Python Jacobi run, mm, (3, N + 1)."""
+    return plant_tip(jacobi)
+
+
+@pytest.fixture(scope="module")
+def libcosim_run(ssp):
+    _need("libcosimpy")
+    return run_ssp(ssp, "libcosim", steps=STEPS, dt=DT, record=RECORD)
+
+
+@pytest.fixture(scope="module")
+def ecos_run(ssp):
+    _need("ecospy")
+    return run_ssp(ssp, "ecos", steps=STEPS, dt=DT, record=RECORD)
+
+
+@pytest.fixture(params=["libcosim", "ecos"])
+def cosim_run(request):
+    return request.getfixturevalue(f"{request.param}_run")
+
+
+def test_ssp_run_equals_the_python_run_with_the_masters_semantics(cosim_run, jacobi, jacobi_tip):
+    tip = jacobi_tip[:, 1:]  # the rows are after each step: t_1 .. t_N
+    got = cosim_run.signal("plant", "p")
+    assert got.shape == tip.shape == (3, STEPS)
+    assert np.array_equal(cosim_run.time, jacobi.time[1:])
+    err = np.abs(got - tip).max(axis=0)
+    assert err[:10_000].max() <= 1e-9
+    assert err.max() <= 1e-3  # past the near-straight third segment (module docstring)
+
+
+def test_plant_rate_is_the_controller_output_of_the_python_run(cosim_run, jacobi):
+    """What each importer hands the plant over [t_k, t_k+1] is the Python run's q_dot(t_k)."""
+    q_dot = jacobi.outputs["q_dot"]
+    if cosim_run.importer == "libcosim":  # read after step k: the input the plant held in it
+        held = cosim_run.signal("plant", "q_dot")[:, 1:]
+        assert np.array_equal(held, cosim_run.signal("controller", "q_dot")[:, :-1])
+    else:  # Ecos passes the values on before it returns: the input for the next step
+        held = cosim_run.signal("plant", "q_dot")[:, :-1]
+    err = np.abs(held - q_dot[:, 1:-1]).max(axis=0)
+    assert err[:10_000].max() <= 1e-9
+
+
+def test_ssp_differs_from_the_all_python_loop_by_the_delay(cosim_run, jacobi_tip):
+    ref = run("circle")
+    diff = np.linalg.norm(cosim_run.signal("plant", "p") - ref.outputs["p"][:, 1:], axis=0)
+    v_dt = 2.0 * math.pi * 50.0 / 30.0 * DT  # the circle's speed times the step: 0.0105 mm
+    late = diff[2000:]  # after the approach from straight (settled at ~1.7 s)
+    assert 0.97 * v_dt <= late.min() and late.max() <= 1.03 * v_dt
+    # during the saturated approach the tip moves up to 0.2 mm a step; the
+    # delayed loop is off by up to 2.7 such steps there (0.24 mm at 0.55 s)
+    step = np.linalg.norm(np.diff(ref.outputs["p"], axis=1), axis=0)
+    assert diff.max() <= 1.5 * step.max()
+    py = np.linalg.norm(jacobi_tip - ref.outputs["p"], axis=0)
+    assert np.abs(diff - py[1:]).max() <= 1e-3  # the same difference as Python's delayed loop
+
+
+def test_parameter_set_of_the_ssd_is_applied(ssp, tmp_path):
+    """A controller FMU built for no disturbance runs the paper disturbance of its set."""
+    import zipfile
+
+    from tdcr_sys.fmi.ssp import build_ssp, check_ssp
+
+    _need("libcosimpy")
+    _need("ecospy")
+    folder = tmp_path / "fmus"
+    with zipfile.ZipFile(ssp) as zf:
+        zf.extractall(folder)
+    disturbed = build_ssp(
+        tmp_path / "paper.ssp",
+        disturbance="paper",
+        psi_s=[0.35, 0.6, 0.25, -1.2, 0.4, 2.5],
+        plant_fmu=folder / "resources" / "tdcr_plant.fmu",
+        controller_fmu=folder / "resources" / "tdcr_controller.fmu",
+    )
+    assert check_ssp(disturbed)["parameters"]["plant"] == 6
+    steps = 500
+    ref = simulate_jacobi(
+        "circle", "paper", dt=DT, duration=steps * DT, psi_s=[0.35, 0.6, 0.25, -1.2, 0.4, 2.5]
+    )
+    undisturbed = simulate_jacobi(
+        "circle", dt=DT, duration=steps * DT, psi_s=[0.35, 0.6, 0.25, -1.2, 0.4, 2.5]
+    )
+    tip, other = plant_tip(ref)[:, 1:], plant_tip(undisturbed)[:, 1:]
+    assert np.abs(tip - other).max() > 1e-2  # the disturbance shows within 0.5 s
+    for importer in ("libcosim", "ecos"):
+        got = run_ssp(disturbed, importer, steps=steps, dt=DT, record=RECORD[:1])
+        assert np.abs(got.signal("plant", "p") - tip).max() <= 1e-9, importer
