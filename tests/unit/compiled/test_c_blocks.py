@@ -297,8 +297,9 @@ def test_motor_bit_identical(clib, rng, saturation, hold, name):
     block = pyblocks.motor_block(ROBOT, 1e-3, **motor)
     expected = py_rows(block, np.concatenate([cmd, q], 1), params, t)
     assert np.array_equal(np.concatenate([q_dot, omega, held], 1), expected)
-    if hold:
-        assert held.any()  # the limits were reached and held
+    if hold:  # held at both limits
+        lo, hi = ROBOT.tendon_limits()
+        assert (held.astype(bool) & (q >= hi)).any() and (held.astype(bool) & (q <= lo)).any()
     else:
         assert not held.any()
 
