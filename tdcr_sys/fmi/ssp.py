@@ -577,7 +577,15 @@ def _parameter_set(fmu: Path, element: str, starts: dict) -> dict:
     variables = _fmu_variables(fmu, element)
     out = {}
     for pname, value in starts.items():
-        causality, _, typ = variables.get(pname, (None, None, None))
+        if pname not in variables:
+            # an FMU of another model (or version) would run without this setting
+            raise ParameterError(
+                f"component {element!r}: the FMU {fmu.name} has no variable {pname!r}, "
+                "which the controller's settings need",
+                name=f"{element}.{pname}",
+                value=value,
+            )
+        causality, _, typ = variables[pname]
         if causality == "parameter":
             out[pname] = _CASTS[typ](value)
     return out

@@ -232,3 +232,56 @@ def test_jacobi_loop_is_the_loop_with_a_one_step_late_measurement():
     ref = simulate_jacobi("spiral", "paper", duration=0.3, engine="control")
     assert np.array_equal(ref.outputs["p"], fast.outputs["p"])
     assert np.array_equal(ref.states, fast.states)
+
+
+# ------------------------------------------------------------ build-ssp
+
+
+@pytest.fixture(scope="module")
+def loop_fmus(fmu2_path, tmp_path_factory):
+    """The plant FMU and a controller FMU (the paper's circle), built once."""
+    from tdcr_sys.fmi.build import build_controller_fmu
+
+    folder = tmp_path_factory.mktemp("ctrl")
+    return fmu2_path, build_controller_fmu(folder / "tdcr_controller.fmu")
+
+
+def test_cli_build_ssp_writes_a_checked_package(cli, loop_fmus, tmp_path):
+    plant, ctrl = loop_fmus
+    out = tmp_path / "loop.ssp"
+    args = ["fmu", "build-ssp", "--out", str(out), "--plant-fmu", str(plant)]
+    proc = cli(
+        *args, "--controller-fmu", str(ctrl), "--kp", "20", "--psi-s", *"0.1 0 0 0 0 0".split()
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == str(out)
+    assert check_ssp(out)["connections"] == 27
+    with zipfile.ZipFile(out) as zf:
+        text = zf.read(SSD_NAME).decode()
+    assert '<ssv:Parameter name="kp"><ssv:Real value="20.0"/>' in text
+    assert '<ssv:Parameter name="psi_s[0]"><ssv:Real value="0.1"/>' in text
+    assert '<ssv:Parameter name="hold_at_limits"><ssv:Boolean value="true"/>' in text
+    assert 'baseStepSize="0.001"' in text and 'stopTime="30.0"' in text
+
+
+def test_cli_build_ssp_refuses_a_missing_fmu(cli, loop_fmus, tmp_path):
+    plant, _ = loop_fmus
+    out = tmp_path / "loop.ssp"
+    args = ["fmu", "build-ssp", "--out", str(out), "--plant-fmu", str(plant)]
+    proc = cli(*args, "--controller-fmu", str(tmp_path / "gone.fmu"))
+    assert proc.returncode == 2
+    assert "component 'controller' is missing" in proc.stderr and "gone.fmu" in proc.stderr
+    assert not out.exists()
+    proc = cli(
+        "fmu",
+        "build-ssp",
+        "--out",
+        str(out),
+        "--controller-fmu",
+        str(plant),
+        "--plant-fmu",
+        str(plant),
+    )  # a plant where the controller belongs
+    assert proc.returncode == 2
+    assert "component 'controller': the FMU tdcr_plant.fmu has no variable" in proc.stderr
+    assert not out.exists()
