@@ -223,3 +223,45 @@ def open_fmi3(unzipped, kind, logged: Fmi3Log | None = None, logging_on=True, to
     )
     inst.instantiate(loggingOn=logging_on, logMessage=logged.log if logged else None, **kw)
     return inst
+
+
+# ------------------------------------------------------- the controller FMU
+
+_CONTROLLER_FMUS: dict = {}
+
+
+def controller_fmu(version: str, factory, **settings) -> Path:
+    """The controller FMU of ``settings`` (build_controller_fmu's) for FMI ``version``.
+
+    Built on first use into a folder of ``factory`` (pytest's tmp_path_factory)
+    and shared by every controller test of the session.
+    """
+    key = (version, repr(sorted(settings.items())))
+    if key not in _CONTROLLER_FMUS:
+        from tdcr_sys.fmi import build_controller_fmu
+
+        folder = factory.mktemp(f"controller{version[0]}")
+        _CONTROLLER_FMUS[key] = build_controller_fmu(
+            folder / "tdcr_controller.fmu", fmi_version=version, **settings
+        )
+    return _CONTROLLER_FMUS[key]
+
+
+def loop_blocks_chain(sys):
+    """``f(t, p, psi, q)``: the five controller-side blocks of a ``closed_loop`` system, in order.
+
+    The outputs in the controller FMU's order ``[q_dot, p_d, e, q_dot_cmd, omega, hold]``,
+    each block evaluated with the loop's own parameters.
+    """
+    named = {s.name: s for s in sys.syslist}
+    par = sys.params
+
+    def outputs(t, p, psi, q):
+        pv = named["trajectory"].output(t, [], [], params=par)
+        c = named["controller"].output(t, [], np.r_[pv, p], params=par)
+        psi_dot = named["ik"].output(t, [], np.r_[c[:3], psi], params=par)
+        qdc = named["tendon_map"].output(t, [], np.r_[psi_dot, psi], params=par)
+        m = named["motor"].output(t, [], np.r_[qdc, q], params=par)
+        return np.r_[m[:9], pv[:3], c[3:], qdc, m[9:]]
+
+    return outputs
