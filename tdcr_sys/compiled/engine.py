@@ -86,7 +86,7 @@ def library() -> ctypes.CDLL:
     global _LIB
     from tdcr_sys.compiled.build import shared_library
 
-    # asked each time (a hash of the sources, well under a millisecond), so that
+    # asked for each loop (a hash of the sources, a few milliseconds), so that
     # changed sources give a new library also in a long-lived process
     lib = shared_library("engine.c", "tdcr_engine")
     if lib is not _LIB:
@@ -182,6 +182,8 @@ class LoopStructs:
                 value=(robot.n_segments, robot.tendons_per_segment),
             )
         params = sys.params
+        # asked once per loop: finding it hashes the C sources (a few ms)
+        self.lib = library()
         self.plant = structs.plant_model(robot)
         self.model = structs.geometry(model)
         self.ctrl = structs.controller_params(params)
@@ -255,8 +257,8 @@ def compiled_reachable(sys, steps: int, dt: float) -> None:
     UnreachableError
         At the first point beyond the robot's reach.
     """
-    lib = library()
     loop = LoopStructs.of(sys)
+    lib = loop.lib
     reach = sys.robot.reach()
     limit = reach * (1.0 + 1e-12)
     st = Status()
@@ -305,8 +307,8 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
     """
     from tdcr_sys.progress import progress_bar
 
-    lib = library()
     loop = LoopStructs.of(sys)
+    lib = loop.lib
     nout = lib.tdcr_engine_noutputs()
     if nout != sys.noutputs or sys.nstates != 9:
         raise SolverError(
@@ -361,8 +363,8 @@ def floor_seconds(sys, steps: int, dt: float, x0, repeat: int = 3) -> float:
     """
     import time
 
-    lib = library()
     loop = LoopStructs.of(sys)
+    lib = loop.lib
     st = Status()
     best = math.inf
     for _ in range(repeat):
