@@ -188,46 +188,7 @@ def render_ssd(
         "    <ssd:Elements>",
     ]
     for comp in components:
-        lines.append(
-            f"      <ssd:Component name={quoteattr(comp.name)} "
-            f'type="application/x-fmu-sharedlibrary" source={quoteattr(comp.source)}>'
-        )
-        # connectors in the order of the connections: a stable, readable file
-        used = []
-        for s_el, s_var, e_el, e_var in connections:
-            for el, var in ((s_el, s_var), (e_el, e_var)):
-                if el == comp.name and var not in used:
-                    used.append(var)
-        if used:
-            lines.append("        <ssd:Connectors>")
-            for var in used:
-                kind, typ = types[(comp.name, var)]
-                lines.append(
-                    f"          <ssd:Connector name={quoteattr(var)} kind={quoteattr(kind)}>"
-                    f"<ssc:{typ}/></ssd:Connector>"
-                )
-            lines.append("        </ssd:Connectors>")
-        if comp.parameters:
-            lines += [
-                "        <ssd:ParameterBindings>",
-                "          <ssd:ParameterBinding>",
-                "            <ssd:ParameterValues>",
-                f'              <ssv:ParameterSet version="1.0" name="{PARAMETER_SET}">',
-                "                <ssv:Parameters>",
-            ]
-            for pname, value in comp.parameters.items():
-                lines.append(
-                    f"                  <ssv:Parameter name={quoteattr(pname)}>"
-                    f"{_value_element(value)}</ssv:Parameter>"
-                )
-            lines += [
-                "                </ssv:Parameters>",
-                "              </ssv:ParameterSet>",
-                "            </ssd:ParameterValues>",
-                "          </ssd:ParameterBinding>",
-                "        </ssd:ParameterBindings>",
-            ]
-        lines.append("      </ssd:Component>")
+        lines += _component_lines(comp, connections, types)
     lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
     for s_el, s_var, e_el, e_var in connections:
         lines.append(
@@ -252,6 +213,51 @@ def render_ssd(
         "",
     ]
     return "\n".join(lines)
+
+
+def _component_lines(comp: Component, connections: list[tuple], types: dict) -> list[str]:
+    """The ``ssd:Component`` element of one FMU: connectors, then its parameter set."""
+    lines = [
+        f"      <ssd:Component name={quoteattr(comp.name)} "
+        f'type="application/x-fmu-sharedlibrary" source={quoteattr(comp.source)}>'
+    ]
+    # connectors in the order of the connections: a stable, readable file
+    used = []
+    for s_el, s_var, e_el, e_var in connections:
+        for el, var in ((s_el, s_var), (e_el, e_var)):
+            if el == comp.name and var not in used:
+                used.append(var)
+    if used:
+        lines.append("        <ssd:Connectors>")
+        for var in used:
+            kind, typ = types[(comp.name, var)]
+            lines.append(
+                f"          <ssd:Connector name={quoteattr(var)} kind={quoteattr(kind)}>"
+                f"<ssc:{typ}/></ssd:Connector>"
+            )
+        lines.append("        </ssd:Connectors>")
+    if comp.parameters:
+        lines += [
+            "        <ssd:ParameterBindings>",
+            "          <ssd:ParameterBinding>",
+            "            <ssd:ParameterValues>",
+            f'              <ssv:ParameterSet version="1.0" name="{PARAMETER_SET}">',
+            "                <ssv:Parameters>",
+        ]
+        for pname, value in comp.parameters.items():
+            lines.append(
+                f"                  <ssv:Parameter name={quoteattr(pname)}>"
+                f"{_value_element(value)}</ssv:Parameter>"
+            )
+        lines += [
+            "                </ssv:Parameters>",
+            "              </ssv:ParameterSet>",
+            "            </ssd:ParameterValues>",
+            "          </ssd:ParameterBinding>",
+            "        </ssd:ParameterBindings>",
+        ]
+    lines.append("      </ssd:Component>")
+    return lines
 
 
 # ------------------------------------------------------------------ checks
@@ -591,6 +597,22 @@ def _parameter_set(fmu: Path, element: str, starts: dict) -> dict:
     return out
 
 
+def _start_pose(robot, psi_s) -> list[float]:
+    """The plant's start configuration (rad), refused where tendons leave their limits."""
+    from tdcr_sys.validation import check_array
+
+    psi = [0.0] * 6 if psi_s is None else check_array("psi_s", psi_s, (6,)).tolist()
+    lo, hi = robot.tendon_limits()
+    q0 = robot.tendon_lengths(np.array(psi))
+    if np.any(q0 < lo) or np.any(q0 > hi):
+        raise ParameterError(
+            f"psi_s puts tendons outside their length limits (theta_max = {robot.theta_max:g})",
+            name="psi_s",
+            value=psi,
+        )
+    return psi
+
+
 def build_ssp(
     out: str | Path | None = None,
     scenario="circle",
@@ -607,12 +629,10 @@ def build_ssp(
 ) -> Path:
     """Build the Fig. 3 loop as an SSP 1.0 package: both FMUs, connected, parameterized.
 
-    The controller FMU is built with the run's settings as its start
-    values (:func:`tdcr_sys.fmi.build.build_controller_fmu`), and the same
-    values (:func:`tdcr_sys.fmi.controller_description.controller_start_values`, its
-    parameters only) are the controller's parameter set in the ``.ssd``,
-    beside the plant's start pose ``psi_s``: the package says what it runs,
-    and a given FMU of other start values runs these settings all the same.
+    The controller FMU is built with the run's settings as its start values
+    (:func:`tdcr_sys.fmi.build.build_controller_fmu`); the same values are
+    its parameter set in the ``.ssd``, beside the plant's ``psi_s``: the
+    package says what it runs, and a given FMU runs these settings too.
 
     Parameters
     ----------
@@ -638,7 +658,7 @@ def build_ssp(
     fmi_version : {"2.0", "3.0"}, optional
         FMI version of the FMUs built (libcosim and Ecos run 2.0).
     plant_fmu, controller_fmu : str or Path, optional
-        Use these FMUs instead of building them (they are checked all the same).
+        Use these FMUs instead of building them (checked all the same).
     **params
         Block parameters (``kp``, ``k0``, ``omega_max``...), as for
         :func:`tdcr_sys.simulate.simulate`.
@@ -662,20 +682,11 @@ def build_ssp(
     from tdcr_sys.fmi.controller_description import controller_start_values
     from tdcr_sys.robot import Robot
     from tdcr_sys.scenarios import get_scenario
-    from tdcr_sys.validation import check_array
 
     robot = Robot() if robot is None else robot
     scen = get_scenario(scenario)
     starts, _ = controller_start_values(robot, scen, trajectory, disturbance, False, **params)
-    psi = [0.0] * 6 if psi_s is None else check_array("psi_s", psi_s, (6,)).tolist()
-    lo, hi = robot.tendon_limits()
-    q0 = robot.tendon_lengths(np.array(psi))
-    if np.any(q0 < lo) or np.any(q0 > hi):
-        raise ParameterError(
-            f"psi_s puts tendons outside their length limits (theta_max = {robot.theta_max:g})",
-            name="psi_s",
-            value=psi,
-        )
+    psi = _start_pose(robot, psi_s)
     dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
     stop = check_number(
         "duration", scen.duration if duration is None else duration, 0.0, lo_open=True, unit="s"
