@@ -1,8 +1,10 @@
 /*
  * TDCR kinematics shared by the plant (model.c) and the controller blocks
- * (blocks.c): the bending functions, the forward kinematics of the tip and
- * the tendon map, each a mirror of tdcr_sys/robot.py operation by operation
- * (see model.c for why: same series, same summation order, no FMA).
+ * (blocks.c): the bending functions and their derivatives, one segment's
+ * transform and its derivatives, the tip and the task Jacobian (one chain,
+ * the plant asks for the tip only) and the tendon map, each a mirror of
+ * tdcr_sys/robot.py operation by operation (see model.c for why: same
+ * series, same summation order, no FMA).
  *
  * Not a translation unit of its own: model.c and blocks.c include it, so
  * every function stays static (the FMUs export the FMI functions only).
