@@ -280,8 +280,14 @@ static void pseudo_inverse_apply(const double jac[3][TDCR_NPSI], const double w[
     pinv_apply_svd(jac, w, out);
 }
 
-static void tdcr_ik(const TdcrGeometry *g, const TdcrIkParams *ik, const double v_cmd[3],
-                    const double psi[TDCR_NPSI], double psi_dot[TDCR_NPSI]) {
+/*
+ * The IK on a task Jacobian already at hand (cols[c][r] = J[r][c] of
+ * tdcr_chain at psi): a loop whose controller model is the plant's robot
+ * gets the tip and the Jacobian from one chain.
+ */
+static void tdcr_ik_with_jacobian(const TdcrIkParams *ik, const double v_cmd[3],
+                                  const double psi[TDCR_NPSI], const double cols[TDCR_NPSI][3],
+                                  double psi_dot[TDCR_NPSI]) {
     const double k0 = ik->k0;
     const int paper = ik->objective == TDCR_OBJ_PAPER;
     double z[TDCR_NPSI];
@@ -290,18 +296,25 @@ static void tdcr_ik(const TdcrGeometry *g, const TdcrIkParams *ik, const double 
         /* wrapped so the pull takes the short way round */
         z[i + 1] = paper ? wrap_scalar(ik->psi0[i + 1] - psi[i + 1]) : 0.0;
     }
-    double cols[TDCR_NPSI][3], tip[3];
-    tdcr_chain(g->S, psi, tip, cols);
     double jac[3][TDCR_NPSI];
     for (int r = 0; r < 3; r++) {
         for (int c = 0; c < TDCR_NPSI; c++) jac[r][c] = cols[c][r];
     }
     double w[3];
-    for (int r = 0; r < 3; r++) w[r] = k0 != 0.0 ? v_cmd[r] - k0 * dot_n(jac[r], z, TDCR_NPSI) : v_cmd[r];
+    for (int r = 0; r < 3; r++) {
+        w[r] = k0 != 0.0 ? v_cmd[r] - k0 * dot_n(jac[r], z, TDCR_NPSI) : v_cmd[r];
+    }
     pseudo_inverse_apply((const double(*)[TDCR_NPSI])jac, w, ik->damping, psi_dot);
     if (k0 != 0.0) {
         for (int i = 0; i < TDCR_NPSI; i++) psi_dot[i] = psi_dot[i] + k0 * z[i];
     }
+}
+
+static void tdcr_ik(const TdcrGeometry *g, const TdcrIkParams *ik, const double v_cmd[3],
+                    const double psi[TDCR_NPSI], double psi_dot[TDCR_NPSI]) {
+    double cols[TDCR_NPSI][3], tip[3];
+    tdcr_chain(g->S, psi, tip, cols);
+    tdcr_ik_with_jacobian(ik, v_cmd, psi, (const double(*)[3])cols, psi_dot);
 }
 
 /* ------------------------------------------------------------ tendon map */

@@ -108,6 +108,12 @@ typedef struct {
  * void tdcr_ik(const TdcrGeometry *g, const TdcrIkParams *ik,
  *              const double v_cmd[3], const double psi[TDCR_NPSI],
  *              double psi_dot[TDCR_NPSI]);
+ * void tdcr_ik_with_jacobian(const TdcrIkParams *ik, const double v_cmd[3],
+ *                            const double psi[TDCR_NPSI],
+ *                            const double cols[TDCR_NPSI][3], double psi_dot[TDCR_NPSI]);
+ *        tdcr_ik on the Jacobian of tdcr_chain(g->S, psi, tip, cols): the same
+ *        bits, one chain for the tip and the Jacobian when the controller's
+ *        model is the plant's robot.
  * void tdcr_tendon_map(const TdcrGeometry *g, const double psi_dot[TDCR_NPSI],
  *                      const double psi[TDCR_NPSI], double q_dot_cmd[TDCR_NQ]);
  * void tdcr_disturbance(const TdcrMotorParams *mp, double t, double delta[TDCR_NQ]);
