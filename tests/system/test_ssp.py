@@ -151,3 +151,37 @@ def test_parameter_set_of_the_ssd_is_applied(ssp, tmp_path):
     for importer in ("libcosim", "ecos"):
         got = run_ssp(disturbed, importer, steps=steps, dt=DT, record=RECORD[:1])
         assert np.abs(got.signal("plant", "p") - tip).max() <= 1e-9, importer
+
+
+def test_disturbed_circle_from_the_parameter_set_in_both_importers(ssp, tmp_path):
+    """The paper disturbance, set by the .ssd only, over the first 10 s from straight."""
+    import zipfile
+
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    _need("libcosimpy")
+    _need("ecospy")
+    with zipfile.ZipFile(ssp) as zf:
+        zf.extractall(tmp_path)
+    disturbed = build_ssp(
+        tmp_path / "paper.ssp",
+        disturbance="paper",
+        plant_fmu=tmp_path / "resources" / "tdcr_plant.fmu",
+        controller_fmu=tmp_path / "resources" / "tdcr_controller.fmu",  # built for "none"
+    )
+    steps = 10_000
+    tip = plant_tip(simulate_jacobi("circle", "paper", dt=DT, duration=steps * DT))[:, 1:]
+    for importer in ("libcosim", "ecos"):
+        got = run_ssp(disturbed, importer, steps=steps, dt=DT, record=RECORD[:1])
+        assert np.abs(got.signal("plant", "p") - tip).max() <= 1e-9, importer
+
+
+def test_fmi3_package_runs_in_ecos(tmp_path):
+    """Ecos runs the FMI 3.0 FMUs too (libcosim 0.0.6 loads FMI 1.0 and 2.0 only)."""
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    _need("ecospy")
+    ssp3 = build_ssp(tmp_path / "loop3.ssp", fmi_version="3.0", duration=0.5)
+    tip = plant_tip(simulate_jacobi("circle", dt=DT, duration=0.5))[:, 1:]
+    got = run_ssp(ssp3, "ecos", steps=500, dt=DT, record=RECORD[:1])
+    assert np.abs(got.signal("plant", "p") - tip).max() <= 1e-9
