@@ -421,9 +421,8 @@ def run_study(
         ``warn(str)`` for problems that do not stop the run, such as
         skipped invalid journal lines (default: ``log``).
     engine : {"fast", "control", "compiled"}, optional
-        What steps each case (default: the study's ``[run] engine``, else
-        ``"fast"``); ``"compiled"`` is built here once before the workers
-        start, so that a missing compiler fails the run, not every case.
+        What steps each case (default: the study's ``[run] engine``); the
+        compiled one is built here first: no compiler fails the run, not each case.
 
     Returns
     -------
@@ -442,7 +441,6 @@ def run_study(
     start = time.perf_counter()
     log = log or (lambda msg: None)
     n_workers, timeout = _settings(workers, scheduler, case_timeout_s, study)
-    engine = _engine(study, engine)
     client, own = _dask_client(scheduler) if scheduler is not None else (None, False)
     try:
         res = _run_in_folder(
@@ -454,7 +452,7 @@ def run_study(
                 timeout=timeout,
                 where=scheduler if isinstance(scheduler, str) else "client",
                 retry_failed=retry_failed,
-                engine=engine,
+                engine=_engine(study, engine),
             ),
             dict(progress=progress, on_record=on_record, flush=flush_interval_s, log=log),
             warn or log,
