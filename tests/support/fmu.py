@@ -265,3 +265,11 @@ def loop_blocks_chain(sys):
         return np.r_[m[:9], pv[:3], c[3:], qdc, m[9:]]
 
     return outputs
+
+
+def waypoint_file_fmu(version: str, factory) -> Path:
+    """The controller FMU whose path is resources/waypoints.csv: (0, 1, 2) s, end=error."""
+    from tdcr_sys.scenarios import WaypointTrajectory
+
+    traj = WaypointTrajectory([0.0, 1.0, 2.0], [[40, 0, 90], [45, 5, 95], [40, 10, 90]])
+    return controller_fmu(version, factory, trajectory=traj, waypoint_file=True)

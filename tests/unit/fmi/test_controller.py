@@ -11,7 +11,7 @@ import shutil
 
 import numpy as np
 import pytest
-from support.fmu import controller_fmu, loop_blocks_chain, replaced_member
+from support.fmu import controller_fmu, loop_blocks_chain, replaced_member, waypoint_file_fmu
 
 from tdcr_sys import Robot, blocks
 from tdcr_sys.errors import FmuError
@@ -149,11 +149,7 @@ def waypoint_sets():
 
 @pytest.fixture(scope="module")
 def file_path(version, tmp_path_factory):
-    """A controller FMU whose path is its resources/waypoints.csv."""
-    t, pts = waypoint_sets()[1]
-    return controller_fmu(
-        version, tmp_path_factory, trajectory=WaypointTrajectory(t, pts), waypoint_file=True
-    )
+    return waypoint_file_fmu(version, tmp_path_factory)
 
 
 @pytest.mark.parametrize("where", ["parameters", "resource file"])

@@ -11,7 +11,15 @@ import shutil
 
 import numpy as np
 import pytest
-from support.fmu import Fmi2Log, Fmi3Log, controller_fmu, open_fmi2, open_fmi3, replaced_member
+from support.fmu import (
+    Fmi2Log,
+    Fmi3Log,
+    controller_fmu,
+    open_fmi2,
+    open_fmi3,
+    replaced_member,
+    waypoint_file_fmu,
+)
 
 from tdcr_sys import Robot
 from tdcr_sys.errors import FmuError, ParameterError
@@ -45,8 +53,7 @@ def path(version, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def file_path(version, tmp_path_factory):
-    traj = WaypointTrajectory([0.0, 1.0, 2.0], [[40, 0, 90], [45, 5, 95], [40, 10, 90]])
-    return controller_fmu(version, tmp_path_factory, trajectory=traj, waypoint_file=True)
+    return waypoint_file_fmu(version, tmp_path_factory)
 
 
 def python_refuses(settings):
