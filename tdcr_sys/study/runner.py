@@ -116,7 +116,10 @@ def run_case(payload: dict) -> dict:
     start = time.perf_counter()
     try:
         kwargs = _simulate_kwargs(payload["spec"])
-        result = simulate(**kwargs, engine=payload.get("engine", "fast"))
+        # a case is its metrics, computed from every step anyway: keep no copy
+        # of the run (2 points), which was a fifth of a compiled case's time
+        kwargs.update(engine=payload.get("engine", "fast"), max_points=2)
+        result = simulate(**kwargs)
         metrics = _extract_metrics(result.metrics, payload["metrics"])
         status, error = "ok", None
     except Exception as exc:  # a failing case is a result, not a crash
