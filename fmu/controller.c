@@ -154,7 +154,7 @@ static double ctrl_wrap_2pi(double a) {
  * for symmetric 3x3 matrices): numpy's eigvalsh to round-off, which is all
  * the positive-semidefinite test with its tolerance needs.
  */
-static double min_eigenvalue_sym3(const double a[3][3]) {
+static double min_eigenvalue_sym3(double a[3][3]) {
     double p1 = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
     if (p1 == 0.0) return fmin(a[0][0], fmin(a[1][1], a[2][2]));
     double q = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
