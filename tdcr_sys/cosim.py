@@ -48,6 +48,9 @@ from tdcr_sys.validation import check_choice, check_integer, check_number
 
 __all__ = [
     "IMPORTERS",
+    "CLOCKS",
+    "master_clock",
+    "ClockTrajectory",
     "JacobiPlantBlock",
     "jacobi_plant_block",
     "simulate_jacobi",
@@ -84,9 +87,12 @@ class JacobiPlantBlock(Block):
         Sample time, s (> 0).
     name : str, optional
         Block name.
+    step_sizes : array_like, optional
+        The step size of each step k (s), as a master hands it to the plant
+        FMU (:func:`master_clock`); default ``dt`` for every step.
     """
 
-    def __init__(self, robot: Robot, dt: float, name: str = "plant"):
+    def __init__(self, robot: Robot, dt: float, name: str = "plant", step_sizes=None):
         if not isinstance(robot, Robot):
             raise ParameterError(f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot")
         step = check_number("dt", dt, 0.0, lo_open=True, unit="s")
@@ -94,9 +100,14 @@ class JacobiPlantBlock(Block):
         inverse = robot.config_from_tendons_list
         chain = robot._chain
         self._previous: dict[bytes, np.ndarray] = {}
+        sizes = None if step_sizes is None else np.asarray(step_sizes, dtype=float)
 
         def updfcn(t, x, u, params):
-            x_new = x + step * u
+            # the master's step size of step k, as the plant FMU gets it in doStep
+            # (past the clock's last step, whose result no run keeps: dt)
+            k = round(t / step)
+            h = step if sizes is None or k >= sizes.size else float(sizes[k])
+            x_new = x + h * u
             self._previous[x_new.tobytes()] = np.array(x, dtype=float)
             return x_new
 
@@ -144,7 +155,104 @@ def jacobi_plant_block(robot: Robot | None = None, dt: float = 1e-3, name: str =
     return JacobiPlantBlock(Robot() if robot is None else robot, dt, name)
 
 
-def simulate_jacobi(scenario="circle", disturbance: str = "none", dt: float = 1e-3, **kwargs):
+CLOCKS = ("exact", "libcosim", "ecos")
+
+
+def master_clock(clock: str, steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The times and step sizes a master hands the FMUs, in its floating-point arithmetic.
+
+    Parameters
+    ----------
+    clock : {"exact", "libcosim", "ecos"}
+        ``exact``: ``t_k = k dt``, step ``dt`` (the Python loop's);
+        ``libcosim``: integer nanoseconds, ``t_k = (k n) / 1e9`` in double,
+        step ``h_k = t_k+1 - t_k`` (libcosim's ``to_double_duration``);
+        ``ecos``: ``t_k+1 = t_k + dt`` added up, step ``dt``.
+    steps : int
+        Number of steps.
+    dt : float
+        Communication step, s (libcosim: a whole number of nanoseconds).
+
+    Returns
+    -------
+    times : ndarray, shape (steps + 1,)
+        The controller's time at which the rate the plant integrates over
+        step k was made (``t_0``; then the end of step k - 1: the
+        controller's ``t + h``), s.
+    step_sizes : ndarray, shape (steps,)
+        The plant's step size in step k, s.
+    """
+    check_choice("clock", clock, CLOCKS)
+    steps = check_integer("steps", steps, 1)
+    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+    if clock == "exact":
+        return np.arange(steps + 1) * dt, np.full(steps, dt)
+    if clock == "libcosim":
+        ns = round(dt * 1e9)
+        if ns < 1 or abs(ns * 1e-9 - dt) > 1e-12 * dt:
+            raise ParameterError(
+                f"libcosim steps in whole nanoseconds; dt = {dt!r} s is not", name="dt", value=dt
+            )
+        points = np.arange(steps + 1, dtype=np.int64) * ns / 1e9  # ns count / 1e9, as C++
+        sizes = points[1:] - points[:-1]
+        times = np.empty(steps + 1)
+        times[0] = 0.0
+        times[1:] = points[:-1] + sizes  # the controller's inst->time = t + h
+        return times, sizes
+    times = np.empty(steps + 1)
+    times[0] = 0.0
+    for k in range(steps):  # one addition per step, in order
+        times[k + 1] = times[k] + dt
+    return times, np.full(steps, dt)
+
+
+class ClockTrajectory:
+    """A trajectory read at a master's times: ``position(k dt)`` is the path at ``times[k]``.
+
+    Parameters
+    ----------
+    trajectory : object
+        A path with ``position(t)`` and ``velocity(t)`` (mm, mm/s).
+    times : array_like
+        The master's time of step k, s (:func:`master_clock`).
+    dt : float
+        The loop's step, s.
+    """
+
+    def __init__(self, trajectory, times, dt: float):
+        self.trajectory = trajectory
+        self.times = np.asarray(times, dtype=float)
+        self.dt = float(dt)
+        self.name = getattr(trajectory, "name", "custom")
+
+    def _t(self, t):
+        k = np.rint(np.asarray(t, dtype=float) / self.dt).astype(np.int64)
+        return self.times[k] if k.ndim else float(self.times[int(k)])
+
+    def position(self, t):
+        """The path's position at the master's time of ``t``, mm.
+
+        Parameters
+        ----------
+        t : float or ndarray
+            Loop time ``k dt``, s.
+        """
+        return self.trajectory.position(self._t(t))
+
+    def velocity(self, t):
+        """The path's velocity at the master's time of ``t``, mm/s.
+
+        Parameters
+        ----------
+        t : float or ndarray
+            Loop time ``k dt``, s.
+        """
+        return self.trajectory.velocity(self._t(t))
+
+
+def simulate_jacobi(
+    scenario="circle", disturbance: str = "none", dt: float = 1e-3, clock: str = "exact", **kwargs
+):
     """:func:`tdcr_sys.simulate.simulate` with the semantics of libcosim's and Ecos's master.
 
     Parameters
@@ -155,10 +263,14 @@ def simulate_jacobi(scenario="circle", disturbance: str = "none", dt: float = 1e
         Disturbance preset.
     dt : float, optional
         Step, s (the SSP's communication step).
+    clock : {"exact", "libcosim", "ecos"}, optional
+        Whose time arithmetic (:func:`master_clock`): the trajectory is
+        read at that master's times and the plant steps by its step sizes
+        (the disturbance's time stays ``k dt``).  Default ``t_k = k dt``.
     **kwargs
         Further arguments of :func:`~tdcr_sys.simulate.simulate`
-        (``duration``, ``psi_s``, ``robot``, block parameters); not
-        ``plant`` or ``solver``.
+        (``duration``, ``psi_s``, ``robot``, ``trajectory``, block
+        parameters); not ``plant`` or ``solver``.
 
     Returns
     -------
@@ -167,6 +279,7 @@ def simulate_jacobi(scenario="circle", disturbance: str = "none", dt: float = 1e
         (``p``, ``psi``, ``q`` one step late); its states the plant's;
         the plant's tip at each step is :func:`plant_tip` of it.
     """
+    from tdcr_sys.scenarios import get_scenario
     from tdcr_sys.simulate import simulate
 
     for key in ("plant", "solver"):
@@ -178,7 +291,16 @@ def simulate_jacobi(scenario="circle", disturbance: str = "none", dt: float = 1e
 
         robot_kw, _ = split_params({k: v for k, v in kwargs.items() if k != "robot"})
         robot = Robot(**robot_kw)
-    plant = jacobi_plant_block(robot, dt)
+    check_choice("clock", clock, CLOCKS)
+    sizes = None
+    if clock != "exact":
+        traj = kwargs.get("trajectory") or get_scenario(scenario).trajectory
+        duration = kwargs.get("duration") or getattr(traj, "duration", None)
+        duration = duration or get_scenario(scenario).duration
+        steps = check_integer("steps", round(duration / dt), 1)
+        times, sizes = master_clock(clock, steps, dt)
+        kwargs["trajectory"] = ClockTrajectory(traj, times, dt)
+    plant = JacobiPlantBlock(robot, dt, step_sizes=sizes)
     return simulate(scenario, disturbance, dt=dt, plant=plant, **kwargs)
 
 

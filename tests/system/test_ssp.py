@@ -1,23 +1,22 @@
 """The SSP package of the whole loop in libcosim and Ecos against the Python loop.
 
-Each importer runs the 30 s circle once (module fixtures, in a subprocess),
+Each importer runs the 30 s circle once (module fixtures, in a subprocess);
 the Python run with the masters' semantics (tdcr_sys.cosim.simulate_jacobi,
-the Python blocks) once, the all-Python loop is the shared run of
-support.runs.  What is shown:
+the Python blocks and the importer's clock) once per importer; the
+all-Python loop is the shared run of support.runs.  What is shown:
 
-* libcosim and Ecos equal the Python Jacobi run (the plant's tip within
-  1e-9 mm over the first 10 s); over the whole 30 s the difference stays
-  below 1e-3 mm: the third segment passes within 2e-6 rad of straight at
-  t = 15.4 s, where the loop amplifies 1e-16 s of master time or 1e-12 of
-  the C IK's pseudo-inverse (the two importers themselves differ there by
-  as much); the all-Python loop moves by 5e-5 mm there for a 1e-13 rad
-  change of its start.
+* libcosim and Ecos equal the Python Jacobi run on their clock bit for bit
+  (the plant's tip at every one of the 30 000 steps).  The clock matters:
+  the third segment passes within 2e-6 rad of straight at t = 15.4 s,
+  where the loop amplifies a 1e-16 s difference of time to 2e-4 mm; on
+  the plain ``k dt`` clock the importers differ by that much from Python
+  and from each other.
 * The plant's rate in the SSP run is the controller's output of the Python
-  Jacobi run at the same step, in both importers.
+  run at the same step, in both importers.
 * The SSP run differs from the all-Python loop by what the delay explains:
   after the approach (t >= 2 s) by v dt (the tip's travel in one step).
 * The parameter set of the .ssd is applied: an SSP whose controller FMU
-  was built for another disturbance runs the disturbance of its set.
+  was built for another disturbance and start runs those of its set.
 """
 
 import importlib.util
@@ -42,6 +41,7 @@ RECORD = [
     ("plant", [f"p[{i}]" for i in range(3)] + [f"q_dot[{i}]" for i in range(9)]),
     ("controller", [f"q_dot[{i}]" for i in range(9)]),
 ]
+MODULES = {"libcosim": "libcosimpy", "ecos": "ecospy"}
 
 
 def _need(module):
@@ -57,67 +57,57 @@ def ssp(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def jacobi():
-    return simulate_jacobi("circle", "none", dt=DT, duration=STEPS * DT)
+def runs(ssp):
+    """``runs(importer)``: the SSP run and the Python Jacobi run on its clock, made once."""
+    cache = {}
 
+    def get(importer):
+        if importer not in cache:
+            _need(MODULES[importer])
+            co = run_ssp(ssp, importer, steps=STEPS, dt=DT, record=RECORD)
+            py = simulate_jacobi("circle", "none", dt=DT, duration=STEPS * DT, clock=importer)
+            cache[importer] = co, py, plant_tip(py)
+        return cache[importer]
 
-@pytest.fixture(scope="module")
-def jacobi_tip(jacobi):
-    """The plant's tip of the Python Jacobi run, mm, (3, N + 1)."""
-    return plant_tip(jacobi)
-
-
-@pytest.fixture(scope="module")
-def libcosim_run(ssp):
-    _need("libcosimpy")
-    return run_ssp(ssp, "libcosim", steps=STEPS, dt=DT, record=RECORD)
-
-
-@pytest.fixture(scope="module")
-def ecos_run(ssp):
-    _need("ecospy")
-    return run_ssp(ssp, "ecos", steps=STEPS, dt=DT, record=RECORD)
+    return get
 
 
 @pytest.fixture(params=["libcosim", "ecos"])
-def cosim_run(request):
-    return request.getfixturevalue(f"{request.param}_run")
+def importer(request):
+    return request.param
 
 
-def test_ssp_run_equals_the_python_run_with_the_masters_semantics(cosim_run, jacobi, jacobi_tip):
-    tip = jacobi_tip[:, 1:]  # the rows are after each step: t_1 .. t_N
-    got = cosim_run.signal("plant", "p")
-    assert got.shape == tip.shape == (3, STEPS)
-    assert np.array_equal(cosim_run.time, jacobi.time[1:])
-    err = np.abs(got - tip).max(axis=0)
-    assert err[:10_000].max() <= 1e-9
-    assert err.max() <= 1e-3  # past the near-straight third segment (module docstring)
+def test_ssp_run_equals_the_python_run_on_the_masters_clock(runs, importer):
+    co, py, tip = runs(importer)
+    got = co.signal("plant", "p")
+    assert got.shape == (3, STEPS)
+    assert np.array_equal(co.time, py.time[1:])
+    assert np.array_equal(got, tip[:, 1:])  # the rows are after each step: t_1 .. t_N
 
 
-def test_plant_rate_is_the_controller_output_of_the_python_run(cosim_run, jacobi):
+def test_plant_rate_is_the_controller_output_of_the_python_run(runs, importer):
     """What each importer hands the plant over [t_k, t_k+1] is the Python run's q_dot(t_k)."""
-    q_dot = jacobi.outputs["q_dot"]
-    if cosim_run.importer == "libcosim":  # read after step k: the input the plant held in it
-        held = cosim_run.signal("plant", "q_dot")[:, 1:]
-        assert np.array_equal(held, cosim_run.signal("controller", "q_dot")[:, :-1])
+    co, py, _ = runs(importer)
+    if importer == "libcosim":  # read after step k: the input the plant held in it
+        held = co.signal("plant", "q_dot")[:, 1:]
+        assert np.array_equal(held, co.signal("controller", "q_dot")[:, :-1])
     else:  # Ecos passes the values on before it returns: the input for the next step
-        held = cosim_run.signal("plant", "q_dot")[:, :-1]
-    err = np.abs(held - q_dot[:, 1:-1]).max(axis=0)
-    assert err[:10_000].max() <= 1e-9
+        held = co.signal("plant", "q_dot")[:, :-1]
+    assert np.array_equal(held, py.outputs["q_dot"][:, 1:-1])
 
 
-def test_ssp_differs_from_the_all_python_loop_by_the_delay(cosim_run, jacobi_tip):
+def test_ssp_differs_from_the_all_python_loop_by_the_delay(runs, importer):
+    co, _, _ = runs(importer)
     ref = run("circle")
-    diff = np.linalg.norm(cosim_run.signal("plant", "p") - ref.outputs["p"][:, 1:], axis=0)
+    diff = np.linalg.norm(co.signal("plant", "p") - ref.outputs["p"][:, 1:], axis=0)
     v_dt = 2.0 * math.pi * 50.0 / 30.0 * DT  # the circle's speed times the step: 0.0105 mm
     late = diff[2000:]  # after the approach from straight (settled at ~1.7 s)
     assert 0.97 * v_dt <= late.min() and late.max() <= 1.03 * v_dt
     # during the saturated approach the tip moves up to 0.2 mm a step; the
-    # delayed loop is off by up to 2.7 such steps there (0.24 mm at 0.55 s)
+    # delayed loop is off by up to 1.2 such steps there (0.24 mm at 0.55 s)
     step = np.linalg.norm(np.diff(ref.outputs["p"], axis=1), axis=0)
     assert diff.max() <= 1.5 * step.max()
-    py = np.linalg.norm(jacobi_tip - ref.outputs["p"], axis=0)
-    assert np.abs(diff - py[1:]).max() <= 1e-3  # the same difference as Python's delayed loop
+    assert diff.max() > 0.5 * step.max()  # the delay does show
 
 
 def test_parameter_set_of_the_ssd_is_applied(ssp, tmp_path):
@@ -182,6 +172,6 @@ def test_fmi3_package_runs_in_ecos(tmp_path):
 
     _need("ecospy")
     ssp3 = build_ssp(tmp_path / "loop3.ssp", fmi_version="3.0", duration=0.5)
-    tip = plant_tip(simulate_jacobi("circle", dt=DT, duration=0.5))[:, 1:]
+    tip = plant_tip(simulate_jacobi("circle", dt=DT, duration=0.5, clock="ecos"))[:, 1:]
     got = run_ssp(ssp3, "ecos", steps=500, dt=DT, record=RECORD[:1])
-    assert np.abs(got.signal("plant", "p") - tip).max() <= 1e-9
+    assert np.array_equal(got.signal("plant", "p"), tip)

@@ -285,3 +285,41 @@ def test_cli_build_ssp_refuses_a_missing_fmu(cli, loop_fmus, tmp_path):
     assert proc.returncode == 2
     assert "component 'controller': the FMU tdcr_plant.fmu has no variable" in proc.stderr
     assert not out.exists()
+
+
+def test_master_clocks():
+    """libcosim counts nanoseconds, Ecos adds the step: both leave k dt by ulps."""
+    from tdcr_sys.cosim import master_clock
+
+    n = 20_000
+    exact_t, exact_h = master_clock("exact", n, DT)
+    assert np.array_equal(exact_t, np.arange(n + 1) * DT) and np.all(exact_h == DT)
+    t, h = master_clock("libcosim", n, DT)
+    points = [k * 1_000_000 / 1e9 for k in range(n + 1)]  # int ns / 1e9, one by one
+    assert h.tolist() == [b - a for a, b in zip(points, points[1:])]
+    assert t[0] == 0.0 and t[1:].tolist() == [a + b for a, b in zip(points, h.tolist())]
+    assert np.any(h != DT) and np.any(t != exact_t)
+    assert np.abs(t - exact_t).max() <= 1e-14
+    t, h = master_clock("ecos", n, DT)
+    acc = [0.0]
+    for _ in range(n):
+        acc.append(acc[-1] + DT)
+    assert t.tolist() == acc and np.all(h == DT) and np.any(t != exact_t)
+    with pytest.raises(ParameterError, match="whole nanoseconds"):
+        master_clock("libcosim", 10, 1.5e-10)
+    with pytest.raises(ParameterError):
+        master_clock("sundial", 10, DT)
+
+
+def test_jacobi_plant_steps_by_the_masters_step_sizes(robot):
+    from tdcr_sys.cosim import JacobiPlantBlock
+
+    sizes = np.array([1e-3, 1.0000000000000002e-3, 0.9999999999999998e-3])
+    block = JacobiPlantBlock(robot, DT, step_sizes=sizes)
+    q = robot.tendon_lengths(np.zeros(6))
+    u = np.linspace(-3.0, 3.0, 9)
+    for k in range(3):
+        q_next = block._rhs(k * DT, q, u)
+        assert np.array_equal(q_next, q + sizes[k] * u)
+        q = q_next
+    assert np.array_equal(block._rhs(3 * DT, q, u), q + DT * u)  # past the clock: dt
