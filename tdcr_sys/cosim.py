@@ -21,9 +21,11 @@ all-Python loop has ``u_k = g(t_k, h(q_k))``.  :func:`jacobi_plant_block`
 is the plant with exactly that one-sample measurement delay (and the
 initial exchange), so that ``simulate(..., plant=jacobi_plant_block(...))``
 runs the master's semantics with the existing evaluator, and
-:func:`simulate_jacobi` does that for a scenario.  :func:`run_ssp` runs the
-package itself in libcosim or Ecos (in a subprocess) and returns what was
-read after each step.
+:func:`simulate_jacobi` does that for a scenario, optionally on a master's
+clock (:func:`master_clock`: libcosim's integer nanoseconds, Ecos's summed
+steps), with which the 30 s circle in either importer equals the Python
+run bit for bit.  :func:`run_ssp` runs the package itself in libcosim or
+Ecos (in a subprocess) and returns what was read after each step.
 """
 
 from __future__ import annotations
