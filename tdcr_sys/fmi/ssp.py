@@ -314,6 +314,7 @@ def _check_variable(variables: dict, element: str, var: str, kind: str, fmu: Pat
 
 
 def _check_parameters(variables: dict, comp: Component) -> None:
+    """Each bound value must be a parameter of its type (an int for a Real becomes a float)."""
     for pname, value in comp.parameters.items():
         if pname not in variables:
             raise ParameterError(
@@ -323,7 +324,7 @@ def _check_parameters(variables: dict, comp: Component) -> None:
                 value=value,
             )
         causality, variability, typ = variables[pname]
-        if causality != "parameter" and not (causality == "input" and typ != "Real"):
+        if causality != "parameter":
             raise ParameterError(
                 f"component {comp.name!r}: {pname!r} of {Path(comp.fmu).name} has causality "
                 f"{causality!r}, not a parameter",
@@ -331,8 +332,11 @@ def _check_parameters(variables: dict, comp: Component) -> None:
                 value=causality,
                 allowed="parameter",
             )
+        if typ == "Real" and isinstance(value, int) and not isinstance(value, bool):
+            # an integer written as ssv:Integer would not set a Real variable
+            comp.parameters[pname] = value = float(value)
         given = _value_element(value).split()[0][5:]
-        if given != typ and not (given == "Integer" and typ == "Real"):
+        if given != typ:
             raise ParameterError(
                 f"component {comp.name!r}: parameter {pname!r} is a {typ}, got {value!r}",
                 name=f"{comp.name}.{pname}",

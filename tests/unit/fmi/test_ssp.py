@@ -127,6 +127,11 @@ def test_unknown_or_mistyped_parameter_is_refused(two_fmus, tmp_path):
         write_ssp(tmp_path / "x.ssp", _components(two_fmus, d="3"), _coupling())
     with pytest.raises(ParameterError, match="finite"):
         write_ssp(tmp_path / "x.ssp", _components(two_fmus, d=float("nan")), _coupling())
+    with pytest.raises(ParameterError, match="is a Real"):
+        write_ssp(tmp_path / "x.ssp", _components(two_fmus, d=True), _coupling())
+    out = write_ssp(tmp_path / "int.ssp", _components(two_fmus, d=4), _coupling())
+    with zipfile.ZipFile(out) as zf:  # an int for a Real parameter is written as a Real
+        assert '<ssv:Parameter name="d"><ssv:Real value="4.0"/>' in zf.read(SSD_NAME).decode()
 
 
 def test_check_refuses_a_tampered_package(two_ssp, tmp_path):
