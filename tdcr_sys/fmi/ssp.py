@@ -424,6 +424,14 @@ def validate_ssd(text: str) -> None:
         )
 
 
+_READ_VALUE = {
+    "Real": float,
+    "Integer": int,
+    "Boolean": lambda s: s in ("true", "1"),
+    "String": str,
+}
+
+
 def _parse_ssd(text: str):
     """Components ``[(name, source, {param: value})]`` and connections of an .ssd text."""
     import xml.etree.ElementTree as ET
@@ -439,12 +447,13 @@ def _parse_ssd(text: str):
         for p in c.iter(ssv + "Parameter"):
             child = next(iter(p))
             kind, raw = child.tag.split("}")[1], child.get("value")
-            params[p.get("name")] = {
-                "Real": float,
-                "Integer": int,
-                "Boolean": lambda s: s in ("true", "1"),
-                "String": str,
-            }[kind](raw)
+            if kind not in _READ_VALUE:
+                raise ParameterError(
+                    f"parameter {p.get('name')!r} of component {c.get('name')!r} is an "
+                    f"ssv:{kind}; the FMUs here take Real, Integer, Boolean and String values",
+                    name=p.get("name"),
+                )
+            params[p.get("name")] = _READ_VALUE[kind](raw)
         comps.append((c.get("name"), c.get("source"), params))
     conns = [
         (c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
@@ -487,6 +496,9 @@ def check_ssp(path: str | Path) -> dict:
         else:
             if not zipfile.is_zipfile(path):
                 raise ParameterError(f"{path} is no SSP archive (not a zip file)", value=str(path))
+            from tdcr_sys.fmi.check import check_archive
+
+            check_archive(path)  # bounded before anything is unpacked
             folder = Path(tmp)
             with zipfile.ZipFile(path) as zf:
                 _safe_extract(zf, folder)
@@ -496,13 +508,27 @@ def check_ssp(path: str | Path) -> dict:
         text = ssd.read_text(encoding="utf-8")
         validate_ssd(text)
         comps, conns = _parse_ssd(text)
-        components = [Component(n, folder / PurePosixPath(s), p) for n, s, p in comps]
+        components = [Component(n, _inside(folder, n, s), p) for n, s, p in comps]
         _connector_types(components, conns)
     return {
         "components": {n: s for n, s, _ in comps},
         "connections": len(conns),
         "parameters": {n: len(p) for n, _, p in comps},
     }
+
+
+def _inside(folder: Path, element: str, source) -> Path:
+    """The FMU file a component's ``source`` names, which must lie inside the package."""
+    if not source:
+        raise ParameterError(f"component {element!r} has no source", name=element)
+    target = (folder / PurePosixPath(source)).resolve()
+    if folder.resolve() not in target.parents:
+        raise ParameterError(
+            f"component {element!r}: source {source!r} points outside the package",
+            name=element,
+            value=source,
+        )
+    return target
 
 
 def _safe_extract(zf: zipfile.ZipFile, folder: Path) -> None:

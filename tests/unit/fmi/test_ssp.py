@@ -155,6 +155,16 @@ def test_check_refuses_a_tampered_package(two_ssp, tmp_path):
     )
     with pytest.raises(ParameterError, match=r"no variable 'qdot\[2\]'"):
         check_ssp(renamed)
+    outside = tampered(
+        "d.ssp",
+        lambda n, d: (
+            d.replace(b'source="resources/plant_b.fmu"', b'source="../plant_b.fmu"')
+            if n == SSD_NAME
+            else d
+        ),
+    )
+    with pytest.raises(ParameterError, match="points outside the package"):
+        check_ssp(outside)
     no_ssd = tampered("c.ssp", lambda n, d: None if n == SSD_NAME else d)
     with pytest.raises(ParameterError, match="holds no SystemStructure.ssd"):
         check_ssp(no_ssd)
