@@ -30,6 +30,7 @@ Ecos (in a subprocess) and returns what was read after each step.
 
 from __future__ import annotations
 
+import collections
 import importlib.metadata
 import importlib.util
 import json
@@ -63,6 +64,7 @@ __all__ = [
 ]
 
 IMPORTERS = ("libcosim", "ecos")
+_REMEMBERED = 16  # states a JacobiPlantBlock keeps (a long run must not grow memory)
 
 
 class JacobiPlantBlock(Block):
@@ -76,8 +78,8 @@ class JacobiPlantBlock(Block):
     ``q_0`` itself at the initial state (the master's initial exchange).
     No direct feedthrough.
 
-    The previous state is kept by the block, per state it reached (a state
-    python-control asks for again gets the same outputs); a state it did
+    The previous state is kept by the block for the last 16 states it
+    reached (a state asked for again gets the same outputs); a state it did
     not reach by a step is taken as an initial state.  The true tip of a
     run's states is :func:`plant_tip`.
 
@@ -101,7 +103,9 @@ class JacobiPlantBlock(Block):
         nt = robot.n_tendons
         inverse = robot.config_from_tendons_list
         chain = robot._chain
-        self._previous: dict[bytes, np.ndarray] = {}
+        # the last few states reached and where they came from: the evaluators
+        # ask for the outputs at the state of the current step only
+        self._previous: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
         sizes = None if step_sizes is None else np.asarray(step_sizes, dtype=float)
 
         def updfcn(t, x, u, params):
@@ -111,6 +115,8 @@ class JacobiPlantBlock(Block):
             h = step if sizes is None or k >= sizes.size else float(sizes[k])
             x_new = x + h * u
             self._previous[x_new.tobytes()] = np.array(x, dtype=float)
+            if len(self._previous) > _REMEMBERED:
+                self._previous.popitem(last=False)
             return x_new
 
         def outfcn(t, x, u, params):

@@ -73,6 +73,11 @@ def test_written_package_holds_the_ssd_and_both_fmus(two_ssp, two_fmus):
     assert names == {SSD_NAME, "resources/tdcr_plant.fmu", "resources/plant_b.fmu"}
     validate_ssd(text)  # SSP 1.0 schema
     assert text.count("<ssd:Connection ") == 18
+    from fmpy.ssp.ssd import read_ssd  # a reader of its own, validating too
+
+    ssd = read_ssd(str(two_ssp), validate=True)
+    assert [c.name for c in ssd.system.elements] == ["A", "B"]
+    assert len(ssd.system.connections) == 18
     info = check_ssp(two_ssp)
     assert info == {
         "components": {"A": "resources/tdcr_plant.fmu", "B": "resources/plant_b.fmu"},
