@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from tdcr_sys.blocks import Block, signal
-from tdcr_sys.errors import FmuError, ParameterError
+from tdcr_sys.errors import FmuError, ParameterError, TdcrError
 from tdcr_sys.fmi.check import check_archive
 from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
@@ -303,6 +303,8 @@ class FmuController:
                 status=exc.status,
                 path=str(self.path),
             ) from exc
+        except TdcrError:  # ours (an unknown parameter name) is clear as it is
+            raise
         except Exception as exc:  # FMPy's instantiate raises a bare Exception
             errors = [m for status, m in self.log if status >= _ERROR_STATUS]
             raise FmuError(

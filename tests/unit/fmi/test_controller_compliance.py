@@ -296,3 +296,9 @@ def test_no_output_is_ever_nan(path):
                 fmu.reset()
             else:
                 assert np.all(np.isfinite(out))
+
+
+def test_fmu_controller_refuses_names_that_are_no_parameters(path):
+    for name in ("kpp", "p[0]", "q_dot[1]"):
+        with pytest.raises(ParameterError, match="is no parameter of the controller FMU"):
+            FmuController(path, parameters={name: 1.0})
