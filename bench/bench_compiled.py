@@ -17,7 +17,7 @@ Prints, all measured in this run:
 
 Figures only; nothing is asserted.
 
-    python bench/bench_compiled.py [--mc-cases 10000] [--skip-study] [--repeat 3]
+    python bench/bench_compiled.py [--mc-cases 10000] [--skip-study] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -131,7 +131,7 @@ def monte_carlo(root: Path, count: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3, help="compiled runs timed (fastest counts)")
+    ap.add_argument("--repeat", type=int, default=5, help="compiled runs timed (fastest counts)")
     ap.add_argument(
         "--mc-cases",
         type=int,
