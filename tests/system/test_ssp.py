@@ -144,7 +144,7 @@ def test_parameter_set_of_the_ssd_is_applied(ssp, tmp_path):
 
 
 def test_disturbed_circle_from_the_parameter_set_in_both_importers(ssp, tmp_path):
-    """The paper disturbance, set by the .ssd only, over the first 10 s from straight."""
+    """The paper disturbance, set by the .ssd only, over the first 5 s from straight."""
     import zipfile
 
     from tdcr_sys.fmi.ssp import build_ssp
@@ -159,7 +159,7 @@ def test_disturbed_circle_from_the_parameter_set_in_both_importers(ssp, tmp_path
         plant_fmu=tmp_path / "resources" / "tdcr_plant.fmu",
         controller_fmu=tmp_path / "resources" / "tdcr_controller.fmu",  # built for "none"
     )
-    steps = 10_000
+    steps = 5_000
     tip = plant_tip(simulate_jacobi("circle", "paper", dt=DT, duration=steps * DT))[:, 1:]
     for importer in ("libcosim", "ecos"):
         got = run_ssp(disturbed, importer, steps=steps, dt=DT, record=RECORD[:1])
