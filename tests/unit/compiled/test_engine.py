@@ -83,6 +83,7 @@ CASES = {
     "model-error": dict(scenario="circle", model_robot=Robot(d=4.3, segment_lengths=(49, 51, 50))),
     "robot": dict(scenario="circle", robot=Robot(d=3.5, segment_offset=0.3)),
     "point": dict(scenario="circle", trajectory=(20.0, -15.0, 130.0)),
+    "coarse-dt": dict(scenario="spiral", disturbance="differential", dt=4e-3),
 }
 
 
