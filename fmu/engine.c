@@ -82,7 +82,25 @@ typedef struct {
     const TdcrMotorParams *motor;
     const TdcrTrajectory *traj;
     double dt;
+    /*
+     * 1 when the model's segment lengths are the plant's: the plant's tip
+     * and the IK's Jacobian then come from one pass of the chain (its tip
+     * is the same operations with or without the Jacobian, as robot.py's
+     * _chain), which saves a third of the trigonometry of a step.
+     */
+    int one_chain;
 } Loop;
+
+static Loop make_loop(const TdcrModel *plant, const TdcrGeometry *model,
+                      const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
+                      const TdcrMotorParams *motor, const TdcrTrajectory *traj, double dt) {
+    Loop L = {plant, model, ctrl, ik, motor, traj, dt, 0};
+    if (plant != NULL && model != NULL) {
+        L.one_chain = 1;
+        for (int k = 0; k < TDCR_NSEG; k++) L.one_chain &= (plant->par.S[k] == model->S[k]);
+    }
+    return L;
+}
 
 /* First non-finite of v[0..n-1], or -1. */
 static int first_nonfinite(const double *v, int n) {
@@ -135,15 +153,19 @@ static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
         return nonfinite(st, ENG_TRAJECTORY, i, k, o->traj[i]);
     /* the plant's outputs depend on its state only: evaluated before the controller */
     double *p = o->plant, *psi = o->plant + 3, *q = o->plant + 3 + TDCR_NPSI;
+    double cols[TDCR_NPSI][3];
     tdcr_config_from_tendons(L->plant, x, psi);
-    tdcr_tip(&L->plant->par, psi, p);
+    tdcr_chain(L->plant->par.S, psi, p, L->one_chain ? cols : NULL);
     memcpy(q, x, sizeof(double) * TDCR_NQ);
     if (check && (i = first_nonfinite(o->plant, 3 + TDCR_NPSI + TDCR_NQ)) >= 0)
         return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
     tdcr_controller(L->ctrl, o->traj, o->traj + 3, p, o->ctrl, o->ctrl + 3);
     if (check && (i = first_nonfinite(o->ctrl, 6)) >= 0)
         return nonfinite(st, ENG_CONTROLLER, i, k, o->ctrl[i]);
-    tdcr_ik(L->model, L->ik, o->ctrl, psi, o->psi_dot);
+    if (L->one_chain)
+        tdcr_ik_with_jacobian(L->ik, o->ctrl, psi, (const double(*)[3])cols, o->psi_dot);
+    else
+        tdcr_ik(L->model, L->ik, o->ctrl, psi, o->psi_dot);
     if (check && (i = first_nonfinite(o->psi_dot, TDCR_NPSI)) >= 0)
         return nonfinite(st, ENG_IK, i, k, o->psi_dot[i]);
     tdcr_tendon_map(L->model, o->psi_dot, psi, o->q_dot_cmd);
@@ -198,7 +220,7 @@ TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *mode
                                 const TdcrMotorParams *motor, const TdcrTrajectory *traj,
                                 double dt, long k0, long n, double *x, double *y, double *xs,
                                 TdcrEngineStatus *st) {
-    Loop L = {plant, model, ctrl, ik, motor, traj, dt};
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
@@ -277,7 +299,7 @@ TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *mo
                                   const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                   const TdcrMotorParams *motor, const TdcrTrajectory *traj,
                                   double dt, long k0, long n, double *x, TdcrEngineStatus *st) {
-    Loop L = {plant, model, ctrl, ik, motor, traj, dt};
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
