@@ -81,6 +81,8 @@ CASES = {
     "no-hold-fast-motors": dict(scenario="circle", hold=False, omega_max=2.0),
     "half-compensated": dict(scenario="spiral", disturbance="paper", compensation=0.5),
     "model-error": dict(scenario="circle", model_robot=Robot(d=4.3, segment_lengths=(49, 51, 50))),
+    # the plant's segment lengths: the engine shares one chain pass between plant and IK
+    "model-d-error": dict(scenario="circle", model_robot=Robot(d=4.3, segment_offset=0.2)),
     "robot": dict(scenario="circle", robot=Robot(d=3.5, segment_offset=0.3)),
     "point": dict(scenario="circle", trajectory=(20.0, -15.0, 130.0)),
     "coarse-dt": dict(scenario="spiral", disturbance="differential", dt=4e-3),
