@@ -228,7 +228,11 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     compares every output sample with :func:`reference_outputs` of the
     state ``q0 + t q_dot`` (exact for an integrator, ``q0`` the tendon map of
     the ``psi_s`` start values), for the robot given by the FMU's parameter
-    start values; a mode passes within 1e-9.
+    start values; a mode passes within 1e-9.  A controller FMU (model
+    identifier ``tdcr_controller``) is run with its inputs held at a bent
+    pose measured with a tip error, every output sample compared with
+    :func:`controller_reference` of the settings its parameter start values
+    are (:func:`controller_settings`), within 1e-9 relative.
 
     Parameters
     ----------
@@ -287,6 +291,9 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
 # ------------------------------------------------------------ controller
 
 _CONTROLLER = "tdcr_controller"  # controller_description.CONTROLLER_IDENTIFIER
+# The controller's check input: a bent pose (rad) measured with a tip error (mm).
+_CHECK_PSI = (0.4, 0.3, 0.5, -1.0, 0.6, 2.0)
+_CHECK_TIP_ERROR = (1.0, -1.0, 0.5)
 
 
 def controller_settings(md, path: str | Path | None = None) -> tuple:
@@ -414,21 +421,30 @@ def controller_reference(robot: Robot, trajectory, params: dict):
 
 
 def _check_controller(path: Path, md, report: dict, stop_time: float, step: float) -> dict:
-    """Simulate the controller FMU in both interfaces with its start inputs against Python."""
+    """Simulate the controller FMU in both interfaces, its inputs held at a bent pose with a
+    tip error (the measurement of _CHECK_PSI), against the Python blocks."""
     import fmpy
 
-    from tdcr_sys.fmi.controller_description import CONTROLLER_OUTPUT_NAMES
+    from tdcr_sys.fmi.controller_description import (
+        CONTROLLER_INPUT_NAMES,
+        CONTROLLER_OUTPUT_NAMES,
+    )
 
     try:
         robot, traj, params = controller_settings(md, path)
         ref = controller_reference(robot, traj, params)
-        starts = {v.name: float(v.start) for v in md.modelVariables if v.causality == "input"}
     except Exception as exc:  # reported, not raised
         report["problems"].append(f"cannot read the controller's settings: {exc}")
         report["ok"] = False
         return report
-    u = [np.array([starts[f"{n}[{i}]"] for i in range(k)]) for n, k in (("p", 3), ("psi", 6))]
-    q = np.array([starts[f"q[{i}]"] for i in range(9)])
+    psi = np.array(_CHECK_PSI)
+    p, q = robot.tip(psi) + np.array(_CHECK_TIP_ERROR), robot.tendon_lengths(psi)
+    inputs = np.r_[p, psi, q]
+    signal = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in CONTROLLER_INPUT_NAMES])
+    signal["time"] = [0.0, stop_time]
+    for name, value in zip(CONTROLLER_INPUT_NAMES, inputs):
+        signal[name] = value
+    u = (p, psi)
     for mode in ("ModelExchange", "CoSimulation"):
         kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
         try:
@@ -438,6 +454,7 @@ def _check_controller(path: Path, md, report: dict, stop_time: float, step: floa
                 stop_time=stop_time,
                 output_interval=step,
                 output=list(CONTROLLER_OUTPUT_NAMES),
+                input=signal,
                 **kwargs,
             )
             got = np.array([res[n] for n in CONTROLLER_OUTPUT_NAMES]).T
