@@ -365,7 +365,7 @@ def _starts(robot: Robot, full: dict, path: dict) -> dict:
     from tdcr_sys.parameters import loop_parameters
 
     s: dict = {}
-    straight = robot.zero_config() if hasattr(robot, "zero_config") else [0.0] * 6
+    straight = robot.home()
     for name, values in (
         ("p", robot.tip(straight)),
         ("psi", [0.0] * 6),
