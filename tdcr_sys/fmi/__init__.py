@@ -13,7 +13,8 @@ The plant integrates the tendon lengths ``q`` (mm) from the tendon rates
 * :mod:`~tdcr_sys.fmi.plant`: :class:`FmuPlant` steps an FMU in
   CoSimulation, :class:`FmuPlantBlock` puts it into the closed loop;
 * the controller FMU (the trajectory, controller, IK, tendon map and motor
-  blocks in C, ``fmu/controller.c``): :func:`build_controller_fmu` builds
+  blocks in C, ``fmu/controller.c``): :mod:`~tdcr_sys.fmi.controller_description`
+  has its layout and start values, :func:`build_controller_fmu` builds
   it, :mod:`~tdcr_sys.fmi.controller`'s :class:`FmuController` evaluates it
   and :func:`fmu_controller_block` is its python-control block.
 
