@@ -44,6 +44,23 @@ def test_whole_paper_runs_equal_the_python_engine(scenario, disturbance):
     assert got.metrics["wall_time_s"] < ref.metrics["wall_time_s"] / 5
 
 
+# the 10 s runs of test_experiments' option tests (the same cached runs when on one worker)
+OPTION_RUNS = [
+    ("spiral", "none", {"objective": "min-bending"}),
+    ("circle", "paper", {"saturation": "scale"}),
+    ("spiral", "paper", {"saturation": "scale"}),
+]
+
+
+@pytest.mark.parametrize("scenario, disturbance, option", OPTION_RUNS)
+def test_the_other_objective_and_saturation_over_10_s(scenario, disturbance, option):
+    ref = run(scenario, disturbance, duration=10.0, **option)
+    got = simulate(scenario, disturbance, dt=DT, duration=10.0, engine="compiled", **option)
+    tip = np.max(np.abs(got.outputs["p"] - ref.outputs["p"]), axis=0)
+    assert tip[ref.time <= 5.0].max() <= TIP_TOL and tip.max() <= TIP_TOL
+    np.testing.assert_allclose(got.outputs["q_dot"], ref.outputs["q_dot"], rtol=0, atol=1e-9)
+
+
 def _summary(path):
     data = json.loads(path.read_text())
     data.pop("wall_time_s")
