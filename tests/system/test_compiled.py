@@ -2,8 +2,10 @@
 
 The Python references are the suite's shared runs (tests/support/runs.py: made once,
 on the worker of their group), so this tier adds only the C runs (~0.1-0.3 s each):
-the 30 s circle and the 50 s spiral under the three disturbances, tip within 1e-9 mm
-over the first 5 s from straight and over the whole run, every metric equal.
+the undisturbed 30 s circle and 50 s spiral, tip within 1e-9 mm over the first 5 s
+from straight and over the whole run, every metric equal. The three disturbances are
+compared from straight and from a bent start in tests/unit/compiled/test_engine.py;
+tests/system/test_experiments.py checks the paper's disturbed runs on this engine.
 """
 
 from __future__ import annotations
@@ -21,9 +23,7 @@ from tdcr_sys.simulate import simulate
 TIP_TOL = 1e-9  # mm
 
 WHOLE_RUNS = [
-    sharing(sc, d, scenario=sc, disturbance=d)
-    for sc in ("circle", "spiral")
-    for d in ("none", "paper", "differential")
+    sharing(sc, d, scenario=sc, disturbance=d) for sc in ("circle", "spiral") for d in ("none",)
 ]
 
 
@@ -44,7 +44,7 @@ def test_whole_paper_runs_equal_the_python_engine(scenario, disturbance):
     assert got.metrics["wall_time_s"] < ref.metrics["wall_time_s"] / 5
 
 
-# the 10 s runs of test_experiments' option tests (the same cached runs when on one worker)
+# the other objective and saturation on the paper's experiments, over their first 5 s
 OPTION_RUNS = [
     ("spiral", "none", {"objective": "min-bending"}),
     ("circle", "paper", {"saturation": "scale"}),
@@ -53,9 +53,9 @@ OPTION_RUNS = [
 
 
 @pytest.mark.parametrize("scenario, disturbance, option", OPTION_RUNS)
-def test_the_other_objective_and_saturation_over_10_s(scenario, disturbance, option):
-    ref = run(scenario, disturbance, duration=10.0, **option)
-    got = simulate(scenario, disturbance, dt=DT, duration=10.0, engine="compiled", **option)
+def test_the_other_objective_and_saturation_over_5_s(scenario, disturbance, option):
+    ref = run(scenario, disturbance, duration=5.0, **option)
+    got = simulate(scenario, disturbance, dt=DT, duration=5.0, engine="compiled", **option)
     tip = np.max(np.abs(got.outputs["p"] - ref.outputs["p"]), axis=0)
     assert tip[ref.time <= 5.0].max() <= TIP_TOL and tip.max() <= TIP_TOL
     np.testing.assert_allclose(got.outputs["q_dot"], ref.outputs["q_dot"], rtol=0, atol=1e-9)

@@ -22,7 +22,7 @@ def fmu_path(tmp_path_factory):
 
 @pytest.mark.parametrize(
     "disturbance",
-    [sharing(d, scenario="circle", disturbance=d) for d in ("none", "differential")],
+    [sharing("none", scenario="circle", disturbance="none"), "differential"],
 )
 def test_cosimulated_circle_reproduces_the_python_run(fmu_path, disturbance):
     from tdcr_sys.fmi.plant import fmu_plant_block
@@ -32,7 +32,10 @@ def test_cosimulated_circle_reproduces_the_python_run(fmu_path, disturbance):
     # disturbance path is the same from the first step)
     duration = 30.0 if disturbance == "none" else 10.0
     co = simulate("circle", disturbance, plant=plant, duration=duration)
-    ref = run("circle", disturbance)
+    # the disturbed reference from the compiled engine (the Python engine's bits,
+    # tests/unit/compiled): a whole Python run for 10 s of it would cost more
+    extra = {} if disturbance == "none" else {"engine": "compiled"}
+    ref = run("circle", disturbance, **extra)
     assert [s.name for s in co.system.syslist] == [s.name for s in ref.system.syslist]
     assert co.system.syslist[-1] is plant
     n = len(co.time)

@@ -11,6 +11,21 @@ from tdcr_sys.robot import Robot
 from tdcr_sys.simulate import simulate
 
 
+def paper_run(scenario, disturbance, solver="fixed", **kw):
+    """A shared run of the paper's experiments: the Python engine, or C for the disturbed ones.
+
+    The disturbed fixed-step runs use the compiled engine, the C twin of the
+    blocks: it gives the Python engine's bits (tests/system/test_compiled.py
+    compares the undisturbed whole runs step by step, tests/unit/compiled the
+    three disturbances from straight and from a bent start), and the Python
+    engine's whole disturbed runs would cost half a minute of this suite.
+    The undisturbed runs and the continuous loop stay Python runs.
+    """
+    if disturbance != "none" and solver == "fixed":
+        kw["engine"] = "compiled"
+    return run(scenario, disturbance, solver=solver, **kw)
+
+
 def one_step_motion(result):
     """Largest tendon travel in one step: motor limit plus disturbance, mm."""
     amp = result.system.params.get("dist_amplitude") or [0.0]
@@ -28,11 +43,11 @@ def check_guarantees(result):
     "disturbance",
     [
         sharing("none", scenario="circle", disturbance="none"),
-        sharing("paper", scenario="circle", disturbance="paper"),
+        "paper",
     ],
 )
 def test_circle_settles_by_paper_time(disturbance):
-    r = run("circle", disturbance)
+    r = paper_run("circle", disturbance)
     m = r.metrics
     assert m["settling_time_s"] is not None and m["settling_time_s"] <= 3.6
     assert m["max_error_after_settling_mm"] < 1.0
@@ -51,9 +66,10 @@ def test_spiral_continuous_loop_settles_by_paper_time():
 @pytest.mark.parametrize(
     "disturbance, solver",
     [
-        sharing(dist, solver, scenario="spiral", disturbance=dist, solver=solver)
-        for dist in ("none", "paper")
-        for solver in ("fixed", "adaptive")
+        sharing("none", "fixed", scenario="spiral", disturbance="none", solver="fixed"),
+        sharing("none", "adaptive", scenario="spiral", disturbance="none", solver="adaptive"),
+        ("paper", "fixed"),
+        sharing("paper", "adaptive", scenario="spiral", disturbance="paper", solver="adaptive"),
     ],
 )
 def test_spiral_settles_by_the_paper_time(disturbance, solver):
@@ -65,7 +81,7 @@ def test_spiral_settles_by_the_paper_time(disturbance, solver):
     independent reference model gives the same times (test below), and the
     near-straight test shows how sensitive the exactly straight start is.
     """
-    m = run("spiral", disturbance, solver=solver).metrics
+    m = paper_run("spiral", disturbance, solver=solver).metrics
     assert m["settling_time_s"] is not None and m["settling_time_s"] <= 3.5
     assert m["max_error_after_settling_mm"] < 1.0
 
@@ -75,7 +91,7 @@ def test_spiral_settles_by_the_paper_time(disturbance, solver):
     [
         sharing("circle", "none", None, scenario="circle", disturbance="none"),
         sharing("spiral", "none", None, scenario="spiral", disturbance="none"),
-        sharing("spiral", "paper", 1.0, scenario="spiral", disturbance="paper"),
+        ("spiral", "paper", 1.0),
     ],
 )
 def test_loop_matches_an_independent_implementation_of_spec(scenario, disturbance, omega):
@@ -88,7 +104,7 @@ def test_loop_matches_an_independent_implementation_of_spec(scenario, disturbanc
     its length); its settling time equals the reference's because |e| stays
     below 1 mm after 4 s (asserted on the whole run).
     """
-    r = run(scenario, disturbance)
+    r = paper_run(scenario, disturbance)
     assert r.metrics["hold_events"] == 0  # the reference leaves the length-limit hold out
     trajectory = spec.circle if scenario == "circle" else spec.spiral
     dist = None if omega is None else spec.paper_disturbance(omega)
@@ -117,7 +133,8 @@ def test_spiral_settling_is_decided_by_the_clip_at_the_straight_start():
     only their signs, which pick the redundant configuration. Direction-keeping
     saturation (scale) settles every one of these starts by the paper's 3.0 s.
     """
-    kw = dict(scenario="spiral", disturbance="none", dt=DT, duration=6.0)
+    # the compiled engine (the Python engine's bits, tests/unit/compiled): nine 6 s runs
+    kw = dict(scenario="spiral", disturbance="none", dt=DT, duration=6.0, engine="compiled")
     exact = simulate(**kw).metrics["settling_time_s"]
     clip = [simulate(psi_s=p, **kw).metrics["settling_time_s"] for p in NEAR_STRAIGHT]
     scale = [
@@ -134,12 +151,12 @@ def test_spiral_settling_is_decided_by_the_clip_at_the_straight_start():
     "disturbance",
     [
         sharing("none", scenario="spiral", disturbance="none"),
-        sharing("paper", scenario="spiral", disturbance="paper"),
+        "paper",
     ],
 )
 def test_spiral_tracks_within_bounds(disturbance):
     """Regression guard on the measured spiral: settled by 3.2 s at 1 ms, then within 1 mm."""
-    r = run("spiral", disturbance)
+    r = paper_run("spiral", disturbance)
     m = r.metrics
     assert m["settling_time_s"] <= 3.2
     assert m["max_error_after_settling_mm"] < 1.0
@@ -148,23 +165,20 @@ def test_spiral_tracks_within_bounds(disturbance):
 
 
 def test_min_bending_objective_settles_spiral_fast():
-    m = run("spiral", "none", objective="min-bending", duration=10.0).metrics
+    m = run("spiral", "none", objective="min-bending", duration=10.0, engine="compiled").metrics
     assert m["settling_time_s"] <= 3.0
     assert m["max_error_after_settling_mm"] < 1.0
 
 
-@pytest.mark.parametrize(
-    "scenario",
-    [sharing(sc, scenario=sc, disturbance="differential") for sc in ("circle", "spiral")],
-)
+@pytest.mark.parametrize("scenario", ["circle", "spiral"])
 def test_differential_disturbance_bends_the_robot_and_is_rejected(scenario):
-    r = run(scenario, "differential")
+    r = paper_run(scenario, "differential")
     assert r.metrics["max_error_after_5s_mm"] < 2.0
     check_guarantees(r)
     # open loop (Kp = 0): the disturbance really moves the tip (by 29 mm on the
     # circle and 61 mm on the spiral within 3 s)
-    dist = run(scenario, "differential", kp=0.0, duration=3.0)
-    clean = run(scenario, "none", kp=0.0, duration=3.0)
+    dist = run(scenario, "differential", kp=0.0, duration=3.0, engine="compiled")
+    clean = run(scenario, "none", kp=0.0, duration=3.0, engine="compiled")
     gap = np.linalg.norm(dist.outputs["p"] - clean.outputs["p"], axis=0)
     assert gap.max() > 10.0
 
@@ -212,7 +226,7 @@ def test_reachability_is_checked_before_the_run():
 @pytest.mark.parametrize("scenario, bound", [("circle", 3.6), ("spiral", 3.0)])
 def test_direction_preserving_saturation_option(scenario, bound):
     """saturation="scale" (not the paper's clip) keeps the null-space motion out of the task."""
-    r = run(scenario, "paper", saturation="scale", duration=10.0)
+    r = paper_run(scenario, "paper", saturation="scale", duration=10.0)
     assert r.metrics["settling_time_s"] <= bound
     assert r.metrics["max_error_after_settling_mm"] < 1.0
     check_guarantees(r)
