@@ -588,6 +588,10 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
     def outfcn(t, x, u, params):
         ql = x.tolist()
         psi = inverse(ql)
+        if not math.isfinite(sum(psi)):
+            # lengths so large that theta overflowed: no tip exists (math.sin(inf)
+            # would raise); NaN, as fmu/model.c computes, makes Block name p
+            return [math.nan] * 3 + psi + ql
         return [*chain(psi, False)[1], *psi, *ql]
 
     return Block(

@@ -455,7 +455,16 @@ class Keeper:
         y, x : ndarray
             The chunk's outputs and states (one column per step).
         """
-        idx = np.arange(start, start + y.shape[1])
+        n = y.shape[1]
+        if self.stride == 1:
+            # every step is kept: slices, not a boolean mask (~30x the copy)
+            sl = slice(self.filled, self.filled + n)
+            self.index[sl] = np.arange(start, start + n)
+            self.y[:, sl] = y
+            self.x[:, sl] = x
+            self.filled += n
+            return
+        idx = np.arange(start, start + n)
         keep = (idx % self.stride == 0) | (idx == self.n - 1)
         k = int(np.count_nonzero(keep))
         sl = slice(self.filled, self.filled + k)

@@ -138,9 +138,24 @@ def _digest(source: str, source_dir: Path, version: str) -> str:
     for path in files:
         h.update(path.name.encode())
         h.update(b"\0")
-        h.update(path.read_bytes())
+        h.update(_file_digest(path))
         h.update(b"\0")
     return h.hexdigest()
+
+
+# sha256 of a source file by (path, mtime_ns, size): a run looks its library
+# up once, a study once per case, and reading and hashing every file each time
+# cost 1-4 ms; an edited file has a new mtime or size, so it is read again
+_FILE_DIGESTS: dict[tuple, bytes] = {}
+
+
+def _file_digest(path: Path) -> bytes:
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    digest = _FILE_DIGESTS.get(key)
+    if digest is None:
+        digest = _FILE_DIGESTS[key] = hashlib.sha256(path.read_bytes()).digest()
+    return digest
 
 
 def library_path(source: str, name: str) -> Path:

@@ -192,6 +192,11 @@ def test_a_non_finite_plant_output_later_in_a_run_names_the_plant():
     e = info.value
     assert e.block == "plant" and e.signal.startswith(("p[", "psi[")) and 0.0 < e.time < 0.2
     assert f"at t = {e.time:.6g} s" in str(e)
+    # the Python engine stops at the same step with the same words (it raised
+    # math.sin's "math domain error" once theta had overflowed)
+    with pytest.raises(NonFiniteError) as fast:
+        simulate("circle", omega_max=1e300, hold=False, kp=1e3, duration=0.2)
+    assert str(fast.value) == str(e)
 
 
 def test_unreachable_points_are_refused_as_by_the_fast_engine():
