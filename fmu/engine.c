@@ -5,8 +5,9 @@
  * The one translation unit of the shared library "tdcr_engine" that
  * tdcr_sys/compiled/engine.py loads with ctypes: it includes the plant
  * (model.c) and the controller blocks (blocks.c), whose functions stay
- * static, and exports tdcr_engine_run, tdcr_engine_positions and
- * tdcr_engine_floor only.
+ * static, and exports tdcr_engine_run, tdcr_engine_eval (the continuous
+ * loop of the adaptive solver), tdcr_engine_positions and tdcr_engine_floor
+ * only.
  *
  * A step is what tdcr_sys.loop.LoopEvaluator.step does on the discrete
  * loop, in its signal-flow order: the trajectory and the plant's outputs
@@ -136,9 +137,8 @@ typedef struct {
  * One step at t_k from state x: the outputs, or a non-finite/path-ended
  * status.  check = 0 skips the finiteness checks (the floor of the bench).
  */
-static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
+static int loop_eval(const Loop *L, double t, long k, const double x[TDCR_NQ], StepOut *o,
                      TdcrEngineStatus *st, int check) {
-    double t = (double)k * L->dt;
     int i;
     if (tdcr_trajectory(L->traj, t, o->traj, o->traj + 3) != TDCR_OK) {
         st->status = ENG_PATH_ENDED;
@@ -176,6 +176,24 @@ static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
     if (check && (i = first_nonfinite(o->motor, 3 * TDCR_NQ)) >= 0)
         return nonfinite(st, ENG_MOTOR, i, k, o->motor[i]);
     return ENG_OK;
+}
+
+/* One step at t_k = k dt (never accumulated): loop_eval at that time. */
+static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
+                     TdcrEngineStatus *st, int check) {
+    return loop_eval(L, (double)k * L->dt, k, x, o, st, check);
+}
+
+/* The 60 loop outputs of a step, in LOOP_OUTPUTS order, into row[r * stride]. */
+static void loop_outputs(const StepOut *o, double *row, long stride) {
+    const double *src[] = {o->plant, o->traj, o->ctrl + 3, o->plant + 3,
+                           o->plant + 3 + TDCR_NPSI, o->q_dot_cmd, o->motor,
+                           o->motor + TDCR_NQ, o->motor + 2 * TDCR_NQ};
+    static const int len[] = {3, 3, 3, TDCR_NPSI, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ};
+    long r = 0;
+    for (int s = 0; s < 9; s++) {
+        for (int i = 0; i < len[s]; i++, r++) row[r * stride] = src[s][i];
+    }
 }
 
 /* Steps gathered before they are copied into the caller's rows. */
@@ -240,15 +258,7 @@ TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *mode
         if (rc != ENG_OK) break;
         int c = (int)(j - b0);
         for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
-        /* rows in LOOP_OUTPUTS order from the blocks' own output lists */
-        const double *src[] = {o.plant, o.traj, o.ctrl + 3, o.plant + 3,
-                               o.plant + 3 + TDCR_NPSI, o.q_dot_cmd, o.motor,
-                               o.motor + TDCR_NQ, o.motor + 2 * TDCR_NQ};
-        static const int len[] = {3, 3, 3, TDCR_NPSI, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ};
-        int r = 0;
-        for (int s = 0; s < 9; s++) {
-            for (int i = 0; i < len[s]; i++, r++) blk_y[r][c] = src[s][i];
-        }
+        loop_outputs(&o, &blk_y[0][c], ENG_BLOCK);
         /* the discrete plant: x + dt u, one rounding per operation as numpy */
         for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + dt * o.motor[i];
         if (c == ENG_BLOCK - 1 || j == n - 1) {
@@ -313,6 +323,41 @@ TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *mo
         for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + dt * o.motor[i];
     }
     memcpy(x, xk, sizeof xk);
+    return ENG_OK;
+}
+
+/*
+ * The continuous loop (the adaptive solver): the same blocks at n given
+ * times t[j] (s) and states xs[i * n + j] (mm, a C-contiguous (9, n)
+ * array), for the plant integrator q' = q_dot.  Writes the loop outputs
+ * to y[r * n + j] (60 rows as tdcr_engine_run; NULL: not written) and the
+ * rate q_dot to dx[i * n + j] (mm/s; NULL: not written).  On a stop at
+ * point j (status != ENG_OK, st->step = j) the points before j are written.
+ */
+TDCR_EXPORT int tdcr_engine_eval(const TdcrModel *plant, const TdcrGeometry *model,
+                                 const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
+                                 const TdcrMotorParams *motor, const TdcrTrajectory *traj, long n,
+                                 const double *t, const double *xs, double *y, double *dx,
+                                 TdcrEngineStatus *st) {
+    /* no step size in the continuous loop: checked as a 1 s step would be */
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, 1.0);
+    if (check_args(&L, n, xs, st) != ENG_OK) return ENG_BAD_ARGS;
+    if (t == NULL) {
+        st->status = ENG_BAD_ARGS;
+        snprintf(st->msg, sizeof st->msg, "bad arguments (NULL times)");
+        return ENG_BAD_ARGS;
+    }
+    StepOut o;
+    double x[TDCR_NQ];
+    for (long j = 0; j < n; j++) {
+        for (int i = 0; i < TDCR_NQ; i++) x[i] = xs[i * n + j];
+        int rc = loop_eval(&L, t[j], j, x, &o, st, 1);
+        if (rc != ENG_OK) return rc;
+        if (y != NULL) loop_outputs(&o, y + j, n);
+        if (dx != NULL) {
+            for (int i = 0; i < TDCR_NQ; i++) dx[i * n + j] = o.motor[i];
+        }
+    }
     return ENG_OK;
 }
 

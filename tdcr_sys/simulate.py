@@ -294,10 +294,10 @@ def simulate(
     psi_s : array_like, optional
         Start configuration, rad (default straight, ``P_s = [0, 0, 150]``).
     engine : {"fast", "control", "compiled"}, optional
-        Fixed solver only: the signal-flow evaluator, python-control's
-        ``input_output_response`` (reference, slow), or the same loop in C
+        The signal-flow evaluator, python-control's ``input_output_response``
+        (reference, slow; fixed solver only), or the same loop in C
         (:mod:`tdcr_sys.compiled.engine`, built on first use; the built-in
-        plant and trajectories only).
+        plant and trajectories only; both solvers).
     progress : bool, optional
         Show a progress bar.
     stream : tdcr_sys.recording.ResultStream, optional
@@ -352,14 +352,15 @@ def _simulate(
     steps, dt, duration = _run_length(scen, trajectory, dt, duration, solver, limit)
     if engine == "control" and solver != "fixed":
         raise ParameterError(
-            "engine='control' needs solver='fixed' (the adaptive solver has one engine)",
+            "engine='control' needs solver='fixed' (the adaptive solver runs with "
+            "engine='fast' or 'compiled')",
             name="engine",
             value=engine,
         )
     if engine == "compiled":
         from tdcr_sys.compiled.engine import check_compiled
 
-        check_compiled(plant, solver)
+        check_compiled(plant)
     _check_plant_timebase(plant, dt if solver == "fixed" else 0)
     sys = closed_loop(
         scen,
@@ -409,9 +410,7 @@ def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
     try:
         rec = Recorder(sys.output_labels, metrics, keeper, stream)
         start = _time.perf_counter()
-        _RUNNERS[(solver, engine if solver == "fixed" else "fast")](
-            sys, steps, dt, x0, progress, rec
-        )
+        _RUNNERS[(solver, engine)](sys, steps, dt, x0, progress, rec)
         wall = _time.perf_counter() - start
         info = stream.close() if stream is not None else None
     except BaseException:
@@ -537,34 +536,79 @@ def _run_compiled(sys, steps, dt, x0, progress, rec):
 
 
 def _run_adaptive(sys, steps, dt, x0, progress, rec):
+    ev = LoopEvaluator(sys)
+
+    def outputs(times, x):
+        y = np.empty((sys.noutputs, times.size))
+        for j, t in enumerate(times.tolist()):
+            y[:, j] = ev.output(t, x[:, j])
+        return y
+
+    integrate(ev.rhs, outputs, steps, dt, x0, progress, rec)
+
+
+def integrate(rhs, outputs, steps, dt, x0, progress, rec):
+    """The continuous loop with LSODA, its outputs on the ``dt`` grid, into ``rec``.
+
+    The adaptive solver of both engines: the Python blocks or their C twin
+    give ``rhs`` and ``outputs``; the solver, its tolerances (rtol 1e-6,
+    atol 1e-8: the defaults of ``solve_ivp`` are far too loose for this
+    loop) and the recording are these.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, x) -> dx/dt`` (mm/s) of the loop state (tendon lengths, mm).
+    outputs : callable
+        ``outputs(times, x) -> y``: the loop outputs (rows) at the times (s)
+        and states (columns of ``x``, mm).
+    steps : int
+        Last grid index (``t_i = i dt``).
+    dt : float
+        Output grid, s.
+    x0 : ndarray
+        Start state, mm.
+    progress : bool
+        Show a progress bar (in 0.01 s of simulated time).
+    rec : tdcr_sys.recording.Recorder
+        Takes the chunks.
+
+    Raises
+    ------
+    SolverError
+        If LSODA fails.
+    """
     from scipy.integrate import solve_ivp
 
     from tdcr_sys.errors import SolverError
 
     times = np.arange(steps + 1) * dt
-    ev = LoopEvaluator(sys)
     bar = progress_bar(int(round(times[-1] * 100)), progress, "cs")
     last = [0]
 
-    def rhs(t, x):
+    def counted(t, x):
         if bar is not None and int(t * 100) > last[0]:
             bar.update(int(t * 100) - last[0])
             last[0] = int(t * 100)
-        return ev.rhs(t, x)
+        return rhs(t, x)
 
     sol = solve_ivp(
-        rhs, (times[0], times[-1]), x0, method="LSODA", t_eval=times, rtol=1e-6, atol=1e-8
+        counted, (times[0], times[-1]), x0, method="LSODA", t_eval=times, rtol=1e-6, atol=1e-8
     )
     if bar is not None:
         bar.close()
     if not sol.success:
         raise SolverError(f"adaptive solver failed: {sol.message}")
     for a, tc in _chunks(steps, dt):
-        x = sol.y[:, a : a + tc.size]
-        y = np.empty((sys.noutputs, tc.size))
-        for j, t in enumerate(tc.tolist()):
-            y[:, j] = ev.output(t, x[:, j])
-        rec.add(a, tc, y, x)
+        x = np.ascontiguousarray(sol.y[:, a : a + tc.size])
+        rec.add(a, tc, outputs(tc, x), x)
+
+
+def _run_compiled_adaptive(sys, steps, dt, x0, progress, rec):
+    from tdcr_sys.compiled.engine import continuous_loop
+
+    rhs, outputs = continuous_loop(sys)
+    integrate(rhs, outputs, steps, dt, x0, progress, rec)
 
 
 _RUNNERS = {
@@ -572,6 +616,7 @@ _RUNNERS = {
     ("fixed", "control"): _run_control,
     ("fixed", "compiled"): _run_compiled,
     ("adaptive", "fast"): _run_adaptive,
+    ("adaptive", "compiled"): _run_compiled_adaptive,
 }
 
 

@@ -93,10 +93,10 @@ def register(subparsers) -> None:
         "--engine",
         choices=["fast", "control", "compiled"],
         default="fast",
-        help="what steps the fixed-step loop: the Python blocks in signal-flow order "
+        help="what evaluates the loop: the Python blocks in signal-flow order "
         "(fast, default), python-control's input_output_response (control, the slow "
-        "reference) or the same loop in C (compiled, built on first use; Python plant "
-        "and built-in trajectories only)",
+        "reference; --solver fixed only) or the same loop in C (compiled, built on first "
+        "use; Python plant and built-in trajectories only; both solvers)",
     )
     p.add_argument(
         "--trajectory",
@@ -252,9 +252,10 @@ def _check_options(args, out) -> None:
         raise ParameterError(
             "--fmu PATH is only used with --plant fmu (the plant is 'python')", name="--fmu"
         )
-    if args.engine != "fast" and args.solver != "fixed":
+    if args.engine == "control" and args.solver != "fixed":
         raise ParameterError(
-            f"--engine {args.engine} needs --solver fixed (the adaptive solver has one engine)",
+            "--engine control needs --solver fixed (python-control steps the discrete loop; "
+            "the adaptive solver runs with --engine fast or compiled)",
             name="--engine",
         )
     if args.engine == "compiled" and args.plant != "python":

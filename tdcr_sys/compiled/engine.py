@@ -17,10 +17,11 @@ The shared library is built on first use from the package's C sources
 those sources change.
 
 What it runs: the fixed-step discrete loop of the built-in plant with a
-built-in trajectory (circle, spiral, fixed point, waypoints).  A
-replacement plant (``plant=``, e.g. the FMU), the adaptive solver and a
-Python trajectory (a callable or an object of one's own) need the Python
-engines.
+built-in trajectory (circle, spiral, fixed point, waypoints), and the
+continuous loop of the adaptive solver (:func:`continuous_loop`: the same
+blocks at the times and states LSODA asks for).  A replacement plant
+(``plant=``, e.g. the FMU) and a Python trajectory (a callable or an
+object of one's own) need the Python engines.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from tdcr_sys.scenarios import Circle, Spiral, StaticPoint, WaypointTrajectory, 
 
 __all__ = [
     "run_compiled",
+    "continuous_loop",
     "floor_seconds",
     "check_compiled",
     "compiled_reachable",
@@ -107,21 +109,22 @@ def library() -> ctypes.CDLL:
             ctypes.POINTER(Status),
         ]
         lib.tdcr_engine_positions.restype = ctypes.c_int
+        lib.tdcr_engine_eval.argtypes = [ptr] * 6 + [ctypes.c_long, dbl_p, dbl_p, out_p, out_p]
+        lib.tdcr_engine_eval.argtypes += [ctypes.POINTER(Status)]
+        lib.tdcr_engine_eval.restype = ctypes.c_int
         lib.tdcr_engine_noutputs.argtypes = []
         lib.tdcr_engine_noutputs.restype = ctypes.c_int
         _LIB = lib
     return lib
 
 
-def check_compiled(plant=None, solver: str = "fixed", trajectory=None) -> None:
+def check_compiled(plant=None, trajectory=None) -> None:
     """Refuse, before anything runs, what the compiled engine does not run.
 
     Parameters
     ----------
     plant : object, optional
         A replacement plant (not allowed).
-    solver : str, optional
-        ``"fixed"`` only.
     trajectory : object, optional
         The loop's trajectory object; one of :data:`COMPILED_TRAJECTORIES`.
 
@@ -137,14 +140,6 @@ def check_compiled(plant=None, solver: str = "fixed", trajectory=None) -> None:
             name="plant",
             value=plant,
             allowed="plant=None with engine='compiled'",
-        )
-    if solver != "fixed":
-        raise ParameterError(
-            f"engine='compiled' needs solver='fixed' (the discrete loop), got solver={solver!r}; "
-            "the adaptive solver runs with engine='fast'",
-            name="solver",
-            value=solver,
-            allowed="fixed",
         )
     if trajectory is not None and type(trajectory) not in COMPILED_TRAJECTORIES:
         kinds = ", ".join(t.__name__ for t in COMPILED_TRAJECTORIES)
@@ -214,9 +209,12 @@ class LoopStructs:
         return loop
 
 
-def _raise_status(st: Status, sys, dt: float, loop: LoopStructs):
-    """The Python engine's error for a C stop (same type, same message)."""
-    t = float(st.step * dt)
+def _raise_status(st: Status, sys, dt, loop: LoopStructs, time: float | None = None):
+    """The Python engine's error for a C stop (same type, same message) at step ``st.step``.
+
+    ``time`` (s) when the stop is not at ``st.step * dt`` (the continuous loop).
+    """
+    t = float(st.step * dt) if time is None else time
     if st.status == _NONFINITE:
         block = sys.syslist[st.block]
         sig = block.output_labels[st.signal]
@@ -341,6 +339,59 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
     finally:
         if bar is not None:
             bar.close()
+
+
+def continuous_loop(sys):
+    """The continuous loop's right-hand side and outputs from the C blocks.
+
+    The adaptive solver's two functions (:func:`tdcr_sys.simulate.integrate`)
+    for ``engine="compiled"``: the blocks are the discrete loop's, evaluated
+    at the times and states the solver asks for, and the plant is the
+    integrator ``q' = q_dot``.
+
+    Parameters
+    ----------
+    sys : control.InterconnectedSystem
+        The continuous loop of :func:`tdcr_sys.loop.closed_loop` (``dt = 0``).
+
+    Returns
+    -------
+    rhs : callable
+        ``rhs(t, x) -> q_dot`` (mm/s) at time t (s) and tendon lengths x (mm).
+    outputs : callable
+        ``outputs(times, x) -> y``: the 60 loop outputs (rows) at the times
+        (s) and the states (columns of the C-contiguous ``x``, mm).
+
+    Raises
+    ------
+    NonFiniteError
+        Naming block, signal and time, as the Python blocks.
+    """
+    loop = LoopStructs.of(sys)
+    lib = loop.lib
+    nout = lib.tdcr_engine_noutputs()
+    st = Status()
+    t_one = np.empty(1)
+    x_one = np.empty(9)
+
+    def call(times, x, y, dx):
+        rc = lib.tdcr_engine_eval(*loop.pointers, times.size, times, x, y, dx, ctypes.byref(st))
+        if rc != _OK:
+            _raise_status(st, sys, None, loop, time=float(times[st.step]))
+
+    def rhs(t, x):
+        t_one[0] = t
+        x_one[:] = x
+        dx = np.empty(9)
+        call(t_one, x_one, None, dx.ctypes.data)
+        return dx
+
+    def outputs(times, x):
+        y = np.empty((nout, times.size))
+        call(np.ascontiguousarray(times, dtype=float), x, y.ctypes.data, None)
+        return y
+
+    return rhs, outputs
 
 
 def floor_seconds(sys, steps: int, dt: float, x0, repeat: int = 3) -> float:

@@ -53,6 +53,9 @@ FREQUENCY_AND_DISTURBANCE = [
 
 _RUNS: dict = {}
 
+# xdist group of the modules that read the shared run (made once per worker)
+SHARED_GROUP = "stability-frequency-and-disturbance"
+
 
 def frequency_and_disturbance_run(tmp_path_factory) -> tuple[int, dict, object, str]:
     """The shared run: exit status, its JSON, its plot folder and stderr (once per session)."""

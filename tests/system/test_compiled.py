@@ -92,7 +92,6 @@ def test_cli_engine_compiled_writes_the_same_files(cli, tmp_path):
     "extra, needle",
     [
         (["--plant", "fmu"], "--engine compiled"),
-        (["--solver", "adaptive"], "--engine compiled needs --solver fixed"),
     ],
 )
 def test_cli_refuses_what_the_engine_does_not_run(cli, extra, needle):
@@ -144,14 +143,14 @@ def test_a_study_with_the_compiled_engine_equals_the_fast_one(cli, tmp_path):
 
 
 def test_the_engine_reaches_every_case_and_the_flag_overrides_the_file(cli, tmp_path):
-    # the adaptive solver runs with the fast engine only: a case run by the
-    # compiled one fails, and says so
-    text = '[base]\nsolver = "adaptive"\nduration = 0.01\n[run]\nengine = "compiled"\n'
+    # python-control's engine steps the discrete loop only: a case of the
+    # adaptive solver run by it fails, and says so
+    text = '[base]\nsolver = "adaptive"\nduration = 0.01\n[run]\nengine = "control"\n'
     path = write(tmp_path, text)
     res = cli("study", "run", str(path), "--out", str(tmp_path / "a"), "--workers", "1")
     assert res.returncode == 0, res.stderr
     (rec,) = st.storage.read_journal(tmp_path / "a").values()
-    assert rec["status"] == "failed" and "engine='compiled' needs solver='fixed'" in rec["error"]
+    assert rec["status"] == "failed" and "engine='control' needs solver='fixed'" in rec["error"]
     flag = ["--out", str(tmp_path / "b"), "--workers", "1", "--engine", "fast"]
     assert cli("study", "run", str(path), *flag).returncode == 0
     (rec,) = st.storage.read_journal(tmp_path / "b").values()

@@ -13,6 +13,10 @@ from support.cli import run_main
 from tdcr_sys.cli import stability_disturbance as ext
 from tdcr_sys.stability import disturbance as dist
 
+# the module shares one stability run with the other of --frequency/--disturbance
+# (support.stability_cli, made once per worker): both modules on one worker
+pytestmark = pytest.mark.xdist_group(stability_cli.SHARED_GROUP)
+
 
 @pytest.fixture(scope="module")
 def shared(tmp_path_factory):

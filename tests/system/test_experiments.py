@@ -12,16 +12,17 @@ from tdcr_sys.simulate import simulate
 
 
 def paper_run(scenario, disturbance, solver="fixed", **kw):
-    """A shared run of the paper's experiments: the Python engine, or C for the disturbed ones.
+    """A shared run of the paper's experiments: the Python engine, or its C twin.
 
-    The disturbed fixed-step runs use the compiled engine, the C twin of the
-    blocks: it gives the Python engine's bits (tests/system/test_compiled.py
-    compares the undisturbed whole runs step by step, tests/unit/compiled the
-    three disturbances from straight and from a bent start), and the Python
-    engine's whole disturbed runs would cost half a minute of this suite.
-    The undisturbed runs and the continuous loop stay Python runs.
+    The undisturbed fixed-step runs are the Python engine's; the disturbed
+    ones and the continuous loop (LSODA on the blocks) use the compiled
+    engine, the C twin of the blocks. It gives the Python engine's bits
+    (tests/system/test_compiled.py compares the undisturbed whole runs step
+    by step, tests/unit/compiled the three disturbances and the adaptive
+    solver from straight and from a bent start), and these whole runs on
+    the Python blocks would cost about a minute of this suite.
     """
-    if disturbance != "none" and solver == "fixed":
+    if disturbance != "none" or solver != "fixed":
         kw["engine"] = "compiled"
     return run(scenario, disturbance, solver=solver, **kw)
 
@@ -56,9 +57,8 @@ def test_circle_settles_by_paper_time(disturbance):
     check_guarantees(r)
 
 
-@shares("spiral", "none", "adaptive")
 def test_spiral_continuous_loop_settles_by_paper_time():
-    r = run("spiral", "none", solver="adaptive")
+    r = paper_run("spiral", "none", solver="adaptive")
     assert r.metrics["settling_time_s"] <= 3.0
     assert r.metrics["max_error_after_settling_mm"] < 1.0
 
@@ -67,9 +67,9 @@ def test_spiral_continuous_loop_settles_by_paper_time():
     "disturbance, solver",
     [
         sharing("none", "fixed", scenario="spiral", disturbance="none", solver="fixed"),
-        sharing("none", "adaptive", scenario="spiral", disturbance="none", solver="adaptive"),
+        ("none", "adaptive"),
         ("paper", "fixed"),
-        sharing("paper", "adaptive", scenario="spiral", disturbance="paper", solver="adaptive"),
+        ("paper", "adaptive"),
     ],
 )
 def test_spiral_settles_by_the_paper_time(disturbance, solver):
@@ -209,7 +209,7 @@ def test_error_decays_at_rate_kp_while_unsaturated(kp, k0, floor):
 @shares("circle", "none")
 def test_continuous_and_discrete_circle_agree_after_transient():
     fixed = run("circle", "none")
-    adaptive = run("circle", "none", solver="adaptive")
+    adaptive = paper_run("circle", "none", solver="adaptive")
     late = fixed.time >= 5.0
     gap = np.linalg.norm(fixed.outputs["p"][:, late] - adaptive.outputs["p"][:, late], axis=0)
     assert gap.max() < 0.1

@@ -14,6 +14,10 @@ from support.cli import run_main
 from tdcr_sys.cli.stability_frequency import CUT_NAMES
 from tdcr_sys.stability.frequency import CUTS
 
+# the module shares one stability run with the other of --frequency/--disturbance
+# (support.stability_cli, made once per worker): both modules on one worker
+pytestmark = pytest.mark.xdist_group(stability_cli.SHARED_GROUP)
+
 KP, DT = 30.0, stability_cli.FREQUENCY_DT
 
 

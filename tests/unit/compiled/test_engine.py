@@ -19,7 +19,13 @@ import pytest
 
 from tdcr_sys import blocks
 from tdcr_sys.compiled import engine
-from tdcr_sys.errors import NonFiniteError, ParameterError, ToolNotFoundError, UnreachableError
+from tdcr_sys.errors import (
+    NonFiniteError,
+    ParameterError,
+    SolverError,
+    ToolNotFoundError,
+    UnreachableError,
+)
 from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
 from tdcr_sys.recording import Keeper, Recorder, RunningMetrics
 from tdcr_sys.robot import Robot
@@ -214,7 +220,6 @@ def test_unreachable_points_are_refused_as_by_the_fast_engine():
     "kwargs, needle",
     [
         ({"plant": "plant"}, r"replacement plant.*engine='fast'"),
-        ({"solver": "adaptive"}, r"solver='fixed'"),
         ({"trajectory": lambda t: (40.0, 0.0, 120.0 + t)}, r"built-in trajectories.*FunctionTr"),
         ({"robot": Robot(segment_lengths=(50, 50))}, r"3 segments of 3 tendons"),
     ],
@@ -252,3 +257,35 @@ def test_the_benchs_floor_runs_the_same_steps():
     np.testing.assert_array_equal(x_floor, x_run)
     assert not np.array_equal(x_run, initial_state(sys))
     assert math.isfinite(engine.floor_seconds(sys, 300, 1e-3, initial_state(sys), repeat=1))
+
+
+@pytest.mark.parametrize(
+    "scenario, disturbance, psi_s",
+    [
+        ("circle", "none", None),
+        ("spiral", "paper", None),
+        ("circle", "differential", [0.3, 0.5, 0.2, -1.0, 0.1, 2.0]),
+    ],
+)
+def test_adaptive_solver_in_c_equals_the_python_blocks(scenario, disturbance, psi_s):
+    """LSODA on the C blocks' right-hand side takes the Python blocks' steps."""
+    kw = dict(solver="adaptive", duration=1.0, psi_s=psi_s)
+    fast = simulate(scenario, disturbance, **kw)
+    got = simulate(scenario, disturbance, engine="compiled", **kw)
+    assert got.params["engine"] == "compiled" and got.params["solver"] == "adaptive"
+    np.testing.assert_array_equal(got.time, fast.time)
+    assert np.abs(got.outputs["p"] - fast.outputs["p"]).max() <= TIP_TOL
+    np.testing.assert_allclose(got.outputs["q_dot"], fast.outputs["q_dot"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.states, fast.states, rtol=0, atol=1e-9)
+
+
+@pytest.mark.filterwarnings("ignore:lsoda")
+def test_a_run_away_continuous_loop_fails_as_on_the_python_blocks():
+    # unlimited motors, no hold, a huge gain: LSODA gives up on both engines alike
+    kw = dict(solver="adaptive", duration=0.2, omega_max=1e300, hold=False, kp=1e3)
+    errors = []
+    for eng in ("fast", "compiled"):
+        with pytest.raises((NonFiniteError, SolverError)) as info:
+            simulate("circle", engine=eng, **kw)
+        errors.append(info.value)
+    assert type(errors[0]) is type(errors[1]) and str(errors[0]) == str(errors[1])
