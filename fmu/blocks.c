@@ -15,15 +15,7 @@
 #ifndef TDCR_BLOCKS_C
 #define TDCR_BLOCKS_C
 
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#elif defined(_MSC_VER)
-#pragma fp_contract(off)
-#else
-#pragma STDC FP_CONTRACT OFF
-#endif
+#include "fp_exact.h"
 
 #include <math.h>
 

@@ -15,15 +15,7 @@
  * the trajectories of tdcr_sys.scenarios, so that a parameter set the
  * Python loop refuses does not initialize here either.
  */
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#elif defined(_MSC_VER)
-#pragma fp_contract(off)
-#else
-#pragma STDC FP_CONTRACT OFF
-#endif
+#include "fp_exact.h"
 
 #include "controller.h"
 

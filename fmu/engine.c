@@ -19,15 +19,7 @@
  * order Python checks them (tdcr_sys.blocks.Block), so that a run stops at
  * the same block, signal and step.
  */
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#elif defined(_MSC_VER)
-#pragma fp_contract(off)
-#else
-#pragma STDC FP_CONTRACT OFF
-#endif
+#include "fp_exact.h"
 
 #if defined(__GNUC__)
 /* the FMI accessors of model.c are not the engine's: unused here, on purpose */

@@ -9,15 +9,7 @@
  * the compiler flags (gcc ignores the standard pragma, hence its own).  The
  * sources need IEEE arithmetic, so no -ffast-math.
  */
-#if defined(__clang__)
-#pragma STDC FP_CONTRACT OFF
-#elif defined(__GNUC__)
-#pragma GCC optimize("fp-contract=off")
-#elif defined(_MSC_VER)
-#pragma fp_contract(off)
-#else
-#pragma STDC FP_CONTRACT OFF
-#endif
+#include "fp_exact.h"
 
 #include "model.h"
 

@@ -67,6 +67,7 @@ CONTROLLER_INCLUDED_FILES = (
     "blocks.h",
     "kinematics.c",
     "model.h",
+    "fp_exact.h",
 )
 MAX_WAYPOINTS = 32  # waypoint_t/x/y/z[0..31] (fmu/controller.h TDCR_MAX_WAYPOINTS)
 MAX_FILE_WAYPOINTS = 4096  # rows of resources/waypoints.csv (TDCR_MAX_FILE_WAYPOINTS)

@@ -84,7 +84,7 @@ FMI_VERSIONS = ("2.0", "3.0")
 SOURCE_FILES = ("fmi2.c",)  # listed in <SourceFiles> and buildDescription.xml
 FMI3_SOURCE_FILES = ("fmi3.c",)  # listed in buildDescription.xml
 # shipped in sources/, included, not compiled
-INCLUDED_FILES = ("plant.c", "model.c", "model.h", "kinematics.c")
+INCLUDED_FILES = ("plant.c", "model.c", "model.h", "kinematics.c", "fp_exact.h")
 
 # -ffp-contract=off: no fused multiply-add, so the C arithmetic stays the
 # same IEEE operations as robot.py even where the target has FMA (model.c
@@ -533,7 +533,7 @@ def render_build_description(fmi_version: str = "3.0") -> str:
     standard headers (``fmi2Functions.h``, ``fmi3Functions.h``, ...) are no
     part of the FMU: the importer supplies them.  The sources are safe to
     build with other flags too: all internal functions are static and
-    ``model.c`` turns floating-point contraction off by pragma; they need
+    ``fp_exact.h`` turns floating-point contraction off by pragma; they need
     IEEE arithmetic (no ``-ffast-math``).
 
     Parameters
@@ -554,7 +554,7 @@ def render_build_description(fmi_version: str = "3.0") -> str:
         '<fmiBuildDescription fmiVersion="3.0">',
         f'  <BuildConfiguration modelIdentifier="{MODEL_IDENTIFIER}"',
         f'    description="a shared library of {files[0]} (it includes model.c); the FMI '
-        "headers come from the importer; -ffp-contract=off (also a pragma in model.c) keeps "
+        "headers come from the importer; -ffp-contract=off (also a pragma, fp_exact.h) keeps "
         'the arithmetic that of tdcr_sys/robot.py; no -ffast-math">',
         f'    <SourceFileSet language="C99" compiler="gcc" compilerOptions="{flags}">',
     ]

@@ -52,7 +52,8 @@ def _api(version: str) -> set[str]:
 def test_sources_and_build_description(path, version, tmp_path):
     with zipfile.ZipFile(path) as zf:
         names = zf.namelist()
-    for f in ("controller.c", "controller.h", "blocks.c", "blocks.h", "kinematics.c", "model.h"):
+    sources = ("controller.c", "controller.h", "blocks.c", "blocks.h", "kinematics.c", "model.h")
+    for f in (*sources, "fp_exact.h"):
         assert f"sources/{f}" in names
     assert not [n for n in names if re.fullmatch(r"sources/fmi[23]\w*\.h", n)]
     root = ET.fromstring(zipfile.ZipFile(path).read("sources/buildDescription.xml"))

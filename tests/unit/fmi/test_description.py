@@ -134,7 +134,7 @@ def test_fmi3_archive_build_description_and_sources(fmu3_path):
     assert config.modelIdentifier == tfmi.MODEL_IDENTIFIER
     files = config.sourceFileSets[0].sourceFiles
     assert files == ["fmi3.c"]  # the FMI 3 glue, the one translation unit: it includes model.c
-    for f in files + ["model.c", "model.h", "kinematics.c", "tdcr_config.h"]:
+    for f in files + ["model.c", "model.h", "kinematics.c", "fp_exact.h", "tdcr_config.h"]:
         assert f"sources/{f}" in names
     assert not any("fmi2" in n for n in names)
     with zipfile.ZipFile(fmu3_path) as zf:
