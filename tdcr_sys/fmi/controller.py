@@ -20,24 +20,19 @@ place of the trajectory, controller, IK, tendon map and motor blocks of
 
 from __future__ import annotations
 
-import collections
-import contextlib
 import ctypes
-import os
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from tdcr_sys.blocks import Block, signal
-from tdcr_sys.errors import FmuError, ParameterError, TdcrError
-from tdcr_sys.fmi.check import check_archive
+from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
     CONTROLLER_INPUT_NAMES,
     CONTROLLER_OUTPUT_NAMES,
 )
-from tdcr_sys.fmi.plant import _collecting_callbacks, _collecting_log_message
+from tdcr_sys.fmi.instance import FmuInstance, read_model_description
 from tdcr_sys.validation import check_number
 
 __all__ = [
@@ -55,21 +50,11 @@ _SIZES = {"p": 3, "psi": 6, "q": 9, "q_dot": 9, "p_d": 3, "e": 3, "q_dot_cmd": 9
 _SIZES.update(omega=9, hold=9)
 _N_IN = len(CONTROLLER_INPUT_NAMES)
 _N_OUT = len(CONTROLLER_OUTPUT_NAMES)
-_ERROR_STATUS = 3
 
 
 def _read_description(path: Path):
     """The model description of ``path``, or ``FmuError`` if it is no controller FMU."""
-    import fmpy
-
-    try:
-        md = fmpy.read_model_description(str(path))
-    except Exception as exc:  # not a zip archive, no or a broken modelDescription.xml
-        raise FmuError(
-            f"{path} is not a readable FMU: {exc}",
-            function="read_model_description",
-            path=str(path),
-        ) from exc
+    md = read_model_description(path)
     if md.modelExchange is None or md.modelExchange.modelIdentifier != CONTROLLER_IDENTIFIER:
         raise FmuError(
             f"{path} is no {CONTROLLER_IDENTIFIER} FMU with a ModelExchange interface",
@@ -82,7 +67,7 @@ def _read_description(path: Path):
     return md
 
 
-class FmuController:
+class FmuController(FmuInstance):
     """A controller FMU evaluated through FMPy (``FMU2Model`` or ``FMU3Model``).
 
     :meth:`outputs` sets the time and the inputs and returns the outputs:
@@ -125,22 +110,16 @@ class FmuController:
     input_names = CONTROLLER_INPUT_NAMES
     output_names = CONTROLLER_OUTPUT_NAMES
 
+    _what = "controller FMU"
+    _closed_name = "FmuController"
+    _catch_any = True  # a parameter value that is no number is the FMU's initialization failing
+    _read_description = staticmethod(_read_description)
+
     def __init__(
         self, path: str | Path, instance_name: str = "controller", parameters: dict | None = None
     ):
-        import fmpy
-
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no FMU file at {path}")
-        self.path = path
-        check_archive(path)
-        self._md = _read_description(path)
+        super().__init__(path)
         self._vars = {v.name: v for v in self._md.modelVariables}
-        self.fmi3 = self._md.fmiVersion.startswith("3.")
-        self._unzip = fmpy.extract(str(path))
-        self._closed = False
-        self.log: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)
         try:
             self._open(instance_name)
             self.reset(parameters)
@@ -149,33 +128,13 @@ class FmuController:
             raise
 
     def _open(self, instance_name: str) -> None:
+        """Load and instantiate the FMU's ModelExchange interface; make the call buffers."""
         if self.fmi3:
             from fmpy.fmi3 import FMU3Model as model_class
         else:
             from fmpy.fmi2 import FMU2Model as model_class
-        cwd = os.getcwd()  # FMPy changes into the binary's folder and may stay there
-        try:
-            self._fmu = model_class(
-                guid=self._md.guid,
-                unzipDirectory=self._unzip,
-                modelIdentifier=CONTROLLER_IDENTIFIER,
-                instanceName=instance_name,
-            )
-        except Exception as exc:  # FMPy: a bare Exception, OSError or AttributeError
-            raise FmuError(
-                f"{self.path}: cannot load the FMU's binary: {exc}",
-                function="load",
-                path=str(self.path),
-            ) from exc
-        finally:
-            os.chdir(cwd)
-        with self._fmi_errors("instantiation"):
-            if self.fmi3:
-                self._logger = _collecting_log_message(self.log)
-                self._fmu.instantiate(loggingOn=True, logMessage=self._logger)
-            else:
-                self._callbacks, self._logger = _collecting_callbacks(self.log)
-                self._fmu.instantiate(callbacks=self._callbacks)
+        self._load(model_class, CONTROLLER_IDENTIFIER, instance_name)
+        self._instantiate()
         self._initialized = False
         vr = self._vars
         self._in_vr = (ctypes.c_uint * _N_IN)(
@@ -276,55 +235,6 @@ class FmuController:
                 f.fmi2SetReal(f.component, self._in_vr, _N_IN, self._in_val)
                 f.fmi2GetReal(f.component, self._out_vr, _N_OUT, self._out_val)
         return self._out_np.copy()
-
-    def close(self) -> None:
-        """Terminate and free the instance and delete its extracted files."""
-        if self._closed:
-            return
-        self._closed = True
-        with contextlib.suppress(Exception):
-            self._fmu.terminate()
-        with contextlib.suppress(Exception):
-            self._fmu.freeInstance()
-        shutil.rmtree(self._unzip, ignore_errors=True)
-
-    @contextlib.contextmanager
-    def _fmi_errors(self, what: str):
-        """Turn FMPy's exceptions into an FmuError with the FMU's last error message."""
-        from fmpy.fmi1 import FMICallException
-
-        try:
-            yield
-        except FMICallException as exc:
-            errors = [m for status, m in self.log if status >= _ERROR_STATUS]
-            raise FmuError(
-                f"controller FMU {what} failed: {errors[-1] if errors else exc}",
-                function=exc.function,
-                status=exc.status,
-                path=str(self.path),
-            ) from exc
-        except TdcrError:  # ours (an unknown parameter name) is clear as it is
-            raise
-        except Exception as exc:  # FMPy's instantiate raises a bare Exception
-            errors = [m for status, m in self.log if status >= _ERROR_STATUS]
-            raise FmuError(
-                f"controller FMU {what} failed: {errors[-1] if errors else exc}",
-                path=str(self.path),
-            ) from exc
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise FmuError("the FmuController is closed", path=str(self.path))
-
-    def __enter__(self) -> FmuController:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self):  # pragma: no cover - best effort at interpreter exit
-        with contextlib.suppress(Exception):
-            self.close()
 
 
 def _signals(names) -> list[str]:

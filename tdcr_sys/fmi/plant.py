@@ -14,15 +14,9 @@ one as a discrete python-control block that replaces
 
 from __future__ import annotations
 
-import collections
-import contextlib
 import ctypes
-import itertools
-import os
-import shutil
 import tempfile
 import warnings
-import weakref
 from pathlib import Path
 
 import numpy as np
@@ -30,104 +24,23 @@ import numpy as np
 from tdcr_sys.blocks import Block, signal
 from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.fmi.build import build_fmu
-from tdcr_sys.fmi.check import check_archive, robot_from_model_description
+from tdcr_sys.fmi.check import robot_from_model_description
 from tdcr_sys.fmi.description import INPUT_NAMES, MODEL_IDENTIFIER, OUTPUT_NAMES, PARAMETER_NAMES
+from tdcr_sys.fmi.instance import (
+    WARNING_STATUS,
+    FmuInstance,
+    read_model_description,
+)
+from tdcr_sys.fmi.instance import collecting_callbacks as _collecting_callbacks  # noqa: F401
+from tdcr_sys.fmi.instance import collecting_log_message as _collecting_log_message  # noqa: F401
 from tdcr_sys.validation import check_array, check_number
 
 __all__ = ["FmuPlant", "FmuPlantBlock", "fmu_plant_block"]
 
-# FMI status from which a log message explains a failed call (fmi2/fmi3 Error, Fatal)
-_ERROR_STATUS = 3
-_WARNING_STATUS = 1  # fmi2Warning, fmi3Warning: the call succeeded, the log says what is off
-
-
-# FMPy's native logger proxy formats the FMU's printf-style message and passes it
-# to ONE process-wide Python logger (the last one registered).  So there is one
-# logger here, never freed, that routes each message by the instance's
-# componentEnvironment to its sink; messages of instances made with FMPy's
-# default callbacks (no environment) are printed, as FMPy's own logger does.
-_SINKS: dict[int, object] = {}
-_NEXT_ENV = itertools.count(1)
-
-
-def _route(env, name, status, category, message) -> None:
-    sink = _SINKS.get(env or 0)
-    if sink is not None:
-        sink.append((int(status), message.decode("utf-8", "replace")))
-    elif not env:
-        from fmpy.fmi1 import printLogMessage
-
-        printLogMessage(env, name, status, category, message)
-
-
-_ROUTER = None  # the fmi2CallbackLoggerTYPE of _route, made on first use
-
-
-class _SinkKeeper:
-    """Keeps an instance's sink routed while referenced (``env``: its componentEnvironment)."""
-
-    def __init__(self, env: int):
-        self.env = env
-
-
-def _collecting_callbacks(sink):
-    """FMI 2 callbacks whose logger appends ``(status, message)`` to ``sink``.
-
-    Returns the callbacks struct and a keeper object; both must stay
-    referenced while the FMU instance lives (the sink is dropped with the
-    keeper).
-    """
-    global _ROUTER
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (
-        fmi2CallbackAllocateMemoryTYPE,
-        fmi2CallbackFreeMemoryTYPE,
-        fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE,
-    )
-    from fmpy.logging import addLoggerProxy
-
-    if _ROUTER is None:
-        _ROUTER = fmi2CallbackLoggerTYPE(_route)
-    env = next(_NEXT_ENV)
-    _SINKS[env] = sink
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = _ROUTER
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    callbacks.componentEnvironment = env
-    # the proxy formats the printf-style message before _route sees it
-    addLoggerProxy(ctypes.byref(callbacks))
-    keeper = _SinkKeeper(env)
-    weakref.finalize(keeper, _SINKS.pop, env, None)
-    return callbacks, keeper
-
-
-def _collecting_log_message(sink):
-    """FMI 3 ``logMessage`` callback appending ``(status, message)`` to ``sink``.
-
-    FMI 3 messages come formatted, with ``#`` written as ``##`` (``#vr#``
-    marks a value reference); the sink gets them with ``#`` restored.
-    """
-
-    def log(env, status, category, message):
-        sink.append((int(status), message.decode("utf-8", "replace").replace("##", "#")))
-
-    return log
-
 
 def _read_plant_description(path: Path):
     """The model description of ``path``, or ``FmuError`` if it is no CoSimulation plant FMU."""
-    import fmpy
-
-    try:
-        md = fmpy.read_model_description(str(path))
-    except Exception as exc:  # not a zip archive, no or a broken modelDescription.xml
-        raise FmuError(
-            f"{path} is not a readable FMU: {exc}",
-            function="read_model_description",
-            path=str(path),
-        ) from exc
+    md = read_model_description(path)
     if md.coSimulation is None:
         raise FmuError(f"{path} has no CoSimulation interface", path=str(path))
     names = {v.name for v in md.modelVariables}
@@ -137,7 +50,7 @@ def _read_plant_description(path: Path):
     return md
 
 
-class FmuPlant:
+class FmuPlant(FmuInstance):
     """The plant FMU stepped in CoSimulation through FMPy's ``FMU2Slave`` (or ``FMU3Slave``).
 
     Time is ``t_k = start_time + k dt`` (never accumulated).  Each
@@ -200,6 +113,10 @@ class FmuPlant:
     output_names = OUTPUT_NAMES
     input_names = INPUT_NAMES
 
+    _what = "FMU"
+    _closed_name = "FmuPlant"
+    _read_description = staticmethod(_read_plant_description)
+
     def __init__(
         self,
         path: str | Path,
@@ -207,56 +124,33 @@ class FmuPlant:
         start_time: float = 0.0,
         instance_name: str = "plant",
     ):
-        import fmpy
-        from fmpy.fmi2 import FMU2Slave
-
         self.dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
         self.start_time = check_number("start_time", start_time, unit="s")
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no FMU file at {path}")
-        self.path = path
-        check_archive(path)
-        self._md = _read_plant_description(path)
-        self._vr = {v.name: v.valueReference for v in self._md.modelVariables}
-        self.robot = robot_from_model_description(self._md)
-        self.fmi3 = self._md.fmiVersion.startswith("3.")
-        if self.fmi3:
-            from fmpy.fmi3 import FMU3Slave as slave_class
-        else:
-            slave_class = FMU2Slave
-        self._unzip = fmpy.extract(str(path))
-        self._closed = False
+        super().__init__(path)
         try:
-            self._open(slave_class, instance_name)
+            self._vr = {v.name: v.valueReference for v in self._md.modelVariables}
+            self.robot = robot_from_model_description(self._md)
+            self._open(instance_name)
         except BaseException:
             self.close()  # free the instance and delete the extracted files
             raise
 
-    def _open(self, slave_class, instance_name: str) -> None:
+    def _open(self, instance_name: str) -> None:
         """Load, instantiate and initialize the FMU extracted to ``self._unzip``."""
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Slave as slave_class
+        else:
+            from fmpy.fmi2 import FMU2Slave as slave_class
         vrs = self._vr
         ident = self._md.coSimulation.modelIdentifier
-        cwd = os.getcwd()  # FMPy changes into the binary's folder and stays there if loading fails
-        try:
-            self._slave = slave_class(
-                guid=self._md.guid,
-                unzipDirectory=self._unzip,
-                modelIdentifier=ident,
-                instanceName=instance_name,
-            )
-        except Exception as exc:  # FMPy: a bare Exception, OSError or AttributeError
-            raise FmuError(
-                f"{self.path}: cannot load the FMU's binary for {ident!r} (missing, not a "
-                f"shared library for this platform, or without the FMI functions): {exc}",
-                function="load",
-                path=str(self.path),
-            ) from exc
-        finally:
-            os.chdir(cwd)
-        # keep the FMU's messages (FMPy's default logger only prints them) so that
-        # a failing call can say why
-        self.log: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)
+        self._load(
+            slave_class,
+            ident,
+            instance_name,
+            f" for {ident!r} (missing, not a shared library for this platform, or without "
+            "the FMI functions)",
+        )
+        self._slave = self._fmu  # the CoSimulation instance (the benchmark steps it directly)
         self._instantiate()
         if self.fmi3:
             self._do_step_out = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool())
@@ -274,23 +168,6 @@ class FmuPlant:
         self._k = 0
         self._initialized = False
         self.reset()
-
-    def _instantiate(self) -> None:
-        """Instantiate with a logger that keeps the messages in ``self.log``."""
-        try:
-            if self.fmi3:
-                # FMI 3: without loggingOn the FMU must not log, not even errors
-                self._logger = _collecting_log_message(self.log)
-                self._slave.instantiate(loggingOn=True, logMessage=self._logger)
-            else:
-                self._callbacks, self._logger = _collecting_callbacks(self.log)
-                self._slave.instantiate(callbacks=self._callbacks)
-        except Exception as exc:  # FMPy only says "Failed to instantiate"; the FMU logged why
-            raise FmuError(
-                f"FMU instantiation failed: {self._last_error(exc)}",
-                function="instantiate",
-                path=str(self.path),
-            ) from exc
 
     # -------------------------------------------------------------- state
     @property
@@ -406,8 +283,8 @@ class FmuPlant:
             else:
                 s.fmi2SetReal(s.component, self._in_vr, 9, self._in_val)
                 status = s.fmi2DoStep(s.component, self.time, self.dt, 1)
-        if status == _WARNING_STATUS:
-            said = [m for st, m in self.log if st == _WARNING_STATUS]
+        if status == WARNING_STATUS:
+            said = [m for st, m in self.log if st == WARNING_STATUS]
             message = said[-1] if said else "(no message)"
             warnings.warn(f"FMU step at t = {self.time} s: {message}", RuntimeWarning, stacklevel=2)
         self._k += 1
@@ -427,51 +304,6 @@ class FmuPlant:
     def named_outputs(self) -> dict[str, float]:
         """Current outputs by FMI variable name (``p[0]``, ..., ``q[8]``)."""
         return dict(zip(OUTPUT_NAMES, self.outputs().tolist()))
-
-    def close(self) -> None:
-        """Terminate and free the FMU instance and delete its extracted files."""
-        if self._closed:
-            return
-        self._closed = True
-        with contextlib.suppress(Exception):
-            self._slave.terminate()
-        with contextlib.suppress(Exception):
-            self._slave.freeInstance()
-        shutil.rmtree(self._unzip, ignore_errors=True)
-
-    def _last_error(self, exc: BaseException) -> str:
-        """The FMU's last error message, or ``exc``'s text if it logged none."""
-        errors = [m for status, m in self.log if status >= _ERROR_STATUS]
-        return errors[-1] if errors else str(exc)
-
-    @contextlib.contextmanager
-    def _fmi_errors(self, what: str):
-        """Turn FMPy's FMICallException into an FmuError with the FMU's message."""
-        from fmpy.fmi1 import FMICallException
-
-        try:
-            yield
-        except FMICallException as exc:
-            raise FmuError(
-                f"FMU {what} failed: {self._last_error(exc)}",
-                function=exc.function,
-                status=exc.status,
-                path=str(self.path),
-            ) from exc
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise FmuError("the FmuPlant is closed", path=str(self.path))
-
-    def __enter__(self) -> FmuPlant:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self):  # pragma: no cover - best effort at interpreter exit
-        with contextlib.suppress(Exception):
-            self.close()
 
 
 class FmuPlantBlock(Block):
