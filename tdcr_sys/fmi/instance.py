@@ -163,9 +163,9 @@ def read_model_description(path: Path):
 class FmuInstance:
     """An FMU of ours extracted, loaded and instantiated through FMPy, with its log kept.
 
-    A subclass gives its FMU's checks (:meth:`_read_description`) and the
+    A subclass gives its FMU's checks (``_read_description``) and the
     words of its messages (``_what``, ``_closed_name``), then calls
-    :meth:`_load` and :meth:`_instantiate` in its ``_open``; the instance
+    ``_load`` and ``_instantiate`` in its ``_open``; the instance
     is ``self._fmu``.  A failure while opening closes what was opened.
 
     Parameters
