@@ -31,8 +31,6 @@ from tdcr_sys.fmi.instance import (
     FmuInstance,
     read_model_description,
 )
-from tdcr_sys.fmi.instance import collecting_callbacks as _collecting_callbacks  # noqa: F401
-from tdcr_sys.fmi.instance import collecting_log_message as _collecting_log_message  # noqa: F401
 from tdcr_sys.validation import check_array, check_number
 
 __all__ = ["FmuPlant", "FmuPlantBlock", "fmu_plant_block"]

@@ -167,10 +167,10 @@ class Fmi2Log:
     """FMI 2 callbacks whose log lines are kept (formatted by FMPy's native proxy)."""
 
     def __init__(self):
-        from tdcr_sys.fmi.plant import _collecting_callbacks
+        from tdcr_sys.fmi.instance import collecting_callbacks
 
         self.messages: list[tuple[int, str]] = []
-        self.callbacks, self._keep = _collecting_callbacks(self.messages)
+        self.callbacks, self._keep = collecting_callbacks(self.messages)
 
     def last_error(self) -> str:
         from fmpy.fmi2 import fmi2Error
@@ -183,10 +183,10 @@ class Fmi3Log:
     """An FMI 3 logMessage callback that keeps (status, message)."""
 
     def __init__(self):
-        from tdcr_sys.fmi.plant import _collecting_log_message
+        from tdcr_sys.fmi.instance import collecting_log_message
 
         self.messages: list[tuple[int, str]] = []
-        self.log = _collecting_log_message(self.messages)
+        self.log = collecting_log_message(self.messages)
 
     def last_error(self) -> str:
         from fmpy.fmi3 import fmi3Error
