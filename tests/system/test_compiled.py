@@ -44,8 +44,13 @@ def test_whole_paper_runs_equal_the_python_engine(scenario, disturbance):
     assert got.metrics["wall_time_s"] < ref.metrics["wall_time_s"] / 5
 
 
-# the other objective and saturation on the paper's experiments, over their first 5 s
+# the paper's experiments with the other disturbances, objective and saturation,
+# over their first 5 s from straight (the whole undisturbed runs are above)
 OPTION_RUNS = [
+    ("circle", "paper", {}),
+    ("spiral", "paper", {}),
+    ("circle", "differential", {}),
+    ("spiral", "differential", {}),
     ("spiral", "none", {"objective": "min-bending"}),
     ("circle", "paper", {"saturation": "scale"}),
     ("spiral", "paper", {"saturation": "scale"}),
