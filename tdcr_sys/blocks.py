@@ -52,6 +52,7 @@ __all__ = [
     "tendon_map_block",
     "motor_block",
     "plant_block",
+    "plant_outputs",
     "Block",
     "signal",
 ]
@@ -546,6 +547,40 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
     )
 
 
+def plant_outputs(robot: Robot):
+    """The FK plant's output map: tendon lengths to ``[p, psi, q]``, one function.
+
+    ``psi = config_from_tendons(q)`` (the exact inverse), ``p = tip(psi)``;
+    every plant of the package (this block, the lagged and the Jacobi
+    plants, the tip of a run's states) takes its outputs from here.
+
+    Parameters
+    ----------
+    robot : Robot
+        Kinematics.
+
+    Returns
+    -------
+    callable
+        ``outputs(q) -> list``: ``q`` a list of tendon lengths (mm, not
+        checked: the hot path); the tip (mm), the configuration (rad) and
+        ``q``.  Where the lengths are so large that theta overflowed, the
+        tip is NaN (as fmu/model.c computes it), which the block's finite
+        check reports on ``p``.
+    """
+    inverse = robot.config_from_tendons_list
+    chain = robot._chain
+
+    def outputs(ql: list) -> list:
+        psi = inverse(ql)
+        if not math.isfinite(sum(psi)):
+            # no tip exists (math.sin(inf) would raise)
+            return [math.nan] * 3 + psi + ql
+        return [*chain(psi, False)[1], *psi, *ql]
+
+    return outputs
+
+
 def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
     """The FK plant: tendon lengths integrate their rates; outputs via the exact inverse.
 
@@ -570,8 +605,7 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         (rad), ``q[0..nm-1]`` (mm); states ``q[0..nm-1]`` (mm).
     """
     nt = robot.n_tendons
-    inverse = robot.config_from_tendons_list
-    chain = robot._chain
+    outputs = plant_outputs(robot)
     kw = _dt_kw(dt)
     step = kw["dt"]
 
@@ -586,13 +620,7 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
             return u
 
     def outfcn(t, x, u, params):
-        ql = x.tolist()
-        psi = inverse(ql)
-        if not math.isfinite(sum(psi)):
-            # lengths so large that theta overflowed: no tip exists (math.sin(inf)
-            # would raise); NaN, as fmu/model.c computes, makes Block name p
-            return [math.nan] * 3 + psi + ql
-        return [*chain(psi, False)[1], *psi, *ql]
+        return outputs(x.tolist())
 
     return Block(
         updfcn,

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.blocks import Block, signal
+from tdcr_sys.blocks import Block, plant_outputs, signal
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
 from tdcr_sys.robot import Robot
 from tdcr_sys.validation import check_choice, check_integer, check_number
@@ -58,6 +58,7 @@ __all__ = [
     "jacobi_plant_block",
     "simulate_jacobi",
     "plant_tip",
+    "importer_env",
     "CosimRun",
     "run_ssp",
     "default_record",
@@ -101,8 +102,7 @@ class JacobiPlantBlock(Block):
             raise ParameterError(f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot")
         step = check_number("dt", dt, 0.0, lo_open=True, unit="s")
         nt = robot.n_tendons
-        inverse = robot.config_from_tendons_list
-        chain = robot._chain
+        outputs = plant_outputs(robot)
         # the last few states reached and where they came from: the evaluators
         # ask for the outputs at the state of the current step only
         self._previous: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
@@ -121,9 +121,7 @@ class JacobiPlantBlock(Block):
 
         def outfcn(t, x, u, params):
             seen = self._previous.get(np.asarray(x, dtype=float).tobytes())
-            ql = (x if seen is None else seen).tolist()
-            psi = inverse(ql)
-            return [*chain(psi, False)[1], *psi, *ql]
+            return outputs((x if seen is None else seen).tolist())
 
         super().__init__(
             updfcn,
@@ -325,12 +323,13 @@ def plant_tip(result) -> np.ndarray:
     -------
     ndarray
         Shape (3, N), mm: the plant's output ``p`` at the states (the same
-        operations as :func:`tdcr_sys.blocks.plant_block`).
+        operations as :func:`tdcr_sys.blocks.plant_block`: its
+        :func:`~tdcr_sys.blocks.plant_outputs`).
     """
     robot = result.system.robot
-    inverse, chain = robot.config_from_tendons_list, robot._chain
+    outputs = plant_outputs(robot)
     q = np.asarray(result.states)[: robot.n_tendons]
-    return np.array([chain(inverse(col.tolist()), False)[1] for col in q.T]).T
+    return np.array([outputs(col.tolist())[:3] for col in q.T]).T
 
 
 # ------------------------------------------------------------ the importers
@@ -472,7 +471,29 @@ def _tbb_library_dir() -> Path | None:
     return None
 
 
-def _importer_env(importer: str) -> dict:
+def importer_env(importer: str) -> dict:
+    """The environment a subprocess needs to load ``importer`` (a copy of this one's).
+
+    Ecos's libecosc.so needs libtbb.so.12, which the ``tbb`` wheel puts in
+    ``<prefix>/lib``, outside the loader's search path: its folder goes
+    first in ``LD_LIBRARY_PATH``, which the loader reads at process start
+    only (hence a subprocess).
+
+    Parameters
+    ----------
+    importer : {"libcosim", "ecos"}
+        The co-simulation master.
+
+    Returns
+    -------
+    dict
+        Environment variables for ``subprocess.run(..., env=...)``.
+
+    Raises
+    ------
+    ToolNotFoundError
+        When its Python package (or, for Ecos, the tbb library) is missing.
+    """
     module = {"libcosim": "libcosimpy", "ecos": "ecospy"}[importer]
     if importlib.util.find_spec(module) is None:
         raise ToolNotFoundError(
@@ -543,7 +564,7 @@ def run_ssp(
     if not ssp.is_file():
         raise ParameterError(f"no SSP package at {ssp}", name="ssp", value=str(ssp))
     record = default_record() if record is None else [(e, list(n)) for e, n in record]
-    env = _importer_env(importer)
+    env = importer_env(importer)
     script = _LIBCOSIM_SCRIPT if importer == "libcosim" else _ECOS_SCRIPT
     case = {"dt": dt, "steps": steps, "record": record, "parameter_set": PARAMETER_SET}
     with tempfile.TemporaryDirectory(prefix="tdcr_cosim_") as tmp:

@@ -209,8 +209,7 @@ def lagged_plant_block(robot: Robot, tau: float, dt: float = 0, name: str = "pla
     """
     tau = check_number("tau", tau, 0.0, lo_open=True, unit="s")
     nt = robot.n_tendons
-    inverse = robot.config_from_tendons_list
-    chain = robot._chain
+    outputs = blocks.plant_outputs(robot)
     step = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
     if step > 0:
         a = math.exp(-step / tau)
@@ -226,9 +225,7 @@ def lagged_plant_block(robot: Robot, tau: float, dt: float = 0, name: str = "pla
             return np.concatenate([x[nt:], (u - x[nt:]) / tau])
 
     def outfcn(t, x, u, params):
-        ql = x[:nt].tolist()
-        psi = inverse(ql)
-        return [*chain(psi, False)[1], *psi, *ql]
+        return outputs(x[:nt].tolist())
 
     return blocks.Block(
         updfcn,
