@@ -8,7 +8,6 @@ from __future__ import annotations
 import importlib.metadata
 import importlib.util
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -21,7 +20,8 @@ from support.fmu import controller_fmu, edited_fmu, replaced_member, waypoint_fi
 
 from tdcr_sys import Robot
 from tdcr_sys import fmi as tfmi
-from tdcr_sys.errors import FmuError
+from tdcr_sys.cosim import importer_env
+from tdcr_sys.errors import FmuError, ToolNotFoundError
 from tdcr_sys.fmi.controller_description import CONTROLLER_INPUT_NAMES, CONTROLLER_OUTPUT_NAMES
 
 if shutil.which("gcc") is None:
@@ -208,18 +208,6 @@ def fmpy_rows(fmu: Path, case: dict) -> np.ndarray:
         return np.array([c.outputs((k + 1) * DT, r[:3], r[3:9], r[9:]) for k, r in enumerate(u)])
 
 
-def _tbb_library_dir() -> Path | None:
-    """Folder of libtbb.so.12 from the ``tbb`` wheel (ecospy needs it)."""
-    try:
-        files = importlib.metadata.files("tbb") or []
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for f in files:
-        if f.name == "libtbb.so.12":
-            return Path(f.locate()).resolve().parent
-    return None
-
-
 @pytest.mark.parametrize("importer", ["libcosim", "ecos"])
 def test_importers_step_like_fmpy(importer, file_path, version, tmp_path):
     """A step gives the outputs at its end for the inputs set before it, in every importer
@@ -232,15 +220,10 @@ def test_importers_step_like_fmpy(importer, file_path, version, tmp_path):
             pytest.skip("libcosim imports FMI 2.0 FMUs only")
         script = LIBCOSIM_SCRIPT
     else:
-        if importlib.util.find_spec("ecospy") is None:
-            pytest.skip("ecospy is not installed (pip install -e '.[test]')")
-        tbb = _tbb_library_dir()
-        if tbb is None:
-            pytest.skip("the tbb wheel (libtbb.so.12, needed by ecospy) is not installed")
-        env = dict(os.environ)
-        env["LD_LIBRARY_PATH"] = os.pathsep.join(
-            p for p in (str(tbb), env.get("LD_LIBRARY_PATH", "")) if p
-        )
+        try:
+            env = importer_env("ecos")  # ecospy and the tbb library it loads
+        except ToolNotFoundError as exc:
+            pytest.skip(str(exc))
         script = ECOS_SCRIPT
     case = importer_case()
     rows = run_importer(script, file_path, tmp_path, case, env=env)

@@ -9,7 +9,6 @@ import ctypes
 import importlib.metadata
 import importlib.util
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -37,6 +36,8 @@ from support.fmu import (
 
 from tdcr_sys import Robot
 from tdcr_sys import fmi as tfmi
+from tdcr_sys.cosim import importer_env
+from tdcr_sys.errors import ToolNotFoundError
 
 if shutil.which("gcc") is None:
     pytest.skip("gcc is not installed: the FMU cannot be built", allow_module_level=True)
@@ -287,32 +288,13 @@ def test_libcosim_steps_like_fmpy(fmu2_path, tmp_path):
     assert np.max(np.abs(rows - expected)) <= TOL
 
 
-def _tbb_library_dir() -> Path | None:
-    """Folder of libtbb.so.12 from the ``tbb`` wheel (it installs into <prefix>/lib)."""
-    try:
-        files = importlib.metadata.files("tbb") or []
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for f in files:
-        if f.name == "libtbb.so.12":
-            return Path(f.locate()).resolve().parent
-    return None
-
-
 def test_ecos_steps_like_fmpy(fmu_path, tmp_path, fmpy_importer_rows):
     """Ecos (fmi4c inside, an importer independent of FMPy) runs the FMU alike."""
-    if importlib.util.find_spec("ecospy") is None:
-        pytest.skip("ecospy is not installed (pip install -e '.[test]')")
-    tbb = _tbb_library_dir()
-    if tbb is None:
-        pytest.skip("the tbb wheel (libtbb.so.12, needed by ecospy) is not installed")
-    # libecosc.so needs libtbb.so.12, which the tbb wheel puts in <prefix>/lib,
-    # outside the loader's search path: the loader reads LD_LIBRARY_PATH only at
-    # process start, hence a subprocess.
-    env = dict(os.environ)
-    env["LD_LIBRARY_PATH"] = os.pathsep.join(
-        p for p in (str(tbb), env.get("LD_LIBRARY_PATH", "")) if p
-    )
+    try:
+        # ecospy and the tbb library it loads, on the subprocess's loader path
+        env = importer_env("ecos")
+    except ToolNotFoundError as exc:
+        pytest.skip(str(exc))
     rows = run_importer(ECOS_SCRIPT, fmu_path, tmp_path, env=env)
     assert rows.shape == fmpy_importer_rows.shape
     assert np.max(np.abs(rows - fmpy_importer_rows)) <= TOL
