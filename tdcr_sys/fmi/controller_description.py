@@ -22,10 +22,10 @@ from tdcr_sys.fmi.description import (
     _UNIT_LINES,
     FMI_VERSIONS,
     MODEL_IDENTIFIER,
-    SOURCE_FILES,
     _guid,
     _num,
     check_robot,
+    interface_lines,
     render_build_description,
 )
 from tdcr_sys.robot import Robot
@@ -532,21 +532,7 @@ def _render_controller_xml2(starts: dict, guid: str) -> str:
         '  numberOfEventIndicators="0">',
         "",
     ]
-    sources = ["    <SourceFiles>", *[f'      <File name="{f}"/>' for f in SOURCE_FILES]]
-    sources += ["    </SourceFiles>"]
-    common = (
-        f'modelIdentifier="{ident}" canNotUseMemoryManagementFunctions="true" '
-        'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
-        'providesDirectionalDerivative="false"'
-    )
-    lines += [f'  <ModelExchange {common} completedIntegratorStepNotNeeded="true">']
-    lines += sources + ["  </ModelExchange>", ""]
-    lines += [
-        f"  <CoSimulation {common}",
-        '    canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false"',
-        '    maxOutputDerivativeOrder="0" canRunAsynchronuously="false">',
-    ]
-    lines += sources + ["  </CoSimulation>", ""]
+    lines += interface_lines(ident, "2.0")
     lines += _ctrl_units() + list(_CTRL_LOG) + [_CTRL_EXPERIMENT, "", "  <ModelVariables>"]
     for name, vr, block in layout:
         attrs = _ctrl_variable_attrs(name, vr, block)
@@ -585,22 +571,7 @@ def _render_controller_xml3(starts: dict, token: str) -> str:
         '  variableNamingConvention="structured">',
         "",
     ]
-    common = (
-        f'modelIdentifier="{ident}" canGetAndSetFMUState="false" '
-        'canSerializeFMUState="false"\n    providesDirectionalDerivatives="false" '
-        'providesAdjointDerivatives="false" providesPerElementDependencies="false"'
-    )
-    lines += [
-        f"  <ModelExchange {common}",
-        '    needsCompletedIntegratorStep="false" providesEvaluateDiscreteStates="false"/>',
-        "",
-        f"  <CoSimulation {common}",
-        '    canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0"',
-        '    providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"',
-        '    canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"',
-        '    providesEvaluateDiscreteStates="false"/>',
-        "",
-    ]
+    lines += interface_lines(ident, "3.0")
     lines += _ctrl_units() + list(_CTRL_LOG) + [_CTRL_EXPERIMENT, "", "  <ModelVariables>"]
     lines += [
         f'    <Float64 name="time" valueReference="{CONTROLLER_TIME_VALUE_REFERENCE}" '

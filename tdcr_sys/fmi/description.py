@@ -66,6 +66,7 @@ __all__ = [
     "FMI3_SOURCE_FILES",
     "INCLUDED_FILES",
     "CFLAGS",
+    "interface_lines",
     "TIME_VALUE_REFERENCE",
     "INPUT_NAMES",
     "OUTPUT_NAMES",
@@ -375,22 +376,7 @@ def _xml2_header(guid: str) -> list[str]:
         '  numberOfEventIndicators="0">',
         "",
     ]
-    sources = ["    <SourceFiles>"]
-    sources += [f'      <File name="{f}"/>' for f in SOURCE_FILES]
-    sources += ["    </SourceFiles>"]
-    common = (
-        f'modelIdentifier="{MODEL_IDENTIFIER}" canNotUseMemoryManagementFunctions="true" '
-        'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
-        'providesDirectionalDerivative="false"'
-    )
-    lines += [f'  <ModelExchange {common} completedIntegratorStepNotNeeded="true">']
-    lines += sources + ["  </ModelExchange>", ""]
-    lines += [
-        f"  <CoSimulation {common}",
-        '    canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false"',
-        '    maxOutputDerivativeOrder="0" canRunAsynchronuously="false">',
-    ]
-    lines += sources + ["  </CoSimulation>", ""]
+    lines += interface_lines(MODEL_IDENTIFIER, "2.0")
     lines += ["  <UnitDefinitions>", *_UNIT_LINES, "  </UnitDefinitions>", ""]
     lines += [
         "  <LogCategories>",
@@ -442,6 +428,62 @@ def _render_xml(robot: Robot, guid: str) -> str:
     return "\n".join(lines)
 
 
+def interface_lines(identifier: str, fmi_version: str) -> list[str]:
+    """The ``<ModelExchange>`` and ``<CoSimulation>`` elements of one of our FMUs.
+
+    Both FMUs (the plant and the controller) declare the same capabilities
+    and share the FMI glue; only the model identifier differs.  FMI 2.0
+    lists the one translation unit under each interface; FMI 3.0 lists the
+    sources in ``sources/buildDescription.xml`` instead.
+
+    Parameters
+    ----------
+    identifier : str
+        The ``modelIdentifier`` (the binary's name).
+    fmi_version : {"2.0", "3.0"}
+        FMI version of the description.
+
+    Returns
+    -------
+    list of str
+        Lines of the model description, each element followed by a blank line.
+    """
+    check_choice("fmi_version", fmi_version, FMI_VERSIONS)
+    if fmi_version == "2.0":
+        sources = ["    <SourceFiles>"]
+        sources += [f'      <File name="{f}"/>' for f in SOURCE_FILES]
+        sources += ["    </SourceFiles>"]
+        common = (
+            f'modelIdentifier="{identifier}" canNotUseMemoryManagementFunctions="true" '
+            'canGetAndSetFMUstate="false" canSerializeFMUstate="false" '
+            'providesDirectionalDerivative="false"'
+        )
+        lines = [f'  <ModelExchange {common} completedIntegratorStepNotNeeded="true">']
+        lines += sources + ["  </ModelExchange>", ""]
+        lines += [
+            f"  <CoSimulation {common}",
+            '    canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false"',
+            '    maxOutputDerivativeOrder="0" canRunAsynchronuously="false">',
+        ]
+        return lines + sources + ["  </CoSimulation>", ""]
+    common = (
+        f'modelIdentifier="{identifier}" canGetAndSetFMUState="false" '
+        'canSerializeFMUState="false"\n    providesDirectionalDerivatives="false" '
+        'providesAdjointDerivatives="false" providesPerElementDependencies="false"'
+    )
+    return [
+        f"  <ModelExchange {common}",
+        '    needsCompletedIntegratorStep="false" providesEvaluateDiscreteStates="false"/>',
+        "",
+        f"  <CoSimulation {common}",
+        '    canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0"',
+        '    providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"',
+        '    canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"',
+        '    providesEvaluateDiscreteStates="false"/>',
+        "",
+    ]
+
+
 def _xml3_header(token: str) -> list[str]:
     """FMI 3.0: the root element's attributes, the two interfaces, units and log categories."""
     lines = [
@@ -455,23 +497,7 @@ def _xml3_header(token: str) -> list[str]:
         '  variableNamingConvention="structured">',
         "",
     ]
-    # the sources are listed in sources/buildDescription.xml (FMI 3)
-    common = (
-        f'modelIdentifier="{MODEL_IDENTIFIER}" canGetAndSetFMUState="false" '
-        'canSerializeFMUState="false"\n    providesDirectionalDerivatives="false" '
-        'providesAdjointDerivatives="false" providesPerElementDependencies="false"'
-    )
-    lines += [
-        f"  <ModelExchange {common}",
-        '    needsCompletedIntegratorStep="false" providesEvaluateDiscreteStates="false"/>',
-        "",
-        f"  <CoSimulation {common}",
-        '    canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="0"',
-        '    providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"',
-        '    canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"',
-        '    providesEvaluateDiscreteStates="false"/>',
-        "",
-    ]
+    lines += interface_lines(MODEL_IDENTIFIER, "3.0")
     lines += ["  <UnitDefinitions>", *_UNIT_LINES]
     lines += ['    <Unit name="s"><BaseUnit s="1"/></Unit>', "  </UnitDefinitions>", ""]
     lines += [
