@@ -373,10 +373,10 @@ def _simulate(
     )
     _check_path_covers(sys.trajectory, steps * dt, duration)
     if engine == "compiled":
-        from tdcr_sys.compiled.engine import check_compiled, compiled_reachable
+        from tdcr_sys.compiled.engine import compiled_reachable
 
-        check_compiled(trajectory=sys.trajectory)
         # the same check from the C trajectory: the Python one is most of a short run
+        # (its structs refuse a trajectory the C code cannot run, before anything runs)
         compiled_reachable(sys, steps, dt)
     else:
         for a in range(0, steps + 1, 100_000):
