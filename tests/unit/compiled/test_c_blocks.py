@@ -69,8 +69,10 @@ def configurations(rng, n=N) -> np.ndarray:
     return psi
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def rng():
+    # one per test: a test's inputs do not depend on which tests ran before it
+    # on its worker (xdist's order varies)
     return np.random.default_rng(20261221)
 
 
@@ -192,7 +194,11 @@ def test_pinv_fallback_is_numpy_pinv(clib, rng):
         w = rng.normal(size=(len(jac), 3))
         expected = np.array([np.linalg.pinv(j, rcond=1e-10) @ x for j, x in zip(jac, w)])
         got = cblocks.pinv_svd_apply(jac, w)
-        scale = np.linalg.norm(expected, axis=1, keepdims=True)
+        # relative to |J#| |w|, what round-off in J# w is proportional to: for a w
+        # almost orthogonal to the range of a rank-1 J, |J# w| is itself a
+        # cancellation residue ~1e-5 |J#| |w|, not a scale of its error
+        norm = np.array([np.linalg.norm(np.linalg.pinv(j, rcond=1e-10), 2) for j in jac])
+        scale = (norm * np.linalg.norm(w, axis=1))[:, None]
         assert np.all(np.abs(got - expected) <= 1e-12 * scale)
 
 
