@@ -102,8 +102,16 @@ class StagedFile:
 
     def __init__(self, path):
         self.path = Path(path)
-        fd, self.tmp = _mkstemp(self.path)
-        os.close(fd)
+        self.tmp = None
+        fd, tmp = _mkstemp(self.path)
+        try:
+            os.close(fd)
+        except BaseException:
+            # a SIGTERM (turned into an exception) here would leave a file
+            # nobody holds: the object is never returned to be discarded
+            os.unlink(tmp)
+            raise
+        self.tmp = tmp
 
     def discard(self) -> None:
         """Remove the temporary file (nothing happens once it is placed or removed)."""
