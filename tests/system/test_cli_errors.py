@@ -1,7 +1,9 @@
 """The command line under bad input: one line on stderr, exit 2, no half-written files."""
 
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 from hypothesis import given, settings
@@ -48,19 +50,25 @@ TOKENS = [
 
 
 def test_interrupted_cli_run_leaves_no_half_written_files(tmp_path):
+    """Ctrl-C while the results stream to their temporary file: exit 130, nothing left."""
     out = tmp_path / "run"
     proc = subprocess.Popen(
         [sys.executable, "-m", "tdcr_sys.cli", "simulate", "--duration", "30", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    import time
-
-    time.sleep(1.5)
-    proc.send_signal(subprocess.signal.SIGINT)
-    proc.communicate(timeout=60)
-    assert proc.returncode != 0
-    assert not (out / "result.csv").exists() and not (out / "summary.json").exists()
+    # a fixed sleep could land in an import, and python-control's optional
+    # imports (a bare except) swallow a KeyboardInterrupt there: the run then
+    # finished with exit 0 (seen once on a loaded machine)
+    deadline = time.monotonic() + 60
+    while not list(out.glob(".result.csv.*")) and proc.poll() is None:
+        assert time.monotonic() < deadline, "the run never started writing"
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    # the folder the run made goes with it: no result, whole or half
+    assert not out.exists()
 
 
 @settings(max_examples=300, deadline=None)
