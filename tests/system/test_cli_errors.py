@@ -56,10 +56,11 @@ def test_interrupted_cli_run_leaves_no_half_written_files(tmp_path):
         [sys.executable, "-m", "tdcr_sys.cli", "simulate", "--duration", "30", "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
+        # a suite started in the background (`pytest &`) ignores SIGINT, and
+        # so would the child it inherits that from: the run finished, exit 0
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    # a fixed sleep could land in an import, and python-control's optional
-    # imports (a bare except) swallow a KeyboardInterrupt there: the run then
-    # finished with exit 0 (seen once on a loaded machine)
+    # interrupted mid-write, not at a guessed moment of its start-up
     deadline = time.monotonic() + 60
     while not list(out.glob(".result.csv.*")) and proc.poll() is None:
         assert time.monotonic() < deadline, "the run never started writing"
