@@ -2,10 +2,11 @@
 
 Written from the model document alone and sharing no code with ``tdcr_sys``: the tip is a
 product of 4x4 homogeneous transforms, every Jacobian is a central finite
-difference, J# is ``np.linalg.pinv``, and tendons -> configuration is a
-per-segment ``np.linalg.lstsq`` with an explicit common-mode unknown. It is
-slow (plain numpy, ~0.3 ms per step) and meant only to say whether the
-package's loop computes what the model says, not to be fast or general.
+difference, J# is ``np.linalg.pinv``, and tendons -> configuration solves,
+segment by segment, the 3x3 linear system of its tendons with an explicit
+common-mode unknown. It is slow (plain numpy, ~0.5 ms per step) and meant
+only to say whether the package's loop computes what the model says, not to
+be fast or general.
 
 Units: mm, rad, s.
 """
@@ -63,14 +64,13 @@ def tip(psi):
 def _tendons(psis):
     """Tendon lengths (n, 9), mm: L_kj = sum_{i<=k} S_i - theta_i d cos(gamma_kj - phi_i)."""
     theta, phi = psis[:, 0::2], psis[:, 1::2]  # (n, 3) each
-    out = np.empty((len(psis), 9))
-    for k in range(3):
-        for j in range(3):
-            i = np.arange(k + 1)
-            out[:, 3 * k + j] = np.sum(
-                S[i] - theta[:, i] * D * np.cos(GAMMA[k, j] - phi[:, i]), axis=1
-            )
-    return out
+    # term[n, k, j, i]: segment i's share of tendon j of segment k (counted for i <= k)
+    term = S - theta[:, None, None, :] * D * np.cos(GAMMA[None, :, :, None] - phi[:, None, None, :])
+    return np.sum(term * _BELOW, axis=3).reshape(len(psis), 9)
+
+
+# _BELOW[k, 0, i] = 1 where segment i is at or below segment k (its tendons pass it)
+_BELOW = (np.arange(3)[None, :] <= np.arange(3)[:, None]).astype(float)[:, None, :]
 
 
 def tendons(psi):
@@ -86,15 +86,25 @@ def config(q):
             sum(S[i] - psi[2 * i] * D * np.cos(GAMMA[k, j] - psi[2 * i + 1]) for i in range(k))
             for j in range(3)
         ]
-        a = np.array([[-D * np.cos(g), -D * np.sin(g), 1.0] for g in GAMMA[k]])
-        u, v, _ = np.linalg.lstsq(a, q[3 * k : 3 * k + 3] - known, rcond=None)[0]
+        # unknowns (theta cos phi, theta sin phi, common length) of segment k's three tendons
+        u, v, _ = _TENDON_SYSTEMS[k] @ (q[3 * k : 3 * k + 3] - np.array(known))
         psi[2 * k] = np.hypot(u, v)
         # the experiments start from psi_s = 0: the straight segment's phi is 0, not atan2 noise.
         psi[2 * k + 1] = np.arctan2(v, u) if psi[2 * k] > 1e-12 else 0.0
     return psi
 
 
-def _jac(f, x, h=1e-6):
+# the inverse of each segment's 3x3 system (three tendons 120 degrees apart: regular)
+_TENDON_SYSTEMS = [
+    np.linalg.inv(np.array([[-D * np.cos(g), -D * np.sin(g), 1.0] for g in GAMMA[k]]))
+    for k in range(3)
+]
+
+
+H = 1e-6  # finite-difference step, rad
+
+
+def _jac(f, x, h=H):
     """Central-difference Jacobian of the batch function f at x (all 2 n points in one call)."""
     steps = h * np.eye(len(x))
     values = f(np.vstack([x + steps, x - steps]))
@@ -140,12 +150,15 @@ def run(trajectory, duration, disturbance=None, kp=30.0, k0=1.0, dt=1e-3):
     n = int(round(duration / dt))
     time = np.arange(n + 1) * dt
     err = np.empty(n + 1)
+    steps = H * np.eye(6)
     for i, t in enumerate(time):
         psi = config(q)
         p_d, v_d = trajectory(t)
-        e = p_d - tip(psi)
+        # the tip and the 12 points of its finite-difference Jacobian in one batch
+        tips = _tips(np.vstack([psi[None, :], psi + steps, psi - steps]))
+        e = p_d - tips[0]
         err[i] = np.linalg.norm(e)
-        jac = _jac(_tips, psi)
+        jac = (tips[1:7] - tips[7:]).T / (2 * H)
         jinv = np.linalg.pinv(jac)
         pull = _wrap(-psi)  # psi0 - psi with psi0 = 0
         psi_dot = jinv @ (v_d + kp * e) + k0 * (np.eye(6) - jinv @ jac) @ pull
