@@ -31,7 +31,8 @@ def test_cli_bad_study_exits_2_with_one_line(tmp_path, capsys):
 
 def test_killed_study_resumes(tmp_path):
     """SIGKILL a 2-worker study after a few cases; the resumed table equals a clean run."""
-    # 1.5 s runs (~0.3 s of compute each): the kill lands well before the end.
+    # 0.6 s runs (~0.1 s of compute each): after the third record there are
+    # still ~0.4 s of cases left, the poll below looks every 20 ms
     path = write(
         tmp_path,
         """
@@ -40,7 +41,7 @@ def test_killed_study_resumes(tmp_path):
         [base]
         scenario = "circle"
         disturbance = "paper"
-        duration = 1.5
+        duration = 0.6
         [sweep]
         kp = [5, 10, 15, 20, 25, 30]
         omega_max = [0.4, 0.6]

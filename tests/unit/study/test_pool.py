@@ -44,12 +44,13 @@ def test_case_timeout_records_the_slow_case_as_failed(tmp_path, monkeypatch):
     study = grid_study(sweep={"kp": [KILLER_KP, 10], "omega_max": [0.3]})
     start = time.monotonic()
     # One worker: a case with a time limit runs in a process that can be stopped.
-    res = st.run_study(study, tmp_path / "out", workers=1, case_timeout_s=5.0)
+    # 2 s: ~30 times the other case's compute (its clock starts when its worker is ready)
+    res = st.run_study(study, tmp_path / "out", workers=1, case_timeout_s=2.0)
     assert time.monotonic() - start < 60
     assert res.backend == "processes(1)" and (res.ok, res.failed) == (1, 1)
     rows = {r["kp"]: r for r in st.load_results(tmp_path / "out")}
-    assert rows[KILLER_KP]["error"] == "timed out after 5 s"
-    assert rows[KILLER_KP]["elapsed_s"] >= 5.0
+    assert rows[KILLER_KP]["error"] == "timed out after 2 s"
+    assert rows[KILLER_KP]["elapsed_s"] >= 2.0
     assert rows[10]["status"] == "ok"
 
 
