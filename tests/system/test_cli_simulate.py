@@ -30,7 +30,8 @@ def _summary(out):
 
 def test_a_csv_trajectory_is_named_by_its_file_everywhere(tmp_path, figure8, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--trajectory", str(figure8), "--out", str(out)]) == 0
+    args = ["simulate", "--trajectory", str(figure8), "--out", str(out), "--dpi", "50"]
+    assert main(args) == 0
     text = capsys.readouterr().out
     names = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     figures = [n for n in names if n.endswith(".png")]

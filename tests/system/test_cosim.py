@@ -85,7 +85,8 @@ def test_fmu_plant_block_built_on_the_fly_leaves_no_files(tmp_path, monkeypatch)
 def test_cli_plant_fmu_writes_the_same_results(fmu_path, tmp_path):
     a, b = tmp_path / "fmu", tmp_path / "py"
     args = ["simulate", "--duration", "3", "--no-companion"]
-    assert main(args + ["--plant", "fmu", "--fmu", str(fmu_path), "--out", str(a)]) == 0
+    fmu = ["--plant", "fmu", "--fmu", str(fmu_path), "--dpi", "50"]
+    assert main(args + fmu + ["--out", str(a)]) == 0
     assert main(args + ["--no-figures", "--out", str(b)]) == 0  # the figures: run a
     sa = json.loads((a / "summary.json").read_text())
     sb = json.loads((b / "summary.json").read_text())

@@ -97,6 +97,8 @@ def test_cli_studies_write_plots(tmp_path, capsys):
         "5",
         "--plot",
         str(tmp_path / "plots"),
+        "--dpi",
+        "50",
         "--json",
     ]
     rc, out, err = run_main(argv)

@@ -79,7 +79,7 @@ def test_axes_and_legends_show_labels_with_units_not_identifiers(rep_sampled):
 
 
 def test_report_md_embeds_every_figure(sampled):
-    rep = _report(sampled, formats=("png", "svg"))
+    rep = _report(sampled, formats=("png", "svg"), dpi=50)
     pngs = sorted(p.name for p in rep.files if p.suffix == ".png")
     images = re.findall(r"!\[[^\]]+\]\(([^)]+)\)", rep.markdown)
     assert sorted(images) == pngs and pngs

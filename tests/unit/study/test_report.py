@@ -13,7 +13,8 @@ def test_report_writes_plots_and_best_worst_table(tmp_path):
     out = tmp_path / "grid"
     study = grid_study(sample=st.Sample(count=2, seed=5, params={"dist_phase": st.Uniform(0, 6)}))
     st.run_study(study, out, workers=1)
-    rep = st.report(out, margin_mm=100.0)  # every case counts as "at the limits"
+    # every case counts as "at the limits"; a low resolution (the files are what is checked)
+    rep = st.report(out, margin_mm=100.0, dpi=50)
     names = {p.name for p in rep.files}
     assert {"vs_kp.png", "vs_omega_max.png", "vs_dist_phase.png", "report.md"} <= names
     assert "heatmap_max_error_mm__kp__omega_max.png" in names
@@ -22,7 +23,7 @@ def test_report_writes_plots_and_best_worst_table(tmp_path):
     assert "8 at the tendon limits" in rep.markdown
     assert "## Best 5 by max_error_mm" in rep.markdown and "## Worst 5" in rep.markdown
     assert (out / "report.md").read_text() == rep.markdown
-    assert main(["study", "report", str(out), "--x", "omega_max", "--y", "kp"]) == 0
+    assert main(["study", "report", str(out), "--x", "omega_max", "--y", "kp", "--dpi", "50"]) == 0
     assert (out / "heatmap_max_error_mm__omega_max__kp.png").exists()
     assert main(["study", "report", str(out), "--rank", "nope"]) == 2
 
