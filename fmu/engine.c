@@ -5,9 +5,10 @@
  * The one translation unit of the shared library "tdcr_engine" that
  * tdcr_sys/compiled/engine.py loads with ctypes: it includes the plant
  * (model.c) and the controller blocks (blocks.c), whose functions stay
- * static, and exports tdcr_engine_run, tdcr_engine_eval (the continuous
- * loop of the adaptive solver), tdcr_engine_positions and tdcr_engine_floor
- * only.
+ * static, and exports tdcr_engine_run, tdcr_engine_run_jacobi (the loop
+ * as a co-simulation master couples it), tdcr_engine_eval (the continuous
+ * loop of the adaptive solver), tdcr_engine_positions(_at) and
+ * tdcr_engine_floor only.
  *
  * A step is what tdcr_sys.loop.LoopEvaluator.step does on the discrete
  * loop, in its signal-flow order: the trajectory and the plant's outputs
@@ -127,18 +128,21 @@ typedef struct {
 
 /*
  * One step at t_k from state x: the outputs, or a non-finite/path-ended
- * status.  check = 0 skips the finiteness checks (the floor of the bench).
+ * status.  The path is read at t_path (t itself, but for a master's clock),
+ * the motor's disturbance at t; the plant's outputs are those of x (the
+ * state, or in a Jacobi run the measured one).  check = 0 skips the
+ * finiteness checks (the floor of the bench).
  */
-static int loop_eval(const Loop *L, double t, long k, const double x[TDCR_NQ], StepOut *o,
-                     TdcrEngineStatus *st, int check) {
+static int loop_eval(const Loop *L, double t_path, double t, long k, const double x[TDCR_NQ],
+                     StepOut *o, TdcrEngineStatus *st, int check) {
     int i;
-    if (tdcr_trajectory(L->traj, t, o->traj, o->traj + 3) != TDCR_OK) {
+    if (tdcr_trajectory(L->traj, t_path, o->traj, o->traj + 3) != TDCR_OK) {
         st->status = ENG_PATH_ENDED;
         st->block = ENG_TRAJECTORY;
         st->signal = 0;
         st->step = k;
-        st->value = t;
-        snprintf(st->msg, sizeof st->msg, "the path ended before t = %.17g s", t);
+        st->value = t_path;
+        snprintf(st->msg, sizeof st->msg, "the path ended before t = %.17g s", t_path);
         return ENG_PATH_ENDED;
     }
     if (check && (i = first_nonfinite(o->traj, 6)) >= 0)
@@ -173,7 +177,8 @@ static int loop_eval(const Loop *L, double t, long k, const double x[TDCR_NQ], S
 /* One step at t_k = k dt (never accumulated): loop_eval at that time. */
 static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
                      TdcrEngineStatus *st, int check) {
-    return loop_eval(L, (double)k * L->dt, k, x, o, st, check);
+    double t = (double)k * L->dt;
+    return loop_eval(L, t, t, k, x, o, st, check);
 }
 
 /* The 60 loop outputs of a step, in LOOP_OUTPUTS order, into row[r * stride]. */
@@ -264,6 +269,99 @@ TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *mode
 }
 
 /*
+ * The loop as a fixed-step co-simulation master (libcosim, Ecos) couples
+ * it: what tdcr_sys.cosim.JacobiPlantBlock and ClockTrajectory make the
+ * Python engine do (docs/guide/ssp.md), the same operations in the same
+ * order.  Per step k the blocks see the measured state m[k], the state
+ * before the previous step (x[k-1]; x[0] itself at k = 0: the master's
+ * initial exchange), the path is read at times[k] (times NULL: k dt), the
+ * motor's disturbance at k dt, and the plant steps
+ * x[k+1] = x[k] + h_k q_dot[k] with h_k = sizes[k] (the master's step
+ * sizes; sizes NULL or k >= nsizes: dt).
+ *
+ * Steps k = k0 .. k0 + n - 1 from the true state x and the measured state
+ * xm (9 each, mm), both updated in place to step k0 + n so that chunks
+ * follow one another (at k0 = 0, xm is set to x).  y gets the loop outputs
+ * as the controller saw them (the plant's of m[k]), xs the true state x[k],
+ * laid out as tdcr_engine_run's; times holds at least k0 + n values
+ * (ntimes).  Statuses as tdcr_engine_run's; on a stop at step k, x and xm
+ * hold x[k] and m[k].
+ */
+TDCR_EXPORT int tdcr_engine_run_jacobi(const TdcrModel *plant, const TdcrGeometry *model,
+                                       const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
+                                       const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                       double dt, const double *times, long ntimes,
+                                       const double *sizes, long nsizes, long k0, long n,
+                                       double *x, double *xm, double *y, double *xs,
+                                       TdcrEngineStatus *st) {
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, dt);
+    if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
+    if (xm == NULL || k0 < 0 || (times != NULL && ntimes < k0 + n) || nsizes < 0) {
+        st->status = ENG_BAD_ARGS;
+        snprintf(st->msg, sizeof st->msg,
+                 "bad arguments (NULL measured state, k0 < 0, fewer times than steps)");
+        return ENG_BAD_ARGS;
+    }
+    double xk[TDCR_NQ], mk[TDCR_NQ];
+    memcpy(xk, x, sizeof xk);
+    memcpy(mk, k0 == 0 ? x : xm, sizeof mk);
+    StepOut o;
+    double blk_y[ENG_NOUT][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK]; /* as tdcr_engine_run */
+    long b0 = 0;
+    int rc = ENG_OK;
+    long j = 0;
+    for (; j < n; j++) {
+        long k = k0 + j;
+        double t = (double)k * dt;
+        rc = loop_eval(&L, times != NULL ? times[k] : t, t, k, mk, &o, st, 1);
+        if (rc != ENG_OK) break;
+        int c = (int)(j - b0);
+        for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
+        loop_outputs(&o, &blk_y[0][c], ENG_BLOCK);
+        double h = (sizes != NULL && k < nsizes) ? sizes[k] : dt;
+        /* the master reads the plant after the step: what it hands on next is x[k] */
+        memcpy(mk, xk, sizeof mk);
+        for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + h * o.motor[i];
+        if (c == ENG_BLOCK - 1 || j == n - 1) {
+            flush_block(y, n, b0, c + 1, blk_y, xs, blk_x);
+            b0 = j + 1;
+        }
+    }
+    if (rc != ENG_OK && j > b0) flush_block(y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
+    memcpy(x, xk, sizeof xk);
+    memcpy(xm, mk, sizeof mk);
+    return rc;
+}
+
+/*
+ * The desired positions p_d at times[k], k = k0 .. k0 + n - 1, into
+ * out[3 * j + a] (mm): tdcr_engine_positions on a master's clock (the
+ * reach check of a Jacobi run).  ENG_PATH_ENDED (st->step = k) where the
+ * path has ended.
+ */
+TDCR_EXPORT int tdcr_engine_positions_at(const TdcrTrajectory *traj, const double *times,
+                                         long k0, long n, double *out, TdcrEngineStatus *st) {
+    if (st == NULL) return ENG_BAD_ARGS;
+    memset(st, 0, sizeof *st);
+    if (traj == NULL || times == NULL || out == NULL || n < 0 || k0 < 0) {
+        st->status = ENG_BAD_ARGS;
+        snprintf(st->msg, sizeof st->msg, "bad arguments (NULL pointer, n < 0 or k0 < 0)");
+        return ENG_BAD_ARGS;
+    }
+    double v[3];
+    for (long j = 0; j < n; j++) {
+        long k = k0 + j;
+        if (tdcr_trajectory(traj, times[k], out + 3 * j, v) != TDCR_OK) {
+            st->status = ENG_PATH_ENDED;
+            st->step = k;
+            st->value = times[k];
+            return ENG_PATH_ENDED;
+        }
+    }
+    return ENG_OK;
+}
+
+/*
  * The desired positions p_d at t_k = k dt, k = k0 .. k0 + n - 1, into
  * out[3 * j + a] (mm): the reachability check of a run before it starts,
  * from the same trajectory code the run uses.  ENG_PATH_ENDED (st->step)
@@ -343,7 +441,7 @@ TDCR_EXPORT int tdcr_engine_eval(const TdcrModel *plant, const TdcrGeometry *mod
     double x[TDCR_NQ];
     for (long j = 0; j < n; j++) {
         for (int i = 0; i < TDCR_NQ; i++) x[i] = xs[i * n + j];
-        int rc = loop_eval(&L, t[j], j, x, &o, st, 1);
+        int rc = loop_eval(&L, t[j], t[j], j, x, &o, st, 1);
         if (rc != ENG_OK) return rc;
         if (y != NULL) loop_outputs(&o, y + j, n);
         if (dx != NULL) {

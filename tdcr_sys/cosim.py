@@ -84,6 +84,12 @@ class JacobiPlantBlock(Block):
     not reach by a step is taken as an initial state.  The true tip of a
     run's states is :func:`plant_tip`.
 
+    ``simulate(..., plant=block, engine="compiled")`` runs the same
+    semantics in C (``tdcr_engine_run_jacobi`` of fmu/engine.c), which
+    knows the block by its :attr:`master_coupling` and reads its
+    :attr:`robot` and :attr:`step_sizes`; that run starts from the start
+    state's own outputs whatever the block remembers.
+
     Parameters
     ----------
     robot : Robot
@@ -96,6 +102,9 @@ class JacobiPlantBlock(Block):
         The step size of each step k (s), as a master hands it to the plant
         FMU (:func:`master_clock`); default ``dt`` for every step.
     """
+
+    #: How a master couples this plant: the compiled engine runs a plant that says "jacobi"
+    master_coupling = "jacobi"
 
     def __init__(self, robot: Robot, dt: float, name: str = "plant", step_sizes=None):
         if not isinstance(robot, Robot):
@@ -134,6 +143,8 @@ class JacobiPlantBlock(Block):
             dt=step,
         )
         self.robot = robot
+        #: the master's step size of each step (s), or None: dt for every step
+        self.step_sizes = sizes
 
     def forget(self) -> None:
         """Drop the remembered states (before a new run from another start)."""
@@ -231,6 +242,14 @@ class ClockTrajectory:
         self.dt = float(dt)
         self.name = getattr(trajectory, "name", "custom")
 
+    @property
+    def master_times(self) -> np.ndarray:
+        """The master's time of each step k, s: how the compiled engine knows a clock.
+
+        It reads :attr:`trajectory` (a built-in path) at these times in C.
+        """
+        return self.times
+
     def _t(self, t):
         k = np.rint(np.asarray(t, dtype=float) / self.dt).astype(np.int64)
         return self.times[k] if k.ndim else float(self.times[int(k)])
@@ -257,7 +276,12 @@ class ClockTrajectory:
 
 
 def simulate_jacobi(
-    scenario="circle", disturbance: str = "none", dt: float = 1e-3, clock: str = "exact", **kwargs
+    scenario="circle",
+    disturbance: str = "none",
+    dt: float = 1e-3,
+    clock: str = "exact",
+    engine: str = "fast",
+    **kwargs,
 ):
     """:func:`tdcr_sys.simulate.simulate` with the semantics of libcosim's and Ecos's master.
 
@@ -273,6 +297,16 @@ def simulate_jacobi(
         Whose time arithmetic (:func:`master_clock`): the trajectory is
         read at that master's times and the plant steps by its step sizes
         (the disturbance's time stays ``k dt``).  Default ``t_k = k dt``.
+    engine : {"fast", "control", "compiled"}, optional
+        ``fast`` (default): the Python blocks through
+        :class:`JacobiPlantBlock` and :class:`ClockTrajectory`;
+        ``control``: python-control's ``input_output_response`` of the same
+        loop; ``compiled``: the same semantics in C
+        (:mod:`tdcr_sys.compiled.engine`, a built-in trajectory only), tens
+        of times faster: the same numbers bit for bit, but for ``q_dot_cmd``
+        while the measured pose is straight (round-off of the pseudo-inverse's
+        SVD, as in ``simulate(..., engine="compiled")``; the motor's rates
+        and so the states stay equal where it saturates, as from straight).
     **kwargs
         Further arguments of :func:`~tdcr_sys.simulate.simulate`
         (``duration``, ``psi_s``, ``robot``, ``trajectory``, block
@@ -307,7 +341,7 @@ def simulate_jacobi(
         times, sizes = master_clock(clock, steps, dt)
         kwargs["trajectory"] = ClockTrajectory(traj, times, dt)
     plant = JacobiPlantBlock(robot, dt, step_sizes=sizes)
-    return simulate(scenario, disturbance, dt=dt, plant=plant, **kwargs)
+    return simulate(scenario, disturbance, dt=dt, plant=plant, engine=engine, **kwargs)
 
 
 def plant_tip(result) -> np.ndarray:

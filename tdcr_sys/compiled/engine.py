@@ -22,6 +22,16 @@ continuous loop of the adaptive solver (:func:`continuous_loop`: the same
 blocks at the times and states LSODA asks for).  A replacement plant
 (``plant=``, e.g. the FMU) and a Python trajectory (a callable or an
 object of one's own) need the Python engines.
+
+One replacement plant it runs: a plant a co-simulation master couples as
+:class:`tdcr_sys.cosim.JacobiPlantBlock` does (``master_coupling ==
+"jacobi"``: its outputs one step late, the master's step sizes), with a
+built-in trajectory read on the master's clock
+(:class:`tdcr_sys.cosim.ClockTrajectory`: ``master_times``), as
+:func:`tdcr_sys.cosim.simulate_jacobi` builds them (``engine="compiled"``):
+``tdcr_engine_run_jacobi`` of fmu/engine.c.  Both are known by those
+attributes only, so this module does not import :mod:`tdcr_sys.cosim`
+(which imports it).
 """
 
 from __future__ import annotations
@@ -38,6 +48,8 @@ from tdcr_sys.scenarios import Circle, Spiral, StaticPoint, WaypointTrajectory, 
 
 __all__ = [
     "run_compiled",
+    "is_jacobi_plant",
+    "clock_times",
     "continuous_loop",
     "floor_seconds",
     "check_compiled",
@@ -109,6 +121,30 @@ def library() -> ctypes.CDLL:
             ctypes.POINTER(Status),
         ]
         lib.tdcr_engine_positions.restype = ctypes.c_int
+        lib.tdcr_engine_run_jacobi.argtypes = [ptr] * 6 + [
+            ctypes.c_double,
+            out_p,  # times (None: k dt)
+            ctypes.c_long,
+            out_p,  # step sizes (None: dt)
+            ctypes.c_long,
+            ctypes.c_long,
+            ctypes.c_long,
+            dbl_p,
+            dbl_p,
+            out_p,
+            out_p,
+            ctypes.POINTER(Status),
+        ]
+        lib.tdcr_engine_run_jacobi.restype = ctypes.c_int
+        lib.tdcr_engine_positions_at.argtypes = [
+            ptr,
+            dbl_p,
+            ctypes.c_long,
+            ctypes.c_long,
+            dbl_p,
+            ctypes.POINTER(Status),
+        ]
+        lib.tdcr_engine_positions_at.restype = ctypes.c_int
         lib.tdcr_engine_eval.argtypes = [ptr] * 6 + [ctypes.c_long, dbl_p, dbl_p, out_p, out_p]
         lib.tdcr_engine_eval.argtypes += [ctypes.POINTER(Status)]
         lib.tdcr_engine_eval.restype = ctypes.c_int
@@ -118,34 +154,71 @@ def library() -> ctypes.CDLL:
     return lib
 
 
+def is_jacobi_plant(plant) -> bool:
+    """Whether ``plant`` is coupled as a fixed-step master does (a ``JacobiPlantBlock``).
+
+    :class:`tdcr_sys.cosim.JacobiPlantBlock` says so by its
+    ``master_coupling``.
+
+    Parameters
+    ----------
+    plant : object
+        A replacement plant, or None.
+    """
+    return getattr(plant, "master_coupling", None) == "jacobi"
+
+
+def clock_times(trajectory) -> np.ndarray | None:
+    """The master's time of each step (s) of a trajectory read on a master's clock, or None.
+
+    Parameters
+    ----------
+    trajectory : object
+        The loop's trajectory (:class:`tdcr_sys.cosim.ClockTrajectory` has
+        ``master_times``).
+    """
+    times = getattr(trajectory, "master_times", None)
+    return None if times is None else np.ascontiguousarray(times, dtype=float)
+
+
 def check_compiled(plant=None, trajectory=None) -> None:
     """Refuse, before anything runs, what the compiled engine does not run.
 
     Parameters
     ----------
     plant : object, optional
-        A replacement plant (not allowed).
+        A replacement plant: only a Jacobi-coupled one
+        (:func:`is_jacobi_plant`, :class:`tdcr_sys.cosim.JacobiPlantBlock`).
     trajectory : object, optional
-        The loop's trajectory object; one of :data:`COMPILED_TRAJECTORIES`.
+        The loop's trajectory object; one of :data:`COMPILED_TRAJECTORIES`,
+        or one of them on a master's clock (:func:`clock_times`).
 
     Raises
     ------
     ParameterError
         Saying what is allowed.
     """
-    if plant is not None:
+    if plant is not None and not is_jacobi_plant(plant):
         raise ParameterError(
-            "engine='compiled' runs the built-in FK plant in C; a replacement plant "
-            "(plant=..., e.g. the FMU) needs engine='fast' or 'control'",
+            "engine='compiled' runs the built-in FK plant in C, and the plant as a "
+            "co-simulation master couples it (tdcr_sys.cosim.JacobiPlantBlock); a "
+            "replacement plant (plant=..., e.g. the FMU) needs engine='fast' or 'control'",
             name="plant",
             value=plant,
-            allowed="plant=None with engine='compiled'",
+            allowed="plant=None or a tdcr_sys.cosim.JacobiPlantBlock with engine='compiled'",
         )
-    if trajectory is not None and type(trajectory) not in COMPILED_TRAJECTORIES:
+    if trajectory is None:
+        return
+    clocked = clock_times(trajectory) is not None
+    path = trajectory.trajectory if clocked else trajectory
+    if type(path) not in COMPILED_TRAJECTORIES:
         kinds = ", ".join(t.__name__ for t in COMPILED_TRAJECTORIES)
+        what = type(path).__name__
+        if clocked:
+            what = f"{type(trajectory).__name__} around a {what}"
         raise ParameterError(
-            f"engine='compiled' runs the built-in trajectories ({kinds}) in C; "
-            f"this {type(trajectory).__name__} (e.g. a Python callable) needs engine='fast'",
+            f"engine='compiled' runs the built-in trajectories ({kinds}) in C, also on a "
+            f"master's clock; this {what} (e.g. a Python callable) needs engine='fast'",
             name="trajectory",
             value=trajectory,
             allowed=kinds,
@@ -177,6 +250,7 @@ class LoopStructs:
                 value=(robot.n_segments, robot.tendons_per_segment),
             )
         params = sys.params
+        self._jacobi(sys)
         # asked once per loop: finding it hashes the C sources (a few ms)
         self.lib = library()
         self.plant = structs.plant_model(robot)
@@ -185,12 +259,42 @@ class LoopStructs:
         self.ik = structs.ik_params(params, model)
         self.motor = structs.motor_params(params, robot)
         # the spline's arrays live as long as this object (the struct points into them)
-        self.traj = structs.trajectory(sys.trajectory)
+        path = sys.trajectory if self.times is None else sys.trajectory.trajectory
+        self.traj = structs.trajectory(path)
+        # the loop's own (a clock's wrapper too): its errors are the Python engine's
         self.trajectory = sys.trajectory
         self.pointers = tuple(
             ctypes.cast(ctypes.pointer(s), ctypes.c_void_p)
             for s in (self.plant, self.model, self.ctrl, self.ik, self.motor, self.traj)
         )
+
+    def _jacobi(self, sys) -> None:
+        """``jacobi``, ``times`` and ``step_sizes`` of the loop: a master's coupling, or not."""
+        plant = sys.syslist[-1]
+        self.jacobi = is_jacobi_plant(plant)
+        self.times = clock_times(sys.trajectory)
+        self.step_sizes = None
+        if self.times is not None and not self.jacobi:
+            raise ParameterError(
+                "engine='compiled' reads a path on a master's clock (ClockTrajectory) only "
+                "with the plant a master couples (tdcr_sys.cosim.simulate_jacobi); with the "
+                "built-in plant use engine='fast'",
+                name="trajectory",
+                value=sys.trajectory,
+            )
+        if not self.jacobi:
+            return
+        if plant.robot != sys.robot:
+            # the C plant is the loop's robot: a plant of another robot is another run
+            raise ParameterError(
+                "engine='compiled' runs the Jacobi plant of the loop's own robot; this "
+                "plant's robot differs: build it from the same Robot, or use engine='fast'",
+                name="plant",
+                value=plant.robot,
+            )
+        sizes = plant.step_sizes
+        if sizes is not None:
+            self.step_sizes = np.ascontiguousarray(sizes, dtype=float).ravel()
 
     @classmethod
     def of(cls, sys) -> LoopStructs:
@@ -257,13 +361,17 @@ def compiled_reachable(sys, steps: int, dt: float) -> None:
     """
     loop = LoopStructs.of(sys)
     lib = loop.lib
+    times = _clock(loop, steps)
     reach = sys.robot.reach()
     limit = reach * (1.0 + 1e-12)
     st = Status()
     for a in range(0, steps + 1, CHUNK_STEPS):
         n = min(steps + 1, a + CHUNK_STEPS) - a
         pts = np.empty((n, 3))
-        rc = lib.tdcr_engine_positions(loop.pointers[5], dt, a, n, pts, ctypes.byref(st))
+        if times is None:
+            rc = lib.tdcr_engine_positions(loop.pointers[5], dt, a, n, pts, ctypes.byref(st))
+        else:  # on a master's clock, as its ClockTrajectory reads the path
+            rc = lib.tdcr_engine_positions_at(loop.pointers[5], times, a, n, pts, ctypes.byref(st))
         if rc == _PATH_ENDED:
             _raise_status(st, sys, dt, loop)
         if rc != _OK:
@@ -278,8 +386,29 @@ def compiled_reachable(sys, steps: int, dt: float) -> None:
                 check_reachable(sys.trajectory, [t], reach)
 
 
+def _clock(loop: LoopStructs, steps: int) -> np.ndarray | None:
+    """The loop's master times, refused when they do not cover steps 0 .. ``steps``."""
+    times = loop.times
+    if times is not None and times.size < steps + 1:
+        raise ParameterError(
+            f"the master's clock has {times.size} times; a run of {steps} steps needs "
+            f"{steps + 1} (master_clock(clock, {steps}, dt))",
+            name="trajectory",
+            value=times.size,
+            allowed=f">= {steps + 1} times",
+        )
+    return times
+
+
 def run_compiled(sys, steps, dt, x0, progress, rec):
     """Run the loop in C: a runner of :func:`tdcr_sys.simulate.simulate` (``engine="compiled"``).
+
+    A loop whose plant a master couples (:func:`is_jacobi_plant`) runs
+    ``tdcr_engine_run_jacobi``: outputs as the controller saw them (the
+    plant's one step late), states the plant's own, the path on the
+    master's clock (:func:`clock_times`) and the plant stepping by the
+    master's step sizes, as :func:`tdcr_sys.cosim.simulate_jacobi`'s
+    Python run.
 
     Parameters
     ----------
@@ -315,6 +444,38 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
         )
     x = np.array(x0, dtype=float)
     st = Status()
+    if loop.jacobi:
+        times = _clock(loop, steps)
+        sizes = loop.step_sizes
+        # the measured state, carried from chunk to chunk (the C run sets it at k = 0)
+        xm = x.copy()
+        clock = (
+            None if times is None else times.ctypes.data,
+            0 if times is None else times.size,
+            None if sizes is None else sizes.ctypes.data,
+            0 if sizes is None else sizes.size,
+        )
+
+        def chunk(a, n, y, xs):
+            return lib.tdcr_engine_run_jacobi(
+                *loop.pointers,
+                dt,
+                *clock,
+                a,
+                n,
+                x,
+                xm,
+                y.ctypes.data,
+                xs.ctypes.data,
+                ctypes.byref(st),
+            )
+    else:
+
+        def chunk(a, n, y, xs):
+            return lib.tdcr_engine_run(
+                *loop.pointers, dt, a, n, x, y.ctypes.data, xs.ctypes.data, ctypes.byref(st)
+            )
+
     bar = progress_bar(steps + 1, progress, "step")
     # One pair of chunk buffers for the whole run: fresh 2 MB arrays per chunk
     # cost page faults worth half the C time; the recorder copies what it keeps
@@ -327,9 +488,7 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
             if n not in buffers:
                 buffers[n] = (np.empty((nout, n)), np.empty((9, n)))
             y, xs = buffers[n]
-            rc = lib.tdcr_engine_run(
-                *loop.pointers, dt, a, n, x, y.ctypes.data, xs.ctypes.data, ctypes.byref(st)
-            )
+            rc = chunk(a, n, y, xs)
             if rc != _OK:
                 # as the Python engine: the chunk of the stop is not recorded
                 _raise_status(st, sys, dt, loop)
@@ -415,6 +574,11 @@ def floor_seconds(sys, steps: int, dt: float, x0, repeat: int = 3) -> float:
     import time
 
     loop = LoopStructs.of(sys)
+    if loop.jacobi:
+        raise ParameterError(
+            "the bench's floor runs the built-in plant's loop, not a master's coupling",
+            name="plant",
+        )
     lib = loop.lib
     st = Status()
     best = math.inf
