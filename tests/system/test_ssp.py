@@ -1,17 +1,19 @@
 """The SSP package of the whole loop in libcosim and Ecos against the Python loop.
 
 Each importer runs the 30 s circle once (module fixtures, in a subprocess);
-the Python run with the masters' semantics (tdcr_sys.cosim.simulate_jacobi,
-the Python blocks and the importer's clock) once per importer; the
-all-Python loop is the shared run of support.runs.  What is shown:
+the run with the masters' semantics (tdcr_sys.cosim.simulate_jacobi on the
+importer's clock) once per importer, in the compiled engine (0.1 s instead
+of 8 s of Python blocks; tests/unit/compiled/test_jacobi.py shows it equal
+to the Python Jacobi run); the all-Python loop is the shared run of
+support.runs.  What is shown:
 
-* libcosim and Ecos equal the Python Jacobi run on their clock bit for bit
+* libcosim and Ecos equal the Jacobi run on their clock bit for bit
   (the plant's tip at every one of the 30 000 steps).  The clock matters:
   the third segment passes within 2e-6 rad of straight at t = 15.4 s,
   where the loop amplifies a 1e-16 s difference of time to 2e-4 mm; on
   the plain ``k dt`` clock the importers differ by that much from Python
   and from each other.
-* The plant's rate in the SSP run is the controller's output of the Python
+* The plant's rate in the SSP run is the controller's output of the Jacobi
   run at the same step, in both importers.
 * The SSP run differs from the all-Python loop by what the delay explains:
   after the approach (t >= 2 s) by v dt (the tip's travel in one step).
@@ -58,14 +60,16 @@ def ssp(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def runs(ssp):
-    """``runs(importer)``: the SSP run and the Python Jacobi run on its clock, made once."""
+    """``runs(importer)``: the SSP run and the (compiled) Jacobi run on its clock, made once."""
     cache = {}
 
     def get(importer):
         if importer not in cache:
             _need(MODULES[importer])
             co = run_ssp(ssp, importer, steps=STEPS, dt=DT, record=RECORD)
-            py = simulate_jacobi("circle", "none", dt=DT, duration=STEPS * DT, clock=importer)
+            py = simulate_jacobi(
+                "circle", "none", dt=DT, duration=STEPS * DT, clock=importer, engine="compiled"
+            )
             cache[importer] = co, py, plant_tip(py)
         return cache[importer]
 
@@ -77,7 +81,7 @@ def importer(request):
     return request.param
 
 
-def test_ssp_run_equals_the_python_run_on_the_masters_clock(runs, importer):
+def test_ssp_run_equals_the_jacobi_run_on_the_masters_clock(runs, importer):
     co, py, tip = runs(importer)
     got = co.signal("plant", "p")
     assert got.shape == (3, STEPS)
@@ -85,8 +89,8 @@ def test_ssp_run_equals_the_python_run_on_the_masters_clock(runs, importer):
     assert np.array_equal(got, tip[:, 1:])  # the rows are after each step: t_1 .. t_N
 
 
-def test_plant_rate_is_the_controller_output_of_the_python_run(runs, importer):
-    """What each importer hands the plant over [t_k, t_k+1] is the Python run's q_dot(t_k)."""
+def test_plant_rate_is_the_controller_output_of_the_jacobi_run(runs, importer):
+    """What each importer hands the plant over [t_k, t_k+1] is the Jacobi run's q_dot(t_k)."""
     co, py, _ = runs(importer)
     if importer == "libcosim":  # read after step k: the input the plant held in it
         held = co.signal("plant", "q_dot")[:, 1:]
@@ -130,11 +134,12 @@ def test_parameter_set_of_the_ssd_is_applied(ssp, tmp_path):
     )
     assert check_ssp(disturbed)["parameters"]["plant"] == 6
     steps = 500
+    bent = [0.35, 0.6, 0.25, -1.2, 0.4, 2.5]
     ref = simulate_jacobi(
-        "circle", "paper", dt=DT, duration=steps * DT, psi_s=[0.35, 0.6, 0.25, -1.2, 0.4, 2.5]
+        "circle", "paper", dt=DT, duration=steps * DT, psi_s=bent, engine="compiled"
     )
     undisturbed = simulate_jacobi(
-        "circle", dt=DT, duration=steps * DT, psi_s=[0.35, 0.6, 0.25, -1.2, 0.4, 2.5]
+        "circle", dt=DT, duration=steps * DT, psi_s=bent, engine="compiled"
     )
     tip, other = plant_tip(ref)[:, 1:], plant_tip(undisturbed)[:, 1:]
     assert np.abs(tip - other).max() > 1e-2  # the disturbance shows within 0.5 s
@@ -160,7 +165,8 @@ def test_disturbed_circle_from_the_parameter_set_in_both_importers(ssp, tmp_path
         controller_fmu=tmp_path / "resources" / "tdcr_controller.fmu",  # built for "none"
     )
     steps = 5_000
-    tip = plant_tip(simulate_jacobi("circle", "paper", dt=DT, duration=steps * DT))[:, 1:]
+    jacobi = simulate_jacobi("circle", "paper", dt=DT, duration=steps * DT, engine="compiled")
+    tip = plant_tip(jacobi)[:, 1:]
     for importer in ("libcosim", "ecos"):
         got = run_ssp(disturbed, importer, steps=steps, dt=DT, record=RECORD[:1])
         assert np.abs(got.signal("plant", "p") - tip).max() <= 1e-9, importer
@@ -172,6 +178,7 @@ def test_fmi3_package_runs_in_ecos(tmp_path):
 
     _need("ecospy")
     ssp3 = build_ssp(tmp_path / "loop3.ssp", fmi_version="3.0", duration=0.5)
-    tip = plant_tip(simulate_jacobi("circle", dt=DT, duration=0.5, clock="ecos"))[:, 1:]
+    jacobi = simulate_jacobi("circle", dt=DT, duration=0.5, clock="ecos", engine="compiled")
+    tip = plant_tip(jacobi)[:, 1:]
     got = run_ssp(ssp3, "ecos", steps=500, dt=DT, record=RECORD[:1])
     assert np.array_equal(got.signal("plant", "p"), tip)
