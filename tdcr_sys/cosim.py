@@ -24,8 +24,9 @@ runs the master's semantics with the existing evaluator, and
 :func:`simulate_jacobi` does that for a scenario, optionally on a master's
 clock (:func:`master_clock`: libcosim's integer nanoseconds, Ecos's summed
 steps), with which the 30 s circle in either importer equals the Python
-run bit for bit.  :func:`run_ssp` runs the package itself in libcosim or
-Ecos (in a subprocess) and returns what was read after each step.
+run bit for bit; ``engine="compiled"`` runs the same in C.  :func:`run_ssp`
+runs the package itself in libcosim or Ecos (in a subprocess) and returns
+what was read after each step.
 """
 
 from __future__ import annotations
@@ -86,9 +87,9 @@ class JacobiPlantBlock(Block):
 
     ``simulate(..., plant=block, engine="compiled")`` runs the same
     semantics in C (``tdcr_engine_run_jacobi`` of fmu/engine.c), which
-    knows the block by its :attr:`master_coupling` and reads its
-    :attr:`robot` and :attr:`step_sizes`; that run starts from the start
-    state's own outputs whatever the block remembers.
+    knows the block by its ``master_coupling`` and reads its ``robot``
+    and ``step_sizes``; that run starts from the start state's own outputs
+    whatever the block remembers.
 
     Parameters
     ----------
@@ -103,7 +104,7 @@ class JacobiPlantBlock(Block):
         FMU (:func:`master_clock`); default ``dt`` for every step.
     """
 
-    #: How a master couples this plant: the compiled engine runs a plant that says "jacobi"
+    # how a master couples this plant: the compiled engine knows a plant that says "jacobi"
     master_coupling = "jacobi"
 
     def __init__(self, robot: Robot, dt: float, name: str = "plant", step_sizes=None):
@@ -143,7 +144,7 @@ class JacobiPlantBlock(Block):
             dt=step,
         )
         self.robot = robot
-        #: the master's step size of each step (s), or None: dt for every step
+        # the master's step size of each step (s), or None: dt (read by the compiled engine)
         self.step_sizes = sizes
 
     def forget(self) -> None:

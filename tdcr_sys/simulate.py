@@ -297,7 +297,8 @@ def simulate(
         The signal-flow evaluator, python-control's ``input_output_response``
         (reference, slow; fixed solver only), or the same loop in C
         (:mod:`tdcr_sys.compiled.engine`, built on first use; the built-in
-        plant and trajectories only; both solvers).
+        plant and trajectories only, and the plant as a co-simulation master
+        couples it, :class:`tdcr_sys.cosim.JacobiPlantBlock`; both solvers).
     progress : bool, optional
         Show a progress bar.
     stream : tdcr_sys.recording.ResultStream, optional
