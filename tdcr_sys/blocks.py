@@ -118,6 +118,8 @@ class Block(ct.NonlinearIOSystem):
                     )
             return out
 
+        # (the loop evaluator skips its own finiteness test on these outputs)
+        checked.refuses_non_finite = True
         super().__init__(updfcn, checked, **kwargs)
         self.feedthrough = bool(feedthrough)
         self.caption = caption

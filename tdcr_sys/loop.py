@@ -295,6 +295,33 @@ def as_trajectory(trajectory):
     return StaticPoint(tuple(check_array("trajectory", trajectory, (3,), what=what).tolist()))
 
 
+def _one_hot_index(rows: np.ndarray):
+    """Column of the single 1.0 in each row, or None unless every row has one."""
+    rows = np.asarray(rows)
+    if rows.ndim != 2:
+        return None
+    if rows.shape[0] == 0:
+        return np.zeros(0, dtype=np.intp)
+    cols = np.argmax(rows != 0, axis=1)
+    one_hot = rows[np.arange(rows.shape[0]), cols] == 1.0
+    if not (np.all(one_hot) and np.all(np.count_nonzero(rows, axis=1) == 1)):
+        return None
+    return cols.astype(np.intp)
+
+
+def _direct(system, fcn: str, wrapper: str) -> bool:
+    """Whether python-control's wrapper (``_out``/``_rhs``) may be skipped for ``fcn``.
+
+    Only for a NonlinearIOSystem whose wrapper is python-control's own (not
+    overridden) and that has the function: the wrapper then is
+    ``np.asarray(fcn(t, x, u, params)).reshape(-1)``, which the evaluator
+    reproduces.
+    """
+    if not isinstance(system, ct.NonlinearIOSystem) or getattr(system, fcn, None) is None:
+        return False
+    return getattr(type(system), wrapper) is getattr(ct.NonlinearIOSystem, wrapper)
+
+
 class _AlgebraicLoop(Exception):
     """No signal-flow order exists (the evaluator falls back to python-control's)."""
 
@@ -390,6 +417,29 @@ class LoopEvaluator:
             self.order = None
         self.late = [i for i, s in enumerate(subs) if s.ninputs and not has_feedthrough(s)]
         self.output_map = np.asarray(sys.output_map, dtype=float)
+        self._out_index = _one_hot_index(self.output_map)
+        self._plan = [] if self.order is None else [self._block_plan(i) for i in self.order]
+        self._late_plan = [
+            (i, self._gather(i), self.slices[i][1], self.slices[i][4]) for i in self.late
+        ]
+        self._stateful = [
+            (s, xsl, i, _direct(s, "updfcn", "_rhs"))
+            for i, (s, _, _, xsl, _) in enumerate(self.slices)
+            if s.nstates
+        ]
+
+    def _gather(self, i: int):
+        """The source indices of block i's inputs, or None where a row is not one-hot 1."""
+        return _one_hot_index(self.slices[i][1])
+
+    def _block_plan(self, i: int) -> tuple:
+        """What :meth:`evaluate` needs of block i, looked up once."""
+        s, rows, ysl, xsl, usl = self.slices[i]
+        direct = _direct(s, "outfcn", "_out")
+        # A Block's output function refuses a non-finite value (it raises):
+        # only the outputs of other systems are checked for the gather.
+        finite = direct and getattr(s.outfcn, "refuses_non_finite", False)
+        return (i, s, self._gather(i), rows, ysl, xsl, usl, direct, finite)
 
     def _flow_order(self, cmap, subs, out_off, in_off) -> list[int]:
         owner = np.zeros(cmap.shape[1], dtype=int)
@@ -430,20 +480,47 @@ class LoopEvaluator:
         ulist : list of ndarray
             Each subsystem's input vector.
         """
+        y, ulist, _ = self._evaluate(t, x)
+        return y, ulist
+
+    def _evaluate(self, t: float, x: np.ndarray):
+        """:meth:`evaluate`, and whether every output is finite (so gathers are exact).
+
+        A block's inputs are python-control's ``connect_map @ ylist``.  Where
+        a row is one-hot with 1.0 that product is the source value plus
+        zeros, i.e. ``y[j] + 0.0`` (which turns -0.0 into +0.0, as the sum
+        does) -- as long as no output is infinite or NaN (``0 * inf`` makes
+        the whole product NaN): after such an output the products are used.
+        """
         self._install_params()
         if self.order is None:
             ul, y = self.sys._compute_static_io(t, x, np.zeros(self.sys.ninputs))
-            return y, [ul[sl] for sl in self.in_slices]
+            return y, [ul[sl] for sl in self.in_slices], False
         y = np.zeros(self.noutputs_all + self.ninputs_all)
         nout = self.noutputs_all
         ulist = [None] * len(self.slices)
+        exact = True
         try:
-            for i in self.order:
-                s, rows, ysl, xsl, usl = self.slices[i]
-                u = rows @ y[:nout]
+            for i, s, idx, rows, ysl, xsl, usl, direct, finite in self._plan:
+                if idx is not None and exact:
+                    u = y[idx]
+                    u += 0.0
+                else:
+                    u = rows @ y[:nout]
                 ulist[i] = u
                 y[usl] = u
-                y[ysl] = s._out(t, x[xsl], u)
+                if direct:
+                    # python-control's _out without its wrapper: the assignment
+                    # converts as its asarray does; reshape(-1) where it cannot
+                    out = s.outfcn(t, x[xsl], u, s._current_params)
+                    try:
+                        y[ysl] = out
+                    except ValueError:
+                        y[ysl] = np.asarray(out).reshape(-1)
+                else:
+                    y[ysl] = s._out(t, x[xsl], u)
+                if exact and not finite and not np.isfinite(y[ysl]).all():
+                    exact = False
         except Exception as exc:
             # A NaN upstream often surfaces as a failure downstream (e.g. an
             # SVD that does not converge): report the first non-finite output.
@@ -452,14 +529,25 @@ class LoopEvaluator:
             raise
         # Blocks evaluated before their sources (state-output blocks) get
         # their final inputs now, as python-control's converged pass does.
-        for i in self.late:
-            s, rows, ysl, xsl, usl = self.slices[i]
-            u = rows @ y[:nout]
+        for i, idx, rows, usl in self._late_plan:
+            if idx is not None and exact:
+                u = y[idx]
+                u += 0.0
+            else:
+                u = rows @ y[:nout]
             ulist[i] = u
             y[usl] = u
         if self.check_finite and not math.isfinite(float(y.sum())):
             self._raise_nonfinite(t, y)
-        return y, ulist
+        return y, ulist, exact
+
+    def _outputs(self, y: np.ndarray, exact: bool) -> np.ndarray:
+        """The loop outputs ``output_map @ y``, gathered where that is exact."""
+        if exact and self._out_index is not None:
+            out = y[self._out_index]
+            out += 0.0
+            return out
+        return self.output_map @ y
 
     def _raise_nonfinite(self, t, y, cause=None):
         """Name the first block (in signal-flow order) with a non-finite output."""
@@ -490,8 +578,8 @@ class LoopEvaluator:
         x : ndarray
             Loop state (plant tendon lengths, mm).
         """
-        y, _ = self.evaluate(t, x)
-        return self.output_map @ y
+        y, _, exact = self._evaluate(t, x)
+        return self._outputs(y, exact)
 
     def _install_params(self) -> None:
         """Put this evaluator's parameters back on the blocks (see ``__init__``)."""
@@ -513,11 +601,18 @@ class LoopEvaluator:
         if y_u is None:
             y, ulist = self.evaluate(t, x)
         else:
-            y, ulist = y_u
+            y, ulist = y_u[:2]
             self._install_params()
         out = np.zeros(self.sys.nstates)
-        for i, (s, _, _, xsl, _) in enumerate(self.slices):
-            if s.nstates:
+        for s, xsl, i, direct in self._stateful:
+            if direct:
+                # python-control's _rhs without its wrapper (as in _evaluate)
+                new = s.updfcn(t, x[xsl], ulist[i], s._current_params)
+                try:
+                    out[xsl] = new
+                except ValueError:
+                    out[xsl] = np.asarray(new).reshape(-1)
+            else:
                 out[xsl] = s._rhs(t, x[xsl], ulist[i])
         return out
 
@@ -531,8 +626,8 @@ class LoopEvaluator:
         x : ndarray
             Loop state (plant tendon lengths, mm).
         """
-        y_u = self.evaluate(t, x)
-        return self.output_map @ y_u[0], self.rhs(t, x, y_u)
+        y_u = self._evaluate(t, x)
+        return self._outputs(y_u[0], y_u[2]), self.rhs(t, x, y_u)
 
 
 def initial_state(sys, psi_s=None) -> np.ndarray:
