@@ -358,7 +358,8 @@ def ik_block(
         (rad/s).
     """
     nc = robot.n_config
-    chain = robot._chain
+    # the plant's chain at the same psi when it was computed (robot._chain otherwise)
+    chain = robot._chain_shared
     check_choice("objective", objective, IK_OBJECTIVES)
 
     def outfcn(t, x, u, params):
@@ -377,7 +378,7 @@ def ik_block(
             if paper:
                 # wrapped so the pull takes the short way round
                 z[i + 1] = wrap_scalar(float(target[i + 1]) - psi[i + 1])
-        cols = chain(psi, True)[2]
+        cols = chain(psi)[2]
         jac = ([c[0] for c in cols], [c[1] for c in cols], [c[2] for c in cols])
         if k0_ != 0.0:
             w = [v[r] - k0_ * _dot(jac[r], z) for r in range(3)]
@@ -571,14 +572,15 @@ def plant_outputs(robot: Robot):
         check reports on ``p``.
     """
     inverse = robot.config_from_tendons_list
-    chain = robot._chain
+    # robot._chain(psi, False)[1], leaving the chain for the IK at this psi
+    tip = robot._tip_shared
 
     def outputs(ql: list) -> list:
         psi = inverse(ql)
         if not math.isfinite(sum(psi)):
             # no tip exists (math.sin(inf) would raise)
             return [math.nan] * 3 + psi + ql
-        return [*chain(psi, False)[1], *psi, *ql]
+        return [*tip(psi), *psi, *ql]
 
     return outputs
 

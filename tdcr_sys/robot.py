@@ -27,6 +27,7 @@ The per-call maths is written with plain Python floats: for 3-vectors and
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -220,6 +221,40 @@ def beyond_reach(point, reach: float):
     return (dist, True) if dist > limit else None
 
 
+class _ChainMemo:
+    """The last chain evaluated by the blocks' hot paths, shared by all robots.
+
+    The chain (tip and task Jacobian, :meth:`Robot._chain`) is a function
+    of the segment lengths and psi only, and the loop asks for it twice per
+    step at the same psi: the plant for its tip, the IK for its Jacobian
+    (the same operations with the Jacobian's added).  ``entry`` is
+    ``(segment_lengths, psi bytes, chain, with_jacobian)``, set as one
+    tuple (a reader sees a whole entry); ``wanted`` holds the segment
+    lengths for which a tip pass computes the Jacobian too, because the
+    last Jacobian request came at the psi of the tip pass before it.  Only
+    a bitwise equal psi and equal segment lengths reuse a result, so it is
+    never stale and never another robot's.
+    """
+
+    __slots__ = ("entry", "wanted")
+
+    def __init__(self):
+        self.entry = None
+        self.wanted = None
+
+
+_MEMO = _ChainMemo()
+_PACKERS: dict = {}
+
+
+def _psi_key(p) -> bytes:
+    """The bytes of the floats of ``p`` (distinguishes -0.0 from 0.0, unlike ==)."""
+    pack = _PACKERS.get(len(p))
+    if pack is None:
+        pack = _PACKERS[len(p)] = struct.Struct(f"{len(p)}d").pack
+    return pack(*p)
+
+
 @dataclass(frozen=True)
 class Robot:
     """Parameters and kinematics of an n-segment tendon-driven continuum robot.
@@ -410,6 +445,39 @@ class Robot:
                     cols.append(_matvec(rot, (d_pos[0] + v[0], d_pos[1] + v[1], d_pos[2] + v[2])))
             rot = _matmul(rot, seg[0])
         return rot, tip, cols
+
+    def _tip_shared(self, p: list) -> tuple:
+        """``_chain(p, False)[1]`` (the tip, mm), through the shared memo.
+
+        Computes the Jacobian as well when the next :meth:`_chain_shared`
+        at this psi is expected (see :class:`_ChainMemo`); the tip is the
+        same either way, bit for bit.
+        """
+        lengths = self.segment_lengths
+        full = _MEMO.wanted == lengths
+        chain = self._chain(p, full)
+        _MEMO.entry = (lengths, _psi_key(p), chain, full)
+        return chain[1]
+
+    def _chain_shared(self, p: list) -> tuple:
+        """``_chain(p, True)``, reused from the last :meth:`_tip_shared` at the same psi.
+
+        The result is shared: callers must not modify its list of columns.
+        """
+        lengths = self.segment_lengths
+        key = _psi_key(p)
+        entry = _MEMO.entry
+        if entry is not None and entry[1] == key and entry[0] == lengths:
+            if entry[3]:
+                return entry[2]
+            _MEMO.wanted = lengths
+        else:
+            # e.g. a controller model of other segment lengths: the plant's
+            # tip passes need no Jacobian
+            _MEMO.wanted = None
+        chain = self._chain(p, True)
+        _MEMO.entry = (lengths, key, chain, True)
+        return chain
 
     def tip(self, psi) -> np.ndarray:
         """Tip position ``P_0^n`` (3,), mm, of configuration ``psi`` (eq. 5).
