@@ -419,31 +419,67 @@ class Robot:
         t[:3, 3] = pos
         return t
 
-    def _chain(self, p: list, jacobian: bool):
-        """Tip rotation, position and optionally the task Jacobian, as tuples."""
+    def _chain(self, p: list, jacobian: bool, rotation: bool = True):
+        """Tip rotation, position and optionally the task Jacobian, as tuples.
+
+        ``(rot, tip, cols)``: ``cols`` the Jacobian's columns (empty without
+        ``jacobian``); ``rot`` None when ``rotation`` is False (the hot paths
+        need no tip rotation).  The products of :func:`_matvec` and
+        :func:`_matmul` are written out here, in their order: the same
+        operations as those (and as fmu/kinematics.c), without their calls.
+        """
         n = self.n_segments
-        segs = [
-            _segment(p[2 * k], p[2 * k + 1], self.segment_lengths[k], jacobian) for k in range(n)
-        ]
+        lengths = self.segment_lengths
+        segs = [_segment(p[2 * k], p[2 * k + 1], lengths[k], jacobian) for k in range(n)]
         # Backward pass: r[k] = tip position in the frame at the start of segment k.
-        r = (0.0, 0.0, 0.0)
+        r0 = r1 = r2 = 0.0
         r_after = [None] * n
         for k in range(n - 1, -1, -1):
-            r_after[k] = r
-            rk = _matvec(segs[k][0], r)
-            pk = segs[k][1]
-            r = (pk[0] + rk[0], pk[1] + rk[1], pk[2] + rk[2])
-        tip = r
-        rot = _EYE
+            r_after[k] = (r0, r1, r2)
+            (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = segs[k][0]
+            p0, p1, p2 = segs[k][1]
+            r0, r1, r2 = (
+                p0 + (a00 * r0 + a01 * r1 + a02 * r2),
+                p1 + (a10 * r0 + a11 * r1 + a12 * r2),
+                p2 + (a20 * r0 + a21 * r1 + a22 * r2),
+            )
+        tip = (r0, r1, r2)
         cols = []
+        if not (jacobian or rotation):
+            return None, tip, cols
+        (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = _EYE
+        last = n - 1 if rotation else n - 2
         for k in range(n):
             seg = segs[k]
             if jacobian:
-                ra = r_after[k]
+                q0, q1, q2 = r_after[k]
                 for d_rot, d_pos in ((seg[2], seg[3]), (seg[4], seg[5])):
-                    v = _matvec(d_rot, ra)
-                    cols.append(_matvec(rot, (d_pos[0] + v[0], d_pos[1] + v[1], d_pos[2] + v[2])))
-            rot = _matmul(rot, seg[0])
+                    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = d_rot
+                    w0 = d_pos[0] + (b00 * q0 + b01 * q1 + b02 * q2)
+                    w1 = d_pos[1] + (b10 * q0 + b11 * q1 + b12 * q2)
+                    w2 = d_pos[2] + (b20 * q0 + b21 * q1 + b22 * q2)
+                    cols.append(
+                        (
+                            c00 * w0 + c01 * w1 + c02 * w2,
+                            c10 * w0 + c11 * w1 + c12 * w2,
+                            c20 * w0 + c21 * w1 + c22 * w2,
+                        )
+                    )
+            if k > last:
+                break
+            (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = seg[0]
+            c00, c01, c02, c10, c11, c12, c20, c21, c22 = (
+                c00 * b00 + c01 * b10 + c02 * b20,
+                c00 * b01 + c01 * b11 + c02 * b21,
+                c00 * b02 + c01 * b12 + c02 * b22,
+                c10 * b00 + c11 * b10 + c12 * b20,
+                c10 * b01 + c11 * b11 + c12 * b21,
+                c10 * b02 + c11 * b12 + c12 * b22,
+                c20 * b00 + c21 * b10 + c22 * b20,
+                c20 * b01 + c21 * b11 + c22 * b21,
+                c20 * b02 + c21 * b12 + c22 * b22,
+            )
+        rot = ((c00, c01, c02), (c10, c11, c12), (c20, c21, c22)) if rotation else None
         return rot, tip, cols
 
     def _tip_shared(self, p: list) -> tuple:
@@ -455,12 +491,12 @@ class Robot:
         """
         lengths = self.segment_lengths
         full = _MEMO.wanted == lengths
-        chain = self._chain(p, full)
+        chain = self._chain(p, full, False)
         _MEMO.entry = (lengths, _psi_key(p), chain, full)
         return chain[1]
 
     def _chain_shared(self, p: list) -> tuple:
-        """``_chain(p, True)``, reused from the last :meth:`_tip_shared` at the same psi.
+        """``_chain(p, True, False)``, reused from the last :meth:`_tip_shared` at this psi.
 
         The result is shared: callers must not modify its list of columns.
         """
@@ -475,7 +511,7 @@ class Robot:
             # e.g. a controller model of other segment lengths: the plant's
             # tip passes need no Jacobian
             _MEMO.wanted = None
-        chain = self._chain(p, True)
+        chain = self._chain(p, True, False)
         _MEMO.entry = (lengths, key, chain, True)
         return chain
 
@@ -487,7 +523,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration ``[theta_1, phi_1, ...]``, rad.
         """
-        return np.array(self._chain(self._check_psi(psi), False)[1])
+        return np.array(self._chain(self._check_psi(psi), False, False)[1])
 
     def forward(self, psi) -> np.ndarray:
         """Tip pose ``T_0^n`` (4, 4): rotation and position (mm) (eqs. 1-5).
@@ -513,7 +549,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        cols = self._chain(self._check_psi(psi), True)[2]
+        cols = self._chain(self._check_psi(psi), True, False)[2]
         return np.array(cols).T
 
     def tip_and_jacobian(self, psi) -> tuple[np.ndarray, np.ndarray]:
@@ -524,7 +560,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        _, tip, cols = self._chain(self._check_psi(psi), True)
+        _, tip, cols = self._chain(self._check_psi(psi), True, False)
         return np.array(tip), np.array(cols).T
 
     def backbone(self, psi, points_per_segment: int = 20) -> np.ndarray:
