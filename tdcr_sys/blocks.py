@@ -378,8 +378,8 @@ def ik_block(
             if paper:
                 # wrapped so the pull takes the short way round
                 z[i + 1] = wrap_scalar(float(target[i + 1]) - psi[i + 1])
-        cols = chain(psi)[2]
-        jac = ([c[0] for c in cols], [c[1] for c in cols], [c[2] for c in cols])
+        # the Jacobian's rows (x, y, z) from its columns
+        jac = tuple(zip(*chain(psi)[2]))
         if k0_ != 0.0:
             w = [v[r] - k0_ * _dot(jac[r], z) for r in range(3)]
         else:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from array import array
 
 import control as ct
 import numpy as np
@@ -497,6 +498,7 @@ class LoopEvaluator:
             ul, y = self.sys._compute_static_io(t, x, np.zeros(self.sys.ninputs))
             return y, [ul[sl] for sl in self.in_slices], False
         y = np.zeros(self.noutputs_all + self.ninputs_all)
+        ymv = memoryview(y)
         nout = self.noutputs_all
         ulist = [None] * len(self.slices)
         exact = True
@@ -510,12 +512,17 @@ class LoopEvaluator:
                 ulist[i] = u
                 y[usl] = u
                 if direct:
-                    # python-control's _out without its wrapper: the assignment
-                    # converts as its asarray does; reshape(-1) where it cannot
+                    # python-control's _out without its wrapper: the values
+                    # converted to float64 as its asarray does (a list of
+                    # numbers through array('d'), the quickest), reshaped
+                    # where a plain assignment cannot take them
                     out = s.outfcn(t, x[xsl], u, s._current_params)
                     try:
-                        y[ysl] = out
-                    except ValueError:
+                        if type(out) is list:
+                            ymv[ysl] = array("d", out)
+                        else:
+                            y[ysl] = out
+                    except (TypeError, ValueError, OverflowError):
                         y[ysl] = np.asarray(out).reshape(-1)
                 else:
                     y[ysl] = s._out(t, x[xsl], u)

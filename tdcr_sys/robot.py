@@ -725,17 +725,18 @@ class Robot:
             Configuration rates, rad/s.
         """
         d = self.d
-        cs = [(math.cos(psi[2 * i + 1]), math.sin(psi[2 * i + 1])) for i in range(self.n_segments)]
+        # per segment i: cos, sin of phi_i, theta_i and the two rates; the
+        # tendons of segment k sum over segments 0..k (fmu/blocks.c's order)
+        segs = []
         out = []
         for k, row in enumerate(self._hole_cs):
+            phi = psi[2 * k + 1]
+            cp, sp = math.cos(phi), math.sin(phi)
+            segs.append((cp, sp, psi[2 * k], psi_dot[2 * k], psi_dot[2 * k + 1]))
             for cg, sg in row:
                 acc = 0.0
-                for i in range(k + 1):
-                    cp, sp = cs[i]
-                    acc -= d * (
-                        (cg * cp + sg * sp) * psi_dot[2 * i]
-                        + psi[2 * i] * (sg * cp - cg * sp) * psi_dot[2 * i + 1]
-                    )
+                for cp, sp, theta, rate_t, rate_p in segs:
+                    acc -= d * ((cg * cp + sg * sp) * rate_t + theta * (sg * cp - cg * sp) * rate_p)
                 out.append(acc)
         return out
 
