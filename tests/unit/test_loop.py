@@ -1,5 +1,7 @@
 """The interconnected loop: wiring by name, the signal-flow evaluator, replacement, errors."""
 
+import math
+
 import control as ct
 import numpy as np
 import pytest
@@ -242,3 +244,146 @@ def test_positive_semidefinite_matrix_gains_are_accepted():
 def test_closed_loop_names_wrong_object_types(kwargs, needle):
     with pytest.raises(ValueError, match=needle):
         closed_loop("circle", **kwargs)
+
+
+# --------------------------------------------------------------------------
+# The evaluator's shortcuts against what they replace: the plant and the IK
+# sharing one chain, one-hot connections gathered instead of multiplied.
+
+
+def _no_shared_chain(monkeypatch):
+    """Every block computes its own chain (the memo's calls made plain)."""
+    monkeypatch.setattr(Robot, "_tip_shared", lambda self, p: self._chain(p, False)[1])
+    monkeypatch.setattr(Robot, "_chain_shared", lambda self, p: self._chain(p, True))
+
+
+def _run(sys, steps):
+    ev = LoopEvaluator(sys)
+    x = initial_state(sys)
+    ys = []
+    for k in range(steps):
+        y, x = ev.step(k * 1e-3, x)
+        ys.append(y)
+    return np.array(ys).tobytes() + x.tobytes()
+
+
+@pytest.mark.parametrize(
+    "model",
+    [None, Robot(d=4.3, segment_offset=0.2), Robot(d=4.3, segment_lengths=(49.0, 51.0, 50.0))],
+    ids=["same-robot", "same-lengths", "other-lengths"],
+)
+def test_shared_chain_gives_the_numbers_of_separate_chains(model, monkeypatch):
+    shared = _run(closed_loop("circle", "paper", model_robot=model), 150)
+    with monkeypatch.context() as m:
+        _no_shared_chain(m)
+        separate = _run(closed_loop("circle", "paper", model_robot=model), 150)
+    assert shared == separate
+    if model is not None:
+        assert shared != _run(closed_loop("circle", "paper"), 150)
+
+
+def _junction_loop():
+    """A loop with a summing junction, a sign-flipping and a non-finite source.
+
+    ``src``, ``sign`` and ``junction`` are plain python-control systems (not
+    Blocks: nothing refuses their NaN).  ``src`` puts out ``-0.0``, ``a``
+    and ``b`` (``b`` infinite from t = 1 s); ``sign`` sees the sign of its
+    zero input; ``junction`` puts out ``s = a - b + x`` (a connection with
+    a -1 and a summing junction: rows that are not one-hot), as a column
+    (python-control's _out reshapes it); the integrator (no feedthrough)
+    closes the loop.
+    """
+
+    def src_out(t, x, u, params):
+        return [-0.0, 2.0 * t - 1.0, math.inf if t >= 1.0 else 0.5 * t]
+
+    src = ct.nlsys(None, src_out, inputs=[], outputs=["z", "a", "b"], name="src", dt=1e-3)
+    sign = ct.nlsys(
+        None,
+        lambda t, x, u, params: [math.copysign(1.0, u[0])],
+        inputs=["z"],
+        outputs=["sign"],
+        name="sign",
+        dt=1e-3,
+    )
+    junction = ct.nlsys(
+        None,
+        lambda t, x, u, params: np.array([[u[0]], [2.0 * u[0]]]),
+        inputs=["s"],
+        outputs=["s_out", "s2"],
+        name="junction",
+        dt=1e-3,
+    )
+    integ = blocks.Block(
+        lambda t, x, u, params: x + 1e-3 * u,
+        lambda t, x, u, params: x.tolist(),
+        inputs=["w"],
+        outputs=["x"],
+        states=["x"],
+        name="integ",
+        feedthrough=False,
+        dt=1e-3,
+    )
+    return ct.interconnect(
+        [src, sign, junction, integ],
+        connections=[
+            ["sign.z", "src.z"],
+            ["junction.s", "src.a", "-src.b", "integ.x"],
+            ["integ.w", "sign.sign"],
+        ],
+        inplist=[],
+        outlist=["sign.sign", "junction.s_out", "junction.s2", "integ.x", "src.b"],
+        dt=1e-3,
+    )
+
+
+def _products_only(ev):
+    """The evaluator with every connection multiplied out (no gathers)."""
+    ev._plan = [p[:2] + (None,) + p[3:] for p in ev._plan]
+    ev._late_plan = [(i, None, rows, usl) for i, _, rows, usl in ev._late_plan]
+    ev._out_index = None
+    return ev
+
+
+def _same_bits(a, b, t, x):
+    ya, ua = a.evaluate(t, x)
+    yb, ub = b.evaluate(t, x)
+    assert ya.tobytes() == yb.tobytes()
+    assert [u.tobytes() for u in ua] == [u.tobytes() for u in ub]
+    assert a.output(t, x).tobytes() == b.output(t, x).tobytes()
+    assert a.rhs(t, x).tobytes() == b.rhs(t, x).tobytes()
+    out = a.step(t, x)
+    assert out[0].tobytes() == b.step(t, x)[0].tobytes() == a.output(t, x).tobytes()
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in matmul:RuntimeWarning")
+def test_gathered_connections_are_the_connection_products_bit_for_bit():
+    sys = _junction_loop()
+    ev = LoopEvaluator(sys, check_finite=False)
+    # the summing junction keeps its block on the product, the rest is gathered
+    matrix = {p[1].name: p[2] is None for p in ev._plan}
+    assert matrix == {"src": False, "sign": False, "junction": True, "integ": False}
+    ref = _products_only(LoopEvaluator(sys, check_finite=False))
+    for t in (0.0, 0.4, 1.0, 1.5):
+        x = np.array([0.25 - t])
+        _same_bits(ev, ref, t, x)
+        out = ev.output(t, x)
+        if t < 1.0:
+            # python-control's product turns the -0.0 into +0.0: the sign is +1
+            assert out[0] == 1.0
+            assert out.tobytes() == sys._out(t, x, np.zeros(0)).tobytes()
+            assert ev.rhs(t, x).tobytes() == sys._rhs(t, x, np.zeros(0)).tobytes()
+        else:
+            # after the infinite output every later product is NaN
+            assert np.isnan(out[1]) and np.isnan(ev.evaluate(t, x)[1][3][0])
+    with pytest.raises(NonFiniteError, match=r"'src'.*'b'.*t = 1\.5"):
+        LoopEvaluator(sys).evaluate(1.5, np.array([0.0]))
+
+
+def test_gathers_equal_products_on_the_paper_loop():
+    sys = closed_loop("spiral", "differential", saturation="scale")
+    ev, ref = LoopEvaluator(sys), _products_only(LoopEvaluator(sys))
+    x = initial_state(sys, [0.4, 2.0, 0.3, -1.0, 0.2, 0.5])
+    for k in range(0, 4000, 400):
+        _same_bits(ev, ref, k * 1e-3, x)
+        x = ev.step(k * 1e-3, x)[1]

@@ -22,6 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+from tdcr_sys import robot as robot_module
 from tdcr_sys.robot import Robot, bending_functions, wrap_angle
 
 TWO_PI = 2.0 * math.pi
@@ -1267,3 +1268,91 @@ def test_huge_finite_angles_take_the_full_check_and_stay_finite():
 def test_tendon_lengths_that_cannot_give_a_configuration_are_refused(q):
     with pytest.raises(ValueError, match=r"\bq\b"):
         ROBOT.config_from_tendons(q)
+
+
+# --------------------------------------------------------------------------
+# The chain shared by the plant and the IK (Robot._tip_shared/_chain_shared):
+# the reference is the plain chain of the same robot, computed afresh.
+
+
+def _bits(values) -> bytes:
+    """The bytes of nested float tuples (tells -0.0 from 0.0, unlike ==)."""
+    return np.array(values, dtype=float).tobytes()
+
+
+def _chain_cases():
+    rng = np.random.default_rng(11)
+    cases = [[0.0] * 6, [-0.0, 0.3, 0.0, -0.0, 1e-4, -2.0], [2e-3, -1.0, 0.4, 3.1, 1.5, -0.2]]
+    cases += [rng.uniform(-3.0, 3.0, 6).tolist() for _ in range(5)]
+    return cases
+
+
+def test_shared_chain_is_the_plain_chain_bit_for_bit_in_any_call_order():
+    robot = Robot()
+    cases = _chain_cases()
+    rng = np.random.default_rng(12)
+    # tip and Jacobian requests at the same, at other and at sign-of-zero psi
+    for _ in range(60):
+        p = list(cases[int(rng.integers(len(cases)))])
+        if rng.random() < 0.5:
+            tip = robot._tip_shared(p)
+            assert _bits(tip) == _bits(robot._chain(list(p), False)[1])
+        else:
+            _, tip, cols = robot._chain_shared(p)
+            ref = robot._chain(list(p), True)
+            assert _bits(tip) == _bits(ref[1])
+            assert _bits(cols) == _bits(ref[2])
+
+
+def test_shared_chain_is_computed_once_per_psi_and_keyed_by_its_bits(monkeypatch):
+    robot = Robot()
+    calls = []
+    plain = Robot._chain
+
+    def counted(self, p, jacobian, rotation=True):
+        calls.append((list(p), jacobian))
+        return plain(self, p, jacobian, rotation)
+
+    monkeypatch.setattr(Robot, "_chain", counted)
+    # the memo is process-wide: start from an empty one, whatever ran before
+    monkeypatch.setattr(robot_module._MEMO, "entry", None)
+    monkeypatch.setattr(robot_module._MEMO, "wanted", None)
+    p = [0.5, 0.0, 0.3, 1.0, 0.2, -0.5]
+    minus = [0.5, -0.0, 0.3, 1.0, 0.2, -0.5]  # == p, other bits
+    for _ in range(3):
+        robot._tip_shared(list(p))
+        robot._chain_shared(list(p))
+    # one warm-up step with two passes, then one pass (with the Jacobian) a step
+    assert [j for _, j in calls] == [False, True, True, True]
+    del calls[:]
+    robot._tip_shared(list(p))
+    robot._chain_shared(list(minus))
+    assert len(calls) == 2 and math.copysign(1.0, calls[1][0][1]) == -1.0
+
+
+def test_shared_chain_is_reused_only_for_the_same_segment_lengths():
+    same = (Robot(), Robot(d=4.3, segment_offset=0.2))
+    other = Robot(segment_lengths=(49.0, 51.0, 50.0))
+    p = [0.7, 0.3, 0.5, -1.0, 0.2, 2.0]
+    for plant, model in (same, (same[0], other)):
+        for _ in range(3):
+            tip = plant._tip_shared(list(p))
+            cols = model._chain_shared(list(p))[2]
+        assert _bits(tip) == _bits(plant._chain(p, False)[1])
+        assert _bits(cols) == _bits(model._chain(p, True)[2])
+    # and a differing model actually differs (the check above can fail)
+    assert _bits(other._chain(p, True)[2]) != _bits(same[0]._chain(p, True)[2])
+
+
+def test_chain_without_rotation_has_the_same_tip_and_columns():
+    robot = Robot(segment_lengths=(40.0, 60.0, 30.0, 20.0))
+    rng = np.random.default_rng(13)
+    for _ in range(5):
+        p = rng.uniform(-2.0, 2.0, 8).tolist()
+        full = robot._chain(p, True)
+        bare = robot._chain(p, True, False)
+        assert bare[0] is None
+        assert _bits(bare[1]) == _bits(full[1]) and _bits(bare[2]) == _bits(full[2])
+        assert _bits(robot._chain(p, False, False)[1]) == _bits(full[1])
+        assert robot._chain(p, False)[2] == []
+        assert np.allclose(robot.forward(p)[:3, :3], full[0], rtol=0, atol=1e-15)
