@@ -683,10 +683,9 @@ class Robot:
         m = self.tendons_per_segment
         uv = []
         psi = []
-        for k, row in enumerate(self._hole_cs):
+        for k, (row, (bu, bv)) in enumerate(zip(self._hole_cs, self._solve)):
             resid = []
-            for j, (cg, sg) in enumerate(row):
-                acc = q[k * m + j]
+            for (cg, sg), acc in zip(row, q[k * m : (k + 1) * m]):
                 for u, v in uv:
                     acc += d * (u * cg + v * sg)
                 resid.append(acc)
@@ -700,14 +699,13 @@ class Robot:
             for r in resid:
                 mean += r
             mean /= len(resid)
-            resid = [r - mean for r in resid]
-            bu, bv = self._solve[k]
+            # u and v each sum b * (r - mean) over the tendons, in their order
             u = 0.0
             v = 0.0
-            for b, r in zip(bu, resid):
+            for b, c, r in zip(bu, bv, resid):
+                r -= mean
                 u += b * r
-            for b, r in zip(bv, resid):
-                v += b * r
+                v += c * r
             uv.append((u, v))
             psi.append(math.sqrt(u * u + v * v))
             # phi is undefined at theta = 0; report 0 there, not atan2(0, -0) = pi
