@@ -288,6 +288,24 @@ def pseudo_inverse_apply(jac, w, damping: float = 0.0):
         z1 = (y1 - l21 * z2) / l11
         z0 = (y0 - l10 * z1 - l20 * z2) / l00
         return [r0[i] * z0 + r1[i] * z1 + r2[i] * z2 for i in range(n)]
+    out = (_least_norm6 if n == 6 else _least_norm)(r0, r1, r2, w)
+    if out is not None:
+        return out
+    pinv = np.linalg.pinv(np.array(jac), rcond=1e-10)
+    return (pinv @ np.asarray(w, dtype=float)).tolist()
+
+
+def _least_norm(r0, r1, r2, w):
+    """The least-norm ``J# w`` by Gram-Schmidt on ``J^T``; None where J has not full rank.
+
+    Parameters
+    ----------
+    r0, r1, r2 : sequence of float
+        Rows of J (mm/rad).
+    w : sequence of 3 float
+        Task-space vector (mm/s).
+    """
+    n = len(r0)
     n0 = math.sqrt(_dot(r0, r0))
     # Rank tolerance relative to the largest row (~ sigma_max, as pinv's
     # rcond), not to row 0: near the straight pose with phi = pi/2 the x row
@@ -312,8 +330,65 @@ def pseudo_inverse_apply(jac, w, damping: float = 0.0):
                 y1 = (w[1] - c01 * y0) / n1
                 y2 = (w[2] - c02 * y0 - c12 * y1) / n2
                 return [q0[i] * y0 + q1[i] * y1 + q2[i] * y2 for i in range(n)]
-    pinv = np.linalg.pinv(np.array(jac), rcond=1e-10)
-    return (pinv @ np.asarray(w, dtype=float)).tolist()
+    return None
+
+
+def _least_norm6(r0, r1, r2, w):
+    """:func:`_least_norm` for 6 columns, written out: the paper's robot's hot path.
+
+    The same operations in the same order as :func:`_least_norm` (``_dot``
+    is ``0.0 + a0 b0 + ... + a5 b5``), on locals instead of lists; None
+    where J has not full rank.
+
+    Parameters
+    ----------
+    r0, r1, r2 : sequence of 6 float
+        Rows of J (mm/rad).
+    w : sequence of 3 float
+        Task-space vector (mm/s).
+    """
+    a0, a1, a2, a3, a4, a5 = r0
+    b0, b1, b2, b3, b4, b5 = r1
+    c0, c1, c2, c3, c4, c5 = r2
+    n0 = math.sqrt(0.0 + a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3 + a4 * a4 + a5 * a5)
+    tol = 1e-10 * max(
+        n0,
+        math.sqrt(0.0 + b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3 + b4 * b4 + b5 * b5),
+        math.sqrt(0.0 + c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3 + c4 * c4 + c5 * c5),
+    )
+    if not n0 > tol:
+        return None
+    # q0 = r0 / n0; t1 = r1 - c01 q0
+    p0, p1, p2, p3, p4, p5 = a0 / n0, a1 / n0, a2 / n0, a3 / n0, a4 / n0, a5 / n0
+    c01 = 0.0 + p0 * b0 + p1 * b1 + p2 * b2 + p3 * b3 + p4 * b4 + p5 * b5
+    s0, s1, s2 = b0 - c01 * p0, b1 - c01 * p1, b2 - c01 * p2
+    s3, s4, s5 = b3 - c01 * p3, b4 - c01 * p4, b5 - c01 * p5
+    n1 = math.sqrt(0.0 + s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3 + s4 * s4 + s5 * s5)
+    if not n1 > tol:
+        return None
+    # q1 = t1 / n1; t2 = r2 - c02 q0 - c12 q1
+    e0, e1, e2, e3, e4, e5 = s0 / n1, s1 / n1, s2 / n1, s3 / n1, s4 / n1, s5 / n1
+    c02 = 0.0 + p0 * c0 + p1 * c1 + p2 * c2 + p3 * c3 + p4 * c4 + p5 * c5
+    g0, g1, g2 = c0 - c02 * p0, c1 - c02 * p1, c2 - c02 * p2
+    g3, g4, g5 = c3 - c02 * p3, c4 - c02 * p4, c5 - c02 * p5
+    c12 = 0.0 + e0 * g0 + e1 * g1 + e2 * g2 + e3 * g3 + e4 * g4 + e5 * g5
+    g0, g1, g2 = g0 - c12 * e0, g1 - c12 * e1, g2 - c12 * e2
+    g3, g4, g5 = g3 - c12 * e3, g4 - c12 * e4, g5 - c12 * e5
+    n2 = math.sqrt(0.0 + g0 * g0 + g1 * g1 + g2 * g2 + g3 * g3 + g4 * g4 + g5 * g5)
+    if not n2 > tol:
+        return None
+    f0, f1, f2, f3, f4, f5 = g0 / n2, g1 / n2, g2 / n2, g3 / n2, g4 / n2, g5 / n2
+    y0 = w[0] / n0
+    y1 = (w[1] - c01 * y0) / n1
+    y2 = (w[2] - c02 * y0 - c12 * y1) / n2
+    return [
+        p0 * y0 + e0 * y1 + f0 * y2,
+        p1 * y0 + e1 * y1 + f1 * y2,
+        p2 * y0 + e2 * y1 + f2 * y2,
+        p3 * y0 + e3 * y1 + f3 * y2,
+        p4 * y0 + e4 * y1 + f4 * y2,
+        p5 * y0 + e5 * y1 + f5 * y2,
+    ]
 
 
 def ik_block(

@@ -302,3 +302,25 @@ def test_misspelled_objective_or_saturation_is_refused_not_replaced():
     u = np.concatenate([np.full(9, 20.0), ROBOT.tendon_lengths(np.zeros(6))])
     with pytest.raises(ValueError, match="saturation must be one of"):
         blocks.motor_block(ROBOT).output(0, [], u, params={"saturation": "Scale"})
+
+
+def test_written_out_least_norm_solve_is_the_general_one_bit_for_bit():
+    """The paper's 6-column Gram-Schmidt solve: the general loop's operations, and its rank test."""
+    rng = np.random.default_rng(21)
+    jacs = [ROBOT.task_jacobian(bent_psi()) for _ in range(20)]
+    # near and at the straight pose (rank 2, J's x row tiny), a rank-1 and a zero J
+    jacs += [ROBOT.task_jacobian([1e-11, phi] * 3) for phi in (0.0, math.pi / 2)]
+    jacs += [np.outer([1.0, 2.0, -1.0], rng.normal(size=6)), np.zeros((3, 6))]
+    jacs += [rng.normal(size=(3, 6)) * 10.0 ** rng.uniform(-8, 8) for _ in range(20)]
+    full = 0
+    for jac in jacs:
+        rows = tuple(tuple(r) for r in jac.tolist())
+        w = rng.normal(size=3).tolist()
+        mine, ref = blocks._least_norm6(*rows, w), blocks._least_norm(*rows, w)
+        assert (mine is None) == (ref is None)
+        if ref is not None:
+            full += 1
+            assert np.array(mine).tobytes() == np.array(ref).tobytes()
+            # and it is the least-norm solution (the check above can fail)
+            assert np.allclose(mine, np.linalg.pinv(jac) @ w, rtol=1e-6, atol=1e-9)
+    assert full == 40
