@@ -166,6 +166,9 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
 
 def _gain_matrix(kp):
     """Kp as a scalar float or a 3x3 nested tuple."""
+    if type(kp) is float:
+        # (the controller's hot path: np.asarray and float() give it back as it is)
+        return kp
     arr = np.asarray(kp, dtype=float)
     if arr.ndim == 0:
         return float(arr)
