@@ -351,6 +351,12 @@ class LoopEvaluator:
     Blocks whose outputs depend on their state only (``nstates > 0`` and
     no direct feedthrough, declared by :class:`tdcr_sys.blocks.Block`'s
     ``feedthrough = False``, as the plant does) break the feedback loop.
+    Connections wired one to one (a row of the connection matrix with a
+    single 1.0) are gathered by index instead of multiplied, with the
+    product's value (see :meth:`_evaluate`); other rows, e.g. a summing
+    junction, are multiplied.  The output and update functions of
+    python-control systems are called without python-control's
+    ``_out``/``_rhs`` wrappers, converting their values as those do.
 
     Parameters
     ----------
