@@ -6,6 +6,7 @@ Not a test module (no ``test_`` prefix); the FMU tests import it.
 from __future__ import annotations
 
 import math
+import os
 import zipfile
 from pathlib import Path
 
@@ -225,26 +226,75 @@ def open_fmi3(unzipped, kind, logged: Fmi3Log | None = None, logging_on=True, to
     return inst
 
 
-# ------------------------------------------------------- the controller FMU
+# ------------------------------------------------------- FMUs built once
 
-_CONTROLLER_FMUS: dict = {}
+
+def shared_build(factory, key: str, name: str, build) -> Path:
+    """The file ``build(path)`` writes, built once per session for every xdist worker.
+
+    The workers' temporary folders have one parent per session: the first
+    worker to take the lock there builds (into a temporary name, renamed
+    when whole), the others wait for it and read the same file. Without
+    xdist the session's own temporary folder holds it. The files are only
+    read (FMPy extracts an FMU into a folder of its own per instance).
+
+    Parameters
+    ----------
+    factory : pytest.TempPathFactory
+        pytest's ``tmp_path_factory``.
+    key : str
+        Unique for what ``build`` makes (e.g. ``plant-2.0``): its folder.
+    name : str
+        The file's name (e.g. ``tdcr_plant.fmu``; an SSP package keeps it).
+    build : callable
+        ``build(path)`` writes the file to ``path`` (same suffix as ``name``).
+    """
+    import fcntl
+
+    base = factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = root / "shared-builds" / key
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / name
+    with open(folder / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not target.exists():
+            part = folder / f".{os.getpid()}-{name}"
+            build(part)
+            os.replace(part, target)
+    return target
+
+
+def plant_fmu(version: str, factory) -> Path:
+    """The default robot's plant FMU for FMI ``version``, built once per session."""
+    from tdcr_sys.fmi import build_fmu
+
+    return shared_build(
+        factory, f"plant-{version}", "tdcr_plant.fmu", lambda p: build_fmu(p, fmi_version=version)
+    )
+
+
+# ------------------------------------------------------- the controller FMU
 
 
 def controller_fmu(version: str, factory, **settings) -> Path:
     """The controller FMU of ``settings`` (build_controller_fmu's) for FMI ``version``.
 
-    Built on first use into a folder of ``factory`` (pytest's tmp_path_factory)
-    and shared by every controller test of the session.
+    Built on first use (:func:`shared_build`) and shared by every controller
+    test of the session, on every worker.
     """
-    key = (version, repr(sorted(settings.items())))
-    if key not in _CONTROLLER_FMUS:
-        from tdcr_sys.fmi import build_controller_fmu
+    import hashlib
 
-        folder = factory.mktemp(f"controller{version[0]}")
-        _CONTROLLER_FMUS[key] = build_controller_fmu(
-            folder / "tdcr_controller.fmu", fmi_version=version, **settings
-        )
-    return _CONTROLLER_FMUS[key]
+    from tdcr_sys.fmi import build_controller_fmu
+
+    # the settings' repr names them (a trajectory's includes its points)
+    key = hashlib.sha256(repr(sorted(settings.items())).encode()).hexdigest()[:16]
+    return shared_build(
+        factory,
+        f"controller-{version}-{key}",
+        "tdcr_controller.fmu",
+        lambda path: build_controller_fmu(path, fmi_version=version, **settings),
+    )
 
 
 def loop_blocks_chain(sys):

@@ -5,6 +5,7 @@ import shutil
 
 import numpy as np
 import pytest
+from support.fmu import plant_fmu
 from support.runs import run, sharing
 
 from tdcr_sys.cli import main
@@ -15,9 +16,7 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc t
 
 @pytest.fixture(scope="module")
 def fmu_path(tmp_path_factory):
-    from tdcr_sys.fmi import build_fmu
-
-    return build_fmu(tmp_path_factory.mktemp("fmu") / "tdcr_plant.fmu")
+    return plant_fmu("2.0", tmp_path_factory)
 
 
 @pytest.mark.parametrize(
@@ -46,11 +45,10 @@ def test_cosimulated_circle_reproduces_the_python_run(fmu_path, disturbance):
     assert plant.fmu.steps == co.metrics["steps"] + 1
 
 
-def test_cosimulated_loop_runs_on_the_fmi3_fmu(tmp_path):
-    from tdcr_sys.fmi import build_fmu
+def test_cosimulated_loop_runs_on_the_fmi3_fmu(tmp_path_factory):
     from tdcr_sys.fmi.plant import fmu_plant_block
 
-    fmu3 = build_fmu(tmp_path / "tdcr_plant3.fmu", fmi_version="3.0")
+    fmu3 = plant_fmu("3.0", tmp_path_factory)
     co = simulate("circle", "none", duration=0.3, plant=fmu_plant_block(fmu3, 1e-3))
     assert co.system.syslist[-1].fmu.fmi3
     ref = simulate("circle", "none", duration=0.3)

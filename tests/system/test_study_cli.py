@@ -73,7 +73,8 @@ def test_killed_study_resumes(tmp_path):
     assert res.executed == len(study.cases()) - len(first)
     keys = journal_keys(out)
     assert len(keys) == len(set(keys)) == len(study.cases())  # no case recorded twice
-    st.run_study(study, tmp_path / "ref", workers=2)
+    # the clean run in this process (a case's numbers do not depend on where it runs)
+    st.run_study(study, tmp_path / "ref", workers=1)
     assert table(out) == table(tmp_path / "ref")
 
 

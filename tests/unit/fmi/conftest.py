@@ -1,4 +1,5 @@
-"""Fixtures of the FMU unit tests: each FMI version's FMU built once per session."""
+"""Fixtures of the FMU unit tests: each FMI version's FMU built once per session
+(support.fmu.plant_fmu: once for all xdist workers)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from support.fmu import unzip
+from support.fmu import plant_fmu, unzip
 
 from tdcr_sys import Robot
 from tdcr_sys.fmi import FMI_VERSIONS
@@ -16,17 +17,7 @@ from tdcr_sys.fmi import FMI_VERSIONS
 @pytest.fixture(scope="session")
 def built_fmu(tmp_path_factory):
     """``built_fmu(version)``: the default robot's FMU of that FMI version, built on first use."""
-    from tdcr_sys.fmi import build_fmu
-
-    cache: dict[str, Path] = {}
-
-    def get(version: str) -> Path:
-        if version not in cache:
-            folder = tmp_path_factory.mktemp(f"fmu{version[0]}")
-            cache[version] = build_fmu(folder / "tdcr_plant.fmu", fmi_version=version)
-        return cache[version]
-
-    return get
+    return lambda version: plant_fmu(version, tmp_path_factory)
 
 
 @pytest.fixture(scope="session", params=FMI_VERSIONS)

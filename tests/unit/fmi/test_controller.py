@@ -94,7 +94,7 @@ def test_outputs_equal_the_python_blocks(path, case):
                 assert np.array_equal(got, want), (k, np.max(np.abs(got - want)))
 
 
-def test_co_simulation_equals_model_exchange_bit_for_bit(path, version):
+def test_co_simulation_equals_model_exchange_bit_for_bit(path, version, tmp_path):
     """doStep to t_k + dt gives the outputs at that time for the inputs set before it."""
     from support.fmu import open_fmi2, open_fmi3
 
@@ -112,7 +112,7 @@ def test_co_simulation_equals_model_exchange_bit_for_bit(path, version):
     if version == "3.0":
         from fmpy.fmi3 import FMU3Slave
 
-        unzipped = fmpy.extract(str(path))
+        unzipped = fmpy.extract(str(path), unzipdir=str(tmp_path / "unzipped"))
         cs = open_fmi3(unzipped, FMU3Slave)
         cs.enterInitializationMode(startTime=0.0)
         cs.exitInitializationMode()
@@ -120,7 +120,7 @@ def test_co_simulation_equals_model_exchange_bit_for_bit(path, version):
     else:
         from fmpy.fmi2 import FMU2Slave
 
-        cs = open_fmi2(path, FMU2Slave, path.parent)
+        cs = open_fmi2(path, FMU2Slave, tmp_path)
         cs.setupExperiment(startTime=0.0)
         cs.enterInitializationMode()
         cs.exitInitializationMode()
