@@ -1,10 +1,12 @@
-"""Fixtures shared by the unit and system tests; the slow tier is tests/system/.
+"""Fixtures shared by the unit and system tests, and the slow tier.
 
 Every test under ``tests/system/`` (the paper's experiments, co-simulation,
-the command line end to end) is marked ``slow``, so ``pytest -m "not slow"``
-runs the fast tier (tests/unit/) alone.  Tests that share a cached long run
-carry the same ``xdist_group`` mark, so that run is made once, on one worker
-of pytest-xdist (``--dist loadgroup``).
+the command line end to end) and the unit tests of :data:`SLOW_UNIT`
+(FMUs, C builds, figures written to files: seconds per test) are marked
+``slow``, so ``pytest -m "not slow"`` is the quick tier a developer runs
+while working (under a minute on 2 cores).  Tests that share a cached long
+run carry the same ``xdist_group`` mark, so that run is made once, on one
+worker of pytest-xdist (``--dist loadgroup``).
 """
 
 import os
@@ -24,22 +26,40 @@ import pytest  # noqa: E402 (after the BLAS settings)
 from tdcr_sys.robot import Robot  # noqa: E402
 
 SYSTEM = Path(__file__).parent / "system"
+UNIT = Path(__file__).parent / "unit"
+# the unit tests that take seconds each: the FMUs' (they compile C and run
+# importers), the compiled engine's builds, figures written to files, the
+# path studies, process pools
+SLOW_UNIT = (
+    UNIT / "fmi",
+    UNIT / "compiled" / "test_build.py",
+    UNIT / "plotting" / "test_simulation_figures.py",
+    UNIT / "plotting" / "test_stability_figures.py",
+    UNIT / "plotting" / "test_study_figures.py",
+    UNIT / "stability" / "test_studies.py",
+    UNIT / "study" / "test_report.py",
+    UNIT / "study" / "test_pool.py",
+)
+
+
+def _slow(path: Path) -> bool:
+    return SYSTEM in path.parents or any(p == path or p in path.parents for p in SLOW_UNIT)
 
 
 def pytest_collection_modifyitems(config, items):
-    """Mark the system tier ``slow`` and run it first.
+    """Mark the slow tier ``slow`` and run it first.
 
     Its long runs then start at once on both xdist workers and the many
     short unit tests fill the gaps at the end, instead of one worker
     finishing a 20 s run while the other waits.
     """
-    system = []
+    slow = []
     for item in items:
-        if SYSTEM in Path(str(item.fspath)).parents:
+        if _slow(Path(str(item.fspath))):
             item.add_marker(pytest.mark.slow)
-            system.append(item)
-    first = set(system)
-    items[:] = system + [item for item in items if item not in first]
+            slow.append(item)
+    first = set(slow)
+    items[:] = slow + [item for item in items if item not in first]
 
 
 @pytest.fixture(scope="session")
