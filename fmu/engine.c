@@ -221,6 +221,49 @@ static int check_args(const Loop *L, long n, const double *x, TdcrEngineStatus *
 }
 
 /*
+ * Steps k = k0 .. k0 + n - 1 of tdcr_engine_run and tdcr_engine_run_jacobi:
+ * xk is the true state, mk the measured one the blocks see (NULL: xk
+ * itself; else it is the state before the previous step, updated here),
+ * times the path's times (NULL: k dt), sizes the plant's step sizes
+ * (NULL or k >= nsizes: dt).  Outputs and states go to y and xs as
+ * tdcr_engine_run documents; on a stop at step k, xk and mk hold step k's.
+ */
+static int run_steps(const Loop *L, long k0, long n, double xk[TDCR_NQ], double *mk,
+                     const double *times, const double *sizes, long nsizes, double *y,
+                     double *xs, TdcrEngineStatus *st) {
+    StepOut o;
+    /*
+     * Steps are gathered in blocks of ENG_BLOCK columns and copied out a row
+     * at a time: writing one step's 69 values straight into 69 rows n apart
+     * touches 69 cache lines per step and cost a fifth of the run.
+     */
+    double blk_y[ENG_NOUT][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK];
+    long b0 = 0; /* first step of the block in blk_* */
+    int rc = ENG_OK;
+    long j = 0;
+    for (; j < n; j++) {
+        long k = k0 + j;
+        double t = (double)k * L->dt;
+        rc = loop_eval(L, times != NULL ? times[k] : t, t, k, mk != NULL ? mk : xk, &o, st, 1);
+        if (rc != ENG_OK) break;
+        int c = (int)(j - b0);
+        for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
+        loop_outputs(&o, &blk_y[0][c], ENG_BLOCK);
+        double h = (sizes != NULL && k < nsizes) ? sizes[k] : L->dt;
+        /* a master reads the plant after the step: what it hands on next is x[k] */
+        if (mk != NULL) memcpy(mk, xk, sizeof(double) * TDCR_NQ);
+        /* the discrete plant: x + h u, one rounding per operation as numpy */
+        for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + h * o.motor[i];
+        if (c == ENG_BLOCK - 1 || j == n - 1) {
+            flush_block(y, n, b0, c + 1, blk_y, xs, blk_x);
+            b0 = j + 1;
+        }
+    }
+    if (rc != ENG_OK && j > b0) flush_block(y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
+    return rc;
+}
+
+/*
  * Run steps k = k0 .. k0 + n - 1 from state x (9, mm), which is updated
  * in place to x[k0 + n].  Per step j (0-based in this call) the loop
  * outputs go to y[r * n + j] for output row r (60 rows in the order of
@@ -239,31 +282,7 @@ TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *mode
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
-    StepOut o;
-    /*
-     * Steps are gathered in blocks of ENG_BLOCK columns and copied out a row
-     * at a time: writing one step's 69 values straight into 69 rows n apart
-     * touches 69 cache lines per step and cost a fifth of the run.
-     */
-    double blk_y[ENG_NOUT][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK];
-    long b0 = 0; /* first step of the block in blk_* */
-    int rc = ENG_OK;
-    long j = 0;
-    for (; j < n; j++) {
-        long k = k0 + j;
-        rc = loop_step(&L, k, xk, &o, st, 1);
-        if (rc != ENG_OK) break;
-        int c = (int)(j - b0);
-        for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
-        loop_outputs(&o, &blk_y[0][c], ENG_BLOCK);
-        /* the discrete plant: x + dt u, one rounding per operation as numpy */
-        for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + dt * o.motor[i];
-        if (c == ENG_BLOCK - 1 || j == n - 1) {
-            flush_block(y, n, b0, c + 1, blk_y, xs, blk_x);
-            b0 = j + 1;
-        }
-    }
-    if (rc != ENG_OK && j > b0) flush_block(y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
+    int rc = run_steps(&L, k0, n, xk, NULL, NULL, NULL, 0, y, xs, st);
     memcpy(x, xk, sizeof xk);
     return rc;
 }
@@ -305,29 +324,7 @@ TDCR_EXPORT int tdcr_engine_run_jacobi(const TdcrModel *plant, const TdcrGeometr
     double xk[TDCR_NQ], mk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
     memcpy(mk, k0 == 0 ? x : xm, sizeof mk);
-    StepOut o;
-    double blk_y[ENG_NOUT][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK]; /* as tdcr_engine_run */
-    long b0 = 0;
-    int rc = ENG_OK;
-    long j = 0;
-    for (; j < n; j++) {
-        long k = k0 + j;
-        double t = (double)k * dt;
-        rc = loop_eval(&L, times != NULL ? times[k] : t, t, k, mk, &o, st, 1);
-        if (rc != ENG_OK) break;
-        int c = (int)(j - b0);
-        for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
-        loop_outputs(&o, &blk_y[0][c], ENG_BLOCK);
-        double h = (sizes != NULL && k < nsizes) ? sizes[k] : dt;
-        /* the master reads the plant after the step: what it hands on next is x[k] */
-        memcpy(mk, xk, sizeof mk);
-        for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + h * o.motor[i];
-        if (c == ENG_BLOCK - 1 || j == n - 1) {
-            flush_block(y, n, b0, c + 1, blk_y, xs, blk_x);
-            b0 = j + 1;
-        }
-    }
-    if (rc != ENG_OK && j > b0) flush_block(y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
+    int rc = run_steps(&L, k0, n, xk, mk, times, sizes, nsizes, y, xs, st);
     memcpy(x, xk, sizeof xk);
     memcpy(xm, mk, sizeof mk);
     return rc;
