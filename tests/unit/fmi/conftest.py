@@ -8,7 +8,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from support.fmu import plant_fmu, unzip
+from support.fmu import controller_fmu, plant_fmu, unzip, waypoint_file_fmu
 
 from tdcr_sys import Robot
 from tdcr_sys.fmi import FMI_VERSIONS
@@ -43,6 +43,27 @@ def fmu3_path(built_fmu) -> Path:
 @pytest.fixture(scope="session")
 def unzipped3(fmu3_path, tmp_path_factory) -> Path:
     return unzip(fmu3_path, tmp_path_factory.mktemp("unzip3"))
+
+
+# -- the controller FMU's tests (test_controller*.py)
+
+
+@pytest.fixture(scope="module", params=["2.0", "3.0"])
+def version(request) -> str:
+    """The FMI version of the controller FMU under test."""
+    return request.param
+
+
+@pytest.fixture(scope="module")
+def path(version, tmp_path_factory) -> Path:
+    """The default controller FMU of that version (built once per session)."""
+    return controller_fmu(version, tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def file_path(version, tmp_path_factory) -> Path:
+    """The controller FMU whose path is its resources/waypoints.csv, of that version."""
+    return waypoint_file_fmu(version, tmp_path_factory)
 
 
 @pytest.fixture(scope="session")

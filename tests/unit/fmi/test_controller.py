@@ -11,7 +11,7 @@ import shutil
 
 import numpy as np
 import pytest
-from support.fmu import controller_fmu, loop_blocks_chain, replaced_member, waypoint_file_fmu
+from support.fmu import loop_blocks_chain, replaced_member
 
 from tdcr_sys import Robot, blocks
 from tdcr_sys.errors import FmuError
@@ -46,16 +46,6 @@ CASES = {
     },
     "point": {"trajectory": StaticPoint((30.0, 20.0, 100.0)), "hold": False, "k0": 0.0},
 }
-
-
-@pytest.fixture(scope="module", params=["2.0", "3.0"])
-def version(request):
-    return request.param
-
-
-@pytest.fixture(scope="module")
-def path(version, tmp_path_factory):
-    return controller_fmu(version, tmp_path_factory)
 
 
 def runtime_parameters(**settings) -> dict:
@@ -145,11 +135,6 @@ def waypoint_sets():
         t = np.cumsum(rng.uniform(0.05, 2.0, n)) - 0.5
         out.append((t, rng.uniform(-40, 40, (n, 3)) + [0, 0, 100]))
     return out
-
-
-@pytest.fixture(scope="module")
-def file_path(version, tmp_path_factory):
-    return waypoint_file_fmu(version, tmp_path_factory)
 
 
 @pytest.mark.parametrize("where", ["parameters", "resource file"])

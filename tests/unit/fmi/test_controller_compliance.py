@@ -14,11 +14,9 @@ import pytest
 from support.fmu import (
     Fmi2Log,
     Fmi3Log,
-    controller_fmu,
     open_fmi2,
     open_fmi3,
     replaced_member,
-    waypoint_file_fmu,
 )
 
 from tdcr_sys import Robot
@@ -39,21 +37,6 @@ from tdcr_sys.fmi.controller import FmuController  # noqa: E402
 STRAIGHT = Robot().tip(np.zeros(6)), np.zeros(6), Robot().tendon_lengths(np.zeros(6))
 WAYPOINTS_3 = {"trajectory": 3, "n_waypoints": 3, "waypoint_t[0]": 0.0, "waypoint_t[1]": 1.0}
 WAYPOINTS_3 |= {"waypoint_t[2]": 2.0}
-
-
-@pytest.fixture(scope="module", params=["2.0", "3.0"])
-def version(request):
-    return request.param
-
-
-@pytest.fixture(scope="module")
-def path(version, tmp_path_factory):
-    return controller_fmu(version, tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def file_path(version, tmp_path_factory):
-    return waypoint_file_fmu(version, tmp_path_factory)
 
 
 def python_refuses(settings):

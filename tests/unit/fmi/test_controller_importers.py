@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.fmu import controller_fmu, edited_fmu, replaced_member, waypoint_file_fmu
+from support.fmu import controller_fmu, edited_fmu, replaced_member
 
 from tdcr_sys import Robot
 from tdcr_sys import fmi as tfmi
@@ -31,21 +31,6 @@ fmpy = pytest.importorskip("fmpy")
 from tdcr_sys.fmi.controller import FmuController  # noqa: E402
 
 DT = 1e-3
-
-
-@pytest.fixture(scope="module", params=["2.0", "3.0"])
-def version(request):
-    return request.param
-
-
-@pytest.fixture(scope="module")
-def path(version, tmp_path_factory):
-    return controller_fmu(version, tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def file_path(version, tmp_path_factory):
-    return waypoint_file_fmu(version, tmp_path_factory)
 
 
 def test_fmpy_validation_and_check_fmu_pass(path, file_path):

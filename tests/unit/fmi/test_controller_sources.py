@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.fmu import controller_fmu, rezip, unzip
+from support.fmu import rezip, unzip
 
 from tdcr_sys import Robot
 from tdcr_sys.fmi.build import FMI_HEADER_DIR
@@ -31,16 +31,6 @@ API = {
     "2.0": ("fmi2Functions.h", "FMI2_Export", "fmi2"),
     "3.0": ("fmi3Functions.h", "FMI3_Export", "fmi3"),
 }
-
-
-@pytest.fixture(scope="module", params=["2.0", "3.0"])
-def version(request):
-    return request.param
-
-
-@pytest.fixture(scope="module")
-def path(version, tmp_path_factory):
-    return controller_fmu(version, tmp_path_factory)
 
 
 def _api(version: str) -> set[str]:
