@@ -1271,7 +1271,7 @@ def test_tendon_lengths_that_cannot_give_a_configuration_are_refused(q):
 
 
 # --------------------------------------------------------------------------
-# The chain shared by the plant and the IK (Robot._tip_shared/_chain_shared):
+# The chain shared by the plant and the IK (Robot._tip_shared and Robot._chain_shared):
 # the reference is the plain chain of the same robot, computed afresh.
 
 
