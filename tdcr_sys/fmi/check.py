@@ -189,26 +189,35 @@ def robot_from_model_description(md) -> Robot:
     )
 
 
-def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -> dict:
-    """Simulate one interface with a constant rate; compare every sample with the Python plant."""
+def _simulate_held(path: Path, mode: str, inputs, values, outputs, stop_time, step):
+    """FMPy's run of one interface from 0 to ``stop_time`` (s), the inputs held at ``values``.
+
+    Outputs every ``step`` s (also ModelExchange's Euler step); returns
+    FMPy's structured result with a ``time`` column and the ``outputs``.
+    """
     import fmpy
 
-    q_dot = np.array(_CHECK_Q_DOT)
-    signal = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in INPUT_NAMES])
+    signal = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in inputs])
     signal["time"] = [0.0, stop_time]
-    for i, name in enumerate(INPUT_NAMES):
-        signal[name] = q_dot[i]
+    for name, value in zip(inputs, values):
+        signal[name] = value
     kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
+    return fmpy.simulate_fmu(
+        str(path),
+        fmi_type=mode,
+        stop_time=stop_time,
+        output_interval=step,
+        input=signal,
+        output=list(outputs),
+        **kwargs,
+    )
+
+
+def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -> dict:
+    """Simulate one interface with a constant rate; compare every sample with the Python plant."""
+    q_dot = np.array(_CHECK_Q_DOT)
     try:
-        res = fmpy.simulate_fmu(
-            str(path),
-            fmi_type=mode,
-            stop_time=stop_time,
-            output_interval=step,
-            input=signal,
-            output=list(OUTPUT_NAMES),
-            **kwargs,
-        )
+        res = _simulate_held(path, mode, INPUT_NAMES, q_dot, OUTPUT_NAMES, stop_time, step)
         got = np.array([res[n] for n in OUTPUT_NAMES]).T
         # the initial state is the tendon map of the psi_s start values
         ref = np.array([reference_outputs(robot, q_start + t * q_dot) for t in res["time"]])
@@ -423,7 +432,6 @@ def controller_reference(robot: Robot, trajectory, params: dict):
 def _check_controller(path: Path, md, report: dict, stop_time: float, step: float) -> dict:
     """Simulate the controller FMU in both interfaces, its inputs held at a bent pose with a
     tip error (the measurement of _CHECK_PSI), against the Python blocks."""
-    import fmpy
 
     from tdcr_sys.fmi.controller_description import (
         CONTROLLER_INPUT_NAMES,
@@ -440,22 +448,11 @@ def _check_controller(path: Path, md, report: dict, stop_time: float, step: floa
     psi = np.array(_CHECK_PSI)
     p, q = robot.tip(psi) + np.array(_CHECK_TIP_ERROR), robot.tendon_lengths(psi)
     inputs = np.r_[p, psi, q]
-    signal = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in CONTROLLER_INPUT_NAMES])
-    signal["time"] = [0.0, stop_time]
-    for name, value in zip(CONTROLLER_INPUT_NAMES, inputs):
-        signal[name] = value
     u = (p, psi)
     for mode in ("ModelExchange", "CoSimulation"):
-        kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
         try:
-            res = fmpy.simulate_fmu(
-                str(path),
-                fmi_type=mode,
-                stop_time=stop_time,
-                output_interval=step,
-                output=list(CONTROLLER_OUTPUT_NAMES),
-                input=signal,
-                **kwargs,
+            res = _simulate_held(
+                path, mode, CONTROLLER_INPUT_NAMES, inputs, CONTROLLER_OUTPUT_NAMES, stop_time, step
             )
             got = np.array([res[n] for n in CONTROLLER_OUTPUT_NAMES]).T
             want = np.array([ref(t, u[0], u[1], q) for t in res["time"]])
