@@ -5,8 +5,11 @@ Not a test module (no ``test_`` prefix); the FMU tests import it.
 
 from __future__ import annotations
 
+import json
 import math
 import os
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -224,6 +227,25 @@ def open_fmi3(unzipped, kind, logged: Fmi3Log | None = None, logging_on=True, to
     )
     inst.instantiate(loggingOn=logging_on, logMessage=logged.log if logged else None, **kw)
     return inst
+
+
+def run_importer(script: str, fmu: Path, tmp_path: Path, case: dict, env=None) -> np.ndarray:
+    """The rows an importer script prints (its last stdout line, JSON) for ``case``.
+
+    The script runs in a subprocess as ``python importer.py FMU case.json``
+    (an importer that crashes takes only that process down); it must exit 0.
+    """
+    (tmp_path / "case.json").write_text(json.dumps(case))
+    (tmp_path / "importer.py").write_text(script)
+    proc = subprocess.run(
+        [sys.executable, str(tmp_path / "importer.py"), str(fmu), str(tmp_path / "case.json")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
 
 
 # ------------------------------------------------------- FMUs built once

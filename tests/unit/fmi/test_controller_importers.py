@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import importlib.metadata
 import importlib.util
-import json
 import shutil
 import subprocess
 import sys
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.fmu import controller_fmu, edited_fmu, replaced_member
+from support.fmu import controller_fmu, edited_fmu, replaced_member, run_importer
 
 from tdcr_sys import Robot
 from tdcr_sys import fmi as tfmi
@@ -170,20 +169,6 @@ ECOS_SCRIPT = textwrap.dedent(
     print(json.dumps(rows))
     """
 )
-
-
-def run_importer(script: str, fmu: Path, tmp_path: Path, case: dict, env=None) -> np.ndarray:
-    (tmp_path / "case.json").write_text(json.dumps(case))
-    (tmp_path / "importer.py").write_text(script)
-    proc = subprocess.run(
-        [sys.executable, str(tmp_path / "importer.py"), str(fmu), str(tmp_path / "case.json")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
 
 
 def fmpy_rows(fmu: Path, case: dict) -> np.ndarray:

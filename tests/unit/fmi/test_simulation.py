@@ -8,7 +8,6 @@ from __future__ import annotations
 import ctypes
 import importlib.metadata
 import importlib.util
-import json
 import shutil
 import subprocess
 import sys
@@ -31,6 +30,7 @@ from support.fmu import (
     plant_rows,
     psi_start_values,
     reference_plant,
+    run_importer,
     step_times,
 )
 
@@ -257,20 +257,8 @@ ECOS_SCRIPT = textwrap.dedent(
 )
 
 
-def run_importer(script: str, fmu_path: Path, tmp_path: Path, env=None) -> np.ndarray:
-    case = tmp_path / "case.json"
-    case.write_text(json.dumps(IMPORTER_CASE | {"outputs": list(tfmi.OUTPUT_NAMES)}))
-    src = tmp_path / "importer.py"
-    src.write_text(script)
-    proc = subprocess.run(
-        [sys.executable, str(src), str(fmu_path), str(case)],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+# what the importer scripts run: the importer case, every plant output
+CASE = IMPORTER_CASE | {"outputs": list(tfmi.OUTPUT_NAMES)}
 
 
 @pytest.fixture(scope="module")
@@ -282,7 +270,7 @@ def fmpy_importer_rows(fmu_path) -> np.ndarray:
 def test_libcosim_steps_like_fmpy(fmu2_path, tmp_path):
     if importlib.util.find_spec("libcosimpy") is None:
         pytest.skip("libcosimpy is not installed (pip install -e '.[test]')")
-    rows = run_importer(LIBCOSIM_SCRIPT, fmu2_path, tmp_path)
+    rows = run_importer(LIBCOSIM_SCRIPT, fmu2_path, tmp_path, CASE)
     expected = plant_rows(fmu2_path)[1:]
     assert rows.shape == expected.shape
     assert np.max(np.abs(rows - expected)) <= TOL
@@ -295,7 +283,7 @@ def test_ecos_steps_like_fmpy(fmu_path, tmp_path, fmpy_importer_rows):
         env = importer_env("ecos")
     except ToolNotFoundError as exc:
         pytest.skip(str(exc))
-    rows = run_importer(ECOS_SCRIPT, fmu_path, tmp_path, env=env)
+    rows = run_importer(ECOS_SCRIPT, fmu_path, tmp_path, CASE, env=env)
     assert rows.shape == fmpy_importer_rows.shape
     assert np.max(np.abs(rows - fmpy_importer_rows)) <= TOL
 
