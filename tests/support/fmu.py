@@ -8,6 +8,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -246,6 +248,54 @@ def run_importer(script: str, fmu: Path, tmp_path: Path, case: dict, env=None) -
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+
+
+# ------------------------------------------------------- FMU binaries
+
+# per FMI version: the binary folder of this platform (linux, x86_64)
+BINARY_DIRS = {"2.0": "binaries/linux64", "3.0": "binaries/x86_64-linux"}
+# per FMI version: functions header, export macro, name prefix, size of the API
+_FMI_API = {
+    "2.0": ("fmi2Functions.h", "FMI2_Export", "fmi2", 44),
+    "3.0": ("fmi3Functions.h", "FMI3_Export", "fmi3", 75),
+}
+
+
+def fmi_api(version: str) -> set[str]:
+    """The function names the FMI ``version`` headers declare (the complete API, asserted)."""
+    from tdcr_sys.fmi.build import FMI_HEADER_DIR
+
+    header, export, prefix, size = _FMI_API[version]
+    text = (FMI_HEADER_DIR / header).read_text()
+    names = set(re.findall(rf"{export}\s+{prefix}\w+TYPE\s+({prefix}\w+)\s*;", text))
+    assert len(names) == size  # the complete FMI API of the version
+    return names
+
+
+def exported_symbols(so: Path) -> set[str]:
+    """The dynamic symbols a shared library defines (``nm -D --defined-only``)."""
+    out = subprocess.run(
+        ["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True
+    ).stdout
+    return {line.split()[-1] for line in out.splitlines() if line.strip()}
+
+
+def has_fma() -> bool:
+    """This CPU has fused multiply-add (``-march=native`` would emit it)."""
+    try:
+        return " fma " in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+
+
+def check_plain_build(so: Path, version: str, native: bool) -> None:
+    """A binary built without the FMU's flags exports the FMI API only and, built for
+    this CPU (``native``), holds no fused multiply-add (where binutils are installed)."""
+    if shutil.which("nm") is not None:
+        assert exported_symbols(so) == fmi_api(version)
+    if native and shutil.which("objdump") is not None:
+        asm = subprocess.run(["objdump", "-d", str(so)], capture_output=True, text=True).stdout
+        assert not re.search(r"\bvfn?m(add|sub)\w*", asm), "fused multiply-add in the binary"
 
 
 # ------------------------------------------------------- FMUs built once

@@ -15,9 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.fmu import (
+    BINARY_DIRS,
     DT,
     TOL,
     configurations,
+    exported_symbols,
+    fmi_api,
     input_sequence,
     plant_rows,
     reference_plant,
@@ -29,20 +32,12 @@ from support.fmu import (
 from tdcr_sys import Robot
 from tdcr_sys import fmi as tfmi
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
-from tdcr_sys.fmi.build import FMI_HEADER_DIR
 from tdcr_sys.fmi.plant import FmuPlant
 
 if shutil.which("gcc") is None:
     pytest.skip("gcc is not installed: the FMU cannot be built", allow_module_level=True)
 
 fmpy = pytest.importorskip("fmpy")
-
-# per FMI version: binary folder, functions header, export macro, size of the API
-BINARY_DIRS = {"2.0": "binaries/linux64", "3.0": "binaries/x86_64-linux"}
-API = {
-    "2.0": ("fmi2Functions.h", "FMI2_Export", "fmi2", 44),
-    "3.0": ("fmi3Functions.h", "FMI3_Export", "fmi3", 75),
-}
 
 
 def binary_of(folder: Path, version: str) -> Path:
@@ -112,22 +107,10 @@ def test_default_and_folder_out_paths(tmp_path, monkeypatch):
 # ------------------------------------------------------------------ binary
 
 
-def _function_names(version: str) -> set[str]:
-    header, export, prefix, size = API[version]
-    text = (FMI_HEADER_DIR / header).read_text()
-    names = set(re.findall(rf"{export}\s+{prefix}\w+TYPE\s+({prefix}\w+)\s*;", text))
-    assert len(names) == size  # the complete FMI API of the version
-    return names
-
-
 def test_binary_exports_exactly_the_fmi_api(binary, fmi_version):
     if shutil.which("nm") is None:
         pytest.skip("nm (binutils) is not installed")
-    out = subprocess.run(
-        ["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True, check=True
-    ).stdout
-    symbols = {line.split()[-1] for line in out.splitlines() if line.strip()}
-    assert symbols == _function_names(fmi_version)
+    assert exported_symbols(binary) == fmi_api(fmi_version)
 
 
 def test_binary_links_libm_and_loads_now(binary, fmi_version):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.fmu import rezip, unzip
+from support.fmu import BINARY_DIRS, check_plain_build, has_fma, rezip, unzip
 
 from tdcr_sys import Robot
 from tdcr_sys.fmi.build import FMI_HEADER_DIR
@@ -25,18 +25,6 @@ if shutil.which("gcc") is None:
 
 fmpy = pytest.importorskip("fmpy")
 from tdcr_sys.fmi.controller import FmuController  # noqa: E402
-
-BINARY_DIRS = {"2.0": "binaries/linux64", "3.0": "binaries/x86_64-linux"}
-API = {
-    "2.0": ("fmi2Functions.h", "FMI2_Export", "fmi2"),
-    "3.0": ("fmi3Functions.h", "FMI3_Export", "fmi3"),
-}
-
-
-def _api(version: str) -> set[str]:
-    header, export, prefix = API[version]
-    text = (FMI_HEADER_DIR / header).read_text()
-    return set(re.findall(rf"{export}\s+{prefix}\w+TYPE\s+({prefix}\w+)\s*;", text))
 
 
 def test_sources_and_build_description(path, version, tmp_path):
@@ -66,16 +54,9 @@ def _outputs(fmu: Path) -> np.ndarray:
     return np.array(rows)
 
 
-def _has_fma() -> bool:
-    try:
-        return " fma " in Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-
-
 def test_sources_are_safe_to_build_without_the_flags(path, version, tmp_path):
     """-march=native (FMA where the CPU has it), without the FMU's flags: the same bits."""
-    flags = ("-march=native",) if _has_fma() else ()
+    flags = ("-march=native",) if has_fma() else ()
     folder = unzip(path, tmp_path / "x")
     so = folder / BINARY_DIRS[version] / "tdcr_controller.so"
     so.unlink()
@@ -83,12 +64,5 @@ def test_sources_are_safe_to_build_without_the_flags(path, version, tmp_path):
     cmd = ["gcc", "-O2", "-fPIC", "-shared", *flags, "-I", str(src), "-I", str(FMI_HEADER_DIR)]
     cmd += ["-o", str(so), str(src / f"fmi{version[0]}.c"), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
-    if shutil.which("nm") is not None:
-        out = subprocess.run(
-            ["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True
-        ).stdout
-        assert {line.split()[-1] for line in out.splitlines() if line.strip()} == _api(version)
-    if flags and shutil.which("objdump") is not None:
-        asm = subprocess.run(["objdump", "-d", str(so)], capture_output=True, text=True).stdout
-        assert not re.search(r"\bvfn?m(add|sub)\w*", asm), "fused multiply-add in the binary"
+    check_plain_build(so, version, native=bool(flags))
     assert np.array_equal(_outputs(rezip(folder, tmp_path / "rebuilt.fmu")), _outputs(path))

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support.fmu import plant_rows, rezip, unzip
+from support.fmu import BINARY_DIRS, check_plain_build, has_fma, plant_rows, rezip, unzip
 
 from tdcr_sys import fmi as tfmi
 from tdcr_sys.fmi.build import FMI_HEADER_DIR
@@ -23,18 +23,6 @@ if shutil.which("gcc") is None:
     pytest.skip("gcc is not installed: the FMU cannot be built", allow_module_level=True)
 
 fmpy = pytest.importorskip("fmpy")
-
-BINARY_DIRS = {"2.0": "binaries/linux64", "3.0": "binaries/x86_64-linux"}
-API = {
-    "2.0": ("fmi2Functions.h", "FMI2_Export", "fmi2"),
-    "3.0": ("fmi3Functions.h", "FMI3_Export", "fmi3"),
-}
-
-
-def _api(version: str) -> set[str]:
-    header, export, prefix = API[version]
-    text = (FMI_HEADER_DIR / header).read_text()
-    return set(re.findall(rf"{export}\s+{prefix}\w+TYPE\s+({prefix}\w+)\s*;", text))
 
 
 def _build_description(folder: Path) -> ET.Element:
@@ -81,27 +69,13 @@ def _plain_build(folder: Path, version: str, *flags: str) -> Path:
     return so
 
 
-def _has_fma() -> bool:
-    try:
-        return " fma " in Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
-
-
 @pytest.mark.parametrize("flags", [(), ("-march=native",)], ids=["plain", "native"])
 def test_sources_are_safe_to_build_without_the_flags(fmu_path, fmi_version, tmp_path, flags):
     """No -fvisibility=hidden, no -ffp-contract=off, gnu mode: the same API, the same numbers."""
-    if flags and not _has_fma():
+    if flags and not has_fma():
         pytest.skip("this CPU has no fused multiply-add: -march=native would prove nothing")
     folder = unzip(fmu_path, tmp_path / "x")
     so = _plain_build(folder, fmi_version, *flags)
-    if shutil.which("nm") is not None:
-        out = subprocess.run(
-            ["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True
-        ).stdout
-        assert {line.split()[-1] for line in out.splitlines() if line.strip()} == _api(fmi_version)
-    if flags and shutil.which("objdump") is not None:
-        asm = subprocess.run(["objdump", "-d", str(so)], capture_output=True, text=True).stdout
-        assert not re.search(r"\bvfn?m(add|sub)\w*", asm), "fused multiply-add in the binary"
+    check_plain_build(so, fmi_version, native=bool(flags))
     rebuilt = rezip(folder, tmp_path / "rebuilt.fmu")
     assert np.array_equal(plant_rows(rebuilt), plant_rows(fmu_path))
