@@ -310,6 +310,21 @@ def _one_hot_index(rows: np.ndarray):
     return cols.astype(np.intp)
 
 
+def _connect(matrix: np.ndarray, idx, y: np.ndarray, exact: bool) -> np.ndarray:
+    """``matrix @ y``, gathered by ``idx`` (:func:`_one_hot_index`) where that is exact.
+
+    A one-hot row's product is its source value plus zeros, i.e.
+    ``y[j] + 0.0`` (which turns -0.0 into +0.0, as the sum does), as long as
+    every value of ``y`` is finite (``exact``; ``0 * inf`` makes the whole
+    product NaN).
+    """
+    if idx is not None and exact:
+        u = y[idx]
+        u += 0.0
+        return u
+    return matrix @ y
+
+
 def _direct(system, fcn: str, wrapper: str) -> bool:
     """Whether python-control's wrapper (``_out``/``_rhs``) may be skipped for ``fcn``.
 
@@ -493,11 +508,9 @@ class LoopEvaluator:
     def _evaluate(self, t: float, x: np.ndarray):
         """:meth:`evaluate`, and whether every output is finite (so gathers are exact).
 
-        A block's inputs are python-control's ``connect_map @ ylist``.  Where
-        a row is one-hot with 1.0 that product is the source value plus
-        zeros, i.e. ``y[j] + 0.0`` (which turns -0.0 into +0.0, as the sum
-        does) -- as long as no output is infinite or NaN (``0 * inf`` makes
-        the whole product NaN): after such an output the products are used.
+        A block's inputs are python-control's ``connect_map @ ylist``,
+        gathered where that is exact (:func:`_connect`); after an infinite or
+        NaN output the products are used.
         """
         self._install_params()
         if self.order is None:
@@ -510,11 +523,7 @@ class LoopEvaluator:
         exact = True
         try:
             for i, s, idx, rows, ysl, xsl, usl, direct, finite in self._plan:
-                if idx is not None and exact:
-                    u = y[idx]
-                    u += 0.0
-                else:
-                    u = rows @ y[:nout]
+                u = _connect(rows, idx, y[:nout], exact)
                 ulist[i] = u
                 y[usl] = u
                 if direct:
@@ -543,11 +552,7 @@ class LoopEvaluator:
         # Blocks evaluated before their sources (state-output blocks) get
         # their final inputs now, as python-control's converged pass does.
         for i, idx, rows, usl in self._late_plan:
-            if idx is not None and exact:
-                u = y[idx]
-                u += 0.0
-            else:
-                u = rows @ y[:nout]
+            u = _connect(rows, idx, y[:nout], exact)
             ulist[i] = u
             y[usl] = u
         if self.check_finite and not math.isfinite(float(y.sum())):
@@ -556,11 +561,7 @@ class LoopEvaluator:
 
     def _outputs(self, y: np.ndarray, exact: bool) -> np.ndarray:
         """The loop outputs ``output_map @ y``, gathered where that is exact."""
-        if exact and self._out_index is not None:
-            out = y[self._out_index]
-            out += 0.0
-            return out
-        return self.output_map @ y
+        return _connect(self.output_map, self._out_index, y, exact)
 
     def _raise_nonfinite(self, t, y, cause=None):
         """Name the first block (in signal-flow order) with a non-finite output."""
