@@ -108,14 +108,7 @@ class Block(ct.NonlinearIOSystem):
                 # (a sum of huge finite values can overflow: look at each one)
                 bad = next((i for i, v in enumerate(out) if not math.isfinite(v)), None)
                 if bad is not None:
-                    raise NonFiniteError(
-                        f"block {name!r} produced a non-finite value {out[bad]} on signal "
-                        f"{outputs[bad]!r} at t = {t:.6g} s",
-                        block=name,
-                        signal=outputs[bad],
-                        time=float(t),
-                        value=out[bad],
-                    )
+                    raise NonFiniteError.at(name, outputs[bad], out[bad], t)
             return out
 
         # (the loop evaluator skips its own finiteness test on these outputs)

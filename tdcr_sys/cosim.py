@@ -31,7 +31,6 @@ what was read after each step.
 
 from __future__ import annotations
 
-import collections
 import importlib.metadata
 import importlib.util
 import json
@@ -45,8 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.blocks import Block, plant_outputs, signal
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
+from tdcr_sys.plants.jacobi import ClockTrajectory, JacobiPlant, JacobiPlantBlock, MasterClock
 from tdcr_sys.robot import Robot
 from tdcr_sys.validation import check_choice, check_integer, check_number
 
@@ -55,6 +54,8 @@ __all__ = [
     "CLOCKS",
     "master_clock",
     "ClockTrajectory",
+    "MasterClock",
+    "JacobiPlant",
     "JacobiPlantBlock",
     "jacobi_plant_block",
     "simulate_jacobi",
@@ -66,96 +67,12 @@ __all__ = [
 ]
 
 IMPORTERS = ("libcosim", "ecos")
-_REMEMBERED = 16  # states a JacobiPlantBlock keeps (a long run must not grow memory)
-
-
-class JacobiPlantBlock(Block):
-    """The FK plant as a Jacobi master couples it: its outputs reach the controller one step late.
-
-    States ``q`` (tendon lengths, mm), updated as
-    :func:`tdcr_sys.blocks.plant_block`'s (``q_k+1 = q_k + dt q_dot_k``,
-    the plant FMU's step); outputs ``p`` (mm), ``psi`` (rad), ``q`` (mm)
-    of the *previous* state ``q_k-1`` (the value a fixed-step master read
-    after the previous step and hands the controller at ``t_k``), and of
-    ``q_0`` itself at the initial state (the master's initial exchange).
-    No direct feedthrough.
-
-    The previous state is kept by the block for the last 16 states it
-    reached (a state asked for again gets the same outputs); a state it did
-    not reach by a step is taken as an initial state.  The true tip of a
-    run's states is :func:`plant_tip`.
-
-    ``simulate(..., plant=block, engine="compiled")`` runs the same
-    semantics in C (``tdcr_engine_run_jacobi`` of fmu/engine.c), which
-    knows the block by its ``master_coupling`` and reads its ``robot``
-    and ``step_sizes``; that run starts from the start state's own outputs
-    whatever the block remembers.
-
-    Parameters
-    ----------
-    robot : Robot
-        Kinematics (inverse tendon map, forward kinematics).
-    dt : float
-        Sample time, s (> 0).
-    name : str, optional
-        Block name.
-    step_sizes : array_like, optional
-        The step size of each step k (s), as a master hands it to the plant
-        FMU (:func:`master_clock`); default ``dt`` for every step.
-    """
-
-    # how a master couples this plant: the compiled engine knows a plant that says "jacobi"
-    master_coupling = "jacobi"
-
-    def __init__(self, robot: Robot, dt: float, name: str = "plant", step_sizes=None):
-        if not isinstance(robot, Robot):
-            raise ParameterError(f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot")
-        step = check_number("dt", dt, 0.0, lo_open=True, unit="s")
-        nt = robot.n_tendons
-        outputs = plant_outputs(robot)
-        # the last few states reached and where they came from: the evaluators
-        # ask for the outputs at the state of the current step only
-        self._previous: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
-        sizes = None if step_sizes is None else np.asarray(step_sizes, dtype=float)
-
-        def updfcn(t, x, u, params):
-            # the master's step size of step k, as the plant FMU gets it in doStep
-            # (past the clock's last step, whose result no run keeps: dt)
-            k = round(t / step)
-            h = step if sizes is None or k >= sizes.size else float(sizes[k])
-            x_new = x + h * u
-            self._previous[x_new.tobytes()] = np.array(x, dtype=float)
-            if len(self._previous) > _REMEMBERED:
-                self._previous.popitem(last=False)
-            return x_new
-
-        def outfcn(t, x, u, params):
-            seen = self._previous.get(np.asarray(x, dtype=float).tobytes())
-            return outputs((x if seen is None else seen).tolist())
-
-        super().__init__(
-            updfcn,
-            outfcn,
-            inputs=signal("q_dot", nt),
-            outputs=signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt),
-            states=signal("q", nt),
-            name=name,
-            feedthrough=False,
-            dt=step,
-        )
-        self.robot = robot
-        # the master's step size of each step (s), or None: dt (read by the compiled engine)
-        self.step_sizes = sizes
-
-    def forget(self) -> None:
-        """Drop the remembered states (before a new run from another start)."""
-        self._previous.clear()
 
 
 def jacobi_plant_block(robot: Robot | None = None, dt: float = 1e-3, name: str = "plant"):
     """The plant with a fixed-step master's one-sample measurement delay.
 
-    See :class:`JacobiPlantBlock`.
+    See :class:`tdcr_sys.plants.jacobi.JacobiPlantBlock`.
 
     Parameters
     ----------
@@ -224,58 +141,6 @@ def master_clock(clock: str, steps: int, dt: float) -> tuple[np.ndarray, np.ndar
     return times, np.full(steps, dt)
 
 
-class ClockTrajectory:
-    """A trajectory read at a master's times: ``position(k dt)`` is the path at ``times[k]``.
-
-    Parameters
-    ----------
-    trajectory : object
-        A path with ``position(t)`` and ``velocity(t)`` (mm, mm/s).
-    times : array_like
-        The master's time of step k, s (:func:`master_clock`).
-    dt : float
-        The loop's step, s.
-    """
-
-    def __init__(self, trajectory, times, dt: float):
-        self.trajectory = trajectory
-        self.times = np.asarray(times, dtype=float)
-        self.dt = float(dt)
-        self.name = getattr(trajectory, "name", "custom")
-
-    @property
-    def master_times(self) -> np.ndarray:
-        """The master's time of each step k, s: how the compiled engine knows a clock.
-
-        It reads :attr:`trajectory` (a built-in path) at these times in C.
-        """
-        return self.times
-
-    def _t(self, t):
-        k = np.rint(np.asarray(t, dtype=float) / self.dt).astype(np.int64)
-        return self.times[k] if k.ndim else float(self.times[int(k)])
-
-    def position(self, t):
-        """The path's position at the master's time of ``t``, mm.
-
-        Parameters
-        ----------
-        t : float or ndarray
-            Loop time ``k dt``, s.
-        """
-        return self.trajectory.position(self._t(t))
-
-    def velocity(self, t):
-        """The path's velocity at the master's time of ``t``, mm/s.
-
-        Parameters
-        ----------
-        t : float or ndarray
-            Loop time ``k dt``, s.
-        """
-        return self.trajectory.velocity(self._t(t))
-
-
 def simulate_jacobi(
     scenario="circle",
     disturbance: str = "none",
@@ -333,15 +198,14 @@ def simulate_jacobi(
         robot_kw, _ = split_params({k: v for k, v in kwargs.items() if k != "robot"})
         robot = Robot(**robot_kw)
     check_choice("clock", clock, CLOCKS)
-    sizes = None
+    master = None
     if clock != "exact":
         traj = kwargs.get("trajectory") or get_scenario(scenario).trajectory
         duration = kwargs.get("duration") or getattr(traj, "duration", None)
         duration = duration or get_scenario(scenario).duration
         steps = check_integer("steps", round(duration / dt), 1)
-        times, sizes = master_clock(clock, steps, dt)
-        kwargs["trajectory"] = ClockTrajectory(traj, times, dt)
-    plant = JacobiPlantBlock(robot, dt, step_sizes=sizes)
+        master = MasterClock(*master_clock(clock, steps, dt))
+    plant = JacobiPlant(robot, clock=master)
     return simulate(scenario, disturbance, dt=dt, plant=plant, engine=engine, **kwargs)
 
 
@@ -352,19 +216,16 @@ def plant_tip(result) -> np.ndarray:
     ----------
     result : SimulationResult
         A run (its ``states`` are the tendon lengths, mm, and its system
-        has the robot).
+        is the loop).
 
     Returns
     -------
     ndarray
-        Shape (3, N), mm: the plant's output ``p`` at the states (the same
-        operations as :func:`tdcr_sys.blocks.plant_block`: its
-        :func:`~tdcr_sys.blocks.plant_outputs`).
+        Shape (3, N), mm: the plant's output ``p`` at the states
+        (:meth:`tdcr_sys.plants.base.Plant.tip`), where the run's outputs
+        are what the controller saw.
     """
-    robot = result.system.robot
-    outputs = plant_outputs(robot)
-    q = np.asarray(result.states)[: robot.n_tendons]
-    return np.array([outputs(col.tolist())[:3] for col in q.T]).T
+    return result.system.plant.tip(result.states)
 
 
 # ------------------------------------------------------------ the importers

@@ -113,6 +113,30 @@ class NonFiniteError(TdcrError, RuntimeError):
         self.time = time
         self.value = value
 
+    @classmethod
+    def at(cls, block: str, signal: str, value, time) -> NonFiniteError:
+        """The error of one block output, in the one wording every engine uses.
+
+        Parameters
+        ----------
+        block : str
+            The block's name.
+        signal : str
+            The output's label.
+        value : float
+            The non-finite value.
+        time : float
+            Simulation time, s.
+        """
+        return cls(
+            f"block {block!r} produced a non-finite value {value} on signal "
+            f"{signal!r} at t = {time:.6g} s",
+            block=block,
+            signal=signal,
+            time=float(time),
+            value=value,
+        )
+
 
 class SolverError(TdcrError, RuntimeError):
     """A numerical solver (ODE integrator, root finder) did not succeed.

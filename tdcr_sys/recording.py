@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import math
 import os
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -31,7 +32,10 @@ __all__ = [
     "RunningMetrics",
     "ResultStream",
     "Keeper",
+    "Recording",
     "Recorder",
+    "Trace",
+    "RunEnd",
     "kept_indices",
 ]
 
@@ -474,7 +478,121 @@ class Keeper:
         self.filled += k
 
 
-class Recorder:
+@dataclass(frozen=True)
+class RunEnd:
+    """How a run ended.
+
+    Attributes
+    ----------
+    steps : int
+        Index of the last step recorded.
+    state : ndarray
+        The state after it (fixed solver), or at it (adaptive solver).
+    stopped : bool
+        The recorder ended the run before its last step.
+    """
+
+    steps: int
+    state: np.ndarray
+    stopped: bool
+
+
+class Recording:
+    """What a run hands its steps to: the recorder interface of :func:`tdcr_sys.loop.runner.run`.
+
+    The runner calls :meth:`add` once per chunk of steps, in order, then
+    :meth:`stop` with the state the chunk ended in; a recorder that
+    returns True there ends the run (e.g. an equilibrium search that has
+    settled).
+    """
+
+    def add(self, start: int, times, y, x) -> None:
+        """Take a chunk of steps.
+
+        Parameters
+        ----------
+        start : int
+            Index of the chunk's first step.
+        times : ndarray, shape (n,)
+            Their times, s.
+        y, x : ndarray
+            Their loop outputs and states, one column per step (the state
+            a step starts from, and the outputs there).
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not implement add()")
+
+    def stop(self, state) -> bool:
+        """Whether the run ends after this chunk (default: never before its last step).
+
+        Parameters
+        ----------
+        state : ndarray
+            The state after the chunk's last step.
+        """
+        return False
+
+
+class Trace(Recording):
+    """A run kept in memory: some output rows and the states, every ``every``-th step.
+
+    Parameters
+    ----------
+    rows : sequence of int, optional
+        Loop output rows to keep (default all).
+    every : int, optional
+        Keep steps ``0, every, 2 every, ...`` (default every step).
+
+    Attributes
+    ----------
+    time : ndarray
+        Times of the kept steps, s.
+    y : ndarray, shape (len(rows), N)
+        The kept outputs.
+    x : ndarray, shape (n_states, N)
+        The kept states.
+    """
+
+    def __init__(self, rows=None, every: int = 1):
+        self.rows = None if rows is None else list(rows)
+        self.every = check_integer("every", every, 1)
+        self._t, self._y, self._x = [], [], []
+
+    def add(self, start: int, times, y, x) -> None:
+        """Keep the chunk's steps whose index is a multiple of ``every``.
+
+        Parameters
+        ----------
+        start : int
+            Index of the chunk's first step.
+        times : ndarray, shape (n,)
+            Their times, s.
+        y, x : ndarray
+            Their outputs and states, one column per step.
+        """
+        first = (-start) % self.every
+        keep = slice(first, None, self.every)
+        self._t.append(np.array(times[keep], dtype=float))
+        yk = y[:, keep] if self.rows is None else y[self.rows][:, keep]
+        self._y.append(np.array(yk, dtype=float))
+        self._x.append(np.array(x[:, keep], dtype=float))
+
+    @property
+    def time(self) -> np.ndarray:
+        """Times of the kept steps, s."""
+        return np.concatenate(self._t) if self._t else np.zeros(0)
+
+    @property
+    def y(self) -> np.ndarray:
+        """Kept outputs, one column per kept step."""
+        return np.hstack(self._y)
+
+    @property
+    def x(self) -> np.ndarray:
+        """Kept states, one column per kept step."""
+        return np.hstack(self._x)
+
+
+class Recorder(Recording):
     """Where a run's steps go: metrics (every step), a result file, the kept copy.
 
     Parameters

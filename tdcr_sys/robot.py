@@ -783,3 +783,4 @@ class Robot:
         """
         check_names("robot parameter", values, allowed or ROBOT_FIELDS)
         return cls(**values)
+

@@ -1,17 +1,18 @@
 """Simulation of the closed loop, its metrics, and results on disk.
 
-:func:`simulate` runs the interconnected python-control model of
-:func:`tdcr_sys.loop.closed_loop`:
+:func:`simulate` builds the loop of :func:`tdcr_sys.loop.closed_loop`
+and runs it through the one runner, :func:`tdcr_sys.loop.runner.run`:
 
 * ``solver="fixed"`` (default): the discrete loop at ``dt`` (the paper's
   1 ms), stepped by :class:`~tdcr_sys.loop.LoopEvaluator`, which gives the
   same numbers as ``ct.input_output_response`` on the same system
   (``engine="control"`` runs that one instead, ~10x slower;
   ``engine="compiled"`` the same loop in C, :mod:`tdcr_sys.compiled.engine`,
-  ~60x faster, with the same result to 1e-9 mm);
+  with the same result to 1e-9 mm);
 * ``solver="adaptive"``: the continuous loop integrated by scipy's LSODA
-  (rtol 1e-6, atol 1e-8: the defaults of ``solve_ivp`` are far too loose
-  for this loop), outputs reported on the ``dt`` grid.
+  at the runner's one set of tolerances
+  (:data:`tdcr_sys.loop.runner.TOLERANCES`), outputs reported on the
+  ``dt`` grid.
 
 Time is always ``t_i = i * dt`` (never accumulated), because the loop is
 sensitive to 1e-14 s changes of t where a bending angle passes near zero.
@@ -33,9 +34,9 @@ import numpy as np
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
-from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
-from tdcr_sys.progress import progress_bar
-from tdcr_sys.recording import CHUNK_STEPS, Keeper, Recorder, RunningMetrics, Signals
+from tdcr_sys.loop import closed_loop
+from tdcr_sys.loop.runner import ENGINES, SOLVERS, run
+from tdcr_sys.recording import Keeper, Recorder, RunningMetrics, Signals
 from tdcr_sys.results import result_file_names, summary_dict, write_results
 from tdcr_sys.scenarios import check_reachable, get_scenario, trajectory_name
 from tdcr_sys.validation import check_array, check_choice, check_integer, check_number
@@ -68,9 +69,6 @@ MAX_STEPS_IN_MEMORY = 4_000_000
 # a 50 s run at 1 ms is kept whole, a longer one evenly thinned.
 KEEP_POINTS = 50_001
 
-# The engines of the fixed solver: the signal-flow evaluator (default),
-# python-control's input_output_response (the reference), the loop in C.
-ENGINES = ("fast", "control", "compiled")
 
 SUMMARY_KEYS = (
     "settling_time_s",
@@ -247,7 +245,7 @@ def _check_dt_duration(dt, duration, solver, source="", limit=MAX_STEPS):
             name="duration",
             value=duration,
         )
-    check_choice("solver", solver, ("fixed", "adaptive"))
+    check_choice("solver", solver, SOLVERS)
     return steps
 
 
@@ -358,11 +356,6 @@ def _simulate(
             name="engine",
             value=engine,
         )
-    if engine == "compiled":
-        from tdcr_sys.compiled.engine import check_compiled
-
-        check_compiled(plant)
-    _check_plant_timebase(plant, dt if solver == "fixed" else 0)
     sys = closed_loop(
         scen,
         disturbance,
@@ -377,7 +370,7 @@ def _simulate(
         from tdcr_sys.compiled.engine import compiled_reachable
 
         # the same check from the C trajectory: the Python one is most of a short run
-        # (its structs refuse a trajectory the C code cannot run, before anything runs)
+        # (it refuses, first, a loop the C code has no twin of)
         compiled_reachable(sys, steps, dt)
     else:
         for a in range(0, steps + 1, 100_000):
@@ -411,7 +404,16 @@ def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
     try:
         rec = Recorder(sys.output_labels, metrics, keeper, stream)
         start = _time.perf_counter()
-        _RUNNERS[(solver, engine)](sys, steps, dt, x0, progress, rec)
+        run(
+            sys,
+            x0,
+            steps,
+            rec,
+            dt=dt,
+            solver=solver,
+            engine=engine,
+            progress=progress,
+        )
         wall = _time.perf_counter() - start
         info = stream.close() if stream is not None else None
     except BaseException:
@@ -464,9 +466,10 @@ def _start_state(sys, psi_s):
     else:
         what = "start configuration, rad"
         psi_start = check_array("psi_s", psi_s, (robot.n_config,), what=what).tolist()
-    x0 = initial_state(sys, psi_s)
+    x0 = sys.initial_state(psi_s)
     lo, hi = robot.tendon_limits()
-    if np.any(x0 < lo) or np.any(x0 > hi):
+    q0 = x0[: robot.n_tendons]
+    if np.any(q0 < lo) or np.any(q0 > hi):
         raise ParameterError(
             "psi_s puts tendons outside their length limits (|theta| > theta_max = "
             f"{robot.theta_max:g} rad)",
@@ -474,151 +477,6 @@ def _start_state(sys, psi_s):
             value=psi_s,
         )
     return psi_start, x0
-
-
-def _check_plant_timebase(plant, loop_dt):
-    """Refuse a replacement plant whose sample time the loop cannot take.
-
-    python-control would only say "Systems have incompatible timebases".
-    """
-    pdt = getattr(plant, "dt", None)
-    if plant is None or pdt is None or pdt == loop_dt or (pdt is True and loop_dt > 0):
-        return
-    if loop_dt == 0:
-        raise ParameterError(
-            f"a discrete-time plant (dt = {pdt} s, e.g. the FMU) needs solver='fixed'; "
-            "the adaptive solver integrates the continuous-time loop"
-        )
-    if pdt == 0:
-        raise ParameterError(
-            f"a continuous-time plant needs solver='adaptive'; solver='fixed' steps at "
-            f"dt = {loop_dt} s"
-        )
-    raise ParameterError(
-        f"the plant's sample time dt = {pdt} s differs from the loop's dt = {loop_dt} s; "
-        "build the plant with the same dt"
-    )
-
-
-def _chunks(steps, dt):
-    """``(start, times)`` of the step chunks of a run: ``t_i = i * dt``."""
-    for a in range(0, steps + 1, CHUNK_STEPS):
-        yield a, np.arange(a, min(steps + 1, a + CHUNK_STEPS)) * dt
-
-
-def _run_fixed(sys, steps, dt, x0, progress, rec):
-    ev = LoopEvaluator(sys)
-    xk = np.array(x0, dtype=float)
-    bar = progress_bar(steps + 1, progress, "step")
-    for a, times in _chunks(steps, dt):
-        y = np.empty((sys.noutputs, times.size))
-        x = np.empty((sys.nstates, times.size))
-        for j, t in enumerate(times.tolist()):
-            x[:, j] = xk
-            yk, xk = ev.step(t, xk)
-            y[:, j] = yk
-        rec.add(a, times, y, x)
-        if bar is not None:
-            bar.update(times.size)
-    if bar is not None:
-        bar.close()
-
-
-def _run_control(sys, steps, dt, x0, progress, rec):
-    resp = ct.input_output_response(sys, np.arange(steps + 1) * dt, 0, x0)
-    for a, times in _chunks(steps, dt):
-        rec.add(a, times, resp.outputs[:, a : a + times.size], resp.states[:, a : a + times.size])
-
-
-def _run_compiled(sys, steps, dt, x0, progress, rec):
-    from tdcr_sys.compiled.engine import run_compiled
-
-    run_compiled(sys, steps, dt, x0, progress, rec)
-
-
-def _run_adaptive(sys, steps, dt, x0, progress, rec):
-    ev = LoopEvaluator(sys)
-
-    def outputs(times, x):
-        y = np.empty((sys.noutputs, times.size))
-        for j, t in enumerate(times.tolist()):
-            y[:, j] = ev.output(t, x[:, j])
-        return y
-
-    integrate(ev.rhs, outputs, steps, dt, x0, progress, rec)
-
-
-def integrate(rhs, outputs, steps, dt, x0, progress, rec):
-    """The continuous loop with LSODA, its outputs on the ``dt`` grid, into ``rec``.
-
-    The adaptive solver of both engines: the Python blocks or their C twin
-    give ``rhs`` and ``outputs``; the solver, its tolerances (rtol 1e-6,
-    atol 1e-8: the defaults of ``solve_ivp`` are far too loose for this
-    loop) and the recording are these.
-
-    Parameters
-    ----------
-    rhs : callable
-        ``rhs(t, x) -> dx/dt`` (mm/s) of the loop state (tendon lengths, mm).
-    outputs : callable
-        ``outputs(times, x) -> y``: the loop outputs (rows) at the times (s)
-        and states (columns of ``x``, mm).
-    steps : int
-        Last grid index (``t_i = i dt``).
-    dt : float
-        Output grid, s.
-    x0 : ndarray
-        Start state, mm.
-    progress : bool
-        Show a progress bar (in 0.01 s of simulated time).
-    rec : tdcr_sys.recording.Recorder
-        Takes the chunks.
-
-    Raises
-    ------
-    SolverError
-        If LSODA fails.
-    """
-    from scipy.integrate import solve_ivp
-
-    from tdcr_sys.errors import SolverError
-
-    times = np.arange(steps + 1) * dt
-    bar = progress_bar(int(round(times[-1] * 100)), progress, "cs")
-    last = [0]
-
-    def counted(t, x):
-        if bar is not None and int(t * 100) > last[0]:
-            bar.update(int(t * 100) - last[0])
-            last[0] = int(t * 100)
-        return rhs(t, x)
-
-    sol = solve_ivp(
-        counted, (times[0], times[-1]), x0, method="LSODA", t_eval=times, rtol=1e-6, atol=1e-8
-    )
-    if bar is not None:
-        bar.close()
-    if not sol.success:
-        raise SolverError(f"adaptive solver failed: {sol.message}")
-    for a, tc in _chunks(steps, dt):
-        x = np.ascontiguousarray(sol.y[:, a : a + tc.size])
-        rec.add(a, tc, outputs(tc, x), x)
-
-
-def _run_compiled_adaptive(sys, steps, dt, x0, progress, rec):
-    from tdcr_sys.compiled.engine import continuous_loop
-
-    rhs, outputs = continuous_loop(sys)
-    integrate(rhs, outputs, steps, dt, x0, progress, rec)
-
-
-_RUNNERS = {
-    ("fixed", "fast"): _run_fixed,
-    ("fixed", "control"): _run_control,
-    ("fixed", "compiled"): _run_compiled,
-    ("adaptive", "fast"): _run_adaptive,
-    ("adaptive", "compiled"): _run_compiled_adaptive,
-}
 
 
 def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> dict:

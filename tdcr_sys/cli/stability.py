@@ -205,7 +205,7 @@ def _checked(args) -> dict:
     """
     from tdcr_sys.robot import Robot
     from tdcr_sys.stability import limits
-    from tdcr_sys.stability.equilibrium import check_reachable, check_search_time
+    from tdcr_sys.stability.equilibrium import check_search_time, check_target
     from tdcr_sys.stability.saturation import saturation_steps
 
     for name in ("psi0", "start"):
@@ -213,7 +213,7 @@ def _checked(args) -> dict:
         if val is not None:
             limits.check_config(val, f"--{name}", len(val))
     if args.target is not None:
-        check_reachable(Robot(), "--target", args.target)
+        check_target(Robot(), "--target", args.target)
     kp = limits.check_kp(args.kp, "--kp")
     k0 = limits.check_k0(args.k0, "--k0")
     dt = limits.check_dt(args.dt, "--dt")

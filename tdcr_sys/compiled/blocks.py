@@ -30,7 +30,7 @@ __all__ = [
     "layout",
     "bending",
     "chain",
-    "plant_tip",
+    "tip",
     "plant_tendon_lengths",
     "pseudo_inverse_apply",
     "pinv_svd_apply",
@@ -189,7 +189,7 @@ def chain(robot: Robot, psi) -> tuple[np.ndarray, np.ndarray]:
     jac : ndarray, shape (3, 6) or (n, 3, 6)
         As :meth:`Robot.tip_and_jacobian`.
     """
-    structs.check_robot(robot)
+    structs.check_layout(robot)
     arr, single = _rows("psi", psi, structs.NPSI)
     n = arr.shape[0]
     tip = np.empty((n, 3))
@@ -199,7 +199,7 @@ def chain(robot: Robot, psi) -> tuple[np.ndarray, np.ndarray]:
     return _out(tip, single), _out(jac, single)
 
 
-def plant_tip(robot: Robot, psi) -> np.ndarray:
+def tip(robot: Robot, psi) -> np.ndarray:
     """The plant's ``tdcr_tip`` (kinematics.c via model.h's TdcrParams), mm.
 
     Parameters

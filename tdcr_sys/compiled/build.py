@@ -31,6 +31,7 @@ import tempfile
 import threading
 from pathlib import Path
 
+from tdcr_sys import csources
 from tdcr_sys.errors import BuildError, FmuError, ParameterError, ToolNotFoundError
 from tdcr_sys.fmi import build as fmi_build
 from tdcr_sys.fmi.description import CFLAGS
@@ -46,7 +47,7 @@ __all__ = [
 ]
 
 # The package's C sources; a module variable so that tests can point it elsewhere.
-SOURCE_DIR = fmi_build.FMU_SOURCE_DIR
+SOURCE_DIR = csources.SOURCE_DIR
 DEFAULT_COMPILER = "gcc"
 _LOADED: dict[Path, ctypes.CDLL] = {}
 # one build at a time per process (threads); other processes are safe by os.replace

@@ -23,15 +23,13 @@ blocks at the times and states LSODA asks for).  A replacement plant
 (``plant=``, e.g. the FMU) and a Python trajectory (a callable or an
 object of one's own) need the Python engines.
 
-One replacement plant it runs: a plant a co-simulation master couples as
-:class:`tdcr_sys.cosim.JacobiPlantBlock` does (``master_coupling ==
-"jacobi"``: its outputs one step late, the master's step sizes), with a
-built-in trajectory read on the master's clock
-(:class:`tdcr_sys.cosim.ClockTrajectory`: ``master_times``), as
-:func:`tdcr_sys.cosim.simulate_jacobi` builds them (``engine="compiled"``):
-``tdcr_engine_run_jacobi`` of fmu/engine.c.  Both are known by those
-attributes only, so this module does not import :mod:`tdcr_sys.cosim`
-(which imports it).
+What has a C twin is said in one place, :data:`TWINS`: the blocks
+:func:`tdcr_sys.loop.closed_loop` builds and the plants of
+:mod:`tdcr_sys.plants` by kind -- the CC plant, and the CC plant as a
+fixed-step co-simulation master couples it (``jacobi``: its outputs one
+step late, the master's step sizes, the path read on the master's clock:
+``tdcr_engine_run_jacobi`` of fmu/engine.c).  A loop with any other part
+is refused by name before anything runs.
 """
 
 from __future__ import annotations
@@ -41,15 +39,15 @@ import math
 
 import numpy as np
 
+from tdcr_sys.compiled.structs import COMPILED_TRAJECTORIES
 from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError
-from tdcr_sys.recording import CHUNK_STEPS
+from tdcr_sys.recording import CHUNK_STEPS, RunEnd
 from tdcr_sys.robot import beyond_reach
-from tdcr_sys.scenarios import Circle, Spiral, StaticPoint, WaypointTrajectory, check_reachable
+from tdcr_sys.scenarios import check_reachable
 
 __all__ = [
+    "TWINS",
     "run_compiled",
-    "is_jacobi_plant",
-    "clock_times",
     "continuous_loop",
     "floor_seconds",
     "check_compiled",
@@ -57,11 +55,18 @@ __all__ = [
     "library",
     "LoopStructs",
     "Status",
-    "COMPILED_TRAJECTORIES",
 ]
 
-# Trajectories the C code has a mirror of (blocks.h, TDCR_TRAJ_*).
-COMPILED_TRAJECTORIES = (Circle, Spiral, StaticPoint, WaypointTrajectory)
+# What the C code has a twin of: the loop's parts (block name -> kinds) and
+# the trajectories (blocks.h, TDCR_TRAJ_*).
+TWINS = {
+    "trajectory": ("trajectory",),
+    "controller": ("controller",),
+    "ik": ("ik",),
+    "tendon_map": ("tendon_map",),
+    "motor": ("motor",),
+    "plant": ("cc", "jacobi"),
+}
 
 # Results of fmu/engine.c's functions (ENG_*).
 _OK, _NONFINITE, _PATH_ENDED, _BAD_ARGS = 0, 1, 2, 3
@@ -154,102 +159,76 @@ def library() -> ctypes.CDLL:
     return lib
 
 
-def is_jacobi_plant(plant) -> bool:
-    """Whether ``plant`` is coupled as a fixed-step master does (a ``JacobiPlantBlock``).
-
-    :class:`tdcr_sys.cosim.JacobiPlantBlock` says so by its
-    ``master_coupling``.
+def check_compiled(loop) -> None:
+    """Refuse, before anything runs, a loop the compiled engine has no twin of.
 
     Parameters
     ----------
-    plant : object
-        A replacement plant, or None.
-    """
-    return getattr(plant, "master_coupling", None) == "jacobi"
-
-
-def clock_times(trajectory) -> np.ndarray | None:
-    """The master's time of each step (s) of a trajectory read on a master's clock, or None.
-
-    Parameters
-    ----------
-    trajectory : object
-        The loop's trajectory (:class:`tdcr_sys.cosim.ClockTrajectory` has
-        ``master_times``).
-    """
-    times = getattr(trajectory, "master_times", None)
-    return None if times is None else np.ascontiguousarray(times, dtype=float)
-
-
-def check_compiled(plant=None, trajectory=None) -> None:
-    """Refuse, before anything runs, what the compiled engine does not run.
-
-    Parameters
-    ----------
-    plant : object, optional
-        A replacement plant: only a Jacobi-coupled one
-        (:func:`is_jacobi_plant`, :class:`tdcr_sys.cosim.JacobiPlantBlock`).
-    trajectory : object, optional
-        The loop's trajectory object; one of :data:`COMPILED_TRAJECTORIES`,
-        or one of them on a master's clock (:func:`clock_times`).
+    loop : ClosedLoop
+        The loop (:func:`tdcr_sys.loop.closed_loop`).
 
     Raises
     ------
     ParameterError
-        Saying what is allowed.
+        Naming the part (block, plant or trajectory) without a C twin and
+        what is allowed.
     """
-    if plant is not None and not is_jacobi_plant(plant):
+    for name, kind in loop.context.parts:
+        if kind in TWINS.get(name, ()):
+            continue
+        twins = "; ".join(f"{n}: {', '.join(k)}" for n, k in TWINS.items())
+        if name == "plant":
+            what = f"plant {kind!r}: a replacement plant (plant=..., e.g. the FMU)"
+        else:
+            what = f"block {name!r} ({kind})"
         raise ParameterError(
-            "engine='compiled' runs the built-in FK plant in C, and the plant as a "
-            "co-simulation master couples it (tdcr_sys.cosim.JacobiPlantBlock); a "
-            "replacement plant (plant=..., e.g. the FMU) needs engine='fast' or 'control'",
-            name="plant",
-            value=plant,
-            allowed="plant=None or a tdcr_sys.cosim.JacobiPlantBlock with engine='compiled'",
+            f"engine='compiled' has no C twin of the {what} needs engine='fast' or "
+            f"'control' (the C twins: {twins})",
+            name=name,
+            value=kind,
+            allowed=twins,
         )
-    if trajectory is None:
-        return
-    clocked = clock_times(trajectory) is not None
-    path = trajectory.trajectory if clocked else trajectory
+    path = loop.path
     if type(path) not in COMPILED_TRAJECTORIES:
         kinds = ", ".join(t.__name__ for t in COMPILED_TRAJECTORIES)
         what = type(path).__name__
-        if clocked:
-            what = f"{type(trajectory).__name__} around a {what}"
+        if loop.context.clock_times is not None:
+            what = f"{type(loop.trajectory).__name__} around a {what}"
         raise ParameterError(
             f"engine='compiled' runs the built-in trajectories ({kinds}) in C, also on a "
             f"master's clock; this {what} (e.g. a Python callable) needs engine='fast'",
             name="trajectory",
-            value=trajectory,
+            value=loop.trajectory,
             allowed=kinds,
+        )
+    if loop.context.clock_times is not None and loop.plant.coupling != "jacobi":
+        raise ParameterError(
+            "engine='compiled' reads a path on a master's clock (ClockTrajectory) only "
+            "with the plant a master couples (tdcr_sys.cosim.simulate_jacobi); with the "
+            "built-in plant use engine='fast'",
+            name="trajectory",
+            value=loop.trajectory,
         )
 
 
 class LoopStructs:
-    """The C structs of one loop, filled from ``sys`` and kept alive together.
+    """The C structs of one loop, filled from its context and kept alive together.
 
     Parameters
     ----------
-    sys : control.InterconnectedSystem
-        A loop of :func:`tdcr_sys.loop.closed_loop` (``robot``,
-        ``model_robot``, ``params``, ``trajectory``).
+    sys : ClosedLoop
+        A loop of :func:`tdcr_sys.loop.closed_loop`.
+    params : dict, optional
+        Parameter overrides (the loop's own parameters otherwise).
     """
 
-    def __init__(self, sys):
+    def __init__(self, sys, params=None):
         from tdcr_sys.compiled import structs
 
-        robot = sys.robot
-        model = getattr(sys, "model_robot", None) or robot
-        check_compiled(trajectory=sys.trajectory)
-        if robot.n_segments != 3 or robot.tendons_per_segment != 3:
-            raise ParameterError(
-                "engine='compiled' runs the paper's layout of 3 segments of 3 tendons; "
-                f"this robot has {robot.n_segments} of {robot.tendons_per_segment}: "
-                "use engine='fast'",
-                name="robot",
-                value=(robot.n_segments, robot.tendons_per_segment),
-            )
-        params = sys.params
+        check_compiled(sys)
+        robot, model = sys.robot, sys.model_robot
+        structs.check_layout(robot, "robot")
+        params = sys.params if not params else {**sys.params, **sys.check_params(params)}
         self._jacobi(sys)
         # asked once per loop: finding it hashes the C sources (a few ms)
         self.lib = library()
@@ -259,8 +238,7 @@ class LoopStructs:
         self.ik = structs.ik_params(params, model)
         self.motor = structs.motor_params(params, robot)
         # the spline's arrays live as long as this object (the struct points into them)
-        path = sys.trajectory if self.times is None else sys.trajectory.trajectory
-        self.traj = structs.trajectory(path)
+        self.traj = structs.trajectory(sys.path)
         # the loop's own (a clock's wrapper too): its errors are the Python engine's
         self.trajectory = sys.trajectory
         self.pointers = tuple(
@@ -270,18 +248,11 @@ class LoopStructs:
 
     def _jacobi(self, sys) -> None:
         """``jacobi``, ``times`` and ``step_sizes`` of the loop: a master's coupling, or not."""
-        plant = sys.syslist[-1]
-        self.jacobi = is_jacobi_plant(plant)
-        self.times = clock_times(sys.trajectory)
+        plant = sys.plant
+        self.jacobi = plant.coupling == "jacobi"
+        times = sys.context.clock_times
+        self.times = None if times is None else np.ascontiguousarray(times, dtype=float)
         self.step_sizes = None
-        if self.times is not None and not self.jacobi:
-            raise ParameterError(
-                "engine='compiled' reads a path on a master's clock (ClockTrajectory) only "
-                "with the plant a master couples (tdcr_sys.cosim.simulate_jacobi); with the "
-                "built-in plant use engine='fast'",
-                name="trajectory",
-                value=sys.trajectory,
-            )
         if not self.jacobi:
             return
         if plant.robot != sys.robot:
@@ -292,25 +263,27 @@ class LoopStructs:
                 name="plant",
                 value=plant.robot,
             )
-        sizes = plant.step_sizes
+        sizes = plant.clock.step_sizes if plant.clock is not None else plant.step_sizes
         if sizes is not None:
             self.step_sizes = np.ascontiguousarray(sizes, dtype=float).ravel()
 
     @classmethod
-    def of(cls, sys) -> LoopStructs:
+    def of(cls, sys, params=None) -> LoopStructs:
         """The structs of ``sys``, made once per loop (the reach check and the run share them).
 
         Parameters
         ----------
-        sys : control.InterconnectedSystem
-            A loop of :func:`tdcr_sys.loop.closed_loop` (its parameters are
-            fixed when it is built).
+        sys : ClosedLoop
+            A loop of :func:`tdcr_sys.loop.closed_loop`; its structs are
+            kept in its :attr:`~tdcr_sys.loop.closed.ClosedLoop.twin`.
+        params : dict, optional
+            Parameter overrides: structs of their own, not kept.
         """
-        loop = getattr(sys, "_compiled_structs", None)
-        if loop is None:
-            loop = cls(sys)
-            sys._compiled_structs = loop
-        return loop
+        if params:
+            return cls(sys, params)
+        if sys.twin is None:
+            sys.twin = cls(sys)
+        return sys.twin
 
 
 def _raise_status(st: Status, sys, dt, loop: LoopStructs, time: float | None = None):
@@ -322,14 +295,7 @@ def _raise_status(st: Status, sys, dt, loop: LoopStructs, time: float | None = N
     if st.status == _NONFINITE:
         block = sys.syslist[st.block]
         sig = block.output_labels[st.signal]
-        raise NonFiniteError(
-            f"block {block.name!r} produced a non-finite value {st.value} on signal "
-            f"{sig!r} at t = {t:.6g} s",
-            block=block.name,
-            signal=sig,
-            time=t,
-            value=st.value,
-        )
+        raise NonFiniteError.at(block.name, sig, st.value, t)
     if st.status == _PATH_ENDED:
         # the trajectory's own check says it in its own words
         loop.trajectory.position(t)
@@ -400,15 +366,14 @@ def _clock(loop: LoopStructs, steps: int) -> np.ndarray | None:
     return times
 
 
-def run_compiled(sys, steps, dt, x0, progress, rec):
-    """Run the loop in C: a runner of :func:`tdcr_sys.simulate.simulate` (``engine="compiled"``).
+def run_compiled(sys, steps, dt, x0, progress, rec, params=None, chunk_steps=None):
+    """Run the loop in C: the compiled engine of :func:`tdcr_sys.loop.runner.run`.
 
-    A loop whose plant a master couples (:func:`is_jacobi_plant`) runs
+    A loop whose plant a master couples (coupling ``jacobi``) runs
     ``tdcr_engine_run_jacobi``: outputs as the controller saw them (the
     plant's one step late), states the plant's own, the path on the
-    master's clock (:func:`clock_times`) and the plant stepping by the
-    master's step sizes, as :func:`tdcr_sys.cosim.simulate_jacobi`'s
-    Python run.
+    master's clock and the plant stepping by the master's step sizes, as
+    :func:`tdcr_sys.cosim.simulate_jacobi`'s Python run.
 
     Parameters
     ----------
@@ -422,8 +387,17 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
         Start state (tendon lengths, mm).
     progress : bool
         Show a progress bar (per chunk).
-    rec : tdcr_sys.recording.Recorder
-        Takes the chunks.
+    rec : tdcr_sys.recording.Recording
+        Takes the chunks; may end the run after one.
+    params : dict, optional
+        Parameter overrides.
+    chunk_steps : int, optional
+        Steps per C call (and per chunk the recorder takes; default
+        :data:`tdcr_sys.recording.CHUNK_STEPS`).
+
+    Returns
+    -------
+    tdcr_sys.recording.RunEnd
 
     Raises
     ------
@@ -434,7 +408,7 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
     """
     from tdcr_sys.progress import progress_bar
 
-    loop = LoopStructs.of(sys)
+    loop = LoopStructs.of(sys, params)
     lib = loop.lib
     nout = lib.tdcr_engine_noutputs()
     if nout != sys.noutputs or sys.nstates != 9:
@@ -444,46 +418,16 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
         )
     x = np.array(x0, dtype=float)
     st = Status()
-    if loop.jacobi:
-        times = _clock(loop, steps)
-        sizes = loop.step_sizes
-        # the measured state, carried from chunk to chunk (the C run sets it at k = 0)
-        xm = x.copy()
-        clock = (
-            None if times is None else times.ctypes.data,
-            0 if times is None else times.size,
-            None if sizes is None else sizes.ctypes.data,
-            0 if sizes is None else sizes.size,
-        )
-
-        def chunk(a, n, y, xs):
-            return lib.tdcr_engine_run_jacobi(
-                *loop.pointers,
-                dt,
-                *clock,
-                a,
-                n,
-                x,
-                xm,
-                y.ctypes.data,
-                xs.ctypes.data,
-                ctypes.byref(st),
-            )
-    else:
-
-        def chunk(a, n, y, xs):
-            return lib.tdcr_engine_run(
-                *loop.pointers, dt, a, n, x, y.ctypes.data, xs.ctypes.data, ctypes.byref(st)
-            )
-
+    chunk = _chunk_call(loop, steps, dt, x, st)
     bar = progress_bar(steps + 1, progress, "step")
     # One pair of chunk buffers for the whole run: fresh 2 MB arrays per chunk
     # cost page faults worth half the C time; the recorder copies what it keeps
     # (the kept steps, the result file's rows), so a buffer may be refilled.
     buffers = {}
+    chunk_steps = CHUNK_STEPS if chunk_steps is None else chunk_steps
     try:
-        for a in range(0, steps + 1, CHUNK_STEPS):
-            times = np.arange(a, min(steps + 1, a + CHUNK_STEPS)) * dt
+        for a in range(0, steps + 1, chunk_steps):
+            times = np.arange(a, min(steps + 1, a + chunk_steps)) * dt
             n = times.size
             if n not in buffers:
                 buffers[n] = (np.empty((nout, n)), np.empty((9, n)))
@@ -495,23 +439,71 @@ def run_compiled(sys, steps, dt, x0, progress, rec):
             rec.add(a, times, y, xs)
             if bar is not None:
                 bar.update(n)
+            if rec.stop(x):
+                return RunEnd(a + n - 1, x.copy(), a + n - 1 < steps)
     finally:
         if bar is not None:
             bar.close()
+    return RunEnd(steps, x.copy(), False)
 
 
-def continuous_loop(sys):
+def _chunk_call(loop: LoopStructs, steps: int, dt: float, x, st: Status):
+    """``chunk(a, n, y, xs)``: the C call running steps ``a .. a+n-1`` from ``x`` (in place).
+
+    A master's coupling runs ``tdcr_engine_run_jacobi`` with the measured
+    state carried from chunk to chunk (the C run sets it at k = 0), the
+    master's times and step sizes; else ``tdcr_engine_run``.
+    """
+    lib = loop.lib
+    if not loop.jacobi:
+
+        def chunk(a, n, y, xs):
+            return lib.tdcr_engine_run(
+                *loop.pointers, dt, a, n, x, y.ctypes.data, xs.ctypes.data, ctypes.byref(st)
+            )
+
+        return chunk
+    times = _clock(loop, steps)
+    sizes = loop.step_sizes
+    xm = x.copy()
+    clock = (
+        None if times is None else times.ctypes.data,
+        0 if times is None else times.size,
+        None if sizes is None else sizes.ctypes.data,
+        0 if sizes is None else sizes.size,
+    )
+
+    def chunk(a, n, y, xs):
+        return lib.tdcr_engine_run_jacobi(
+            *loop.pointers,
+            dt,
+            *clock,
+            a,
+            n,
+            x,
+            xm,
+            y.ctypes.data,
+            xs.ctypes.data,
+            ctypes.byref(st),
+        )
+
+    return chunk
+
+
+def continuous_loop(sys, params=None):
     """The continuous loop's right-hand side and outputs from the C blocks.
 
-    The adaptive solver's two functions (:func:`tdcr_sys.simulate.integrate`)
+    The adaptive solver's two functions (:func:`tdcr_sys.loop.runner.run`)
     for ``engine="compiled"``: the blocks are the discrete loop's, evaluated
     at the times and states the solver asks for, and the plant is the
     integrator ``q' = q_dot``.
 
     Parameters
     ----------
-    sys : control.InterconnectedSystem
+    sys : ClosedLoop
         The continuous loop of :func:`tdcr_sys.loop.closed_loop` (``dt = 0``).
+    params : dict, optional
+        Parameter overrides.
 
     Returns
     -------
@@ -526,7 +518,7 @@ def continuous_loop(sys):
     NonFiniteError
         Naming block, signal and time, as the Python blocks.
     """
-    loop = LoopStructs.of(sys)
+    loop = LoopStructs.of(sys, params)
     lib = loop.lib
     nout = lib.tdcr_engine_noutputs()
     st = Status()

@@ -24,6 +24,7 @@ import functools
 
 import numpy as np
 
+from tdcr_sys import csources
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS, loop_parameters, validate_params
 from tdcr_sys.robot import Robot
@@ -47,7 +48,7 @@ __all__ = [
     "TdcrModel",
     "STRUCTS",
     "COMPILED_TRAJECTORIES",
-    "check_robot",
+    "check_layout",
     "geometry",
     "controller_params",
     "ik_params",
@@ -184,8 +185,8 @@ STRUCTS = {
 COMPILED_TRAJECTORIES = (Circle, Spiral, StaticPoint, WaypointTrajectory)
 
 
-def check_robot(robot: Robot, what: str = "robot") -> Robot:
-    """Refuse a robot the C code cannot run (it is sized for 3 segments of 3 tendons).
+def check_layout(robot: Robot, what: str = "robot") -> Robot:
+    """Refuse a robot the C code cannot run (:func:`tdcr_sys.csources.check_layout`).
 
     Parameters
     ----------
@@ -199,18 +200,9 @@ def check_robot(robot: Robot, what: str = "robot") -> Robot:
     Robot
         ``robot``.
     """
-    if not isinstance(robot, Robot):
-        raise ParameterError(f"{what} must be a tdcr_sys.Robot, got {robot!r}", name=what)
-    sizes = (robot.n_segments, robot.tendons_per_segment)
-    if sizes != (NSEG, M):
-        raise ParameterError(
-            f"the compiled code runs the paper's layout of {NSEG} segments of {M} tendons; "
-            f"this {what} has {sizes[0]} of {sizes[1]}: engine='fast' runs any layout",
-            name=what,
-            value=sizes,
-            allowed=(NSEG, M),
-        )
-    return robot
+    if robot is None:
+        raise ParameterError(f"{what} must be a tdcr_sys.Robot, got None", name=what)
+    return csources.check_layout(robot, what, "the compiled code (engine='compiled')")
 
 
 @functools.cache
@@ -238,7 +230,7 @@ def geometry(robot: Robot) -> TdcrGeometry:
         Arc lengths (mm), hole radius (mm) and ``Robot._hole_cs`` (the very
         cosines and sines the Python tendon map uses).
     """
-    check_robot(robot)
+    check_layout(robot)
     g = TdcrGeometry()
     g.S[:] = robot.segment_lengths
     g.d = robot.d
@@ -285,7 +277,7 @@ def ik_params(params: dict, robot: Robot) -> TdcrIkParams:
     -------
     TdcrIkParams
     """
-    check_robot(robot, "model_robot")
+    check_layout(robot, "model_robot")
     p = _params(params, robot)
     ik = TdcrIkParams()
     ik.k0 = p["k0"]
@@ -310,7 +302,7 @@ def motor_params(params: dict, robot: Robot) -> TdcrMotorParams:
     -------
     TdcrMotorParams
     """
-    check_robot(robot)
+    check_layout(robot)
     p = _params(params, robot)
     mp = TdcrMotorParams()
     mp.omega_max = p["omega_max"]
@@ -405,7 +397,7 @@ def plant_params(robot: Robot, psi_s=None) -> TdcrParams:
     psi_s : array_like, shape (6,), optional
         Initial configuration, rad (default straight).
     """
-    check_robot(robot)
+    check_layout(robot)
     par = TdcrParams()
     par.S[:] = robot.segment_lengths
     par.d = robot.d

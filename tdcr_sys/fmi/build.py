@@ -31,6 +31,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from tdcr_sys.csources import SOURCE_DIR, check_layout
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
 from tdcr_sys.files import atomic_write
 from tdcr_sys.fmi.controller_description import (
@@ -51,7 +52,6 @@ from tdcr_sys.fmi.description import (
     MODEL_IDENTIFIER,
     SOURCE_FILES,
     check_c_layout,
-    check_robot,
     render_build_description,
     render_config_header,
     render_model_description,
@@ -71,7 +71,8 @@ __all__ = [
     "write_default_config",
 ]
 
-FMU_SOURCE_DIR = Path(__file__).resolve().parents[2] / "fmu"
+# the package's C sources (installed inside it, or the checkout's fmu/)
+FMU_SOURCE_DIR = SOURCE_DIR
 # the standard headers, which the importer supplies (no part of an FMU's sources/)
 FMI_HEADER_DIR = FMU_SOURCE_DIR / "include"
 HEADER_FILES = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -299,7 +300,7 @@ def build_fmu(
         compilation fails.
     """
     variant = _variant(fmi_version)
-    robot = check_robot(robot)
+    robot = check_layout(robot, needs="the FMU")
     out = _out_path(out_path)
     _check_build_host(variant)
     with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
@@ -374,7 +375,7 @@ def build_controller_fmu(
         compilation fails.
     """
     variant = _variant(fmi_version)
-    robot = check_robot(robot)
+    robot = check_layout(robot, needs="the FMU")
     starts, csv_text = controller_start_values(
         robot, scenario, trajectory, disturbance, waypoint_file, **params
     )

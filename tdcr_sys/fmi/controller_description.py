@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.fmi.description import (
     _UNIT_LINES,
@@ -24,7 +25,6 @@ from tdcr_sys.fmi.description import (
     MODEL_IDENTIFIER,
     _guid,
     _num,
-    check_robot,
     interface_lines,
     render_build_description,
 )
@@ -350,7 +350,7 @@ def controller_start_values(
     from tdcr_sys.parameters import loop_parameters, validate_params
     from tdcr_sys.scenarios import disturbance_params, get_scenario
 
-    robot = check_robot(robot)
+    robot = check_layout(robot, needs="the FMU")
     scen = get_scenario(scenario)
     dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
     merged = validate_params({"dist_frequency": scen.dist_frequency, **dist, **params}, robot)

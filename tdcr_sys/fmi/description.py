@@ -55,7 +55,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from tdcr_sys.errors import FmuError, ParameterError
+from tdcr_sys.csources import check_layout
+from tdcr_sys.errors import FmuError
 from tdcr_sys.robot import Robot
 from tdcr_sys.validation import check_choice
 
@@ -71,7 +72,6 @@ __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
     "PARAMETER_NAMES",
-    "check_robot",
     "check_c_layout",
     "render_model_description",
     "render_build_description",
@@ -199,33 +199,6 @@ def check_c_layout(model_h: Path) -> None:
         )
 
 
-def check_robot(robot: Robot | None) -> Robot:
-    """``robot`` (default ``Robot()``) if the FMU can model it, else ``ParameterError``.
-
-    Parameters
-    ----------
-    robot : Robot or None
-        A robot with 3 segments of 3 tendons each.
-    """
-    robot = Robot() if robot is None else robot
-    if not isinstance(robot, Robot):
-        raise ParameterError(
-            f"robot must be a tdcr_sys.Robot, got {type(robot).__name__}",
-            name="robot",
-            value=robot,
-            allowed="a tdcr_sys.Robot",
-        )
-    if robot.n_segments != 3 or robot.tendons_per_segment != 3:
-        raise ParameterError(
-            "the FMU models 3 segments with 3 tendons each; got "
-            f"{robot.n_segments} segments x {robot.tendons_per_segment} tendons",
-            name="robot",
-            value=robot,
-            allowed="3 segments x 3 tendons",
-        )
-    return robot
-
-
 def _start_values(robot: Robot) -> dict[str, float]:
     values = {name: 0.0 for name in INPUT_NAMES}
     for k, s in enumerate(robot.segment_lengths):
@@ -322,7 +295,7 @@ def render_model_description(robot: Robot | None = None, fmi_version: str = "2.0
         If the robot does not have 3 segments of 3 tendons or the FMI
         version is not one of :data:`FMI_VERSIONS`.
     """
-    robot = check_robot(robot)
+    robot = check_layout(robot, needs="the FMU")
     check_choice("fmi_version", fmi_version, FMI_VERSIONS)
     xml = (_render_xml if fmi_version == "2.0" else _render_xml3)(robot, "@GUID@")
     return xml.replace("@GUID@", _guid(xml))
@@ -626,7 +599,7 @@ def render_config_header(robot: Robot | None = None, fmi_version: str = "2.0") -
     str
         The header text.
     """
-    robot = check_robot(robot)
+    robot = check_layout(robot, needs="the FMU")
     xml = render_model_description(robot, fmi_version=fmi_version)
     guid = re.search(r'(?:guid|instantiationToken)="([^"]+)"', xml).group(1)
 

@@ -31,15 +31,11 @@ Layers:
 """
 
 from tdcr_sys.errors import NoEquilibriumError
+from tdcr_sys.redundancy import nullspace_term
 from tdcr_sys.stability.agreement import AgreementStudy, agreement_study
 from tdcr_sys.stability.analysis import StabilityAnalysis, analyze
 from tdcr_sys.stability.disturbance import DisturbanceAnalysis, disturbance_analysis
-from tdcr_sys.stability.equilibrium import (
-    DEFAULT_TARGET,
-    Equilibrium,
-    find_equilibrium,
-    nullspace_term,
-)
+from tdcr_sys.stability.equilibrium import DEFAULT_TARGET, Equilibrium, find_equilibrium
 from tdcr_sys.stability.frequency import (
     FrequencyAnalysis,
     cut_margins,

@@ -15,14 +15,13 @@ motor's); :func:`disturbance_model` linearizes it with ``ct.linearize``
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 
 from tdcr_sys import blocks
-from tdcr_sys.stability.equilibrium import Equilibrium, fixed_target_loop
+from tdcr_sys.loop import ClosedLoop
+from tdcr_sys.stability.equilibrium import Equilibrium
 from tdcr_sys.stability.linear import linearize_system, output_rows
 from tdcr_sys.stability.mimo import response
 from tdcr_sys.validation import check_array
@@ -111,10 +110,12 @@ def motor_with_disturbance_input(motor, robot):
     )
 
 
-def disturbed_loop(eq: Equilibrium, dt: float, compensation: float):
+def disturbed_loop(eq: Equilibrium, dt: float):
     """The fixed-target loop of ``eq`` with the disturbance as input ``delta`` (mm/s, 9).
 
-    Outputs ``e`` (mm), ``q`` (mm), ``p`` (mm) and ``psi`` (rad).
+    Outputs ``e`` (mm), ``q`` (mm), ``p`` (mm) and ``psi`` (rad).  Built
+    once per equilibrium and ``dt``; the compensation ``c`` is a parameter
+    (``params={"compensation": c}``).
 
     Parameters
     ----------
@@ -122,12 +123,16 @@ def disturbed_loop(eq: Equilibrium, dt: float, compensation: float):
         Operating point.
     dt : float
         0 for the continuous loop, else the sample time, s.
-    compensation : float
-        c in [0, 1], the share of delta the motors cancel.
+
+    Returns
+    -------
+    ClosedLoop
+        The loop's blocks with the motor taking ``delta``, and the loop's context.
     """
-    loop = fixed_target_loop(
-        eq.robot, eq.target, dt, eq.kp, eq.k0, eq.psi0, {**eq.params, "compensation": compensation}
-    )
+    key = ("disturbed", float(dt))
+    if key in eq.cache:
+        return eq.cache[key]
+    loop = eq.loop(dt)
     robot = loop.robot
     nt = robot.n_tendons
     subs = [
@@ -139,20 +144,16 @@ def disturbed_loop(eq: Equilibrium, dt: float, compensation: float):
         + blocks.signal("p", 3)
         + blocks.signal("psi", robot.n_config)
     )
-    with warnings.catch_warnings():
-        # omega, hold and the trajectory's v_d stay unused: intended.
-        warnings.simplefilter("ignore")
-        sys = ct.interconnect(
-            subs,
-            inplist=blocks.signal("delta", nt),
-            inputs=blocks.signal("delta", nt),
-            outlist=outs,
-            outputs=outs,
-            params=loop.params,
-            dt=loop.dt,
-            name="disturbed_loop",
-        )
-    sys.robot = robot
+    sys = ClosedLoop(
+        subs,
+        loop.context,
+        outs,
+        loop.params,
+        loop.dt,
+        "disturbed_loop",
+        inputs=blocks.signal("motor.delta", nt),
+    )
+    eq.cache[key] = sys
     return sys
 
 
@@ -176,8 +177,9 @@ def disturbance_model(eq: Equilibrium, dt: float, compensation: float, eps: floa
         The linearization (inputs ``delta[i]`` mm/s) and the equilibrium state, mm.
     """
     x = eq.discrete(dt)[1] if dt else np.asarray(eq.q, dtype=float)
-    sys = disturbed_loop(eq, dt, compensation)
-    return linearize_system(sys, x, np.zeros(sys.ninputs), eps=eps), x
+    sys = disturbed_loop(eq, dt)
+    params = sys.check_params({"compensation": compensation})
+    return linearize_system(sys, x, np.zeros(sys.ninputs), params=params, eps=eps), x
 
 
 def segment_means(robot) -> np.ndarray:

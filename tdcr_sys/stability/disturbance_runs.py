@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 import control as ct
 import numpy as np
 
-from tdcr_sys.loop import LoopEvaluator
+from tdcr_sys.loop.runner import run
+from tdcr_sys.recording import Trace
 from tdcr_sys.stability.disturbance_linear import CASES, disturbance_model, segment_means
-from tdcr_sys.stability.equilibrium import Equilibrium, fixed_target_loop
+from tdcr_sys.stability.equilibrium import Equilibrium
 from tdcr_sys.stability.linear import output_rows
 
 __all__ = ["DisturbanceRun", "disturbance_run", "scenario_run"]
@@ -110,19 +111,16 @@ def _first_at_limit(time, margin) -> tuple:
 
 
 def _simulate(eq, dt, steps, x0, dist: dict):
-    """The fixed-target loop with the disturbance inside the motor block, stepped from x0."""
-    sys = fixed_target_loop(eq.robot, eq.target, dt, eq.kp, eq.k0, eq.psi0, {**eq.params, **dist})
-    ev = LoopEvaluator(sys)
+    """The fixed-target loop with the disturbance inside the motor block, run from x0."""
+    sys = eq.loop(dt)
     nt = eq.robot.n_tendons
     labels = sys.output_labels
     rows = [labels.index(f"e[{i}]") for i in range(3)]
     rows += [labels.index(f"q[{i}]") for i in range(nt)]
     rows += [labels.index(f"hold[{i}]") for i in range(nt)]
-    out = np.empty((len(rows), steps + 1))
-    x = np.array(x0, dtype=float)
-    for i in range(steps + 1):
-        y, x = ev.step(i * dt, x)
-        out[:, i] = y[rows]
+    trace = Trace(rows)
+    run(sys, x0, steps, trace, params=dist)
+    out = trace.y
     return out[:3], out[3 : 3 + nt], out[3 + nt :] > 0.5
 
 

@@ -34,7 +34,10 @@ import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
-from tdcr_sys.robot import Robot, beyond_reach, wrap_angle
+from tdcr_sys.loop.runner import run
+from tdcr_sys.recording import Recording
+from tdcr_sys.redundancy import nullspace_term
+from tdcr_sys.robot import Robot, beyond_reach
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
 from tdcr_sys.validation import check_array, check_names, check_number
@@ -44,13 +47,11 @@ __all__ = [
     "ERROR_TOL",
     "STABILITY_PARAMS",
     "Equilibrium",
-    "check_reachable",
+    "check_target",
     "check_search_time",
     "check_stability_params",
     "find_equilibrium",
     "fixed_target_loop",
-    "jacobian_pinv",
-    "nullspace_term",
     "operating_point",
     "search_step",
 ]
@@ -95,7 +96,7 @@ def check_stability_params(params: dict) -> dict:
     return dict(params)
 
 
-def check_reachable(robot: Robot, name: str, value) -> np.ndarray:
+def check_target(robot: Robot, name: str, value) -> np.ndarray:
     """Return a tip position (mm) as a float array (3,) within the robot's reach.
 
     A position beyond the reach is refused by its coordinates first, so
@@ -135,7 +136,7 @@ def _resolve_target(robot: Robot, target, psi0) -> np.ndarray:
     """Target tip position, mm: given, else FK(psi0), else the circle's start point."""
     if target is None:
         target = robot.tip(psi0) if psi0 is not None else np.array(DEFAULT_TARGET)
-    return check_reachable(robot, "target", target)
+    return check_target(robot, "target", target)
 
 
 def search_step(kp: float, k0: float) -> float:
@@ -182,41 +183,6 @@ def check_search_time(t_max, kp: float, k0: float, name: str = "t_max") -> float
             value=t_max,
             allowed=exc.allowed,
         ) from None
-
-
-def jacobian_pinv(jac: np.ndarray) -> np.ndarray:
-    """Pseudo-inverse of a task Jacobian as the stability checks use it (rcond 1e-12).
-
-    Parameters
-    ----------
-    jac : ndarray (3, 2n)
-        Task Jacobian, mm/rad.
-    """
-    return np.linalg.pinv(jac, rcond=1e-12)
-
-
-def nullspace_term(robot: Robot, psi, psi0, objective: str = "paper") -> np.ndarray:
-    """The null-space term ``(I - J# J) z`` of eq. 11 (rad), written with plain numpy.
-
-    ``z = wrap(psi0 - psi)`` (the paper) or the bending-angle part only
-    (``"min-bending"``).  Independent of the IK block's arithmetic, so it
-    checks the equilibrium rather than restating the block.
-
-    Parameters
-    ----------
-    robot : Robot
-        Kinematics.
-    psi, psi0 : array_like, shape (2n,)
-        Configuration and null-space target, rad.
-    objective : {"paper", "min-bending"}
-        Null-space objective: the paper's ``psi0 - psi``, or only its
-        bending angles (the rotation angles' part set to 0).
-    """
-    psi = np.asarray(psi, dtype=float)
-    z = np.asarray(psi0, dtype=float) - psi
-    z[1::2] = wrap_angle(z[1::2]) if objective == "paper" else 0.0
-    jac = robot.task_jacobian(psi)
-    return z - jacobian_pinv(jac) @ (jac @ z)
 
 
 def fixed_target_loop(robot: Robot, target, dt: float, kp, k0, psi0, params: dict):
@@ -316,6 +282,9 @@ class Equilibrium:
         Extra block parameters (objective, damping, motor).
     robot : Robot
         The robot the equilibrium belongs to.
+    cache : dict
+        The loops of :meth:`loop` and the states of :meth:`discrete`, by
+        sample time: each interconnection is built once.
     """
 
     target: np.ndarray
@@ -334,6 +303,8 @@ class Equilibrium:
     search: dict
     params: dict = field(default_factory=dict)
     robot: Robot = field(default_factory=Robot, repr=False)
+    # its loops and discrete equilibria, built once per sample time (see loop())
+    cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         """JSON-ready description (the ``operating_point`` of the analysis' JSON)."""
@@ -360,19 +331,27 @@ class Equilibrium:
         kp : float
             Proportional gain, 1/s.
         """
-        return replace(self, kp=float(kp))
+        return replace(self, kp=float(kp), cache={})
+
+    @property
+    def loop_params(self) -> dict:
+        """The block parameters of the equilibrium's loop: gains, null-space target, the rest."""
+        return {"kp": self.kp, "k0": self.k0, "psi0": list(map(float, self.psi0)), **self.params}
 
     def loop(self, dt: float = 0.0):
-        """The fixed-target loop this equilibrium belongs to.
+        """The fixed-target loop this equilibrium belongs to (built once per ``dt``).
 
         Parameters
         ----------
         dt : float, optional
             0 for the continuous loop, else the sample time, s.
         """
-        return fixed_target_loop(
-            self.robot, self.target, dt, self.kp, self.k0, self.psi0, self.params
-        )
+        key = ("loop", float(dt))
+        if key not in self.cache:
+            self.cache[key] = fixed_target_loop(
+                self.robot, self.target, dt, self.kp, self.k0, self.psi0, self.params
+            )
+        return self.cache[key]
 
     def discrete(self, dt: float):
         """The discrete loop at ``dt`` and its equilibrium state (x = x + dt f(x)), mm.
@@ -384,11 +363,14 @@ class Equilibrium:
 
         Returns
         -------
-        (control.InterconnectedSystem, ndarray)
-            The loop and its refined equilibrium state.
+        (ClosedLoop, ndarray)
+            The loop and its refined equilibrium state (refined once per ``dt``).
         """
         sys_d = self.loop(dt)
-        return sys_d, _refine_discrete(sys_d, self.q)
+        key = ("state", float(dt))
+        if key not in self.cache:
+            self.cache[key] = _refine_discrete(sys_d, self.q)
+        return sys_d, self.cache[key]
 
 
 def _refine_discrete(sys_d, x) -> np.ndarray:
@@ -402,16 +384,60 @@ def _refine_discrete(sys_d, x) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
-@dataclass
-class _Search:
-    """State of the Euler search: where it is, how fast it still moves, what it saw."""
+class _Search(Recording):
+    """The Euler search as the runner's recorder: where it is, how fast it moves, what it saw.
 
-    x: np.ndarray
-    h: float
-    rate: float = math.inf
-    steps: int = 0
-    hist: list = field(default_factory=list)  # per chunk: (|q_dot|, min theta, segment, |e|)
-    chatter: bool = False
+    After each chunk of 0.5 s of loop time it notes the tendon rate of the
+    chunk's last step, the smallest bending angle and the tip error, and
+    ends the run once the rates have settled or the loop chatters.
+    """
+
+    def __init__(self, robot: Robot, p_d, x, h: float, rate_rows):
+        self.robot, self.p_d, self.rows = robot, p_d, list(rate_rows)
+        self.x, self.h = x, h
+        self.rate = math.inf
+        self.steps = 0
+        self.hist = []  # per chunk: (|q_dot|, min theta, segment, |e|)
+        self.chatter = False
+        self._f = None
+        self._n = 0
+
+    def add(self, start: int, times, y, x) -> None:
+        """Keep the tendon rates of the chunk's last step (mm/s).
+
+        Parameters
+        ----------
+        start : int
+            Index of the chunk's first step.
+        times : ndarray
+            Their times, s.
+        y, x : ndarray
+            Outputs and states of the chunk.
+        """
+        self._f = y[self.rows, -1]
+        self._n = times.size
+
+    def stop(self, state) -> bool:
+        """Note the chunk's end; True once the loop has settled or chatters.
+
+        Parameters
+        ----------
+        state : ndarray
+            The state after the chunk (mm).
+        """
+        self.x = state
+        self.steps += self._n
+        self.rate = float(np.linalg.norm(self._f))
+        psi_now = self.robot.config_from_tendons(state)
+        thetas = psi_now[0::2]
+        err_now = float(np.linalg.norm(self.p_d - self.robot.tip(psi_now)))
+        self.hist.append((self.rate, float(np.min(thetas)), int(np.argmin(thetas)) + 1, err_now))
+        if self.rate < _SWITCH_RATE:
+            return True
+        if len(self.hist) >= 3 * _WINDOW and _chattering(self.hist):
+            self.chatter = True
+            return True
+        return False
 
     @property
     def window(self) -> list:
@@ -439,24 +465,16 @@ def _chattering(hist: list) -> bool:
     )
 
 
-def _euler_search(ev, robot: Robot, s: _Search, p_d, n_max: int) -> _Search:
-    """Step the continuous loop with explicit Euler until it settles, chatters or runs out."""
+def _euler_search(loop, s: _Search, n_max: int, kp_search: float) -> _Search:
+    """Step the continuous loop with explicit Euler until it settles, chatters or runs out.
+
+    Chunks of 0.5 s of loop time up to the first chunk that reaches
+    ``n_max`` steps; the search runs at ``kp_search`` (a parameter of the
+    same loop, which is not built again).
+    """
     chunk = max(1, int(round(0.5 / s.h)))
-    while s.steps < n_max:
-        for _ in range(chunk):
-            f = ev.rhs(0.0, s.x)
-            s.x = s.x + s.h * f
-        s.steps += chunk
-        s.rate = float(np.linalg.norm(f))
-        psi_now = robot.config_from_tendons(s.x)
-        thetas = psi_now[0::2]
-        err_now = float(np.linalg.norm(p_d - robot.tip(psi_now)))
-        s.hist.append((s.rate, float(np.min(thetas)), int(np.argmin(thetas)) + 1, err_now))
-        if s.rate < _SWITCH_RATE:
-            break
-        if len(s.hist) >= 3 * _WINDOW and _chattering(s.hist):
-            s.chatter = True
-            break
+    total = math.ceil(n_max / chunk) * chunk
+    run(loop, s.x, total - 1, s, dt=s.h, chunk=chunk, params={"kp": kp_search})
     return s
 
 
@@ -640,8 +658,10 @@ def find_equilibrium(
 
     kp_search = min(kp, _SEARCH_KP_MAX)
     h = search_step(kp, k0)
-    ev = LoopEvaluator(fixed_target_loop(robot, p_d, 0, kp_search, k0, psi0_arr, params))
-    s = _euler_search(ev, robot, _Search(robot.tendon_lengths(start), h), p_d, math.ceil(t_max / h))
+    loop = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params)
+    rates = [loop.output_labels.index(f"q_dot[{i}]") for i in range(robot.n_tendons)]
+    s = _Search(robot, p_d, robot.tendon_lengths(start), h, rates)
+    s = _euler_search(loop, s, math.ceil(t_max / h), kp_search)
     psi_now = robot.config_from_tendons(s.x)
     low = s.lowest
     diag = {
@@ -658,8 +678,8 @@ def find_equilibrium(
         raise NoEquilibriumError(f"no clean equilibrium for {where}: {why}", diag)
 
     # Refine on the continuous loop with the requested gains.
-    sys_a = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params)
-    eq = _refined(robot, sys_a, s, start, p_d, psi0_arr, kp, k0, params)
+    eq = _refined(robot, loop, s, start, p_d, psi0_arr, kp, k0, params)
+    eq.cache[("loop", 0.0)] = loop
     diag.update(eq.to_dict())
     problems = _problems(eq, s)
     if problems:

@@ -32,7 +32,6 @@ channel broken, the others closed) and simultaneous (:mod:`tdcr_sys.stability.mi
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
 import control as ct
@@ -71,43 +70,7 @@ _CUT_TEXT = {
 }
 
 
-def _owners(loop) -> dict:
-    owner = {}
-    for s in loop.syslist:
-        for lab in s.output_labels:
-            owner.setdefault(lab, s.name)
-    return owner
-
-
-def _rewired(loop, ext: str, outlist: list, outputs: list, name: str):
-    """The loop's blocks cut at the plant's ``q_dot``, driven there by an external input."""
-    owner = _owners(loop)
-    nt = loop.robot.n_tendons
-    conns = [
-        [f"{s.name}.{lab}", f"{owner[lab]}.{lab}"]
-        for s in loop.syslist
-        for lab in s.input_labels
-        if not (s.name == "plant" and lab.startswith("q_dot["))
-    ]
-    with warnings.catch_warnings():
-        # The rewired loop leaves some outputs (omega, hold, ...) unused on purpose.
-        warnings.simplefilter("ignore")
-        sys = ct.interconnect(
-            loop.syslist,
-            connections=conns,
-            inplist=blocks.signal("plant.q_dot", nt),
-            inputs=blocks.signal(ext, nt),
-            outlist=outlist,
-            outputs=outputs,
-            params=loop.params,
-            dt=loop.dt,
-            name=name,
-        )
-    sys.robot = loop.robot
-    return sys
-
-
-def motor_cut_plant(loop) -> ct.InterconnectedSystem:
+def motor_cut_plant(loop):
     """The closed loop's own blocks, cut at the plant input ``q_dot``.
 
     Input ``u_in`` (mm/s, 9) drives the plant; output ``u_fb`` is the
@@ -116,17 +79,20 @@ def motor_cut_plant(loop) -> ct.InterconnectedSystem:
 
     Parameters
     ----------
-    loop : control.InterconnectedSystem
+    loop : ClosedLoop
         From :func:`tdcr_sys.loop.closed_loop`.
+
+    Returns
+    -------
+    ClosedLoop
+        The cut loop, with the loop's context.
     """
     nt = loop.robot.n_tendons
-    return _rewired(
-        loop,
-        "u_in",
-        blocks.signal("motor.q_dot", nt)
+    return loop.cut(
+        {f"plant.q_dot[{i}]": f"u_in[{i}]" for i in range(nt)},
+        [(f"motor.q_dot[{i}]", f"u_fb[{i}]") for i in range(nt)]
         + blocks.signal("plant.p", 3)
         + blocks.signal("plant.q", nt),
-        blocks.signal("u_fb", nt) + blocks.signal("p", 3) + blocks.signal("q", nt),
         "motor_cut",
     )
 

@@ -27,7 +27,6 @@ where a ``phi`` difference crosses +-pi or a segment is straight.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass
 
 import control as ct
@@ -35,8 +34,8 @@ import numpy as np
 
 from tdcr_sys import blocks
 from tdcr_sys.parameters import BLOCK_PARAMS
+from tdcr_sys.redundancy import jacobian_pinv
 from tdcr_sys.robot import Robot, wrap_angle
-from tdcr_sys.stability.equilibrium import jacobian_pinv
 
 __all__ = [
     "KINDS",
@@ -88,7 +87,7 @@ def motor_rate_limit(params: dict) -> float:
 def _limited_step(sys, fwd, x, u, params, eps):
     """The step and forward linearization, the step shrunk to keep the motors unclipped."""
     cmd = [i for i, lab in enumerate(sys.output_labels) if lab.startswith("q_dot_cmd[")]
-    merged = {**getattr(sys, "params", {}), **(params or {})}
+    merged = {**sys.params, **(params or {})}
     if cmd and "omega_max" in merged and "pulley_radius" in merged:
         # A step whose commanded tendon rates reach the motor limit measures
         # the clipped slope, not the linear one (from Kp ~ 1e5 1/s at eps =
@@ -515,7 +514,7 @@ def classify_modes(
 # ---------------------------------------------------------------------------
 # the actuated plant (loop cut at the controller output) and margins
 # ---------------------------------------------------------------------------
-def actuated_plant(loop) -> ct.InterconnectedSystem:
+def actuated_plant(loop):
     """The closed loop's own blocks, cut between controller and IK.
 
     The IK's input ``v_cmd`` becomes the external input ``v_in`` (mm/s);
@@ -525,39 +524,22 @@ def actuated_plant(loop) -> ct.InterconnectedSystem:
 
     Parameters
     ----------
-    loop : control.InterconnectedSystem
+    loop : ClosedLoop
         From :func:`tdcr_sys.loop.closed_loop`.
+
+    Returns
+    -------
+    ClosedLoop
+        The cut loop, with the loop's context.
     """
-    subs = loop.syslist
-    owner = {}
-    for s in subs:
-        for lab in s.output_labels:
-            owner.setdefault(lab, s.name)
-    conns = [
-        [f"{s.name}.{lab}", f"{owner[lab]}.{lab}"]
-        for s in subs
-        for lab in s.input_labels
-        if not (s.name == "ik" and lab.startswith("v_cmd["))
-    ]
     nc = loop.robot.n_config
-    with warnings.catch_warnings():
-        # The cut loop leaves e, omega and hold unused; that is intended.
-        warnings.simplefilter("ignore")
-        sys = ct.interconnect(
-            subs,
-            connections=conns,
-            inplist=blocks.signal("ik.v_cmd", 3),
-            inputs=blocks.signal("v_in", 3),
-            outlist=blocks.signal("plant.p", 3)
-            + blocks.signal("plant.psi", nc)
-            + blocks.signal("controller.v_cmd", 3),
-            outputs=blocks.signal("p", 3) + blocks.signal("psi", nc) + blocks.signal("v_fb", 3),
-            params=loop.params,
-            dt=loop.dt,
-            name="actuated_plant",
-        )
-    sys.robot = loop.robot
-    return sys
+    return loop.cut(
+        {f"ik.v_cmd[{i}]": f"v_in[{i}]" for i in range(3)},
+        blocks.signal("plant.p", 3)
+        + blocks.signal("plant.psi", nc)
+        + [(f"controller.v_cmd[{i}]", f"v_fb[{i}]") for i in range(3)],
+        "actuated_plant",
+    )
 
 
 def minimal_siso_matrices(a, b, c, d, dt):

@@ -37,7 +37,10 @@ from pathlib import Path
 import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError
-from tdcr_sys.loop import LoopEvaluator, closed_loop, lagged_plant_block
+from tdcr_sys.loop import LoopEvaluator, closed_loop
+from tdcr_sys.loop.runner import run
+from tdcr_sys.plants.lagged import LaggedPlant
+from tdcr_sys.recording import Trace
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.equilibrium import Equilibrium, operating_point
 from tdcr_sys.stability.linear import common_mode_vectors, linearize_system
@@ -178,7 +181,7 @@ def error_loop(eq: Equilibrium, dt: float, kind: str, value: float):
     kw = {}
     if kind == "tau":
         if value > 0:
-            kw["plant"] = lagged_plant_block(eq.robot, value, dt)
+            kw["plant"] = LaggedPlant(eq.robot, value)
     else:
         kw["model_robot"] = model_robot(eq.robot, kind, value)
     return closed_loop(
@@ -197,7 +200,7 @@ def error_loop(eq: Equilibrium, dt: float, kind: str, value: float):
 
 def _start_state(eq: Equilibrium, sys) -> np.ndarray:
     """The nominal equilibrium as a state of ``sys`` (zero tendon rates for a lag)."""
-    return np.concatenate([eq.q, np.zeros(sys.nstates - eq.q.size)])
+    return sys.plant.initial_state(eq.q)
 
 
 def error_equilibrium(eq: Equilibrium, sys, dt: float) -> np.ndarray:
@@ -351,10 +354,10 @@ def simulate_states(sys, x0, duration: float, dt: float, samples: int = 400):
     duration : float
         Simulated time, s (a whole number of steps when discrete).
     dt : float
-        0: ``scipy.integrate.solve_ivp`` (LSODA, rtol 1e-8, atol 1e-11:
-        the loop is stiff where a model error makes the task modes fast)
-        on the continuous loop; else the discrete loop stepped
-        ``duration/dt`` times.
+        0: the runner's adaptive solver (LSODA,
+        :data:`tdcr_sys.loop.runner.TOLERANCES`; the loop is stiff where a
+        model error makes the task modes fast) on the continuous loop;
+        else the discrete loop stepped ``duration/dt`` times.
     samples : int, optional
         About how many time samples to return (discrete: every k-th step,
         0 keeps every step).
@@ -364,26 +367,17 @@ def simulate_states(sys, x0, duration: float, dt: float, samples: int = 400):
     (ndarray, ndarray)
         Times (s, equally spaced) and states, shape (len(times), nstates).
     """
-    ev = LoopEvaluator(sys)
     x0 = np.asarray(x0, dtype=float)
     if dt:
         n = int(round(duration / dt))
         keep = max(1, n // samples) if samples else 1
-        n = (n // keep) * keep
-        t, xs, x = [0.0], [x0], x0
-        for k in range(1, n + 1):
-            x = ev.rhs(0.0, x)
-            if k % keep == 0:
-                t.append(k * dt)
-                xs.append(x)
-        return np.array(t), np.array(xs)
-    from scipy.integrate import solve_ivp
-
-    t_eval = np.linspace(0.0, duration, samples + 1)
-    sol = solve_ivp(
-        ev.rhs, (0.0, duration), x0, t_eval=t_eval, rtol=1e-8, atol=1e-11, method="LSODA"
-    )
-    return sol.t, sol.y.T
+        trace = Trace(rows=[], every=keep)
+        run(sys, x0, (n // keep) * keep, trace)
+    else:
+        trace = Trace(rows=[])
+        t_eval = np.linspace(0.0, duration, samples + 1)
+        run(sys, x0, samples, trace, dt=duration / samples, solver="adaptive", times=t_eval)
+    return trace.time, trace.x.T
 
 
 def simulate_deviation(sys, x_eq, dx, duration: float, dt: float, robot: Robot):

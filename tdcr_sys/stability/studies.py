@@ -19,9 +19,10 @@ import numpy as np
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import BLOCK_PARAMS
+from tdcr_sys.redundancy import jacobian_pinv
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.analysis import classify
-from tdcr_sys.stability.equilibrium import Equilibrium, check_reachable, jacobian_pinv
+from tdcr_sys.stability.equilibrium import Equilibrium, check_target
 from tdcr_sys.stability.limits import (
     KP_MAX,
     SWEEP_POINTS_MAX,
@@ -159,7 +160,7 @@ def config_with_tip(
         When ``tip`` is not reached to 1e-9 mm within the tendon limits.
     """
     psi = np.array(psi, dtype=float)
-    tip = check_reachable(robot, "tip", tip)
+    tip = check_target(robot, "tip", tip)
     start = robot.tip(psi)
     n = max(1, int(math.ceil(np.linalg.norm(tip - start) / step_mm)))
     for k in range(1, n + 1):

@@ -387,3 +387,70 @@ def test_gathers_equal_products_on_the_paper_loop():
     for k in range(0, 4000, 400):
         _same_bits(ev, ref, k * 1e-3, x)
         x = ev.step(k * 1e-3, x)[1]
+
+
+def _plain_interconnect(loop):
+    """The same blocks wired by ct.interconnect itself (implicit connections by name)."""
+    return ct.interconnect(
+        loop.syslist,
+        inplist=[],
+        outlist=list(loop.output_labels),
+        outputs=list(loop.output_labels),
+        params=loop.params,
+        dt=loop.dt,
+        name=loop.name,
+    )
+
+
+@pytest.mark.parametrize("dt", [1e-3, 0.0])
+def test_the_loop_is_the_interconnect_python_control_builds(dt):
+    loop = closed_loop("spiral", "paper", dt=dt)
+    plain = _plain_interconnect(loop)
+    for attr in ("connect_map", "input_map", "output_map"):
+        assert np.array_equal(getattr(loop, attr), getattr(plain, attr)), attr
+    assert loop.state_labels == plain.state_labels
+    assert loop.output_labels == plain.output_labels
+
+
+def test_the_loop_carries_no_attribute_python_control_does_not_set():
+    """Its context lives in the loop's own declared fields, after whatever a run did to it."""
+    from tdcr_sys.loop import ClosedLoop
+
+    loop = closed_loop(dt=1e-3)
+    plain = _plain_interconnect(loop)
+    simulate_loop = simulate("circle", duration=0.01, engine="compiled").system
+    ct.input_output_response(loop, np.arange(3) * 1e-3, 0, loop.initial_state())
+    ct.linearize(closed_loop(dt=0), closed_loop(dt=0).initial_state([0.3, 0.1] * 3))
+    for sys in (loop, simulate_loop):
+        assert set(vars(sys)) <= set(vars(plain)), set(vars(sys)) - set(vars(plain))
+    assert set(ClosedLoop.__slots__) == {"context", "twin"}
+    assert simulate_loop.twin is not None  # the compiled engine's cache, a declared field
+    assert loop.robot == Robot() and loop.model_robot is loop.robot
+    assert loop.plant.kind == "cc" and loop.plant.coupling == "direct"
+    assert [k for _, k in loop.context.parts] == [*BLOCKS[:5], "cc"]
+
+
+def test_input_output_response_on_the_loop_equals_simulate_bit_for_bit():
+    steps = 400
+    res = simulate("circle", "paper", duration=steps * 1e-3, psi_s=[1e-3, 0.0] * 3)
+    loop = closed_loop("circle", "paper", dt=1e-3)
+    resp = ct.input_output_response(
+        loop, np.arange(steps + 1) * 1e-3, 0, loop.initial_state([1e-3, 0.0] * 3)
+    )
+    assert np.array_equal(resp.outputs, res.response.outputs)
+    assert np.array_equal(resp.states, res.states)
+
+
+def test_parameters_change_without_building_the_loop_again():
+    """A run with other parameters uses the same interconnection: the same result as a new loop."""
+    from tdcr_sys.loop.runner import run
+    from tdcr_sys.recording import Trace
+
+    loop = closed_loop(dt=1e-3)
+    other = closed_loop(dt=1e-3, kp=10.0, omega_max=0.3)
+    x0 = loop.initial_state([0.2, 0.1] * 3)
+    a, b = Trace(), Trace()
+    run(loop, x0, 200, a, params={"kp": 10.0, "omega_max": 0.3})
+    run(other, x0, 200, b)
+    assert np.array_equal(a.y, b.y) and np.array_equal(a.x, b.x)
+    assert loop.params["kp"] == 30.0  # the loop's own parameters are untouched

@@ -216,7 +216,7 @@ def test_a_failed_run_leaves_no_staged_file(tmp_path, monkeypatch):
 
     monkeypatch.setattr(recording.RunningMetrics, "add", fail_on_second_chunk)
     # the module, not the function the package exports under the same name
-    monkeypatch.setattr(sys.modules["tdcr_sys.simulate"], "CHUNK_STEPS", 100)
+    monkeypatch.setattr(sys.modules["tdcr_sys.loop.runner"], "CHUNK_STEPS", 100)
     stream = ResultStream(tmp_path / "result.csv")
     with pytest.raises(KeyboardInterrupt):
         simulate("circle", duration=0.5, stream=stream)

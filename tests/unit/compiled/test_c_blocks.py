@@ -98,7 +98,7 @@ def test_tip_and_task_jacobian_bit_identical(clib, rng):
     assert np.array_equal(tip, np.array([e[1] for e in expected]))
     assert np.array_equal(jac, np.array([np.array(e[2]).T for e in expected]))
     # the plant's tip and tendon map go through the same kinematics.c
-    assert np.array_equal(cblocks.plant_tip(ROBOT, psi), tip)
+    assert np.array_equal(cblocks.tip(ROBOT, psi), tip)
     lengths = np.array([ROBOT.tendon_lengths(p) for p in psi])
     assert np.array_equal(cblocks.plant_tendon_lengths(ROBOT, psi), lengths)
 

@@ -1,18 +1,16 @@
-"""The closed loop of Fig. 3 and an efficient evaluator for it.
-
-:func:`closed_loop` wires the six blocks of :mod:`tdcr_sys.blocks` with
-``ct.interconnect`` by signal name only, so any block can be replaced by
-another system with the same signal names.
+"""Signal-flow evaluation of an interconnected system: one ordered pass per step.
 
 :class:`LoopEvaluator` evaluates the *same* interconnected system (the
 same block objects, the same connection matrix, the same parameters) in
 signal-flow order, once per step.  python-control's generic
 ``_compute_static_io`` instead runs a Jacobi fixed point that evaluates
 every block ``len(syslist) + 1`` times for the outputs and again for the
-state update.  Because each block is a deterministic
-function of its inputs, one ordered pass reaches the same fixed point,
-bit for bit; ``tests/test_loop.py`` checks this against
-``ct.input_output_response``.
+state update.  Because each block is a deterministic function of its
+inputs, one ordered pass reaches the same fixed point, bit for bit
+(``tests/unit/test_loop.py`` checks this against
+``ct.input_output_response``).  Runs go through :mod:`tdcr_sys.loop.runner`;
+the evaluator is what it steps, and what point evaluations (an
+equilibrium's rate, its outputs) call directly.
 """
 
 from __future__ import annotations
@@ -25,221 +23,11 @@ import control as ct
 import numpy as np
 
 from tdcr_sys import blocks
-from tdcr_sys.errors import NonFiniteError, ParameterError
-from tdcr_sys.parameters import BLOCK_PARAMS, loop_parameters, split_params, validate_params
-from tdcr_sys.robot import Robot
-from tdcr_sys.scenarios import (
-    FunctionTrajectory,
-    StaticPoint,
-    disturbance_params,
-    get_scenario,
-)
-from tdcr_sys.validation import check_array, check_names, check_number
+from tdcr_sys.errors import NonFiniteError
+from tdcr_sys.loop.closed import ClosedLoop
+from tdcr_sys.validation import check_names
 
-__all__ = [
-    "closed_loop",
-    "LoopEvaluator",
-    "LOOP_OUTPUTS",
-    "initial_state",
-    "has_feedthrough",
-    "as_trajectory",
-    "lagged_plant_block",
-]
-
-# Outputs of the closed loop, in this order (the signal names of docs/model.md).
-LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
-
-
-def closed_loop(
-    scenario="circle",
-    disturbance: str = "none",
-    dt: float = 1e-3,
-    robot: Robot | None = None,
-    trajectory=None,
-    plant=None,
-    name: str = "tdcr",
-    model_robot: Robot | None = None,
-    **params,
-) -> ct.InterconnectedSystem:
-    """The closed loop of Fig. 3 as a python-control interconnected system.
-
-    Parameters
-    ----------
-    scenario : str, optional
-        ``"circle"`` or ``"spiral"`` (the paper's experiments): sets the trajectory
-        (unless ``trajectory`` is given) and the disturbance frequency.
-    disturbance : {"none", "paper", "differential"}, optional
-        Disturbance preset (docs/model.md, "Disturbance and compensation").
-    dt : float, optional
-        Sample time, s; 0 builds the continuous-time loop.
-    robot : Robot, optional
-        Robot geometry; default ``Robot(**robot_fields)`` from ``params``.
-    trajectory : object, optional
-        Replaces the scenario's trajectory: an object with ``position(t)``
-        and ``velocity(t)``, a callable ``t -> (x, y, z)`` (mm; velocity by
-        central differences), or a 3-vector (a fixed target, mm).
-    plant : control.InputOutputSystem, optional
-        Replaces the FK plant (same signal names, no direct feedthrough).
-    name : str, optional
-        Name of the interconnected system.
-    model_robot : Robot, optional
-        The controller's kinematic model, used by the IK (task Jacobian)
-        and the tendon map (tendon Jacobian) only; the plant, the motor
-        limits and the measured ``p``, ``psi`` stay those of ``robot``.
-        Default ``robot`` (a perfect model).  A different model is a model
-        error (e.g. a wrong ``d``, segment length or hole angle); it must
-        have the same numbers of segments and tendons.
-    **params
-        Block parameters (``kp``, ``k0``, ``psi0``, ``damping``,
-        ``objective``, ``omega_max``, ``pulley_radius``, ``dist_*``,
-        ``compensation``, ``hold``, ``saturation``) and robot fields.  Unknown names raise
-        :class:`tdcr_sys.errors.ParameterError`.
-
-    Returns
-    -------
-    control.InterconnectedSystem
-        No inputs; outputs ``p, p_d, e, psi, q, q_dot_cmd, q_dot, omega,
-        hold`` (indexed names); states ``plant_q[0..]`` (mm).  Its
-        ``params`` hold the validated block parameters.
-    """
-    robot_kw, block_kw = split_params(params)
-    robot = _robot(robot, robot_kw)
-    if plant is not None and not isinstance(plant, ct.InputOutputSystem):
-        raise ParameterError(
-            "plant must be a python-control system with the plant's signals "
-            f"(e.g. tdcr_sys.blocks.plant_block or an FMU block), got {plant!r}",
-            name="plant",
-            value=plant,
-        )
-    scen = get_scenario(scenario)
-    dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
-    merged = {"dist_frequency": scen.dist_frequency, **dist, **block_kw}
-    merged = validate_params(merged, robot)
-    trajectory = scen.trajectory if trajectory is None else as_trajectory(trajectory)
-    model = _model_robot(model_robot, robot)
-    defaults = loop_parameters()
-    full = {**defaults, **merged}
-
-    syslist = _blocks(trajectory, dt, robot, model, full, plant)
-    outlist = []
-    for sig in LOOP_OUTPUTS:
-        size = _signal_size(syslist, sig)
-        outlist += blocks.signal(sig, size)
-    sys = ct.interconnect(
-        syslist,
-        inplist=[],
-        outlist=outlist,
-        outputs=outlist,
-        name=name,
-        params=full,
-        dt=(dt if dt > 0 else 0),
-    )
-    sys.robot = robot
-    # the controller's kinematic model, for runners that do not read it off the blocks
-    sys.model_robot = model
-    sys.trajectory = trajectory
-    sys.scenario = scen
-    return sys
-
-
-def _blocks(trajectory, dt: float, robot: Robot, model: Robot, full: dict, plant) -> list:
-    """The six blocks of the loop; the IK and tendon map use the controller's ``model``."""
-    return [
-        blocks.trajectory_block(trajectory, dt),
-        blocks.controller_block(dt, kp=full["kp"]),
-        blocks.ik_block(
-            model,
-            dt,
-            k0=full["k0"],
-            psi0=full["psi0"],
-            damping=full["damping"],
-            objective=full["objective"],
-        ),
-        blocks.tendon_map_block(model, dt),
-        blocks.motor_block(robot, dt, **{k: full[k] for k in BLOCK_PARAMS["motor"]}),
-        plant if plant is not None else blocks.plant_block(robot, dt),
-    ]
-
-
-def _model_robot(model, robot: Robot) -> Robot:
-    """The controller's model: ``robot`` itself, or a Robot of the same sizes."""
-    if model is None:
-        return robot
-    if not isinstance(model, Robot):
-        raise ParameterError(
-            f"model_robot must be a tdcr_sys.Robot, got {model!r}", name="model_robot", value=model
-        )
-    sizes = (model.n_segments, model.tendons_per_segment)
-    if sizes != (robot.n_segments, robot.tendons_per_segment):
-        raise ParameterError(
-            f"model_robot must have the robot's {robot.n_segments} segments of "
-            f"{robot.tendons_per_segment} tendons, got {sizes[0]} of {sizes[1]}",
-            name="model_robot",
-            value=sizes,
-        )
-    return model
-
-
-def lagged_plant_block(robot: Robot, tau: float, dt: float = 0, name: str = "plant"):
-    """The FK plant behind a first-order motor lag: tendons move at a lagged rate.
-
-    States ``q`` (tendon lengths, mm) and ``v`` (tendon rates, mm/s);
-    input ``q_dot`` (the motors' rate, mm/s): ``tau v' = q_dot - v``,
-    ``q' = v``.  In discrete time the exact zero-order-hold step of these
-    equations, so that ``tau = 0`` is the plain plant's ``q + dt q_dot``:
-    ``a = exp(-dt/tau)``, ``v+ = a v + (1 - a) q_dot``,
-    ``q+ = q + tau (1 - a) v + (dt - tau (1 - a)) q_dot``.  Outputs as
-    :func:`tdcr_sys.blocks.plant_block` (no direct feedthrough).
-
-    Parameters
-    ----------
-    robot : Robot
-        Kinematics (inverse tendon map, forward kinematics).
-    tau : float
-        Time constant of the lag, s (> 0).
-    dt : float, optional
-        0 for continuous time, else the sample time in s.
-    name : str, optional
-        Block name.
-
-    Returns
-    -------
-    tdcr_sys.blocks.Block
-        Input ``q_dot`` (mm/s); outputs ``p``, ``psi``, ``q`` as the plain
-        plant; states ``q[0..nm-1]`` (mm), then ``v[0..nm-1]`` (mm/s).
-    """
-    tau = check_number("tau", tau, 0.0, lo_open=True, unit="s")
-    nt = robot.n_tendons
-    outputs = blocks.plant_outputs(robot)
-    step = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
-    if step > 0:
-        a = math.exp(-step / tau)
-        gain_v, gain_u = tau * (1.0 - a), step - tau * (1.0 - a)
-
-        def updfcn(t, x, u, params):
-            q, v = x[:nt], x[nt:]
-            return np.concatenate([q + gain_v * v + gain_u * u, a * v + (1.0 - a) * u])
-
-    else:
-
-        def updfcn(t, x, u, params):
-            return np.concatenate([x[nt:], (u - x[nt:]) / tau])
-
-    def outfcn(t, x, u, params):
-        return outputs(x[:nt].tolist())
-
-    return blocks.Block(
-        updfcn,
-        outfcn,
-        inputs=blocks.signal("q_dot", nt),
-        outputs=blocks.signal("p", 3)
-        + blocks.signal("psi", robot.n_config)
-        + blocks.signal("q", nt),
-        states=blocks.signal("q", nt) + blocks.signal("v", nt),
-        name=name,
-        feedthrough=False,
-        dt=step,
-    )
+__all__ = ["LoopEvaluator", "has_feedthrough"]
 
 
 def has_feedthrough(system) -> bool:
@@ -261,39 +49,6 @@ def has_feedthrough(system) -> bool:
     if isinstance(system, ct.StateSpace):
         return bool(np.any(system.D))
     return True
-
-
-def _robot(robot, fields: dict) -> Robot:
-    """The loop's robot: given, or built from robot fields (not both)."""
-    if robot is None:
-        return Robot(**fields)
-    if not isinstance(robot, Robot):
-        raise ParameterError(
-            f"robot must be a tdcr_sys.Robot, got {robot!r}", name="robot", value=robot
-        )
-    if fields:
-        raise ParameterError(
-            f"give either robot= or robot fields, not both ({sorted(fields)})", name="robot"
-        )
-    return robot
-
-
-def as_trajectory(trajectory):
-    """A trajectory object from what :func:`closed_loop` accepts as ``trajectory``.
-
-    Parameters
-    ----------
-    trajectory : object, callable or array_like
-        An object with ``position(t)`` and ``velocity(t)`` (returned as it is),
-        a callable ``t -> (x, y, z)`` in mm (velocity by central differences),
-        or a fixed point, mm.
-    """
-    if hasattr(trajectory, "position") and hasattr(trajectory, "velocity"):
-        return trajectory
-    if callable(trajectory) and not hasattr(trajectory, "position"):
-        return FunctionTrajectory(trajectory)
-    what = "an object with position(t) and velocity(t), a callable t -> (x, y, z) or a point, mm"
-    return StaticPoint(tuple(check_array("trajectory", trajectory, (3,), what=what).tolist()))
 
 
 def _one_hot_index(rows: np.ndarray):
@@ -342,14 +97,6 @@ class _AlgebraicLoop(Exception):
     """No signal-flow order exists (the evaluator falls back to python-control's)."""
 
 
-def _signal_size(syslist, sig: str) -> int:
-    for s in syslist:
-        n = sum(1 for lab in s.output_labels if lab.startswith(sig + "["))
-        if n:
-            return n
-    raise ParameterError(f"no block of the loop outputs signal {sig!r}", name=sig)
-
-
 def _param_holders(syslist):
     """The blocks (also inside nested interconnects) that hold current parameters."""
     for s in syslist:
@@ -390,8 +137,8 @@ class LoopEvaluator:
         self.sys = sys
         if params:
             # python-control would silently ignore a misspelled key
-            if hasattr(sys, "robot"):
-                params = validate_params(params, sys.robot)
+            if isinstance(sys, ClosedLoop):
+                params = sys.check_params(params)
             else:
                 check_names("parameter", params, sys.params)
         sys._update_params(params)
@@ -570,14 +317,8 @@ class LoopEvaluator:
             ys = y[ysl]
             if not np.all(np.isfinite(ys)):
                 bad = int(np.argmin(np.isfinite(ys)))
-                raise NonFiniteError(
-                    f"block {s.name!r} produced a non-finite value {ys[bad]} on signal "
-                    f"{s.output_labels[bad]!r} at t = {t:.6g} s",
-                    block=s.name,
-                    signal=s.output_labels[bad],
-                    time=float(t),
-                    value=float(ys[bad]),
-                ) from cause
+                value = float(ys[bad])
+                raise NonFiniteError.at(s.name, s.output_labels[bad], value, t) from cause
         raise NonFiniteError(
             f"a non-finite block input appeared at t = {t:.6g} s", time=float(t)
         ) from cause
@@ -644,16 +385,3 @@ class LoopEvaluator:
         return self._outputs(y_u[0], y_u[2]), self.rhs(t, x, y_u)
 
 
-def initial_state(sys, psi_s=None) -> np.ndarray:
-    """Loop state (plant tendon lengths, mm) for a start configuration.
-
-    Parameters
-    ----------
-    sys : control.InterconnectedSystem
-        A loop from :func:`closed_loop` (gives the robot).
-    psi_s : array_like, optional
-        Start configuration, rad (default straight).
-    """
-    robot = sys.robot
-    psi = robot.home() if psi_s is None else np.asarray(psi_s, dtype=float)
-    return robot.tendon_lengths(psi)
