@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from tdcr_sys.compiled.engine import floor_seconds, library
+from tdcr_sys.compiled.engine import engine_library, floor_seconds
 from tdcr_sys.loop import closed_loop, initial_state
 from tdcr_sys.simulate import simulate
 from tdcr_sys.study import Study, load_results, load_study, run_study
@@ -50,7 +50,7 @@ def best_of(repeat: int, fn) -> float:
 
 def circle(repeat: int) -> None:
     """The 30 s circle: fast vs compiled vs the C floor."""
-    library()  # built (or found in the cache) before anything is timed
+    engine_library()  # built (or found in the cache) before anything is timed
     simulate("circle", engine="compiled", duration=1.0)
     t_fast = best_of(1, lambda: simulate("circle", engine="fast"))
     t_comp = best_of(repeat, lambda: simulate("circle", engine="compiled"))

@@ -429,8 +429,8 @@ def ik_block(
         (rad/s).
     """
     nc = robot.n_config
-    # the plant's chain at the same psi when it was computed (robot._chain otherwise)
-    chain = robot._chain_shared
+    # the plant's chain at the same psi when it was computed (a new chain otherwise)
+    chain = robot.chain_shared
     check_choice("objective", objective, IK_OBJECTIVES)
 
     def outfcn(t, x, u, params):
@@ -643,8 +643,8 @@ def plant_outputs(robot: Robot):
         check reports on ``p``.
     """
     inverse = robot.config_from_tendons_list
-    # robot._chain(psi, False)[1], leaving the chain for the IK at this psi
-    tip = robot._tip_shared
+    # the tip, leaving the chain for the IK at this psi
+    tip = robot.tip_shared
 
     def outputs(ql: list) -> list:
         psi = inverse(ql)

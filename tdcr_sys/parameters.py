@@ -18,6 +18,8 @@ from tdcr_sys.robot import ROBOT_FIELDS, Robot
 from tdcr_sys.validation import check_array, check_bool, check_choice, check_names, check_number
 
 __all__ = [
+    "ENGINES",
+    "SOLVERS",
     "BLOCK_PARAMS",
     "IK_OBJECTIVES",
     "SATURATIONS",
@@ -25,6 +27,12 @@ __all__ = [
     "validate_params",
     "split_params",
 ]
+
+# How a run is stepped (tdcr_sys.loop.runner.run): the signal-flow evaluator,
+# python-control's input_output_response (the reference), the loop in C;
+# the loop's own fixed steps, or LSODA on the continuous loop.
+ENGINES = ("fast", "control", "compiled")
+SOLVERS = ("fixed", "adaptive")
 
 # Defaults of every numeric parameter, per block (units: kp, k0 1/s; psi0 rad;
 # damping mm; omega_max rad/s; pulley_radius mm; dist_amplitude mm/s;

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
+from tdcr_sys.segment import _EYE, _matmul, _matvec, _segment, bending_functions
 from tdcr_sys.validation import check_array, check_integer, check_names, check_number
 
 __all__ = [
@@ -45,7 +46,6 @@ __all__ = [
     "beyond_reach",
 ]
 
-_SERIES_BELOW = 1e-2
 
 # The constructor arguments of Robot, for callers that take them as keywords.
 ROBOT_FIELDS = (
@@ -89,107 +89,6 @@ def wrap_scalar(a: float) -> float:
     """
     r = math.remainder(a, 2.0 * math.pi)
     return math.pi if r == -math.pi else r
-
-
-def bending_functions(t: float) -> tuple[float, float, float, float, float]:
-    """Smooth curvature functions of a bending angle ``t`` (rad).
-
-    Returns ``(f1, f2, df1, df2, vc)`` with ``f1 = (1 - cos t)/t``,
-    ``f2 = sin t / t``, their derivatives with respect to ``t`` and
-    ``vc = 1 - cos t``, all exact and finite at ``t = 0``.
-
-    Parameters
-    ----------
-    t : float
-        Bending angle, rad.
-    """
-    if abs(t) < _SERIES_BELOW:
-        t2 = t * t
-        f1 = t * (0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0 - t2 / 40320.0)))
-        f2 = 1.0 - t2 * (1.0 / 6.0 - t2 * (1.0 / 120.0 - t2 / 5040.0))
-        df1 = 0.5 - t2 * (0.125 - t2 * (1.0 / 144.0 - t2 / 5760.0))
-        df2 = -t * (1.0 / 3.0 - t2 * (1.0 / 30.0 - t2 / 840.0))
-        vc = t * f1
-        return f1, f2, df1, df2, vc
-    h = math.sin(0.5 * t)
-    vc = 2.0 * h * h
-    s = math.sin(t)
-    f1 = vc / t
-    f2 = s / t
-    return f1, f2, (s - f1) / t, (math.cos(t) - f2) / t, vc
-
-
-def _matmul(a, b):
-    """3x3 @ 3x3 on nested tuples (unrolled: generators cost more than the maths)."""
-    (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
-    (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
-    return (
-        (
-            a00 * b00 + a01 * b10 + a02 * b20,
-            a00 * b01 + a01 * b11 + a02 * b21,
-            a00 * b02 + a01 * b12 + a02 * b22,
-        ),
-        (
-            a10 * b00 + a11 * b10 + a12 * b20,
-            a10 * b01 + a11 * b11 + a12 * b21,
-            a10 * b02 + a11 * b12 + a12 * b22,
-        ),
-        (
-            a20 * b00 + a21 * b10 + a22 * b20,
-            a20 * b01 + a21 * b11 + a22 * b21,
-            a20 * b02 + a21 * b12 + a22 * b22,
-        ),
-    )
-
-
-def _matvec(a, v):
-    """3x3 @ 3-vector on tuples."""
-    return (
-        a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
-        a[1][0] * v[0] + a[1][1] * v[1] + a[1][2] * v[2],
-        a[2][0] * v[0] + a[2][1] * v[1] + a[2][2] * v[2],
-    )
-
-
-_EYE = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-
-
-def _segment(theta: float, phi: float, length: float, derivatives: bool):
-    """Rotation, position and (optionally) their psi-derivatives of one segment.
-
-    Returns ``(R, P)`` or ``(R, P, dR_dtheta, dP_dtheta, dR_dphi, dP_dphi)``
-    as nested tuples (eqs. 2-3; docs/model.md, "Forward kinematics").
-    """
-    f1, f2, df1, df2, vc = bending_functions(theta)
-    cp = math.cos(phi)
-    sp = math.sin(phi)
-    st = math.sin(theta)
-    ct = math.cos(theta)
-    cc = cp * cp
-    ss = sp * sp
-    sc = sp * cp
-    rot = (
-        (1.0 - cc * vc, -sc * vc, cp * st),
-        (-sc * vc, 1.0 - ss * vc, sp * st),
-        (-cp * st, -sp * st, ct),
-    )
-    pos = (length * cp * f1, length * sp * f1, length * f2)
-    if not derivatives:
-        return rot, pos
-    d_rot_t = (
-        (-cc * st, -sc * st, cp * ct),
-        (-sc * st, -ss * st, sp * ct),
-        (-cp * ct, -sp * ct, -st),
-    )
-    d_pos_t = (length * cp * df1, length * sp * df1, length * df2)
-    c2 = (cc - ss) * vc
-    d_rot_p = (
-        (2.0 * sc * vc, -c2, -sp * st),
-        (-c2, -2.0 * sc * vc, cp * st),
-        (sp * st, -cp * st, 0.0),
-    )
-    d_pos_p = (-length * sp * f1, length * cp * f1, 0.0)
-    return rot, pos, d_rot_t, d_pos_t, d_rot_p, d_pos_p
 
 
 def beyond_reach(point, reach: float):
@@ -382,6 +281,21 @@ class Robot:
         return np.array(self._gamma)
 
     @property
+    def hole_directions(self) -> tuple:
+        """``(cos gamma_kj, sin gamma_kj)`` of every hole, per segment (the tendon map's)."""
+        return self._hole_cs
+
+    @property
+    def inverse_rows(self) -> tuple:
+        """Per segment, the rows of ``(u, v)`` in the least-squares solve from its tendon lengths.
+
+        ``numpy.linalg.pinv`` of ``[1, -d cos gamma, -d sin gamma]`` without
+        its common-mode row: ``config_from_tendons`` applies them, and the C
+        sources carry the very numbers.
+        """
+        return self._solve
+
+    @property
     def total_length(self) -> float:
         """Total backbone length, mm."""
         return float(sum(self.segment_lengths))
@@ -482,12 +396,19 @@ class Robot:
         rot = ((c00, c01, c02), (c10, c11, c12), (c20, c21, c22)) if rotation else None
         return rot, tip, cols
 
-    def _tip_shared(self, p: list) -> tuple:
-        """``_chain(p, False)[1]`` (the tip, mm), through the shared memo.
+    def tip_shared(self, p: list) -> tuple:
+        """The tip (mm) of a configuration list (rad), through the memo the IK shares.
 
-        Computes the Jacobian as well when the next :meth:`_chain_shared`
-        at this psi is expected (see :class:`_ChainMemo`); the tip is the
-        same either way, bit for bit.
+        ``_chain(p, False)[1]``: the plant's hot path, which leaves its chain
+        for the IK's :meth:`chain_shared` at the same psi.  Computes the
+        Jacobian as well when the next :meth:`chain_shared` at this psi is
+        expected (see :class:`_ChainMemo`); the tip is the same either way,
+        bit for bit.
+
+        Parameters
+        ----------
+        p : list of float
+            Configuration, rad (not checked: the hot path).
         """
         lengths = self.segment_lengths
         full = _MEMO.wanted == lengths
@@ -495,10 +416,17 @@ class Robot:
         _MEMO.entry = (lengths, _psi_key(p), chain, full)
         return chain[1]
 
-    def _chain_shared(self, p: list) -> tuple:
-        """``_chain(p, True, False)``, reused from the last :meth:`_tip_shared` at this psi.
+    def chain_shared(self, p: list) -> tuple:
+        """``(None, tip, Jacobian columns)`` of a configuration list (rad), from the shared memo.
 
-        The result is shared: callers must not modify its list of columns.
+        ``_chain(p, True, False)``, reused from the last :meth:`tip_shared` at
+        this psi: the IK's hot path.  The result is shared: callers must not
+        modify its list of columns.
+
+        Parameters
+        ----------
+        p : list of float
+            Configuration, rad (not checked: the hot path).
         """
         lengths = self.segment_lengths
         key = _psi_key(p)
@@ -783,4 +711,3 @@ class Robot:
         """
         check_names("robot parameter", values, allowed or ROBOT_FIELDS)
         return cls(**values)
-

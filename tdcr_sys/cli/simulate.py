@@ -9,7 +9,7 @@ from pathlib import Path
 
 from tdcr_sys.errors import ParameterError, ResultsExistError
 from tdcr_sys.files import FolderLock
-from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
+from tdcr_sys.parameters import ENGINES, IK_OBJECTIVES, SATURATIONS, SOLVERS
 from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
 from tdcr_sys.recording import RESULT_FORMATS
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
@@ -88,10 +88,10 @@ def register(subparsers) -> None:
     )
     p.add_argument("--dt", type=positive_float, default=1e-3, help="step, s (default 0.001)")
     p.add_argument("--duration", type=positive_float, help="run length, s")
-    p.add_argument("--solver", choices=["fixed", "adaptive"], default="fixed")
+    p.add_argument("--solver", choices=SOLVERS, default="fixed")
     p.add_argument(
         "--engine",
-        choices=["fast", "control", "compiled"],
+        choices=ENGINES,
         default="fast",
         help="what evaluates the loop: the Python blocks in signal-flow order "
         "(fast, default), python-control's input_output_response (control, the slow "

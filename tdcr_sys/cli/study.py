@@ -13,6 +13,7 @@ import signal
 import sys
 
 from tdcr_sys.errors import ParameterError
+from tdcr_sys.parameters import ENGINES
 from tdcr_sys.validation import finite_float, positive_float, positive_int
 
 __all__ = ["register", "run"]
@@ -59,7 +60,7 @@ def register(subparsers) -> None:
     )
     r.add_argument(
         "--engine",
-        choices=["fast", "control", "compiled"],
+        choices=ENGINES,
         default=None,
         help="what steps each case: the Python blocks (fast), python-control (control) or "
         "the loop in C (compiled, about 100x faster); default: [run] engine of the study "

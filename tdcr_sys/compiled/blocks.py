@@ -21,12 +21,13 @@ import numpy as np
 
 from tdcr_sys.compiled import structs
 from tdcr_sys.compiled.build import shared_library
+from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import BuildError, ParameterError
 from tdcr_sys.robot import Robot
 
 __all__ = [
     "API_VERSION",
-    "library",
+    "blocks_library",
     "layout",
     "bending",
     "chain",
@@ -61,7 +62,7 @@ _SIGNATURES = {
 }
 
 
-def library() -> ctypes.CDLL:
+def blocks_library() -> ctypes.CDLL:
     """The ``tdcr_blocks`` library, built on first use, with its argument types set.
 
     Returns
@@ -107,7 +108,7 @@ def layout() -> dict[tuple[str, str], int]:
     dict
         ``{(type, field): offset}`` in bytes, and ``{(type, ""): sizeof(type)}``.
     """
-    lib = library()
+    lib = blocks_library()
     out = {}
     kind, field, value = ctypes.c_char_p(), ctypes.c_char_p(), ctypes.c_size_t()
     i = 0
@@ -169,7 +170,7 @@ def bending(t) -> np.ndarray:
     """
     arr, single = _times(t)
     out = np.empty((arr.size, 5))
-    library().tdcr_bending_batch(arr.size, arr, out)
+    blocks_library().tdcr_bending_batch(arr.size, arr, out)
     return _out(out, single)
 
 
@@ -189,13 +190,13 @@ def chain(robot: Robot, psi) -> tuple[np.ndarray, np.ndarray]:
     jac : ndarray, shape (3, 6) or (n, 3, 6)
         As :meth:`Robot.tip_and_jacobian`.
     """
-    structs.check_layout(robot)
+    check_layout(robot, needs=structs.ENGINE)
     arr, single = _rows("psi", psi, structs.NPSI)
     n = arr.shape[0]
     tip = np.empty((n, 3))
     jac = np.empty((n, 3, structs.NPSI))
     lengths = np.array(robot.segment_lengths)
-    library().tdcr_chain_batch(lengths, n, arr, tip, jac)
+    blocks_library().tdcr_chain_batch(lengths, n, arr, tip, jac)
     return _out(tip, single), _out(jac, single)
 
 
@@ -216,7 +217,7 @@ def tip(robot: Robot, psi) -> np.ndarray:
     par = structs.plant_params(robot)
     arr, single = _rows("psi", psi, structs.NPSI)
     out = np.empty((arr.shape[0], 3))
-    library().tdcr_tip_batch(_ref(par), arr.shape[0], arr, out)
+    blocks_library().tdcr_tip_batch(_ref(par), arr.shape[0], arr, out)
     return _out(out, single)
 
 
@@ -237,7 +238,7 @@ def plant_tendon_lengths(robot: Robot, psi) -> np.ndarray:
     par = structs.plant_params(robot)
     arr, single = _rows("psi", psi, structs.NPSI)
     out = np.empty((arr.shape[0], structs.NQ))
-    library().tdcr_tendon_lengths_batch(_ref(par), arr.shape[0], arr, out)
+    blocks_library().tdcr_tendon_lengths_batch(_ref(par), arr.shape[0], arr, out)
     return _out(out, single)
 
 
@@ -270,7 +271,7 @@ def pseudo_inverse_apply(jac, w, damping: float = 0.0) -> np.ndarray:
     """
     j, wr, single = _jw(jac, w)
     out = np.empty((j.shape[0], structs.NPSI))
-    library().tdcr_pseudo_inverse_batch(j.shape[0], j, wr, float(damping), out)
+    blocks_library().tdcr_pseudo_inverse_batch(j.shape[0], j, wr, float(damping), out)
     return _out(out, single)
 
 
@@ -292,7 +293,7 @@ def pinv_svd_apply(jac, w) -> np.ndarray:
     """
     j, wr, single = _jw(jac, w)
     out = np.empty((j.shape[0], structs.NPSI))
-    library().tdcr_pinv_svd_batch(j.shape[0], j, wr, out)
+    blocks_library().tdcr_pinv_svd_batch(j.shape[0], j, wr, out)
     return _out(out, single)
 
 
@@ -321,7 +322,7 @@ class CBlocks:
     def __init__(self, robot: Robot, params: dict | None = None, trajectory=None, model_robot=None):
         params = {} if params is None else params
         model = robot if model_robot is None else model_robot
-        self.lib = library()
+        self.lib = blocks_library()
         self.geometry = structs.geometry(model)
         self.controller_params = structs.controller_params(params)
         self.ik_params = structs.ik_params(params, model)

@@ -40,6 +40,7 @@ import math
 import numpy as np
 
 from tdcr_sys.compiled.structs import COMPILED_TRAJECTORIES
+from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError
 from tdcr_sys.recording import CHUNK_STEPS, RunEnd
 from tdcr_sys.robot import beyond_reach
@@ -52,7 +53,7 @@ __all__ = [
     "floor_seconds",
     "check_compiled",
     "compiled_reachable",
-    "library",
+    "engine_library",
     "LoopStructs",
     "Status",
 ]
@@ -87,7 +88,7 @@ class Status(ctypes.Structure):
     ]
 
 
-def library() -> ctypes.CDLL:
+def engine_library() -> ctypes.CDLL:
     """The engine's shared library: built on first use, rebuilt when the C sources change.
 
     Returns
@@ -227,11 +228,11 @@ class LoopStructs:
 
         check_compiled(sys)
         robot, model = sys.robot, sys.model_robot
-        structs.check_layout(robot, "robot")
+        check_layout(robot, needs=structs.ENGINE)
         params = sys.params if not params else {**sys.params, **sys.check_params(params)}
         self._jacobi(sys)
         # asked once per loop: finding it hashes the C sources (a few ms)
-        self.lib = library()
+        self.lib = engine_library()
         self.plant = structs.plant_model(robot)
         self.model = structs.geometry(model)
         self.ctrl = structs.controller_params(params)

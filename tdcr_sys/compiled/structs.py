@@ -7,7 +7,7 @@ The converters take the objects of the Python loop, a
 :class:`~tdcr_sys.robot.Robot`, the validated parameter dict of
 :func:`tdcr_sys.loop.closed_loop` (``sys.params``) and a trajectory of
 :mod:`tdcr_sys.scenarios`, and copy the very numbers the Python blocks
-use (``Robot._hole_cs``, ``Robot._solve``, ``Robot.tendon_limits()``,
+use (``Robot.hole_directions``, ``Robot.inverse_rows``, ``Robot.tendon_limits()``,
 scipy's spline coefficients), so that the C blocks compute with the same
 inputs bit for bit.
 
@@ -24,7 +24,7 @@ import functools
 
 import numpy as np
 
-from tdcr_sys import csources
+from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS, loop_parameters, validate_params
 from tdcr_sys.robot import Robot
@@ -48,7 +48,6 @@ __all__ = [
     "TdcrModel",
     "STRUCTS",
     "COMPILED_TRAJECTORIES",
-    "check_layout",
     "geometry",
     "controller_params",
     "ik_params",
@@ -181,28 +180,11 @@ STRUCTS = {
     )
 }
 
+# What runs the C code, for the messages of check_layout.
+ENGINE = "the compiled code (engine='compiled')"
+
 # The trajectory types the C code runs (exactly these types, no subclasses).
 COMPILED_TRAJECTORIES = (Circle, Spiral, StaticPoint, WaypointTrajectory)
-
-
-def check_layout(robot: Robot, what: str = "robot") -> Robot:
-    """Refuse a robot the C code cannot run (:func:`tdcr_sys.csources.check_layout`).
-
-    Parameters
-    ----------
-    robot : Robot
-        The robot.
-    what : str, optional
-        Its role, for the message (``"robot"``, ``"model_robot"``).
-
-    Returns
-    -------
-    Robot
-        ``robot``.
-    """
-    if robot is None:
-        raise ParameterError(f"{what} must be a tdcr_sys.Robot, got None", name=what)
-    return csources.check_layout(robot, what, "the compiled code (engine='compiled')")
 
 
 @functools.cache
@@ -227,14 +209,14 @@ def geometry(robot: Robot) -> TdcrGeometry:
     Returns
     -------
     TdcrGeometry
-        Arc lengths (mm), hole radius (mm) and ``Robot._hole_cs`` (the very
+        Arc lengths (mm), hole radius (mm) and ``Robot.hole_directions`` (the very
         cosines and sines the Python tendon map uses).
     """
-    check_layout(robot)
+    check_layout(robot, needs=ENGINE)
     g = TdcrGeometry()
     g.S[:] = robot.segment_lengths
     g.d = robot.d
-    cs = [pair for row in robot._hole_cs for pair in row]
+    cs = [pair for row in robot.hole_directions for pair in row]
     g.hole_cos[:] = [c for c, _ in cs]
     g.hole_sin[:] = [s for _, s in cs]
     return g
@@ -277,7 +259,7 @@ def ik_params(params: dict, robot: Robot) -> TdcrIkParams:
     -------
     TdcrIkParams
     """
-    check_layout(robot, "model_robot")
+    check_layout(robot, "model_robot", ENGINE)
     p = _params(params, robot)
     ik = TdcrIkParams()
     ik.k0 = p["k0"]
@@ -302,7 +284,7 @@ def motor_params(params: dict, robot: Robot) -> TdcrMotorParams:
     -------
     TdcrMotorParams
     """
-    check_layout(robot)
+    check_layout(robot, needs=ENGINE)
     p = _params(params, robot)
     mp = TdcrMotorParams()
     mp.omega_max = p["omega_max"]
@@ -397,11 +379,11 @@ def plant_params(robot: Robot, psi_s=None) -> TdcrParams:
     psi_s : array_like, shape (6,), optional
         Initial configuration, rad (default straight).
     """
-    check_layout(robot)
+    check_layout(robot, needs=ENGINE)
     par = TdcrParams()
     par.S[:] = robot.segment_lengths
     par.d = robot.d
-    par.gamma[:] = [g for row in robot._gamma for g in row]
+    par.gamma[:] = robot.gamma.ravel().tolist()
     par.theta_max = robot.theta_max
     par.psi_s[:] = [0.0] * NPSI if psi_s is None else [float(x) for x in psi_s]
     return par
@@ -410,7 +392,7 @@ def plant_params(robot: Robot, psi_s=None) -> TdcrParams:
 def plant_model(robot: Robot, psi_s=None) -> TdcrModel:
     """The plant's ``TdcrModel`` of ``robot`` with Python's numbers, at ``psi_s``.
 
-    The solve rows are ``Robot._solve`` (numpy's pinv, the numbers
+    The solve rows are ``Robot.inverse_rows`` (numpy's pinv, the numbers
     :meth:`Robot.config_from_tendons_list` uses), the limits
     ``Robot.tendon_limits()``; the state ``q`` is the tendon map of
     ``psi_s`` and ``p``, ``psi`` its outputs (all by the Python code).
@@ -424,7 +406,7 @@ def plant_model(robot: Robot, psi_s=None) -> TdcrModel:
     """
     m = TdcrModel()
     m.par = plant_params(robot, psi_s)
-    for k, rows in enumerate(robot._solve):
+    for k, rows in enumerate(robot.inverse_rows):
         for r, row in enumerate(rows):
             m.solve[k][r][:] = list(row)
     lo, hi = robot.tendon_limits()

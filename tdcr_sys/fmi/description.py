@@ -580,7 +580,7 @@ _CONFIG_BANNER = (
 def render_config_header(robot: Robot | None = None, fmi_version: str = "2.0") -> str:
     """The C header ``tdcr_config.h``: GUID and parameter start values of ``robot``.
 
-    It also carries ``Robot._solve`` (numpy's pseudo-inverse rows of the
+    It also carries ``Robot.inverse_rows`` (numpy's pseudo-inverse rows of the
     per-segment tendon map) so that the C inverse uses the very same
     coefficients as robot.py while ``d`` and ``gamma`` keep these values.
 
@@ -606,7 +606,8 @@ def render_config_header(robot: Robot | None = None, fmi_version: str = "2.0") -
     def arr(values) -> str:
         return "{" + ", ".join(_num(v) for v in values) + "}"
 
-    solve = "{" + ", ".join("{" + ", ".join(arr(r) for r in seg) + "}" for seg in robot._solve)
+    rows = robot.inverse_rows
+    solve = "{" + ", ".join("{" + ", ".join(arr(r) for r in seg) + "}" for seg in rows)
     solve += "}"
     return "\n".join(
         [

@@ -383,5 +383,3 @@ class LoopEvaluator:
         """
         y_u = self._evaluate(t, x)
         return self._outputs(y_u[0], y_u[2]), self.rhs(t, x, y_u)
-
-

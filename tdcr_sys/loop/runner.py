@@ -29,15 +29,13 @@ import numpy as np
 from tdcr_sys.errors import ParameterError, SolverError
 from tdcr_sys.loop.closed import ClosedLoop
 from tdcr_sys.loop.evaluator import LoopEvaluator
+from tdcr_sys.parameters import ENGINES, SOLVERS
 from tdcr_sys.progress import progress_bar
 from tdcr_sys.recording import CHUNK_STEPS, RunEnd
 from tdcr_sys.validation import check_choice, check_integer
 
 __all__ = ["ENGINES", "SOLVERS", "TOLERANCES", "RunEnd", "run", "chunks"]
 
-# The engines and solvers of run(), in the order the CLI lists them.
-ENGINES = ("fast", "control", "compiled")
-SOLVERS = ("fixed", "adaptive")
 
 # LSODA's tolerances, the one set for every adaptive run.  solve_ivp's
 # defaults are far too loose for this loop (RK45: 11.6 mm of tip error);

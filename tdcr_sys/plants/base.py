@@ -72,8 +72,7 @@ def check_timebase(plant_dt, dt: float) -> None:
         )
     if plant_dt == 0:
         raise ParameterError(
-            f"a continuous-time plant needs solver='adaptive'; solver='fixed' steps at "
-            f"dt = {dt} s",
+            f"a continuous-time plant needs solver='adaptive'; solver='fixed' steps at dt = {dt} s",
             name="plant",
         )
     raise ParameterError(

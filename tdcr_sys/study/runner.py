@@ -29,6 +29,7 @@ from pathlib import Path
 
 from tdcr_sys.errors import ParameterError, SolverError, ToolNotFoundError
 from tdcr_sys.files import jsonable
+from tdcr_sys.parameters import ENGINES
 from tdcr_sys.progress import progress_bar
 from tdcr_sys.study.pool import WORKER_DIED, error_text, failure_record, run_local
 from tdcr_sys.study.spec import DERIVED_METRICS, LIST_METRICS, STUDY_FIELDS, Study
@@ -283,13 +284,11 @@ def _executor(pending: list[dict], n_workers: int, client, timeout_s, where) -> 
 
 def _engine(study: Study, engine) -> str:
     """The engine of the cases, checked; the compiled one built (or found) here."""
-    from tdcr_sys.simulate import ENGINES
-
     engine = check_choice("engine", study.engine if engine is None else engine, ENGINES)
     if engine == "compiled":
-        from tdcr_sys.compiled.engine import library
+        from tdcr_sys.compiled.engine import engine_library
 
-        library()
+        engine_library()
     return engine
 
 

@@ -76,7 +76,7 @@ import numpy as np
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
-from tdcr_sys.parameters import loop_parameters
+from tdcr_sys.parameters import ENGINES, SOLVERS, loop_parameters
 from tdcr_sys.robot import ROBOT_FIELDS, Robot
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
 from tdcr_sys.study.keys import canonical_json, case_key
@@ -115,7 +115,6 @@ MAX_CASES = 1_000_000
 
 # Fields of a simulate() call that are not block parameters.
 STUDY_FIELDS = ("scenario", "disturbance", "dt", "duration", "solver", "psi_s")
-_SOLVERS = ("fixed", "adaptive")
 
 # Metrics of simulate().metrics (see tdcr_sys.simulate.compute_metrics);
 # the study tests check this list against a real run.
@@ -413,8 +412,6 @@ class Study:
             self.case_timeout_s = check_number(
                 "run.timeout", self.case_timeout_s, 0.0, lo_open=True, unit="s"
             )
-        from tdcr_sys.simulate import ENGINES
-
         check_choice("run.engine", self.engine, ENGINES)
         self._check_case_count()
 
@@ -472,7 +469,7 @@ class Study:
         for fld, what, allowed in (
             ("scenario", "scenario", SCENARIOS),
             ("disturbance", "disturbance", DISTURBANCES),
-            ("solver", "solver", _SOLVERS),
+            ("solver", "solver", SOLVERS),
         ):
             _check_known(f"base.{fld}", what, getattr(self.base, fld), allowed)
             if fld in self.sweep:

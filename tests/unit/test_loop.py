@@ -253,8 +253,8 @@ def test_closed_loop_names_wrong_object_types(kwargs, needle):
 
 def _no_shared_chain(monkeypatch):
     """Every block computes its own chain (the memo's calls made plain)."""
-    monkeypatch.setattr(Robot, "_tip_shared", lambda self, p: self._chain(p, False)[1])
-    monkeypatch.setattr(Robot, "_chain_shared", lambda self, p: self._chain(p, True))
+    monkeypatch.setattr(Robot, "tip_shared", lambda self, p: self._chain(p, False)[1])
+    monkeypatch.setattr(Robot, "chain_shared", lambda self, p: self._chain(p, True))
 
 
 def _run(sys, steps):

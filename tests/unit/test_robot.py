@@ -1271,7 +1271,7 @@ def test_tendon_lengths_that_cannot_give_a_configuration_are_refused(q):
 
 
 # --------------------------------------------------------------------------
-# The chain shared by the plant and the IK (Robot._tip_shared and Robot._chain_shared):
+# The chain shared by the plant and the IK (Robot.tip_shared and Robot.chain_shared):
 # the reference is the plain chain of the same robot, computed afresh.
 
 
@@ -1295,10 +1295,10 @@ def test_shared_chain_is_the_plain_chain_bit_for_bit_in_any_call_order():
     for _ in range(60):
         p = list(cases[int(rng.integers(len(cases)))])
         if rng.random() < 0.5:
-            tip = robot._tip_shared(p)
+            tip = robot.tip_shared(p)
             assert _bits(tip) == _bits(robot._chain(list(p), False)[1])
         else:
-            _, tip, cols = robot._chain_shared(p)
+            _, tip, cols = robot.chain_shared(p)
             ref = robot._chain(list(p), True)
             assert _bits(tip) == _bits(ref[1])
             assert _bits(cols) == _bits(ref[2])
@@ -1320,13 +1320,13 @@ def test_shared_chain_is_computed_once_per_psi_and_keyed_by_its_bits(monkeypatch
     p = [0.5, 0.0, 0.3, 1.0, 0.2, -0.5]
     minus = [0.5, -0.0, 0.3, 1.0, 0.2, -0.5]  # == p, other bits
     for _ in range(3):
-        robot._tip_shared(list(p))
-        robot._chain_shared(list(p))
+        robot.tip_shared(list(p))
+        robot.chain_shared(list(p))
     # one warm-up step with two passes, then one pass (with the Jacobian) a step
     assert [j for _, j in calls] == [False, True, True, True]
     del calls[:]
-    robot._tip_shared(list(p))
-    robot._chain_shared(list(minus))
+    robot.tip_shared(list(p))
+    robot.chain_shared(list(minus))
     assert len(calls) == 2 and math.copysign(1.0, calls[1][0][1]) == -1.0
 
 
@@ -1336,8 +1336,8 @@ def test_shared_chain_is_reused_only_for_the_same_segment_lengths():
     p = [0.7, 0.3, 0.5, -1.0, 0.2, 2.0]
     for plant, model in (same, (same[0], other)):
         for _ in range(3):
-            tip = plant._tip_shared(list(p))
-            cols = model._chain_shared(list(p))[2]
+            tip = plant.tip_shared(list(p))
+            cols = model.chain_shared(list(p))[2]
         assert _bits(tip) == _bits(plant._chain(p, False)[1])
         assert _bits(cols) == _bits(model._chain(p, True)[2])
     # and a differing model actually differs (the check above can fail)

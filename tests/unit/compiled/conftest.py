@@ -10,7 +10,7 @@ if shutil.which("gcc") is None:
 
 @pytest.fixture(scope="session")
 def clib():
-    """The tdcr_blocks library (tdcr_sys.compiled.blocks.library()), built on first use."""
+    """The tdcr_blocks library (tdcr_sys.compiled.blocks.blocks_library()), built on first use."""
     from tdcr_sys.compiled import blocks
 
-    return blocks.library()
+    return blocks.blocks_library()
