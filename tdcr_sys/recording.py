@@ -487,7 +487,9 @@ class RunEnd:
     steps : int
         Index of the last step recorded.
     state : ndarray
-        The state after it (fixed solver), or at it (adaptive solver).
+        The state after it (fixed solver), or at it (adaptive solver, and
+        the control engine's last step: python-control gives the states at
+        the sample times only).
     stopped : bool
         The recorder ended the run before its last step.
     """

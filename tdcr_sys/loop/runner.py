@@ -222,10 +222,12 @@ def _run_control(loop, steps, dt, x0, rec, params, chunk) -> RunEnd:
         last = a + times.size - 1
         if last < steps and rec.stop(resp.states[:, last + 1]):
             return RunEnd(last, np.array(resp.states[:, last + 1]), True)
-    # the state after the last step, as the other engines give it
-    final = LoopEvaluator(loop, params).rhs(steps * dt, np.array(resp.states[:, steps]))
-    rec.stop(final)
-    return RunEnd(steps, final, False)
+    # python-control gives the states at the sample times only: the run
+    # ends with the state of its last step (stepping once more would move
+    # a stateful plant, e.g. an FMU, past the run)
+    last = np.array(resp.states[:, steps])
+    rec.stop(last)
+    return RunEnd(steps, last, False)
 
 
 def _continuous(loop, engine: str, params):
