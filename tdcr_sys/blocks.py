@@ -40,8 +40,8 @@ import math
 import control as ct
 import numpy as np
 
-from tdcr_sys.errors import NonFiniteError
-from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, SATURATIONS
+from tdcr_sys.errors import NonFiniteError, ParameterError
+from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, SATURATIONS, TASK_PARAMS, TASKS
 from tdcr_sys.robot import Robot, wrap_scalar
 from tdcr_sys.validation import check_choice, check_names, check_number
 
@@ -130,7 +130,7 @@ def _dt_kw(dt: float) -> dict:
     return {"dt": dt} if dt > 0 else {"dt": 0}
 
 
-def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
+def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory", task: str = "position"):
     """Desired tip position and velocity (eqs. 14, 17), a static block.
 
     Parameters
@@ -142,12 +142,19 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
         0 for continuous time, else the sample time in s.
     name : str, optional
         Block name.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; the orientation tasks add the desired
+        orientation (:func:`tdcr_sys.task_blocks.trajectory_block`).
 
     Returns
     -------
     control.NonlinearIOSystem
         Outputs ``p_d[0..2]`` (mm) and ``v_d[0..2]`` (mm/s).
     """
+    if _orientation_task(task):
+        from tdcr_sys import task_blocks
+
+        return task_blocks.trajectory_block(trajectory, task, dt, name)
     pos = trajectory.position
     vel = trajectory.velocity
 
@@ -164,6 +171,12 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
     )
 
 
+def _orientation_task(task) -> bool:
+    """Whether ``task`` (one of :data:`tdcr_sys.parameters.TASKS`) controls an orientation."""
+    check_choice("task", task, TASKS)
+    return task != "position"
+
+
 def _gain_matrix(kp):
     """Kp as a scalar float or a 3x3 nested tuple."""
     if type(kp) is float:
@@ -175,7 +188,22 @@ def _gain_matrix(kp):
     return tuple(tuple(r) for r in arr.reshape(3, 3).tolist())
 
 
-def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
+def _feedback(g, rate, err) -> tuple:
+    """``rate + g err`` for a gain ``g`` of :func:`_gain_matrix` (a float or 3x3 tuples)."""
+    if isinstance(g, float):
+        return (rate[0] + g * err[0], rate[1] + g * err[1], rate[2] + g * err[2])
+    return tuple(
+        r + g[i][0] * err[0] + g[i][1] * err[1] + g[i][2] * err[2] for i, r in enumerate(rate)
+    )
+
+
+def controller_block(
+    dt: float = 0,
+    kp=30.0,
+    name: str = "controller",
+    task: str = "position",
+    ko=TASK_PARAMS["controller"]["ko"],
+):
     """Proportional task-space controller with feed-forward (eqs. 11-12).
 
     ``e = p_d - p`` and ``v_cmd = v_d + Kp e``.
@@ -188,6 +216,11 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
         Proportional gain Kp, 1/s (parameter ``kp``).
     name : str, optional
         Block name.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; the orientation tasks also control the
+        orientation (:func:`tdcr_sys.task_blocks.controller_block`).
+    ko : float or (3, 3) array_like, optional
+        Orientation gain Ko, 1/s (parameter ``ko``; orientation tasks only).
 
     Returns
     -------
@@ -195,19 +228,16 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
         Inputs ``p_d`` (mm), ``v_d`` (mm/s), ``p`` (mm); outputs
         ``v_cmd[0..2]`` (mm/s) and ``e[0..2]`` (mm).
     """
+    if _orientation_task(task):
+        from tdcr_sys import task_blocks
+
+        return task_blocks.controller_block(task, dt, kp, ko, name)
 
     def outfcn(t, x, u, params):
         g = _gain_matrix(params["kp"])
         pd0, pd1, pd2, vd0, vd1, vd2, p0, p1, p2 = u.tolist()
         e = (pd0 - p0, pd1 - p1, pd2 - p2)
-        if isinstance(g, float):
-            v = (vd0 + g * e[0], vd1 + g * e[1], vd2 + g * e[2])
-        else:
-            v = tuple(
-                vd + g[i][0] * e[0] + g[i][1] * e[1] + g[i][2] * e[2]
-                for i, vd in enumerate((vd0, vd1, vd2))
-            )
-        return [*v, *e]
+        return [*_feedback(g, (vd0, vd1, vd2), e), *e]
 
     return Block(
         None,
@@ -394,6 +424,23 @@ def _least_norm6(r0, r1, r2, w):
     ]
 
 
+def _null_target(psi: list, params: dict) -> list:
+    """The null-space pull ``z`` of eq. 11 at ``psi`` for the IK's ``params`` (rad)."""
+    nc = len(psi)
+    target = params["psi0"]
+    target = [0.0] * nc if target is None else target
+    paper = params["objective"] == "paper"
+    if not paper:
+        check_choice("objective", params["objective"], IK_OBJECTIVES)
+    z = [0.0] * nc
+    for i in range(0, nc, 2):
+        z[i] = float(target[i]) - psi[i]
+        if paper:
+            # wrapped so the pull takes the short way round
+            z[i + 1] = wrap_scalar(float(target[i + 1]) - psi[i + 1])
+    return z
+
+
 def ik_block(
     robot: Robot,
     dt: float = 0,
@@ -402,6 +449,8 @@ def ik_block(
     damping: float = 0.0,
     objective: str = "paper",
     name: str = "ik",
+    task: str = "position",
+    **task_params,
 ):
     """Differential inverse kinematics with null-space optimisation (eq. 11).
 
@@ -428,6 +477,12 @@ def ik_block(
         Null-space objective (parameter ``objective``).
     name : str, optional
         Block name.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; the orientation tasks take ``w_cmd`` too
+        (:func:`tdcr_sys.task_blocks.ik_block`).
+    **task_params
+        The orientation tasks' ``orientation_weight`` (mm/rad) and
+        ``adaptive_damping`` (mm) (:data:`tdcr_sys.parameters.TASK_PARAMS`).
 
     Returns
     -------
@@ -435,6 +490,21 @@ def ik_block(
         Inputs ``v_cmd`` (mm/s), ``psi`` (rad); outputs ``psi_dot[0..2n-1]``
         (rad/s).
     """
+    if _orientation_task(task):
+        from tdcr_sys import task_blocks
+
+        check_names("IK task parameter", task_params, TASK_PARAMS["ik"])
+        return task_blocks.ik_block(
+            robot, task, dt, k0, psi0, damping, objective, name=name, **task_params
+        )
+    if task_params:
+        raise ParameterError(
+            f"{sorted(task_params)} apply to the orientation tasks (task 'pointing' or 'pose'), "
+            "not to task 'position'",
+            name=sorted(task_params)[0],
+            value=task,
+            allowed=TASKS[1:],
+        )
     nc = robot.n_config
     # the plant's chain at the same psi when it was computed (robot._chain otherwise)
     chain = robot._chain_shared
@@ -445,17 +515,7 @@ def ik_block(
         v = ul[:3]
         psi = ul[3:]
         k0_ = params["k0"]
-        target = params["psi0"]
-        target = [0.0] * nc if target is None else target
-        paper = params["objective"] == "paper"
-        if not paper:
-            check_choice("objective", params["objective"], IK_OBJECTIVES)
-        z = [0.0] * nc
-        for i in range(0, nc, 2):
-            z[i] = float(target[i]) - psi[i]
-            if paper:
-                # wrapped so the pull takes the short way round
-                z[i + 1] = wrap_scalar(float(target[i + 1]) - psi[i + 1])
+        z = _null_target(psi, params)
         # the Jacobian's rows (x, y, z) from its columns
         jac = tuple(zip(*chain(psi)[2]))
         if k0_ != 0.0:
@@ -663,7 +723,7 @@ def plant_outputs(robot: Robot):
     return outputs
 
 
-def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
+def plant_block(robot: Robot, dt: float = 0, name: str = "plant", orientation: bool = False):
     """The FK plant: tendon lengths integrate their rates; outputs via the exact inverse.
 
     State ``q`` (tendon lengths, mm), input ``q_dot`` (mm/s).  Continuous
@@ -679,6 +739,9 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         0 for continuous time, else the sample time in s.
     name : str, optional
         Block name.
+    orientation : bool, optional
+        Also output the measured tip rotation ``rot[0..8]`` (row-major;
+        what the orientation tasks feed back).
 
     Returns
     -------
@@ -687,7 +750,14 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         (rad), ``q[0..nm-1]`` (mm); states ``q[0..nm-1]`` (mm).
     """
     nt = robot.n_tendons
-    outputs = plant_outputs(robot)
+    labels = signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt)
+    if orientation:
+        from tdcr_sys.task_blocks import plant_outputs_with_rotation
+
+        outputs = plant_outputs_with_rotation(robot)
+        labels += signal("rot", 9)
+    else:
+        outputs = plant_outputs(robot)
     kw = _dt_kw(dt)
     step = kw["dt"]
 
@@ -708,7 +778,7 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         updfcn,
         outfcn,
         inputs=signal("q_dot", nt),
-        outputs=signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt),
+        outputs=labels,
         states=signal("q", nt),
         name=name,
         feedthrough=False,

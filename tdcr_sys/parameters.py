@@ -21,8 +21,12 @@ __all__ = [
     "BLOCK_PARAMS",
     "IK_OBJECTIVES",
     "SATURATIONS",
+    "TASKS",
+    "TASK_PARAMS",
     "loop_parameters",
+    "task_parameters",
     "validate_params",
+    "validate_task_params",
     "split_params",
 ]
 
@@ -51,6 +55,20 @@ IK_OBJECTIVES = ("paper", "min-bending")
 # Motor saturation: clip each motor (the paper), or scale all by one factor.
 SATURATIONS = ("clip", "scale")
 
+# What the loop controls (docs/model.md, "Orientation tasks"): the tip
+# position (the paper's), position and tip direction, or the full tip pose.
+TASKS = ("position", "pointing", "pose")
+
+# Parameters of the orientation tasks, per block, with their defaults (units:
+# ko 1/s; orientation_weight mm/rad, None = the controller model's total
+# length; adaptive_damping mm).  The position task uses none of them.  They
+# are kept out of BLOCK_PARAMS, whose every name a run records, until the
+# loop itself takes ``task``.
+TASK_PARAMS = {
+    "controller": {"ko": 30.0},
+    "ik": {"orientation_weight": None, "adaptive_damping": 5.0},
+}
+
 # Scalar parameters: (lower bound, bound excluded, unit).
 _SCALARS = {
     "k0": (0.0, False, "1/s"),
@@ -70,12 +88,20 @@ def loop_parameters() -> dict:
     return out
 
 
-def _gain(value):
-    kp = check_array("kp", value, shapes=((), (3, 3)), what="scalar or 3x3 gain, 1/s")
+def task_parameters() -> dict:
+    """The orientation tasks' parameter names with their defaults, and ``task`` (``"position"``)."""
+    out = {"task": TASKS[0]}
+    for values in TASK_PARAMS.values():
+        out.update(values)
+    return out
+
+
+def _gain(value, name: str = "kp"):
+    kp = check_array(name, value, shapes=((), (3, 3)), what="scalar or 3x3 gain, 1/s")
     if kp.ndim == 0:
         if kp < 0:
             raise ParameterError(
-                f"kp must be >= 0 (1/s), got {value!r}", name="kp", value=value, allowed=">= 0"
+                f"{name} must be >= 0 (1/s), got {value!r}", name=name, value=value, allowed=">= 0"
             )
         return float(kp)
     # e' = -Kp e decays (or holds) only if x^T Kp x >= 0 for every x: the
@@ -84,9 +110,9 @@ def _gain(value):
     lowest = float(np.linalg.eigvalsh(sym).min())
     if lowest < -1e-12 * max(1.0, float(np.abs(sym).max())):
         raise ParameterError(
-            f"kp must be positive semidefinite (its symmetric part's eigenvalues >= 0, 1/s); "
+            f"{name} must be positive semidefinite (its symmetric part's eigenvalues >= 0, 1/s); "
             f"the smallest is {lowest:.6g}: got {value!r}",
-            name="kp",
+            name=name,
             value=value,
             allowed="positive semidefinite",
         )
@@ -144,6 +170,39 @@ def validate_params(params: dict, robot: Robot) -> dict:
         )
     if out.get("dist_weights") is not None:
         out["dist_weights"] = _weights(out["dist_weights"], robot)
+    return out
+
+
+def validate_task_params(params: dict) -> dict:
+    """Check the orientation tasks' parameter names and values; return a normalised copy.
+
+    Parameters
+    ----------
+    params : dict
+        Any of ``task`` (one of :data:`TASKS`), ``ko`` (scalar or 3x3 gain,
+        1/s, as ``kp``), ``orientation_weight`` (mm/rad, > 0, or None) and
+        ``adaptive_damping`` (mm, >= 0); names and defaults in
+        :data:`TASK_PARAMS`.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or a value outside its allowed range.
+    """
+    check_names("task parameter", params, task_parameters())
+    out = dict(params)
+    if "task" in out:
+        check_choice("task", out["task"], TASKS)
+    if "ko" in out:
+        out["ko"] = _gain(out["ko"], "ko")
+    if out.get("orientation_weight") is not None:
+        out["orientation_weight"] = check_number(
+            "orientation_weight", out["orientation_weight"], 0.0, lo_open=True, unit="mm/rad"
+        )
+    if "adaptive_damping" in out:
+        out["adaptive_damping"] = check_number(
+            "adaptive_damping", out["adaptive_damping"], 0.0, unit="mm"
+        )
     return out
 
 

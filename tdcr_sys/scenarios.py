@@ -447,6 +447,9 @@ class Scenario:
         The paper's settling time, s (``|e|`` < 1 mm from then on).
     description : str
         One line for ``tdcr-sys scenarios``.
+    pointing_target_mm : tuple or None
+        The point the tip points at, mm, for a scenario of the orientation
+        tasks (:mod:`tdcr_sys.orientation_paths`); None otherwise.
     """
 
     name: str
@@ -455,6 +458,7 @@ class Scenario:
     dist_frequency: float
     settle_by: float | None = None
     description: str = ""
+    pointing_target_mm: tuple | None = None
 
 
 SCENARIOS = {
@@ -499,15 +503,21 @@ def get_scenario(name) -> Scenario:
     """
     if isinstance(name, Scenario):
         return name
-    try:
+    if isinstance(name, str) and name in SCENARIOS:
         return SCENARIOS[name]
+    # the orientation tasks' scenarios, loaded only when asked for
+    from tdcr_sys.orientation_paths import ORIENTATION_SCENARIOS
+
+    try:
+        return ORIENTATION_SCENARIOS[name]
     except (KeyError, TypeError):
+        allowed = sorted(SCENARIOS) + sorted(ORIENTATION_SCENARIOS)
         raise ParameterError(
-            f"unknown scenario {name!r}; allowed: {', '.join(sorted(SCENARIOS))} "
+            f"unknown scenario {name!r}; allowed: {', '.join(allowed)} "
             "(or a tdcr_sys.scenarios.Scenario)",
             name="scenario",
             value=name,
-            allowed=sorted(SCENARIOS),
+            allowed=allowed,
         ) from None
 
 
