@@ -29,13 +29,15 @@ SYSTEM = Path(__file__).parent / "system"
 UNIT = Path(__file__).parent / "unit"
 # the unit tests that take seconds each: the FMUs' (they compile C and run
 # importers), the compiled engine's builds, figures written to files, the
-# path studies, process pools
+# path studies, process pools, the direction workspaces (many optimisations)
 SLOW_UNIT = (
     UNIT / "fmi",
     UNIT / "compiled" / "test_build.py",
     UNIT / "plotting" / "test_simulation_figures.py",
     UNIT / "plotting" / "test_stability_figures.py",
     UNIT / "plotting" / "test_study_figures.py",
+    UNIT / "plotting" / "test_workspace_figures.py",
+    UNIT / "test_workspace.py",
     UNIT / "stability" / "test_studies.py",
     UNIT / "study" / "test_report.py",
     UNIT / "study" / "test_pool.py",
