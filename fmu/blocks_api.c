@@ -17,6 +17,7 @@
 
 #include "kinematics.c"
 #include "blocks.c"
+#include "orientation.c"
 
 #if defined(__GNUC__)
 #define TDCR_API __attribute__((visibility("default")))
@@ -25,7 +26,7 @@
 #endif
 
 /* Bumped when a signature below changes, so a stale library is noticed. */
-#define TDCR_BLOCKS_API_VERSION 1
+#define TDCR_BLOCKS_API_VERSION 2
 
 TDCR_API int tdcr_blocks_api_version(void) { return TDCR_BLOCKS_API_VERSION; }
 
@@ -124,6 +125,104 @@ TDCR_API void tdcr_motor_batch(const TdcrMotorParams *mp, int n, const double *t
     }
 }
 
+/* ------------------------------------------------- orientation (orientation.c) */
+
+/* tdcr_rotation_log per 3x3 rotation (row-major). */
+TDCR_API void tdcr_rotation_log_batch(int n, const double *rot, double *out) {
+    for (int i = 0; i < n; i++) {
+        tdcr_rotation_log((const double(*)[3]) & rot[9 * i], &out[3 * i]);
+    }
+}
+
+/* tdcr_pose_chain per psi: rotation (9), tip (3), J (3 x 6) and J_w (3 x 6), row-major. */
+TDCR_API void tdcr_pose_chain_batch(const double *S, int n, const double *psi, double *rot,
+                                    double *tip, double *jac, double *ang) {
+    for (int i = 0; i < n; i++) {
+        double r[3][3], cols[TDCR_NPSI][3], wcols[TDCR_NPSI][3];
+        tdcr_pose_chain(S, &psi[TDCR_NPSI * i], r, &tip[3 * i], cols, wcols);
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++) rot[9 * i + 3 * a + b] = r[a][b];
+            for (int c = 0; c < TDCR_NPSI; c++) {
+                jac[(3 * i + a) * TDCR_NPSI + c] = cols[c][a];
+                ang[(3 * i + a) * TDCR_NPSI + c] = wcols[c][a];
+            }
+        }
+    }
+}
+
+/* tdcr_tip_rotation per psi (the plant's rot output), row-major. */
+TDCR_API void tdcr_tip_rotation_batch(const double *S, int n, const double *psi, double *rot) {
+    for (int i = 0; i < n; i++) tdcr_tip_rotation(S, &psi[TDCR_NPSI * i], (double(*)[3]) & rot[9 * i]);
+}
+
+/* task_inverse_apply per (J (k x 6 row-major), w (k)), k <= 6. */
+TDCR_API void tdcr_task_inverse_batch(int n, int k, const double *jac, const double *w,
+                                      double damping, double adaptive, double *out) {
+    if (k < 1 || k > TDCR_MAXROWS) return;
+    for (int i = 0; i < n; i++) {
+        double rows[TDCR_MAXROWS][TDCR_NPSI], wi[6];
+        for (int r = 0; r < k; r++) {
+            for (int c = 0; c < TDCR_NPSI; c++) rows[r][c] = jac[(k * i + r) * TDCR_NPSI + c];
+            wi[r] = w[k * i + r];
+        }
+        task_inverse_apply(k, (const double(*)[TDCR_NPSI])rows, wi, damping, adaptive,
+                           &out[TDCR_NPSI * i]);
+    }
+}
+
+/* The Jacobi-SVD pseudo-inverse of k rows alone, per (J, w). */
+TDCR_API void tdcr_pinv_svd_k_batch(int n, int k, const double *jac, const double *w,
+                                    double *out) {
+    if (k < 1 || k > TDCR_MAXROWS) return;
+    for (int i = 0; i < n; i++) {
+        double rows[TDCR_MAXROWS][TDCR_NPSI], wi[6];
+        for (int r = 0; r < k; r++) {
+            for (int c = 0; c < TDCR_NPSI; c++) rows[r][c] = jac[(k * i + r) * TDCR_NPSI + c];
+            wi[r] = w[k * i + r];
+        }
+        pinv_apply_svd_k(k, (const double(*)[TDCR_NPSI])rows, wi, &out[TDCR_NPSI * i]);
+    }
+}
+
+/*
+ * tdcr_desired_orientation per t: orient (3 for pointing, 9 for pose) and w_d;
+ * status[i] TDCR_OK or TDCR_ERROR (then both are NaN).
+ */
+TDCR_API void tdcr_orientation_batch(const TdcrTrajectory *tr, const TdcrOrientation *o, int task,
+                                     int n, const double *t, double *orient, double *w_d,
+                                     int *status) {
+    const int size = task == TDCR_TASK_POSE ? 9 : 3;
+    for (int i = 0; i < n; i++) {
+        status[i] = tdcr_desired_orientation(tr, o, task, t[i], &orient[size * i], &w_d[3 * i]);
+        if (status[i] != TDCR_OK) {
+            for (int a = 0; a < size; a++) orient[size * i + a] = NAN;
+            for (int a = 0; a < 3; a++) w_d[3 * i + a] = NAN;
+        }
+    }
+}
+
+TDCR_API void tdcr_task_controller_batch(const TdcrControllerParams *c, const TdcrTaskParams *tp,
+                                         int n, const double *p_d, const double *v_d,
+                                         const double *orient_d, const double *w_d,
+                                         const double *p, const double *rot, double *v_cmd,
+                                         double *e, double *w_cmd, double *e_o) {
+    const int size = tp->task == TDCR_TASK_POSE ? 9 : 3;
+    for (int i = 0; i < n; i++) {
+        tdcr_task_controller(c, tp, &p_d[3 * i], &v_d[3 * i], &orient_d[size * i], &w_d[3 * i],
+                             &p[3 * i], &rot[9 * i], &v_cmd[3 * i], &e[3 * i], &w_cmd[3 * i],
+                             &e_o[3 * i]);
+    }
+}
+
+TDCR_API void tdcr_task_ik_batch(const TdcrGeometry *g, const TdcrIkParams *ik,
+                                 const TdcrTaskParams *tp, int n, const double *v_cmd,
+                                 const double *w_cmd, const double *psi, double *psi_dot) {
+    for (int i = 0; i < n; i++) {
+        tdcr_task_ik(g, ik, tp, &v_cmd[3 * i], &w_cmd[3 * i], &psi[TDCR_NPSI * i],
+                     &psi_dot[TDCR_NPSI * i]);
+    }
+}
+
 /* ---------------------------------------------------------- layout probes */
 
 typedef struct {
@@ -191,6 +290,18 @@ static const TdcrLayout tdcr_layout[] = {
     TDCR_FIELD(TdcrModel, p),
     TDCR_FIELD(TdcrModel, psi),
     TDCR_FIELD(TdcrModel, past_limit),
+    TDCR_SIZE(TdcrOrientation),
+    TDCR_FIELD(TdcrOrientation, kind),
+    TDCR_FIELD(TdcrOrientation, target),
+    TDCR_FIELD(TdcrOrientation, rotation0),
+    TDCR_FIELD(TdcrOrientation, rate),
+    TDCR_FIELD(TdcrOrientation, directions),
+    TDCR_SIZE(TdcrTaskParams),
+    TDCR_FIELD(TdcrTaskParams, task),
+    TDCR_FIELD(TdcrTaskParams, ko_scalar),
+    TDCR_FIELD(TdcrTaskParams, ko),
+    TDCR_FIELD(TdcrTaskParams, orientation_weight),
+    TDCR_FIELD(TdcrTaskParams, adaptive_damping),
 };
 
 /*

@@ -12,7 +12,9 @@ scipy's spline coefficients), so that the C blocks compute with the same
 inputs bit for bit.
 
 The compiled code runs the paper's layout of 3 segments of 3 tendons and
-the built-in trajectories (circle, spiral, fixed point, waypoints); anything
+the built-in trajectories (circle, spiral, fixed point, waypoints; for the
+orientation tasks also their desired orientations of
+:mod:`tdcr_sys.orientation_paths`, but not quaternion waypoints); anything
 else raises :class:`~tdcr_sys.errors.ParameterError` pointing to
 ``engine="fast"``.
 """
@@ -25,7 +27,15 @@ import functools
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS, loop_parameters, validate_params
+from tdcr_sys.parameters import (
+    IK_OBJECTIVES,
+    SATURATIONS,
+    TASKS,
+    loop_parameters,
+    task_parameters,
+    validate_params,
+    validate_task_params,
+)
 from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import Circle, Spiral, StaticPoint, WaypointTrajectory
 
@@ -45,6 +55,8 @@ __all__ = [
     "TdcrMotorParams",
     "TdcrParams",
     "TdcrModel",
+    "TdcrOrientation",
+    "TdcrTaskParams",
     "STRUCTS",
     "COMPILED_TRAJECTORIES",
     "check_robot",
@@ -55,6 +67,8 @@ __all__ = [
     "trajectory",
     "plant_params",
     "plant_model",
+    "orientation",
+    "task_params",
 ]
 
 # model.h
@@ -66,6 +80,9 @@ NPSI = 6
 TRAJ_CIRCLE, TRAJ_SPIRAL, TRAJ_POINT, TRAJ_SPLINE = 0, 1, 2, 3
 OBJECTIVES = {name: i for i, name in enumerate(IK_OBJECTIVES)}  # TDCR_OBJ_PAPER, _MIN_BENDING
 SAT = {name: i for i, name in enumerate(SATURATIONS)}  # TDCR_SAT_CLIP, TDCR_SAT_SCALE
+# orientation.h
+TASK_CODES = {name: i for i, name in enumerate(TASKS)}  # TDCR_TASK_POSITION, _POINTING, _POSE
+ORIENT_NONE, ORIENT_POINT_AT, ORIENT_TURNING, ORIENT_DIRECTIONS = 0, 1, 2, 3
 
 _D = ctypes.c_double
 _I = ctypes.c_int
@@ -166,6 +183,30 @@ class TdcrModel(ctypes.Structure):
     ]
 
 
+class TdcrOrientation(ctypes.Structure):
+    """``TdcrOrientation`` of orientation.h: a desired orientation along a path."""
+
+    _fields_ = [
+        ("kind", _I),
+        ("target", _D * 3),
+        ("rotation0", _D * 9),
+        ("rate", _D),
+        ("directions", TdcrTrajectory),
+    ]
+
+
+class TdcrTaskParams(ctypes.Structure):
+    """``TdcrTaskParams`` of orientation.h: task, Ko (1/s), weight (mm/rad), damping (mm)."""
+
+    _fields_ = [
+        ("task", _I),
+        ("ko_scalar", _I),
+        ("ko", _D * 9),
+        ("orientation_weight", _D),
+        ("adaptive_damping", _D),
+    ]
+
+
 # Every mirrored struct by its C name (the layout test walks this).
 STRUCTS = {
     cls.__name__: cls
@@ -177,6 +218,8 @@ STRUCTS = {
         TdcrMotorParams,
         TdcrParams,
         TdcrModel,
+        TdcrOrientation,
+        TdcrTaskParams,
     )
 }
 
@@ -445,3 +488,82 @@ def plant_model(robot: Robot, psi_s=None) -> TdcrModel:
     m.p[:] = robot.tip(psi).tolist()
     m.past_limit = 0
     return m
+
+
+def orientation(traj) -> TdcrOrientation:
+    """The C form of an orientation trajectory's desired orientation (its path: :func:`trajectory`).
+
+    For waypoint directions the struct holds the spline of the unit
+    directions (:func:`trajectory` of it; attribute ``arrays`` keeps its
+    arrays alive).
+
+    Parameters
+    ----------
+    traj : PointAt, TurningPose or OrientedWaypoints with directions
+        The orientation trajectory (:mod:`tdcr_sys.orientation_paths`).
+
+    Returns
+    -------
+    TdcrOrientation
+
+    Raises
+    ------
+    ParameterError
+        For any other trajectory (quaternion waypoints, a user class).
+    """
+    from tdcr_sys.orientation_paths import OrientedWaypoints, PointAt, TurningPose
+
+    o = TdcrOrientation()
+    kind = type(traj)
+    if kind is PointAt:
+        o.kind = ORIENT_POINT_AT
+        o.target[:] = [float(x) for x in traj.target]
+    elif kind is TurningPose:
+        o.kind = ORIENT_TURNING
+        o.rotation0[:] = [float(x) for row in traj.rotation0 for x in row]
+        o.rate = traj.rate
+    elif kind is OrientedWaypoints and traj.directions is not None:
+        o.kind = ORIENT_DIRECTIONS
+        spline = trajectory(traj._spline)
+        o.directions = spline  # (a copy of the struct: ctypes copies nested structs)
+        o.arrays = spline.arrays  # the copy points into them
+    else:
+        raise ParameterError(
+            "the compiled code runs the orientations PointAt, TurningPose and waypoint "
+            f"directions; this {kind.__name__} (e.g. quaternion waypoints) needs engine='fast'",
+            name="trajectory",
+            value=traj,
+        )
+    return o
+
+
+def task_params(params: dict, task: str, robot: Robot) -> TdcrTaskParams:
+    """The orientation tasks' parameters: task, Ko (1/s), weight (mm/rad), adaptive damping (mm).
+
+    Parameters
+    ----------
+    params : dict
+        Task parameters (:data:`tdcr_sys.parameters.TASK_PARAMS`); missing
+        names take their defaults, other names are ignored.
+    task : str
+        One of :data:`tdcr_sys.parameters.TASKS`.
+    robot : Robot
+        The controller's model (its total length is the weight's default).
+
+    Returns
+    -------
+    TdcrTaskParams
+    """
+    check_robot(robot, "model_robot")
+    names = task_parameters()
+    p = validate_task_params({**names, **{k: v for k, v in params.items() if k in names}})
+    p = validate_task_params({**p, "task": task})
+    tp = TdcrTaskParams()
+    tp.task = TASK_CODES[task]
+    ko = np.asarray(p["ko"], dtype=float)
+    tp.ko_scalar = 1 if ko.ndim == 0 else 0
+    tp.ko[:] = [float(ko)] + [0.0] * 8 if ko.ndim == 0 else ko.reshape(9).tolist()
+    weight = p["orientation_weight"]
+    tp.orientation_weight = robot.total_length if weight is None else weight
+    tp.adaptive_damping = p["adaptive_damping"]
+    return tp

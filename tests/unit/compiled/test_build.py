@@ -155,9 +155,10 @@ def test_struct_layout_equals_c(clib):
 
 
 def test_same_numbers_with_fused_multiply_add_allowed(clib, cache, monkeypatch):
-    """blocks.c and kinematics.c turn contraction off by pragma: built with -march=native
-    (FMA on this x86-64), without -ffp-contract=off and in GNU C (-std=c99 alone turns
-    contraction off), the IK gives the same bits (without the pragmas it does not)."""
+    """blocks.c, kinematics.c and orientation.c turn contraction off by pragma: built with
+    -march=native (FMA on this x86-64), without -ffp-contract=off and in GNU C (-std=c99
+    alone turns contraction off), the IKs give the same bits (without the pragmas they do
+    not)."""
     import numpy as np
 
     from tdcr_sys.robot import Robot
@@ -169,6 +170,8 @@ def test_same_numbers_with_fused_multiply_add_allowed(clib, cache, monkeypatch):
     v = rng.normal(0.0, 10.0, (500, 3))
     robot = Robot()
     reference = cblocks.CBlocks(robot).ik(v, psi)
+    w = rng.normal(0.0, 0.3, (500, 3))
+    reference_pose = cblocks.CBlocks(robot, task="pose").task_ik(v, w, psi)
     monkeypatch.setattr(build, "CFLAGS", flags)
     monkeypatch.setattr(build.fmi_build, "CFLAGS", flags)
     monkeypatch.setattr(cblocks, "_LIB", None)
@@ -177,3 +180,5 @@ def test_same_numbers_with_fused_multiply_add_allowed(clib, cache, monkeypatch):
     native = cblocks.CBlocks(robot)
     assert native.lib._name == str(path)
     assert np.array_equal(native.ik(v, psi), reference)
+    # orientation.c too (the orientation tasks' IK)
+    assert np.array_equal(cblocks.CBlocks(robot, task="pose").task_ik(v, w, psi), reference_pose)
