@@ -3,7 +3,7 @@
 The constant-curvature chain of :mod:`tdcr_sys.robot` gives the tip frame
 ``R = R_0^n``; this module adds how it moves.  Segment ``k``'s rotation
 ``R_k = Rz(phi) Ry(theta) Rz(-phi)`` turns, relative to the frame at its
-start, with the angular velocities (``dR_k R_k^T = hat(w)``)
+start, with the angular velocities (``dR_k R_k^T = hat(w)``)::
 
     dR_k/dtheta_k:  w_theta = (-sin phi, cos phi, 0)
     dR_k/dphi_k:    w_phi   = e_z - R_k e_z

@@ -149,10 +149,10 @@ class TurningPose:
     The robot's own symmetry: turning every bending plane by ``a``
     (``phi_k + a``) turns its tip frame so, and
     ``w_d = rate (e_z - R_d e_z)``.  (``Rz(a) R0`` alone would also roll the
-    tip by ``a`` about its axis, beyond the robot's reach within a quarter
-    turn.)  With the paper's circle, ``rate = 2 pi/T`` and a frame ``R0``
-    whose z axis points at a target on the base axis, the frame keeps
-    pointing at it (:meth:`pointing_at`).
+    tip by ``a`` about its own axis, a whole turn of roll over a circle.)
+    With the paper's circle, ``rate = 2 pi/T`` and a frame ``R0`` whose z
+    axis points at a target on the base axis, the frame keeps pointing at
+    it (:meth:`pointing_at`).
 
     Parameters
     ----------

@@ -164,7 +164,9 @@ def pointing_error(direction, direction_d) -> np.ndarray:
 
 
 def direction_angle(direction, direction_d) -> float:
-    """Angle between two unit directions, rad, in [0, pi] (``atan2(|d x d_d|, d . d_d)``).
+    """Angle between two unit directions, rad, in [0, pi].
+
+    ``atan2(|d x d_d|, d_d^T d)``: accurate for small and large angles alike.
 
     Parameters
     ----------

@@ -346,6 +346,26 @@ def task_inverse_apply(rows, w, damping: float = 0.0, adaptive: float = 0.0) -> 
     return (pinv @ np.asarray(w, dtype=float)).tolist()
 
 
+def _task_rows(chain, v, w, weight: float, pointing: bool) -> tuple:
+    """The task Jacobian's rows and the task velocity of the IK (see :func:`ik_block`).
+
+    ``chain`` is :func:`tdcr_sys.orientation.pose_chain`'s; the orientation
+    rows are those of ``weight J_w`` along the tip frame's x and y axes
+    (pointing) or along the base axes (pose).
+    """
+    rot, _, cols, wcols = chain
+    rows = [tuple(c[r] for c in cols) for r in range(3)]
+    task_v = list(v)
+    if pointing:
+        axes = [(rot[0][i], rot[1][i], rot[2][i]) for i in (0, 1)]
+    else:
+        axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]
+    for b0, b1, b2 in axes:
+        rows.append(tuple(weight * (b0 * c[0] + b1 * c[1] + b2 * c[2]) for c in wcols))
+        task_v.append(weight * (b0 * w[0] + b1 * w[1] + b2 * w[2]))
+    return rows, task_v
+
+
 def ik_block(
     robot: Robot,
     task: str,
@@ -412,18 +432,10 @@ def ik_block(
     def outfcn(t, x, u, params):
         ul = u.tolist()
         v, w, psi = ul[:3], ul[3:6], ul[6:]
-        rot, _, cols, wcols = pose_chain(robot, psi)
         weight = params["orientation_weight"]
-        weight = length if weight is None else weight
-        rows = [tuple(c[r] for c in cols) for r in range(3)]
-        task_v = list(v)
-        if pointing:
-            axes = [(rot[0][i], rot[1][i], rot[2][i]) for i in (0, 1)]
-        else:
-            axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)]
-        for b0, b1, b2 in axes:
-            rows.append(tuple(weight * (b0 * c[0] + b1 * c[1] + b2 * c[2]) for c in wcols))
-            task_v.append(weight * (b0 * w[0] + b1 * w[1] + b2 * w[2]))
+        rows, task_v = _task_rows(
+            pose_chain(robot, psi), v, w, length if weight is None else weight, pointing
+        )
         k0_ = params["k0"] if pointing else 0.0
         if k0_ != 0.0:
             z = _null_target(psi, params)
