@@ -155,16 +155,22 @@ TDCR_API void tdcr_tip_rotation_batch(const double *S, int n, const double *psi,
     for (int i = 0; i < n; i++) tdcr_tip_rotation(S, &psi[TDCR_NPSI * i], (double(*)[3]) & rot[9 * i]);
 }
 
+/* Case i of a batch of k x 6 matrices (row-major) and k-vectors, copied out. */
+static void batch_case(int k, int i, const double *jac, const double *w,
+                       double rows[TDCR_MAXROWS][TDCR_NPSI], double wi[6]) {
+    for (int r = 0; r < k; r++) {
+        for (int c = 0; c < TDCR_NPSI; c++) rows[r][c] = jac[(k * i + r) * TDCR_NPSI + c];
+        wi[r] = w[k * i + r];
+    }
+}
+
 /* task_inverse_apply per (J (k x 6 row-major), w (k)), k <= 6. */
 TDCR_API void tdcr_task_inverse_batch(int n, int k, const double *jac, const double *w,
                                       double damping, double adaptive, double *out) {
     if (k < 1 || k > TDCR_MAXROWS) return;
     for (int i = 0; i < n; i++) {
         double rows[TDCR_MAXROWS][TDCR_NPSI], wi[6];
-        for (int r = 0; r < k; r++) {
-            for (int c = 0; c < TDCR_NPSI; c++) rows[r][c] = jac[(k * i + r) * TDCR_NPSI + c];
-            wi[r] = w[k * i + r];
-        }
+        batch_case(k, i, jac, w, rows, wi);
         task_inverse_apply(k, (const double(*)[TDCR_NPSI])rows, wi, damping, adaptive,
                            &out[TDCR_NPSI * i]);
     }
@@ -176,10 +182,7 @@ TDCR_API void tdcr_pinv_svd_k_batch(int n, int k, const double *jac, const doubl
     if (k < 1 || k > TDCR_MAXROWS) return;
     for (int i = 0; i < n; i++) {
         double rows[TDCR_MAXROWS][TDCR_NPSI], wi[6];
-        for (int r = 0; r < k; r++) {
-            for (int c = 0; c < TDCR_NPSI; c++) rows[r][c] = jac[(k * i + r) * TDCR_NPSI + c];
-            wi[r] = w[k * i + r];
-        }
+        batch_case(k, i, jac, w, rows, wi);
         pinv_apply_svd_k(k, (const double(*)[TDCR_NPSI])rows, wi, &out[TDCR_NPSI * i]);
     }
 }

@@ -688,7 +688,7 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
     )
 
 
-def plant_outputs(robot: Robot):
+def plant_outputs(robot: Robot, orientation: bool = False):
     """The FK plant's output map: tendon lengths to ``[p, psi, q]``, one function.
 
     ``psi = config_from_tendons(q)`` (the exact inverse), ``p = tip(psi)``;
@@ -699,6 +699,8 @@ def plant_outputs(robot: Robot):
     ----------
     robot : Robot
         Kinematics.
+    orientation : bool, optional
+        Append the tip rotation ``rot`` (row-major, the chain's own).
 
     Returns
     -------
@@ -712,12 +714,17 @@ def plant_outputs(robot: Robot):
     inverse = robot.config_from_tendons_list
     # robot._chain(psi, False)[1], leaving the chain for the IK at this psi
     tip = robot._tip_shared
+    chain = robot._chain
+    no_rotation = [math.nan] * 9 if orientation else []
 
     def outputs(ql: list) -> list:
         psi = inverse(ql)
         if not math.isfinite(sum(psi)):
             # no tip exists (math.sin(inf) would raise)
-            return [math.nan] * 3 + psi + ql
+            return [math.nan] * 3 + psi + ql + no_rotation
+        if orientation:
+            rot, p, _ = chain(psi, False)
+            return [*p, *psi, *ql, *rot[0], *rot[1], *rot[2]]
         return [*tip(psi), *psi, *ql]
 
     return outputs
@@ -751,13 +758,8 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant", orientation: b
     """
     nt = robot.n_tendons
     labels = signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt)
-    if orientation:
-        from tdcr_sys.task_blocks import plant_outputs_with_rotation
-
-        outputs = plant_outputs_with_rotation(robot)
-        labels += signal("rot", 9)
-    else:
-        outputs = plant_outputs(robot)
+    labels += signal("rot", 9) if orientation else []
+    outputs = plant_outputs(robot, orientation)
     kw = _dt_kw(dt)
     step = kw["dt"]
 

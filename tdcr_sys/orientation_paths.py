@@ -60,8 +60,32 @@ def _check_path(path):
     return path
 
 
+class _OnPath:
+    """The position and velocity of an orientation trajectory: its ``path``'s."""
+
+    def position(self, t: float):
+        """The path's position, mm.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
+        return self.path.position(t)
+
+    def velocity(self, t: float):
+        """The path's velocity, mm/s.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        """
+        return self.path.velocity(t)
+
+
 @dataclass(frozen=True)
-class PointAt:
+class PointAt(_OnPath):
     """A path along which the tip points at a fixed target: ``d_d = (c - p_d)/|c - p_d|``.
 
     ``w_d = (v_d x d_d) / |c - p_d|`` (the turn that keeps pointing at
@@ -84,26 +108,6 @@ class PointAt:
         _check_path(self.path)
         c = check_array("target", self.target, (3,), what="3 finite numbers, mm")
         object.__setattr__(self, "target", tuple(c.tolist()))
-
-    def position(self, t: float):
-        """The path's position, mm.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        """
-        return self.path.position(t)
-
-    def velocity(self, t: float):
-        """The path's velocity, mm/s.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        """
-        return self.path.velocity(t)
 
     def _towards(self, t: float) -> tuple:
         """The unit direction to the target and the distance, mm."""
@@ -143,7 +147,7 @@ class PointAt:
 
 
 @dataclass(frozen=True)
-class TurningPose:
+class TurningPose(_OnPath):
     """A tip frame carried around the base z axis: ``R_d(t) = Rz(a) R0 Rz(a)^T``, ``a = rate t``.
 
     The robot's own symmetry: turning every bending plane by ``a``
@@ -191,26 +195,6 @@ class TurningPose:
         direction = PointAt(path, target).direction(0.0)
         return cls(path, swing_rotation(direction), rate)
 
-    def position(self, t: float):
-        """The path's position, mm.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        """
-        return self.path.position(t)
-
-    def velocity(self, t: float):
-        """The path's velocity, mm/s.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        """
-        return self.path.velocity(t)
-
     def rotation(self, t: float):
         """Desired tip frame ``Rz(a) R0 Rz(a)^T`` (3x3 nested tuples).
 
@@ -255,7 +239,7 @@ class TurningPose:
 
 
 @dataclass(frozen=True)
-class OrientedWaypoints:
+class OrientedWaypoints(_OnPath):
     """Waypoints with a desired direction or rotation at each (one of the two).
 
     Directions are normalised and interpolated by the waypoints' C2 cubic
@@ -349,26 +333,6 @@ class OrientedWaypoints:
             Time, s.
         """
         return self.path.covers(t)
-
-    def position(self, t: float):
-        """Interpolated position, mm.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        """
-        return self.path.position(t)
-
-    def velocity(self, t: float):
-        """Spline derivative, mm/s.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        """
-        return self.path.velocity(t)
 
     def _rotation_at(self, t: float):
         spline, first, last = self._spline

@@ -5,7 +5,8 @@ and :func:`~tdcr_sys.blocks.ik_block` build these for ``task="pointing"``
 (tip position and direction: 5 task variables, 1 redundant) and
 ``task="pose"`` (tip position and rotation: 6, none redundant);
 :func:`~tdcr_sys.blocks.plant_block` with ``orientation=True`` adds the
-measured tip rotation.  Signals (docs/model.md, "Orientation tasks"):
+measured tip rotation (:func:`~tdcr_sys.blocks.plant_outputs`).  Signals
+(docs/model.md, "Orientation tasks"):
 
 =============  ===================================  =================================
 block          inputs                               outputs
@@ -44,7 +45,6 @@ __all__ = [
     "trajectory_block",
     "controller_block",
     "ik_block",
-    "plant_outputs_with_rotation",
     "task_inverse_apply",
 ]
 
@@ -461,32 +461,3 @@ def ik_block(
         name=name,
         **_dt_kw(dt),
     )
-
-
-def plant_outputs_with_rotation(robot: Robot):
-    """The FK plant's output map with the measured tip rotation: ``[p, psi, q, rot]``.
-
-    As :func:`tdcr_sys.blocks.plant_outputs` (the same ``p``, ``psi``,
-    ``q``), followed by the tip rotation row-major.
-
-    Parameters
-    ----------
-    robot : Robot
-        Kinematics.
-
-    Returns
-    -------
-    callable
-        ``outputs(q) -> list`` of ``3 + 2n + nm + 9`` floats.
-    """
-    inverse = robot.config_from_tendons_list
-    chain = robot._chain
-
-    def outputs(ql: list) -> list:
-        psi = inverse(ql)
-        if not math.isfinite(sum(psi)):
-            return [math.nan] * 3 + psi + ql + [math.nan] * 9
-        rot, tip, _ = chain(psi, False)
-        return [*tip, *psi, *ql, *rot[0], *rot[1], *rot[2]]
-
-    return outputs

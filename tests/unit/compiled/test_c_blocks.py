@@ -118,20 +118,6 @@ def test_other_robot_geometry_bit_identical(clib, rng):
 # ---------------------------------------------------------------------- IK
 
 
-@pytest.fixture
-def pinv_calls(monkeypatch):
-    """Record, per Python IK call, whether it fell back to numpy's pinv."""
-    calls = []
-    real = np.linalg.pinv
-
-    def recording(*args, **kwargs):
-        calls.append(True)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(pyblocks.np.linalg, "pinv", recording)
-    return calls
-
-
 def compare_ik(params, psi, v, pinv_calls, expect_fallback=True):
     block = pyblocks.ik_block(ROBOT, 1e-3)
     expected, fallback = [], []

@@ -52,20 +52,6 @@ def rng():
     return np.random.default_rng(20270102)
 
 
-@pytest.fixture
-def pinv_calls(monkeypatch):
-    """Record, per Python call, whether it fell back to numpy's pinv."""
-    calls = []
-    real = np.linalg.pinv
-
-    def recording(*args, **kwargs):
-        calls.append(True)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(task_blocks.np.linalg, "pinv", recording)
-    return calls
-
-
 # ----------------------------------------------------------------- kinematics
 
 
