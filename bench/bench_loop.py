@@ -31,7 +31,7 @@ def fused_circle(steps: int, dt: float = 1e-3) -> float:
     for i in range(steps + 1):
         t = i * dt
         psi = robot.config_from_tendons_list(q)
-        p = robot._chain(psi, False)[1]
+        p = robot.chain(psi, False)[1]
         pd, vd = traj.position(t), traj.velocity(t)
         e = [pd[k] - p[k] for k in range(3)]
         v = [vd[k] + 30.0 * e[k] for k in range(3)]
@@ -39,7 +39,7 @@ def fused_circle(steps: int, dt: float = 1e-3) -> float:
         for k in range(0, 6, 2):
             z[k] = -psi[k]
             z[k + 1] = wrap_scalar(-psi[k + 1])
-        cols = robot._chain(psi, True)[2]
+        cols = robot.chain(psi, True)[2]
         jac = ([c[0] for c in cols], [c[1] for c in cols], [c[2] for c in cols])
         w = [v[r] - sum(a * b for a, b in zip(jac[r], z)) for r in range(3)]
         psi_dot = [a + b for a, b in zip(pseudo_inverse_apply(jac, w), z)]

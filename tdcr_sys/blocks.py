@@ -37,13 +37,14 @@ from __future__ import annotations
 
 import math
 
-import control as ct
 import numpy as np
 
-from tdcr_sys.errors import NonFiniteError
-from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, SATURATIONS
-from tdcr_sys.robot import Robot, wrap_scalar
-from tdcr_sys.validation import check_choice, check_names, check_number
+from tdcr_sys import task_blocks
+from tdcr_sys.block import Block, dot, dt_kw, feedback, gain_matrix, null_target, signal
+from tdcr_sys.errors import ParameterError
+from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, SATURATIONS, TASK_PARAMS, TASKS
+from tdcr_sys.robot import Robot
+from tdcr_sys.validation import check_choice, check_names
 
 __all__ = [
     "trajectory_block",
@@ -58,72 +59,7 @@ __all__ = [
 ]
 
 
-def signal(name: str, size: int) -> list[str]:
-    """Indexed signal names ``name[0]`` to ``name[size-1]``.
-
-    Parameters
-    ----------
-    name : str
-        Signal base name.
-    size : int
-        Number of elements.
-    """
-    return [f"{name}[{i}]" for i in range(size)]
-
-
-class Block(ct.NonlinearIOSystem):
-    """A python-control ``NonlinearIOSystem`` that declares how it may be evaluated.
-
-    Like a pydrake system declaring its ports, a block says whether its
-    outputs depend on its inputs at the same instant (``feedthrough``): the
-    signal-flow evaluator of :mod:`tdcr_sys.loop` orders the blocks by it,
-    and the diagrams draw the feedback from blocks without feedthrough.
-    Its output function refuses to return a non-finite value: python-control
-    reports a NaN as "algebraic loop detected" (NaN != NaN in its fixed-point
-    test), so the check names the block that made it.
-
-    Parameters
-    ----------
-    updfcn : callable or None
-        State update ``f(t, x, u, params)`` (None for a static block).
-    outfcn : callable
-        Output ``g(t, x, u, params)``, a list of floats.
-    feedthrough : bool, optional
-        Whether the outputs depend on the inputs directly (default True;
-        the plant, whose outputs are functions of its state, has False).
-    caption : str, optional
-        One line for diagrams (default: the diagram's caption for the name).
-    **kwargs
-        Passed to :class:`control.NonlinearIOSystem` (``name``, ``inputs``,
-        ``outputs``, ``states``, ``params``, ``dt``).
-    """
-
-    def __init__(self, updfcn, outfcn, *, feedthrough: bool = True, caption=None, **kwargs):
-        name = kwargs["name"]
-        outputs = kwargs["outputs"]
-
-        def checked(t, x, u, params):
-            out = outfcn(t, x, u, params)
-            if not math.isfinite(sum(out)):
-                # (a sum of huge finite values can overflow: look at each one)
-                bad = next((i for i, v in enumerate(out) if not math.isfinite(v)), None)
-                if bad is not None:
-                    raise NonFiniteError.at(name, outputs[bad], out[bad], t)
-            return out
-
-        # (the loop evaluator skips its own finiteness test on these outputs)
-        checked.refuses_non_finite = True
-        super().__init__(updfcn, checked, **kwargs)
-        self.feedthrough = bool(feedthrough)
-        self.caption = caption
-
-
-def _dt_kw(dt: float) -> dict:
-    dt = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
-    return {"dt": dt} if dt > 0 else {"dt": 0}
-
-
-def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
+def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory", task: str = "position"):
     """Desired tip position and velocity (eqs. 14, 17), a static block.
 
     Parameters
@@ -135,12 +71,17 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
         0 for continuous time, else the sample time in s.
     name : str, optional
         Block name.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; the orientation tasks add the desired
+        orientation (:func:`tdcr_sys.task_blocks.trajectory_block`).
 
     Returns
     -------
     control.NonlinearIOSystem
         Outputs ``p_d[0..2]`` (mm) and ``v_d[0..2]`` (mm/s).
     """
+    if _orientation_task(task):
+        return task_blocks.trajectory_block(trajectory, task, dt, name)
     pos = trajectory.position
     vel = trajectory.velocity
 
@@ -153,22 +94,23 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory"):
         inputs=[],
         outputs=signal("p_d", 3) + signal("v_d", 3),
         name=name,
-        **_dt_kw(dt),
+        **dt_kw(dt),
     )
 
 
-def _gain_matrix(kp):
-    """Kp as a scalar float or a 3x3 nested tuple."""
-    if type(kp) is float:
-        # (the controller's hot path: np.asarray and float() give it back as it is)
-        return kp
-    arr = np.asarray(kp, dtype=float)
-    if arr.ndim == 0:
-        return float(arr)
-    return tuple(tuple(r) for r in arr.reshape(3, 3).tolist())
+def _orientation_task(task) -> bool:
+    """Whether ``task`` (one of :data:`tdcr_sys.parameters.TASKS`) controls an orientation."""
+    check_choice("task", task, TASKS)
+    return task != "position"
 
 
-def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
+def controller_block(
+    dt: float = 0,
+    kp=30.0,
+    name: str = "controller",
+    task: str = "position",
+    ko=TASK_PARAMS["controller"]["ko"],
+):
     """Proportional task-space controller with feed-forward (eqs. 11-12).
 
     ``e = p_d - p`` and ``v_cmd = v_d + Kp e``.
@@ -181,6 +123,11 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
         Proportional gain Kp, 1/s (parameter ``kp``).
     name : str, optional
         Block name.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; the orientation tasks also control the
+        orientation (:func:`tdcr_sys.task_blocks.controller_block`).
+    ko : float or (3, 3) array_like, optional
+        Orientation gain Ko, 1/s (parameter ``ko``; orientation tasks only).
 
     Returns
     -------
@@ -188,19 +135,14 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
         Inputs ``p_d`` (mm), ``v_d`` (mm/s), ``p`` (mm); outputs
         ``v_cmd[0..2]`` (mm/s) and ``e[0..2]`` (mm).
     """
+    if _orientation_task(task):
+        return task_blocks.controller_block(task, dt, kp, ko, name)
 
     def outfcn(t, x, u, params):
-        g = _gain_matrix(params["kp"])
+        g = gain_matrix(params["kp"])
         pd0, pd1, pd2, vd0, vd1, vd2, p0, p1, p2 = u.tolist()
         e = (pd0 - p0, pd1 - p1, pd2 - p2)
-        if isinstance(g, float):
-            v = (vd0 + g * e[0], vd1 + g * e[1], vd2 + g * e[2])
-        else:
-            v = tuple(
-                vd + g[i][0] * e[0] + g[i][1] * e[1] + g[i][2] * e[2]
-                for i, vd in enumerate((vd0, vd1, vd2))
-            )
-        return [*v, *e]
+        return [*feedback(g, (vd0, vd1, vd2), e), *e]
 
     return Block(
         None,
@@ -209,32 +151,8 @@ def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
         outputs=signal("v_cmd", 3) + signal("e", 3),
         params={"kp": kp},
         name=name,
-        **_dt_kw(dt),
+        **dt_kw(dt),
     )
-
-
-def _dot(a, b) -> float:
-    """Dot product of two float sequences: a plain left-to-right sum from 0.0.
-
-    Not ``sum()``, which is compensated (Neumaier) from Python 3.12 on: the
-    C blocks (fmu/blocks.c) do this plain sum, so the two agree bit for bit
-    on every Python version (the 0.0 start is that of ``sum()`` up to 3.11,
-    signs of zero included).  Unrolled for the paper's 6 configuration
-    angles, which is also faster than ``sum(map(mul, a, b))``.
-
-    Parameters
-    ----------
-    a, b : sequence of float
-        Equal lengths.
-    """
-    if len(a) == 6:
-        a0, a1, a2, a3, a4, a5 = a
-        b0, b1, b2, b3, b4, b5 = b
-        return 0.0 + a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5
-    acc = 0.0
-    for x, y in zip(a, b):
-        acc += x * y
-    return acc
 
 
 def pseudo_inverse_apply(jac, w, damping: float = 0.0):
@@ -264,12 +182,12 @@ def pseudo_inverse_apply(jac, w, damping: float = 0.0):
     n = len(r0)
     if damping > 0.0:
         l2 = damping * damping
-        a00 = _dot(r0, r0) + l2
-        a11 = _dot(r1, r1) + l2
-        a22 = _dot(r2, r2) + l2
-        a01 = _dot(r0, r1)
-        a02 = _dot(r0, r2)
-        a12 = _dot(r1, r2)
+        a00 = dot(r0, r0) + l2
+        a11 = dot(r1, r1) + l2
+        a22 = dot(r2, r2) + l2
+        a01 = dot(r0, r1)
+        a02 = dot(r0, r2)
+        a12 = dot(r1, r2)
         # Cholesky of the SPD 3x3 J J^T + lambda^2 I.
         l00 = math.sqrt(a00)
         l10 = a01 / l00
@@ -302,23 +220,23 @@ def _least_norm(r0, r1, r2, w):
         Task-space vector (mm/s).
     """
     n = len(r0)
-    n0 = math.sqrt(_dot(r0, r0))
+    n0 = math.sqrt(dot(r0, r0))
     # Rank tolerance relative to the largest row (~ sigma_max, as pinv's
     # rcond), not to row 0: near the straight pose with phi = pi/2 the x row
     # is itself tiny, and a test against it took a rank-1 J for full rank.
-    tol = 1e-10 * max(n0, math.sqrt(_dot(r1, r1)), math.sqrt(_dot(r2, r2)))
+    tol = 1e-10 * max(n0, math.sqrt(dot(r1, r1)), math.sqrt(dot(r2, r2)))
     if n0 > tol:
         q0 = [x / n0 for x in r0]
-        c01 = _dot(q0, r1)
+        c01 = dot(q0, r1)
         t1 = [b - c01 * a for a, b in zip(q0, r1)]
-        n1 = math.sqrt(_dot(t1, t1))
+        n1 = math.sqrt(dot(t1, t1))
         if n1 > tol:
             q1 = [x / n1 for x in t1]
-            c02 = _dot(q0, r2)
+            c02 = dot(q0, r2)
             t2 = [b - c02 * a for a, b in zip(q0, r2)]
-            c12 = _dot(q1, t2)
+            c12 = dot(q1, t2)
             t2 = [b - c12 * a for a, b in zip(q1, t2)]
-            n2 = math.sqrt(_dot(t2, t2))
+            n2 = math.sqrt(dot(t2, t2))
             if n2 > tol:
                 q2 = [x / n2 for x in t2]
                 # J = L Q^T with L lower-triangular: solve L y = w.
@@ -332,7 +250,7 @@ def _least_norm(r0, r1, r2, w):
 def _least_norm6(r0, r1, r2, w):
     """:func:`_least_norm` for 6 columns, written out: the paper's robot's hot path.
 
-    The same operations in the same order as :func:`_least_norm` (``_dot``
+    The same operations in the same order as :func:`_least_norm` (``dot``
     is ``0.0 + a0 b0 + ... + a5 b5``), on locals instead of lists; None
     where J has not full rank.
 
@@ -395,6 +313,8 @@ def ik_block(
     damping: float = 0.0,
     objective: str = "paper",
     name: str = "ik",
+    task: str = "position",
+    **task_params,
 ):
     """Differential inverse kinematics with null-space optimisation (eq. 11).
 
@@ -421,6 +341,12 @@ def ik_block(
         Null-space objective (parameter ``objective``).
     name : str, optional
         Block name.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; the orientation tasks take ``w_cmd`` too
+        (:func:`tdcr_sys.task_blocks.ik_block`).
+    **task_params
+        The orientation tasks' ``orientation_weight`` (mm/rad) and
+        ``adaptive_damping`` (mm) (:data:`tdcr_sys.parameters.TASK_PARAMS`).
 
     Returns
     -------
@@ -428,6 +354,19 @@ def ik_block(
         Inputs ``v_cmd`` (mm/s), ``psi`` (rad); outputs ``psi_dot[0..2n-1]``
         (rad/s).
     """
+    if _orientation_task(task):
+        check_names("IK task parameter", task_params, TASK_PARAMS["ik"])
+        return task_blocks.ik_block(
+            robot, task, dt, k0, psi0, damping, objective, name=name, **task_params
+        )
+    if task_params:
+        raise ParameterError(
+            f"{sorted(task_params)} apply to the orientation tasks (task 'pointing' or 'pose'), "
+            "not to task 'position'",
+            name=sorted(task_params)[0],
+            value=task,
+            allowed=TASKS[1:],
+        )
     nc = robot.n_config
     # the plant's chain at the same psi when it was computed (a new chain otherwise)
     chain = robot.chain_shared
@@ -438,21 +377,11 @@ def ik_block(
         v = ul[:3]
         psi = ul[3:]
         k0_ = params["k0"]
-        target = params["psi0"]
-        target = [0.0] * nc if target is None else target
-        paper = params["objective"] == "paper"
-        if not paper:
-            check_choice("objective", params["objective"], IK_OBJECTIVES)
-        z = [0.0] * nc
-        for i in range(0, nc, 2):
-            z[i] = float(target[i]) - psi[i]
-            if paper:
-                # wrapped so the pull takes the short way round
-                z[i + 1] = wrap_scalar(float(target[i + 1]) - psi[i + 1])
+        z = null_target(psi, params)
         # the Jacobian's rows (x, y, z) from its columns
         jac = tuple(zip(*chain(psi)[2]))
         if k0_ != 0.0:
-            w = [v[r] - k0_ * _dot(jac[r], z) for r in range(3)]
+            w = [v[r] - k0_ * dot(jac[r], z) for r in range(3)]
         else:
             w = v
         out = pseudo_inverse_apply(jac, w, params["damping"])
@@ -467,7 +396,7 @@ def ik_block(
         outputs=signal("psi_dot", nc),
         params={"k0": k0, "psi0": psi0, "damping": damping, "objective": objective},
         name=name,
-        **_dt_kw(dt),
+        **dt_kw(dt),
     )
 
 
@@ -504,7 +433,7 @@ def tendon_map_block(robot: Robot, dt: float = 0, name: str = "tendon_map"):
         inputs=signal("psi_dot", nc) + signal("psi", nc),
         outputs=signal("q_dot_cmd", robot.n_tendons),
         name=name,
-        **_dt_kw(dt),
+        **dt_kw(dt),
     )
 
 
@@ -617,11 +546,11 @@ def motor_block(robot: Robot, dt: float = 0, name: str = "motor", **params):
         outputs=signal("q_dot", nt) + signal("omega", nt) + signal("hold", nt),
         params=defaults,
         name=name,
-        **_dt_kw(dt),
+        **dt_kw(dt),
     )
 
 
-def plant_outputs(robot: Robot):
+def plant_outputs(robot: Robot, orientation: bool = False):
     """The FK plant's output map: tendon lengths to ``[p, psi, q]``, one function.
 
     ``psi = config_from_tendons(q)`` (the exact inverse), ``p = tip(psi)``;
@@ -632,6 +561,8 @@ def plant_outputs(robot: Robot):
     ----------
     robot : Robot
         Kinematics.
+    orientation : bool, optional
+        Append the tip rotation ``rot`` (row-major, the chain's own).
 
     Returns
     -------
@@ -645,18 +576,23 @@ def plant_outputs(robot: Robot):
     inverse = robot.config_from_tendons_list
     # the tip, leaving the chain for the IK at this psi
     tip = robot.tip_shared
+    chain = robot.chain
+    no_rotation = [math.nan] * 9 if orientation else []
 
     def outputs(ql: list) -> list:
         psi = inverse(ql)
         if not math.isfinite(sum(psi)):
             # no tip exists (math.sin(inf) would raise)
-            return [math.nan] * 3 + psi + ql
+            return [math.nan] * 3 + psi + ql + no_rotation
+        if orientation:
+            rot, p, _ = chain(psi, False)
+            return [*p, *psi, *ql, *rot[0], *rot[1], *rot[2]]
         return [*tip(psi), *psi, *ql]
 
     return outputs
 
 
-def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
+def plant_block(robot: Robot, dt: float = 0, name: str = "plant", orientation: bool = False):
     """The FK plant: tendon lengths integrate their rates; outputs via the exact inverse.
 
     State ``q`` (tendon lengths, mm), input ``q_dot`` (mm/s).  Continuous
@@ -672,6 +608,9 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         0 for continuous time, else the sample time in s.
     name : str, optional
         Block name.
+    orientation : bool, optional
+        Also output the measured tip rotation ``rot[0..8]`` (row-major;
+        what the orientation tasks feed back).
 
     Returns
     -------
@@ -680,8 +619,10 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         (rad), ``q[0..nm-1]`` (mm); states ``q[0..nm-1]`` (mm).
     """
     nt = robot.n_tendons
-    outputs = plant_outputs(robot)
-    kw = _dt_kw(dt)
+    labels = signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt)
+    labels += signal("rot", 9) if orientation else []
+    outputs = plant_outputs(robot, orientation)
+    kw = dt_kw(dt)
     step = kw["dt"]
 
     if step > 0:
@@ -701,7 +642,7 @@ def plant_block(robot: Robot, dt: float = 0, name: str = "plant"):
         updfcn,
         outfcn,
         inputs=signal("q_dot", nt),
-        outputs=signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt),
+        outputs=labels,
         states=signal("q", nt),
         name=name,
         feedthrough=False,

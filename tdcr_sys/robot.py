@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.segment import _EYE, _matmul, _matvec, _segment, bending_functions
+from tdcr_sys.segment import EYE3, bending_functions, matmul3, matvec3, segment_transform
 from tdcr_sys.validation import check_array, check_integer, check_names, check_number
 
 __all__ = [
@@ -123,7 +123,7 @@ def beyond_reach(point, reach: float):
 class _ChainMemo:
     """The last chain evaluated by the blocks' hot paths, shared by all robots.
 
-    The chain (tip and task Jacobian, :meth:`Robot._chain`) is a function
+    The chain (tip and task Jacobian, :meth:`Robot.chain`) is a function
     of the segment lengths and psi only, and the loop asks for it twice per
     step at the same psi: the plant for its tip, the IK for its Jacobian
     (the same operations with the Jacobian's added).  ``entry`` is
@@ -300,7 +300,19 @@ class Robot:
         """Total backbone length, mm."""
         return float(sum(self.segment_lengths))
 
-    def _check_psi(self, psi) -> list:
+    def psi_list(self, psi) -> list:
+        """A configuration as a list of floats, checked (rad).
+
+        Parameters
+        ----------
+        psi : array_like, shape (2n,)
+            Configuration ``[theta_1, phi_1, ...]``, rad.
+
+        Raises
+        ------
+        ParameterError
+            For another shape or a non-finite angle.
+        """
         # Fast path only for a flat list of finite floats: anything else (nested
         # lists, strings, complex, NaN) must fail here as its array would.  A
         # sum of huge finite angles may overflow: those take the full check.
@@ -325,26 +337,35 @@ class Robot:
         k : int
             Segment index, 0-based.
         """
-        p = self._check_psi(psi)
+        p = self.psi_list(psi)
         check_integer("segment index k", k, 0, self.n_segments - 1)
-        rot, pos = _segment(p[2 * k], p[2 * k + 1], self.segment_lengths[k], False)
+        rot, pos = segment_transform(p[2 * k], p[2 * k + 1], self.segment_lengths[k], False)
         t = np.eye(4)
         t[:3, :3] = rot
         t[:3, 3] = pos
         return t
 
-    def _chain(self, p: list, jacobian: bool, rotation: bool = True):
+    def chain(self, p: list, jacobian: bool, rotation: bool = True):
         """Tip rotation, position and optionally the task Jacobian, as tuples.
 
         ``(rot, tip, cols)``: ``cols`` the Jacobian's columns (empty without
         ``jacobian``); ``rot`` None when ``rotation`` is False (the hot paths
-        need no tip rotation).  The products of :func:`_matvec` and
-        :func:`_matmul` are written out here, in their order: the same
+        need no tip rotation).  The products of :func:`matvec3` and
+        :func:`matmul3` are written out here, in their order: the same
         operations as those (and as fmu/kinematics.c), without their calls.
+
+        Parameters
+        ----------
+        p : list of float
+            Configuration, rad (not checked: the hot path; see :meth:`psi_list`).
+        jacobian : bool
+            Also the task Jacobian's columns (mm/rad).
+        rotation : bool, optional
+            Also the tip rotation.
         """
         n = self.n_segments
         lengths = self.segment_lengths
-        segs = [_segment(p[2 * k], p[2 * k + 1], lengths[k], jacobian) for k in range(n)]
+        segs = [segment_transform(p[2 * k], p[2 * k + 1], lengths[k], jacobian) for k in range(n)]
         # Backward pass: r[k] = tip position in the frame at the start of segment k.
         r0 = r1 = r2 = 0.0
         r_after = [None] * n
@@ -361,7 +382,7 @@ class Robot:
         cols = []
         if not (jacobian or rotation):
             return None, tip, cols
-        (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = _EYE
+        (c00, c01, c02), (c10, c11, c12), (c20, c21, c22) = EYE3
         last = n - 1 if rotation else n - 2
         for k in range(n):
             seg = segs[k]
@@ -399,7 +420,7 @@ class Robot:
     def tip_shared(self, p: list) -> tuple:
         """The tip (mm) of a configuration list (rad), through the memo the IK shares.
 
-        ``_chain(p, False)[1]``: the plant's hot path, which leaves its chain
+        ``chain(p, False)[1]``: the plant's hot path, which leaves its chain
         for the IK's :meth:`chain_shared` at the same psi.  Computes the
         Jacobian as well when the next :meth:`chain_shared` at this psi is
         expected (see :class:`_ChainMemo`); the tip is the same either way,
@@ -412,14 +433,14 @@ class Robot:
         """
         lengths = self.segment_lengths
         full = _MEMO.wanted == lengths
-        chain = self._chain(p, full, False)
+        chain = self.chain(p, full, False)
         _MEMO.entry = (lengths, _psi_key(p), chain, full)
         return chain[1]
 
     def chain_shared(self, p: list) -> tuple:
         """``(None, tip, Jacobian columns)`` of a configuration list (rad), from the shared memo.
 
-        ``_chain(p, True, False)``, reused from the last :meth:`tip_shared` at
+        ``chain(p, True, False)``, reused from the last :meth:`tip_shared` at
         this psi: the IK's hot path.  The result is shared: callers must not
         modify its list of columns.
 
@@ -439,7 +460,7 @@ class Robot:
             # e.g. a controller model of other segment lengths: the plant's
             # tip passes need no Jacobian
             _MEMO.wanted = None
-        chain = self._chain(p, True, False)
+        chain = self.chain(p, True, False)
         _MEMO.entry = (lengths, key, chain, True)
         return chain
 
@@ -451,7 +472,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration ``[theta_1, phi_1, ...]``, rad.
         """
-        return np.array(self._chain(self._check_psi(psi), False, False)[1])
+        return np.array(self.chain(self.psi_list(psi), False, False)[1])
 
     def forward(self, psi) -> np.ndarray:
         """Tip pose ``T_0^n`` (4, 4): rotation and position (mm) (eqs. 1-5).
@@ -461,7 +482,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        rot, tip, _ = self._chain(self._check_psi(psi), False)
+        rot, tip, _ = self.chain(self.psi_list(psi), False)
         t = np.eye(4)
         t[:3, :3] = rot
         t[:3, 3] = tip
@@ -477,7 +498,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        cols = self._chain(self._check_psi(psi), True, False)[2]
+        cols = self.chain(self.psi_list(psi), True, False)[2]
         return np.array(cols).T
 
     def tip_and_jacobian(self, psi) -> tuple[np.ndarray, np.ndarray]:
@@ -488,7 +509,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        _, tip, cols = self._chain(self._check_psi(psi), True, False)
+        _, tip, cols = self.chain(self.psi_list(psi), True, False)
         return np.array(tip), np.array(cols).T
 
     def backbone(self, psi, points_per_segment: int = 20) -> np.ndarray:
@@ -501,22 +522,22 @@ class Robot:
         points_per_segment : int, optional
             Samples per segment (>= 1).
         """
-        p = self._check_psi(psi)
+        p = self.psi_list(psi)
         check_integer("points_per_segment", points_per_segment, 1)
         pts = [(0.0, 0.0, 0.0)]
-        rot = _EYE
+        rot = EYE3
         origin = (0.0, 0.0, 0.0)
         for k in range(self.n_segments):
             theta, phi, length = p[2 * k], p[2 * k + 1], self.segment_lengths[k]
             for i in range(1, points_per_segment + 1):
                 frac = i / points_per_segment
-                _, pos = _segment(theta * frac, phi, length * frac, False)
-                w = _matvec(rot, pos)
+                _, pos = segment_transform(theta * frac, phi, length * frac, False)
+                w = matvec3(rot, pos)
                 pts.append((origin[0] + w[0], origin[1] + w[1], origin[2] + w[2]))
-            seg_rot, seg_pos = _segment(theta, phi, length, False)
-            w = _matvec(rot, seg_pos)
+            seg_rot, seg_pos = segment_transform(theta, phi, length, False)
+            w = matvec3(rot, seg_pos)
             origin = (origin[0] + w[0], origin[1] + w[1], origin[2] + w[2])
-            rot = _matmul(rot, seg_rot)
+            rot = matmul3(rot, seg_rot)
         return np.array(pts)
 
     # --------------------------------------------------------------- tendons
@@ -530,7 +551,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        p = self._check_psi(psi)
+        p = self.psi_list(psi)
         d = self.d
         cs = [(math.cos(p[2 * i + 1]), math.sin(p[2 * i + 1])) for i in range(self.n_segments)]
         out = []
@@ -557,7 +578,7 @@ class Robot:
         psi : array_like, shape (2n,)
             Configuration, rad.
         """
-        p = self._check_psi(psi)
+        p = self.psi_list(psi)
         d = self.d
         cs = [(math.cos(p[2 * i + 1]), math.sin(p[2 * i + 1])) for i in range(self.n_segments)]
         jac = np.zeros((self.n_tendons, self.n_config))

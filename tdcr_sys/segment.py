@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["bending_functions"]
+__all__ = ["bending_functions", "segment_transform", "matmul3", "matvec3", "EYE3"]
 
 # Below this bending angle (rad) the curvature functions are their Taylor series:
 # the closed forms lose digits to cancellation there.
@@ -48,8 +48,14 @@ def bending_functions(t: float) -> tuple[float, float, float, float, float]:
     return f1, f2, (s - f1) / t, (math.cos(t) - f2) / t, vc
 
 
-def _matmul(a, b):
-    """3x3 @ 3x3 on nested tuples (unrolled: generators cost more than the maths)."""
+def matmul3(a, b):
+    """3x3 @ 3x3 on nested tuples (unrolled: generators cost more than the maths).
+
+    Parameters
+    ----------
+    a, b : tuple of 3 tuples of 3 floats
+        The matrices.
+    """
     (a00, a01, a02), (a10, a11, a12), (a20, a21, a22) = a
     (b00, b01, b02), (b10, b11, b12), (b20, b21, b22) = b
     return (
@@ -71,8 +77,16 @@ def _matmul(a, b):
     )
 
 
-def _matvec(a, v):
-    """3x3 @ 3-vector on tuples."""
+def matvec3(a, v):
+    """3x3 @ 3-vector on tuples.
+
+    Parameters
+    ----------
+    a : tuple of 3 tuples of 3 floats
+        The matrix.
+    v : sequence of 3 floats
+        The vector.
+    """
     return (
         a[0][0] * v[0] + a[0][1] * v[1] + a[0][2] * v[2],
         a[1][0] * v[0] + a[1][1] * v[1] + a[1][2] * v[2],
@@ -80,14 +94,23 @@ def _matvec(a, v):
     )
 
 
-_EYE = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+EYE3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
 
-def _segment(theta: float, phi: float, length: float, derivatives: bool):
+def segment_transform(theta: float, phi: float, length: float, derivatives: bool):
     """Rotation, position and (optionally) their psi-derivatives of one segment.
 
     Returns ``(R, P)`` or ``(R, P, dR_dtheta, dP_dtheta, dR_dphi, dP_dphi)``
     as nested tuples (eqs. 2-3; docs/model.md, "Forward kinematics").
+
+    Parameters
+    ----------
+    theta, phi : float
+        Bending angle and bending-plane angle, rad.
+    length : float
+        Arc length, mm.
+    derivatives : bool
+        Also the derivatives by theta and phi.
     """
     f1, f2, df1, df2, vc = bending_functions(theta)
     cp = math.cos(phi)

@@ -43,6 +43,7 @@ __all__ = [
     "nonneg_float",
     "positive_int",
     "path_text",
+    "check_run_name",
 ]
 
 
@@ -354,3 +355,26 @@ def path_text(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError(f"must be a file or folder name, got {text!r}")
     return text
+
+
+def check_run_name(name) -> str:
+    """Refuse a run name that cannot be part of a file name.
+
+    Parameters
+    ----------
+    name : str
+        A run or trajectory name (e.g. a CSV file's stem).
+
+    Returns
+    -------
+    str
+        ``name``.
+    """
+    if not isinstance(name, str) or name in ("", ".", "..") or any(c in name for c in "/\\\0"):
+        raise ParameterError(
+            f"name must be a non-empty text usable in a file name (no '/', '\\' or NUL), "
+            f"got {name!r}",
+            name="name",
+            value=name,
+        )
+    return name

@@ -205,7 +205,7 @@ def format_metrics(metrics: dict) -> str:
 def _run_name(args) -> str:
     """The run's name before it runs: the CSV's stem or the scenario (see trajectory_name)."""
     if args.trajectory:
-        from tdcr_sys.scenarios import check_run_name
+        from tdcr_sys.validation import check_run_name
 
         return check_run_name(Path(args.trajectory).stem or "custom")
     return args.scenario

@@ -27,7 +27,7 @@ def _rz(a):
     return r
 
 
-def _segment(theta, phi, length):
+def segment_transform(theta, phi, length):
     """Transforms (n, 4, 4) of constant-curvature segments, R = Rz(phi) Ry(theta) Rz(-phi).
 
     theta and phi are (n,): every configuration of a batch at once (the
@@ -52,7 +52,7 @@ def _tips(psis):
     """Tip positions (n, 3), mm, of configurations psis (n, 6)."""
     t = np.broadcast_to(np.eye(4), (len(psis), 4, 4))
     for k in range(3):
-        t = t @ _segment(psis[:, 2 * k], psis[:, 2 * k + 1], S[k])
+        t = t @ segment_transform(psis[:, 2 * k], psis[:, 2 * k + 1], S[k])
     return t[:, :3, 3]
 
 

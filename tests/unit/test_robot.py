@@ -1296,10 +1296,10 @@ def test_shared_chain_is_the_plain_chain_bit_for_bit_in_any_call_order():
         p = list(cases[int(rng.integers(len(cases)))])
         if rng.random() < 0.5:
             tip = robot.tip_shared(p)
-            assert _bits(tip) == _bits(robot._chain(list(p), False)[1])
+            assert _bits(tip) == _bits(robot.chain(list(p), False)[1])
         else:
             _, tip, cols = robot.chain_shared(p)
-            ref = robot._chain(list(p), True)
+            ref = robot.chain(list(p), True)
             assert _bits(tip) == _bits(ref[1])
             assert _bits(cols) == _bits(ref[2])
 
@@ -1307,13 +1307,13 @@ def test_shared_chain_is_the_plain_chain_bit_for_bit_in_any_call_order():
 def test_shared_chain_is_computed_once_per_psi_and_keyed_by_its_bits(monkeypatch):
     robot = Robot()
     calls = []
-    plain = Robot._chain
+    plain = Robot.chain
 
     def counted(self, p, jacobian, rotation=True):
         calls.append((list(p), jacobian))
         return plain(self, p, jacobian, rotation)
 
-    monkeypatch.setattr(Robot, "_chain", counted)
+    monkeypatch.setattr(Robot, "chain", counted)
     # the memo is process-wide: start from an empty one, whatever ran before
     monkeypatch.setattr(robot_module._MEMO, "entry", None)
     monkeypatch.setattr(robot_module._MEMO, "wanted", None)
@@ -1338,10 +1338,10 @@ def test_shared_chain_is_reused_only_for_the_same_segment_lengths():
         for _ in range(3):
             tip = plant.tip_shared(list(p))
             cols = model.chain_shared(list(p))[2]
-        assert _bits(tip) == _bits(plant._chain(p, False)[1])
-        assert _bits(cols) == _bits(model._chain(p, True)[2])
+        assert _bits(tip) == _bits(plant.chain(p, False)[1])
+        assert _bits(cols) == _bits(model.chain(p, True)[2])
     # and a differing model actually differs (the check above can fail)
-    assert _bits(other._chain(p, True)[2]) != _bits(same[0]._chain(p, True)[2])
+    assert _bits(other.chain(p, True)[2]) != _bits(same[0].chain(p, True)[2])
 
 
 def test_chain_without_rotation_has_the_same_tip_and_columns():
@@ -1349,10 +1349,10 @@ def test_chain_without_rotation_has_the_same_tip_and_columns():
     rng = np.random.default_rng(13)
     for _ in range(5):
         p = rng.uniform(-2.0, 2.0, 8).tolist()
-        full = robot._chain(p, True)
-        bare = robot._chain(p, True, False)
+        full = robot.chain(p, True)
+        bare = robot.chain(p, True, False)
         assert bare[0] is None
         assert _bits(bare[1]) == _bits(full[1]) and _bits(bare[2]) == _bits(full[2])
-        assert _bits(robot._chain(p, False, False)[1]) == _bits(full[1])
-        assert robot._chain(p, False)[2] == []
+        assert _bits(robot.chain(p, False, False)[1]) == _bits(full[1])
+        assert robot.chain(p, False)[2] == []
         assert np.allclose(robot.forward(p)[:3, :3], full[0], rtol=0, atol=1e-15)

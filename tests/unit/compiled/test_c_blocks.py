@@ -15,6 +15,7 @@ import math
 import numpy as np
 import pytest
 
+from tdcr_sys import block as pyblock
 from tdcr_sys import blocks as pyblocks
 from tdcr_sys.compiled import blocks as cblocks
 from tdcr_sys.errors import ParameterError
@@ -94,7 +95,7 @@ def test_bending_functions_bit_identical(clib, rng):
 def test_tip_and_task_jacobian_bit_identical(clib, rng):
     psi = configurations(rng)
     tip, jac = cblocks.chain(ROBOT, psi)
-    expected = [ROBOT._chain(list(p), True) for p in psi]
+    expected = [ROBOT.chain(list(p), True) for p in psi]
     assert np.array_equal(tip, np.array([e[1] for e in expected]))
     assert np.array_equal(jac, np.array([np.array(e[2]).T for e in expected]))
     # the plant's tip and tendon map go through the same kinematics.c
@@ -107,7 +108,7 @@ def test_other_robot_geometry_bit_identical(clib, rng):
     robot = Robot(segment_lengths=(40.0, 55.5, 61.0), d=3.3, segment_offset=0.3)
     psi = configurations(rng, 500)
     tip, jac = cblocks.chain(robot, psi)
-    assert np.array_equal(tip, np.array([robot._chain(list(p), False)[1] for p in psi]))
+    assert np.array_equal(tip, np.array([robot.chain(list(p), False)[1] for p in psi]))
     blk = cblocks.CBlocks(robot, params_of())
     psi_dot = rng.normal(0.0, 1.0, psi.shape)
     u = np.concatenate([psi_dot, psi], axis=1)
@@ -116,20 +117,6 @@ def test_other_robot_geometry_bit_identical(clib, rng):
 
 
 # ---------------------------------------------------------------------- IK
-
-
-@pytest.fixture
-def pinv_calls(monkeypatch):
-    """Record, per Python IK call, whether it fell back to numpy's pinv."""
-    calls = []
-    real = np.linalg.pinv
-
-    def recording(*args, **kwargs):
-        calls.append(True)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(pyblocks.np.linalg, "pinv", recording)
-    return calls
 
 
 def compare_ik(params, psi, v, pinv_calls, expect_fallback=True):
@@ -392,9 +379,9 @@ def test_unsupported_trajectory_and_robot_are_refused():
 
 @pytest.mark.parametrize("n", [6, 4, 3])
 def test_python_dot_is_the_plain_sum_of_the_c_code(n):
-    """blocks._dot is the plain left-to-right sum from 0.0 that blocks.c's dot_n does, not
+    """block.dot is the plain left-to-right sum from 0.0 that blocks.c's dot_n does, not
     sum()'s compensated one (Python >= 3.12), which would give 1.0 here."""
     a = [1e16, 1.0, -1e16, 0.0, 0.0, 0.0][:n]
-    assert pyblocks._dot(a, [1.0] * n) == 0.0
-    zero = pyblocks._dot([-0.0] * n, [1.0] * n)
+    assert pyblock.dot(a, [1.0] * n) == 0.0
+    zero = pyblock.dot([-0.0] * n, [1.0] * n)
     assert zero == 0.0 and math.copysign(1.0, zero) == 1.0  # 0.0 + (-0.0) is +0.0
