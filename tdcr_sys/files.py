@@ -5,13 +5,23 @@ flushed to disk (``fsync``) and renamed over it, so an interrupted run never
 leaves a half-written file that looks complete.  JSON goes through
 :func:`jsonable`, which turns numpy arrays and scalars, tuples and paths
 into plain JSON types.
+
+A process killed outright (SIGKILL, a crash) cannot remove its temporary
+files.  Their names carry the writer's process id, so a later run removes
+those of writers that are gone: :class:`FolderLock` in the folder it locks,
+:func:`scratch_folder` in the system's temporary folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
+import shutil
+import signal
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +35,23 @@ __all__ = [
     "atomic_write_set",
     "StagedFile",
     "FolderLock",
+    "signals_held",
+    "scratch_folder",
+    "remove_stale",
 ]
+
+# A temporary name beside a result: ".<name>.<pid>-<mkstemp's 8 characters>.tmp",
+# and the old seal moved aside by atomic_write_set: ".<name>.<pid>.old".
+_STALE_NAMES = (
+    re.compile(r"^\..+\.(?P<pid>\d+)-[a-z0-9_]{8}\.tmp$"),
+    re.compile(r"^\..+\.(?P<pid>\d+)\.old$"),
+)
+# The same without a process id, as tdcr_sys 0.1.0 wrote them: removed once
+# they are older than any run of that version that could still be writing.
+_LEGACY_NAMES = (re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$"),)
+LEGACY_AGE_S = 3600.0
+# The package's folders in the system's temporary folder (see scratch_folder).
+SCRATCH_PREFIXES = ("tdcr_fmu_", "tdcr_ssp_", "tdcr_cc_", "tdcr_check_")
 
 
 def jsonable(value):
@@ -73,7 +99,10 @@ def _umask() -> int:
 
 def _mkstemp(path: Path):
     """A new temporary file beside ``path``, with the mode any new file gets: (fd, name)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    # the process id in the name tells a later run whether the writer is gone
+    fd, tmp = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp"
+    )
     try:
         # mkstemp creates 0600; a result file gets the mode any new file gets
         os.chmod(tmp, 0o666 & ~_umask())
@@ -153,11 +182,14 @@ def _stage(path: Path, data) -> str:
         os.fsync(fd)
         os.close(fd)
         fd = -1
-    except BaseException:
+    except BaseException as exc:
         if fd >= 0:
             os.close(fd)
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename is None and exc.errno is not None:
+            # a full disk is reported by the write, which names no file: name ours
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
         raise
     return tmp
 
@@ -254,9 +286,13 @@ class FolderLock:
     """Exclusive advisory lock on an output folder, held while a command writes into it.
 
     Two processes writing the same results would interleave their files; the
-    second one is refused at once instead.  The lock file stays in the folder
-    (removing it would race with a waiting process); the lock itself is
-    released when the holder exits, even if it is killed.
+    second one is refused at once instead.  The lock is released when the
+    holder exits, even if it is killed.  The holder removes the lock file
+    before it lets go; a process that opened the file just before checks,
+    once it holds the lock, that the name still leads to the file it holds,
+    and starts over if not, so two processes never both hold the folder.
+    On entry, the holder removes the temporary files that killed writers
+    left in the folder (:func:`remove_stale`).
 
     Parameters
     ----------
@@ -279,19 +315,189 @@ class FolderLock:
         self.fh = None
 
     def __enter__(self):
-        self.fh = self.path.open("a")
         try:
             import fcntl
         except ImportError:  # pragma: no cover - Windows: no advisory locks
+            self.fh = self.path.open("a")
             return self
+        while True:
+            fh = self.path.open("a")
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                held = os.fstat(fh.fileno()).st_ino
+                try:
+                    current = os.stat(self.path).st_ino
+                except FileNotFoundError:
+                    current = None
+            except OSError:
+                fh.close()
+                raise BusyError(
+                    f"another `{self.holder}` is using {str(self.path.parent)!r}; "
+                    "wait for it to finish"
+                ) from None
+            except BaseException:
+                fh.close()
+                raise
+            if held == current:
+                break
+            fh.close()  # the last holder removed this file: lock the new one
+        self.fh = fh
         try:
-            fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self.fh.close()
-            raise BusyError(
-                f"another `{self.holder}` is using {str(self.path.parent)!r}; wait for it to finish"
-            ) from None
+            remove_stale(self.path.parent)
+        except BaseException:
+            self.__exit__()
+            raise
         return self
 
     def __exit__(self, *exc):
-        self.fh.close()
+        try:
+            # removed while still held: see the class docstring
+            os.unlink(self.path)
+        except FileNotFoundError:
+            pass
+        finally:
+            self.fh.close()
+
+
+def _pid_gone(pid: int) -> bool:
+    """Whether no process ``pid`` runs (one of another user counts as running)."""
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except (PermissionError, OverflowError, OSError):
+        return False
+    return False
+
+
+def _is_stale(name: str, mtime: float, fresh=_STALE_NAMES, legacy=_LEGACY_NAMES) -> bool:
+    for pattern in fresh:
+        m = pattern.match(name)
+        if m:
+            return _pid_gone(int(m.group("pid")))
+    return any(p.match(name) for p in legacy) and time.time() - mtime > LEGACY_AGE_S
+
+
+def remove_stale(folder, fresh=_STALE_NAMES, legacy=_LEGACY_NAMES) -> list[Path]:
+    """Remove the package's temporary files in ``folder`` whose writer is gone.
+
+    A name of ``fresh`` carries its writer's process id (group ``pid``) and
+    is removed when no such process runs; a name of ``legacy`` (no id) when
+    it is older than :data:`LEGACY_AGE_S`.  Only files of these patterns,
+    directly in ``folder``, are touched.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder (a missing one holds nothing).
+    fresh, legacy : sequence of re.Pattern, optional
+        The name patterns (default: the atomic writer's ``.<name>.<pid>-*.tmp``
+        and ``.<name>.<pid>.old``).
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except (FileNotFoundError, NotADirectoryError):
+        return removed
+    for entry in entries:
+        try:
+            if not entry.is_file(follow_symlinks=False):
+                continue
+            if _is_stale(entry.name, entry.stat(follow_symlinks=False).st_mtime, fresh, legacy):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
+        except FileNotFoundError:
+            continue  # removed by another process meanwhile
+    return removed
+
+
+def _scratch_patterns(prefix: str):
+    return (
+        (re.compile(rf"^{re.escape(prefix)}(?P<pid>\d+)-[a-z0-9_]{{8}}$"),),
+        (re.compile(rf"^{re.escape(prefix)}[a-z0-9_]{{8}}$"),),
+    )
+
+
+def _remove_stale_scratch(base: str) -> None:
+    """Remove the scratch folders of :data:`SCRATCH_PREFIXES` in ``base`` whose process is gone."""
+    try:
+        entries = list(os.scandir(base))
+    except OSError:
+        return
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    for entry in entries:
+        if not entry.name.startswith(SCRATCH_PREFIXES):
+            continue
+        try:
+            st = entry.stat(follow_symlinks=False)
+            if not entry.is_dir(follow_symlinks=False) or (uid is not None and st.st_uid != uid):
+                continue
+        except OSError:
+            continue
+        prefix = next(p for p in SCRATCH_PREFIXES if entry.name.startswith(p))
+        fresh, legacy = _scratch_patterns(prefix)
+        if _is_stale(entry.name, st.st_mtime, fresh, legacy):
+            shutil.rmtree(entry.path, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def scratch_folder(prefix: str):
+    """A new folder in the system's temporary folder, removed when the block ends.
+
+    Its name is ``<prefix><pid>-<8 characters>``: folders of processes that
+    were killed (and so could not remove theirs) are removed here first.
+
+    Parameters
+    ----------
+    prefix : str
+        One of :data:`SCRATCH_PREFIXES`.
+
+    Yields
+    ------
+    Path
+        The folder.
+    """
+    if prefix not in SCRATCH_PREFIXES:
+        raise ValueError(f"unknown scratch prefix {prefix!r}; known: {SCRATCH_PREFIXES}")
+    _remove_stale_scratch(tempfile.gettempdir())
+    path = Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-"))
+    try:
+        yield path
+    finally:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+_HELD = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s)
+
+
+@contextlib.contextmanager
+def signals_held():
+    """Hold SIGINT and SIGTERM while the block runs; one that came is delivered after it.
+
+    For writers of other libraries (Matplotlib's PDF writer) that do not
+    survive an exception raised in the middle of their work: the command
+    line turns both signals into exceptions, which would otherwise leave the
+    writer's own state broken and its clean-up raise a second, unrelated
+    error.  Python runs a signal's handler once the signal is unblocked, so
+    the interruption comes right after the block, still inside the caller.
+    A no-op where threads cannot block signals (Windows).
+
+    Yields
+    ------
+    None
+    """
+    if not hasattr(signal, "pthread_sigmask") or not _HELD:
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)

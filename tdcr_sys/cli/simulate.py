@@ -285,13 +285,15 @@ def _output_folder(out):
         return
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
-    lock = FolderLock(out, holder="tdcr-sys simulate")
+    held = False
     try:
-        with lock:
+        with FolderLock(out, holder="tdcr-sys simulate"):
+            held = True
             yield out
     except BaseException:
-        if created and [p.name for p in out.iterdir()] == [lock.path.name]:
-            lock.path.unlink()
+        # only the holder removes the folder (the lock's file goes with the lock): a run
+        # refused as busy must not remove the folder of the run that holds it
+        if created and held and not any(out.iterdir()):
             out.rmdir()
         raise
 

@@ -25,6 +25,7 @@ import ctypes
 import functools
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -32,6 +33,7 @@ import threading
 from pathlib import Path
 
 from tdcr_sys.errors import BuildError, FmuError, ParameterError, ToolNotFoundError
+from tdcr_sys.files import remove_stale
 from tdcr_sys.fmi import build as fmi_build
 from tdcr_sys.fmi.description import CFLAGS
 
@@ -51,6 +53,10 @@ DEFAULT_COMPILER = "gcc"
 _LOADED: dict[Path, ctypes.CDLL] = {}
 # one build at a time per process (threads); other processes are safe by os.replace
 _LOCK = threading.Lock()
+# a library being built: ".<name>-<pid>-<8 characters>.so.part"; before the pid
+# was in the name: ".<name>-<8 characters>.so.part"
+_PART_NAMES = (re.compile(r"^\.[A-Za-z0-9_]+-(?P<pid>\d+)-[a-z0-9_]{8}\.so\.part$"),)
+_LEGACY_PART_NAMES = (re.compile(r"^\.[A-Za-z0-9_]+-[a-z0-9_]{8}\.so\.part$"),)
 
 
 def cache_dir() -> Path:
@@ -216,7 +222,11 @@ def build_library(source: str, name: str) -> Path:
         if target.is_file():
             return target
         target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{name}-", suffix=".so.part")
+        # builds of killed processes (their pid is in the name) are never renamed: remove them
+        remove_stale(target.parent, _PART_NAMES, _LEGACY_PART_NAMES)
+        fd, tmp = tempfile.mkstemp(
+            dir=target.parent, prefix=f".{name}-{os.getpid()}-", suffix=".so.part"
+        )
         os.close(fd)
         try:
             cc = compiler()
@@ -229,9 +239,11 @@ def build_library(source: str, name: str) -> Path:
                 lines = str(exc).splitlines()
                 command = lines[1].removeprefix("command: ") if len(lines) > 1 else ""
                 output = "\n".join(lines[2:12])
+                what = f"exit {exc.status}" if exc.status else "exit 0 and no library written"
+                said = f"; its first lines:\n{output}" if output.strip() else " and printed nothing"
                 raise BuildError(
                     f"{cc} failed to compile {source} into the {name} library "
-                    f"(exit {exc.status}); its first lines:\n{output}\ncommand: {command}",
+                    f"({what}){said}\ncommand: {command}",
                     command=command.split(),
                     status=exc.status,
                 ) from None

@@ -22,17 +22,17 @@ they come from ``fmu/include/`` (:data:`FMI_HEADER_DIR`).
 
 from __future__ import annotations
 
+import os
 import platform
 import shutil
 import subprocess
 import sys
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
-from tdcr_sys.files import atomic_write
+from tdcr_sys.files import atomic_write, scratch_folder
 from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
     CONTROLLER_INCLUDED_FILES,
@@ -174,20 +174,63 @@ def compile_sources(
         cmd += ["-I", str(folder)]
     cmd += ["-o", str(output)]
     cmd += [str(source_dir / f) for f in source_files] + list(LDLIBS)
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        errors = [
-            ln for ln in proc.stderr.splitlines() if "error" in ln
-        ] or proc.stderr.splitlines()
-        first = errors[0] if errors else "(no output)"
-        raise FmuError(
-            f"{compiler} failed to compile the FMU (exit {proc.returncode}): {first}\n"
-            f"command: {' '.join(cmd)}\n{proc.stderr}",
-            function="compile",
-            status=proc.returncode,
-            path=str(source_dir),
-        )
+    returncode, stderr = _run_compiler(cmd)
+    if returncode != 0:
+        raise _compile_error(compiler, cmd, source_dir, f"exit {returncode}", returncode, stderr)
+    if not _is_library(output):
+        # a "compiler" that succeeds without writing a library (CC=/bin/true) built nothing
+        why = stderr or f"{output} is empty or no shared library"
+        raise _compile_error(compiler, cmd, source_dir, "exit 0 and no library", 0, why)
     return output
+
+
+def _compile_error(compiler, cmd, source_dir, what: str, status: int, stderr: str) -> FmuError:
+    """The FmuError of a failed compile: the first error line, the command, the whole output."""
+    errors = [ln for ln in stderr.splitlines() if "error" in ln] or stderr.splitlines()
+    first = errors[0] if errors else "(no output)"
+    return FmuError(
+        f"{compiler} failed to compile the FMU ({what}): {first}\n"
+        f"command: {' '.join(cmd)}\n{stderr}",
+        function="compile",
+        status=status,
+        path=str(source_dir),
+    )
+
+
+def _is_library(path: Path) -> bool:
+    """Whether ``path`` is a non-empty file, on Linux an ELF one (what ``gcc -shared`` writes)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(4)
+    except OSError:
+        return False
+    return head == b"\x7fELF" if sys.platform.startswith("linux") else bool(head)
+
+
+def _run_compiler(cmd: list) -> tuple[int, str]:
+    """Run the compiler; return its exit status and stderr.
+
+    Its temporary files (gcc's ``cc*.s``, ``cc*.o``) go to a scratch folder
+    of its own (``TMPDIR``), removed afterwards; if this process is
+    interrupted (Ctrl-C, SIGTERM) the compiler is asked to stop with
+    SIGTERM, on which gcc removes its files, and waited for.
+    """
+    with scratch_folder("tdcr_cc_") as tmp:
+        env = dict(os.environ, TMPDIR=str(tmp))
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+        try:
+            _, stderr = proc.communicate()
+        except BaseException:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            raise
+    return proc.returncode, stderr
 
 
 def _out_path(out_path, identifier: str = MODEL_IDENTIFIER) -> Path:
@@ -302,8 +345,8 @@ def build_fmu(
     robot = check_robot(robot)
     out = _out_path(out_path)
     _check_build_host(variant)
-    with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
-        stage = Path(tmp) / "fmu"
+    with scratch_folder("tdcr_fmu_") as tmp:
+        stage = tmp / "fmu"
         _stage(stage, robot, fmi_version, variant, compiler)
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(out, lambda partial: _zip_folder(stage, partial))
@@ -380,8 +423,8 @@ def build_controller_fmu(
     )
     out = _out_path(out_path, CONTROLLER_IDENTIFIER)
     _check_controller_host(variant)
-    with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
-        stage = Path(tmp) / "fmu"
+    with scratch_folder("tdcr_fmu_") as tmp:
+        stage = tmp / "fmu"
         src = stage / "sources"
         src.mkdir(parents=True)
         for f in variant.sources + CONTROLLER_INCLUDED_FILES:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tdcr_sys.errors import FmuError
+from tdcr_sys.files import scratch_folder
 from tdcr_sys.fmi.description import INPUT_NAMES, MODEL_IDENTIFIER, OUTPUT_NAMES, PARAMETER_NAMES
 from tdcr_sys.robot import Robot
 
@@ -192,6 +193,9 @@ def robot_from_model_description(md) -> Robot:
 def _simulate_held(path: Path, mode: str, inputs, values, outputs, stop_time, step):
     """FMPy's run of one interface from 0 to ``stop_time`` (s), the inputs held at ``values``.
 
+    ``path`` is the FMU's extracted folder (:func:`check_fmu` extracts it
+    once, into a folder of its own that it removes: FMPy would extract the
+    archive anew per run and leave that copy behind when the run fails).
     Outputs every ``step`` s (also ModelExchange's Euler step); returns
     FMPy's structured result with a ``time`` column and the ``outputs``.
     """
@@ -202,15 +206,20 @@ def _simulate_held(path: Path, mode: str, inputs, values, outputs, stop_time, st
     for name, value in zip(inputs, values):
         signal[name] = value
     kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
-    return fmpy.simulate_fmu(
-        str(path),
-        fmi_type=mode,
-        stop_time=stop_time,
-        output_interval=step,
-        input=signal,
-        output=list(outputs),
-        **kwargs,
-    )
+    cwd = os.getcwd()
+    try:
+        return fmpy.simulate_fmu(
+            str(path),
+            fmi_type=mode,
+            stop_time=stop_time,
+            output_interval=step,
+            input=signal,
+            output=list(outputs),
+            **kwargs,
+        )
+    finally:
+        # FMPy enters the binary's folder to load it and stays there if that fails
+        os.chdir(cwd)
 
 
 def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -> dict:
@@ -280,19 +289,21 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
         report["problems"].append(f"not an FMU (an FMU is a zip archive): {exc}")
         report["ok"] = False
         return report
-    try:
-        md = fmpy.read_model_description(str(path))
-        if md.coSimulation is not None and md.coSimulation.modelIdentifier == _CONTROLLER:
-            return _check_controller(path, md, report, stop_time, step)
-        robot = robot_from_model_description(md)
-        psi_s = [parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
-        q_start = robot.tendon_lengths(psi_s)
-    except Exception as exc:  # reported, not raised
-        report["problems"].append(f"cannot read the model description: {exc}")
-        report["ok"] = False
-        return report
-    for mode in ("ModelExchange", "CoSimulation"):
-        report["modes"][mode] = _check_mode(path, mode, robot, q_start, stop_time, step)
+    with scratch_folder("tdcr_check_") as tmp:
+        try:
+            md = fmpy.read_model_description(str(path))
+            unzipped = Path(fmpy.extract(str(path), unzipdir=str(tmp / "fmu")))
+            if md.coSimulation is not None and md.coSimulation.modelIdentifier == _CONTROLLER:
+                return _check_controller(path, unzipped, md, report, stop_time, step)
+            robot = robot_from_model_description(md)
+            psi_s = [parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
+            q_start = robot.tendon_lengths(psi_s)
+        except Exception as exc:  # reported, not raised
+            report["problems"].append(f"cannot read the model description: {exc}")
+            report["ok"] = False
+            return report
+        for mode in ("ModelExchange", "CoSimulation"):
+            report["modes"][mode] = _check_mode(unzipped, mode, robot, q_start, stop_time, step)
     report["ok"] = not report["problems"] and all(m["ok"] for m in report["modes"].values())
     return report
 
@@ -429,7 +440,9 @@ def controller_reference(robot: Robot, trajectory, params: dict):
     return outputs
 
 
-def _check_controller(path: Path, md, report: dict, stop_time: float, step: float) -> dict:
+def _check_controller(
+    path: Path, unzipped: Path, md, report: dict, stop_time: float, step: float
+) -> dict:
     """Simulate the controller FMU in both interfaces, its inputs held at a bent pose with a
     tip error (the measurement of _CHECK_PSI), against the Python blocks."""
 
@@ -452,7 +465,13 @@ def _check_controller(path: Path, md, report: dict, stop_time: float, step: floa
     for mode in ("ModelExchange", "CoSimulation"):
         try:
             res = _simulate_held(
-                path, mode, CONTROLLER_INPUT_NAMES, inputs, CONTROLLER_OUTPUT_NAMES, stop_time, step
+                unzipped,
+                mode,
+                CONTROLLER_INPUT_NAMES,
+                inputs,
+                CONTROLLER_OUTPUT_NAMES,
+                stop_time,
+                step,
             )
             got = np.array([res[n] for n in CONTROLLER_OUTPUT_NAMES]).T
             want = np.array([ref(t, u[0], u[1], q) for t in res["time"]])

@@ -15,7 +15,6 @@ one as a discrete python-control block that replaces
 from __future__ import annotations
 
 import ctypes
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 
 from tdcr_sys.blocks import Block, signal
 from tdcr_sys.errors import FmuError, ParameterError
+from tdcr_sys.files import scratch_folder
 from tdcr_sys.fmi.build import build_fmu
 from tdcr_sys.fmi.check import robot_from_model_description
 from tdcr_sys.fmi.description import INPUT_NAMES, MODEL_IDENTIFIER, OUTPUT_NAMES, PARAMETER_NAMES
@@ -393,8 +393,8 @@ def fmu_plant_block(path=None, dt: float = 1e-3, name: str = "plant") -> FmuPlan
     """
     if path is None:
         # FmuPlant runs from its own extracted copy: the built .fmu can go at once
-        with tempfile.TemporaryDirectory(prefix="tdcr_fmu_") as tmp:
-            built = build_fmu(Path(tmp) / f"{MODEL_IDENTIFIER}.fmu")
+        with scratch_folder("tdcr_fmu_") as tmp:
+            built = build_fmu(tmp / f"{MODEL_IDENTIFIER}.fmu")
             plant = FmuPlant(built, dt=dt, instance_name=name)
     else:
         plant = FmuPlant(path, dt=dt, instance_name=name)

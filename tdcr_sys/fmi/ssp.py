@@ -33,7 +33,6 @@ delay) is in :mod:`tdcr_sys.cosim` and docs/guide/ssp.md.
 from __future__ import annotations
 
 import math
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -42,7 +41,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from tdcr_sys.errors import FmuError, ParameterError
-from tdcr_sys.files import atomic_write
+from tdcr_sys.files import atomic_write, scratch_folder
 from tdcr_sys.validation import check_number
 
 __all__ = [
@@ -490,7 +489,7 @@ def check_ssp(path: str | Path) -> dict:
         names a variable that does not exist (the message says which).
     """
     path = Path(path)
-    with tempfile.TemporaryDirectory(prefix="tdcr_ssp_") as tmp:
+    with scratch_folder("tdcr_ssp_") as tmp:
         if path.is_dir():
             folder = path
         else:
@@ -499,7 +498,7 @@ def check_ssp(path: str | Path) -> dict:
             from tdcr_sys.fmi.check import check_archive
 
             check_archive(path)  # bounded before anything is unpacked
-            folder = Path(tmp)
+            folder = tmp
             with zipfile.ZipFile(path) as zf:
                 _safe_extract(zf, folder)
         ssd = folder / SSD_NAME
@@ -722,12 +721,12 @@ def build_ssp(
         "duration", scen.duration if duration is None else duration, 0.0, lo_open=True, unit="s"
     )
     out = DEFAULT_SSP if out is None else Path(out)
-    with tempfile.TemporaryDirectory(prefix="tdcr_ssp_") as tmp:
+    with scratch_folder("tdcr_ssp_") as tmp:
         if plant_fmu is None:
-            plant_fmu = build_fmu(Path(tmp) / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
+            plant_fmu = build_fmu(tmp / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
         if controller_fmu is None:
             controller_fmu = build_controller_fmu(
-                Path(tmp) / "tdcr_controller.fmu",
+                tmp / "tdcr_controller.fmu",
                 robot,
                 fmi_version=fmi_version,
                 scenario=scen,

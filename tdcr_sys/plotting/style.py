@@ -210,7 +210,14 @@ def check_dpi(dpi, name: str = "dpi") -> int:
 
 
 def save_figure(fig, path, dpi: int = DPI, **kwargs) -> Path:
-    """Save ``fig`` to ``path`` (format from the suffix) and return the path.
+    """Save ``fig`` to ``path`` (format from the suffix) atomically and return the path.
+
+    The figure is written to a temporary file beside ``path``, synced and
+    renamed over it (:func:`tdcr_sys.files.atomic_write`): an interrupted
+    or killed write never leaves a truncated file under the final name, and
+    an old file stays whole until the new one replaces it.  SIGINT and
+    SIGTERM are held while Matplotlib writes (:func:`tdcr_sys.files.signals_held`):
+    its PDF writer does not survive an exception raised inside it.
 
     Parameters
     ----------
@@ -223,14 +230,22 @@ def save_figure(fig, path, dpi: int = DPI, **kwargs) -> Path:
     **kwargs
         Passed to :meth:`matplotlib.figure.Figure.savefig`.
     """
+    from tdcr_sys.files import atomic_write, signals_held
+
     path = Path(path)
+    fmt = path.suffix.lower()[1:]
     # Vector files carry no creation date, so the same figure gives the same bytes.
-    meta = {"pdf": {"CreationDate": None}, "svg": {"Date": None}}.get(path.suffix.lower()[1:])
+    meta = {"pdf": {"CreationDate": None}, "svg": {"Date": None}}.get(fmt)
     if meta is not None and "metadata" not in kwargs:
         kwargs["metadata"] = meta
-    with style_context():
-        fig.savefig(path, dpi=DPI if dpi is None else dpi, **kwargs)
-    return path
+    # the temporary file's name ends in .tmp: the format comes from the final name
+    kwargs.setdefault("format", fmt or "png")
+
+    def write(tmp):
+        with signals_held(), style_context():
+            fig.savefig(tmp, dpi=DPI if dpi is None else dpi, **kwargs)
+
+    return atomic_write(path, write)
 
 
 def save_formats(fig, stem, formats=("png",), dpi: int | None = None) -> list[Path]:

@@ -132,6 +132,42 @@ def test_compile_error_is_a_build_error_with_the_compiler_output(cache, sources)
     assert not list(cache.iterdir())  # nothing half-built left in the cache
 
 
+def test_a_compiler_that_fails_silently_says_so(cache, monkeypatch):
+    monkeypatch.setenv("CC", "/bin/false")
+    with pytest.raises(BuildError) as info:
+        build.build_library(SOURCE, NAME)
+    first = str(info.value).splitlines()[0]
+    assert "(exit 1) and printed nothing" in first, first
+    assert "its first lines" not in str(info.value)
+    assert not list(cache.iterdir())
+
+
+def test_a_compiler_that_writes_nothing_builds_nothing(cache, monkeypatch):
+    """CC=/bin/true exits 0 and writes no library: an error, and no empty library cached."""
+    monkeypatch.setenv("CC", "/bin/true")
+    with pytest.raises(BuildError, match="no library written") as info:
+        build.build_library(SOURCE, NAME)
+    assert info.value.status == 0
+    assert not list(cache.iterdir())
+
+
+def test_a_killed_build_leaves_nothing_the_next_build_keeps(cache):
+    """A build killed outright never renames its .so.part: the next build removes it (its
+    writer is gone), and an old-style name once it is older than any build."""
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    cache.mkdir()
+    killed = cache / f".{NAME}-{proc.pid}-abcd1234.so.part"
+    legacy = cache / ".tdcr_engine-wxyz5678.so.part"
+    running = cache / f".{NAME}-{os.getpid()}-abcd1234.so.part"
+    for path in (killed, legacy, running):
+        path.write_bytes(b"\x7fELF half")
+    old = os.stat(legacy).st_mtime - 2 * 3600
+    os.utime(legacy, (old, old))
+    path = build.build_library(SOURCE, NAME)
+    assert sorted(p.name for p in cache.iterdir()) == sorted([path.name, running.name])
+
+
 def test_bad_source_names_are_refused(cache):
     with pytest.raises(ParameterError, match="no C source"):
         build.build_library("nothere.c", NAME)
