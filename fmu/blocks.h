@@ -71,6 +71,10 @@ typedef struct {
     double kp[9];   /* Kp row-major, 1/s */
 } TdcrControllerParams;
 
+/* Smallest positive damping, mm (tdcr_sys.parameters.MIN_DAMPING): below it
+ * lambda^2 underflows and the damped solve divides by zero at the straight pose. */
+#define TDCR_MIN_DAMPING 1e-100
+
 /* IK (eq. 11): psi_dot = k0 z + J# (v_cmd - k0 J z). */
 typedef struct {
     double k0;               /* null-space gain, 1/s (>= 0) */

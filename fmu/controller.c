@@ -193,7 +193,9 @@ static int check_gains(const TdcrCtrlParams *par, char *msg, size_t msg_len) {
         }
     }
     if (!(par->k0 >= 0.0)) FAIL("k0 must be >= 0 (1/s), got %.17g", par->k0);
-    if (!(par->damping >= 0.0)) FAIL("damping must be >= 0 (mm), got %.17g", par->damping);
+    if (!(par->damping == 0.0 || par->damping >= TDCR_MIN_DAMPING)) {
+        FAIL("damping must be 0 or >= %g (mm), got %.17g", TDCR_MIN_DAMPING, par->damping);
+    }
     if (par->objective != TDCR_OBJ_PAPER && par->objective != TDCR_OBJ_MIN_BENDING) {
         FAIL("objective must be 0 (paper) or 1 (min-bending), got %d", par->objective);
     }

@@ -24,6 +24,7 @@ __all__ = [
     "loop_parameters",
     "validate_params",
     "split_params",
+    "MIN_DAMPING",
 ]
 
 # Defaults of every numeric parameter, per block (units: kp, k0 1/s; psi0 rad;
@@ -50,6 +51,13 @@ BLOCK_PARAMS = {
 IK_OBJECTIVES = ("paper", "min-bending")
 # Motor saturation: clip each motor (the paper), or scale all by one factor.
 SATURATIONS = ("clip", "scale")
+
+# Smallest positive damping, mm.  The damped solve takes lambda^2: below
+# 1e-100 mm it is below 1e-200, where a zero row of J (the straight pose)
+# meets w / lambda^2 and the solve overflows (1e-162 .. 1e-155 mm) or
+# divides by zero (lambda^2 = 0 below about 1e-162 mm).  No physical damping
+# is that small; 0 is the undamped solve.  fmu/blocks.h holds the same bound.
+MIN_DAMPING = 1e-100
 
 # Scalar parameters: (lower bound, bound excluded, unit).
 _SCALARS = {
@@ -127,6 +135,14 @@ def validate_params(params: dict, robot: Robot) -> dict:
     for name, (lo, lo_open, unit) in _SCALARS.items():
         if name in out:
             out[name] = check_number(name, out[name], lo, lo_open=lo_open, unit=unit)
+    if out.get("damping", 0.0) != 0.0 and out["damping"] < MIN_DAMPING:
+        raise ParameterError(
+            f"damping must be 0 (no damping) or >= {MIN_DAMPING:g} mm (smaller values "
+            f"underflow when squared), got {params['damping']!r}",
+            name="damping",
+            value=params["damping"],
+            allowed=f"0 or >= {MIN_DAMPING:g} mm",
+        )
     if "compensation" in out:
         out["compensation"] = check_number("compensation", out["compensation"], 0.0, 1.0)
     if "objective" in out:

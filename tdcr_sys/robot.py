@@ -43,9 +43,16 @@ __all__ = [
     "wrap_scalar",
     "bending_functions",
     "beyond_reach",
+    "distance_text",
+    "MAX_LENGTH_MM",
 ]
 
 _SERIES_BELOW = 1e-2
+
+# Longest segment and largest disc, mm (1 km): the kinematics square lengths
+# and sum them (norms, J J^T), so lengths near the float range give inf and
+# NaN tips; this bound leaves 250 orders of magnitude to spare.
+MAX_LENGTH_MM = 1e6
 
 # The constructor arguments of Robot, for callers that take them as keywords.
 ROBOT_FIELDS = (
@@ -196,9 +203,10 @@ def beyond_reach(point, reach: float):
     """How far a point lies from the base, if it is beyond ``reach``; else ``None``.
 
     The tolerance is relative (``reach * (1 + 1e-12)``), so a point exactly on
-    the workspace boundary counts as reachable.  A coordinate beyond the reach
-    decides without computing the (possibly overflowing) norm: the distance
-    is then only known to be more than that coordinate.
+    the workspace boundary counts as reachable.  The distance is
+    :func:`math.hypot`'s, which does not overflow; only for a point whose
+    distance exceeds the float range is it the largest coordinate, a lower
+    bound (``exact`` False).
 
     Parameters
     ----------
@@ -211,14 +219,29 @@ def beyond_reach(point, reach: float):
     -------
     (float, bool) or None
         ``(distance, exact)``, mm: the distance, or a lower bound of it when
-        ``exact`` is False.
+        ``exact`` is False (then the distance is at least that).
     """
     limit = reach * (1.0 + 1e-12)
-    largest = float(np.max(np.abs(point)))
-    if largest > limit:
-        return largest, False
-    dist = float(np.linalg.norm(point))
+    dist = math.hypot(*(float(x) for x in point))  # scaled: no overflow below the float range
+    if math.isinf(dist):
+        return float(np.max(np.abs(point))), False
     return (dist, True) if dist > limit else None
+
+
+def distance_text(dist: float, exact: bool = True) -> str:
+    """A distance of :func:`beyond_reach` for a message: ``"212.132"``, ``"1.41421e+308"``
+    or, for a lower bound, ``"at least 1e+308"`` (mm, unit not included).
+
+    Parameters
+    ----------
+    dist : float
+        The distance, mm.
+    exact : bool, optional
+        False: ``dist`` is a lower bound.
+    """
+    if not exact:
+        return f"at least {dist:g}"
+    return f"{dist:.3f}" if dist < 1e6 else f"{dist:.6g}"
 
 
 class _ChainMemo:
@@ -309,15 +332,18 @@ class Robot:
                 name="segment_lengths",
                 value=self.segment_lengths,
             )
-        if np.any(lengths <= 0):
+        if np.any(lengths <= 0) or np.any(lengths > MAX_LENGTH_MM):
             raise ParameterError(
-                f"segment_lengths must all be > 0 mm, got {tuple(lengths.tolist())}",
+                f"segment_lengths must all be in (0, {MAX_LENGTH_MM:g}] mm, "
+                f"got {tuple(lengths.tolist())}",
                 name="segment_lengths",
                 value=self.segment_lengths,
-                allowed="> 0",
+                allowed=f"(0, {MAX_LENGTH_MM:g}] mm",
             )
         object.__setattr__(self, "segment_lengths", tuple(float(x) for x in lengths))
-        disc = check_number("disc_radius", self.disc_radius, 0.0, lo_open=True, unit="mm")
+        disc = check_number(
+            "disc_radius", self.disc_radius, 0.0, MAX_LENGTH_MM, lo_open=True, unit="mm"
+        )
         d = check_number("d", self.d, 0.0, disc, lo_open=True, hi_open=True, unit="mm")
         theta_max = check_number("theta_max", self.theta_max, 0.0, math.pi, lo_open=True)
         for name, val in (("d", d), ("disc_radius", disc), ("theta_max", theta_max)):

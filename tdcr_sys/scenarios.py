@@ -21,7 +21,7 @@ from typing import ClassVar
 import numpy as np
 
 from tdcr_sys.errors import ParameterError, UnreachableError
-from tdcr_sys.robot import beyond_reach
+from tdcr_sys.robot import beyond_reach, distance_text
 from tdcr_sys.validation import check_array, check_choice, check_number
 
 __all__ = [
@@ -253,6 +253,44 @@ class FunctionTrajectory:
         return self._vec("velocity", (a - b) / (2.0 * h), t)
 
 
+def _spline(t, p, bc):
+    """The C2 cubic spline through the waypoints, refused where it is not finite.
+
+    Times closer than the float range resolves (``1e-310`` s apart) or
+    coordinates near it (``1e308`` mm) give infinite slopes or
+    coefficients: the message names the rows of the first such interval.
+    """
+    from scipy.interpolate import CubicSpline
+
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        h = np.diff(t)
+        slopes = np.diff(p, axis=0) / h[:, None]
+        finite = np.all(np.isfinite(slopes), axis=1)
+        spline = None
+        if finite.all():
+            try:
+                spline = CubicSpline(t, p, axis=0, bc_type=bc)
+            except ValueError:  # SciPy's "`dydx` must contain only finite values"
+                finite[:] = True
+            else:
+                c = spline.c
+                # the value at each interval's end from its start: overflow shows here too
+                ends = ((c[0] * h[:, None] + c[1]) * h[:, None] + c[2]) * h[:, None] + c[3]
+                finite = np.all(np.isfinite(c), axis=(0, 2)) & np.all(np.isfinite(ends), axis=1)
+    if spline is None or not finite.all():
+        # the first interval that overflows, else (SciPy's solve failed) the steepest
+        i = int(np.argmax(~finite)) if not finite.all() else int(np.argmax(np.abs(slopes).max(1)))
+        raise ParameterError(
+            f"waypoint rows {i + 1} and {i + 2} (t = {float(t[i])!r} s and "
+            f"{float(t[i + 1])!r} s) give a path that is not finite: the points are too far "
+            "apart, or the times too close together, for a float (the spline through them "
+            "overflows)",
+            name="waypoints",
+            value=[float(t[i]), float(t[i + 1])],
+        )
+    return spline
+
+
 @dataclass(frozen=True)
 class WaypointTrajectory:
     """Waypoints ``(t, x, y, z)`` interpolated by a C2 cubic spline (scipy).
@@ -283,17 +321,28 @@ class WaypointTrajectory:
     _spline: object = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        from scipy.interpolate import CubicSpline
-
         check_choice("end", self.end, TRAJECTORY_ENDS)
         check_run_name(self.name)
 
-        t = check_array("waypoint times", self.times, what="s")
+        t = check_array("waypoint times", self.times, what="s", finite=False)
         if t.ndim != 1 or t.size < 2:
             raise ParameterError(
                 f"waypoints need at least 2 times, got {t.size}", name="times", value=self.times
             )
-        p = check_array("waypoint points", self.points, (t.size, 3), what="tip positions, mm")
+        p = check_array(
+            "waypoint points", self.points, (t.size, 3), what="tip positions, mm", finite=False
+        )
+        # rows are counted from 1, as in the CSV file without its header
+        bad = ~np.isfinite(t) | ~np.all(np.isfinite(p), axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ParameterError(
+                f"waypoint row {i + 1} is not finite: t = {float(t[i])!r} s, (x, y, z) = "
+                f"({', '.join(repr(float(v)) for v in p[i])}) mm",
+                name="waypoints",
+                value=[float(t[i]), *map(float, p[i])],
+                allowed="finite numbers",
+            )
         steps = np.diff(t)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0))
@@ -304,7 +353,7 @@ class WaypointTrajectory:
         bc = "natural" if t.size > 2 else "not-a-knot"
         object.__setattr__(self, "times", tuple(t.tolist()))
         object.__setattr__(self, "points", tuple(map(tuple, p.tolist())))
-        object.__setattr__(self, "_spline", CubicSpline(t, p, axis=0, bc_type=bc))
+        object.__setattr__(self, "_spline", _spline(t, p, bc))
 
     @classmethod
     def from_csv(cls, path, end: str = "error") -> WaypointTrajectory:
@@ -367,7 +416,13 @@ class WaypointTrajectory:
                 f"trajectory CSV {path.name!r} needs at least 2 rows, got {len(rows)}"
             )
         arr = np.array(rows)
-        return cls(arr[:, 0], arr[:, 1:], name=path.stem or "custom", end=end)
+        try:
+            return cls(arr[:, 0], arr[:, 1:], name=path.stem or "custom", end=end)
+        except ParameterError as exc:
+            # rows are the file's data rows, counted from 1 below the header
+            raise ParameterError(
+                f"trajectory CSV {path.name!r}: {exc}", name=exc.name, value=exc.value
+            ) from None
 
     def covers(self, t: float) -> bool:
         """Whether the path is defined at t (s): always with ``end="hold"``.
@@ -586,6 +641,11 @@ def check_run_name(name) -> str:
     return name
 
 
+def _mm(x: float) -> str:
+    """A coordinate for a message, mm: 3 decimals, or 6 digits for a huge one."""
+    return f"{x:.3f}" if abs(x) < 1e6 else f"{x:.6g}"
+
+
 def check_reachable(trajectory, times, reach: float) -> None:
     """Raise ``UnreachableError`` at the first trajectory point beyond ``reach`` from the base.
 
@@ -604,11 +664,10 @@ def check_reachable(trajectory, times, reach: float) -> None:
             raise ParameterError(f"trajectory position at t = {t:g} s is not 3 finite numbers: {p}")
         beyond = beyond_reach(p, reach)
         if beyond is not None:
-            dist, exact = beyond
-            far = f"{dist:.3f}" if exact else f"more than {dist:g}"
+            far = distance_text(*beyond)
             raise UnreachableError(
                 f"trajectory point unreachable at t = {t:g} s: p_d = "
-                f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) mm is {far} mm from the base, "
+                f"({', '.join(_mm(x) for x in p)}) mm is {far} mm from the base, "
                 f"the robot reaches at most {reach:.3f} mm",
                 name="trajectory",
                 value=tuple(p.tolist()),

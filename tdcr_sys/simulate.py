@@ -232,9 +232,11 @@ def _check_dt_duration(dt, duration, solver, source="", limit=MAX_STEPS):
             else "use a larger dt, or split the run into shorter runs, each started "
             "from the last one's configuration (psi_s)"
         )
+        # every digit up to 1e15 ("40,000,001", not "4e+07", which reads as allowed)
+        count = f"{ratio:,.3f}".rstrip("0").rstrip(".") if ratio < 1e15 else f"{ratio:.3g}"
         raise ParameterError(
-            f"duration / dt = {duration:g} s / {dt:g} s = {ratio:.3g} steps; at most "
-            f"{limit:,} steps are allowed in one run ({limit * dt:g} s at this dt) {why}",
+            f"duration / dt = {duration:.12g} s / {dt:.12g} s = {count} steps; at most "
+            f"{limit:,} steps are allowed in one run ({limit * dt:g} s at this dt): {why}",
             name="duration",
             value=duration,
             allowed=f"duration / dt <= {limit}",

@@ -21,7 +21,16 @@ def register(subparsers) -> None:
             "interconnect, as DOT, SVG, PNG and Mermaid."
         ),
     )
-    p.add_argument("--out", default="diagrams", help="output folder (default: diagrams)")
+    from tdcr_sys.validation import path_text
+
+    p.add_argument(
+        "--out", type=path_text, default="diagrams", help="output folder (default: diagrams)"
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite diagram files in --out that differ from the model",
+    )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument(
         "--table",
@@ -64,6 +73,6 @@ def run(args) -> int:
             return 1
         print(f"{args.out}: every diagram matches the model")
         return 0
-    for path in diagram.write_diagrams(args.out):
+    for path in diagram.write_diagrams(args.out, overwrite=args.force):
         print(path)
     return 0

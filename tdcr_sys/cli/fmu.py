@@ -11,7 +11,7 @@ from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
-from tdcr_sys.validation import finite_float, nonneg_float, positive_float
+from tdcr_sys.validation import finite_float, nonneg_float, path_text, positive_float
 
 __all__ = ["register", "run", "format_check_report"]
 
@@ -48,10 +48,12 @@ def register(subparsers) -> None:
     b = sub.add_parser("build", help="compile and zip the FMU (needs gcc)")
     b.add_argument(
         "--out",
+        type=path_text,
         default=None,
         help=f"output .fmu (default: {DEFAULT_OUT} or build/tdcr_controller.fmu in the current "
         "folder)",
     )
+    b.add_argument("--force", action="store_true", help="overwrite an existing .fmu")
     b.add_argument(
         "--model",
         choices=FMU_MODELS,
@@ -72,7 +74,7 @@ def register(subparsers) -> None:
         help="validate with FMPy and simulate in ME and CS (runs the FMU's code)",
         description=_CHECK_DESCRIPTION,
     )
-    c.add_argument("path", help="the .fmu file")
+    c.add_argument("path", type=path_text, help="the .fmu file")
     c.add_argument("--json", action="store_true", help="print the report as JSON")
     c.set_defaults(func=run)
     from tdcr_sys.cli import fmu_ssp
@@ -92,7 +94,12 @@ def _controller_options(b) -> None:
     g.add_argument("--damping", type=nonneg_float, help="damped least squares lambda, mm")
     g.add_argument("--omega-max", dest="omega_max", type=positive_float, help="rad/s")
     g.add_argument("--saturation", choices=list(SATURATIONS), help="motor saturation")
-    g.add_argument("--trajectory", help="a CSV of waypoints t, x, y, z (s, mm) as the path")
+    g.add_argument(
+        "--trajectory",
+        type=path_text,
+        metavar="FILE.csv",
+        help="a CSV of waypoints t, x, y, z (s, mm) as the path",
+    )
     g.add_argument(
         "--trajectory-end",
         dest="trajectory_end",
@@ -163,8 +170,10 @@ def run(args) -> int:
         (``path``, ``json``) arguments.
     """
     if args.fmu_command == "build":
-        from tdcr_sys.fmi.build import build_fmu
+        from tdcr_sys.cli.main import refuse_existing
+        from tdcr_sys.fmi.build import build_fmu, fmu_file
 
+        refuse_existing([fmu_file(args.out, args.model)], args.force)
         if args.model == "controller":
             print(_build_controller(args))
         else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from tdcr_sys.fmi.description import FMI_VERSIONS
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
-from tdcr_sys.validation import finite_float, nonneg_float, positive_float
+from tdcr_sys.validation import finite_float, nonneg_float, path_text, positive_float
 
 __all__ = ["register", "run"]
 
@@ -32,7 +32,10 @@ def register(sub) -> None:
         help="build the closed loop as an SSP 1.0 package (both FMUs, needs gcc)",
         description=_DESCRIPTION,
     )
-    p.add_argument("--out", default=None, help="output .ssp (default: build/tdcr_loop.ssp)")
+    p.add_argument(
+        "--out", type=path_text, default=None, help="output .ssp (default: build/tdcr_loop.ssp)"
+    )
+    p.add_argument("--force", action="store_true", help="overwrite an existing .ssp")
     p.add_argument("--scenario", choices=list(SCENARIOS), default="circle")
     p.add_argument("--disturbance", choices=list(DISTURBANCES), default="none")
     p.add_argument(
@@ -59,8 +62,10 @@ def register(sub) -> None:
         default="2.0",
         help="FMI version of both FMUs (default 2.0: what libcosim and Ecos run)",
     )
-    p.add_argument("--plant-fmu", help="use this plant FMU instead of building one")
-    p.add_argument("--controller-fmu", help="use this controller FMU instead of building one")
+    p.add_argument("--plant-fmu", type=path_text, help="use this plant FMU instead of building one")
+    p.add_argument(
+        "--controller-fmu", type=path_text, help="use this controller FMU instead of building one"
+    )
     p.set_defaults(func=run)
 
 
@@ -72,8 +77,10 @@ def run(args) -> int:
     args : argparse.Namespace
         Parsed ``fmu build-ssp`` arguments.
     """
-    from tdcr_sys.fmi.ssp import build_ssp
+    from tdcr_sys.cli.main import refuse_existing
+    from tdcr_sys.fmi.ssp import DEFAULT_SSP, build_ssp
 
+    refuse_existing([DEFAULT_SSP if args.out is None else args.out], args.force)
     params = {
         k: getattr(args, k)
         for k in ("kp", "k0", "objective", "damping", "omega_max", "saturation")

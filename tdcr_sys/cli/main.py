@@ -21,7 +21,7 @@ import warnings
 
 from tdcr_sys.errors import TdcrError
 
-__all__ = ["main", "report_error", "Terminated"]
+__all__ = ["main", "report_error", "refuse_existing", "Terminated"]
 
 
 class Terminated(BaseException):
@@ -30,6 +30,38 @@ class Terminated(BaseException):
 
 def _terminate(signum, frame):
     raise Terminated()
+
+
+def refuse_existing(paths, force: bool, where: str = "") -> None:
+    """The overwrite rule of every command that writes: existing outputs need ``--force``.
+
+    Parameters
+    ----------
+    paths : iterable of str or Path
+        The files (or folders) the command is about to write.
+    force : bool
+        Whether ``--force`` was given (then nothing is refused).
+    where : str, optional
+        The option or folder named in the message (e.g. ``"--plot DIR"``).
+
+    Raises
+    ------
+    ResultsExistError
+        If ``force`` is False and any of ``paths`` exists.
+    """
+    from tdcr_sys.errors import ResultsExistError
+
+    if force:
+        return
+    existing = [str(p) for p in paths if os.path.lexists(p)]
+    if existing:
+        shown = ", ".join(existing[:5]) + (
+            f" and {len(existing) - 5} more" if len(existing) > 5 else ""
+        )
+        raise ResultsExistError(
+            f"{where + ': ' if where else ''}{shown} already "
+            f"{'exists' if len(existing) == 1 else 'exist'}; use --force to overwrite"
+        )
 
 
 def report_error(exc: BaseException) -> int:

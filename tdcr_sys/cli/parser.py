@@ -4,8 +4,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 
 __all__ = ["COMMANDS", "Parser", "build_parser"]
+
+# What argparse takes for a negative number, not an option: its own pattern
+# ("-1", "-.5") misses exponents and the IEEE words, so "--kp -1e-3" was
+# "expected one argument" instead of the value's own check ("must be >= 0").
+_NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+)
 
 # Sub-commands in the order ``tdcr-sys --help`` lists them; each is the module
 # ``tdcr_sys.cli.<name>`` with a ``register(subparsers)`` function.
@@ -13,7 +21,15 @@ COMMANDS = ("info", "scenarios", "simulate", "stability", "fmu", "diagram", "stu
 
 
 class Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line on stderr and exit status 2."""
+    """ArgumentParser whose usage errors are one line on stderr and exit status 2.
+
+    Words like ``-1e-3`` or ``-5e1`` are values, not options (no option of
+    ``tdcr-sys`` looks like a number).
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message):  # noqa: D401 - argparse API
         """Print ``message`` as one usage-error line and exit with status 2.

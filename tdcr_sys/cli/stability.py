@@ -13,9 +13,11 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import IK_OBJECTIVES
 from tdcr_sys.validation import check_integer, check_number
 
-__all__ = ["register", "run", "STUDIES", "STUDY_DT"]
+__all__ = ["register", "run", "STUDIES", "STUDY_DT", "FIGURE_PREFIXES"]
 
 STUDIES = ("gains", "path", "saturation")
+# How the names of the figures of --plot begin (the point, the studies and every analysis).
+FIGURE_PREFIXES = ("stability_", "frequency_", "robustness_", "agreement.")
 # Sample time of the gain and saturation studies when the analysed loop is
 # continuous: the paper's 1 ms step.
 STUDY_DT = 1e-3
@@ -147,11 +149,16 @@ def _add_figure_options(p) -> None:
         The ``stability`` parser.
     """
     from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
+    from tdcr_sys.validation import path_text
 
     p.add_argument(
         "--plot",
         metavar="DIR",
+        type=path_text,
         help="write the figures into DIR: stability_point and one per study",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="overwrite figures already in the --plot folder"
     )
     p.add_argument(
         "--figure-format",
@@ -220,14 +227,15 @@ def _checked(args) -> dict:
     from tdcr_sys.plotting.style import check_dpi, check_formats
 
     plot_dir = None
-    if args.plot:
-        plot_dir = Path(args.plot)
-        if plot_dir.exists() and not plot_dir.is_dir():
-            raise ParameterError(f"--plot {args.plot!r} exists and is not a folder", name="--plot")
     figures = {
         "formats": check_formats(args.figure_format, "--figure-format"),
         "dpi": check_dpi(args.dpi, "--dpi"),
     }
+    if args.plot is not None:
+        plot_dir = Path(args.plot)
+        if plot_dir.exists() and not plot_dir.is_dir():
+            raise ParameterError(f"--plot {args.plot!r} exists and is not a folder", name="--plot")
+        _refuse_old_figures(plot_dir, figures["formats"], args.force)
     studies = set(args.study or [])
     if "all" in studies:
         studies = set(STUDIES)
@@ -253,6 +261,26 @@ def _checked(args) -> dict:
         "plot_dir": plot_dir,
         "figures": figures,
     }
+
+
+def _refuse_old_figures(plot_dir: Path, formats, force: bool) -> None:
+    """Refuse, before anything runs, a --plot folder holding figures this command writes.
+
+    The names of the figures are known only once the analyses have run; the
+    ones of every analysis start with :data:`FIGURE_PREFIXES` (a test holds
+    them to what the command writes).
+    """
+    from tdcr_sys.cli.main import refuse_existing
+
+    if not plot_dir.is_dir():
+        return
+    suffixes = tuple(f".{fmt}" for fmt in formats)
+    ours = sorted(
+        p
+        for p in plot_dir.iterdir()
+        if p.name.startswith(FIGURE_PREFIXES) and p.name.endswith(suffixes)
+    )
+    refuse_existing(ours, force, f"--plot {str(plot_dir)!r}")
 
 
 def _no_equilibrium(exc, as_json: bool) -> int:

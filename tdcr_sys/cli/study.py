@@ -13,7 +13,7 @@ import signal
 import sys
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.validation import finite_float, positive_float, positive_int
+from tdcr_sys.validation import finite_float, path_text, positive_float, positive_int
 
 __all__ = ["register", "run"]
 
@@ -42,8 +42,10 @@ def register(subparsers) -> None:
             "SIGTERM stops the workers and keeps the recorded cases (exit status 143)."
         ),
     )
-    r.add_argument("study", metavar="STUDY.toml")
-    r.add_argument("--out", metavar="DIR", help="study folder (resumed if present); required")
+    r.add_argument("study", metavar="STUDY.toml", type=path_text)
+    r.add_argument(
+        "--out", metavar="DIR", type=path_text, help="study folder (resumed if present); required"
+    )
     r.add_argument(
         "--workers", type=positive_int, help="local worker processes (default: CPU count)"
     )
@@ -74,7 +76,7 @@ def register(subparsers) -> None:
     r.add_argument("--dry-run", action="store_true", help="list the cases, run nothing")
     r.set_defaults(func=run)
     q = sub.add_parser("report", help="plots and best/worst table of a study folder")
-    q.add_argument("dir", metavar="DIR")
+    q.add_argument("dir", metavar="DIR", type=path_text)
     q.add_argument("--x", help="heat-map x parameter")
     q.add_argument("--y", help="heat-map y parameter")
     q.add_argument("--rank", metavar="METRIC", help="metric of the best/worst table")

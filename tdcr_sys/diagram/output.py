@@ -8,6 +8,7 @@ be compared with the model byte for byte (:func:`stale_files`).
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from tdcr_sys.diagram.dot import to_dot
@@ -15,6 +16,7 @@ from tdcr_sys.diagram.mermaid import to_mermaid
 from tdcr_sys.diagram.renderer import render
 from tdcr_sys.diagram.systems import FMU_FILE, fmu_loop_system, loop_system, plant_system
 from tdcr_sys.diagram.walk import wiring
+from tdcr_sys.errors import ResultsExistError
 from tdcr_sys.files import atomic_write
 
 __all__ = ["DIAGRAM_NAMES", "diagram_sources", "generate", "write_diagrams", "stale_files"]
@@ -79,21 +81,42 @@ def generate(dt: float = 1e-3, render_images: bool = True) -> dict[str, bytes]:
     return dict(sorted(files.items()))
 
 
-def write_diagrams(out_dir: str | Path = "diagrams") -> list[Path]:
+def write_diagrams(out_dir: str | Path = "diagrams", overwrite: bool = True) -> list[Path]:
     """Write the generated files into a folder, each atomically.
 
     Parameters
     ----------
     out_dir : str or Path, optional
-        Created if missing; existing files of the same names are replaced.
+        Created if missing.
+    overwrite : bool, optional
+        Whether existing files of the same names that differ from the model
+        are replaced (True) or refused (False, before anything is written;
+        a file that already holds the model's bytes is no overwrite).
 
     Returns
     -------
     list of Path
         The files written.
+
+    Raises
+    ------
+    ResultsExistError
+        If ``overwrite`` is False and a file would change.
     """
     files = generate()  # first, so that a missing renderer leaves nothing half-written
     out = Path(out_dir)
+    if not overwrite:
+        changed = [
+            fname
+            for fname, data in files.items()
+            if os.path.lexists(out / fname)
+            and (not (out / fname).is_file() or (out / fname).read_bytes() != data)
+        ]
+        if changed:
+            raise ResultsExistError(
+                f"{str(out)!r} already holds diagram files that differ from the model "
+                f"({', '.join(changed)}); use --force to overwrite"
+            )
     out.mkdir(parents=True, exist_ok=True)
     return [atomic_write(out / fname, data) for fname, data in files.items()]
 

@@ -14,7 +14,7 @@ __all__ = ["COLORS", "REGENERATE_COMMAND", "block_rows", "terminals"]
 
 # The command that rewrites the committed diagrams/ (named in the DOT files
 # and in the freshness check's message).
-REGENERATE_COMMAND = "tdcr-sys diagram --out diagrams/"
+REGENERATE_COMMAND = "tdcr-sys diagram --out diagrams/ --force"
 
 COLORS = {
     "block": "#eef3fb",

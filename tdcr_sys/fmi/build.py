@@ -67,6 +67,7 @@ __all__ = [
     "build_fmu",
     "build_controller_fmu",
     "FMU_MODELS",
+    "fmu_file",
     "compile_sources",
     "write_default_config",
 ]
@@ -231,6 +232,30 @@ def _run_compiler(cmd: list) -> tuple[int, str]:
                 proc.wait()
             raise
     return proc.returncode, stderr
+
+
+def fmu_file(out_path=None, model: str = "plant") -> Path:
+    """The ``.fmu`` file that :func:`build_fmu` (or, for ``model="controller"``,
+    :func:`build_controller_fmu`) writes for its ``out_path`` argument.
+
+    Parameters
+    ----------
+    out_path : str or Path, optional
+        As for :func:`build_fmu`: a ``.fmu`` file, an existing folder, or None.
+    model : {"plant", "controller"}, optional
+        Which FMU.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ParameterError
+        If ``out_path`` is neither a folder nor a ``.fmu`` file.
+    """
+    model = check_choice("model", model, FMU_MODELS)
+    return _out_path(out_path, MODEL_IDENTIFIER if model == "plant" else CONTROLLER_IDENTIFIER)
 
 
 def _out_path(out_path, identifier: str = MODEL_IDENTIFIER) -> Path:

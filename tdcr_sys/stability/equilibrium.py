@@ -34,7 +34,7 @@ import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
-from tdcr_sys.robot import Robot, beyond_reach, wrap_angle
+from tdcr_sys.robot import Robot, beyond_reach, distance_text, wrap_angle
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
 from tdcr_sys.validation import check_array, check_names, check_number
@@ -119,8 +119,7 @@ def check_reachable(robot: Robot, name: str, value) -> np.ndarray:
     reach = robot.reach()
     beyond = beyond_reach(p, reach)
     if beyond is not None:
-        dist, exact = beyond
-        far = f"{dist:.3f}" if exact else f"more than {dist:g}"
+        far = distance_text(*beyond)
         raise UnreachableError(
             f"{name} ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm is unreachable: it is {far} mm "
             f"from the base, the robot reaches at most {reach:.3f} mm",

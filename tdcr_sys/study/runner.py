@@ -27,7 +27,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tdcr_sys.errors import ParameterError, SolverError, ToolNotFoundError
+from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError, ToolNotFoundError
 from tdcr_sys.files import jsonable
 from tdcr_sys.progress import progress_bar
 from tdcr_sys.study.pool import WORKER_DIED, error_text, failure_record, run_local
@@ -75,10 +75,16 @@ def _simulate_kwargs(spec: dict) -> dict:
     return kwargs
 
 
-def _metric_value(v):
-    """A metric as recorded: a JSON number, or None for no (finite) value."""
+def _metric_value(name: str, v):
+    """A metric as recorded: a JSON number, or None where the run has none (never settled).
+
+    An inf or NaN is no value of a run that succeeded (the "no NaN escapes"
+    guarantee): the case fails, naming the metric.
+    """
     v = jsonable(v)
-    return None if isinstance(v, float) and not math.isfinite(v) else v
+    if isinstance(v, float) and not math.isfinite(v):
+        raise NonFiniteError(f"metric {name} is {v}: the run is not finite", value=v)
+    return v
 
 
 def _extract_metrics(metrics: dict, names: list[str]) -> dict:
@@ -87,9 +93,9 @@ def _extract_metrics(metrics: dict, names: list[str]) -> dict:
         v = DERIVED_METRICS[name](metrics) if name in DERIVED_METRICS else metrics[name]
         if isinstance(v, (list, tuple)):
             for i, a in enumerate(v):
-                out[f"{name}[{i}]"] = _metric_value(a)
+                out[f"{name}[{i}]"] = _metric_value(f"{name}[{i}]", a)
         else:
-            out[name] = _metric_value(v)
+            out[name] = _metric_value(name, v)
     return out
 
 
@@ -108,8 +114,9 @@ def run_case(payload: dict) -> dict:
     dict
         ``key``, ``status`` (``"ok"`` or ``"failed"``), ``error``
         (``"Type: message"`` or None), ``metrics`` (name -> value; None
-        for a metric without a finite value) and ``elapsed_s`` (whole
-        case, s).
+        for a metric the run has no value of, e.g. a settling time that
+        never came; an inf or NaN metric fails the case) and ``elapsed_s``
+        (whole case, s).
     """
     from tdcr_sys.simulate import simulate
 

@@ -775,9 +775,15 @@ def load_study(path) -> Study:
     FileNotFoundError
         If the file does not exist.
     ParameterError
-        For invalid TOML or an invalid study, naming the file and the key.
+        For a folder, invalid TOML or an invalid study, naming the file and the key.
     """
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise ParameterError(
+            f"study file {str(path)!r} is not a file (a folder?): give the study's .toml file",
+            name="study",
+            value=str(path),
+        )
     if not path.is_file():
         raise FileNotFoundError(f"study file {str(path)!r} does not exist")
     try:

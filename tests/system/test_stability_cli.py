@@ -125,7 +125,7 @@ def test_cli_studies_write_plots(tmp_path, capsys):
         (["--dt", "1e300"], "--dt must be 0 (continuous) or in [1e-05, 1] s"),
         (["--dt", "2"], "--dt must be 0 (continuous) or in [1e-05, 1] s"),
         (["--dt", "1e-9"], "--dt must be 0 (continuous) or in [1e-05, 1] s"),
-        (["--target", "1e308", "0", "90"], "is unreachable: it is more than 1e+308 mm"),
+        (["--target", "1e308", "0", "90"], "is unreachable: it is 1e+308 mm"),
         (["--t-max", "1e300"], "--t-max must be in (0, 6666.67] s"),
         (["--psi0", "1e308", "0", "0", "0", "0", "0"], "--psi0[0] must be in [-6.28319"),
         (["--start", "0", "0", "0", "0", "0", "1e308"], "--start[5] must be in [-6.28319"),

@@ -324,3 +324,39 @@ def test_written_out_least_norm_solve_is_the_general_one_bit_for_bit():
             # and it is the least-norm solution (the check above can fail)
             assert np.allclose(mine, np.linalg.pinv(jac) @ w, rtol=1e-6, atol=1e-9)
     assert full == 40
+
+
+def _damped_reference(jac, w, damping):
+    """argmin |J x - w|^2 + lambda^2 |x|^2 from the SVD J = U S V^T: the filter factors
+    s / (s^2 + lambda^2) on U^T w (no J J^T, no Cholesky; a zero s gives 0)."""
+    u, s, vt = np.linalg.svd(np.asarray(jac, dtype=float), full_matrices=False)
+    with np.errstate(over="ignore"):
+        filt = np.where(s > 0, s / (s * s + damping * damping), 0.0)
+    return vt.T @ (filt * (u.T @ w))
+
+
+@pytest.mark.parametrize("damping", [1e-100, 1e-60, 1e-12, 1e-3, 1.0, 1e3, 1e100, 1e300])
+def test_the_damped_solve_is_finite_and_right_for_every_accepted_damping(damping):
+    """From the smallest damping the validator accepts up to huge ones, at the straight
+    pose (J has a zero row) and at bent ones: finite, and the damped least-squares solution."""
+    from tdcr_sys.parameters import MIN_DAMPING, validate_params
+
+    assert validate_params({"damping": damping}, ROBOT)["damping"] == damping >= MIN_DAMPING
+    w = np.array([3.0, -2.0, 1.0])
+    for psi in [np.zeros(6), np.array([0.0, 0.3, 0.0, -1.0, 0.0, 2.0]), bent_psi(), bent_psi()]:
+        jac = ROBOT.task_jacobian(psi)
+        got = np.array(blocks.pseudo_inverse_apply(jac.tolist(), w.tolist(), damping))
+        want = _damped_reference(jac, w, damping)
+        assert np.all(np.isfinite(got)), (psi, got)
+        assert np.allclose(got, want, rtol=1e-9, atol=1e-12 * np.linalg.norm(want)), (psi, got)
+
+
+@pytest.mark.parametrize("damping", [1e-101, 1e-155, 1e-160, 1e-200, 1e-308, 5e-324])
+def test_a_damping_too_small_to_square_is_refused(damping):
+    """Below MIN_DAMPING lambda^2 underflows: the straight pose divided by zero
+    (ZeroDivisionError) or gave NaN. Such a damping is refused, naming the range."""
+    from tdcr_sys.errors import ParameterError
+    from tdcr_sys.simulate import simulate
+
+    with pytest.raises(ParameterError, match=r"damping must be 0 \(no damping\) or >= 1e-100 mm"):
+        simulate("circle", duration=0.01, damping=damping)

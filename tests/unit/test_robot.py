@@ -999,6 +999,11 @@ INVALID = [
     (dict(segment_lengths=[]), r"segment_lengths"),
     (dict(segment_lengths=(50.0, NAN, 50.0)), r"segment_lengths"),
     (dict(segment_lengths=(INF, 50.0, 50.0)), r"segment_lengths"),
+    # lengths whose squares overflow gave inf/NaN tips and "ok" runs with inf errors
+    (dict(segment_lengths=(1e300, 1e300, 1e300)), r"segment_lengths must all be in \(0, 1e\+06\]"),
+    (dict(segment_lengths=(1e308, 1e308, 1e308)), r"segment_lengths"),
+    (dict(segment_lengths=(50.0, 2e6, 50.0)), r"segment_lengths"),
+    (dict(disc_radius=1e300, d=1.0), r"disc_radius"),
     (dict(d=5.0), r"^d\b"),
     (dict(d=6.0), r"^d\b"),
     (dict(d=0.0), r"^d\b"),
@@ -1356,3 +1361,16 @@ def test_chain_without_rotation_has_the_same_tip_and_columns():
         assert _bits(robot._chain(p, False, False)[1]) == _bits(full[1])
         assert robot._chain(p, False)[2] == []
         assert np.allclose(robot.forward(p)[:3, :3], full[0], rtol=0, atol=1e-15)
+
+
+def test_the_longest_robot_stays_finite():
+    """At MAX_LENGTH_MM (1 km segments) the kinematics are still far from overflow."""
+    from tdcr_sys.robot import MAX_LENGTH_MM
+
+    robot = Robot(segment_lengths=(MAX_LENGTH_MM,) * 3)
+    rng = np.random.default_rng(3)
+    for psi in [np.zeros(6), *rng.uniform(-3, 3, (20, 6))]:
+        psi[0::2] = np.abs(psi[0::2])
+        assert np.all(np.isfinite(robot.tip(psi)))
+        assert np.all(np.isfinite(robot.task_jacobian(psi)))
+        assert np.all(np.isfinite(robot.tendon_lengths(psi)))

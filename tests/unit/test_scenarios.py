@@ -2,6 +2,7 @@
 
 import math
 import string
+import warnings
 
 import numpy as np
 import pytest
@@ -124,8 +125,11 @@ def test_a_huge_trajectory_point_is_unreachable_without_overflow():
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(UnreachableError, match=r"is more than 1e\+308 mm from the base"):
+        with pytest.raises(UnreachableError, match=r"is 1.41421e\+308 mm from the base"):
             check_reachable(StaticPoint((1e308, 1e308, 0.0)), [0.0], 150.0)
+        # a distance beyond the float range: the largest coordinate, a lower bound
+        with pytest.raises(UnreachableError, match=r"is at least 1.5e\+308 mm from the base"):
+            check_reachable(StaticPoint((1.5e308, 1.5e308, 0.0)), [0.0], 150.0)
 
 
 def test_every_trajectory_has_the_name_its_runs_go_by(tmp_path):
@@ -178,3 +182,32 @@ def test_a_run_longer_than_its_path_is_refused_with_both_durations():
     res = simulate(trajectory=WaypointTrajectory([0, 0.2], pts, end="hold"), duration=0.3)
     assert np.allclose(res.outputs["p_d"][:, 200:], np.array(pts[-1])[:, None])
     assert res.params["trajectory_end"] == "hold" and res.name == "custom"
+
+
+@pytest.mark.parametrize(
+    "rows, says",
+    [
+        # times 1e-310 s apart: the slope overflowed inside SciPy ("dydx must contain only
+        # finite values", a traceback)
+        ([(0.0, 50, 0, 90), (1e-310, 50, 1, 90)], r"rows 1 and 2 \(t = 0.0 s and 1e-310 s\)"),
+        ([(0.0, 50, 0, 90), (1.0, 1e308, 0, 90), (2.0, 50, 0, 90)], r"rows 1 and 2"),
+        (
+            [(0.0, 50, 0, 90), (1.0, 50, 0, 90), (2.0, 50, 0, 1e308), (3.0, 50, 0, 90)],
+            r"rows 2 and 3",
+        ),
+        # a NaN: the message named the whole array, cut at its first line, not the row
+        ([(0.0, 50, 0, 90), (1.0, float("nan"), 0, 90), (2.0, 50, 0, 90)], r"row 2 is not finite"),
+        ([(0.0, 50, 0, 90), (float("inf"), 50, 0, 90)], r"row 2 is not finite"),
+    ],
+)
+def test_waypoints_a_float_cannot_carry_name_their_rows(tmp_path, rows, says):
+    from tdcr_sys.errors import ParameterError
+    from tdcr_sys.scenarios import WaypointTrajectory
+
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y,z\n" + "".join(",".join(map(repr, r)) + "\n" for r in rows))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError, match=says) as info:
+            WaypointTrajectory.from_csv(path)
+    assert "\n" not in str(info.value) and "'path.csv'" in str(info.value)

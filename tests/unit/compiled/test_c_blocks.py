@@ -221,6 +221,33 @@ def test_pseudo_inverse_apply_branches_bit_identical(clib, rng, pinv_calls):
         assert fallback.any() == (damping == 0.0)
 
 
+@pytest.mark.parametrize("damping", [1e-100, 1e-60, 1e-3, 1e150, 1e300])
+def test_tiny_and_huge_dampings_bit_identical_and_finite(clib, rng, damping):
+    """The damped branch from MIN_DAMPING up, at the straight pose (J has zero rows, where a
+    squared damping that underflowed divided by zero) and at random poses."""
+    psi = configurations(rng, 200)
+    psi[:20] = 0.0
+    _, jac = cblocks.chain(ROBOT, psi)
+    w = rng.normal(size=(len(jac), 3))
+    expected = np.array(
+        [pyblocks.pseudo_inverse_apply(j.tolist(), x.tolist(), damping) for j, x in zip(jac, w)]
+    )
+    got = cblocks.pseudo_inverse_apply(jac, w, damping)
+    assert np.all(np.isfinite(got))
+    assert np.array_equal(got, expected)
+
+
+def test_the_smallest_damping_is_the_same_in_c():
+    import re
+
+    from tdcr_sys.fmi.build import FMU_SOURCE_DIR
+    from tdcr_sys.parameters import MIN_DAMPING
+
+    header = (FMU_SOURCE_DIR / "blocks.h").read_text()
+    value = re.search(r"#define TDCR_MIN_DAMPING (\S+)", header).group(1)
+    assert float(value) == MIN_DAMPING
+
+
 # -------------------------------------------------------------- tendon map
 
 

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 
 import pytest
-from support.fmu import edited_fmu
+from support.fmu import edited_fmu, replaced_member
 
 from tdcr_sys import fmi as tfmi
 from tdcr_sys.errors import FmuError
@@ -65,3 +66,29 @@ def test_check_fmu_checks_the_initial_state(fmu_path, tmp_path):
 def test_check_fmu_of_a_missing_file_raises(tmp_path):
     with pytest.raises(FileNotFoundError, match="no FMU file"):
         tfmi.check_fmu(tmp_path / "missing.fmu")
+
+
+def test_a_failing_check_leaves_no_extracted_copy_and_no_changed_folder(
+    fmu_path, tmp_path, monkeypatch
+):
+    """A broken binary fails both modes with the loader's complaint, not a FileNotFoundError
+    for the FMU (FMPy stayed in the binary's folder after the failed load, and the relative
+    path then led nowhere), and no extraction folder stays behind."""
+    import tempfile
+    import zipfile
+
+    with zipfile.ZipFile(fmu_path) as zf:
+        binary = next(n for n in zf.namelist() if n.endswith(".so"))
+    broken = replaced_member(fmu_path, tmp_path / "broken.fmu", binary, b"\x7fELF not a library")
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    monkeypatch.chdir(tmp_path)
+    report = tfmi.check_fmu("broken.fmu")
+    assert not report["ok"]
+    for mode in ("ModelExchange", "CoSimulation"):
+        error = report["modes"][mode]["error"]
+        assert "FileNotFoundError" not in error and "shared library" in error, error
+    assert os.getcwd() == str(tmp_path)
+    assert list(scratch.iterdir()) == []
+    assert broken.exists()

@@ -54,6 +54,11 @@ PARAMETER_CASES = {
     ),
     "k0 < 0": ({"k0": -0.5}, "k0 must be >= 0", lambda: controller_start_values(k0=-0.5)),
     "damping < 0": ({"damping": -1.0}, "damping", lambda: controller_start_values(damping=-1)),
+    "damping too small to square": (
+        {"damping": 1e-200},
+        "damping must be 0 or >= 1e-100",
+        lambda: controller_start_values(damping=1e-200),
+    ),
     "omega_max 0": (
         {"omega_max": 0.0},
         "omega_max must be > 0",

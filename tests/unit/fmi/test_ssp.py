@@ -343,3 +343,34 @@ def test_jacobi_plant_steps_by_the_masters_step_sizes(robot):
         assert np.array_equal(q_next, q + sizes[k] * u)
         q = q_next
     assert np.array_equal(block._rhs(3 * DT, q, u), q + DT * u)  # past the clock: dt
+
+
+@pytest.mark.parametrize(
+    "kwargs, says",
+    [
+        ({"dt": 1e-320}, "steps are allowed"),
+        ({"dt": 1e308}, "whole multiple of dt"),
+        ({"duration": 0.0015}, "whole multiple of dt"),
+        ({"duration": 1e308}, "steps are allowed"),
+        ({"kp": 1e308}, "non-finite"),
+        ({"out": "loop.zip"}, r"ends in \.ssp"),
+    ],
+)
+def test_build_ssp_refuses_what_simulate_refuses_before_building(
+    tmp_path, monkeypatch, kwargs, says
+):
+    """These made a package that simulate refuses (libcosim then aborted, exit 134):
+    refused before an FMU is compiled."""
+    from tdcr_sys.errors import TdcrError
+    from tdcr_sys.fmi import build as fmu_build
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    def no_build(*args, **kw):
+        raise AssertionError("an FMU was built before the settings were checked")
+
+    monkeypatch.setattr(fmu_build, "build_fmu", no_build)
+    monkeypatch.setattr(fmu_build, "build_controller_fmu", no_build)
+    kwargs = {"out": tmp_path / "loop.ssp", **kwargs}
+    with pytest.raises(TdcrError, match=says):
+        build_ssp(**kwargs)
+    assert list(tmp_path.iterdir()) == []

@@ -64,9 +64,9 @@ def test_analyze_refuses_out_of_range_values_before_the_search(no_work, kwargs, 
 
 @pytest.mark.parametrize("target", [(1e308, 0.0, 90.0), (1e308, 1e308, 1e308), (-1e200, 0, 0)])
 def test_a_huge_target_is_refused_by_value_without_overflow(no_work, target):
-    # The distance of (1e308, 0, 90) overflows; the coordinate alone decides.
+    # The norm of (1e308, 0, 90) overflows; math.hypot's does not.
     with np.errstate(all="raise"):
-        with pytest.raises(UnreachableError, match="more than .* mm from the base") as info:
+        with pytest.raises(UnreachableError, match=r"it is \S+ mm from the base") as info:
             st.find_equilibrium(target=target)
     assert "inf" not in str(info.value) and "150.000 mm" in str(info.value)
 

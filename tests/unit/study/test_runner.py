@@ -73,3 +73,31 @@ def test_montecarlo_reproducible_across_worker_counts(tmp_path):
     assert [r["sample"] for r in rows] == list(range(6))
     assert len({r["dist_amplitude"] for r in rows}) == 6
     assert len({r["max_error_mm"] for r in rows}) > 1
+
+
+def test_a_case_that_is_not_finite_fails(monkeypatch):
+    """segment_lengths = 1e300 mm gave status "ok" with blank metrics (the inf errors were
+    recorded as None); the case is refused (the robot's length bound), and an inf metric
+    of any other cause fails the case too."""
+    import math
+
+    from tdcr_sys.simulate import simulate as real_simulate
+
+    base = {"scenario": "circle", "disturbance": "none", "dt": 1e-3, "duration": 0.01}
+    base |= {"solver": "fixed", "psi_s": None, "params": {}}
+    payload = {"key": "k", "metrics": ["max_error_mm", "settling_time_s"]}
+    huge = {**base, "params": {"segment_lengths": [1e300] * 3}}
+    rec = runner.run_case({**payload, "spec": huge})
+    assert rec["status"] == "failed" and "segment_lengths" in rec["error"], rec
+
+    def inf_error(**kwargs):
+        res = real_simulate(**kwargs)
+        res.metrics["max_error_mm"] = math.inf
+        return res
+
+    import importlib
+
+    monkeypatch.setattr(importlib.import_module("tdcr_sys.simulate"), "simulate", inf_error)
+    rec = runner.run_case({**payload, "spec": base})
+    assert rec["status"] == "failed", rec
+    assert "NonFiniteError: metric max_error_mm is inf" in rec["error"]
