@@ -232,10 +232,13 @@ def open_fmi3(unzipped, kind, logged: Fmi3Log | None = None, logging_on=True, to
 
 
 def run_importer(script: str, fmu: Path, tmp_path: Path, case: dict, env=None) -> np.ndarray:
-    """The rows an importer script prints (its last stdout line, JSON) for ``case``.
+    """The rows an importer script prints (a JSON list on one stdout line) for ``case``.
 
     The script runs in a subprocess as ``python importer.py FMU case.json``
     (an importer that crashes takes only that process down); it must exit 0.
+    The importer's own C code prints too (Ecos: "Loading FMI version 3..."),
+    from a buffer of its own that may reach stdout after the script's line:
+    the rows are the last line that is a JSON list, not the last line.
     """
     (tmp_path / "case.json").write_text(json.dumps(case))
     (tmp_path / "importer.py").write_text(script)
@@ -247,7 +250,18 @@ def run_importer(script: str, fmu: Path, tmp_path: Path, case: dict, env=None) -
         env=env,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+    return np.array(json_rows(proc.stdout))
+
+
+def json_rows(stdout: str) -> list:
+    """The last line of ``stdout`` that is a JSON list (see :func:`run_importer`)."""
+    for line in reversed(stdout.splitlines()):
+        if line.lstrip().startswith("["):
+            try:
+                return json.loads(line)
+            except ValueError:
+                continue
+    raise AssertionError(f"no JSON rows in the importer's output: {stdout[-2000:]!r}")
 
 
 # ------------------------------------------------------- FMU binaries

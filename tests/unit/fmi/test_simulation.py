@@ -315,3 +315,21 @@ def test_fmu_manipulation_toolbox_checker(fmu_path, fmi_version, tmp_path):
                 data = data.replace(b'name="p[1]"', b'name="p[0]"')
             dst.writestr(item, data)
     assert _fmutool(broken).returncode != 0
+
+
+def test_importer_rows_are_found_among_the_importers_own_lines(tmp_path):
+    """Ecos's C code prints "Loading FMI version 3..." from its own stdio buffer, flushed at
+    exit: sometimes after the script's JSON line, which then was not the last line."""
+    from support.fmu import run_importer
+
+    script = textwrap.dedent(
+        """
+        import ctypes, json, sys
+        print(json.dumps([[1.0, 2.0], [3.0, 4.0]]), flush=True)
+        # C stdio, buffered, written at exit as Ecos's loader message is
+        libc = ctypes.CDLL(None)
+        libc.printf(b"Loading FMI version 3...\\n")
+        """
+    )
+    rows = run_importer(script, tmp_path / "none.fmu", tmp_path, {})
+    assert rows.tolist() == [[1.0, 2.0], [3.0, 4.0]]
