@@ -6,14 +6,21 @@ FMU: check only FMUs you trust.
 
 from __future__ import annotations
 
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS
 from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
-from tdcr_sys.validation import finite_float, nonneg_float, path_text, positive_float
+from tdcr_sys.validation import (
+    finite_float,
+    nonneg_float,
+    path_text,
+    positive_float,
+    positive_int,
+)
 
-__all__ = ["register", "run", "format_check_report"]
+__all__ = ["register", "run", "format_check_report", "format_package_report"]
 
 _WARNING = (
     "Warning: an FMU is a program. 'fmu check' and 'simulate --plant fmu' load the binary "
@@ -74,8 +81,25 @@ def register(subparsers) -> None:
         help="validate with FMPy and simulate in ME and CS (runs the FMU's code)",
         description=_CHECK_DESCRIPTION,
     )
-    c.add_argument("path", type=path_text, help="the .fmu file")
+    c.add_argument(
+        "path",
+        type=path_text,
+        help="the .fmu file, or an .ssp package (its .ssd against the SSP 1.0 schema, its "
+        "connections and parameters, and every FMU in it)",
+    )
     c.add_argument("--json", action="store_true", help="print the report as JSON")
+    c.add_argument(
+        "--run",
+        choices=("libcosim", "ecos"),
+        help="an .ssp only: also run it in this importer and compare the plant's tip step by "
+        "step with the Python loop as a fixed-step master runs it",
+    )
+    c.add_argument(
+        "--steps",
+        type=positive_int,
+        default=1000,
+        help="steps of --run (default 1000, at most the package's stop time)",
+    )
     c.set_defaults(func=run)
     from tdcr_sys.cli import fmu_ssp
 
@@ -159,6 +183,40 @@ def format_check_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def format_package_report(report: dict) -> str:
+    """The text of a :func:`check_package` report: verdict, package, each FMU, the run.
+
+    Parameters
+    ----------
+    report : dict
+        The report.
+    """
+    lines = [f"{report['path']}: {'OK' if report['ok'] else 'FAILED'} (SSP package)"]
+    lines += [f"  package: {problem}" for problem in report["problems"]]
+    pkg = report["package"]
+    if pkg is not None:
+        comps = ", ".join(f"{n} ({s})" for n, s in pkg["components"].items())
+        lines.append(
+            f"  package: SSP 1.0 schema, {pkg['connections']} connections and "
+            f"{sum(pkg['parameters'].values())} parameters checked; components {comps}"
+        )
+    for name, rep in report["fmus"].items():
+        sub = format_check_report(rep).splitlines()
+        lines.append(f"  {name}: {sub[0]}")
+        lines += [f"  {ln}" for ln in sub[1:]]
+    run = report.get("run")
+    if run is not None:
+        if "max_error" in run:
+            detail = (
+                f"{run['steps']} steps of {run['dt']:g} s, max |plant tip - Python Jacobi "
+                f"loop| = {run['max_error']:.3g} mm"
+            )
+        else:
+            detail = run["error"].splitlines()[0]
+        lines.append(f"  run in {run['importer']}: {'ok' if run['ok'] else 'FAILED'} ({detail})")
+    return "\n".join(lines)
+
+
 def run(args) -> int:
     """Build or check; return exit status 0 (check: 1 if the FMU fails it).
 
@@ -180,8 +238,19 @@ def run(args) -> int:
             print(build_fmu(args.out, fmi_version=args.fmi_version))
         return 0
     from tdcr_sys.files import to_json
-    from tdcr_sys.fmi.check import check_fmu
+    from tdcr_sys.fmi.ssp_check import check_package, is_ssp
 
-    report = check_fmu(args.path)
-    print(to_json(report) if args.json else format_check_report(report))
+    if is_ssp(args.path):
+        report = check_package(args.path, importer=args.run, steps=args.steps)
+        text = format_package_report
+    else:
+        if args.run is not None:
+            raise ParameterError(
+                "--run runs an SSP package; for an FMU, fmu check runs both interfaces itself",
+                name="--run",
+            )
+        from tdcr_sys.fmi.check import check_fmu
+
+        report, text = check_fmu(args.path), format_check_report
+    print(to_json(report) if args.json else text(report))
     return 0 if report["ok"] else 1

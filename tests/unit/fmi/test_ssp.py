@@ -374,3 +374,71 @@ def test_build_ssp_refuses_what_simulate_refuses_before_building(
     with pytest.raises(TdcrError, match=says):
         build_ssp(**kwargs)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def loop_ssp(loop_fmus, tmp_path_factory):
+    """The loop's package with a parameter set that differs from the controller's starts."""
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    plant, ctrl = loop_fmus
+    out = tmp_path_factory.mktemp("loop") / "loop.ssp"
+    return build_ssp(
+        out, plant_fmu=plant, controller_fmu=ctrl, kp=20.0, psi_s=[0.1, 0, 0, 0, 0, 0]
+    )
+
+
+def test_fmu_check_checks_an_ssp_package(cli, loop_ssp):
+    """`fmu check x.ssp` failed with FMPy's "no item named modelDescription.xml"."""
+    import json
+
+    proc = cli("fmu", "check", str(loop_ssp), timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.splitlines()[0] == f"{loop_ssp}: OK (SSP package)"
+    assert "27 connections" in proc.stdout
+    report = json.loads(cli("fmu", "check", str(loop_ssp), "--json", timeout=300).stdout)
+    assert report["kind"] == "ssp" and report["ok"]
+    assert set(report["fmus"]) == {"plant", "controller"}
+    assert report["fmus"]["plant"]["path"] == "resources/tdcr_plant.fmu"
+    assert all(r["ok"] for r in report["fmus"].values())
+
+
+def test_fmu_check_fails_a_broken_package(cli, loop_ssp, tmp_path):
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(loop_ssp) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == SSD_NAME:
+                data = data.replace(b'endConnector="q_dot[2]"', b'endConnector="qdot[2]"')
+            dst.writestr(item, data)
+    proc = cli("fmu", "check", str(bad), timeout=300)
+    assert proc.returncode == 1
+    assert "FAILED (SSP package)" in proc.stdout and "no variable 'qdot[2]'" in proc.stdout
+    # --run is for packages
+    fmu = tmp_path / "plant.fmu"
+    with zipfile.ZipFile(loop_ssp) as zf:
+        fmu.write_bytes(zf.read("resources/tdcr_plant.fmu"))
+    proc = cli("fmu", "check", str(fmu), "--run", "libcosim")
+    assert proc.returncode == 2 and "--run runs an SSP package" in proc.stderr
+
+
+@pytest.mark.parametrize("importer", ["libcosim", "ecos"])
+def test_fmu_check_runs_a_package_against_the_python_loop(cli, loop_ssp, importer):
+    """The run follows the package's parameter set (kp 20 and the plant's psi_s, not the
+    controller FMU's start values): equal to the Python Jacobi loop on the master's clock."""
+    import json
+
+    module = {"libcosim": "libcosimpy", "ecos": "ecospy"}[importer]
+    if importlib.util.find_spec(module) is None:
+        pytest.skip(f"{module} is not installed")
+    args = ["fmu", "check", str(loop_ssp), "--run", importer, "--steps", "300", "--json"]
+    proc = cli(*args, timeout=600)
+    report = json.loads(proc.stdout)
+    assert report["run"] == {
+        "importer": importer,
+        "steps": 300,
+        "dt": 0.001,
+        "max_error": 0.0,
+        "ok": True,
+    }, report["run"]
+    assert proc.returncode == 0
