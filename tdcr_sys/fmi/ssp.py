@@ -17,7 +17,9 @@ Structure and Parameterization 1.0) beside them, zipped as one ``.ssp``:
   set named at ``init(parameter_set=...)``;
 * a ``DefaultExperiment`` (start 0, stop the run's duration) with the OSP
   annotation of a fixed-step algorithm of ``dt`` (libcosim's ``cosim run``
-  reads it; Ecos takes the step size as an argument).
+  reads it; Ecos takes the step size as an argument), and on the system
+  OMSimulator's annotation of a fixed-step master of ``dt``
+  (``oms:FixedStepMaster``; OMSimulator refuses a system without one).
 
 Before zipping, :func:`check_ssp` reads every component's model
 description and refuses a missing FMU, a connector or connection naming a
@@ -66,6 +68,8 @@ _NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    # OMSimulator's namespace name (an identifier: nothing is fetched from it)
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 # FMI type names (FMI 2 element names; FMI 3's Float64 is a Real here) -> SSP 1.0 type
 _SSP_TYPES = {
@@ -181,7 +185,7 @@ def render_ssd(
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<ssd:SystemStructureDescription "
-        + " ".join(f'xmlns:{k}="{v}"' for k, v in _NS.items() if k != "osp")
+        + " ".join(f'xmlns:{k}="{v}"' for k, v in _NS.items() if k not in ("osp", "oms"))
         + f' version="1.0" name={quoteattr(name)}>',
         f"  <ssd:System name={quoteattr(name)}>",
         "    <ssd:Elements>",
@@ -198,6 +202,17 @@ def render_ssd(
     stop = "" if stop_time is None else f' stopTime="{float(stop_time)!r}"'
     lines += [
         "    </ssd:Connections>",
+        # OMSimulator chooses its master from its own annotation of the system (without
+        # it, it refuses the package and aborts): a fixed-step master of dt
+        "    <ssd:Annotations>",
+        f'      <ssc:Annotation type="org.openmodelica" xmlns:oms="{_NS["oms"]}">',
+        "        <oms:Annotations>",
+        "          <oms:SimulationInformation>",
+        f'            <oms:FixedStepMaster description="oms-ma" stepSize="{dt!r}"/>',
+        "          </oms:SimulationInformation>",
+        "        </oms:Annotations>",
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
         "  </ssd:System>",
         f'  <ssd:DefaultExperiment startTime="0.0"{stop}>',
         "    <ssd:Annotations>",

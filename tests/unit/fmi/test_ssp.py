@@ -442,3 +442,25 @@ def test_fmu_check_runs_a_package_against_the_python_loop(cli, loop_ssp, importe
         "ok": True,
     }, report["run"]
     assert proc.returncode == 0
+
+
+def test_the_system_carries_omsimulators_fixed_step_master(two_ssp):
+    """OMSimulator picks its master from its own annotation of the system; without one it
+    refused the package and aborted. The annotation keeps the .ssd valid SSP 1.0."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(two_ssp) as zf:
+        text = zf.read(SSD_NAME).decode()
+    validate_ssd(text)
+    root = ET.fromstring(text)
+    ns = {
+        "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+        "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    }
+    system = root.find("ssd:System", ns)
+    annotation = system.find("ssd:Annotations/ssc:Annotation", ns)
+    assert annotation.get("type") == "org.openmodelica"
+    masters = [el for el in annotation.iter() if el.tag.endswith("}FixedStepMaster")]
+    assert len(masters) == 1
+    assert masters[0].get("description") == "oms-ma"
+    assert float(masters[0].get("stepSize")) == DT
