@@ -682,3 +682,8 @@ static void fmu_get_derivatives(const FmuModel *m, double dx[]) {
     (void)m;
     (void)dx;
 }
+
+static int fmu_past_limit(const FmuModel *m) {
+    (void)m;
+    return 0; /* no states */
+}

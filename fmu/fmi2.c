@@ -41,6 +41,7 @@
  *   fmu_step(m, t, h, msg, n)            advance from t to t + h
  *   fmu_state_index(vr), fmu_get_states(m, x), fmu_set_states(m, x, msg, n),
  *   fmu_get_derivatives(m, dx)           the continuous states (FMU_NX)
+ *   fmu_past_limit(m)                    the state is past the bending limit
  */
 #include "tdcr_config.h"
 #if defined(TDCR_FMU_CONTROLLER)
@@ -91,7 +92,58 @@ typedef struct {
     double stop_time;     /* s */
     int warned_stop_time; /* fmi2SetTime past stopTime was logged */
     char *resources;      /* the resources folder as a path, or NULL */
+    int limit_reported;   /* the accepted state's bending past theta_max was logged */
+    char limit_msg[512];  /* why the last state set is past the limit */
+    unsigned alive;       /* INSTANCE_ALIVE until freed */
+    void *next_dead;      /* the next freed instance kept for reuse */
 } Instance;
+/*
+ * A freed instance is not given back to malloc but kept, marked dead, for
+ * the next instantiation: a call with a freed instance (undefined by the
+ * standard) then finds a dead instance and returns an error instead of
+ * reading memory that may be unmapped, and a second free is a no-op.  The
+ * memory kept is that of the most instances alive at once.
+ */
+#define INSTANCE_ALIVE 0x74646372u /* "tdcr" */
+static Instance *dead_instances; /* linked through next_dead */
+static int dead_lock;
+
+static void lock_dead(void) {
+    while (__atomic_test_and_set(&dead_lock, __ATOMIC_ACQUIRE)) {
+    }
+}
+
+static void unlock_dead(void) { __atomic_clear(&dead_lock, __ATOMIC_RELEASE); }
+
+static Instance *new_instance(void) {
+    lock_dead();
+    Instance *inst = dead_instances;
+    if (inst != NULL) dead_instances = (Instance *)inst->next_dead;
+    unlock_dead();
+    if (inst != NULL) {
+        memset(inst, 0, sizeof *inst);
+    } else {
+        inst = (Instance *)calloc(1, sizeof(Instance));
+        if (inst == NULL) return NULL;
+    }
+    inst->alive = INSTANCE_ALIVE;
+    return inst;
+}
+
+static void drop_instance(Instance *inst) {
+    inst->alive = 0;
+    lock_dead();
+    inst->next_dead = dead_instances;
+    dead_instances = inst;
+    unlock_dead();
+}
+
+/* The instance behind a handle, or NULL for NULL and for a freed instance. */
+static Instance *live(void *handle) {
+    Instance *inst = (Instance *)handle;
+    return inst != NULL && inst->alive == INSTANCE_ALIVE ? inst : NULL;
+}
+
 
 static void log_msg(Instance *inst, fmi2Status status, const char *category, const char *fmt, ...) {
     if (inst == NULL || inst->cb.logger == NULL) return;
@@ -142,7 +194,7 @@ static const char *mode_name(int mode) {
 
 /* The instance pointer, or NULL (and a log line) if the call is not allowed now. */
 static Instance *allowed(fmi2Component c, int mask, const char *fn) {
-    Instance *inst = (Instance *)c;
+    Instance *inst = live(c);
     if (inst == NULL) return NULL;
     if (!(inst->mode & mask)) {
         LOG_ERROR(inst, "%s: not allowed in state %s", fn, mode_name(inst->mode));
@@ -170,6 +222,7 @@ static void set_start_values(Instance *inst) {
     inst->stop_time_defined = 0;
     inst->stop_time = 0.0;
     inst->warned_stop_time = 0;
+    inst->limit_reported = 0;
 }
 
 /* Address of the double behind a value reference, or NULL. */
@@ -262,12 +315,12 @@ FMI_API fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                           fmuGUID ? fmuGUID : "(null)", FMU_GUID);
         return NULL;
     }
-    Instance *inst = (Instance *)calloc(1, sizeof(Instance));
+    Instance *inst = new_instance();
     if (inst == NULL) return NULL;
     size_t n = strlen(instanceName) + 1;
     inst->name = (char *)malloc(n);
     if (inst->name == NULL) {
-        free(inst);
+        drop_instance(inst);
         return NULL;
     }
     memcpy(inst->name, instanceName, n);
@@ -283,11 +336,11 @@ FMI_API fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
 }
 
 FMI_API void fmi2FreeInstance(fmi2Component c) {
-    Instance *inst = (Instance *)c;
-    if (inst == NULL) return;
+    Instance *inst = live(c);
+    if (inst == NULL) return; /* NULL, or freed before */
     free(inst->name);
     free(inst->resources);
-    free(inst);
+    drop_instance(inst);
 }
 
 FMI_API fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
@@ -550,7 +603,7 @@ FMI_API fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[],
 /* ------------------------------- capabilities declared false: stubs */
 
 static fmi2Status unsupported(fmi2Component c, const char *fn, const char *why) {
-    Instance *inst = (Instance *)c;
+    Instance *inst = live(c);
     LOG_ERROR(inst, "%s: not supported (%s)", fn, why);
     return fmi2Error;
 }
@@ -616,6 +669,34 @@ FMI_API fmi2Status fmi2EnterEventMode(fmi2Component c) {
     return fmi2OK;
 }
 
+/*
+ * The states an integrator sets (fmi2SetContinuousStates) are its trials, and a
+ * stiff one (CVODE) tries states past theta_max and steps back: no warning
+ * for them (CVODE takes a warning there for a failed right-hand side and
+ * stops).  The state the integrator accepts (fmi2CompletedIntegratorStep, an
+ * event update) is warned of, once per excursion past the limit.
+ */
+static fmi2Status set_trial_states(Instance *inst, const double x[], const char *fn) {
+    char msg[MSG_LEN];
+    int rc = fmu_set_states(&inst->model, x, msg, sizeof msg);
+    if (rc == TDCR_ERROR) return model_status(inst, rc, fn, msg);
+    if (fmu_past_limit(&inst->model)) {
+        snprintf(inst->limit_msg, sizeof inst->limit_msg, "%s", msg);
+    }
+    return fmi2OK;
+}
+
+static fmi2Status accepted_state(Instance *inst, const char *fn) {
+    if (!fmu_past_limit(&inst->model)) {
+        inst->limit_reported = 0;
+        return fmi2OK;
+    }
+    if (inst->limit_reported) return fmi2OK;
+    inst->limit_reported = 1;
+    log_msg(inst, fmi2Warning, "logStatusWarning", "%s: %s", fn, inst->limit_msg);
+    return fmi2Warning;
+}
+
 FMI_API fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     Instance *inst = allowed(c, M_EVENT, "fmi2NewDiscreteStates");
     if (inst == NULL) return fmi2Error;
@@ -630,7 +711,7 @@ FMI_API fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventIn
     eventInfo->valuesOfContinuousStatesChanged = fmi2False;
     eventInfo->nextEventTimeDefined = fmi2False;
     eventInfo->nextEventTime = 0.0;
-    return fmi2OK;
+    return accepted_state(inst, "fmi2NewDiscreteStates");
 }
 
 FMI_API fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
@@ -653,7 +734,7 @@ FMI_API fmi2Status fmi2CompletedIntegratorStep(fmi2Component c,
     }
     *enterEventMode = fmi2False;
     *terminateSimulation = fmi2False;
-    return fmi2OK;
+    return accepted_state(inst, "fmi2CompletedIntegratorStep");
 }
 
 FMI_API fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
@@ -688,9 +769,7 @@ FMI_API fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], 
         LOG_ERROR(inst, "fmi2SetContinuousStates: expected %d states, got %u", FMU_NX, (unsigned)nx);
         return fmi2Error;
     }
-    char msg[MSG_LEN];
-    return model_status(inst, fmu_set_states(&inst->model, x, msg, sizeof msg),
-                        "fmi2SetContinuousStates", msg);
+    return set_trial_states(inst, x, "fmi2SetContinuousStates");
 }
 
 FMI_API fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {

@@ -97,7 +97,58 @@ typedef struct {
     unsigned log_mask; /* enabled categories; 0 = logging off */
     int prepared;      /* solve matrices and initial state match the parameters */
     char *resources;   /* the resourcePath given at instantiation, or NULL */
+    int limit_reported;  /* the accepted state's bending past theta_max was logged */
+    char limit_msg[512]; /* why the last state set is past the limit */
+    unsigned alive;      /* INSTANCE_ALIVE until freed */
+    void *next_dead;     /* the next freed instance kept for reuse */
 } Instance;
+/*
+ * A freed instance is not given back to malloc but kept, marked dead, for
+ * the next instantiation: a call with a freed instance (undefined by the
+ * standard) then finds a dead instance and returns an error instead of
+ * reading memory that may be unmapped, and a second free is a no-op.  The
+ * memory kept is that of the most instances alive at once.
+ */
+#define INSTANCE_ALIVE 0x74646372u /* "tdcr" */
+static Instance *dead_instances; /* linked through next_dead */
+static int dead_lock;
+
+static void lock_dead(void) {
+    while (__atomic_test_and_set(&dead_lock, __ATOMIC_ACQUIRE)) {
+    }
+}
+
+static void unlock_dead(void) { __atomic_clear(&dead_lock, __ATOMIC_RELEASE); }
+
+static Instance *new_instance(void) {
+    lock_dead();
+    Instance *inst = dead_instances;
+    if (inst != NULL) dead_instances = (Instance *)inst->next_dead;
+    unlock_dead();
+    if (inst != NULL) {
+        memset(inst, 0, sizeof *inst);
+    } else {
+        inst = (Instance *)calloc(1, sizeof(Instance));
+        if (inst == NULL) return NULL;
+    }
+    inst->alive = INSTANCE_ALIVE;
+    return inst;
+}
+
+static void drop_instance(Instance *inst) {
+    inst->alive = 0;
+    lock_dead();
+    inst->next_dead = dead_instances;
+    dead_instances = inst;
+    unlock_dead();
+}
+
+/* The instance behind a handle, or NULL for NULL and for a freed instance. */
+static Instance *live(void *handle) {
+    Instance *inst = (Instance *)handle;
+    return inst != NULL && inst->alive == INSTANCE_ALIVE ? inst : NULL;
+}
+
 
 /* Format, escape '#' (FMI 3 marks value references as #vr#) and send. */
 static void emit(fmi3LogMessageCallback log, fmi3InstanceEnvironment env, fmi3Status status,
@@ -179,7 +230,7 @@ static const char *mode_name(int mode) {
 
 /* The instance, or NULL (after fail()) if the call is not allowed now. */
 static Instance *allowed(fmi3Instance instance, int mask, const char *fn) {
-    Instance *inst = (Instance *)instance;
+    Instance *inst = live(instance);
     if (inst == NULL) return NULL;
     if (!(inst->mode & mask)) {
         fail(inst, "%s: not allowed in state %s", fn, mode_name(inst->mode));
@@ -190,7 +241,7 @@ static Instance *allowed(fmi3Instance instance, int mask, const char *fn) {
 
 /* As allowed(), for the functions the standard reserves to Model Exchange. */
 static Instance *allowed_me(fmi3Instance instance, int mask, const char *fn) {
-    Instance *inst = (Instance *)instance;
+    Instance *inst = live(instance);
     if (inst != NULL && inst->cosim) {
         fail(inst, "%s: can only be called in Model Exchange (this is a CoSimulation instance)",
              fn);
@@ -217,6 +268,7 @@ static void set_start_values(Instance *inst) {
     inst->stop_time_defined = 0;
     inst->stop_time = 0.0;
     inst->warned_stop_time = 0;
+    inst->limit_reported = 0;
 }
 
 /* Address of the double behind a value reference, or NULL. */
@@ -302,7 +354,7 @@ static Instance *instantiate(fmi3String instanceName, fmi3String instantiationTo
                         fn, instantiationToken ? instantiationToken : "(null)", FMU_GUID);
         return NULL;
     }
-    Instance *inst = (Instance *)calloc(1, sizeof(Instance));
+    Instance *inst = new_instance();
     if (inst == NULL) {
         log_instantiate(logMessage, env, "%s: out of memory", fn);
         return NULL;
@@ -311,7 +363,7 @@ static Instance *instantiate(fmi3String instanceName, fmi3String instantiationTo
         size_t n = strlen(resourcePath) + 1;
         inst->resources = (char *)malloc(n);
         if (inst->resources == NULL) {
-            free(inst);
+            drop_instance(inst);
             log_instantiate(logMessage, env, "%s: out of memory", fn);
             return NULL;
         }
@@ -386,10 +438,10 @@ FMI_API fmi3Instance fmi3InstantiateScheduledExecution(
 }
 
 FMI_API void fmi3FreeInstance(fmi3Instance instance) {
-    Instance *inst = (Instance *)instance;
-    if (inst == NULL) return; /* a no-op, as the standard asks */
+    Instance *inst = live(instance);
+    if (inst == NULL) return; /* NULL: a no-op, as the standard asks; or freed before */
     free(inst->resources);
-    free(inst);
+    drop_instance(inst);
 }
 
 FMI_API fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
@@ -421,7 +473,7 @@ FMI_API fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
 }
 
 FMI_API fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    Instance *inst = (Instance *)instance;
+    Instance *inst = live(instance);
     if (inst != NULL && inst->cosim) {
         return fail(inst, "fmi3EnterEventMode: not supported in CoSimulation (hasEventMode = false)");
     }
@@ -687,7 +739,7 @@ FMI_API fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference
 /* ------------------------------- capabilities declared false: stubs */
 
 static fmi3Status unsupported(fmi3Instance instance, const char *fn, const char *why) {
-    return fail((Instance *)instance, "%s: not supported (%s)", fn, why);
+    return fail(live(instance), "%s: not supported (%s)", fn, why);
 }
 
 #define NO_CLOCKS FMU_WHAT " has no clocks"
@@ -894,6 +946,34 @@ FMI_API fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
                        "providesEvaluateDiscreteStates = false");
 }
 
+/*
+ * The states an integrator sets (fmi3SetContinuousStates) are its trials, and a
+ * stiff one (CVODE) tries states past theta_max and steps back: no warning
+ * for them (CVODE takes a warning there for a failed right-hand side and
+ * stops).  The state the integrator accepts (fmi3CompletedIntegratorStep, an
+ * event update) is warned of, once per excursion past the limit.
+ */
+static fmi3Status set_trial_states(Instance *inst, const double x[], const char *fn) {
+    char msg[MSG_LEN];
+    int rc = fmu_set_states(&inst->model, x, msg, sizeof msg);
+    if (rc == TDCR_ERROR) return model_status(inst, rc, fn, msg);
+    if (fmu_past_limit(&inst->model)) {
+        snprintf(inst->limit_msg, sizeof inst->limit_msg, "%s", msg);
+    }
+    return fmi3OK;
+}
+
+static fmi3Status accepted_state(Instance *inst, const char *fn) {
+    if (!fmu_past_limit(&inst->model)) {
+        inst->limit_reported = 0;
+        return fmi3OK;
+    }
+    if (inst->limit_reported) return fmi3OK;
+    inst->limit_reported = 1;
+    log_msg(inst, fmi3Warning, LOG_WARNINGS, "%s: %s", fn, inst->limit_msg);
+    return fmi3Warning;
+}
+
 FMI_API fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance,
                                             fmi3Boolean *discreteStatesNeedUpdate,
                                             fmi3Boolean *terminateSimulation,
@@ -915,7 +995,7 @@ FMI_API fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance,
     *valuesOfContinuousStatesChanged = fmi3False;
     *nextEventTimeDefined = fmi3False;
     *nextEventTime = 0.0;
-    return fmi3OK;
+    return accepted_state(inst, "fmi3UpdateDiscreteStates");
 }
 
 /* --------------------------------------------------------- ModelExchange */
@@ -939,7 +1019,7 @@ FMI_API fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
     }
     *enterEventMode = fmi3False;
     *terminateSimulation = fmi3False;
-    return fmi3OK;
+    return accepted_state(inst, "fmi3CompletedIntegratorStep");
 }
 
 FMI_API fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
@@ -977,8 +1057,7 @@ FMI_API fmi3Status fmi3SetContinuousStates(fmi3Instance instance,
     if (inst == NULL) return fmi3Error;
     const fmi3Float64 *x = continuousStates;
     if (check_states(inst, fn, x, nContinuousStates) != fmi3OK) return fmi3Error;
-    char msg[MSG_LEN];
-    return model_status(inst, fmu_set_states(&inst->model, x, msg, sizeof msg), fn, msg);
+    return set_trial_states(inst, x, fn);
 }
 
 FMI_API fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance,

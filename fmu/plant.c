@@ -76,3 +76,6 @@ static int fmu_set_states(FmuModel *m, const double x[], char *msg, size_t msg_l
 static void fmu_get_derivatives(const FmuModel *m, double dx[]) {
     memcpy(dx, m->q_dot, sizeof m->q_dot); /* dq/dt = q_dot */
 }
+
+/* Whether the state is bent past theta_max (the glue warns of accepted states only). */
+static int fmu_past_limit(const FmuModel *m) { return m->past_limit; }

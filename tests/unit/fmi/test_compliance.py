@@ -292,3 +292,104 @@ def test_fmi3_has_no_getter_in_instantiated(unzipped3):
         assert s.getFloat64([VRS["S[0]"]]) == [50.0]  # from Initialization Mode on
     finally:
         s.freeInstance()
+
+
+# ------------------------------------------- trial states (Model Exchange)
+
+
+def _set_states(me, q):
+    arr = (ctypes.c_double * 9)(*q)
+    call = me.fmu.fmi3SetContinuousStates if me.v3 else me.fmu.fmi2SetContinuousStates
+    return me._status(call, me.c, arr, 9)
+
+
+def _completed(me):
+    flags = [ctypes.c_bool() if me.v3 else ctypes.c_int() for _ in range(2)]
+    call = me.fmu.fmi3CompletedIntegratorStep if me.v3 else me.fmu.fmi2CompletedIntegratorStep
+    return me._status(call, me.c, True, *[ctypes.byref(f) for f in flags])
+
+
+def test_trial_states_past_theta_max_are_no_warning_the_accepted_ones_are(me, robot):
+    """CVODE (fmusim) tries states past theta_max and steps back; a warning from
+    SetContinuousStates stopped it ("right-hand side routine failed"). The state it
+    accepts (CompletedIntegratorStep) is warned of, once per excursion."""
+    assert me.init(**{"psi_s[0]": 3.0}) == OK
+    me.enter_continuous_time_mode()
+    lo, _ = robot.tendon_limits()
+    inside = robot.tendon_lengths([3.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    past = inside.copy()
+    past[0] = lo[0] - 0.5
+    for q in (past, inside, past, past):  # the integrator's trials
+        assert _set_states(me, q) == OK
+    assert sum("length limits" in m for _, m in me.logged.messages) == 0
+    assert _completed(me) == WARNING  # the accepted state is past the limit
+    assert "CompletedIntegratorStep" in me.last(WARNING) and "q[0]" in me.last(WARNING)
+    assert _set_states(me, past) == OK
+    assert _completed(me) == OK  # the same excursion: said once
+    assert _set_states(me, inside) == OK and _completed(me) == OK  # back within
+    assert _set_states(me, past) == OK and _completed(me) == WARNING  # a new excursion
+    assert me.get(["q[0]"]) == [past[0]]  # the state is set all the same
+
+
+# ------------------------------------------------------ a freed instance
+
+_FREED = """
+import ctypes, sys
+import fmpy
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+fmu, version = sys.argv[1], sys.argv[2]
+md = fmpy.read_model_description(fmu)
+unzipped = fmpy.extract(fmu, unzipdir=sys.argv[3])
+kind = FMU3Slave if version == "3.0" else FMU2Slave
+inst = kind(guid=md.guid, unzipDirectory=unzipped,
+            modelIdentifier=md.coSimulation.modelIdentifier, instanceName="t")
+inst.instantiate()
+c = inst.component
+lib = inst.dll
+if version == "3.0":
+    lib.fmi3FreeInstance(c)
+    lib.fmi3FreeInstance(c)  # twice
+    status = lib.fmi3EnterInitializationMode(c, False, 0.0, ctypes.c_double(0.0), False,
+                                             ctypes.c_double(0.0))
+    status2 = lib.fmi3Terminate(c)
+else:
+    lib.fmi2FreeInstance(c)
+    lib.fmi2FreeInstance(c)  # twice: "double free" aborted the process
+    status = lib.fmi2SetupExperiment(c, 0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0,
+                                     ctypes.c_double(0.0))
+    status2 = lib.fmi2Terminate(c)
+# a new instance works (it may reuse the freed one's memory)
+again = kind(guid=md.guid, unzipDirectory=unzipped,
+             modelIdentifier=md.coSimulation.modelIdentifier, instanceName="u")
+again.instantiate()
+again.freeInstance()
+print(status, status2)
+"""
+
+
+@pytest.mark.parametrize("model", ["plant", "controller"])
+def test_a_freed_instance_is_harmless(model, fmi_version, fmu_path, tmp_path_factory, tmp_path):
+    """Undefined by the standard, but cheap to make harmless: a call after freeInstance
+    (it segfaulted in the FMI 3 controller) and a second freeInstance (FMI 2: "double
+    free", abort) return an error or do nothing, in a process of their own."""
+    import subprocess
+    import sys
+
+    if model == "plant":
+        path = fmu_path
+    else:
+        from support.fmu import controller_fmu
+
+        path = controller_fmu(fmi_version, tmp_path_factory)
+    script = tmp_path / "freed.py"
+    script.write_text(_FREED)
+    proc = subprocess.run(
+        [sys.executable, str(script), str(path), fmi_version, str(tmp_path / "unzipped")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == [str(ERROR), str(ERROR)]

@@ -383,9 +383,7 @@ def loop_ssp(loop_fmus, tmp_path_factory):
 
     plant, ctrl = loop_fmus
     out = tmp_path_factory.mktemp("loop") / "loop.ssp"
-    return build_ssp(
-        out, plant_fmu=plant, controller_fmu=ctrl, kp=20.0, psi_s=[0.1, 0, 0, 0, 0, 0]
-    )
+    return build_ssp(out, plant_fmu=plant, controller_fmu=ctrl, kp=20.0, psi_s=[0.1, 0, 0, 0, 0, 0])
 
 
 def test_fmu_check_checks_an_ssp_package(cli, loop_ssp):
