@@ -14,8 +14,10 @@
  * rejected call leaves the instance exactly as it was and the instance stays
  * usable.  No output is ever NaN or infinite: a state whose outputs would be
  * is refused.  Bending past theta_max (model.c's bending limit) is no error:
- * the call that goes past it returns fmi2Warning and logs which tendon or
- * segment, once per excursion.
+ * the step that goes past it (CoSimulation), or in ModelExchange the
+ * accepted state (fmi2CompletedIntegratorStep, not the integrator's trial
+ * states), returns fmi2Warning and logs which tendon or segment, once per
+ * excursion.
  *
  * Time: with stopTimeDefined, fmi2DoStep past stopTime is an error (the
  * standard).  fmi2SetTime past it (Model Exchange) returns fmi2Warning and

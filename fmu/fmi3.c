@@ -24,7 +24,8 @@
  * (or fmi3FreeInstance) starts over.  No output is ever NaN or infinite: a
  * state whose outputs would be is refused.  Bending past theta_max
  * (model.c's bending limit) is no error: the call that goes past it returns
- * fmi3Warning and logs which tendon or segment, once per excursion.
+ * fmi3Warning and logs which tendon or segment, once per excursion (in
+ * ModelExchange the accepted state: see fmi2.c).
  *
  * The state machine of FMI 3.0.2 is followed: no getter in Instantiated
  * (the start values are in modelDescription.xml); continuous-time states
