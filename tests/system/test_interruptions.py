@@ -172,3 +172,53 @@ def test_an_interrupted_compile_leaves_nothing_in_tmpdir(tmp_path, sig, code):
     assert b"Traceback" not in err
     assert sorted(str(p.relative_to(tmpdir)) for p in tmpdir.rglob("*")) == []
     assert not (tmp_path / "p.fmu").exists()
+
+
+def test_the_next_run_removes_what_a_killed_run_left(tmp_path):
+    """SIGKILL while the results stream to their temporary file (.result.csv.<pid>-*.tmp,
+    megabytes) leaves it; the next run that locks the folder removes it."""
+    out = tmp_path / "run"
+    run = [sys.executable, "-m", "tdcr_sys", "simulate", "--no-companion", "--no-figures"]
+    proc = subprocess.Popen(
+        run + ["--duration", "60", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    if not _catch_in_flight(proc, lambda: out.exists() and any(out.glob(".result.csv.*.tmp"))):
+        proc.communicate(timeout=60)
+        pytest.skip("the result stream was not caught in flight")
+    proc.kill()
+    proc.wait(timeout=60)
+    assert any(out.glob(".result.csv.*.tmp"))  # SIGKILL: nobody could remove it
+    again = subprocess.run(
+        run + ["--duration", "0.01", "--out", str(out)], capture_output=True, timeout=300
+    )
+    assert again.returncode == 0, again.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["result.csv", "summary.json"]
+
+
+def test_the_next_build_removes_what_a_killed_build_left(tmp_path):
+    """SIGKILL during the compile leaves $TMPDIR/tdcr_fmu_<pid>-* (the staged FMU) and
+    tdcr_cc_<pid>-* (gcc's files); the next build removes both."""
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmpdir))
+    build = [sys.executable, "-m", "tdcr_sys", "fmu", "build"]
+    proc = subprocess.Popen(
+        build + ["--out", str(tmp_path / "a.fmu")],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=env,
+    )
+    if not _catch_in_flight(proc, lambda: any(tmpdir.rglob("cc*"))):
+        proc.communicate(timeout=60)
+        pytest.skip("the compile was not caught in flight")
+    proc.kill()
+    proc.wait(timeout=60)
+    left = sorted(p.name.split("_")[1] for p in tmpdir.iterdir())
+    assert left == ["cc", "fmu"], left
+    again = subprocess.run(
+        build + ["--out", str(tmp_path / "b.fmu")], capture_output=True, timeout=300, env=env
+    )
+    assert again.returncode == 0, again.stderr
+    assert list(tmpdir.iterdir()) == []
