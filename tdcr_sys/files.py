@@ -465,7 +465,14 @@ def scratch_folder(prefix: str):
         The folder.
     """
     if prefix not in SCRATCH_PREFIXES:
-        raise ValueError(f"unknown scratch prefix {prefix!r}; known: {SCRATCH_PREFIXES}")
+        from tdcr_sys.errors import ParameterError
+
+        raise ParameterError(
+            f"unknown scratch prefix {prefix!r}; known: {SCRATCH_PREFIXES}",
+            name="prefix",
+            value=prefix,
+            allowed=SCRATCH_PREFIXES,
+        )
     _remove_stale_scratch(tempfile.gettempdir())
     path = Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-"))
     try:

@@ -43,7 +43,6 @@ __all__ = [
     "wrap_scalar",
     "bending_functions",
     "beyond_reach",
-    "distance_text",
     "MAX_LENGTH_MM",
 ]
 
@@ -226,22 +225,6 @@ def beyond_reach(point, reach: float):
     if math.isinf(dist):
         return float(np.max(np.abs(point))), False
     return (dist, True) if dist > limit else None
-
-
-def distance_text(dist: float, exact: bool = True) -> str:
-    """A distance of :func:`beyond_reach` for a message: ``"212.132"``, ``"1.41421e+308"``
-    or, for a lower bound, ``"at least 1e+308"`` (mm, unit not included).
-
-    Parameters
-    ----------
-    dist : float
-        The distance, mm.
-    exact : bool, optional
-        False: ``dist`` is a lower bound.
-    """
-    if not exact:
-        return f"at least {dist:g}"
-    return f"{dist:.3f}" if dist < 1e6 else f"{dist:.6g}"
 
 
 class _ChainMemo:

@@ -21,8 +21,8 @@ from typing import ClassVar
 import numpy as np
 
 from tdcr_sys.errors import ParameterError, UnreachableError
-from tdcr_sys.robot import beyond_reach, distance_text
-from tdcr_sys.validation import check_array, check_choice, check_number
+from tdcr_sys.robot import beyond_reach
+from tdcr_sys.validation import check_array, check_choice, check_number, distance_text
 
 __all__ = [
     "Circle",

@@ -43,6 +43,7 @@ __all__ = [
     "nonneg_float",
     "positive_int",
     "path_text",
+    "distance_text",
 ]
 
 
@@ -354,3 +355,19 @@ def path_text(text: str) -> str:
     if not text.strip():
         raise argparse.ArgumentTypeError(f"must be a file or folder name, got {text!r}")
     return text
+
+
+def distance_text(dist: float, exact: bool = True) -> str:
+    """A distance of :func:`beyond_reach` for a message: ``"212.132"``, ``"1.41421e+308"``
+    or, for a lower bound, ``"at least 1e+308"`` (mm, unit not included).
+
+    Parameters
+    ----------
+    dist : float
+        The distance, mm.
+    exact : bool, optional
+        False: ``dist`` is a lower bound.
+    """
+    if not exact:
+        return f"at least {dist:g}"
+    return f"{dist:.3f}" if dist < 1e6 else f"{dist:.6g}"

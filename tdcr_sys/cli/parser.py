@@ -25,6 +25,11 @@ class Parser(argparse.ArgumentParser):
 
     Words like ``-1e-3`` or ``-5e1`` are values, not options (no option of
     ``tdcr-sys`` looks like a number).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`argparse.ArgumentParser`.
     """
 
     def __init__(self, *args, **kwargs):

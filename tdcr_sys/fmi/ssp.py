@@ -645,35 +645,6 @@ def _parameter_set(fmu: Path, element: str, starts: dict) -> dict:
     return out
 
 
-def _check_first_step(robot, scen, trajectory, disturbance, psi, params) -> None:
-    """Refuse settings whose controller output is not finite at the start pose.
-
-    :func:`tdcr_sys.simulate.simulate` stops such a run at its first step
-    (``NonFiniteError``, e.g. ``kp = 1e308``: ``Kp e`` overflows); a package
-    of them would make every importer fail on its first step, some by
-    aborting.  The Python blocks' chain (what the controller FMU mirrors) is
-    evaluated at t = 0 with the plant's outputs at ``psi_s``.
-    """
-    from tdcr_sys.errors import NonFiniteError
-    from tdcr_sys.fmi.check import controller_reference
-    from tdcr_sys.scenarios import disturbance_params
-
-    with np.errstate(over="ignore", invalid="ignore"):
-        path = scen.trajectory if trajectory is None else trajectory
-        dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
-        settings = {"dist_frequency": scen.dist_frequency, **dist, **params}
-        chain = controller_reference(robot, path, settings)
-        pose = np.array(psi)
-        out = chain(0.0, robot.tip(pose), pose, robot.tendon_lengths(pose))
-    if not np.all(np.isfinite(out)):
-        raise NonFiniteError(
-            "the controller's first output at the start pose is not finite with these "
-            f"settings ({dict(params)}); simulate refuses the same run at t = 0",
-            block="controller",
-            time=0.0,
-        )
-
-
 def _start_pose(robot, psi_s) -> list[float]:
     """The plant's start configuration (rad), refused where tendons leave their limits."""
     from tdcr_sys.validation import check_array
@@ -757,9 +728,9 @@ def build_ssp(
     """
     from tdcr_sys.fmi.build import build_controller_fmu, build_fmu
     from tdcr_sys.fmi.controller_description import controller_start_values
+    from tdcr_sys.fmi.ssp_check import check_run_settings
     from tdcr_sys.robot import Robot
     from tdcr_sys.scenarios import get_scenario
-    from tdcr_sys.simulate import _check_dt_duration
 
     out = DEFAULT_SSP if out is None else Path(out)
     _check_suffix(out)
@@ -767,11 +738,7 @@ def build_ssp(
     scen = get_scenario(scenario)
     starts, _ = controller_start_values(robot, scen, trajectory, disturbance, False, **params)
     psi = _start_pose(robot, psi_s)
-    # the run the package describes is one simulate() would run: the same step limits
-    stop = scen.duration if duration is None else duration
-    _check_dt_duration(dt, stop, "fixed")
-    dt, stop = float(dt), float(stop)
-    _check_first_step(robot, scen, trajectory, disturbance, psi, params)
+    dt, stop = check_run_settings(robot, scen, trajectory, disturbance, psi, dt, duration, params)
     with scratch_folder("tdcr_ssp_") as tmp:
         if plant_fmu is None:
             plant_fmu = build_fmu(tmp / "tdcr_plant.fmu", robot, fmi_version=fmi_version)

@@ -16,6 +16,10 @@
   settings read from the package: the FMUs' start values with the
   ``.ssd``'s parameter sets applied).
 
+:func:`check_run_settings` is what :func:`tdcr_sys.fmi.ssp.build_ssp`
+checks before it builds: the run a package describes must be one that
+:func:`tdcr_sys.simulate.simulate` runs.
+
 .. warning::
    Checking a package runs the native code of its FMUs: check only
    packages you trust.
@@ -32,7 +36,7 @@ import numpy as np
 from tdcr_sys.errors import ParameterError, TdcrError
 from tdcr_sys.files import scratch_folder
 
-__all__ = ["is_ssp", "check_package", "RUN_TOL_MM"]
+__all__ = ["is_ssp", "check_package", "check_run_settings", "RUN_TOL_MM"]
 
 # The importer's plant tip against the Python Jacobi loop on its clock, mm:
 # equal bit for bit when the package is the loop it says (tests/system/test_ssp.py).
@@ -221,3 +225,79 @@ def check_package(path, importer: str | None = None, steps: int = 1000) -> dict:
         and report.get("run", {"ok": True})["ok"]
     )
     return report
+
+
+def check_run_settings(robot, scen, trajectory, disturbance, psi, dt, duration, params):
+    """``(dt, stop time)`` of a package's run, refused where simulate() refuses it.
+
+    What :func:`tdcr_sys.fmi.ssp.build_ssp` checks before it builds: the run
+    the package describes is one :func:`tdcr_sys.simulate.simulate` would
+    run, with the same step limits and a duration that is a whole multiple
+    of ``dt``, and a first controller output that is finite.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot of both FMUs.
+    scen : Scenario
+        The scenario (its trajectory, disturbance frequency, duration).
+    trajectory : object or None
+        Replaces the scenario's path.
+    disturbance : str
+        Disturbance preset.
+    psi : list of float
+        The plant's start configuration, rad.
+    dt : float
+        Communication step, s.
+    duration : float or None
+        Stop time, s (None: the scenario's).
+    params : dict
+        Block parameters.
+
+    Returns
+    -------
+    (float, float)
+        ``dt`` and the stop time, s.
+
+    Raises
+    ------
+    ParameterError
+        For a step count or duration simulate() refuses.
+    NonFiniteError
+        If the controller's first output is not finite.
+    """
+    from tdcr_sys.simulate import _check_dt_duration
+
+    stop = scen.duration if duration is None else duration
+    _check_dt_duration(dt, stop, "fixed")
+    _check_first_step(robot, scen, trajectory, disturbance, psi, params)
+    return float(dt), float(stop)
+
+
+def _check_first_step(robot, scen, trajectory, disturbance, psi, params) -> None:
+    """Refuse settings whose controller output is not finite at the start pose.
+
+    :func:`tdcr_sys.simulate.simulate` stops such a run at its first step
+    (``NonFiniteError``, e.g. ``kp = 1e308``: ``Kp e`` overflows); a package
+    of them would make every importer fail on its first step, some by
+    aborting.  The Python blocks' chain (what the controller FMU mirrors) is
+    evaluated at t = 0 with the plant's outputs at ``psi_s``.
+    """
+    from tdcr_sys.errors import NonFiniteError
+    from tdcr_sys.fmi.check import controller_reference
+    from tdcr_sys.scenarios import disturbance_params
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        path = scen.trajectory if trajectory is None else trajectory
+        dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
+        settings = {"dist_frequency": scen.dist_frequency, **dist, **params}
+        chain = controller_reference(robot, path, settings)
+        pose = np.array(psi)
+        out = chain(0.0, robot.tip(pose), pose, robot.tendon_lengths(pose))
+    if not np.all(np.isfinite(out)):
+        raise NonFiniteError(
+            "the controller's first output at the start pose is not finite with these "
+            f"settings ({dict(params)}); simulate refuses the same run at t = 0",
+            block="controller",
+            time=0.0,
+        )

@@ -34,10 +34,10 @@ import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
-from tdcr_sys.robot import Robot, beyond_reach, distance_text, wrap_angle
+from tdcr_sys.robot import Robot, beyond_reach, wrap_angle
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
-from tdcr_sys.validation import check_array, check_names, check_number
+from tdcr_sys.validation import check_array, check_names, check_number, distance_text
 
 __all__ = [
     "DEFAULT_TARGET",

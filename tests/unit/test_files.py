@@ -2,7 +2,6 @@
 
 import errno
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -144,22 +143,28 @@ def test_scratch_folders_of_killed_processes_are_removed(tmp_path, monkeypatch):
     assert not tmp.exists()
 
 
-def test_signals_held_delivers_after_the_block():
-    got = []
-    previous = signal.signal(signal.SIGTERM, lambda *a: got.append(time.monotonic()))
-    try:
-        with signals_held():
-            os.kill(os.getpid(), signal.SIGTERM)
-            inside = time.monotonic()
-            time.sleep(0.05)
-            assert got == []
-        for _ in range(100):
-            if got:
-                break
-            time.sleep(0.001)
-        assert got and got[0] > inside
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+def test_signals_held_delivers_after_the_block(tmp_path):
+    """In a process of its own: the main thread is the one Python runs handlers in (a
+    pytest-xdist worker may run tests in another)."""
+    script = tmp_path / "held.py"
+    script.write_text(
+        "import os, signal, time\n"
+        "from tdcr_sys.files import signals_held\n"
+        "got = []\n"
+        "signal.signal(signal.SIGTERM, lambda *a: got.append(time.monotonic()))\n"
+        "with signals_held():\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    time.sleep(0.05)\n"
+        "    inside, during = time.monotonic(), list(got)\n"
+        "for _ in range(1000):\n"
+        "    if got:\n"
+        "        break\n"
+        "    time.sleep(0.001)\n"
+        "print(during == [], bool(got) and got[0] > inside)\n"
+    )
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "True"]
 
 
 def test_signals_held_is_harmless_off_the_main_thread():
