@@ -18,6 +18,9 @@ from tdcr_sys.robot import ROBOT_FIELDS, Robot
 from tdcr_sys.validation import check_array, check_bool, check_choice, check_names, check_number
 
 __all__ = [
+    "MAX_STEPS",
+    "MAX_STEPS_IN_MEMORY",
+    "check_run_length",
     "ENGINES",
     "SOLVERS",
     "BLOCK_PARAMS",
@@ -30,6 +33,7 @@ __all__ = [
     "validate_params",
     "validate_task_params",
     "split_params",
+    "MIN_DAMPING",
 ]
 
 # How a run is stepped (tdcr_sys.loop.runner.run): the signal-flow evaluator,
@@ -37,6 +41,16 @@ __all__ = [
 # the loop's own fixed steps, or LSODA on the continuous loop.
 ENGINES = ("fast", "control", "compiled")
 SOLVERS = ("fixed", "adaptive")
+
+# Longest run, in steps (about 11 h at the paper's 1 ms).  Memory no longer
+# grows with the steps when the kept copy is bounded (max_points), so the
+# bound is the computing time: about 0.5 ms a step, some 6 hours of it.
+MAX_STEPS = 40_000_000
+
+# Longest run that keeps every step in memory (about 560 B a step: 60
+# outputs and 9 states as float64, ~2.2 GB at this bound); also the bound of
+# the adaptive solver and of engine="control", which hold the whole run.
+MAX_STEPS_IN_MEMORY = 4_000_000
 
 # Defaults of every numeric parameter, per block (units: kp, k0 1/s; psi0 rad;
 # damping mm; omega_max rad/s; pulley_radius mm; dist_amplitude mm/s;
@@ -76,6 +90,13 @@ TASK_PARAMS = {
     "controller": {"ko": 30.0},
     "ik": {"orientation_weight": None, "adaptive_damping": 5.0},
 }
+
+# Smallest positive damping, mm.  The damped solve takes lambda^2: below
+# 1e-100 mm it is below 1e-200, where a zero row of J (the straight pose)
+# meets w / lambda^2 and the solve overflows (1e-162 .. 1e-155 mm) or
+# divides by zero (lambda^2 = 0 below about 1e-162 mm).  No physical damping
+# is that small; 0 is the undamped solve.  fmu/blocks.h holds the same bound.
+MIN_DAMPING = 1e-100
 
 # Scalar parameters: (lower bound, bound excluded, unit).
 _SCALARS = {
@@ -161,6 +182,14 @@ def validate_params(params: dict, robot: Robot) -> dict:
     for name, (lo, lo_open, unit) in _SCALARS.items():
         if name in out:
             out[name] = check_number(name, out[name], lo, lo_open=lo_open, unit=unit)
+    if out.get("damping", 0.0) != 0.0 and out["damping"] < MIN_DAMPING:
+        raise ParameterError(
+            f"damping must be 0 (no damping) or >= {MIN_DAMPING:g} mm (smaller values "
+            f"underflow when squared), got {params['damping']!r}",
+            name="damping",
+            value=params["damping"],
+            allowed=f"0 or >= {MIN_DAMPING:g} mm",
+        )
     if "compensation" in out:
         out["compensation"] = check_number("compensation", out["compensation"], 0.0, 1.0)
     if "objective" in out:
@@ -230,3 +259,67 @@ def split_params(params: dict) -> tuple[dict, dict]:
     robot_kw = {k: v for k, v in params.items() if k in ROBOT_FIELDS}
     rest = {k: v for k, v in params.items() if k not in ROBOT_FIELDS}
     return robot_kw, rest
+
+
+def check_run_length(dt, duration, solver, source: str = "", limit: int = MAX_STEPS) -> int:
+    """The number of steps of a run, once ``dt`` and ``duration`` are known to make one.
+
+    Parameters
+    ----------
+    dt : float
+        Step (fixed solver) or output grid (adaptive solver), s (> 0).
+    duration : float
+        Run length, s (> 0, a whole multiple of ``dt``).
+    solver : {"fixed", "adaptive"}
+        The solver (checked).
+    source : str, optional
+        Where the duration came from, appended to its messages.
+    limit : int, optional
+        Most steps allowed (:data:`MAX_STEPS`, or :data:`MAX_STEPS_IN_MEMORY`
+        for a run kept whole in memory).
+
+    Returns
+    -------
+    int
+        ``duration / dt``.
+
+    Raises
+    ------
+    ParameterError
+        Saying which bound a value breaks and what to do instead.
+    """
+    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+    try:
+        duration = check_number("duration", duration, 0.0, lo_open=True, unit="s")
+    except ParameterError as exc:
+        raise ParameterError(f"{exc}{source}", name="duration", value=duration) from None
+    ratio = duration / dt
+    if not ratio <= limit:
+        why = (
+            "with every step kept in memory (max_points=None, the adaptive solver or "
+            "engine='control'); stream the run to disk with a bounded copy "
+            "(simulate(..., stream=..., max_points=...), or the CLI), use a larger dt, "
+            "or split the run"
+            if limit < MAX_STEPS
+            else "use a larger dt, or split the run into shorter runs, each started "
+            "from the last one's configuration (psi_s)"
+        )
+        # every digit up to 1e15 ("40,000,001", not "4e+07", which reads as allowed)
+        count = f"{ratio:,.3f}".rstrip("0").rstrip(".") if ratio < 1e15 else f"{ratio:.3g}"
+        raise ParameterError(
+            f"duration / dt = {duration:.12g} s / {dt:.12g} s = {count} steps; at most "
+            f"{limit:,} steps are allowed in one run ({limit * dt:g} s at this dt): {why}",
+            name="duration",
+            value=duration,
+            allowed=f"duration / dt <= {limit}",
+        )
+    steps = round(ratio)
+    if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ParameterError(
+            f"duration must be a whole multiple of dt: {duration} s / {dt} s = {duration / dt}"
+            f"{source}",
+            name="duration",
+            value=duration,
+        )
+    check_choice("solver", solver, SOLVERS)
+    return steps

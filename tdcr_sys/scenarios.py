@@ -28,6 +28,7 @@ from tdcr_sys.paths import (
     WaypointTrajectory,
 )
 from tdcr_sys.robot import beyond_reach
+from tdcr_sys.validation import distance_text
 
 __all__ = [
     "Circle",
@@ -220,6 +221,11 @@ def trajectory_name(trajectory, scenario) -> str:
     return name if isinstance(name, str) and name else "custom"
 
 
+def _mm(x: float) -> str:
+    """A coordinate for a message, mm: 3 decimals, or 6 digits for a huge one."""
+    return f"{x:.3f}" if abs(x) < 1e6 else f"{x:.6g}"
+
+
 def check_reachable(trajectory, times, reach: float) -> None:
     """Raise ``UnreachableError`` at the first trajectory point beyond ``reach`` from the base.
 
@@ -238,11 +244,10 @@ def check_reachable(trajectory, times, reach: float) -> None:
             raise ParameterError(f"trajectory position at t = {t:g} s is not 3 finite numbers: {p}")
         beyond = beyond_reach(p, reach)
         if beyond is not None:
-            dist, exact = beyond
-            far = f"{dist:.3f}" if exact else f"more than {dist:g}"
+            far = distance_text(*beyond)
             raise UnreachableError(
                 f"trajectory point unreachable at t = {t:g} s: p_d = "
-                f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) mm is {far} mm from the base, "
+                f"({', '.join(_mm(x) for x in p)}) mm is {far} mm from the base, "
                 f"the robot reaches at most {reach:.3f} mm",
                 name="trajectory",
                 value=tuple(p.tolist()),

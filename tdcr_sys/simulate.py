@@ -35,11 +35,12 @@ import numpy as np
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
 from tdcr_sys.loop import closed_loop
-from tdcr_sys.loop.runner import ENGINES, SOLVERS, run
+from tdcr_sys.loop.runner import ENGINES, run
+from tdcr_sys.parameters import MAX_STEPS, MAX_STEPS_IN_MEMORY, check_run_length
 from tdcr_sys.recording import Keeper, Recorder, RunningMetrics, Signals
 from tdcr_sys.results import result_file_names, summary_dict, write_results
 from tdcr_sys.scenarios import check_reachable, get_scenario, trajectory_name
-from tdcr_sys.validation import check_array, check_choice, check_integer, check_number
+from tdcr_sys.validation import check_array, check_choice, check_integer
 
 __all__ = [
     "simulate",
@@ -54,16 +55,6 @@ __all__ = [
     "KEEP_POINTS",
     "ENGINES",
 ]
-
-# Longest run, in steps (about 11 h at the paper's 1 ms).  Memory no longer
-# grows with the steps when the kept copy is bounded (max_points), so the
-# bound is the computing time: about 0.5 ms a step, some 6 hours of it.
-MAX_STEPS = 40_000_000
-
-# Longest run that keeps every step in memory (about 560 B a step: 60
-# outputs and 9 states as float64, ~2.2 GB at this bound); also the bound of
-# the adaptive solver and of engine="control", which hold the whole run.
-MAX_STEPS_IN_MEMORY = 4_000_000
 
 # The bounded copy of a long run for its figures (the CLI's max_points):
 # a 50 s run at 1 ms is kept whole, a longer one evenly thinned.
@@ -211,42 +202,6 @@ class SimulationResult:
             payload["name"],
             payload["stride"],
         )
-
-
-def _check_dt_duration(dt, duration, solver, source="", limit=MAX_STEPS):
-    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
-    try:
-        duration = check_number("duration", duration, 0.0, lo_open=True, unit="s")
-    except ParameterError as exc:
-        raise ParameterError(f"{exc}{source}", name="duration", value=duration) from None
-    ratio = duration / dt
-    if not ratio <= limit:
-        why = (
-            "with every step kept in memory (max_points=None, the adaptive solver or "
-            "engine='control'); stream the run to disk with a bounded copy "
-            "(simulate(..., stream=..., max_points=...), or the CLI), use a larger dt, "
-            "or split the run"
-            if limit < MAX_STEPS
-            else "use a larger dt, or split the run into shorter runs, each started "
-            "from the last one's configuration (psi_s)"
-        )
-        raise ParameterError(
-            f"duration / dt = {duration:g} s / {dt:g} s = {ratio:.3g} steps; at most "
-            f"{limit:,} steps are allowed in one run ({limit * dt:g} s at this dt) {why}",
-            name="duration",
-            value=duration,
-            allowed=f"duration / dt <= {limit}",
-        )
-    steps = round(ratio)
-    if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
-        raise ParameterError(
-            f"duration must be a whole multiple of dt: {duration} s / {dt} s = {duration / dt}"
-            f"{source}",
-            name="duration",
-            value=duration,
-        )
-    check_choice("solver", solver, SOLVERS)
-    return steps
 
 
 def simulate(
@@ -454,7 +409,7 @@ def _run_length(scen, trajectory, dt, duration, solver, limit=MAX_STEPS):
         if own:
             # the user gave no duration: say where this one came from
             source = " (the trajectory's last waypoint time; give a duration that is)"
-    steps = _check_dt_duration(dt, duration, solver, source, limit)
+    steps = check_run_length(dt, duration, solver, source, limit)
     return steps, float(dt), float(duration)
 
 

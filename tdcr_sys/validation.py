@@ -44,6 +44,7 @@ __all__ = [
     "positive_int",
     "path_text",
     "check_run_name",
+    "distance_text",
 ]
 
 
@@ -378,3 +379,19 @@ def check_run_name(name) -> str:
             value=name,
         )
     return name
+
+
+def distance_text(dist: float, exact: bool = True) -> str:
+    """A distance of :func:`beyond_reach` for a message: ``"212.132"``, ``"1.41421e+308"``
+    or, for a lower bound, ``"at least 1e+308"`` (mm, unit not included).
+
+    Parameters
+    ----------
+    dist : float
+        The distance, mm.
+    exact : bool, optional
+        False: ``dist`` is a lower bound.
+    """
+    if not exact:
+        return f"at least {dist:g}"
+    return f"{dist:.3f}" if dist < 1e6 else f"{dist:.6g}"

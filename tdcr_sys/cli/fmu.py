@@ -6,14 +6,21 @@ FMU: check only FMUs you trust.
 
 from __future__ import annotations
 
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS
 from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
-from tdcr_sys.validation import finite_float, nonneg_float, positive_float
+from tdcr_sys.validation import (
+    finite_float,
+    nonneg_float,
+    path_text,
+    positive_float,
+    positive_int,
+)
 
-__all__ = ["register", "run", "format_check_report"]
+__all__ = ["register", "run", "format_check_report", "format_package_report"]
 
 _WARNING = (
     "Warning: an FMU is a program. 'fmu check' and 'simulate --plant fmu' load the binary "
@@ -48,10 +55,12 @@ def register(subparsers) -> None:
     b = sub.add_parser("build", help="compile and zip the FMU (needs gcc)")
     b.add_argument(
         "--out",
+        type=path_text,
         default=None,
         help=f"output .fmu (default: {DEFAULT_OUT} or build/tdcr_controller.fmu in the current "
         "folder)",
     )
+    b.add_argument("--force", action="store_true", help="overwrite an existing .fmu")
     b.add_argument(
         "--model",
         choices=FMU_MODELS,
@@ -72,8 +81,25 @@ def register(subparsers) -> None:
         help="validate with FMPy and simulate in ME and CS (runs the FMU's code)",
         description=_CHECK_DESCRIPTION,
     )
-    c.add_argument("path", help="the .fmu file")
+    c.add_argument(
+        "path",
+        type=path_text,
+        help="the .fmu file, or an .ssp package (its .ssd against the SSP 1.0 schema, its "
+        "connections and parameters, and every FMU in it)",
+    )
     c.add_argument("--json", action="store_true", help="print the report as JSON")
+    c.add_argument(
+        "--run",
+        choices=("libcosim", "ecos"),
+        help="an .ssp only: also run it in this importer and compare the plant's tip step by "
+        "step with the Python loop as a fixed-step master runs it",
+    )
+    c.add_argument(
+        "--steps",
+        type=positive_int,
+        default=1000,
+        help="steps of --run (default 1000, at most the package's stop time)",
+    )
     c.set_defaults(func=run)
     from tdcr_sys.cli import fmu_ssp
 
@@ -92,7 +118,12 @@ def _controller_options(b) -> None:
     g.add_argument("--damping", type=nonneg_float, help="damped least squares lambda, mm")
     g.add_argument("--omega-max", dest="omega_max", type=positive_float, help="rad/s")
     g.add_argument("--saturation", choices=list(SATURATIONS), help="motor saturation")
-    g.add_argument("--trajectory", help="a CSV of waypoints t, x, y, z (s, mm) as the path")
+    g.add_argument(
+        "--trajectory",
+        type=path_text,
+        metavar="FILE.csv",
+        help="a CSV of waypoints t, x, y, z (s, mm) as the path",
+    )
     g.add_argument(
         "--trajectory-end",
         dest="trajectory_end",
@@ -152,6 +183,40 @@ def format_check_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def format_package_report(report: dict) -> str:
+    """The text of a :func:`check_package` report: verdict, package, each FMU, the run.
+
+    Parameters
+    ----------
+    report : dict
+        The report.
+    """
+    lines = [f"{report['path']}: {'OK' if report['ok'] else 'FAILED'} (SSP package)"]
+    lines += [f"  package: {problem}" for problem in report["problems"]]
+    pkg = report["package"]
+    if pkg is not None:
+        comps = ", ".join(f"{n} ({s})" for n, s in pkg["components"].items())
+        lines.append(
+            f"  package: SSP 1.0 schema, {pkg['connections']} connections and "
+            f"{sum(pkg['parameters'].values())} parameters checked; components {comps}"
+        )
+    for name, rep in report["fmus"].items():
+        sub = format_check_report(rep).splitlines()
+        lines.append(f"  {name}: {sub[0]}")
+        lines += [f"  {ln}" for ln in sub[1:]]
+    run = report.get("run")
+    if run is not None:
+        if "max_error" in run:
+            detail = (
+                f"{run['steps']} steps of {run['dt']:g} s, max |plant tip - Python Jacobi "
+                f"loop| = {run['max_error']:.3g} mm"
+            )
+        else:
+            detail = run["error"].splitlines()[0]
+        lines.append(f"  run in {run['importer']}: {'ok' if run['ok'] else 'FAILED'} ({detail})")
+    return "\n".join(lines)
+
+
 def run(args) -> int:
     """Build or check; return exit status 0 (check: 1 if the FMU fails it).
 
@@ -163,16 +228,29 @@ def run(args) -> int:
         (``path``, ``json``) arguments.
     """
     if args.fmu_command == "build":
-        from tdcr_sys.fmi.build import build_fmu
+        from tdcr_sys.cli.main import refuse_existing
+        from tdcr_sys.fmi.build import build_fmu, fmu_file
 
+        refuse_existing([fmu_file(args.out, args.model)], args.force)
         if args.model == "controller":
             print(_build_controller(args))
         else:
             print(build_fmu(args.out, fmi_version=args.fmi_version))
         return 0
     from tdcr_sys.files import to_json
-    from tdcr_sys.fmi.check import check_fmu
+    from tdcr_sys.fmi.ssp_check import check_package, is_ssp
 
-    report = check_fmu(args.path)
-    print(to_json(report) if args.json else format_check_report(report))
+    if is_ssp(args.path):
+        report = check_package(args.path, importer=args.run, steps=args.steps)
+        text = format_package_report
+    else:
+        if args.run is not None:
+            raise ParameterError(
+                "--run runs an SSP package; for an FMU, fmu check runs both interfaces itself",
+                name="--run",
+            )
+        from tdcr_sys.fmi.check import check_fmu
+
+        report, text = check_fmu(args.path), format_check_report
+    print(to_json(report) if args.json else text(report))
     return 0 if report["ok"] else 1

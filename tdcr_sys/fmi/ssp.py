@@ -17,7 +17,9 @@ Structure and Parameterization 1.0) beside them, zipped as one ``.ssp``:
   set named at ``init(parameter_set=...)``;
 * a ``DefaultExperiment`` (start 0, stop the run's duration) with the OSP
   annotation of a fixed-step algorithm of ``dt`` (libcosim's ``cosim run``
-  reads it; Ecos takes the step size as an argument).
+  reads it; Ecos takes the step size as an argument), and on the system
+  OMSimulator's annotation of a fixed-step master of ``dt``
+  (``oms:FixedStepMaster``; OMSimulator refuses a system without one).
 
 Before zipping, :func:`check_ssp` reads every component's model
 description and refuses a missing FMU, a connector or connection naming a
@@ -33,7 +35,6 @@ delay) is in :mod:`tdcr_sys.cosim` and docs/guide/ssp.md.
 from __future__ import annotations
 
 import math
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
@@ -42,7 +43,8 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from tdcr_sys.errors import FmuError, ParameterError
-from tdcr_sys.files import atomic_write
+from tdcr_sys.files import atomic_write, scratch_folder
+from tdcr_sys.fmi.ssp_settings import check_run_settings
 from tdcr_sys.validation import check_number
 
 __all__ = [
@@ -67,6 +69,8 @@ _NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    # OMSimulator's namespace name (an identifier: nothing is fetched from it)
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 # FMI type names (FMI 2 element names; FMI 3's Float64 is a Real here) -> SSP 1.0 type
 _SSP_TYPES = {
@@ -182,7 +186,7 @@ def render_ssd(
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         "<ssd:SystemStructureDescription "
-        + " ".join(f'xmlns:{k}="{v}"' for k, v in _NS.items() if k != "osp")
+        + " ".join(f'xmlns:{k}="{v}"' for k, v in _NS.items() if k not in ("osp", "oms"))
         + f' version="1.0" name={quoteattr(name)}>',
         f"  <ssd:System name={quoteattr(name)}>",
         "    <ssd:Elements>",
@@ -199,6 +203,17 @@ def render_ssd(
     stop = "" if stop_time is None else f' stopTime="{float(stop_time)!r}"'
     lines += [
         "    </ssd:Connections>",
+        # OMSimulator chooses its master from its own annotation of the system (without
+        # it, it refuses the package and aborts): a fixed-step master of dt
+        "    <ssd:Annotations>",
+        f'      <ssc:Annotation type="org.openmodelica" xmlns:oms="{_NS["oms"]}">',
+        "        <oms:Annotations>",
+        "          <oms:SimulationInformation>",
+        f'            <oms:FixedStepMaster description="oms-ma" stepSize="{dt!r}"/>',
+        "          </oms:SimulationInformation>",
+        "        </oms:Annotations>",
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
         "  </ssd:System>",
         f'  <ssd:DefaultExperiment startTime="0.0"{stop}>',
         "    <ssd:Annotations>",
@@ -490,7 +505,7 @@ def check_ssp(path: str | Path) -> dict:
         names a variable that does not exist (the message says which).
     """
     path = Path(path)
-    with tempfile.TemporaryDirectory(prefix="tdcr_ssp_") as tmp:
+    with scratch_folder("tdcr_ssp_") as tmp:
         if path.is_dir():
             folder = path
         else:
@@ -499,7 +514,7 @@ def check_ssp(path: str | Path) -> dict:
             from tdcr_sys.fmi.check import check_archive
 
             check_archive(path)  # bounded before anything is unpacked
-            folder = Path(tmp)
+            folder = tmp
             with zipfile.ZipFile(path) as zf:
                 _safe_extract(zf, folder)
         ssd = folder / SSD_NAME
@@ -584,8 +599,7 @@ def write_ssp(
         ``.ssp``.
     """
     out = Path(out)
-    if out.suffix != ".ssp":
-        raise ParameterError(f"an SSP package ends in .ssp, got {out}", name="out", value=str(out))
+    _check_suffix(out)
     types = _connector_types(components, connections)
     sources = [c.source for c in components]
     if len(set(sources)) != len(sources):
@@ -601,6 +615,11 @@ def write_ssp(
 
     out.parent.mkdir(parents=True, exist_ok=True)
     return atomic_write(out, write)
+
+
+def _check_suffix(out: Path) -> None:
+    if out.suffix != ".ssp":
+        raise ParameterError(f"an SSP package ends in .ssp, got {out}", name="out", value=str(out))
 
 
 # ------------------------------------------------------ the Fig. 3 package
@@ -713,21 +732,19 @@ def build_ssp(
     from tdcr_sys.robot import Robot
     from tdcr_sys.scenarios import get_scenario
 
+    out = DEFAULT_SSP if out is None else Path(out)
+    _check_suffix(out)
     robot = Robot() if robot is None else robot
     scen = get_scenario(scenario)
     starts, _ = controller_start_values(robot, scen, trajectory, disturbance, False, **params)
     psi = _start_pose(robot, psi_s)
-    dt = check_number("dt", dt, 0.0, lo_open=True, unit="s")
-    stop = check_number(
-        "duration", scen.duration if duration is None else duration, 0.0, lo_open=True, unit="s"
-    )
-    out = DEFAULT_SSP if out is None else Path(out)
-    with tempfile.TemporaryDirectory(prefix="tdcr_ssp_") as tmp:
+    dt, stop = check_run_settings(robot, scen, trajectory, disturbance, psi, dt, duration, params)
+    with scratch_folder("tdcr_ssp_") as tmp:
         if plant_fmu is None:
-            plant_fmu = build_fmu(Path(tmp) / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
+            plant_fmu = build_fmu(tmp / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
         if controller_fmu is None:
             controller_fmu = build_controller_fmu(
-                Path(tmp) / "tdcr_controller.fmu",
+                tmp / "tdcr_controller.fmu",
                 robot,
                 fmi_version=fmi_version,
                 scenario=scen,

@@ -40,7 +40,7 @@ from tdcr_sys.redundancy import nullspace_term
 from tdcr_sys.robot import Robot, beyond_reach
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
-from tdcr_sys.validation import check_array, check_names, check_number
+from tdcr_sys.validation import check_array, check_names, check_number, distance_text
 
 __all__ = [
     "DEFAULT_TARGET",
@@ -120,8 +120,7 @@ def check_target(robot: Robot, name: str, value) -> np.ndarray:
     reach = robot.reach()
     beyond = beyond_reach(p, reach)
     if beyond is not None:
-        dist, exact = beyond
-        far = f"{dist:.3f}" if exact else f"more than {dist:g}"
+        far = distance_text(*beyond)
         raise UnreachableError(
             f"{name} ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm is unreachable: it is {far} mm "
             f"from the base, the robot reaches at most {reach:.3f} mm",

@@ -343,3 +343,122 @@ def test_jacobi_plant_steps_by_the_masters_step_sizes(robot):
         assert np.array_equal(q_next, q + sizes[k] * u)
         q = q_next
     assert np.array_equal(block._rhs(3 * DT, q, u), q + DT * u)  # past the clock: dt
+
+
+@pytest.mark.parametrize(
+    "kwargs, says",
+    [
+        ({"dt": 1e-320}, "steps are allowed"),
+        ({"dt": 1e308}, "whole multiple of dt"),
+        ({"duration": 0.0015}, "whole multiple of dt"),
+        ({"duration": 1e308}, "steps are allowed"),
+        ({"kp": 1e308}, "non-finite"),
+        ({"out": "loop.zip"}, r"ends in \.ssp"),
+    ],
+)
+def test_build_ssp_refuses_what_simulate_refuses_before_building(
+    tmp_path, monkeypatch, kwargs, says
+):
+    """These made a package that simulate refuses (libcosim then aborted, exit 134):
+    refused before an FMU is compiled."""
+    from tdcr_sys.errors import TdcrError
+    from tdcr_sys.fmi import build as fmu_build
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    def no_build(*args, **kw):
+        raise AssertionError("an FMU was built before the settings were checked")
+
+    monkeypatch.setattr(fmu_build, "build_fmu", no_build)
+    monkeypatch.setattr(fmu_build, "build_controller_fmu", no_build)
+    kwargs = {"out": tmp_path / "loop.ssp", **kwargs}
+    with pytest.raises(TdcrError, match=says):
+        build_ssp(**kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def loop_ssp(loop_fmus, tmp_path_factory):
+    """The loop's package with a parameter set that differs from the controller's starts."""
+    from tdcr_sys.fmi.ssp import build_ssp
+
+    plant, ctrl = loop_fmus
+    out = tmp_path_factory.mktemp("loop") / "loop.ssp"
+    return build_ssp(out, plant_fmu=plant, controller_fmu=ctrl, kp=20.0, psi_s=[0.1, 0, 0, 0, 0, 0])
+
+
+def test_fmu_check_checks_an_ssp_package(cli, loop_ssp):
+    """`fmu check x.ssp` failed with FMPy's "no item named modelDescription.xml"."""
+    import json
+
+    proc = cli("fmu", "check", str(loop_ssp), timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.splitlines()[0] == f"{loop_ssp}: OK (SSP package)"
+    assert "27 connections" in proc.stdout
+    report = json.loads(cli("fmu", "check", str(loop_ssp), "--json", timeout=300).stdout)
+    assert report["kind"] == "ssp" and report["ok"]
+    assert set(report["fmus"]) == {"plant", "controller"}
+    assert report["fmus"]["plant"]["path"] == "resources/tdcr_plant.fmu"
+    assert all(r["ok"] for r in report["fmus"].values())
+
+
+def test_fmu_check_fails_a_broken_package(cli, loop_ssp, tmp_path):
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(loop_ssp) as src, zipfile.ZipFile(bad, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == SSD_NAME:
+                data = data.replace(b'endConnector="q_dot[2]"', b'endConnector="qdot[2]"')
+            dst.writestr(item, data)
+    proc = cli("fmu", "check", str(bad), timeout=300)
+    assert proc.returncode == 1
+    assert "FAILED (SSP package)" in proc.stdout and "no variable 'qdot[2]'" in proc.stdout
+    # --run is for packages
+    fmu = tmp_path / "plant.fmu"
+    with zipfile.ZipFile(loop_ssp) as zf:
+        fmu.write_bytes(zf.read("resources/tdcr_plant.fmu"))
+    proc = cli("fmu", "check", str(fmu), "--run", "libcosim")
+    assert proc.returncode == 2 and "--run runs an SSP package" in proc.stderr
+
+
+@pytest.mark.parametrize("importer", ["libcosim", "ecos"])
+def test_fmu_check_runs_a_package_against_the_python_loop(cli, loop_ssp, importer):
+    """The run follows the package's parameter set (kp 20 and the plant's psi_s, not the
+    controller FMU's start values): equal to the Python Jacobi loop on the master's clock."""
+    import json
+
+    module = {"libcosim": "libcosimpy", "ecos": "ecospy"}[importer]
+    if importlib.util.find_spec(module) is None:
+        pytest.skip(f"{module} is not installed")
+    args = ["fmu", "check", str(loop_ssp), "--run", importer, "--steps", "300", "--json"]
+    proc = cli(*args, timeout=600)
+    report = json.loads(proc.stdout)
+    assert report["run"] == {
+        "importer": importer,
+        "steps": 300,
+        "dt": 0.001,
+        "max_error": 0.0,
+        "ok": True,
+    }, report["run"]
+    assert proc.returncode == 0
+
+
+def test_the_system_carries_omsimulators_fixed_step_master(two_ssp):
+    """OMSimulator picks its master from its own annotation of the system; without one it
+    refused the package and aborted. The annotation keeps the .ssd valid SSP 1.0."""
+    import xml.etree.ElementTree as ET
+
+    with zipfile.ZipFile(two_ssp) as zf:
+        text = zf.read(SSD_NAME).decode()
+    validate_ssd(text)
+    root = ET.fromstring(text)
+    ns = {
+        "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+        "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    }
+    system = root.find("ssd:System", ns)
+    annotation = system.find("ssd:Annotations/ssc:Annotation", ns)
+    assert annotation.get("type") == "org.openmodelica"
+    masters = [el for el in annotation.iter() if el.tag.endswith("}FixedStepMaster")]
+    assert len(masters) == 1
+    assert masters[0].get("description") == "oms-ma"
+    assert float(masters[0].get("stepSize")) == DT
