@@ -35,6 +35,7 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
 from tdcr_sys.loop import LoopEvaluator, closed_loop, initial_state
 from tdcr_sys.progress import progress_bar
+from tdcr_sys.protocol import Result
 from tdcr_sys.recording import CHUNK_STEPS, Keeper, Recorder, RunningMetrics, Signals
 from tdcr_sys.results import result_file_names, summary_dict, write_results
 from tdcr_sys.scenarios import check_reachable, get_scenario, trajectory_name
@@ -86,7 +87,7 @@ SUMMARY_KEYS = (
 
 
 @dataclass
-class SimulationResult:
+class SimulationResult(Result):
     """Result of :func:`simulate`: one copy of the run's data.
 
     Attributes
@@ -115,6 +116,10 @@ class SimulationResult:
     result_file : dict or None
         What was streamed to disk during the run (see
         :class:`tdcr_sys.recording.ResultStream`), else None.
+    companion : SimulationResult or None
+        The same run with the other disturbance setting (``tdcr-sys
+        simulate`` sets it from its companion run; set it yourself to get
+        the comparison of panels (b) and (d) in :meth:`figures`).
     """
 
     time: np.ndarray
@@ -126,6 +131,7 @@ class SimulationResult:
     name: str = "run"
     stride: int = 1
     result_file: dict | None = None
+    companion: SimulationResult | None = field(default=None, repr=False, compare=False)
 
     @property
     def response(self):
@@ -144,18 +150,100 @@ class SimulationResult:
             issiso=False,
         )
 
-    def plot(self, companion=None):
-        """The paper-style 2x2 figure of this run (Fig. 4/5): a matplotlib Figure.
+    def to_dict(self) -> dict:
+        """What ``summary.json`` holds: name, parameters, metrics, the companion's, the file.
+
+        Returns
+        -------
+        dict
+            See :func:`tdcr_sys.results.summary_dict`, as JSON types.
+        """
+        return jsonable(summary_dict(self, self.result_file, self.companion))
+
+    def report(self) -> str:
+        """The run's header line and metrics, as ``tdcr-sys simulate`` prints them.
+
+        Returns
+        -------
+        str
+            See :func:`tdcr_sys.run_report.format_run`.
+        """
+        from tdcr_sys.run_report import format_run
+
+        return format_run(self)
+
+    def traces(self, backbones: int = 4):
+        """This run's signals and the numbers its figures draw beside them.
+
+        Parameters
+        ----------
+        backbones : int, optional
+            Number of robot shapes along the run (>= 0).
+
+        Returns
+        -------
+        tdcr_sys.traces.RunTraces
+        """
+        from tdcr_sys.traces import run_traces
+
+        return run_traces(self, backbones)
+
+    def figure_data(self, companion=None):
+        """This run and its companion as the figures draw them.
 
         Parameters
         ----------
         companion : SimulationResult, optional
-            The run with the other disturbance setting, for the second tendon
-            panel (c without / d with disturbance).
+            The run with the other disturbance setting (default
+            :attr:`companion`).
+
+        Returns
+        -------
+        tdcr_sys.traces.FigureRuns
+
+        Raises
+        ------
+        ParameterError
+            For a companion with the same disturbance setting.
+        """
+        from tdcr_sys.traces import figure_runs
+
+        return figure_runs(self, companion if companion is not None else self.companion)
+
+    def figures(self) -> dict:
+        """The paper-style 2x2 figure (Fig. 4/5) and each of its panels on its own.
+
+        With :attr:`companion` set, panel (b) shows both runs' errors and
+        panel (d) what the disturbance changes in the tendon lengths.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            ``{name}_figure``, ``{name}_a_tracking``, ``{name}_b_error``,
+            ``{name}_c_tendons`` and, with a disturbed run,
+            ``{name}_d_disturbance`` (see
+            :func:`tdcr_sys.plotting.simulation.simulation_figures`).
+        """
+        from tdcr_sys.plotting.simulation import simulation_figures
+
+        return simulation_figures(self.figure_data())
+
+    def plot(self, companion=None):
+        """Deprecated (use :meth:`figures`): the paper-style 2x2 figure of this run.
+
+        Parameters
+        ----------
+        companion : SimulationResult, optional
+            The run with the other disturbance setting (default
+            :attr:`companion`).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
         """
         from tdcr_sys.plotting.simulation import paper_figure
 
-        return paper_figure(self, companion)
+        return paper_figure(self.figure_data(companion))
 
     def write(self, out_dir, force: bool = False, **kwargs) -> dict:
         """Write the result file and ``summary.json`` into ``out_dir`` (see :func:`write_results`).

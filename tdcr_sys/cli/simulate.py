@@ -12,6 +12,7 @@ from tdcr_sys.files import FolderLock
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
 from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
 from tdcr_sys.recording import RESULT_FORMATS
+from tdcr_sys.run_report import format_metrics, format_run
 from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
 from tdcr_sys.validation import (
     finite_float,
@@ -180,28 +181,6 @@ def _add_output_options(p) -> None:
     )
 
 
-def format_metrics(metrics: dict) -> str:
-    """The metrics as aligned ``name  value`` lines (lists to 3 decimals; None: never / n/a).
-
-    Parameters
-    ----------
-    metrics : dict
-        Metrics of a run (see :func:`tdcr_sys.simulate.compute_metrics`).
-    """
-    rows = []
-    for key, val in metrics.items():
-        if isinstance(val, list):
-            val = "[" + ", ".join(f"{v:.3f}" for v in val) + "]"
-        elif isinstance(val, float):
-            val = f"{val:.6g}"
-        elif val is None:
-            # only the settling time can be "never"; the others are undefined then
-            val = "never" if key == "settling_time_s" else "n/a"
-        rows.append((key, str(val)))
-    width = max(len(k) for k, _ in rows)
-    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
-
-
 def _run_name(args) -> str:
     """The run's name before it runs: the CSV's stem or the scenario (see trajectory_name)."""
     if args.trajectory:
@@ -356,6 +335,8 @@ def _simulate(args, out) -> int:
         )
         _print_run(result, args)
         companion = job.result() if job is not None else None
+        # the figures of the run compare it with its companion (panels b and d)
+        result.companion = companion
         if companion is not None:
             print()
             _print_run(companion, args, "companion: ")
@@ -364,7 +345,7 @@ def _simulate(args, out) -> int:
         paths = write_results(result, out, force=True, companion=companion, stream=stream)
         print(f"wrote {paths['results']} and {paths['json']}")
         if not args.no_figures:
-            _figures(result, out, companion, args)
+            _figures(result, out, args)
     finally:
         if job is not None:
             job.stop()
@@ -382,23 +363,9 @@ def _plant(plant_spec):
 
 
 def _print_run(result, args, prefix: str = "") -> None:
-    p = result.params
-    print(
-        f"{prefix}{result.name} / {p['disturbance']} (scenario {p['scenario']}, "
-        f"{args.solver}, dt = {args.dt} s, plant = {args.plant}"
-        + ("" if args.engine == "fast" else f", engine {args.engine}")
-        + ")"
-    )
-    print(format_metrics(result.metrics))
+    print(format_run(result, plant=args.plant, prefix=prefix))
 
 
-def _figures(result, out, companion, args) -> None:
-    from tdcr_sys.plotting.simulation import write_figures
-
-    kwargs = {}
-    if args.figure_format is not None:
-        kwargs["formats"] = args.figure_format
-    if args.dpi is not None:
-        kwargs["dpi"] = args.dpi
-    files = write_figures(result, out, companion, **kwargs)
+def _figures(result, out, args) -> None:
+    files = result.save(out, args.figure_format or ("png",), args.dpi)
     print("figures: " + ", ".join(str(f) for f in files))

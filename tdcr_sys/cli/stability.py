@@ -35,9 +35,9 @@ _PATH = "1 to 1000"
 # Analyses beyond the eigenvalues, one module each, with three functions:
 # add_arguments(parser), light (no python-control import, so --help stays
 # fast); check(args) -> opt, every range checked before anything runs; and
-# results(an, opt, args), which yields (name, result, texts, plot) like
-# _studies, with plot(folder, formats, dpi) -> list of the files it wrote
-# (--figure-format and --dpi, checked here once).
+# results(an, opt, args), which yields (name, result) like _studies: each
+# result a tdcr_sys.protocol.Result, printed by its report(), written by its
+# save(folder, formats, dpi) (--figure-format and --dpi, checked here once).
 EXTENSIONS = (
     "tdcr_sys.cli.stability_frequency",
     "tdcr_sys.cli.stability_disturbance",
@@ -275,53 +275,36 @@ def _no_equilibrium(exc, as_json: bool) -> int:
 
 
 def _studies(an, opt, args):
-    """Run the studies asked for, in the order gains, path, saturation.
+    """Run the studies asked for, in the order gains, path, saturation, then the extensions.
 
-    Yields (name, result, texts, plot) per study as soon as it has run;
-    ``plot(stem)`` writes its figure as ``stem.<format>`` per format.
+    Yields (name, result) per study as soon as it has run; each result is a
+    :class:`tdcr_sys.protocol.Result`.
     """
-    from tdcr_sys.plotting import stability as figures
-    from tdcr_sys.plotting.style import save_formats
-    from tdcr_sys.stability import (
-        format_gain_study,
-        format_path_study,
-        format_saturation_study,
-        gain_study,
-        path_study,
-        saturation_study,
-    )
-
-    def writer(draw, result):
-        return lambda stem: save_formats(draw(result), stem, **opt["figures"])
+    from tdcr_sys.stability import PathStudies, gain_study, path_study, saturation_study
 
     dt = opt["dt"]
     study_dt = dt if dt > 0 else STUDY_DT
     if "gains" in opt["studies"]:
-        g = gain_study(an.equilibrium, study_dt, n=opt["sweep_n"])
-        yield "gains", g, [format_gain_study(g)], writer(figures.gains_figure, g)
+        yield "gains", gain_study(an.equilibrium, study_dt, n=opt["sweep_n"])
     if "path" in opt["studies"]:
         kw = dict(t_max=opt["t_max"], **opt["params"])
         paths = [
             path_study(sc, opt["path_n"], opt["kp"], opt["k0"], dt, args.psi0, **kw)
             for sc in ("circle", "spiral")
         ]
-        texts = [format_path_study(ps) for ps in paths]
-        yield "path", paths, texts, writer(figures.path_figure, paths)
+        yield "path", PathStudies(paths)
     if "saturation" in opt["studies"]:
-        ss = saturation_study(an.equilibrium, study_dt)
-        yield "saturation", ss, [format_saturation_study(ss)], writer(figures.saturation_figure, ss)
+        yield "saturation", saturation_study(an.equilibrium, study_dt)
     for ext in _extensions():
-        for name, result, texts, plot in ext.results(an, opt["extensions"][ext.__name__], args):
-            yield name, result, texts, _in_folder(plot, opt["figures"])
+        yield from ext.results(an, opt["extensions"][ext.__name__], args)
 
 
-def _in_folder(plot, figures):
-    """Adapt an extension's ``plot(folder, formats, dpi) -> [files]`` to ``plot(stem)``."""
+def _json(result):
+    """A study's JSON: its ``to_dict()``; the path study's stays a list, one entry per path."""
+    from tdcr_sys.stability import PathStudies
 
-    def write(stem):
-        return plot(Path(stem).parent, figures["formats"], figures["dpi"])
-
-    return write
+    data = result.to_dict()
+    return data["paths"] if isinstance(result, PathStudies) else data
 
 
 def run(args) -> int:
@@ -334,7 +317,7 @@ def run(args) -> int:
     """
     from tdcr_sys.errors import NoEquilibriumError
     from tdcr_sys.files import to_json
-    from tdcr_sys.stability import analyze, format_report
+    from tdcr_sys.stability import analyze
 
     opt = _checked(args)
     try:
@@ -351,24 +334,18 @@ def run(args) -> int:
     except NoEquilibriumError as exc:
         return _no_equilibrium(exc, args.json)
     out = an.to_dict()
-    texts = [format_report(an)]
+    texts = [an.report()]
     plots = []
     plot_dir = opt["plot_dir"]
+    formats, dpi = opt["figures"]["formats"], opt["figures"]["dpi"]
     if plot_dir is not None:
-        from tdcr_sys.plotting.stability import point_figure
-        from tdcr_sys.plotting.style import save_formats
-
-        plot_dir.mkdir(parents=True, exist_ok=True)
-        plots += save_formats(point_figure(an), plot_dir / "stability_point", **opt["figures"])
+        plots += an.save(plot_dir, formats, dpi)
     results = {}
-    for name, result, text, plot in _studies(an, opt, args):
-        results[name] = (
-            [r.to_dict() for r in result] if isinstance(result, list) else result.to_dict()
-        )
-        texts += text
+    for name, result in _studies(an, opt, args):
+        results[name] = _json(result)
+        texts.append(result.report())
         if plot_dir is not None:
-            written = plot(plot_dir / f"stability_{name}")
-            plots += written if isinstance(written, list) else [written]
+            plots += result.save(plot_dir, formats, dpi)
     if results:
         out["studies"] = results
     if plots:

@@ -129,7 +129,7 @@ def check(args) -> dict:
 
 
 def results(an, opt, args):
-    """Yield (name, result, texts, plot) for the disturbance analysis when asked for.
+    """Yield ``("disturbance", analysis)`` when the analysis is asked for.
 
     Parameters
     ----------
@@ -143,7 +143,5 @@ def results(an, opt, args):
     if not opt:
         return
     from tdcr_sys.stability.disturbance import disturbance_analysis
-    from tdcr_sys.stability.report import format_disturbance
 
-    da = disturbance_analysis(an.equilibrium, **opt)
-    yield "disturbance", da, [format_disturbance(da)], da.plot
+    yield "disturbance", disturbance_analysis(an.equilibrium, **opt)

@@ -85,7 +85,7 @@ def check(args) -> dict:
 
 
 def results(an, opt, args):
-    """Yield ``("frequency", analysis, texts, plot)`` when the analysis is asked for.
+    """Yield ``("frequency", analysis)`` when the analysis is asked for.
 
     Parameters
     ----------
@@ -101,4 +101,4 @@ def results(an, opt, args):
     from tdcr_sys.stability.frequency import frequency_analysis
 
     fa = frequency_analysis(an.equilibrium, opt["cuts"], an.dt, opt["compensation"])
-    yield "frequency", fa, [fa.report()], fa.plot
+    yield "frequency", fa

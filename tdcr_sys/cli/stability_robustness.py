@@ -92,7 +92,7 @@ def check(args) -> dict:
 
 
 def results(an, opt, args):
-    """Yield (name, result, texts, plot) for each analysis asked for.
+    """Yield ``(name, result)`` for each analysis asked for.
 
     Parameters
     ----------
@@ -103,17 +103,13 @@ def results(an, opt, args):
     args : argparse.Namespace
         Parsed ``stability`` arguments.
     """
-    from tdcr_sys.stability.robustness_report import format_agreement, format_robustness
-
     if opt.get("robustness"):
         from tdcr_sys.stability.robustness import robustness_study
 
         kinds = [k for k in opt["robustness"] if k != "all"] or list(MODEL_ERRORS)
-        study = robustness_study(an.equilibrium, an.dt, kinds)
-        yield "robustness", study, [format_robustness(study)], study.plot
+        yield "robustness", robustness_study(an.equilibrium, an.dt, kinds)
     if opt.get("linearity"):
         from tdcr_sys.stability.agreement import agreement_study
 
         kinds = [k for k in opt["linearity"] if k != "all"] or list(OFFSET_KINDS)
-        study = agreement_study(an.equilibrium, an.dt, kinds)
-        yield "linearity", study, [format_agreement(study)], study.plot
+        yield "linearity", agreement_study(an.equilibrium, an.dt, kinds)

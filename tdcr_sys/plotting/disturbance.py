@@ -1,19 +1,18 @@
 """Figures of the disturbance analysis: gains over frequency, drift and tendon margins over time.
 
-:class:`tdcr_sys.stability.disturbance.DisturbanceAnalysis` hands off to
-:func:`plot_disturbance` through its ``.plot(folder)``.  Figures are built
-with :func:`tdcr_sys.plotting.style.new_figure` (no pyplot).
+:meth:`tdcr_sys.stability.disturbance.DisturbanceAnalysis.figures` hands
+its numbers to :func:`disturbance_gains_figure` and
+:func:`disturbance_runs_figure`.  Figures are built with
+:func:`tdcr_sys.plotting.style.new_figure` (no pyplot).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure, save_formats
+from tdcr_sys.plotting.style import SEGMENT_COLORS, new_figure
 
-__all__ = ["plot_disturbance", "gains_figure", "runs_figure"]
+__all__ = ["disturbance_gains_figure", "disturbance_runs_figure"]
 
 # Below this ratio |e| / |q| the tip-error response (to a uniform
 # disturbance) is differencing noise of the linearization, not a gain worth
@@ -21,7 +20,7 @@ __all__ = ["plot_disturbance", "gains_figure", "runs_figure"]
 _E_FLOOR = 1e-6
 
 
-def gains_figure(da):
+def disturbance_gains_figure(da):
     """Disturbance amplitude in the tendons and the tip error over frequency.
 
     Parameters
@@ -36,7 +35,6 @@ def gains_figure(da):
     fig = new_figure(width=7.0, height=4.2, layout="constrained")
     ax = fig.subplots()
     omega = da.bode["omega"]
-    shape = np.asarray(da.shape_mm_s).reshape(-1, 3)
     notes = []
     for i, c in enumerate(da.compensations):
         col = SEGMENT_COLORS[i % len(SEGMENT_COLORS)]
@@ -45,7 +43,7 @@ def gains_figure(da):
         if c < 1:
             ax.loglog(
                 omega,
-                (1 - c) * np.max(np.abs(shape.mean(axis=1))) / omega,
+                b["integrator_mm"],
                 ":",
                 color="k",
                 lw=1,
@@ -91,7 +89,7 @@ def _run_panel(ax, r, legend: bool):
         ax.legend(fontsize=6, loc="lower left")
 
 
-def runs_figure(da):
+def disturbance_runs_figure(da):
     """Common-mode drift and smallest tendon margin of each run, simulated and linear.
 
     Parameters
@@ -116,32 +114,3 @@ def runs_figure(da):
         fontsize=9,
     )
     return fig
-
-
-def plot_disturbance(da, folder, formats=("png",), dpi: int | None = None) -> list:
-    """Both figures of a disturbance analysis in ``folder``, once per format.
-
-    Parameters
-    ----------
-    da : DisturbanceAnalysis
-        From :func:`tdcr_sys.stability.disturbance.disturbance_analysis`.
-    folder : str or Path
-        Existing folder.
-    formats : sequence of str, optional
-        File formats (``png``, ``pdf``, ``svg``).
-    dpi : int, optional
-        Resolution of PNG files, dots per inch (None: the house default).
-
-    Returns
-    -------
-    list of Path
-        ``stability_disturbance_gains.<format>`` and
-        ``stability_disturbance_runs.<format>``.
-    """
-    folder = Path(folder)
-    figures = {"stability_disturbance_gains": gains_figure(da)}
-    if da.runs:
-        figures["stability_disturbance_runs"] = runs_figure(da)
-    return [
-        f for name, fig in figures.items() for f in save_formats(fig, folder / name, formats, dpi)
-    ]

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["PARAMETER_LABELS", "METRIC_LABELS", "RUN_LABELS", "label"]
+import numpy as np
+
+__all__ = ["PARAMETER_LABELS", "METRIC_LABELS", "RUN_LABELS", "label", "fmt_vec"]
 
 # Parameters of a run: (text, unit or "" for none).
 PARAMETER_LABELS = {
@@ -114,3 +116,22 @@ def label(name: str, unit: bool = True, plain: bool = False) -> str:
     if plain:
         text = re.sub(r"[${}]", "", text).replace("\\", "")
     return f"{text} [{u}]" if unit and u else text
+
+
+def fmt_vec(v, digits: int = 4) -> str:
+    """A vector as ``(a, b, c)`` with ``digits`` significant digits; round-off prints as 0.
+
+    Parameters
+    ----------
+    v : array_like
+        The values (any unit).
+    digits : int, optional
+        Significant digits.
+
+    Returns
+    -------
+    str
+    """
+    # |x| < 1e-9 is round-off of an exact 0: it prints as 0, not as 6.4e-14.
+    vals = [0.0 if abs(x) < 1e-9 else float(x) for x in np.asarray(v, dtype=float)]
+    return "(" + ", ".join(f"{x:.{digits}g}" for x in vals) + ")"

@@ -1,8 +1,8 @@
 """Figures of the robustness and linear-versus-nonlinear agreement analyses.
 
 :class:`tdcr_sys.stability.robustness.RobustnessStudy` and
-:class:`tdcr_sys.stability.agreement.AgreementStudy` hand off to these
-functions through their ``.plot(folder)`` methods.  Matplotlib's
+:class:`tdcr_sys.stability.agreement.AgreementStudy` hand their numbers to
+these functions through their ``figures()`` methods.  Matplotlib's
 ``Figure`` API only (:func:`tdcr_sys.plotting.style.new_figure`).
 """
 
@@ -15,8 +15,8 @@ import numpy as np
 from tdcr_sys.plotting.style import new_figure
 
 __all__ = [
-    "ranges_figure",
-    "runs_figure",
+    "robustness_ranges_figure",
+    "robustness_runs_figure",
     "agreement_figure",
 ]
 
@@ -78,7 +78,7 @@ def _grid(n: int):
     return fig, axes
 
 
-def ranges_figure(study):
+def robustness_ranges_figure(study):
     """Stability measure over each model error, with the stable range and the runs.
 
     Parameters
@@ -99,7 +99,7 @@ def ranges_figure(study):
     return fig
 
 
-def runs_figure(study):
+def robustness_runs_figure(study):
     """Configuration deviation of the confirmation runs, nonlinear and linearized.
 
     Parameters

@@ -1,10 +1,10 @@
 """Figures of the stability analysis: eigenvalue maps, the gain study, paths and saturation.
 
 The result objects of :mod:`tdcr_sys.stability` hand off to these functions
-through their ``.plot(path)`` methods.  Each ``*_figure`` function returns
-a matplotlib Figure in the house style (:mod:`tdcr_sys.plotting.style`, no
-pyplot); each ``plot_*`` function writes one, its format from the file's
-suffix (``.png``, ``.pdf``, ``.svg``).
+through their ``figures()`` methods.  Each ``*_figure`` function draws the
+numbers of a result into a matplotlib Figure in the house style
+(:mod:`tdcr_sys.plotting.style`, no pyplot) and returns it; the result's
+``save(folder, formats, dpi)`` writes it.
 
 Eigenvalues that coincide (the null-space modes do not depend on
 :math:`K_p`, a repeated mode sits on one point) are drawn with markers of
@@ -14,20 +14,13 @@ different shape and size and labelled with their multiplicity.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
-from tdcr_sys.plotting.labels import label
-from tdcr_sys.plotting.style import COLUMN_IN, MODE_COLORS, PAGE_IN, new_figure, save_figure, styled
-from tdcr_sys.stability.report import fmt_vec
+from tdcr_sys.plotting.labels import fmt_vec, label
+from tdcr_sys.plotting.style import COLUMN_IN, MODE_COLORS, PAGE_IN, new_figure, styled
 
 __all__ = [
-    "plot_point",
-    "plot_gains",
-    "plot_boundary",
-    "plot_path",
-    "plot_saturation",
     "point_figure",
     "gains_figure",
     "boundary_figure",
@@ -153,21 +146,6 @@ def point_figure(an):
         + ("stable" if an.stable else "not stable")
     )
     return fig
-
-
-def plot_point(an, path, dpi: int | None = None) -> Path:
-    """Write the eigenvalue maps of one analysis (:func:`point_figure`).
-
-    Parameters
-    ----------
-    an : StabilityAnalysis
-        From :func:`tdcr_sys.stability.analyze`.
-    path : str or Path
-        File to write (``.png``, ``.pdf`` or ``.svg``).
-    dpi : int, optional
-        Resolution of a PNG file, dots per inch (default 300).
-    """
-    return save_figure(point_figure(an), path, dpi=dpi)
 
 
 def _kp_locus(fig, ax, g):
@@ -322,21 +300,6 @@ def gains_figure(g):
     return fig
 
 
-def plot_gains(g, path, dpi: int | None = None) -> Path:
-    """Write the figure of a gain study (:func:`gains_figure`).
-
-    Parameters
-    ----------
-    g : GainStudy
-        From :func:`tdcr_sys.stability.gain_study`.
-    path : str or Path
-        File to write (``.png``, ``.pdf`` or ``.svg``).
-    dpi : int, optional
-        Resolution of a PNG file, dots per inch (default 300).
-    """
-    return save_figure(gains_figure(g), path, dpi=dpi)
-
-
 @styled
 def boundary_figure(conf):
     """``|e|`` of the nonlinear runs at the Kp boundary: a matplotlib Figure.
@@ -349,21 +312,6 @@ def boundary_figure(conf):
     fig = new_figure(COLUMN_IN, 2.8, layout="constrained")
     _boundary_runs(fig.subplots(), conf)
     return fig
-
-
-def plot_boundary(conf, path, dpi: int | None = None) -> Path:
-    """Write the figure of the nonlinear boundary check (:func:`boundary_figure`).
-
-    Parameters
-    ----------
-    conf : BoundaryConfirmation
-        From :func:`tdcr_sys.stability.confirm_boundary`.
-    path : str or Path
-        File to write (``.png``, ``.pdf`` or ``.svg``).
-    dpi : int, optional
-        Resolution of a PNG file, dots per inch (default 300).
-    """
-    return save_figure(boundary_figure(conf), path, dpi=dpi)
 
 
 def _symlog_axis(ax, values) -> None:
@@ -472,21 +420,6 @@ def path_figure(studies: list):
     return fig
 
 
-def plot_path(studies: list, path, dpi: int | None = None) -> Path:
-    """Write the figure of path studies (:func:`path_figure`).
-
-    Parameters
-    ----------
-    studies : list of PathStudy
-        From :func:`tdcr_sys.stability.path_study`.
-    path : str or Path
-        File to write (``.png``, ``.pdf`` or ``.svg``).
-    dpi : int, optional
-        Resolution of a PNG file, dots per inch (default 300).
-    """
-    return save_figure(path_figure(studies), path, dpi=dpi)
-
-
 @styled
 def saturation_figure(ss):
     """Error decay against the linear prediction for growing initial errors: a matplotlib Figure.
@@ -530,18 +463,3 @@ def saturation_figure(ss):
     # Large errors deviate much: the lower right stays free.
     ax1.legend(loc="lower right")
     return fig
-
-
-def plot_saturation(ss, path, dpi: int | None = None) -> Path:
-    """Write the figure of a saturation study (:func:`saturation_figure`).
-
-    Parameters
-    ----------
-    ss : SaturationStudy
-        From :func:`tdcr_sys.stability.saturation_study`.
-    path : str or Path
-        File to write (``.png``, ``.pdf`` or ``.svg``).
-    dpi : int, optional
-        Resolution of a PNG file, dots per inch (default 300).
-    """
-    return save_figure(saturation_figure(ss), path, dpi=dpi)

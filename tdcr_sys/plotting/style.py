@@ -38,6 +38,8 @@ __all__ = [
     "save_formats",
     "check_formats",
     "check_dpi",
+    "MAX_POINTS",
+    "stride",
 ]
 
 # Colour of segment k (tendons, backbones), cycled beyond five segments.
@@ -58,6 +60,10 @@ COLUMN_IN = 3.5
 PAGE_IN = 7.0
 # Smallest text size at print size, points (journals ask for 6-8 pt).
 MIN_FONT_PT = 7.0
+
+# Points drawn per line: beyond a few per printed pixel nothing is gained,
+# and vector files stay small (a 1-hour run has 3.6 million samples).
+MAX_POINTS = 4000
 
 # rcParams of every figure: sizes at print size, thin lines, embedded
 # TrueType fonts in PDF (type 3 fonts are refused by some publishers) and
@@ -92,6 +98,21 @@ RC = {
     # Fixed ids in SVG files: the same figure gives the same bytes.
     "svg.hashsalt": "tdcr_sys",
 }
+
+
+def stride(n: int) -> slice:
+    """Every k-th of ``n`` samples, so that at most :data:`MAX_POINTS` are drawn.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+
+    Returns
+    -------
+    slice
+    """
+    return slice(None, None, max(1, -(-n // MAX_POINTS)))
 
 
 @contextmanager

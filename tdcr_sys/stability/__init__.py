@@ -13,7 +13,9 @@ Layers:
 * :mod:`~tdcr_sys.stability.analysis`: :func:`analyze` and its verdict.
 * :mod:`~tdcr_sys.stability.studies`, :mod:`~tdcr_sys.stability.path`,
   :mod:`~tdcr_sys.stability.saturation`: gain, path and saturation
-  studies, each a result object with ``.to_dict()`` and ``.plot(path)``.
+  studies, each a :class:`tdcr_sys.protocol.Result` (``to_dict()``,
+  ``report()``, ``figures()``, ``save(folder, formats, dpi)``), as every
+  result of this package.
 * :mod:`~tdcr_sys.stability.mimo`, :mod:`~tdcr_sys.stability.frequency`:
   loop transfers L, S, T at the v_cmd, motor and disturbance cuts, and
   their margins; text in :mod:`~tdcr_sys.stability.frequency_report`.
@@ -54,7 +56,7 @@ from tdcr_sys.stability.linear import (
     loop_margins,
     saturation_error,
 )
-from tdcr_sys.stability.path import PathStudy, path_study
+from tdcr_sys.stability.path import PathStudies, PathStudy, path_study
 from tdcr_sys.stability.report import (
     format_disturbance,
     format_gain_study,
@@ -81,6 +83,7 @@ __all__ = [
     "GainStudy",
     "BoundaryConfirmation",
     "PathStudy",
+    "PathStudies",
     "SaturationStudy",
     "find_equilibrium",
     "nullspace_term",

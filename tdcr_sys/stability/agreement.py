@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -395,22 +394,28 @@ class AgreementStudy(RangeStudy):
         ``"tip"`` and ``"null"`` -> :class:`AgreementRange`.
     """
 
-    def plot(self, folder, formats=("png",), dpi=None) -> list:
+    def report(self) -> str:
+        """The offsets found (see :func:`tdcr_sys.stability.robustness_report.format_agreement`).
+
+        Returns
+        -------
+        str
+        """
+        from tdcr_sys.stability.robustness_report import format_agreement
+
+        return format_agreement(self)
+
+    def figures(self) -> dict:
         """Responses at the 1 % and 5 % offsets and the disagreement over the offset.
 
-        Parameters
-        ----------
-        folder : str or Path
-            Existing folder for ``agreement.<format>``.
-        formats : sequence of str, optional
-            ``"png"``, ``"pdf"``, ``"svg"``.
-        dpi : int, optional
-            Resolution of PNG files, dots per inch.
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            ``agreement`` (see :func:`tdcr_sys.plotting.robustness.agreement_figure`).
         """
         from tdcr_sys.plotting.robustness import agreement_figure
-        from tdcr_sys.plotting.style import save_formats
 
-        return save_formats(agreement_figure(self), Path(folder) / "agreement", formats, dpi)
+        return {"agreement": agreement_figure(self)}
 
 
 def agreement_study(eq: Equilibrium, dt: float = 0.0, kinds=OFFSET_KINDS) -> AgreementStudy:

@@ -25,6 +25,7 @@ import numpy as np
 from tdcr_sys import blocks
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import loop_parameters
+from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.equilibrium import (
     ERROR_TOL,
@@ -54,7 +55,7 @@ __all__ = ["StabilityAnalysis", "analyze", "verdict", "classify"]
 
 
 @dataclass
-class StabilityAnalysis:
+class StabilityAnalysis(Result):
     """Result of :func:`analyze`.
 
     Attributes
@@ -143,17 +144,33 @@ class StabilityAnalysis:
 
         return format_report(self)
 
+    def figures(self) -> dict:
+        """The eigenvalue maps: ``stability_point``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            See :func:`tdcr_sys.plotting.stability.point_figure`.
+        """
+        from tdcr_sys.plotting.stability import point_figure
+
+        return {"stability_point": point_figure(self)}
+
     def plot(self, path):
-        """Eigenvalue map as a PNG (see :func:`tdcr_sys.plotting.stability.plot_point`).
+        """Deprecated (use :meth:`save`): write the eigenvalue maps to one file.
 
         Parameters
         ----------
         path : str or Path
-            PNG file to write.
-        """
-        from tdcr_sys.plotting.stability import plot_point
+            File to write (``.png``, ``.pdf`` or ``.svg``).
 
-        return plot_point(self, path)
+        Returns
+        -------
+        Path
+        """
+        from tdcr_sys.plotting.style import save_figure
+
+        return save_figure(self.figures()["stability_point"], path)
 
 
 def _not_decaying(modes, dt, tol=1e-9) -> list:

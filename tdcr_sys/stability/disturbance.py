@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
+from tdcr_sys.protocol import Result
 from tdcr_sys.stability.disturbance_linear import (
     CASES,
     PAPER_FREQUENCIES,
@@ -74,7 +75,7 @@ _GRID = (1e-3, 1e3, 121)
 
 
 @dataclass
-class DisturbanceAnalysis:
+class DisturbanceAnalysis(Result):
     """Result of :func:`disturbance_analysis`.
 
     Attributes
@@ -103,7 +104,9 @@ class DisturbanceAnalysis:
         The paper's run per c when asked for (else empty).
     bode : dict
         ``omega`` (rad/s) and, per c, the continuous model's ``|e|`` and
-        largest ``|q|`` amplitude (mm) under the disturbance shape.
+        largest ``|q|`` amplitude (mm) under the disturbance shape
+        (``e_mm``, ``q_mm``) and the common-mode integrator's amplitude
+        ``(1 - c) a / omega`` (``integrator_mm``).
     """
 
     dt: float
@@ -139,13 +142,40 @@ class DisturbanceAnalysis:
             "scenario": self.scenario,
         }
 
+    def report(self) -> str:
+        """The summary (see :func:`tdcr_sys.stability.report.format_disturbance`).
+
+        Returns
+        -------
+        str
+        """
+        from tdcr_sys.stability.report import format_disturbance
+
+        return format_disturbance(self)
+
+    def figures(self) -> dict:
+        """Gains over frequency and, with runs, drift and tendon margins over time.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            ``stability_disturbance_gains`` and ``stability_disturbance_runs``
+            (see :mod:`tdcr_sys.plotting.disturbance`).
+        """
+        from tdcr_sys.plotting.disturbance import disturbance_gains_figure, disturbance_runs_figure
+
+        out = {"stability_disturbance_gains": disturbance_gains_figure(self)}
+        if self.runs:
+            out["stability_disturbance_runs"] = disturbance_runs_figure(self)
+        return out
+
     def plot(self, folder, formats=("png",), dpi: int | None = None) -> list:
-        """Write the figures into ``folder`` (see :mod:`tdcr_sys.plotting.disturbance`).
+        """Deprecated: the same as :meth:`save`.
 
         Parameters
         ----------
         folder : str or Path
-            Existing folder.
+            Output folder.
         formats : sequence of str, optional
             File formats (``png``, ``pdf``, ``svg``).
         dpi : int, optional
@@ -155,9 +185,7 @@ class DisturbanceAnalysis:
         -------
         list of Path
         """
-        from tdcr_sys.plotting.disturbance import plot_disturbance
-
-        return plot_disturbance(self, folder, formats, dpi)
+        return self.save(folder, formats, dpi)
 
 
 def _durations(cases, duration) -> dict:
@@ -221,14 +249,24 @@ def _checked_inputs(cases, compensations, scenario):
 
 
 def _bode(eq, shape, models: dict) -> dict:
-    """The continuous models' ``|e|`` and largest ``|q|`` under ``shape``, per c (``models``)."""
+    """The continuous models' ``|e|`` and largest ``|q|`` under ``shape``, per c (``models``).
+
+    Also the common-mode integrator's amplitude ``(1 - c) a / omega`` (``a``
+    the largest segment mean of ``shape``), the line the figure draws it by.
+    """
     omega = np.logspace(math.log10(_GRID[0]), math.log10(_GRID[1]), _GRID[2])
     out = {"omega": omega}
+    segment_mean = np.asarray(shape, dtype=float).reshape(-1, eq.robot.tendons_per_segment)
+    a = np.max(np.abs(segment_mean.mean(axis=1)))
     for c, lin in models.items():
         h = response(lin, omega) @ shape  # (n_omega, outputs)
         e = np.abs(h[:, output_rows(lin, "e", 3)])
         q = np.abs(h[:, output_rows(lin, "q", eq.robot.n_tendons)])
-        out[c] = {"e_mm": np.linalg.norm(e, axis=1), "q_mm": q.max(axis=1)}
+        out[c] = {
+            "e_mm": np.linalg.norm(e, axis=1),
+            "q_mm": q.max(axis=1),
+            "integrator_mm": (1 - c) * a / omega,
+        }
     return out
 
 

@@ -34,11 +34,13 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import control as ct
 import numpy as np
 
 from tdcr_sys import blocks
+from tdcr_sys.protocol import Result
 from tdcr_sys.stability import mimo
 from tdcr_sys.stability.disturbance_linear import (
     PAPER_FREQUENCIES,
@@ -65,6 +67,8 @@ __all__ = [
 ]
 
 CUTS = ("v_cmd", "motor", "disturbance")
+# Channels drawn in the Bode and Nyquist plots of a cut (the motor cut has nine).
+_CHANNEL_LIMIT = 9
 _CUT_TEXT = {
     "v_cmd": "controller output v_cmd (mm/s), 3 task axes",
     "motor": "plant input q_dot (mm/s), the 9 motor-driven tendon rates",
@@ -256,6 +260,54 @@ class CutMargins:
     omega: np.ndarray = field(repr=False)
     transfer: LoopTransfer = field(repr=False)
 
+    @cached_property
+    def curves(self) -> dict:
+        """The curves of this cut's figures, computed on first use and kept.
+
+        Returns
+        -------
+        dict
+            ``sigma``: L, S and T -> python-control singular-value
+            responses on :attr:`omega`; ``sigma_ylim``: the singular values'
+            range without the exact zeros (factors); ``zero_singular_values``:
+            how many singular values of L are 0 (the common mode, not
+            drawn); ``channel_names``; ``bode``: the frequency responses and
+            ``nyquist``: the Nyquist responses of each channel's loop with
+            the other channels closed (at most nine channels).
+        """
+        lt, omega = self.transfer, self.omega
+        with warnings.catch_warnings():
+            # python-control warns about frequencies it extends on its own and
+            # about the encirclement count of integrators at s = 0; neither
+            # changes the curves.
+            warnings.simplefilter("ignore")
+            sigma = {k: ct.singular_values_response(getattr(lt, k), omega) for k in "LST"}
+            n = min(lt.L.ninputs, _CHANNEL_LIMIT)
+            systems = [mimo.minimal_siso(mimo.loop_at_a_time(lt.L, i)) for i in range(n)]
+            bode = ct.FrequencyResponseList([ct.frequency_response(s, omega) for s in systems])
+            nyquist = ct.nyquist_response(
+                systems, omega=omega, warn_encirclements=False, warn_nyquist=False
+            )
+        # The exact zeros (central-difference noise, ~1e-12) stay off the axis.
+        sv = np.concatenate(
+            [
+                np.linalg.svd(mimo.response(s, omega), compute_uv=False).ravel()
+                for s in (lt.L, lt.S, lt.T)
+            ]
+        )
+        floor = 1e-8 * float(sv.max())
+        shown = sv[sv > floor]
+        mid = float(omega[len(omega) // 2])
+        n_zero = int(np.sum(np.linalg.svd(mimo.evaluate(lt.L, mid), compute_uv=False) <= floor))
+        return {
+            "sigma": sigma,
+            "sigma_ylim": (0.3 * float(shown.min()), 3.0 * float(shown.max())),
+            "zero_singular_values": n_zero,
+            "channel_names": lt.channels[:n],
+            "bode": bode,
+            "nyquist": nyquist,
+        }
+
     def to_dict(self) -> dict:
         """JSON-ready (frequencies in rad/s, margins as factors, dB, deg, s)."""
         return {
@@ -379,6 +431,28 @@ class DisturbanceResponse:
     common_mode: dict
     omega: np.ndarray = field(repr=False)
 
+    @cached_property
+    def curves(self) -> dict:
+        """The curves of this response's figure, computed on first use and kept.
+
+        Returns
+        -------
+        dict
+            ``e`` and ``q``: python-control singular-value responses of the
+            maps from ``delta`` to ``e`` and to ``q`` on :attr:`omega`;
+            ``integrator``: ``(1 - c) / omega``, the common mode's gain.
+        """
+        sys = self.system
+        e_rows, q_rows = output_rows(sys, "e", 3), output_rows(sys, "q", sys.ninputs)
+        out = {}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for key, rows in (("e", e_rows), ("q", q_rows)):
+                part = ct.ss(sys.A, sys.B, sys.C[rows], sys.D[rows], sys.dt)
+                out[key] = ct.singular_values_response(part, self.omega)
+        out["integrator"] = (1 - self.compensation) / self.omega
+        return out
+
     def to_dict(self) -> dict:
         """JSON-ready (gains in mm per mm/s, frequencies in rad/s)."""
         return {
@@ -468,7 +542,7 @@ def _common_mode(lin, robot, frequencies) -> dict:
 
 
 @dataclass
-class FrequencyAnalysis:
+class FrequencyAnalysis(Result):
     """The frequency-domain analysis at the cuts asked for.
 
     Attributes
@@ -499,21 +573,45 @@ class FrequencyAnalysis:
 
         return format_frequency(self)
 
+    def figures(self) -> dict:
+        """Singular values, Bode and Nyquist plots of each cut, the disturbance response.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            Per loop cut ``frequency_<cut>_sigma``, ``_bode`` and
+            ``_nyquist``; for the disturbance ``frequency_disturbance``
+            (see :mod:`tdcr_sys.plotting.frequency`).
+        """
+        from tdcr_sys.plotting import frequency as fp
+
+        out = {}
+        for name, res in self.cuts.items():
+            if name == "disturbance":
+                out["frequency_disturbance"] = fp.frequency_disturbance_figure(res)
+                continue
+            out[f"frequency_{name}_sigma"] = fp.sigma_figure(res)
+            out[f"frequency_{name}_bode"] = fp.bode_figure(res)
+            out[f"frequency_{name}_nyquist"] = fp.nyquist_figure(res)
+        return out
+
     def plot(self, folder, formats=("png",), dpi: int | None = None) -> list:
-        """Bode, Nyquist and singular-value plots of each cut into ``folder``.
+        """Deprecated: the same as :meth:`save`.
 
         Parameters
         ----------
         folder : str or Path
-            An existing folder.
+            Output folder.
         formats : sequence of str, optional
             Formats to write (``"png"``, ``"pdf"``, ``"svg"``).
         dpi : int, optional
             Resolution of PNG files, dots per inch (None: the house default).
-        """
-        from tdcr_sys.plotting.frequency import plot_frequency
 
-        return plot_frequency(self, folder, formats, dpi)
+        Returns
+        -------
+        list of Path
+        """
+        return self.save(folder, formats, dpi)
 
 
 def frequency_analysis(

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError
+from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.analysis import analyze
 from tdcr_sys.stability.equilibrium import (
@@ -31,12 +32,12 @@ from tdcr_sys.stability.limits import (
 from tdcr_sys.stability.linear import complex_pairs
 from tdcr_sys.validation import check_integer
 
-__all__ = ["PathStudy", "path_study"]
+__all__ = ["PathStudy", "PathStudies", "path_study"]
 
 
 # ---------------------------------------------------------------------------
 @dataclass
-class PathStudy:
+class PathStudy(Result):
     """Result of :func:`path_study`.
 
     Attributes
@@ -84,17 +85,85 @@ class PathStudy:
             "null_range_continuous": self.null_range_continuous,
         }
 
+    def report(self) -> str:
+        """The summary (see :func:`tdcr_sys.stability.report.format_path_study`).
+
+        Returns
+        -------
+        str
+        """
+        from tdcr_sys.stability.report import format_path_study
+
+        return format_path_study(self)
+
+    def figures(self) -> dict:
+        """Eigenvalues along the path: ``stability_path``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            See :func:`tdcr_sys.plotting.stability.path_figure`.
+        """
+        return PathStudies([self]).figures()
+
     def plot(self, path):
-        """Eigenvalues along the path as a PNG (see :func:`tdcr_sys.plotting.stability.plot_path`).
+        """Deprecated (use :meth:`save`): write the figure to one file.
 
         Parameters
         ----------
         path : str or Path
-            PNG file to write.
-        """
-        from tdcr_sys.plotting.stability import plot_path
+            File to write (``.png``, ``.pdf`` or ``.svg``).
 
-        return plot_path([self], path)
+        Returns
+        -------
+        Path
+        """
+        from tdcr_sys.plotting.style import save_figure
+
+        return save_figure(self.figures()["stability_path"], path)
+
+
+@dataclass
+class PathStudies(Result):
+    """Path studies side by side (``tdcr-sys stability --study path``: circle and spiral).
+
+    Attributes
+    ----------
+    studies : list of PathStudy
+        One per path, in the order of the figure's columns.
+    """
+
+    studies: list
+
+    def to_dict(self) -> dict:
+        """JSON-ready: ``paths``, each study's :meth:`PathStudy.to_dict`.
+
+        Returns
+        -------
+        dict
+        """
+        return {"paths": [ps.to_dict() for ps in self.studies]}
+
+    def report(self) -> str:
+        """Each study's summary, a blank line between them.
+
+        Returns
+        -------
+        str
+        """
+        return "\n\n".join(ps.report() for ps in self.studies)
+
+    def figures(self) -> dict:
+        """The eigenvalues along every path, one column each: ``stability_path``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            See :func:`tdcr_sys.plotting.stability.path_figure`.
+        """
+        from tdcr_sys.plotting.stability import path_figure
+
+        return {"stability_path": path_figure(self.studies)}
 
 
 def _path_equilibria(targets, psi0, kp, k0, robot, t_max, params):

@@ -6,7 +6,7 @@ written here; the analysis and study modules compute, this module formats.
 
 from __future__ import annotations
 
-import numpy as np
+from tdcr_sys.plotting.labels import fmt_vec
 
 __all__ = [
     "eigenvalue_key",
@@ -16,6 +16,7 @@ __all__ = [
     "no_equilibrium_verdict",
     "format_report",
     "format_gain_study",
+    "format_boundary",
     "format_path_study",
     "format_saturation_study",
     "format_disturbance",
@@ -31,21 +32,6 @@ def eigenvalue_key(z) -> tuple:
         The eigenvalue.
     """
     return (round(complex(z).real, 9), complex(z).imag)
-
-
-def fmt_vec(v, digits: int = 4) -> str:
-    """A vector as ``(a, b, c)`` with ``digits`` significant digits; round-off prints as 0.
-
-    Parameters
-    ----------
-    v : array_like
-        The values (any unit).
-    digits : int, optional
-        Significant digits.
-    """
-    # |x| < 1e-9 is round-off of an exact 0: it prints as 0, not as 6.4e-14.
-    vals = [0.0 if abs(x) < 1e-9 else float(x) for x in np.asarray(v, dtype=float)]
-    return "(" + ", ".join(f"{x:.{digits}g}" for x in vals) + ")"
 
 
 def fmt_eig(z: complex, digits: int = 6) -> str:
@@ -228,6 +214,21 @@ def _confirmation_lines(conf) -> list[str]:
             + (f", saturated {100 * r.saturation_fraction:.0f} %" if r.saturation_fraction else "")
         )
     return lines
+
+
+def format_boundary(conf) -> str:
+    """Text of the nonlinear check of the Kp boundary (as in :func:`format_gain_study`).
+
+    Parameters
+    ----------
+    conf : BoundaryConfirmation
+        From :func:`tdcr_sys.stability.confirm_boundary`.
+
+    Returns
+    -------
+    str
+    """
+    return "\n".join(_confirmation_lines(conf))
 
 
 def format_gain_study(g) -> str:

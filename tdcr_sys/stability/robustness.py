@@ -32,12 +32,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError
 from tdcr_sys.loop import LoopEvaluator, closed_loop, lagged_plant_block
+from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.equilibrium import Equilibrium, operating_point
 from tdcr_sys.stability.linear import common_mode_vectors, linearize_system
@@ -700,7 +700,7 @@ def stable_range(eq: Equilibrium, dt: float, kind: str, confirm_runs: bool = Tru
 
 
 @dataclass
-class RangeStudy:
+class RangeStudy(Result):
     """Ranges found at one operating point: the loop and one range per name.
 
     The common part of :class:`RobustnessStudy` and
@@ -730,6 +730,20 @@ class RangeStudy:
             "ranges": {k: r.to_dict() for k, r in self.ranges.items()},
         }
 
+    def plot(self, folder, formats=("png",), dpi=None) -> list:
+        """Deprecated: the same as :meth:`save`.
+
+        Parameters
+        ----------
+        folder, formats, dpi
+            As for :meth:`save`.
+
+        Returns
+        -------
+        list of Path
+        """
+        return self.save(folder, formats, dpi)
+
 
 @dataclass
 class RobustnessStudy(RangeStudy):
@@ -745,26 +759,20 @@ class RobustnessStudy(RangeStudy):
         Model error name -> :class:`StableRange`.
     """
 
-    def plot(self, folder, formats=("png",), dpi=None) -> list:
-        """The stability measure over each error, and the confirmation runs.
+    def report(self) -> str:
+        """The ranges and their runs as text (:func:`.robustness_report.format_robustness`)."""
+        from tdcr_sys.stability.robustness_report import format_robustness
 
-        Parameters
-        ----------
-        folder : str or Path
-            Existing folder for ``robustness_ranges.<format>`` and
-            ``robustness_runs.<format>``.
-        formats : sequence of str, optional
-            ``"png"``, ``"pdf"``, ``"svg"``.
-        dpi : int, optional
-            Resolution of PNG files, dots per inch.
-        """
-        from tdcr_sys.plotting.robustness import ranges_figure, runs_figure
-        from tdcr_sys.plotting.style import save_formats
+        return format_robustness(self)
 
-        folder = Path(folder)
-        return save_formats(
-            ranges_figure(self), folder / "robustness_ranges", formats, dpi
-        ) + save_formats(runs_figure(self), folder / "robustness_runs", formats, dpi)
+    def figures(self) -> dict:
+        """The measure over each error and the runs: ``robustness_ranges``, ``robustness_runs``."""
+        from tdcr_sys.plotting.robustness import robustness_ranges_figure, robustness_runs_figure
+
+        return {
+            "robustness_ranges": robustness_ranges_figure(self),
+            "robustness_runs": robustness_runs_figure(self),
+        }
 
 
 def robustness_study(eq: Equilibrium, dt: float, kinds=MODEL_ERRORS, confirm_runs: bool = True):

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
+from tdcr_sys.protocol import Result
 from tdcr_sys.stability.equilibrium import Equilibrium
 from tdcr_sys.stability.limits import SIM_STEPS_MAX, check_dt, check_sim_steps
 from tdcr_sys.stability.linear import motor_rate_limit, saturation_error
@@ -91,7 +92,7 @@ class SaturationRun:
 
 
 @dataclass
-class SaturationStudy:
+class SaturationStudy(Result):
     """Result of :func:`saturation_study`.
 
     Attributes
@@ -149,19 +150,44 @@ class SaturationStudy:
             out["from_home"] = self.from_home
         return out
 
-    def plot(self, path):
-        """Error decay against the linear prediction as a PNG.
+    def report(self) -> str:
+        """The summary (see :func:`tdcr_sys.stability.report.format_saturation_study`).
 
-        See :func:`tdcr_sys.plotting.stability.plot_saturation`.
+        Returns
+        -------
+        str
+        """
+        from tdcr_sys.stability.report import format_saturation_study
+
+        return format_saturation_study(self)
+
+    def figures(self) -> dict:
+        """Error decay against the linear prediction: ``stability_saturation``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            See :func:`tdcr_sys.plotting.stability.saturation_figure`.
+        """
+        from tdcr_sys.plotting.stability import saturation_figure
+
+        return {"stability_saturation": saturation_figure(self)}
+
+    def plot(self, path):
+        """Deprecated (use :meth:`save`): write the figure to one file.
 
         Parameters
         ----------
         path : str or Path
-            PNG file to write.
-        """
-        from tdcr_sys.plotting.stability import plot_saturation
+            File to write (``.png``, ``.pdf`` or ``.svg``).
 
-        return plot_saturation(self, path)
+        Returns
+        -------
+        Path
+        """
+        from tdcr_sys.plotting.style import save_figure
+
+        return save_figure(self.figures()["stability_saturation"], path)
 
 
 def _saturation_run(eq, f, e_sat, u, dt, steps, rho) -> SaturationRun:

@@ -19,6 +19,7 @@ import numpy as np
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.parameters import BLOCK_PARAMS
+from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.analysis import classify
 from tdcr_sys.stability.equilibrium import Equilibrium, check_reachable, jacobian_pinv
@@ -360,7 +361,7 @@ class BoundaryRun:
 
 
 @dataclass
-class BoundaryConfirmation:
+class BoundaryConfirmation(Result):
     """Result of :func:`confirm_boundary`: runs just inside and just outside the boundary.
 
     Attributes
@@ -390,17 +391,44 @@ class BoundaryConfirmation:
         """JSON-ready: each run's summary by name."""
         return {name: run.to_dict() for name, run in self.runs.items()}
 
+    def report(self) -> str:
+        """The runs in words (see :func:`tdcr_sys.stability.report.format_boundary`).
+
+        Returns
+        -------
+        str
+        """
+        from tdcr_sys.stability.report import format_boundary
+
+        return format_boundary(self)
+
+    def figures(self) -> dict:
+        """``|e|`` of the runs over the steps: ``stability_boundary``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            See :func:`tdcr_sys.plotting.stability.boundary_figure`.
+        """
+        from tdcr_sys.plotting.stability import boundary_figure
+
+        return {"stability_boundary": boundary_figure(self)}
+
     def plot(self, path):
-        """``|e|`` of the runs over the steps as a PNG.
+        """Deprecated (use :meth:`save`): write the figure to one file.
 
         Parameters
         ----------
         path : str or Path
-            PNG file to write.
-        """
-        from tdcr_sys.plotting.stability import plot_boundary
+            File to write (``.png``, ``.pdf`` or ``.svg``).
 
-        return plot_boundary(self, path)
+        Returns
+        -------
+        Path
+        """
+        from tdcr_sys.plotting.style import save_figure
+
+        return save_figure(self.figures()["stability_boundary"], path)
 
 
 def _boundary_run(eq, psi_s, dt, kp, wmax, n, steps, direction) -> BoundaryRun:
@@ -512,7 +540,7 @@ def confirm_boundary(
 # the gain study
 # ---------------------------------------------------------------------------
 @dataclass
-class GainStudy:
+class GainStudy(Result):
     """Result of :func:`gain_study`.
 
     Attributes
@@ -560,17 +588,44 @@ class GainStudy:
             out["confirmation"] = self.confirmation.to_dict()
         return out
 
+    def report(self) -> str:
+        """The summary (see :func:`tdcr_sys.stability.report.format_gain_study`).
+
+        Returns
+        -------
+        str
+        """
+        from tdcr_sys.stability.report import format_gain_study
+
+        return format_gain_study(self)
+
+    def figures(self) -> dict:
+        """The root-locus style figure: ``stability_gains``.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            See :func:`tdcr_sys.plotting.stability.gains_figure`.
+        """
+        from tdcr_sys.plotting.stability import gains_figure
+
+        return {"stability_gains": gains_figure(self)}
+
     def plot(self, path):
-        """Root-locus style PNG (see :func:`tdcr_sys.plotting.stability.plot_gains`).
+        """Deprecated (use :meth:`save`): write the figure to one file.
 
         Parameters
         ----------
         path : str or Path
-            PNG file to write.
-        """
-        from tdcr_sys.plotting.stability import plot_gains
+            File to write (``.png``, ``.pdf`` or ``.svg``).
 
-        return plot_gains(self, path)
+        Returns
+        -------
+        Path
+        """
+        from tdcr_sys.plotting.style import save_figure
+
+        return save_figure(self.figures()["stability_gains"], path)
 
 
 def _k0_sweep(eq, sys_d, x, dt, k0_values, n, eps):

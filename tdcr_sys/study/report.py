@@ -3,9 +3,9 @@
 :func:`report` reads a study folder (see :mod:`tdcr_sys.study.storage`),
 writes figures (PNG, PDF or SVG: metrics vs each parameter with the spread
 over the others, heat maps over two parameters with the cases at the
-tendon limits hatched; drawn by :mod:`tdcr_sys.plotting.study`) and
-``report.md``, which shows the figures (Markdown images), and returns a
-:class:`Report`.
+tendon limits hatched; their numbers from :mod:`tdcr_sys.study.aggregate`,
+drawn by :mod:`tdcr_sys.plotting.study`) and ``report.md``, which shows
+the figures (Markdown images), and returns a :class:`Report`.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from pathlib import Path
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import atomic_write, jsonable
+from tdcr_sys.protocol import Result
 from tdcr_sys.study.spec import HIGHER_IS_BETTER, LIST_METRICS, Study
 from tdcr_sys.study.storage import at_limit, has_value, load_results, load_study_folder
 from tdcr_sys.validation import check_integer, check_number
@@ -55,7 +56,7 @@ def _scalar_metric_columns(study: Study, rows: list[dict], requested: bool = Fal
 
 
 @dataclass
-class Report:
+class Report(Result):
     """The report of a study folder (what :func:`report` found and wrote).
 
     Parameters
@@ -103,14 +104,50 @@ class Report:
     y: str | None = None
     bins: int | None = None
 
-    def plot(self) -> dict:
-        """The report's figures: file name -> matplotlib Figure.
+    def figures(self) -> dict:
+        """The report's figures: ``vs_<param>`` per varied parameter, then the heat maps.
 
-        Drawn by :func:`tdcr_sys.plotting.study.report_figures`.
+        ``heatmap_<metric>__<x>__<y>`` for each plotted metric, when the
+        report has two heat-map parameters.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+            File stem -> figure (see :mod:`tdcr_sys.plotting.study`).
         """
-        from tdcr_sys.plotting.study import report_figures
+        from tdcr_sys.plotting.study import heatmap_figure, vs_figure
+        from tdcr_sys.study import aggregate
 
-        return dict(report_figures(self))
+        out = {}
+        for p in self.varied:
+            out[f"vs_{aggregate.file_part(p)}"] = vs_figure(aggregate.vs_data(self, p))
+        x, y = self.x, self.y
+        if x is None or y is None or x == y:
+            return out
+        axes = aggregate.heatmap_axes(self)
+        for m in self.plotted:
+            name = f"heatmap_{aggregate.file_part(m)}__{aggregate.file_part(x)}__"
+            name += aggregate.file_part(y)
+            out[name] = heatmap_figure(aggregate.heatmap_data(self, m, axes))
+        return out
+
+    def report(self) -> str:
+        """The markdown report (see :meth:`to_markdown`), as ``tdcr-sys study report`` prints it.
+
+        Returns
+        -------
+        str
+        """
+        return self.markdown or self.to_markdown()
+
+    def plot(self) -> dict:
+        """Deprecated (use :meth:`figures`): file name with ``.png`` -> matplotlib Figure.
+
+        Returns
+        -------
+        dict of str to matplotlib.figure.Figure
+        """
+        return {f"{stem}.png": fig for stem, fig in self.figures().items()}
 
     def to_markdown(self) -> str:
         """The markdown report: counts, best/worst tables, failed cases, the figures as images."""
@@ -329,13 +366,12 @@ def report(
     ParameterError
         For a folder without finished cases or options that do not fit the study.
     """
-    from tdcr_sys.plotting.study import write_figures
     from tdcr_sys.plotting.style import check_dpi, check_formats
 
     formats, dpi = check_formats(formats), check_dpi(dpi)
     out = Path(out_dir)
     rep = _prepare(out, x, y, rank, top, margin_mm, bins)
-    rep.files = write_figures(rep, out, formats, dpi)
+    rep.files = rep.save(out, formats, dpi)
     rep.markdown = rep.to_markdown()
     rep.files.append(atomic_write(out / REPORT_MD, rep.markdown))
     return rep

@@ -111,7 +111,8 @@ def test_cli_studies_write_plots(tmp_path, capsys):
     ss = st.saturation_study(
         st.find_equilibrium(psi0=PSI0_A), 1e-3, factors=(0.5, 2.0), duration=0.2, from_home=False
     )
-    png = ss.plot(tmp_path / "sat.png")
+    (png,) = ss.save(tmp_path / "sat", dpi=50)
+    assert png.name == "stability_saturation.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -47,8 +47,14 @@ def eight(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def figure(clean, disturbed):
-    fig = ps.paper_figure(clean, disturbed)
+def pair(clean, disturbed):
+    """The clean run with the disturbed one as its companion, as the figures draw them."""
+    return clean.figure_data(disturbed)
+
+
+@pytest.fixture(scope="module")
+def figure(pair):
+    fig = ps.paper_figure(pair)
     fig.canvas.draw()
     return fig
 
@@ -136,10 +142,10 @@ def test_error_panel_shows_both_runs_and_the_settling_time(figure, clean, distur
     assert log_ax.get_yscale() == "log"
 
 
-def test_3d_axis_labels_stay_clear_of_the_legend(figure, clean, disturbed):
+def test_3d_axis_labels_stay_clear_of_the_legend(figure, pair):
     from matplotlib.legend import Legend
 
-    for fig in (figure, ps.panel_figure("a", clean, disturbed)):
+    for fig in (figure, ps.panel_figure("a", pair)):
         fig.canvas.draw()
         renderer = fig.canvas.get_renderer()
         ax = next(a for a in fig.get_axes() if a.name == "3d")
@@ -194,8 +200,8 @@ def test_runs_on_different_grids_are_compared_at_common_times(clean, disturbed):
 
     thin = copy.copy(clean)
     thin.time = clean.time[::7]
-    thin.outputs = {"q": clean.outputs["q"][:, ::7]}
-    t, dq = ps._difference(disturbed, thin)
+    thin.outputs = {k: clean.outputs[k][:, ::7] for k in ("p", "p_d", "e", "q", "psi")}
+    t, dq = disturbed.figure_data(thin).difference
     assert t[0] == 0.0 and t[-1] <= thin.time[-1]
     # the thinned run is interpolated linearly between its samples
     expect = disturbed.outputs["q"][:, : t.size] - np.array(
@@ -205,7 +211,7 @@ def test_runs_on_different_grids_are_compared_at_common_times(clean, disturbed):
 
 
 def test_no_axes_is_empty(figure, clean):
-    for fig in (figure, ps.paper_figure(clean)):
+    for fig in (figure, ps.paper_figure(clean.figure_data())):
         for ax in fig.get_axes():
             if ax.name != "3d" and not ax.axison:  # a frameless legend holder
                 assert ax.get_legend() is not None
@@ -214,7 +220,7 @@ def test_no_axes_is_empty(figure, clean):
 
 
 def test_without_companion_the_tendon_panel_spans_the_page(clean):
-    fig = ps.paper_figure(clean)
+    fig = ps.paper_figure(clean.figure_data())
     fig.canvas.draw()
     c = _panel(fig, "(c)")
     renderer = fig.canvas.get_renderer()
@@ -225,26 +231,31 @@ def test_without_companion_the_tendon_panel_spans_the_page(clean):
     assert [s[:3] for s in titles] == ["(a)", "(b)", "(c)"]
 
 
-def test_panel_files_have_the_titles_of_the_2x2(figure, clean, disturbed):
+def test_panel_files_have_the_titles_of_the_2x2(figure, pair):
     for panel in ps.PANELS:
-        own = ps.panel_figure(panel, clean, disturbed)
+        own = ps.panel_figure(panel, pair)
         text = own._suptitle.get_text()
         assert _panel(figure, f"({panel})")._suptitle.get_text() == text
-        assert text == ps.panel_title(panel, clean, disturbed)
+        assert text == ps.panel_title(panel, pair)
 
 
 def test_a_custom_trajectory_is_never_called_circle(eight):
-    name = ps.run_name(eight)
+    from tdcr_sys.traces import run_name
+
+    name = run_name(eight)
     assert name != "circle"
-    fig = ps.paper_figure(eight)
+    fig = ps.paper_figure(eight.figure_data())
     assert "circle" not in fig._suptitle.get_text()
     assert fig._suptitle.get_text().startswith(name)
 
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory, clean, disturbed):
+    import dataclasses
+
     out = tmp_path_factory.mktemp("figures")
-    return out, ps.write_figures(clean, out, disturbed, formats=("png", "pdf", "svg"), dpi=50)
+    run = dataclasses.replace(clean, companion=disturbed)
+    return out, run.save(out, formats=("png", "pdf", "svg"), dpi=50)
 
 
 def test_files_are_written_per_format_and_vector_files_are_valid(written, clean, disturbed):
@@ -273,15 +284,17 @@ def test_files_are_written_per_format_and_vector_files_are_valid(written, clean,
 def test_vector_files_are_reproducible(tmp_path, clean):
     from tdcr_sys.plotting.style import save_formats
 
-    a = save_formats(ps.panel_figure("c", clean), tmp_path / "one", "pdf,svg")
-    b = save_formats(ps.panel_figure("c", clean), tmp_path / "two", ("PDF", "svg", "pdf"))
+    a = save_formats(ps.panel_figure("c", clean.figure_data()), tmp_path / "one", "pdf,svg")
+    b = save_formats(
+        ps.panel_figure("c", clean.figure_data()), tmp_path / "two", ("PDF", "svg", "pdf")
+    )
     assert [f.name for f in a] == ["one.pdf", "one.svg"]
     for x, y in zip(a, b, strict=True):
         assert x.read_bytes() == y.read_bytes(), x.name
 
 
 def test_a_clean_run_alone_writes_no_disturbance_panel(tmp_path, clean):
-    files = ps.write_figures(clean, tmp_path, formats="svg")
+    files = clean.save(tmp_path, formats="svg")
     assert [f.name for f in files] == [
         "circle_figure.svg",
         "circle_a_tracking.svg",
@@ -300,21 +313,36 @@ def test_a_clean_run_alone_writes_no_disturbance_panel(tmp_path, clean):
     ],
 )
 def test_bad_formats_and_dpi_are_refused_before_drawing(tmp_path, clean, kwargs, match):
+    out = tmp_path / "out"
     with pytest.raises(ParameterError, match=match):
-        ps.write_figures(clean, tmp_path, **kwargs)
-    assert not list(tmp_path.iterdir())
+        clean.save(out, **kwargs)
+    assert not out.exists()
 
 
 def test_a_companion_with_the_same_disturbance_is_refused(clean):
     with pytest.raises(ParameterError, match="other disturbance setting"):
-        ps.paper_figure(clean, clean)
+        clean.figure_data(clean)
+
+
+def test_the_deprecated_entry_points_still_draw_and_write(tmp_path, clean, disturbed, pair):
+    """SimulationResult.plot and the 0.1 names of plotting.simulation, kept for one release."""
+    from matplotlib.figure import Figure
+
+    fig = clean.plot(companion=disturbed)
+    assert isinstance(fig, Figure) and fig._suptitle.get_text().startswith("circle trajectory")
+    files = ps.write_figures(clean, tmp_path, disturbed, formats="svg")
+    assert [f.name for f in files] == [f"{stem}.svg" for stem in ps.simulation_figures(pair)]
+    ax = fig.subplots()
+    ps.plot_error(ax, clean, disturbed)
+    ps.plot_tendons(ax, clean)
+    ps.plot_disturbance(ax, disturbed, clean)
 
 
 def test_the_style_does_not_leak_into_the_users_rcparams(clean):
     import matplotlib
 
     before = dict(matplotlib.rcParams)
-    ps.paper_figure(clean)
+    ps.paper_figure(clean.figure_data())
     assert dict(matplotlib.rcParams) == before
 
 

@@ -149,11 +149,20 @@ def test_labels_have_no_raw_identifiers():
     assert not raw
 
 
+_HEADS = {".png": b"\x89PNG\r", ".pdf": b"%PDF-", ".svg": b"<?xml"}
+
+
+def test_save_writes_every_format_asked_for(tmp_path):
+    files = _path().save(tmp_path, ("png", "pdf", "svg"), dpi=60)
+    assert [f.name for f in files] == [f"stability_path.{x}" for x in ("png", "pdf", "svg")]
+    for f in files:
+        assert f.read_bytes()[:5] == _HEADS[f.suffix]
+
+
 @pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
-def test_plot_functions_write_the_format_of_the_suffix(tmp_path, suffix):
-    out = fs.plot_path([_path()], tmp_path / f"path{suffix}", dpi=60)
-    head = out.read_bytes()[:5]
-    assert head == {".png": b"\x89PNG\r", ".pdf": b"%PDF-", ".svg": b"<?xml"}[suffix]
+def test_the_deprecated_plot_writes_the_format_of_the_suffix(tmp_path, suffix):
+    out = _path().plot(tmp_path / f"path{suffix}")
+    assert out.read_bytes()[:5] == _HEADS[suffix]
 
 
 def test_stability_cli_refuses_a_bad_figure_format_before_analysing(tmp_path, cli):

@@ -49,26 +49,32 @@ def rep_sweep(sweep):
     return _report(sweep, formats="svg")
 
 
+def _vs(rep, param):
+    from tdcr_sys.study.aggregate import vs_data
+
+    return fs.vs_figure(vs_data(rep, param))
+
+
 def test_band_is_promised_only_with_repeated_cases(rep_sampled, rep_sweep):
-    fig = fs.plot_vs(rep_sampled, "kp")
+    fig = _vs(rep_sampled, "kp")
     assert "band: \u00b1 1 std" in fig._suptitle.get_text()
-    fig = fs.plot_vs(rep_sweep, "kp")
+    fig = _vs(rep_sweep, "kp")
     assert "std" not in fig._suptitle.get_text() and "no spread" in fig._suptitle.get_text()
     assert not any(type(c).__name__ == "FillBetweenPolyCollection" for c in fig.axes[0].collections)
 
 
 def test_a_metric_without_values_says_so_instead_of_an_empty_frame(rep_sweep):
-    fig = fs.plot_vs(rep_sweep, "kp")
+    fig = _vs(rep_sweep, "kp")
     ax = next(a for a in fig.axes if a.get_title().startswith(label("settling_time_s")))
     assert any("never settled" in t.get_text() for t in ax.texts)
 
 
 def test_axes_and_legends_show_labels_with_units_not_identifiers(rep_sampled):
-    figs = dict(fs.report_figures(rep_sampled))
-    vs = figs["vs_kp.png"]
+    figs = rep_sampled.figures()
+    vs = figs["vs_kp"]
     assert vs.axes[0].get_xlabel() == "gain $K_p$ [1/s]"
     assert vs.axes[0].get_legend().get_title().get_text() == label("omega_max")
-    heat = figs["heatmap_max_error_mm__kp__omega_max.png"]
+    heat = figs["heatmap_max_error_mm__kp__omega_max"]
     texts = [heat.axes[0].get_xlabel(), heat.axes[0].get_ylabel(), heat.axes[0].get_title()]
     texts += [heat.axes[1].get_ylabel()]  # the colour bar
     for fig in figs.values():
@@ -98,7 +104,7 @@ def test_svg_only_report_shows_the_svg(rep_sweep):
 
 
 def test_study_report_cli_takes_formats_and_dpi(sweep, rep_sweep, cli):
-    width_in = rep_sweep.plot()["vs_kp.png"].get_figwidth()
+    width_in = rep_sweep.figures()["vs_kp"].get_figwidth()
     proc = cli("study", "report", str(sweep), "--figure-format", "png,pdf", "--dpi", "60")
     assert proc.returncode == 0, proc.stderr
     png = (sweep / "vs_kp.png").read_bytes()

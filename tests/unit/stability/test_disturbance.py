@@ -147,7 +147,7 @@ def test_text_says_what_the_runs_show(da):
 
 
 def test_plots_are_written(da, tmp_path):
-    files = da.plot(tmp_path, dpi=60)
+    files = da.save(tmp_path, dpi=60)
     assert [f.name for f in files] == [
         "stability_disturbance_gains.png",
         "stability_disturbance_runs.png",

@@ -117,7 +117,8 @@ def test_path_study_circle_points_are_stable(tmp_path):
     for p in found:
         assert np.allclose([z[0] for z in p["task"]], -30.0, atol=1e-6)
         assert max(z[0] for z in p["null_continuous"]) < 0
-    out = ps.plot(tmp_path / "path.png")
+    (out,) = ps.save(tmp_path, dpi=50)
+    assert out.name == "stability_path.png"
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
