@@ -89,18 +89,6 @@ def test_the_table_lists_every_module_once():
     assert set(layers) == set(modules) - {"tdcr_sys._csrc"}
 
 
-# Imports that still go up, each to be removed (the list may only shrink):
-# plotting still computes or reads numerics while it draws.
-KNOWN_UP = {
-    "tdcr_sys.plotting.frequency (3) -> tdcr_sys.stability.linear (14)",
-    "tdcr_sys.plotting.frequency (3) -> tdcr_sys.stability.mimo (14)",
-    "tdcr_sys.plotting.simulation (3) -> tdcr_sys.blocks (7)",
-    "tdcr_sys.plotting.simulation (3) -> tdcr_sys.scenarios (6)",
-    "tdcr_sys.plotting.stability (3) -> tdcr_sys.stability.report (14)",
-    "tdcr_sys.plotting.study (3) -> tdcr_sys.study.storage (14)",
-}
-
-
 def test_every_import_goes_down(graph):
     layers = _table()
     up = []
@@ -110,9 +98,7 @@ def test_every_import_goes_down(graph):
                 continue  # a package and its own modules: its face
             if _layer_of(dst, layers) > _layer_of(src, layers):
                 up.append(f"{src} ({_layer_of(src, layers)}) -> {dst} ({_layer_of(dst, layers)})")
-    new = sorted(set(up) - KNOWN_UP)
-    assert not new, "imports from a lower layer into a higher one:\n" + "\n".join(new)
-    assert sorted(KNOWN_UP - set(up)) == [], "gone: take them off KNOWN_UP"
+    assert not up, "imports from a lower layer into a higher one:\n" + "\n".join(sorted(up))
 
 
 def test_no_import_cycle(graph):
