@@ -4,6 +4,8 @@
 * :func:`figure_scraper`: gallery images of the matplotlib ``Figure`` objects
   the package returns (they live outside pyplot, which the stock scraper reads).
 * :class:`ExampleOrder`: the order of the gallery (``within_subsection_order``).
+* :func:`gallery_links`: links to the repository's ``examples/*.py`` become
+  links to their gallery pages (the repository has no ``auto_examples/``).
 * :func:`setup`: Mermaid blocks (docs/design.md) shown as text.
 """
 
@@ -11,7 +13,9 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import os
 import pkgutil
+import re
 from pathlib import Path
 
 from sphinx.util import logging
@@ -170,10 +174,54 @@ def figure_scraper(block, block_vars, gallery_conf, **kwargs):
     return figure_rst(paths, gallery_conf["src_dir"])
 
 
-# object (where it is defined) -> [(text in its docstring, replacement)].
-# Only these objects are touched, and only by these exact replacements.
+# A Markdown link's target: ](path) or ](path#anchor)
+_LINK_TARGET = re.compile(r"\]\(([^)\s#]+)(#[^)\s]*)?\)")
+
+
+def gallery_links(text: str, page: Path, examples: Path, gallery: Path) -> str:
+    """``text`` with its links to ``examples/NAME.py`` (or ``examples/``) sent to the gallery.
+
+    The pages link the scripts as the repository holds them, so that the
+    links work in the repository browser; in the built docs the same link
+    goes to the script's gallery page, with its output.
+
+    Parameters
+    ----------
+    text : str
+        A Markdown page.
+    page : Path
+        The page's file (links are relative to its folder).
+    examples : Path
+        The repository's ``examples/`` folder.
+    gallery : Path
+        The gallery's folder in the docs (``auto_examples/``).
+    """
+
+    def swap(match):
+        target = (page.parent / match.group(1)).resolve()
+        if target == examples.resolve():
+            dest = gallery / "index.rst"
+        elif target.parent == examples.resolve() and target.suffix == ".py":
+            dest = gallery / f"{target.stem}.rst"
+        else:
+            return match.group(0)
+        rel = os.path.relpath(dest, page.parent).replace(os.sep, "/")
+        return f"]({rel}{match.group(2) or ''})"
+
+    return _LINK_TARGET.sub(swap, text)
+
+
+def _source_read(app, docname, source):
+    page = Path(app.env.doc2path(docname))
+    if page.suffix != ".md":
+        return
+    docs = Path(app.srcdir)
+    gallery = docs / app.config.sphinx_gallery_conf["gallery_dirs"]
+    source[0] = gallery_links(source[0], page, docs.parent / "examples", gallery)
+
+
 def setup(app):
-    """Show Mermaid sources as plain text (the diagrams themselves are the SVGs).
+    """Show Mermaid sources as plain text; send links to examples/ to the gallery.
 
     :class:`ExampleOrder` and the scraper are named in ``conf.py``.
 
@@ -185,4 +233,5 @@ def setup(app):
     from pygments.lexers.special import TextLexer
 
     app.add_lexer("mermaid", TextLexer)
+    app.connect("source-read", _source_read)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
