@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import re
 import time
 from pathlib import Path
 
@@ -266,6 +267,18 @@ def test_bad_study_names_the_key(tmp_path, text, needle):
 def test_example_studies_parse(name, cases, varied):
     study = st.load_study(EXAMPLES / name)
     assert len(study.cases()) == cases and study.varied == varied
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_example_study_comments_count_their_cases(path):
+    """A count of cases in an example's comments is its study's (a typed count goes stale)."""
+    study = st.load_study(path)
+    comments = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.startswith("#")]
+    text = "\n".join(comments)
+    cases = [int(n) for n in re.findall(r"(\d+) cases", text)]
+    assert all(n == study.n_cases for n in cases), (cases, study.n_cases)
+    samples = [int(n) for n in re.findall(r"(\d+) (?:samples|starts)", text)]
+    assert all(n == study.n_samples for n in samples), (samples, study.n_samples)
 
 
 # -- limits, counted before anything is made ----------------------------------------
