@@ -176,7 +176,7 @@ def _gain_matrix(kp):
 
 
 def controller_block(dt: float = 0, kp=30.0, name: str = "controller"):
-    """Proportional task-space controller with feed-forward (eqs. 11-12).
+    """Proportional task-space controller with feed-forward (eq. 12).
 
     ``e = p_d - p`` and ``v_cmd = v_d + Kp e``.
 

@@ -35,7 +35,7 @@ __all__ = ["Block", "Connection", "Wiring", "wiring", "group_labels", "split_lab
 # tdcr_sys.blocks.Block may override its caption with its ``caption``.
 CAPTIONS = {
     "trajectory": "desired path (eqs. 14, 17)",
-    "controller": "P + feed-forward (eqs. 11-12)",
+    "controller": "P + feed-forward (eq. 12)",
     "ik": "differential IK, null space (eq. 11)",
     "tendon_map": "tendon Jacobian (eq. 10)",
     "motor": "saturation, hold, disturbance (eq. 15)",

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import re
+
 import control as ct
+from support.diagram import REPO
 
 from tdcr_sys import diagram
 
@@ -48,3 +51,29 @@ def test_wiring_keeps_an_unindexed_signal_apart_from_indexed_namesakes():
     w = diagram.wiring(sys)
     assert sorted(e.signal for e in w.connections) == ["y", "y[0]"]
     assert w.block("src").outputs == ("y", "y[0]")
+
+
+def _equations(text: str) -> set:
+    """The equation numbers a text cites: "eq. 12", "eqs. 14, 17", "eqs. 1-5"."""
+    nums = set()
+    for group in re.findall(r"eqs?\.\s*([\d ,\-–]+)", text):
+        for part in re.split(r"[ ,]+", group.strip(" ,")):
+            lo, _, hi = part.replace("–", "-").partition("-")
+            if lo:
+                nums.update(range(int(lo), int(hi or lo) + 1))
+    return nums
+
+
+def test_captions_cite_the_equations_of_the_model_page():
+    """Each block's caption cites the equations docs/model.md gives that block."""
+    text = (REPO / "docs" / "model.md").read_text(encoding="utf-8")
+    table = text.split("## Blocks and signals", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) > 2 and (m := re.fullmatch(r"`(\w+)`", cells[0])):
+            rows[m.group(1)] = cells[1]
+    assert set(rows) == set(diagram.CAPTIONS)
+    for name, caption in diagram.CAPTIONS.items():
+        assert _equations(caption) == _equations(rows[name]), (name, caption, rows[name])
+    assert _equations("eqs. 1-3, 7") == {1, 2, 3, 7}
