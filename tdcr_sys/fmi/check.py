@@ -194,11 +194,14 @@ def _simulate_held(path: Path, mode: str, inputs, values, outputs, stop_time, st
 
     Outputs every ``step`` s (also ModelExchange's Euler step); returns
     FMPy's structured result with a ``time`` column and the ``outputs``.
+    The input signal has one row, which FMPy hands the FMU as it is: with
+    two rows it interpolates ``w0 v + w1 v``, which is not ``v`` to the
+    last bit (the controller's outputs then differed from the Python
+    blocks' by 8e-13 relative for inputs off by an ulp).
     """
     import fmpy
 
-    signal = np.zeros(2, dtype=[("time", float)] + [(n, float) for n in inputs])
-    signal["time"] = [0.0, stop_time]
+    signal = np.zeros(1, dtype=[("time", float)] + [(n, float) for n in inputs])
     for name, value in zip(inputs, values):
         signal[name] = value
     kwargs = {"solver": "Euler", "step_size": step} if mode == "ModelExchange" else {}
@@ -213,6 +216,25 @@ def _simulate_held(path: Path, mode: str, inputs, values, outputs, stop_time, st
     )
 
 
+def _stepped_plant(robot: Robot, q_start, q_dot, steps: int, step: float) -> np.ndarray:
+    """The Python plant's outputs over ``steps`` steps of ``step`` s at a constant ``q_dot``.
+
+    The discrete plant block's own update, ``q_k+1 = q_k + step q_dot``:
+    the sums the FMU makes (CoSimulation's ``doStep``, FMPy's Euler in
+    ModelExchange), not the exact ``q0 + t q_dot``, which differs from them
+    by the round-off of ``k`` additions (1.4e-12 mm in ``q`` after 200
+    steps, 1.5e-11 in ``p``).
+    """
+    from tdcr_sys.blocks import plant_block
+
+    plant = plant_block(robot, dt=step)
+    q, out = np.asarray(q_start, dtype=float), []
+    for _ in range(steps + 1):
+        out.append(plant.output(0.0, q, q_dot))
+        q = plant.dynamics(0.0, q, q_dot)
+    return np.array(out)
+
+
 def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -> dict:
     """Simulate one interface with a constant rate; compare every sample with the Python plant."""
     q_dot = np.array(_CHECK_Q_DOT)
@@ -220,7 +242,7 @@ def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -
         res = _simulate_held(path, mode, INPUT_NAMES, q_dot, OUTPUT_NAMES, stop_time, step)
         got = np.array([res[n] for n in OUTPUT_NAMES]).T
         # the initial state is the tendon map of the psi_s start values
-        ref = np.array([reference_outputs(robot, q_start + t * q_dot) for t in res["time"]])
+        ref = _stepped_plant(robot, q_start, q_dot, len(res) - 1, step)
         err = float(np.max(np.abs(got - ref)))
         return {"ok": bool(err <= _CHECK_TOL), "steps": int(len(res) - 1), "max_error": err}
     except Exception as exc:  # a failing FMU is a report, not a crash
@@ -234,10 +256,11 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     only FMUs you trust.  The archive is bounded first (:func:`check_archive`).
 
     Each mode runs ``stop_time`` s with a constant, bending tendon rate and
-    compares every output sample with :func:`reference_outputs` of the
-    state ``q0 + t q_dot`` (exact for an integrator, ``q0`` the tendon map of
-    the ``psi_s`` start values), for the robot given by the FMU's parameter
-    start values; a mode passes within 1e-9.  A controller FMU (model
+    compares every output sample with the Python plant block stepped at
+    ``step`` from the same state (``q0``, the tendon map of the ``psi_s``
+    start values), for the robot given by the FMU's parameter start values;
+    a mode passes within 1e-9, and the FMUs this package builds give 0
+    (the same floating-point operations).  A controller FMU (model
     identifier ``tdcr_controller``) is run with its inputs held at a bent
     pose measured with a tip error, every output sample compared with
     :func:`controller_reference` of the settings its parameter start values

@@ -22,7 +22,9 @@ def test_check_fmu_passes_the_built_fmu(fmu_path):
     report = tfmi.check_fmu(fmu_path)
     assert report["ok"] and report["problems"] == []
     assert set(report["modes"]) == {"ModelExchange", "CoSimulation"}
-    assert all(m["max_error"] <= 1e-9 and m["steps"] == 200 for m in report["modes"].values())
+    # the same floating-point operations as the Python plant stepped the same way: 0, not
+    # the 1.5e-11 of a comparison with the exact q0 + t q_dot (the FMU sums its steps)
+    assert all(m["max_error"] == 0.0 and m["steps"] == 200 for m in report["modes"].values())
 
 
 def test_files_that_are_no_plant_fmu_are_clear_errors(fmu_path, tmp_path, capsys):

@@ -38,7 +38,9 @@ def test_fmpy_validation_and_check_fmu_pass(path, file_path):
     assert validate_fmu(str(file_path)) == []  # the FMI schemas among others
     report = tfmi.check_fmu(path)
     assert report["ok"] and report["problems"] == [], report
-    assert all(m["steps"] == 200 and m["max_error"] <= 1e-9 for m in report["modes"].values())
+    # bit for bit: the inputs reach the FMU exactly (a one-row signal, which FMPy does not
+    # interpolate; two rows gave inputs off by an ulp and outputs off by 8e-13 relative)
+    assert all(m["steps"] == 200 and m["max_error"] == 0.0 for m in report["modes"].values())
 
 
 def test_check_fmu_finds_a_controller_that_differs_from_python(tmp_path_factory, tmp_path):
