@@ -57,10 +57,26 @@ smartquotes = False  # keep "--option" as typed (the CLI help is full of them)
 
 # -- MyST (the Markdown pages) -----------------------------------------------
 
-myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
+myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist", "substitution"]
 # Heading anchors as GitHub makes them, so that `model.md#tendon-map` works
 # both on the rendered site and in the repository browser.
 myst_heading_anchors = 3
+
+# -- Measured numbers ----------------------------------------------------------
+#
+# Every measured number of the pages is a substitution, {{ name }}, computed
+# here by running the package (docs/_ext/measure.py: the groups in two
+# processes, cached in _build/.measured/ by a hash of the sources, so a
+# rebuild of unchanged code reads them; the timings run last and are never
+# cached) and formatted by docs/_ext/substitutions.py.  docs/design.md
+# ("Numbers in the docs") has the rule.
+from measure import measure  # noqa: E402
+from sphinx.util import logging as _logging  # noqa: E402
+from substitutions import substitutions  # noqa: E402
+
+myst_substitutions = substitutions(
+    measure(cache=DOCS / "_build" / ".measured", log=_logging.getLogger("tdcr_docs").info)
+)
 
 # -- API reference: autosummary + numpydoc (the python-control set-up) --------
 
