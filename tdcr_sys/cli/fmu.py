@@ -45,7 +45,14 @@ def register(subparsers) -> None:
         description=_DESCRIPTION,
     )
     sub = p.add_subparsers(dest="fmu_command", required=True, parser_class=type(p))
-    b = sub.add_parser("build", help="compile and zip the FMU (needs gcc)")
+    b = sub.add_parser(
+        "build",
+        help="compile and zip the FMU (needs gcc)",
+        description="Compile the plant FMU (the forward-kinematics plant) or, with --model "
+        "controller, the controller FMU (trajectory, controller, IK, tendon map, motor, with "
+        "the settings below as the start values of its parameters) with gcc, and zip it with "
+        "its model description and C sources. Prints the FMU's path.",
+    )
     b.add_argument(
         "--out",
         default=None,
@@ -83,8 +90,18 @@ def register(subparsers) -> None:
 def _controller_options(b) -> None:
     """The loop settings of ``fmu build --model controller`` (as ``tdcr-sys simulate``)."""
     g = b.add_argument_group("controller settings (--model controller)")
-    g.add_argument("--scenario", choices=list(SCENARIOS), default="circle")
-    g.add_argument("--disturbance", choices=list(DISTURBANCES), default="none")
+    g.add_argument(
+        "--scenario",
+        choices=list(SCENARIOS),
+        default="circle",
+        help="the path of the controller: the paper's circle or spiral (default circle)",
+    )
+    g.add_argument(
+        "--disturbance",
+        choices=list(DISTURBANCES),
+        default="none",
+        help="disturbance preset of the motors: none, paper or differential (default none)",
+    )
     g.add_argument("--kp", type=nonneg_float, help="proportional gain, 1/s (default 30)")
     g.add_argument("--k0", type=nonneg_float, help="null-space gain, 1/s (default 1)")
     g.add_argument("--psi0", type=finite_float, nargs=6, metavar="A", help="null-space target, rad")

@@ -33,8 +33,19 @@ def register(sub) -> None:
         description=_DESCRIPTION,
     )
     p.add_argument("--out", default=None, help="output .ssp (default: build/tdcr_loop.ssp)")
-    p.add_argument("--scenario", choices=list(SCENARIOS), default="circle")
-    p.add_argument("--disturbance", choices=list(DISTURBANCES), default="none")
+    p.add_argument(
+        "--scenario",
+        choices=list(SCENARIOS),
+        default="circle",
+        help="the controller's path and the experiment's stop time: circle or spiral "
+        "(default circle)",
+    )
+    p.add_argument(
+        "--disturbance",
+        choices=list(DISTURBANCES),
+        default="none",
+        help="disturbance preset in the parameter set: none, paper or differential (default none)",
+    )
     p.add_argument(
         "--psi-s",
         dest="psi_s",
@@ -44,7 +55,13 @@ def register(sub) -> None:
         help="the plant's start configuration theta_1 phi_1 ... phi_3, rad (default straight)",
     )
     p.add_argument("--dt", type=positive_float, default=1e-3, help="step, s (default 0.001)")
-    p.add_argument("--duration", type=positive_float, help="stop time of the default experiment, s")
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        help="stop time of the default experiment, s (default: the scenario's, "
+        + ", ".join(f"{s.duration:g} s for the {s.name}" for s in SCENARIOS.values())
+        + ")",
+    )
     p.add_argument("--kp", type=nonneg_float, help="proportional gain, 1/s (default 30)")
     p.add_argument("--k0", type=nonneg_float, help="null-space gain, 1/s (default 1)")
     p.add_argument("--objective", choices=list(IK_OBJECTIVES), help="null-space objective")

@@ -40,9 +40,11 @@ def report_error(exc: BaseException) -> int:
     exc : BaseException
         The error to report (its first message line is printed).
     """
+    from tdcr_sys.cli.parser import ERROR_PREFIX
+
     text = str(exc)
     msg = text.splitlines()[0] if text else type(exc).__name__
-    print(f"tdcr-sys: error: {msg}", file=sys.stderr)
+    print(f"{ERROR_PREFIX} {msg}", file=sys.stderr)
     return 2
 
 

@@ -5,25 +5,33 @@ from __future__ import annotations
 import argparse
 import importlib
 
-__all__ = ["COMMANDS", "Parser", "build_parser"]
+__all__ = ["COMMANDS", "ERROR_PREFIX", "Parser", "build_parser"]
 
 # Sub-commands in the order ``tdcr-sys --help`` lists them; each is the module
 # ``tdcr_sys.cli.<name>`` with a ``register(subparsers)`` function.
 COMMANDS = ("info", "scenarios", "simulate", "stability", "fmu", "diagram", "study")
 
 
+# The one prefix of every error line (tdcr_sys.cli.main.report_error prints the same).
+ERROR_PREFIX = "tdcr-sys: error:"
+
+
 class Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors are one line on stderr and exit status 2."""
+    """ArgumentParser whose usage errors are one ``tdcr-sys: error:`` line and exit status 2."""
 
     def error(self, message):  # noqa: D401 - argparse API
         """Print ``message`` as one usage-error line and exit with status 2.
+
+        The prefix is the program's, as for every other error; a sub-command's
+        line ends with where its options are listed.
 
         Parameters
         ----------
         message : str
             argparse's description of the error.
         """
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        where = f" (see {self.prog} --help)" if self.prog != "tdcr-sys" else ""
+        self.exit(2, f"{ERROR_PREFIX} {message}{where}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -13,7 +13,14 @@ def register(subparsers) -> None:
     subparsers : argparse._SubParsersAction
         The sub-command collection of the ``tdcr-sys`` parser.
     """
-    p = subparsers.add_parser("scenarios", help="list the scenarios and disturbances")
+    p = subparsers.add_parser(
+        "scenarios",
+        help="list the scenarios and disturbances",
+        description="List the paper's experiments (--scenario of simulate, fmu build and "
+        "study files: circle, spiral) with their duration, the paper's settling time and "
+        "trajectory, and the disturbance presets (--disturbance: none, paper, differential) "
+        "with their amplitude, weights and compensation.",
+    )
     p.set_defaults(func=run)
 
 

@@ -23,6 +23,9 @@ from tdcr_sys.validation import (
 
 __all__ = ["register", "run", "format_metrics"]
 
+# the scenarios' own lengths, for --help
+_LENGTHS = ", ".join(f"{s.duration:g} s for the {s.name}" for s in SCENARIOS.values())
+
 
 def _figure_formats(text: str) -> tuple:
     """argparse type: a comma list of figure formats (of ``FORMATS``), repeats dropped."""
@@ -52,10 +55,35 @@ def register(subparsers) -> None:
         The sub-command collection of the ``tdcr-sys`` parser.
     """
     p = subparsers.add_parser(
-        "simulate", help="run a closed-loop experiment (the paper's circle or spiral)"
+        "simulate",
+        help="run a closed-loop experiment (the paper's circle or spiral)",
+        description="Run the closed loop of Fig. 3 (the six blocks) on one of the paper's "
+        "experiments or a CSV path, print its metrics and those of its companion run (the "
+        "other disturbance setting), and with --out write result.csv, summary.json and the "
+        "figures. Exit status 0 = done, 2 = bad input.",
     )
-    p.add_argument("--scenario", choices=list(SCENARIOS), default="circle")
-    p.add_argument("--disturbance", choices=list(DISTURBANCES), default="none")
+    _add_loop_options(p)
+    _add_source_options(p)
+    _add_output_options(p)
+    p.set_defaults(func=run)
+
+
+def _add_loop_options(p) -> None:
+    """The options of the run itself: experiment, disturbance, gains, motors, time."""
+    p.add_argument(
+        "--scenario",
+        choices=list(SCENARIOS),
+        default="circle",
+        help=f"the paper's experiment: circle (eq. 14) or spiral (eq. 17), {_LENGTHS}; with "
+        "--trajectory it still sets the disturbance frequency (default circle)",
+    )
+    p.add_argument(
+        "--disturbance",
+        choices=list(DISTURBANCES),
+        default="none",
+        help="actuation disturbance preset: none, paper (k mm/s on segment k, compensated) or "
+        "differential (on one tendon per segment, not compensated) (default none)",
+    )
     p.add_argument("--kp", type=nonneg_float, help="proportional gain, 1/s (default 30)")
     p.add_argument("--k0", type=nonneg_float, help="null-space gain, 1/s (default 1)")
     p.add_argument(
@@ -87,8 +115,23 @@ def register(subparsers) -> None:
         help="motor saturation: clip each motor (paper, default) or scale all by one factor",
     )
     p.add_argument("--dt", type=positive_float, default=1e-3, help="step, s (default 0.001)")
-    p.add_argument("--duration", type=positive_float, help="run length, s")
-    p.add_argument("--solver", choices=["fixed", "adaptive"], default="fixed")
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        help=f"run length, s, a whole multiple of --dt (default: the scenario's, {_LENGTHS}, "
+        "or the --trajectory path's last time)",
+    )
+    p.add_argument(
+        "--solver",
+        choices=["fixed", "adaptive"],
+        default="fixed",
+        help="fixed: the discrete loop at --dt, the paper's (default); adaptive: the "
+        "continuous loop integrated by LSODA, outputs on the --dt grid",
+    )
+
+
+def _add_source_options(p) -> None:
+    """The options of what runs the loop: engine, trajectory file, plant."""
     p.add_argument(
         "--engine",
         choices=["fast", "control", "compiled"],
@@ -116,8 +159,8 @@ def register(subparsers) -> None:
         "--plant",
         choices=["python", "fmu"],
         default="python",
-        help="the FK plant in Python, or an FMU (an FMU's native code runs in this process: "
-        "use only FMUs you trust)",
+        help="the FK plant in Python (default), or an FMU (an FMU's native code runs in this "
+        "process: use only FMUs you trust)",
     )
     p.add_argument(
         "--fmu",
@@ -126,8 +169,6 @@ def register(subparsers) -> None:
         default=None,
         help="FMU for --plant fmu (default: build one)",
     )
-    _add_output_options(p)
-    p.set_defaults(func=run)
 
 
 def _add_output_options(p) -> None:

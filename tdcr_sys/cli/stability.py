@@ -258,7 +258,7 @@ def _checked(args) -> dict:
 def _no_equilibrium(exc, as_json: bool) -> int:
     """Print that there is no clean equilibrium; return exit status 1."""
     from tdcr_sys.files import to_json
-    from tdcr_sys.stability.report import no_equilibrium_verdict
+    from tdcr_sys.stability.report import no_equilibrium_verdict, wrap
 
     if as_json:
         data = {
@@ -270,7 +270,7 @@ def _no_equilibrium(exc, as_json: bool) -> int:
         }
         print(to_json(data, indent=2))
     else:
-        print(f"verdict: {no_equilibrium_verdict(exc)}")
+        print(wrap("verdict:", no_equilibrium_verdict(exc)))
     return 1
 
 

@@ -59,7 +59,7 @@ def add_arguments(p) -> None:
         choices=CASES,
         default=list(CASES),
         help="runs: circle (2 pi/30 rad/s, one period), spiral (1 rad/s, one period), "
-        "constant (delta held at its amplitude, 30 s)",
+        "constant (delta held at its amplitude, 30 s) (default: all three)",
     )
     g.add_argument(
         "--dist-dt",

@@ -12,7 +12,6 @@ import itertools
 import signal
 import sys
 
-from tdcr_sys.errors import ParameterError
 from tdcr_sys.validation import finite_float, positive_float, positive_int
 
 __all__ = ["register", "run"]
@@ -43,7 +42,7 @@ def register(subparsers) -> None:
         ),
     )
     r.add_argument("study", metavar="STUDY.toml")
-    r.add_argument("--out", metavar="DIR", help="study folder (resumed if present); required")
+    r.add_argument("--out", metavar="DIR", required=True, help="study folder (resumed if present)")
     r.add_argument(
         "--workers", type=positive_int, help="local worker processes (default: CPU count)"
     )
@@ -62,8 +61,8 @@ def register(subparsers) -> None:
         choices=["fast", "control", "compiled"],
         default=None,
         help="what steps each case: the Python blocks (fast), python-control (control) or "
-        "the loop in C (compiled, about 100x faster); default: [run] engine of the study "
-        "file, else fast",
+        "the loop in C (compiled: the same results in a fraction of the time); default: "
+        "[run] engine of the study file, else fast",
     )
     r.add_argument(
         "--retry-failed", action="store_true", help="run the cases recorded as failed again"
@@ -73,16 +72,38 @@ def register(subparsers) -> None:
     )
     r.add_argument("--dry-run", action="store_true", help="list the cases, run nothing")
     r.set_defaults(func=run)
-    q = sub.add_parser("report", help="plots and best/worst table of a study folder")
+    q = sub.add_parser(
+        "report",
+        help="plots and best/worst table of a study folder",
+        description="Read a study folder (made by study run) and write report.md with the "
+        "best and worst cases, the cases at the tendon limits, and the figures: each metric "
+        "over each parameter (vs_<param>) and heat maps over two parameters. Prints "
+        "report.md.",
+    )
     q.add_argument("dir", metavar="DIR")
-    q.add_argument("--x", help="heat-map x parameter")
-    q.add_argument("--y", help="heat-map y parameter")
-    q.add_argument("--rank", metavar="METRIC", help="metric of the best/worst table")
+    q.add_argument(
+        "--x",
+        help="heat-map x parameter (default: the first swept parameter with more than one "
+        "value, then sampled ones)",
+    )
+    q.add_argument("--y", help="heat-map y parameter (default: the next one, as for --x)")
+    q.add_argument(
+        "--rank",
+        metavar="METRIC",
+        help="metric of the best/worst table (default: the study's first metric)",
+    )
     q.add_argument("--top", type=positive_int, default=5, help="rows per table (default 5)")
     q.add_argument(
-        "--margin", type=finite_float, default=1.0, help="tendon margin counted as at the limit, mm"
+        "--margin",
+        type=finite_float,
+        default=1.0,
+        help="tendon margin counted as at the limit, mm (default 1)",
     )
-    q.add_argument("--bins", type=positive_int, help="bins per sampled heat-map axis")
+    q.add_argument(
+        "--bins",
+        type=positive_int,
+        help="bins per sampled heat-map axis (default: about 4 cases per cell, 2 to 10 bins)",
+    )
     _add_figure_options(q)
     q.set_defaults(func=run)
 
@@ -152,8 +173,6 @@ def _run(args) -> int:
     study = load_study(args.study)
     if args.dry_run:
         return _dry_run(study)
-    if not args.out:
-        raise ParameterError("study run needs --out DIR (the study folder)", name="--out")
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         res = run_study(

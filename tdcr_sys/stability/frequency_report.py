@@ -9,9 +9,18 @@ def _num(value, fmt: str = ".4g", none: str = "infinite") -> str:
     return none if value is None else format(value, fmt)
 
 
+# A balanced disk margin this close to 2 is 2 (the loop tolerates every gain): the
+# computed alpha = 1.99999999987 of the continuous v_cmd cut would print as the range
+# "gain x [3.138e-11, 3.187e+10]", digits of round-off, not of the loop.
+ALPHA_TWO = 1e-6
+
+
 def _gains(d: dict) -> str:
+    phase = f"phase +-{_num(d['phase_margin_deg'], '.2f')} deg"
+    if "alpha" in d and 2.0 - d["alpha"] < ALPHA_TWO:
+        return f"every gain > 0 (alpha = 2 to round-off), {phase}"
     hi = "unbounded" if d["gain_max"] is None else f"{d['gain_max']:.4g}"
-    return f"gain x [{d['gain_min']:.4g}, {hi}], phase +-{_num(d['phase_margin_deg'], '.2f')} deg"
+    return f"gain x [{d['gain_min']:.4g}, {hi}], {phase}"
 
 
 def _delay(seconds, samples) -> str:

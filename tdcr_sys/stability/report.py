@@ -6,6 +6,8 @@ written here; the analysis and study modules compute, this module formats.
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 __all__ = [
@@ -14,6 +16,7 @@ __all__ = [
     "fmt_eig",
     "group_summary",
     "no_equilibrium_verdict",
+    "wrap",
     "format_report",
     "format_gain_study",
     "format_path_study",
@@ -48,8 +51,20 @@ def fmt_vec(v, digits: int = 4) -> str:
     return "(" + ", ".join(f"{x:.{digits}g}" for x in vals) + ")"
 
 
+# Relative accuracy of an eigenvalue of the central-difference linearization (its
+# step is 1e-4 mm): a part smaller than this times |z| is round-off of the
+# differences, e.g. the imaginary parts of 2e-11 of the discrete task modes
+# z = 0.97 or of 1.7e-10 of s = -30, which would print as "-30-1.69e-10j".
+EIG_ROUND_OFF = 1e-8
+# Width of the wrapped verdict paragraphs in the text reports.
+WIDTH = 100
+
+
 def fmt_eig(z: complex, digits: int = 6) -> str:
-    """An eigenvalue as ``re`` or ``re+imj``; parts below ``10**-(digits + 3)`` print as 0.
+    """An eigenvalue as ``re`` or ``re+imj``; a part that is round-off prints as 0.
+
+    A part is round-off when it is below ``10**-(digits + 3)`` or below
+    :data:`EIG_ROUND_OFF` times ``|z|`` (the linearization's accuracy).
 
     Parameters
     ----------
@@ -59,10 +74,33 @@ def fmt_eig(z: complex, digits: int = 6) -> str:
         Significant digits.
     """
     z = complex(z)
-    re = 0.0 if abs(z.real) < 10 ** -(digits + 3) else z.real
-    if abs(z.imag) < 10 ** -(digits + 3):
+    tol = max(10 ** -(digits + 3), EIG_ROUND_OFF * abs(z))
+    re = 0.0 if abs(z.real) < tol else z.real
+    if abs(z.imag) < tol:
         return f"{re:.{digits}g}"
     return f"{re:.{digits}g}{z.imag:+.{digits}g}j"
+
+
+def wrap(label: str, text: str, indent: str = "") -> str:
+    """``label text`` as a paragraph of lines of at most :data:`WIDTH` characters.
+
+    Parameters
+    ----------
+    label : str
+        The start of the first line (e.g. ``"verdict:"``).
+    text : str
+        The paragraph.
+    indent : str, optional
+        Put before every line; the lines after the first get two spaces more.
+    """
+    return textwrap.fill(
+        f"{label} {text}",
+        width=WIDTH,
+        initial_indent=indent,
+        subsequent_indent=indent + "  ",
+        break_on_hyphens=False,
+        break_long_words=False,
+    )
 
 
 def group_summary(modes, kind: str) -> str:
@@ -212,7 +250,7 @@ def format_report(an) -> str:
         f"{sat['best_direction_mm']:.3g} mm (best direction)"
     )
     lines.append("")
-    lines.append("verdict: " + an.verdict)
+    lines.append(wrap("verdict:", an.verdict))
     return "\n".join(lines)
 
 
@@ -432,8 +470,8 @@ def format_disturbance(da) -> str:
         else "not uniform: its common part drifts the tendons, the rest bends the robot "
         "and the loop rejects it"
     )
-    lines.append(
-        f"  verdict: the disturbance is {spread}. From the disturbance the common modes are "
+    verdict = (
+        f"the disturbance is {spread}. From the disturbance the common modes are "
         "pure integrators of (1 - c) delta, unobservable from p and psi: the loop does not "
         "react to them. It is therefore "
         + ("" if da.bibo_stable_to_q else "not ")
@@ -446,4 +484,5 @@ def format_disturbance(da) -> str:
         )
         + "."
     )
+    lines.append(wrap("verdict:", verdict, "  "))
     return "\n".join(lines)

@@ -34,6 +34,23 @@ def _value(kind: str, v: float) -> str:
     return f"{v:.4g}"
 
 
+# Factors of a run and of its linearization within this ratio of each other are what
+# the linearization predicts; beyond it the two agree only on decay or growth.
+AGREE_WITHIN = 2.0
+
+
+def _agreement(run) -> str:
+    """Whether the run does what its linearization predicts: direction, then size."""
+    if not run.confirms:
+        return "UNLIKE the linearization"
+    ratio = run.nonlinear_ratio / run.linear_ratio
+    if 1.0 / AGREE_WITHIN <= ratio <= AGREE_WITHIN:
+        return "as the linearization predicts"
+    size = f"{ratio:.2g} times" if ratio > 1 else f"1/{1.0 / ratio:.2g} of"
+    what = "stable" if run.stable_in_simulation else "unstable"
+    return f"{what} as the linearization says, but its factor is {size} the linearized loop's"
+
+
 def describe_run(run) -> str:
     """One confirmation run in words: what the deviation did, and what the linear predicted.
 
@@ -43,7 +60,7 @@ def describe_run(run) -> str:
         The run.
     """
     did = "decayed" if run.stable_in_simulation else "grew"
-    agree = "as the linearization predicts" if run.confirms else "UNLIKE the linearization"
+    agree = _agreement(run)
     peak = f"peak {run.peak_rad:.3g} rad"
     if not run.stable_in_simulation and run.linear_ratio > 100.0 * run.nonlinear_ratio:
         peak = f"the nonlinear deviation stayed within {run.peak_rad:.3g} rad"

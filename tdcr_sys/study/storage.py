@@ -325,7 +325,9 @@ def _csv_text(columns, rows) -> str:
             elif isinstance(v, bool):
                 out.append("true" if v else "false")
             elif isinstance(v, float):
-                out.append(repr(v))
+                # as result.csv: 12 digits, so that a settling time of 694 steps of 1 ms
+                # reads 0.694, not its binary neighbour 0.6940000000000001
+                out.append(f"{v:.12g}")
             else:
                 out.append(str(v))
         w.writerow(out)

@@ -191,13 +191,14 @@ COMMANDS = {
     "diagram": ["diagram", "--out", "{out}"],
 }
 
-# Commands whose printed round-off varies from run to run of the same code
-# (e.g. "|e| = 6.5e-14 mm" or "6.9e-14 mm", an eigenvalue "0.97-2.0e-11j" or
-# "0.97": numpy's sums depend on where an array lies in memory, and the
-# discrete equilibrium's refinement carries that into the last digits):
+# Commands whose printed round-off varies from run to run of the same code:
 # their text is compared by :func:`same_text` with a tolerance and their
-# figures are not hashed.
-NOISY = {"stability_frequency"}
+# figures are not hashed.  None now: ``stability --frequency --dt 0.001`` was
+# one while the reports printed the linearization's round-off (an eigenvalue
+# "0.97-2.0e-11j" or "0.97": numpy's sums depend on where an array lies in
+# memory); with the round-off no longer printed, its text and figures were the
+# same in separate processes and after other commands in one process.
+NOISY: set = set()
 
 # commands that read another command's folder: name -> (source, arguments)
 FOLLOW_UPS = {

@@ -136,12 +136,13 @@ def test_linear_gain_and_phase_match_a_sinusoid_fitted_to_the_simulated_tip_erro
 
 def test_text_says_what_the_runs_show(da):
     text = format_disturbance(da)
-    assert "not bounded-input stable from the disturbance to q" in text
+    verdict = " ".join(text.split("verdict:", 1)[1].split())  # a wrapped paragraph
+    assert "not bounded-input stable from the disturbance to q" in verdict
     r = _run(da, "constant", 0.0)
     t = f"{r.time_to_limit_sim_s:.3f} s"
     assert f"first tendon at a limit: {t} | {t}" in text
     assert "first tendon at a limit: never in the run | never in the run" in text  # spiral
-    assert "only the common modes" in text
+    assert "only the common modes" in verdict
     d = da.to_dict()
     assert d["bibo_stable_to_q"] is False and len(d["runs"]) == 4
 

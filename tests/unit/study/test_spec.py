@@ -344,7 +344,9 @@ def test_dry_run_of_a_large_study_makes_only_the_cases_it_prints(tmp_path, capsy
         "k0 = { start = 0, stop = 1, num = 1000 }\n",
     )
     start = time.perf_counter()
-    assert main(["study", "run", str(path), "--dry-run"]) == 0
+    out_dir = tmp_path / "out"  # --out is required, and a dry run writes nothing into it
+    assert main(["study", "run", str(path), "--out", str(out_dir), "--dry-run"]) == 0
+    assert not out_dir.exists()
     assert time.perf_counter() - start < 20  # making 1e6 cases takes about a minute
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("study 'study': 1000000 cases") and out[-1] == "  ... 999990 more"
@@ -355,7 +357,7 @@ def test_dry_run_of_a_large_study_makes_only_the_cases_it_prints(tmp_path, capsy
             f"{'1e-310' if name == 'step' else '10000000'} }}\n",
             name=f"{name}.toml",
         )
-        assert main(["study", "run", str(bad), "--dry-run"]) == 2
+        assert main(["study", "run", str(bad), "--out", str(out_dir), "--dry-run"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"tdcr-sys: error: {name}.toml: sweep.kp")
 

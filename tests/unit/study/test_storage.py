@@ -98,3 +98,15 @@ def test_a_corrupt_results_table_is_a_parameter_error(tmp_path):
     (tmp_path / st.RESULTS_PARQUET).write_bytes(b"PAR1 not really")
     with pytest.raises(ParameterError, match="is not a readable Parquet table"):
         st.load_results(tmp_path)
+
+
+def test_results_csv_writes_numbers_as_result_csv_does():
+    """A settling time of 694 steps of 1 ms read 0.6940000000000001 in results.csv."""
+    from tdcr_sys.study.storage import _csv_text
+
+    text = _csv_text(
+        ["settling_time_s", "kp", "dist_phase", "ok"],
+        [{"settling_time_s": 694 * 1e-3, "kp": 30.0, "dist_phase": 2.123456789012345, "ok": True}],
+    )
+    assert 694 * 1e-3 == 0.6940000000000001
+    assert text.splitlines()[1] == "0.694,30,2.12345678901,true"
