@@ -3,9 +3,9 @@ Quickstart: the paper's circle
 ==============================
 
 Build the paper's robot, run the closed loop of Fig. 3 on the circle of
-eq. 14 and read the metrics.  The full experiment is 30 s long (about 3 s
-of computing); this example runs its first 5 s, which hold the whole
-transient from the straight start.
+eq. 14 and read the metrics.  The full experiment is 30 s long; this
+example runs its first 5 s, which hold the whole transient from the
+straight start.
 
 The command-line equivalent is::
 

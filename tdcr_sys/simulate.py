@@ -6,9 +6,10 @@
 * ``solver="fixed"`` (default): the discrete loop at ``dt`` (the paper's
   1 ms), stepped by :class:`~tdcr_sys.loop.LoopEvaluator`, which gives the
   same numbers as ``ct.input_output_response`` on the same system
-  (``engine="control"`` runs that one instead, ~10x slower;
+  (``engine="control"`` runs that one instead, several times slower;
   ``engine="compiled"`` the same loop in C, :mod:`tdcr_sys.compiled.engine`,
-  ~60x faster, with the same result to 1e-9 mm);
+  far faster, with the same result to 1e-9 mm; docs/guide/compiled.md
+  gives the ratios measured when the docs were built);
 * ``solver="adaptive"``: the continuous loop integrated by scipy's LSODA
   (rtol 1e-6, atol 1e-8: the defaults of ``solve_ivp`` are far too loose
   for this loop), outputs reported on the ``dt`` grid.

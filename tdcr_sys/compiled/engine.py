@@ -340,7 +340,7 @@ def compiled_reachable(sys, steps: int, dt: float) -> None:
     """:func:`tdcr_sys.scenarios.check_reachable` of a run's times, with the C trajectory.
 
     The desired positions of every ``t_i = i dt`` come from the engine's
-    trajectory code in chunks (the Python check costs ~10 us a point, the
+    trajectory code in chunks (the Python check, point by point, was the
     largest part of a short compiled run); at the first point beyond the
     reach the Python check runs on that time alone, so the error is the
     same.

@@ -149,3 +149,52 @@ def test_the_guide_lists_name_every_guide_page(name):
     assert len(pages) >= 11
     missing = [p.name for p in pages if p.resolve() not in linked]
     assert not missing, f"{name} does not link the guide pages {missing}"
+
+
+# A timing typed into prose ("about 3 s", "~120x", "took 8.5 s", "60x faster") goes
+# stale: the pages take theirs from the docs build (docs/design.md, "Numbers in the
+# docs").  The paper's own numbers are no timings.
+_TIMING = re.compile(
+    r"(?:\babout|~)\s?\d+(?:\.\d+)?\s?(?:ms|s|min|x)\b"
+    r"|\b\d+(?:\.\d+)?x (?:faster|slower)"
+    r"|\b(?:takes|took) (?:about )?\d+(?:\.\d+)?\s?(?:ms|s|min)\b"
+)
+_PAPER = ("the spiral takes 3 s",)
+
+
+def typed_timings(text: str) -> list[str]:
+    """The typed timings of a Markdown text's prose (code blocks and spans left out).
+
+    Parameters
+    ----------
+    text : str
+        A Markdown page.
+    """
+    prose = _CODE.sub("", _FENCE.sub("", text))
+    return [
+        m.group(0)
+        for m in _TIMING.finditer(prose)
+        if not any(p in prose[max(0, m.start() - 20) : m.end()] for p in _PAPER)
+    ]
+
+
+@pytest.mark.parametrize(
+    "path",
+    [p for p in MARKDOWN if p.name != "CHANGELOG.md"],
+    ids=lambda p: str(p.relative_to(REPO)),
+)
+def test_no_typed_timings(path):
+    """The changelog records history; every other page measures its timings or names a bench."""
+    assert not typed_timings(path.read_text(encoding="utf-8"))
+
+
+def test_the_timing_scan_finds_typed_timings():
+    text = "It takes about 12 s. ~120x faster (a 30 s circle in ~45 ms); 60x faster; took 8.5 s"
+    assert typed_timings(text) == [
+        "takes about 12 s",
+        "~120x",
+        "~45 ms",
+        "60x faster",
+        "took 8.5 s",
+    ]
+    assert typed_timings("`about 3 s` in code, **Why the spiral takes 3 s.**") == []
