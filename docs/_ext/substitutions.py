@@ -127,7 +127,7 @@ def _runs(d: dict) -> dict:
     sc = d["summed_clock"]
     out["summed_clock_error"] = f"{power(sc['clock_error_s'], 1)} s"
     out["summed_clock_tip"] = f"{power(sc['tip_mm'], 1)} mm"
-    out["summed_clock_theta"] = f"{power(sc['theta_rad'], 1)} rad"
+    out["summed_clock_theta"] = f"{small(sc['theta_rad'], 1)} rad"
     out["summed_clock_phi3"] = f"{fixed(sc['phi3_rad'], 1)} rad"
     out["summed_clock_parted"] = f"{fixed(sc['parted_s'], 1)} s"
     lo, hi = d["circle_theta3_near_straight_s"]
