@@ -610,6 +610,9 @@ def robustness(d: dict) -> dict:
     out["agr_small"] = ", ".join(
         f"{sig(100 * dis, 2)} % at {sig(off, 2)} mm" for off, dis in scan[:2]
     )
+    slope = scan[0][1] / scan[0][0]
+    proportional = [off for off, dis in scan if abs(dis / off / slope - 1) < 0.01]
+    out["agr_proportional"] = f"{sig(max(proportional), 2)} mm"
     tip = {
         loop: d[loop]["linearity"]["ranges"]["tip"]["limits"] for loop in ("continuous", "discrete")
     }
