@@ -111,7 +111,7 @@ def controller_block(
     task: str = "position",
     ko=TASK_PARAMS["controller"]["ko"],
 ):
-    """Proportional task-space controller with feed-forward (eqs. 11-12).
+    """Proportional task-space controller with feed-forward (eq. 12).
 
     ``e = p_d - p`` and ``v_cmd = v_d + Kp e``.
 

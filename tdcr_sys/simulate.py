@@ -6,9 +6,10 @@ and runs it through the one runner, :func:`tdcr_sys.loop.runner.run`:
 * ``solver="fixed"`` (default): the discrete loop at ``dt`` (the paper's
   1 ms), stepped by :class:`~tdcr_sys.loop.LoopEvaluator`, which gives the
   same numbers as ``ct.input_output_response`` on the same system
-  (``engine="control"`` runs that one instead, ~10x slower;
+  (``engine="control"`` runs that one instead, several times slower;
   ``engine="compiled"`` the same loop in C, :mod:`tdcr_sys.compiled.engine`,
-  with the same result to 1e-9 mm);
+  far faster, with the same result to 1e-9 mm; docs/guide/compiled.md
+  gives the ratios measured when the docs were built);
 * ``solver="adaptive"``: the continuous loop integrated by scipy's LSODA
   at the runner's one set of tolerances
   (:data:`tdcr_sys.loop.runner.TOLERANCES`), outputs reported on the

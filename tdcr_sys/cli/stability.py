@@ -286,7 +286,7 @@ def _refuse_old_figures(plot_dir: Path, formats, force: bool) -> None:
 def _no_equilibrium(exc, as_json: bool) -> int:
     """Print that there is no clean equilibrium; return exit status 1."""
     from tdcr_sys.files import to_json
-    from tdcr_sys.stability.report import no_equilibrium_verdict
+    from tdcr_sys.stability.report import no_equilibrium_verdict, wrap
 
     if as_json:
         data = {
@@ -298,7 +298,7 @@ def _no_equilibrium(exc, as_json: bool) -> int:
         }
         print(to_json(data, indent=2))
     else:
-        print(f"verdict: {no_equilibrium_verdict(exc)}")
+        print(wrap("verdict:", no_equilibrium_verdict(exc)))
     return 1
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import re
 import time
 from pathlib import Path
 
@@ -268,6 +269,18 @@ def test_example_studies_parse(name, cases, varied):
     assert len(study.cases()) == cases and study.varied == varied
 
 
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_example_study_comments_count_their_cases(path):
+    """A count of cases in an example's comments is its study's (a typed count goes stale)."""
+    study = st.load_study(path)
+    comments = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.startswith("#")]
+    text = "\n".join(comments)
+    cases = [int(n) for n in re.findall(r"(\d+) cases", text)]
+    assert all(n == study.n_cases for n in cases), (cases, study.n_cases)
+    samples = [int(n) for n in re.findall(r"(\d+) (?:samples|starts)", text)]
+    assert all(n == study.n_samples for n in samples), (samples, study.n_samples)
+
+
 # -- limits, counted before anything is made ----------------------------------------
 
 
@@ -331,7 +344,9 @@ def test_dry_run_of_a_large_study_makes_only_the_cases_it_prints(tmp_path, capsy
         "k0 = { start = 0, stop = 1, num = 1000 }\n",
     )
     start = time.perf_counter()
-    assert main(["study", "run", str(path), "--dry-run"]) == 0
+    out_dir = tmp_path / "out"  # --out is required, and a dry run writes nothing into it
+    assert main(["study", "run", str(path), "--out", str(out_dir), "--dry-run"]) == 0
+    assert not out_dir.exists()
     assert time.perf_counter() - start < 20  # making 1e6 cases takes about a minute
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("study 'study': 1000000 cases") and out[-1] == "  ... 999990 more"
@@ -342,7 +357,7 @@ def test_dry_run_of_a_large_study_makes_only_the_cases_it_prints(tmp_path, capsy
             f"{'1e-310' if name == 'step' else '10000000'} }}\n",
             name=f"{name}.toml",
         )
-        assert main(["study", "run", str(bad), "--dry-run"]) == 2
+        assert main(["study", "run", str(bad), "--out", str(out_dir), "--dry-run"]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"tdcr-sys: error: {name}.toml: sweep.kp")
 
