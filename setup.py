@@ -9,8 +9,12 @@ pyproject.toml.
 
 from setuptools import find_packages, setup
 
+# (fmu/include/, the standard FMI headers, is a folder of its own: setuptools
+# wants it named as a package to carry it without a warning)
+CSRC = ["tdcr_sys._csrc", "tdcr_sys._csrc.include"]
+
 setup(
-    packages=find_packages(include=["tdcr_sys", "tdcr_sys.*"]) + ["tdcr_sys._csrc"],
+    packages=find_packages(include=["tdcr_sys", "tdcr_sys.*"]) + CSRC,
     package_dir={"tdcr_sys._csrc": "fmu"},
-    package_data={"tdcr_sys._csrc": ["*.c", "*.h", "include/*.h"]},
+    package_data={"tdcr_sys._csrc": ["*.c", "*.h"], "tdcr_sys._csrc.include": ["*.h"]},
 )
