@@ -449,7 +449,7 @@ def run_compiled(sys, steps, dt, x0, progress, rec, params=None, chunk_steps=Non
 
 
 def _chunk_call(loop: LoopStructs, steps: int, dt: float, x, st: Status):
-    """``chunk(a, n, y, xs)``: the C call running steps ``a .. a+n-1`` from ``x`` (in place).
+    """``chunk(a, n, y, xs)``: the C call running the steps ``a`` to ``a + n - 1`` from ``x``.
 
     A master's coupling runs ``tdcr_engine_run_jacobi`` with the measured
     state carried from chunk to chunk (the C run sets it at k = 0), the
