@@ -1,4 +1,8 @@
-"""Graphviz DOT of a wiring: blocks left to right, feedback routed below.
+"""Graphviz DOT of a wiring: blocks top to bottom, feedback routed on their right.
+
+Top to bottom, a loop of six blocks is a little taller than wide, so its
+text keeps its size on a page; left to right it was 4.5 times as wide as
+high and its text shrank to 3 pt at a page's width.
 
 The DOT is plain text in signal-flow order, one statement a line, so a
 regeneration gives the same bytes; :mod:`tdcr_sys.diagram.renderer` lays
@@ -6,6 +10,8 @@ it out.
 """
 
 from __future__ import annotations
+
+import textwrap
 
 from tdcr_sys.diagram.style import COLORS, REGENERATE_COMMAND, block_rows, terminals
 from tdcr_sys.diagram.walk import Connection, Wiring
@@ -24,6 +30,19 @@ def _html(text: str) -> str:
 
 def _dt_text(dt: float) -> str:
     return "continuous time" if dt == 0 else f"discrete time, dt = {dt:g} s"
+
+
+# Characters per line of a block's caption: narrow boxes keep the loop about
+# twice as wide as high, so its text stays legible at a page's width.
+CAPTION_WIDTH = 20
+
+
+def _signal_label(signal: str) -> str:
+    """A long signal list on two lines, its name over its elements (``q_dot_cmd`` / ``[0..8]``)."""
+    name, bracket, rest = signal.partition("[")
+    if not bracket or len(signal) <= 10:
+        return signal
+    return f"{name}\n[{rest}"
 
 
 def _attrs(**kw) -> str:
@@ -53,13 +72,13 @@ def _header(w: Wiring, title: str) -> list[str]:
     )
     subtitle = f"{w.name}: python-control interconnect, {_dt_text(w.dt)}"
     graph = _attrs(
-        rankdir="LR",
+        rankdir="TB",
         label=_q("\n".join(filter(None, (title, subtitle, legend)))),
         labelloc="t",
         fontname=_q("Helvetica"),
         fontsize="14",
-        nodesep="0.25",
-        ranksep="0.6",
+        nodesep="0.2",
+        ranksep="0.3",
     )
     node = _attrs(
         shape="box",
@@ -85,7 +104,11 @@ def _block_nodes(w: Wiring, highlight: set) -> list[str]:
     lines = ["", "  // blocks, in signal-flow order"]
     for b in w.blocks:
         rows = [f"<b>{_html(b.name)}</b>"]
-        rows += [f'<font point-size="10">{_html(r)}</font>' for r in block_rows(b)]
+        rows += [
+            f'<font point-size="10">{_html(part)}</font>'
+            for r in block_rows(b)
+            for part in textwrap.wrap(r, CAPTION_WIDTH)
+        ]
         fill = COLORS["highlight"] if b.name in highlight else COLORS["block"]
         # group: dot keeps edges between blocks of one group straight.
         label = "<" + "<br/>".join(rows) + ">"
@@ -97,7 +120,8 @@ def _forward_edges(w: Wiring) -> list[str]:
     lines = ["", "  // forward connections (connect_map), in signal-flow order"]
     for e in w.connections:
         if not e.feedback:
-            lines.append(f"  {_q(e.source)} -> {_q(e.dest)} {_attrs(label=_q(e.signal))};")
+            label = _q(_signal_label(e.signal))
+            lines.append(f"  {_q(e.source)} -> {_q(e.dest)} {_attrs(label=label)};")
     return lines
 
 
@@ -130,22 +154,22 @@ def _feedback_route(k: int, e: Connection, rank: dict, names: set):
         lines.append(f"  {p} {_attrs(shape='point', width='0.01', color=red, group=route)};")
     path = [_q(e.source), *points, label_node]
     for a, b in zip(path, path[1:]):
-        extra = {"tailport": "s"} if a == path[0] else {}
+        extra = {"tailport": "e"} if a == path[0] else {}
         lines.append(f"  {a} -> {b} {_attrs(arrowhead='none', color=red, **extra)};")
-    lines.append(f"  {_q(e.dest)} -> {label_node} {_attrs(dir='back', tailport='s', color=red)};")
+    lines.append(f"  {_q(e.dest)} -> {label_node} {_attrs(dir='back', tailport='e', color=red)};")
     return lines, label_node, points
 
 
 def _feedback_routes(w: Wiring, rank: dict) -> list[str]:
     """Every feedback route, then one ``rank=same`` stack a rank that orders the routes.
 
-    Invisible same-rank edges stack the routes under the blocks of a rank
+    Invisible same-rank edges stack the routes beside the blocks of a rank
     so that the nearest destination is innermost and no two routes cross.
     """
     feedback = [e for e in w.connections if e.feedback]
     lines = []
     if feedback:
-        lines += ["", "  // feedback connections (connect_map), routed below the blocks"]
+        lines += ["", "  // feedback connections (connect_map), routed beside the blocks"]
     stack: dict[int, list[tuple[tuple, str]]] = {}
     flat = set()
     names = {b.name for b in w.blocks}
@@ -171,7 +195,7 @@ def _feedback_routes(w: Wiring, rank: dict) -> list[str]:
 
 
 def _terminal_nodes(w: Wiring) -> list[str]:
-    """The grey signal lists: inputs and unconnected inputs left, outputs above or right."""
+    """The grey signal lists: inputs and unconnected inputs above, outputs beside or below."""
     outs, ins, free = terminals(w)
     port = dict(
         shape="plaintext",
@@ -202,7 +226,7 @@ def _terminal_nodes(w: Wiring) -> list[str]:
         node = _q(f"out.{b.name}")
         lines.append(f"  {node} {_attrs(label=_q(chr(10).join(outs[b.name])), **port)};")
         if b.name in has_succ:
-            # Above the block, clear of the forward path and the feedback below.
+            # Beside the block, clear of the forward path and of the feedback.
             lines.append(f"  {{ rank=same; {node}; {_q(b.name)}; }}")
             lines.append(f"  {node} -> {_q(b.name)} {_attrs(dir='back', color=grey)};")
         else:
@@ -211,19 +235,19 @@ def _terminal_nodes(w: Wiring) -> list[str]:
 
 
 def to_dot(w: Wiring, title: str, highlight=()) -> str:
-    """Graphviz DOT of a wiring: blocks left to right, feedback below.
+    """Graphviz DOT of a wiring: blocks top to bottom, feedback on their right.
 
     Forward connections are labelled edges between blocks.  A feedback
-    connection is routed explicitly below the blocks it passes: from the
-    source's south side through one point per rank (``"fb<k>.<rank>"``) to
-    a red label node (``"fb<k>"``) under the destination, which an arrow
-    leaves upwards into the destination; invisible same-rank edges stack
-    these routes so that the nearest destination is innermost and no two
-    routes cross.  Signals the interconnect exports are listed in one grey
-    node per block (``"out.<block>"``, above the block, right of a block
-    with no successor); its external inputs (``"in.<block>"``) and
-    unconnected inputs (``"free.<block>"``) enter from the left.  An edge
-    drawn ``dir=back`` points from its head to its tail.
+    connection is routed explicitly beside the blocks it passes: from the
+    source's east side through one point per rank (``"fb<k>.<rank>"``) to
+    a red label node (``"fb<k>"``) beside the destination, which an arrow
+    leaves into the destination; invisible same-rank edges stack these
+    routes so that the nearest destination is innermost and no two routes
+    cross.  Signals the interconnect exports are listed in one grey node
+    per block (``"out.<block>"``, beside the block, below a block with no
+    successor); its external inputs (``"in.<block>"``) and unconnected
+    inputs (``"free.<block>"``) enter from above.  An edge drawn
+    ``dir=back`` points from its head to its tail.
 
     Parameters
     ----------

@@ -69,7 +69,8 @@ def parse(dot: str):
         tail, head = nodes[e["tail"]]["name"], nodes[e["head"]]["name"]
         if e.get("dir") == "back":
             tail, head = head, tail
-        edges.append((tail, head, e.get("label", "")))
+        # a long signal list is written on two lines: name, then its elements
+        edges.append((tail, head, e.get("label", "").replace("\\n", "")))
     return {o["name"]: o for o in nodes.values()}, edges
 
 

@@ -53,7 +53,8 @@ def test_dropped_connection_is_detected(systems):
     redrawn = diagram.to_dot(diagram.wiring(bad), FIG3_TITLE)
     assert redrawn != committed
     assert mismatches(redrawn, bad) == []
-    assert "q_dot[0..2,4..8]" in redrawn and "q_dot[3] = 0 (unconnected)" in redrawn
+    # a long signal list is written as its name over its elements
+    assert "q_dot\\n[0..2,4..8]" in redrawn and "q_dot[3] = 0 (unconnected)" in redrawn
 
 
 def test_interconnect_built_without_one_connection_is_detected(systems):

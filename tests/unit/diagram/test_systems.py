@@ -20,7 +20,9 @@ def test_fmu_variant_is_the_loop_with_the_fmu_plant(systems):
     np.testing.assert_array_equal(fmu_loop.connect_map, loop.connect_map)
     np.testing.assert_array_equal(fmu_loop.output_map, loop.output_map)
     dot = (DIAGRAMS / "fig3_loop_fmu.dot").read_text(encoding="utf-8")
-    assert "tdcr_plant.fmu, FMI 2.0 CoSimulation" in dot
+    # the caption is wrapped into lines of the box: read it as one text
+    caption = dot.replace('</font><br/><font point-size="10">', " ")
+    assert "tdcr_plant.fmu, FMI 2.0 CoSimulation" in caption
     with pytest.raises(FmuError, match="stand-in"):
         standin._out(0.0, np.zeros(standin.nstates), np.zeros(standin.ninputs))
 
