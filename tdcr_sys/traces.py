@@ -135,10 +135,9 @@ def run_traces(result, backbones: int = 4) -> RunTraces:
     backbones = check_integer("backbones", backbones, 0)
     robot = result.system.robot
     psi, t = result.outputs["psi"], result.time
-    shapes = tuple(
-        (t[k], robot.backbone(psi[:, k], 10).T)
-        for k in np.linspace(0, psi.shape[1] - 1, backbones).astype(int)
-    )
+    # evenly spread kept samples, rounded to the nearest (0.667 s, not 0.666 s, of 2 s)
+    picks = np.rint(np.linspace(0, psi.shape[1] - 1, backbones)).astype(int)
+    shapes = tuple((t[k], robot.backbone(psi[:, k], 10).T) for k in picks)
     disturbance = result.params.get("disturbance", "none")
     delta_time = delta = None
     if disturbance != "none":

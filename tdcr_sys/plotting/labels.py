@@ -16,7 +16,15 @@ import re
 
 import numpy as np
 
-__all__ = ["PARAMETER_LABELS", "METRIC_LABELS", "RUN_LABELS", "label", "fmt_vec"]
+__all__ = [
+    "PARAMETER_LABELS",
+    "METRIC_LABELS",
+    "RUN_LABELS",
+    "label",
+    "unit_of",
+    "channel_label",
+    "fmt_vec",
+]
 
 # Parameters of a run: (text, unit or "" for none).
 PARAMETER_LABELS = {
@@ -77,6 +85,64 @@ RUN_LABELS = {
 }
 
 _SUFFIX_UNITS = (("_rad_s", "rad/s"), ("_mm", "mm"), ("_s", "s"), ("_rad", "rad"))
+# Configurations (theta_1, phi_1, ..., phi_n): their elements by name.
+_CONFIGURATIONS = ("psi0", "psi_s")
+# Vectors with one element per segment.
+_PER_SEGMENT = ("dist_amplitude",)
+
+
+def _element(base: str, text: str, i: int) -> str:
+    """The label of element ``i`` (0-based) of a vector parameter or per-tendon metric."""
+    if base in _CONFIGURATIONS:
+        # psi = (theta_1, phi_1, theta_2, phi_2, ...): segment k's bending angle and plane
+        k, which = divmod(i, 2)
+        sym = "\\theta" if which == 0 else "\\varphi"
+        head = text.split(" $")[0]
+        return f"{head} ${sym}_{k + 1}$"
+    if base in _PER_SEGMENT:
+        return f"{text}, segment {i + 1}"
+    # Per-tendon metrics end in "tendon"/"motor": the element completes them.
+    if text.endswith(("tendon", "motor")):
+        return f"{text} {i + 1}"
+    return f"{text}, element {i + 1}"
+
+
+def unit_of(name: str) -> str:
+    """The unit of a parameter or metric name ("" for none).
+
+    Parameters
+    ----------
+    name : str
+        Identifier, e.g. ``"min_tendon_margin_mm"``.
+
+    Returns
+    -------
+    str
+    """
+    text = label(name, unit=True)
+    m = re.search(r" \[([^\]]+)\]$", text)
+    return m.group(1) if m else ""
+
+
+def channel_label(name: str) -> str:
+    """A loop cut's channel as text: ``v[0]`` is ``$v_x$``, ``motor[4]`` is ``motor 5``.
+
+    Parameters
+    ----------
+    name : str
+        A channel of :attr:`tdcr_sys.stability.frequency.LoopTransfer.channels`.
+
+    Returns
+    -------
+    str
+    """
+    m = re.fullmatch(r"(.*?)\[(\d+)\]", str(name))
+    if m is None:
+        return str(name)
+    base, i = m.group(1), int(m.group(2))
+    if base == "v" and i < 3:
+        return f"$v_{'xyz'[i]}$"
+    return f"{base.replace('_', ' ')} {i + 1}"
 
 
 def label(name: str, unit: bool = True, plain: bool = False) -> str:
@@ -110,9 +176,7 @@ def label(name: str, unit: bool = True, plain: bool = False) -> str:
         entry = (text.replace("_", " "), u)
     text, u = entry
     if index:
-        # Per-tendon metrics end in "tendon"/"motor": the element completes them.
-        number = int(index[1:-1]) + 1
-        text = f"{text} {number}" if text.endswith(("tendon", "motor")) else f"{text} [{number}]"
+        text = _element(base, text, int(index[1:-1]))
     if plain:
         text = re.sub(r"[${}]", "", text).replace("\\", "")
     return f"{text} [{u}]" if unit and u else text

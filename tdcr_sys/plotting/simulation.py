@@ -25,14 +25,19 @@ Figure; nothing here writes a file.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tdcr_sys.plotting.style import (
     COLUMN_IN,
     PAGE_IN,
+    PER_S,
     SEGMENT_COLORS,
     check_formats,
+    legend_below,
     new_figure,
+    plain_ticks,
     styled,
 )
 from tdcr_sys.plotting.style import (
@@ -81,8 +86,17 @@ def _dist_label(run) -> str:
     return f"{run.disturbance} disturbance" if run.disturbed else "no disturbance"
 
 
+def _gid(run) -> str:
+    """The ``gid`` of a run's artists: the figure check reads which run a line is of."""
+    return f"run:{_dist_label(run)}"
+
+
 def panel_title(panel: str, data) -> str:
     """Title of one panel, the same in the 2x2 figure and in the panel's own file.
+
+    Every run a panel draws is named in its title: (a) and (c) draw the
+    main run, (b) its error and, with a companion, the companion's ``|e|``,
+    (d) the disturbed run's delta(t) and its effect.
 
     Parameters
     ----------
@@ -95,13 +109,14 @@ def panel_title(panel: str, data) -> str:
     -------
     str
     """
-    clean, dist = data.clean, data.disturbed
     head = f"({panel}) {_PANEL_NAMES[panel]}"
-    if panel in ("a", "b"):
+    if panel in ("a", "c"):
         return f"{head}, {_dist_label(data.main)}"
-    if panel == "c":
-        return f"{head}, {_dist_label(clean if clean is not None else dist)}"
-    return f"({panel}) {dist.disturbance} disturbance and its effect"
+    if panel == "b":
+        if data.companion is None:
+            return f"{head}, {_dist_label(data.main)}"
+        return f"{head}, {_dist_label(data.main)}\n|e| also with {_dist_label(data.companion)}"
+    return f"({panel}) {data.disturbed.disturbance} disturbance and its effect"
 
 
 def _equal_box(ax, *clouds) -> None:
@@ -113,7 +128,9 @@ def _equal_box(ax, *clouds) -> None:
     ax.set_xlim3d(lo[0], hi[0])
     ax.set_ylim3d(lo[1], hi[1])
     ax.set_zlim3d(lo[2], hi[2])
-    ax.set_box_aspect(tuple(hi - lo))
+    # a tall, thin path would leave most of the panel empty: enlarge its box
+    ratio = float((hi - lo)[2] / max((hi - lo)[:2].max(), 1e-9))
+    ax.set_box_aspect(tuple(hi - lo), zoom=float(np.clip(0.8 + 0.15 * ratio, 1.0, 1.1)))
 
 
 @styled
@@ -122,7 +139,8 @@ def draw_tracking(ax, run, legend: bool = True) -> None:
 
     The axes get equal scales (a circle is drawn as a circle); the desired
     path is drawn over the actual one; ``P_s`` (start tip position) and
-    ``P_d(0)`` are marked.
+    ``P_d(0)`` are marked; the robot's shapes go from grey (start) to
+    black (end).
 
     Parameters
     ----------
@@ -133,23 +151,30 @@ def draw_tracking(ax, run, legend: bool = True) -> None:
     legend : bool, optional
         Put a legend into the axes (False: the caller places one).
     """
+    from matplotlib.ticker import MaxNLocator
+
     ax.computed_zorder = False
     p, pd = run.p, run.p_d
     s = _stride(p.shape[1])
     backbones = len(run.shapes)
+    gid = _gid(run)
     shapes = []
     for i, (tk, pts) in enumerate(run.shapes):
-        shade = str(round(0.75 - 0.55 * i / max(1, backbones - 1), 2))
-        ax.plot(*pts, color=shade, lw=0.9, zorder=1, label=f"robot at {tk:.3g} s")
+        # from mid grey (still 3:1 against white) to black
+        shade = str(round(0.55 - 0.5 * i / max(1, backbones - 1), 2))
+        ax.plot(*pts, color=shade, lw=0.9, zorder=1, label=f"robot at {tk:.3g} s", gid=gid)
         shapes.append(pts)
-    ax.plot(*p[:, s], "-", color="tab:blue", lw=1.6, zorder=2, label="actual $P$")
+    ax.plot(*p[:, s], "-", color="tab:blue", lw=1.6, zorder=2, label="actual $P$", gid=gid)
     ax.plot(*pd[:, s], "--", color="tab:red", lw=1.0, zorder=3, label="desired $P_d$")
-    ax.plot(*p[:, :1], "o", color="k", ms=4, zorder=4, label="$P_s$ (start)")
+    ax.plot(*p[:, :1], "o", color="k", ms=4, zorder=4, label="$P_s$ (start)", gid=gid)
     ax.plot(*pd[:, :1], "X", color="tab:red", mec="k", mew=0.4, ms=6, zorder=5, label="$P_d(0)$")
     _equal_box(ax, p, pd, *shapes)
-    ax.set_xlabel("x [mm]", labelpad=-2)
-    ax.set_ylabel("y [mm]", labelpad=-2)
-    ax.set_zlabel("z [mm]", labelpad=-2)
+    # three or four ticks per axis: the projected axes are short
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(nbins=3, steps=[1, 2, 2.5, 5, 10]))
+    ax.set_xlabel("x [mm]", labelpad=3)
+    ax.set_ylabel("y [mm]", labelpad=3)
+    ax.set_zlabel("z [mm]", labelpad=3)
     ax.tick_params(pad=0)
     if legend:
         ax.legend(loc="upper left", ncol=2)
@@ -162,7 +187,7 @@ def _settling_line(ax, run, color="0.4"):
 
 
 @styled
-def draw_error(ax, run, companion=None, log_ax=None) -> None:
+def draw_error(ax, run, companion=None, log_ax=None, legend: bool = True) -> list:
     """(b) Error components e_x, e_y, e_z and ``|e|`` vs time, mm.
 
     Parameters
@@ -176,53 +201,75 @@ def draw_error(ax, run, companion=None, log_ax=None) -> None:
     log_ax : matplotlib.axes.Axes, optional
         Axes for ``|e|`` on a log scale with the 1 mm band and the settling
         time; without it, ``|e|`` and the settling time go into ``ax``.
+    legend : bool, optional
+        Put the legends into the axes (False: the caller places them; the
+        handles of the ``|e|`` axes are returned).
+
+    Returns
+    -------
+    list of matplotlib.artist.Artist
+        The lines of the ``|e|`` axes, for a legend.
     """
     t, e = run.time, run.e
     s = _stride(t.size)
+    gid = _gid(run)
     for i, lab in enumerate("xyz"):
-        ax.plot(t[s], e[i, s], lw=1.0, label=f"$e_{lab}$")
+        ax.plot(t[s], e[i, s], lw=1.0, label=f"$e_{lab}$", gid=gid)
     ax.set_ylabel("error [mm]")
     ax.grid(True)
     if log_ax is None:
-        ax.plot(t[s], np.linalg.norm(e[:, s], axis=0), "k:", lw=1.0, label="|e|")
+        ax.plot(t[s], np.linalg.norm(e[:, s], axis=0), "k:", lw=1.0, label="|e|", gid=gid)
         _settling_line(ax, run)
         ax.set_xlabel("time [s]")
-        ax.legend(ncol=2)
-        return
+        if legend:
+            ax.legend(ncol=2)
+        return ax.get_lines()
     ax.legend(ncol=3, loc="upper right")
     ax.tick_params(labelbottom=False)
     runs = [run] + ([companion] if companion is not None else [])
+    low, high = math.inf, 0.0
     for r, style in zip(runs, ({"color": "k", "lw": 1.0}, {"color": "tab:purple", "ls": "--"})):
-        norm = np.linalg.norm(r.e, axis=0)
+        norm = np.maximum(np.linalg.norm(r.e, axis=0), 1e-9)
         ss = _stride(norm.size)
-        log_ax.semilogy(r.time[ss], np.maximum(norm[ss], 1e-9), **style, label=_dist_label(r))
+        log_ax.semilogy(r.time[ss], norm[ss], **style, label=_dist_label(r), gid=_gid(r))
+        low, high = min(low, float(norm[ss].min())), max(high, float(norm[ss].max()))
     log_ax.axhline(1.0, color="tab:red", lw=0.8, ls=":", label="1 mm band")
     _settling_line(log_ax, run)
-    # Free decades above the start error (< the reach, 150 mm) hold the legend.
-    log_ax.set_ylim(1e-6, 1e7)
-    log_ax.set_yticks([1e-6, 1e-4, 1e-2, 1, 1e2])
+    lo, hi = max(1e-8, 0.3 * min(low, 1.0)), 3.0 * max(high, 1.0)
+    log_ax.set_ylim(lo, hi)
+    # a labelled decade every second one at most: at least three labels
+    decades = np.arange(math.ceil(math.log10(lo)), math.floor(math.log10(hi)) + 1)
+    log_ax.set_yticks(10.0 ** decades[:: max(1, math.ceil(len(decades) / 4))])
     log_ax.set_ylabel("|e| [mm], log")
     log_ax.set_xlabel("time [s]")
     log_ax.grid(True, which="major")
-    log_ax.legend(loc="upper right", ncol=2)
+    if legend:
+        log_ax.legend(loc="upper right", ncol=2)
+    return log_ax.get_lines()
 
 
-def _tendon_keys(m: int, n: int, limits=None) -> list:
-    """Legend handles: one colour per segment (with its limits), one line style per tendon."""
+def _tendon_keys(m: int, n: int, limits=None, styles=None) -> list:
+    """Legend handles: one colour per segment (with its limits), one line style per tendon.
+
+    ``styles`` are the tendons whose line style is drawn (default: all);
+    none: every segment is one line, said in its key.
+    """
     from matplotlib.lines import Line2D
 
+    styles = range(m) if styles is None else sorted(styles)
     keys = []
     for k in range(n):
         c = SEGMENT_COLORS[k % len(SEGMENT_COLORS)]
         if limits is None:
-            keys.append(Line2D([], [], color=c, lw=2, label=f"segment {k + 1}"))
+            text = f"segment {k + 1}" + ("" if styles else ", all its tendons")
+            keys.append(Line2D([], [], color=c, lw=2, label=text))
         else:
             lo, hi = limits[0][k * m], limits[1][k * m]
             label = f"segment {k + 1}, limits {lo:.1f} and {hi:.1f} mm"
             keys.append(Line2D([], [], color=c, lw=1.1, ls=LIMIT_STYLE, label=label))
     keys += [
         Line2D([], [], color="k", ls=TENDON_STYLES[j % 4], lw=1, label=f"tendon {j + 1}")
-        for j in range(m)
+        for j in styles
     ]
     return keys
 
@@ -256,10 +303,11 @@ def draw_tendons(ax, run, title: str | None = None, legend: bool = True) -> list
     s = _stride(t.size)
     lo, hi = run.limits
     keys = _tendon_keys(m, n, (lo, hi))
+    gid = _gid(run)
     for k in range(n):
         c = SEGMENT_COLORS[k % len(SEGMENT_COLORS)]
         for j in range(m):
-            ax.plot(t[s], q[k * m + j, s], color=c, lw=0.9, ls=TENDON_STYLES[j % 4])
+            ax.plot(t[s], q[k * m + j, s], color=c, lw=0.9, ls=TENDON_STYLES[j % 4], gid=gid)
         for lim in (lo[k * m], hi[k * m]):
             ax.axhline(lim, color=c, lw=1.1, ls=LIMIT_STYLE)
     ax.set_xlabel("time [s]")
@@ -272,9 +320,46 @@ def draw_tendons(ax, run, title: str | None = None, legend: bool = True) -> list
     return keys
 
 
+def _coincide(a: np.ndarray, b: np.ndarray, scale: float) -> bool:
+    """Two curves draw as one: 90 % of their samples within 2 % of the panel's range.
+
+    On a panel an inch tall, 2 % is about a line's width: closer curves
+    hide each other wherever they run together.
+    """
+    return bool(np.percentile(np.abs(a - b), 90) <= 0.02 * max(scale, 1e-12))
+
+
+def _per_tendon(ax, t, values, m: int, n: int, gid=None, lw=1.0) -> tuple[set, bool]:
+    """A line per tendon, but one for the tendons of a segment that coincide.
+
+    Returns the tendons whose line style tells them apart somewhere, and
+    whether tendons were merged into another's line in such a segment.
+    """
+    scale = float(np.ptp(values)) if values.size else 0.0
+    styles, merged = set(), False
+    for k in range(n):
+        rows = values[k * m : (k + 1) * m]
+        c = SEGMENT_COLORS[k % len(SEGMENT_COLORS)]
+        drawn: list[int] = []
+        for j in range(m):
+            if not any(_coincide(rows[j], rows[i], scale) for i in drawn):
+                drawn.append(j)
+        if len(drawn) == 1:
+            ax.plot(t, rows[0], color=c, ls="-", lw=lw, gid=gid)
+            continue
+        styles.update(drawn)
+        merged |= len(drawn) < m
+        for j in drawn:
+            ax.plot(t, rows[j], color=c, ls=TENDON_STYLES[j % 4], lw=lw, gid=gid)
+    return styles, merged
+
+
 @styled
-def draw_disturbance(ax, disturbed, difference=None, diff_ax=None) -> None:
+def draw_disturbance(ax, disturbed, difference=None, diff_ax=None) -> bool:
     """(d) The disturbance delta(t) on each tendon, mm/s, and its effect on the tendon lengths, mm.
+
+    A segment whose tendons all carry the same curve (the paper's uniform
+    disturbance) gets one solid line, not three lines on top of each other.
 
     Parameters
     ----------
@@ -287,26 +372,30 @@ def draw_disturbance(ax, disturbed, difference=None, diff_ax=None) -> None:
         undisturbed run (mm), :attr:`tdcr_sys.traces.FigureRuns.difference`.
     diff_ax : matplotlib.axes.Axes, optional
         Axes of the difference.
+
+    Returns
+    -------
+    styles : set of int
+        The tendons whose line style is drawn (told apart in some segment).
+    merged : bool
+        Some tendons coincide with another of their segment: one line.
     """
     m, n = disturbed.tendons_per_segment, disturbed.n_segments
     t, delta = disturbed.delta_time, disturbed.delta
-    for i in range(n * m):
-        k, j = divmod(i, m)
-        ax.plot(t, delta[i], color=SEGMENT_COLORS[k % 5], ls=TENDON_STYLES[j % 4], lw=0.9)
+    styles, merged = _per_tendon(ax, t, delta, m, n, gid=_gid(disturbed), lw=0.9)
     c = disturbed.compensation
-    how = "fully compensated" if c == 1 else ("not compensated" if c == 0 else f"c = {c:g}")
     ax.set_ylabel("$\\delta$ [mm/s]")
-    ax.set_title(f"disturbance $\\delta$ on the tendons ({how})", loc="left")
+    ax.set_title(f"$\\delta$ on the tendons, compensation $c$ = {c:g}", loc="left")
     ax.grid(True)
     if diff_ax is None or difference is None:
         ax.set_xlabel("time [s]")
-        return
+        return styles, merged
     ax.tick_params(labelbottom=False)
     t, dq = difference
     s = _stride(t.size)
-    for i in range(n * m):
-        k, j = divmod(i, m)
-        diff_ax.plot(t[s], dq[i, s], color=SEGMENT_COLORS[k % 5], ls=TENDON_STYLES[j % 4])
+    more, merged_dq = _per_tendon(diff_ax, t[s], dq[:, s], m, n)
+    styles |= more
+    merged |= merged_dq
     peak = float(np.abs(dq).max())
     diff_ax.set_title(f"effect: $q - q_{{undisturbed}}$ (largest {peak:.2g} mm)", loc="left")
     diff_ax.set_ylabel("$\\Delta q$ [mm]")
@@ -315,6 +404,7 @@ def draw_disturbance(ax, disturbed, difference=None, diff_ax=None) -> None:
     if peak < 1e-6:
         # All but rounding noise cancels: a fixed scale says so instead of magnifying it.
         diff_ax.set_ylim(-1.0, 1.0)
+    return styles, merged
 
 
 @styled
@@ -333,12 +423,12 @@ def draw_panel(target, panel: str, data) -> None:
     from tdcr_sys.validation import check_choice
 
     check_choice("panel", panel, data.panels)
-    clean, dist = data.clean, data.disturbed
+    dist = data.disturbed
     target.suptitle(panel_title(panel, data), x=0.02, ha="left", fontsize=8)
     if panel == "a":
         # The legend gets a row of its own, anchored at its bottom: the layout
         # does not see the 3-D axis labels, which reach below the axes.
-        grid = target.add_gridspec(2, 1, height_ratios=(1.0, 0.3))
+        grid = target.add_gridspec(2, 1, height_ratios=(1.0, 0.45))
         ax = target.add_subplot(grid[0], projection="3d")
         draw_tracking(ax, data.main, legend=False)
         lax = target.add_subplot(grid[1])
@@ -356,23 +446,31 @@ def draw_panel(target, panel: str, data) -> None:
         )
     elif panel == "b":
         ax, log_ax = target.subplots(2, 1, sharex=True)
-        draw_error(ax, data.main, data.companion, log_ax=log_ax)
+        lines = draw_error(ax, data.main, data.companion, log_ax=log_ax, legend=False)
+        # below the axes: the settling line crosses the |e| axes from top to bottom
+        legend_below(target, lines, ncol=2)
     elif panel == "c":
         ax = target.subplots()
-        keys = draw_tendons(ax, clean if clean is not None else dist, legend=False)
-        target.legend(handles=keys, loc="outside lower center", ncol=2, frameon=False)
+        keys = draw_tendons(ax, data.main, legend=False)
+        legend_below(target, keys, ncol=2)
     else:
-        if clean is not None:
+        if data.difference is not None:
             ax, diff_ax = target.subplots(2, 1, sharex=True)
         else:
             ax, diff_ax = target.subplots(), None
-        draw_disturbance(ax, dist, data.difference, diff_ax)
+        styles, merged = draw_disturbance(ax, dist, data.difference, diff_ax)
         m, n = dist.tendons_per_segment, dist.n_segments
-        keys = _tendon_keys(m, n)
-        # Row by row: the segments' colours, then the tendons' line styles.
-        order = [keys[i] for pair in zip(range(n), range(n, n + m)) for i in pair]
-        order += keys[2 * min(n, m) :] if n != m else []
-        target.legend(handles=order, loc="outside lower center", ncol=max(n, m), frameon=False)
+        keys = _tendon_keys(m, n, styles=styles)
+        n_styles = len(styles)
+        if n_styles:
+            # Row by row: the segments' colours, then the tendons' line styles.
+            order = [keys[i] for pair in zip(range(n), range(n, n + n_styles)) for i in pair]
+            order += keys[2 * min(n, n_styles) :] if n != n_styles else []
+        else:
+            order = keys
+        title = "a segment's tendons that coincide: one line" if merged else None
+        legend_below(target, order, ncol=max(n, n_styles) if n_styles else n, title=title)
+    plain_ticks(target)
 
 
 # Size of one panel's own file, inches: one journal column wide.
@@ -431,7 +529,7 @@ def paper_figure(data):
     for panel, cell in zip(panels, cells):
         draw_panel(cell, panel, data)
     kp = data.main.kp
-    fig.suptitle(f"{data.main.name} trajectory, $K_p$ = {kp:g} 1/s", fontsize=9)
+    fig.suptitle(f"{data.main.name} trajectory, $K_p$ = {kp:g} {PER_S}", fontsize=9)
     return fig
 
 

@@ -18,7 +18,18 @@ import math
 import numpy as np
 
 from tdcr_sys.plotting.labels import fmt_vec, label
-from tdcr_sys.plotting.style import COLUMN_IN, MODE_COLORS, PAGE_IN, new_figure, styled
+from tdcr_sys.plotting.style import (
+    COLUMN_IN,
+    MODE_COLORS,
+    PAGE_IN,
+    PER_S,
+    legend_below,
+    log_ticks,
+    new_figure,
+    plain_ticks,
+    styled,
+    symlog_axis,
+)
 
 __all__ = [
     "point_figure",
@@ -41,9 +52,9 @@ _KPDT = "$K_p\\,\\Delta t$"
 _K0DT = "$k_0\\,\\Delta t$"
 
 
-def _unit_circle(ax):
-    th = np.linspace(0, 2 * np.pi, 400)
-    ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8)
+def _unit_circle(ax, shift: float = 0.0):
+    th = np.linspace(0, 2 * np.pi, 2000)
+    ax.plot(np.cos(th) - shift, np.sin(th), "k-", lw=0.8, label="|z| = 1")
 
 
 def _multiplicities(ax, z, color, scale: float | None = None) -> None:
@@ -59,18 +70,18 @@ def _multiplicities(ax, z, color, scale: float | None = None) -> None:
             ax.annotate(
                 f"\u00d7{n}",
                 (w.real, w.imag),
-                xytext=(4, 3),
+                xytext=(4, 4),
                 textcoords="offset points",
                 fontsize=7,
                 color=color,
             )
 
 
-def _draw_modes(ax, modes, counts: bool = True) -> None:
+def _draw_modes(ax, modes, counts: bool = True, shift: float = 0.0) -> None:
     # One scale for all kinds: modes at 1e-16 and -1e-16 of a 30 1/s loop coincide.
-    scale = max((abs(m.eigenvalue) for m in modes), default=1.0)
+    scale = max((abs(m.eigenvalue - shift) for m in modes), default=1.0)
     for kind in ("task", "null", "common"):
-        z = np.array([m.eigenvalue for m in modes if m.kind == kind])
+        z = np.array([m.eigenvalue for m in modes if m.kind == kind]) - shift
         if z.size:
             ax.plot(
                 z.real,
@@ -84,40 +95,60 @@ def _draw_modes(ax, modes, counts: bool = True) -> None:
                 _multiplicities(ax, z, MODE_COLORS[kind], scale)
 
 
+def _real_axis_only(ax, modes, limits: bool = True) -> bool:
+    """All eigenvalues real: an Im axis would show nothing but 0; say so instead."""
+    if any(abs(m.eigenvalue.imag) > 1e-9 * max(1.0, abs(m.eigenvalue)) for m in modes):
+        return False
+    ax.set_yticks([])
+    if limits:
+        ax.set_ylim(-1.0, 1.0)
+    ax.set_ylabel("all real (Im = 0)")
+    return True
+
+
 def _mode_axes(ax, modes, kind_of_plot, dt):
     """One eigenvalue map: ``"s"`` plane, ``"z"`` plane, ``"s-zoom"`` or ``"z-zoom"``."""
+    from matplotlib.ticker import MaxNLocator
+
+    zoom = kind_of_plot == "z-zoom"
+    # The zoom near z = 1 shows z - 1: the slow modes sit within k0 dt of it.
+    shift = 1.0 if zoom else 0.0
     # The z-plane overview crowds every slow mode at z = 1: counts go in its zoom.
-    _draw_modes(ax, modes, counts=kind_of_plot != "z")
+    _draw_modes(ax, modes, counts=kind_of_plot != "z", shift=shift)
     disc = kind_of_plot.startswith("z")
-    ax.axhline(0, color="k", lw=0.5)
-    ax.axvline(1 if disc else 0, color="k", lw=0.5, ls=":")
+    # thin solid axes lines: the real axis and the stability boundary's point
+    ax.axhline(0, color="0.3", lw=0.5)
+    ax.axvline(0 if zoom or not disc else 1, color="0.3", lw=0.5)
     ax.grid(True)
     if disc:
-        _unit_circle(ax)
-        ax.set_xlabel("Re z")
+        _unit_circle(ax, shift)
+        ax.set_xlabel("Re z \u2212 1" if zoom else "Re z")
         ax.set_ylabel("Im z")
     else:
-        ax.set_xlabel("Re s [1/s]")
-        ax.set_ylabel("Im s [1/s]")
+        ax.set_xlabel(f"Re s [{PER_S}]")
+        ax.set_ylabel(f"Im s [{PER_S}]")
+    # room around the outermost markers (the largest is 10 pt)
+    ax.margins(0.1)
     if kind_of_plot == "z":
         ax.set_title(f"discrete loop, $\\Delta t$ = {dt:g} s: z-plane")
         ax.set_aspect("equal", adjustable="datalim")
     elif kind_of_plot == "s":
         ax.set_title("continuous loop: s-plane")
-    elif kind_of_plot == "z-zoom":
-        # The slow modes sit within k0 dt of z = 1, far closer than the task modes.
-        near = [m.eigenvalue for m in modes if m.kind != "task"] or [1.0]
-        span = max(max(abs(1 - w.real) for w in near), max(abs(w.imag) for w in near), 1e-6)
-        ax.set_xlim(1 - 1.4 * span, 1 + 0.5 * span)
+        _real_axis_only(ax, modes)
+    elif zoom:
+        near = [m.eigenvalue - 1.0 for m in modes if m.kind != "task"] or [0.0]
+        span = max(max(abs(w.real) for w in near), max(abs(w.imag) for w in near), 1e-6)
+        ax.set_xlim(-1.4 * span, 0.5 * span)
         ax.set_ylim(-0.7 * span, 0.7 * span)
-        ax.ticklabel_format(axis="x", useOffset=1.0)
-        ax.set_title("zoom near z = 1 (slow modes)")
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.set_title("near z = 1: the slow modes")
+        _real_axis_only(ax, [m for m in modes if m.kind != "task"], limits=False)
     else:
         lo = min([m.eigenvalue.real for m in modes if m.kind != "task"] + [-1.0])
         ax.set_xlim(1.2 * lo, -0.2 * lo)
         ax.set_ylim(-0.5 * abs(lo), 0.5 * abs(lo))
         ax.set_title("zoom: null-space and common modes")
-    ax.legend(loc="upper left")
+        _real_axis_only(ax, [m for m in modes if m.kind != "task"])
 
 
 @styled
@@ -126,25 +157,34 @@ def point_figure(an):
 
     Continuous loop: the s-plane and a zoom on the slow modes; discrete
     loop: the s-plane of the continuous loop, the z-plane and a zoom near
-    z = 1, where the slow modes of a 1 ms loop crowd.
+    z = 1 (as z - 1), where the slow modes of a 1 ms loop crowd.  A map
+    whose eigenvalues are all real has no Im axis.
 
     Parameters
     ----------
     an : StabilityAnalysis
         From :func:`tdcr_sys.stability.analyze`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     panels = [(an.modes_continuous, "s")]
     panels += (
         [(an.modes, "z"), (an.modes, "z-zoom")] if an.dt else [(an.modes_continuous, "s-zoom")]
     )
-    fig = new_figure(PAGE_IN, 3.0 if len(panels) == 3 else 3.3, layout="constrained")
-    for ax, (modes, kind) in zip(fig.subplots(1, len(panels)), panels):
+    fig = new_figure(PAGE_IN, 3.1 if len(panels) == 3 else 3.2, layout="constrained")
+    axes = fig.subplots(1, len(panels))
+    for ax, (modes, kind) in zip(axes, panels):
         _mode_axes(ax, modes, kind, an.dt)
+    handles = [h for h in axes[0].get_lines() if not h.get_label().startswith(("_", "|"))]
+    legend_below(fig, handles, ncol=3)
     eq = an.equilibrium
     fig.suptitle(
-        f"target {fmt_vec(eq.target, 4)} mm, $K_p$ = {eq.kp:g} 1/s, $k_0$ = {eq.k0:g} 1/s: "
-        + ("stable" if an.stable else "not stable")
+        f"target {fmt_vec(eq.target, 4)} mm, $K_p$ = {eq.kp:g} {PER_S}, "
+        f"$k_0$ = {eq.k0:g} {PER_S}: " + ("stable" if an.stable else "not stable")
     )
+    plain_ticks(fig)
     return fig
 
 
@@ -194,15 +234,35 @@ def _kp_locus(fig, ax, g):
     ax.set_xlabel("Re z")
     ax.set_ylabel("Im z")
     ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.08)
     ax.grid(True)
-    ax.legend(handles=handles, loc="lower left")
+    _legend_under(ax, handles)
     fig.colorbar(cm.ScalarMappable(norm=norm, cmap=cm.viridis), ax=ax, label=_KPDT)
     return kpdt
 
 
+def _legend_under(ax, handles=None, ncol: int = 1) -> None:
+    """A legend under the axes' (sub)figure, outside the data (the layout makes room)."""
+    if handles is None:
+        handles = [h for h in ax.get_lines() + ax.collections if not h.get_label().startswith("_")]
+    legend_below(ax.get_figure(root=False), handles, ncol=ncol)
+
+
+def _largest_abs(pairs) -> float:
+    return max(float(np.hypot(*v)) for v in pairs)
+
+
 def _kp_radius(ax, g, kpdt):
-    ax.plot(kpdt, [r["radius"] for r in g.kp_sweep], "b.-", label="spectral radius")
-    ax.axhline(1.0, color="k", lw=0.8, label="|z| = 1")
+    # |z| - 1 on a symlog axis: the slow null-space modes at |z| = 0.9995 sit
+    # visibly below the boundary instead of on the |z| = 1 line.
+    task = np.array([_largest_abs(r["task"]) for r in g.kp_sweep]) - 1.0
+    shown = [task]
+    ax.plot(kpdt, task, "o-", color=MODE_COLORS["task"], ms=3, label="task space")
+    if g.kp_sweep and g.kp_sweep[0]["null"]:
+        null = np.array([_largest_abs(r["null"]) for r in g.kp_sweep]) - 1.0
+        ax.plot(kpdt, null, "^-", color=MODE_COLORS["null"], mfc="none", ms=4, label="null space")
+        shown.append(null)
+    ax.axhline(0.0, color="k", lw=0.8, label="|z| = 1, the stability boundary")
     if g.kp_boundary_dt is not None:
         ax.axvline(
             g.kp_boundary_dt,
@@ -210,11 +270,12 @@ def _kp_radius(ax, g, kpdt):
             ls="--",
             label=f"boundary {_KPDT} = {g.kp_boundary_dt:.5f}",
         )
+    symlog_axis(ax, np.concatenate(shown))
     ax.set_xlabel(_KPDT)
-    ax.set_ylabel("max |z| (task and null-space modes)")
+    ax.set_ylabel("largest |z| \u2212 1, symlog (< 0: stable)")
     ax.set_title(f"stability boundary over {_KPDT}")
-    ax.grid(True)
-    ax.legend()
+    ax.grid(True, which="major")
+    _legend_under(ax, ncol=2)
 
 
 def _k0_lines(ax, g):
@@ -241,11 +302,11 @@ def _k0_lines(ax, g):
                 g.k0_boundary * g.dt,
                 color="r",
                 ls="--",
-                label=f"boundary $k_0$ = {g.k0_boundary:.4g} 1/s",
+                label=f"boundary $k_0$ = {g.k0_boundary:.4g} {PER_S}",
             )
         ax.set_xlabel(_K0DT)
         ax.set_ylabel("Re z")
-        ax.legend()
+        _legend_under(ax, ncol=2)
     ax.set_title(f"null-space eigenvalues over {_K0DT} (real)")
     ax.grid(True)
 
@@ -269,7 +330,7 @@ def _boundary_runs(ax, conf):
     ax.set_title("nonlinear simulation at the boundary")
     ax.grid(True, which="major")
     if runs:
-        ax.legend(loc="lower right")
+        _legend_under(ax)
     else:
         ax.text(
             0.5,
@@ -290,13 +351,16 @@ def gains_figure(g):
     g : GainStudy
         From :func:`tdcr_sys.stability.gain_study`.
     """
-    fig = new_figure(PAGE_IN, 6.4, layout="constrained")
-    axes = fig.subplots(2, 2)
-    kpdt = _kp_locus(fig, axes[0, 0], g)
-    _kp_radius(axes[0, 1], g, kpdt)
-    _k0_lines(axes[1, 0], g)
-    _boundary_runs(axes[1, 1], g.confirmation)
+    fig = new_figure(PAGE_IN, 6.8, layout="constrained")
+    # one subfigure per panel: each legend goes under its own panel
+    cells = fig.subfigures(2, 2, wspace=0.03, hspace=0.03)
+    axes = [[cell.subplots() for cell in row] for row in cells]
+    kpdt = _kp_locus(cells[0][0], axes[0][0], g)
+    _kp_radius(axes[0][1], g, kpdt)
+    _k0_lines(axes[1][0], g)
+    _boundary_runs(axes[1][1], g.confirmation)
     fig.suptitle(f"gain study, discrete loop $\\Delta t$ = {g.dt:g} s")
+    plain_ticks(fig)
     return fig
 
 
@@ -311,24 +375,8 @@ def boundary_figure(conf):
     """
     fig = new_figure(COLUMN_IN, 2.8, layout="constrained")
     _boundary_runs(fig.subplots(), conf)
+    plain_ticks(fig)
     return fig
-
-
-def _symlog_axis(ax, values) -> None:
-    """A symlog y axis with ticks at 1, 2 and 5 per decade, in plain numbers."""
-    from matplotlib.ticker import FuncFormatter, SymmetricalLogLocator
-
-    finite = np.abs(np.asarray(values, dtype=float))
-    finite = finite[np.isfinite(finite) & (finite > 0)]
-    # Linear below the slowest mode's decade, so every mode is on the log part.
-    lin = 10.0 ** math.floor(math.log10(finite.min())) if finite.size else 1.0
-    ax.set_yscale("symlog", linthresh=lin, linscale=0.5)
-    ax.yaxis.set_major_locator(SymmetricalLogLocator(linthresh=lin, base=10, subs=(1.0, 2.0, 5.0)))
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    ax.yaxis.set_minor_locator(SymmetricalLogLocator(linthresh=lin, base=10, subs=range(1, 10)))
-    # Room at both ends (in the scaled space): no mode runs along an edge.
-    ax.margins(y=0.1)
-    ax.autoscale_view()
 
 
 def _path_column(axes, j, ps):
@@ -354,14 +402,14 @@ def _path_column(axes, j, ps):
                 "^-",
                 color=MODE_COLORS["null"],
                 mfc="none",
-                label="null space" if i == 0 else None,
+                label="null-space modes" if i == 0 else None,
             )
             shown.append(y)
         if ps.dt:
             task = column(lambda p, h=ps.dt: math.log(abs(p["task"][0][0])) / h)
         else:
             task = column(lambda p: p["task"][0][0])
-        ax.plot(t_all, task, "o-", color=MODE_COLORS["task"], label="task space")
+        ax.plot(t_all, task, "o-", color=MODE_COLORS["task"], label="task-space modes")
         shown.append(task)
     if (~ok).any():
         # Along the top edge: a point without an equilibrium has no eigenvalue.
@@ -378,45 +426,52 @@ def _path_column(axes, j, ps):
         )
     name = {"circle": "circle", "spiral": "spiral"}.get(ps.scenario, ps.scenario)
     ax.set_title(f"{name}: eigenvalues at frozen targets")
-    ax.set_ylabel("Re s [1/s], symlog")
-    _symlog_axis(ax, np.concatenate(shown) if shown else [])
+    ax.set_ylabel(f"Re s [{PER_S}], symlog")
+    symlog_axis(ax, np.concatenate(shown) if shown else [])
     ax.grid(True, which="major")
-    # Between the slow modes and the task modes: the empty decades.
-    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 0.14))
-    ax = axes[1, j]
     if ok.any():
-        ax.plot(
-            t_all,
-            column(lambda p: p["min_theta"]),
-            "k.-",
-            label="smallest bending angle $\\theta_k$ [rad]",
-        )
-        ax.plot(
-            t_all,
-            column(lambda p: p["sigma_min_J"] / 50.0),
-            "g.-",
-            label="$\\sigma_{min}(J)$ / 50 mm",
-        )
-        ax.legend(loc="best")
-    ax.grid(True)
-    ax.set_xlabel("time on the path [s]")
-    ax.set_title("distance from singular configurations")
+        axes[1, j].plot(t_all, column(lambda p: p["min_theta"]), "k.-")
+        axes[2, j].plot(t_all, column(lambda p: p["sigma_min_J"]), "g.-")
+    axes[1, j].set_title("distance from singular configurations")
+    axes[1, j].set_ylabel("smallest $\\theta_k$ [rad]")
+    axes[2, j].set_ylabel("$\\sigma_{min}(J)$ [mm/rad]")
+    axes[2, j].set_xlabel("time on the path [s]")
+    for a in axes[1:, j]:
+        a.grid(True)
+        a.margins(x=0.05, y=0.15)
 
 
 @styled
 def path_figure(studies: list):
     """Eigenvalues along the paths of path studies, one column each: a matplotlib Figure.
 
+    Per path: the modes' real parts (symlog), and below them the smallest
+    bending angle and the smallest singular value of the task Jacobian,
+    each on its own axis.
+
     Parameters
     ----------
     studies : list of PathStudy
         From :func:`tdcr_sys.stability.path_study`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     width = min(PAGE_IN, COLUMN_IN * len(studies))
-    fig = new_figure(width, 5.0, layout="constrained")
-    axes = np.array(fig.subplots(2, len(studies), squeeze=False))
+    fig = new_figure(width, 6.2, layout="constrained")
+    axes = np.array(
+        fig.subplots(3, len(studies), squeeze=False, sharex="col", height_ratios=(1.7, 1, 1))
+    )
     for j, ps in enumerate(studies):
         _path_column(axes, j, ps)
+    seen = {}
+    for ax in axes[0]:
+        for h in ax.get_lines():
+            if not h.get_label().startswith("_"):
+                seen.setdefault(h.get_label(), h)
+    legend_below(fig, list(seen.values()), ncol=3)
+    plain_ticks(fig)
     return fig
 
 
@@ -424,18 +479,27 @@ def path_figure(studies: list):
 def saturation_figure(ss):
     """Error decay against the linear prediction for growing initial errors: a matplotlib Figure.
 
+    Left: ``|e| / e0`` of each run beside the linear decay; right: the
+    largest deviation from the linear prediction over ``e0``, with every
+    level the study bisected (1 % and 5 %) and the ``e0`` found for it.
+
     Parameters
     ----------
     ss : SaturationStudy
         From :func:`tdcr_sys.stability.saturation_study`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
-    fig = new_figure(PAGE_IN, 3.0, layout="constrained")
-    ax0, ax1 = fig.subplots(1, 2)
+    fig = new_figure(PAGE_IN, 3.6, layout="constrained")
+    left, right = fig.subfigures(1, 2, wspace=0.03)
+    ax0, ax1 = left.subplots(), right.subplots()
     for r in ss.runs:
         ax0.semilogy(
             r.time,
             r.error_mm / r.error_mm[0],
-            label=f"{r.e0_mm:.3g} mm" + (" (saturated)" if r.saturated else ""),
+            label=f"$e_0$ = {r.e0_mm:.3g} mm" + (" (saturated)" if r.saturated else ""),
         )
     t, lin = ss.runs[0].time, ss.runs[0].linear_mm
     ax0.semilogy(t, lin / lin[0], "k--", lw=1.5, label="linear $(1 - K_p\\,\\Delta t)^k$")
@@ -446,7 +510,7 @@ def saturation_figure(ss):
     ax0.set_title("tip error after an initial offset")
     ax0.grid(True, which="major")
     # Beside the axes: the decays fill the axes from corner to corner.
-    ax0.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), title="initial error $e_0$")
+    legend_below(left, ax0.get_lines(), ncol=2)
     e0 = [r.e0_mm for r in ss.runs]
     ax1.loglog(
         e0,
@@ -455,11 +519,20 @@ def saturation_figure(ss):
         label="largest deviation from linear",
     )
     ax1.axvline(ss.e_sat_mm, color="r", ls="--", label=f"predicted saturation {ss.e_sat_mm:.3g} mm")
-    ax1.axhline(0.01, color="k", lw=0.6, label="1 %")
+    for c, style in zip(ss.crossings, ("-", "-.", ":")):
+        level = c["level"]
+        found = c["e0_mm"]
+        text = f"{100 * level:g} % level" + (
+            f", crossed at $e_0$ = {found:.3g} mm" if found is not None else " (not crossed)"
+        )
+        ax1.axhline(level, color="k", lw=0.7, ls=style, label=text)
+        if found is not None:
+            ax1.plot([found], [level], "D", color="k", ms=4)
+    log_ticks(ax1.xaxis)
     ax1.set_xlabel("initial error $e_0$ [mm]")
     ax1.set_ylabel("$\\max\\,|e - e_{lin}|\\,/\\,e_0$")
     ax1.set_title("where the linear prediction fails")
     ax1.grid(True, which="major")
-    # Large errors deviate much: the lower right stays free.
-    ax1.legend(loc="lower right")
+    legend_below(right, [h for h in ax1.get_lines() if not h.get_label().startswith("_")], ncol=1)
+    plain_ticks(fig)
     return fig

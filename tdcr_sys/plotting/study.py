@@ -2,13 +2,14 @@
 
 :func:`vs_figure` shows each metric against one varied parameter: the
 cases as points, the mean as a line and, where several cases share a
-value, a +-1 std band over the other parameters and samples (the title
-says whether there is one), one line per value of another swept
-parameter (if it has few values).  Parameters and metrics are shown by
-their labels with units (:mod:`tdcr_sys.plotting.labels`).
-:func:`heatmap_figure` shows the mean of a metric over two parameters; a
-sampled (continuous) parameter is binned, its cases drawn as dots; cells
-holding a case at the tendon limits are hatched.  The numbers come from
+value, a band over the central 68 % of them (16th to 84th percentile, over
+the other parameters and samples; the title says whether there is one),
+one line per value of another swept parameter (if it has few values).
+Parameters and metrics are shown by their labels with units
+(:mod:`tdcr_sys.plotting.labels`).  :func:`heatmap_figure` shows the mean
+of a metric over two parameters; a sampled (continuous) parameter is
+binned, its cases marked along the binned axis; cells holding a case at
+the tendon limits are hatched.  The numbers come from
 :mod:`tdcr_sys.study.aggregate`; :meth:`tdcr_sys.study.report.Report.figures`
 hands them over.
 """
@@ -19,23 +20,46 @@ import math
 
 import numpy as np
 
-from tdcr_sys.plotting.labels import label
-from tdcr_sys.plotting.style import PAGE_IN, new_figure, styled
+from tdcr_sys.plotting.labels import label, unit_of
+from tdcr_sys.plotting.style import (
+    PAGE_IN,
+    legend_below,
+    log_ticks,
+    new_figure,
+    plain_ticks,
+    styled,
+)
 
 __all__ = ["vs_figure", "heatmap_figure"]
 
 # Cells of a heat map up to which each cell is labelled with its value.
 _MAX_LABELLED_CELLS = 150
+# Metrics without a value when the run never settled.
+_SETTLING = ("settling_time_s", "max_error_after_settling_mm", "rms_error_after_settling_mm")
+
+
+# A cell's cases without a value, short: the legend says it in full.
+_LACKING = {True: "never", False: "none"}
+
+
+def _why_missing(metric: str) -> str:
+    return "never settled" if metric in _SETTLING else "no value"
 
 
 def _draw_line(ax, line, color) -> None:
-    """Points, mean line and +-1 std band of one group of cases."""
+    """Points, mean line and the central 68 % band of one group of cases."""
     ax.scatter(line.xs, line.ys, s=10, color=color, alpha=0.35, lw=0)
     ax.plot(line.xc, line.mean, "-o", color=color, ms=3, lw=1.3, label=line.label)
     if line.repeated:
-        ax.fill_between(
-            line.xc, line.mean - line.std, line.mean + line.std, color=color, alpha=0.15, lw=0
-        )
+        ax.fill_between(line.xc, line.low, line.high, color=color, alpha=0.15, lw=0)
+
+
+def _grid(n: int):
+    """Rows, columns and the free cell (or None) for ``n`` panels, at most 3 in a row."""
+    cols = min(3, n) if n != 4 else 2
+    rows = math.ceil(n / cols)
+    free = rows * cols - n
+    return rows, cols, free
 
 
 @styled
@@ -52,44 +76,56 @@ def vs_figure(data):
     matplotlib.figure.Figure
     """
     axis, panels = data.axis, data.panels
-    ncols = min(3, len(panels))
-    nrows = math.ceil(len(panels) / ncols)
-    fig = new_figure(min(PAGE_IN, 2.45 * ncols), 0.4 + 2.0 * nrows, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    rows, cols, free = _grid(len(panels))
+    fig = new_figure(min(PAGE_IN, 2.45 * cols), 0.5 + 2.1 * rows, layout="constrained")
+    grid = fig.add_gridspec(rows, cols)
+    axes = [fig.add_subplot(grid[i // cols, i % cols]) for i in range(len(panels))]
     for ax, panel in zip(axes, panels):
         for i, line in enumerate(panel.lines):
             _draw_line(ax, line, f"C{i % 10}")
         missing = panel.missing
-        ax.set_title(label(panel.metric) + (f" ({missing} n/a)" if missing else ""))
+        ax.set_ylabel(label(panel.metric))
+        if 0 < missing < panel.cases:
+            ax.set_title(f"{_why_missing(panel.metric)}: {missing} of {panel.cases} cases")
         if missing == panel.cases:
             # Nothing to draw: say why instead of showing an empty frame.
-            why = (
-                "never settled within the run" if panel.metric == "settling_time_s" else "no values"
-            )
             ax.text(
                 0.5,
                 0.5,
-                f"no case has a value:\n{why}",
+                f"no case has a value:\n{_why_missing(panel.metric)}",
                 ha="center",
                 va="center",
                 transform=ax.transAxes,
             )
             ax.set_yticks([])
+            ax.set_xticks([])
+            ax.set_ylabel("")
+            ax.set_title(label(panel.metric))
         ax.set_xlabel(label(data.param))
         if not axis.numeric:
             ax.set_xticks(range(len(axis)), axis.labels)
         elif axis.log_scale and missing < panel.cases:
             # a log axis needs data: a metric without values keeps the linear axis
             ax.set_xscale("log")
+            log_ticks(ax.xaxis)
         ax.grid(True, alpha=0.3)
-    for ax in axes[len(panels) :]:
-        ax.set_visible(False)
     if data.group is not None:
-        axes[0].legend(title=label(data.group))
-    spread = "line: mean, band: \u00b1 1 std" if data.banded else "one case per value: no spread"
-    fig.suptitle(
-        f"{data.study}: metrics vs {label(data.param, unit=False)} (dots: cases; {spread})"
+        handles = [ln for ln in axes[0].get_lines() if not ln.get_label().startswith("_")]
+        if free:
+            # the free cell of the grid holds the legend
+            holder = fig.add_subplot(grid[rows - 1, cols - free :])
+            holder.axis("off")
+            holder.legend(handles=handles, title=label(data.group), loc="center", frameon=False)
+        else:
+            legend_below(fig, handles, ncol=min(4, len(handles)), title=label(data.group))
+    spread = (
+        "line: mean, band: 16\u201384 % of the cases"
+        if data.banded
+        else "one case per value: no spread"
     )
+    what = label(data.param, unit=False)
+    fig.suptitle(f"{data.study}: metrics vs {what}\n(dots: cases; {spread})")
+    plain_ticks(fig)
     return fig
 
 
@@ -97,11 +133,11 @@ def _cell_text(cell, metric: str) -> str:
     if cell.failed:
         return "failed"
     if math.isnan(cell.mean):
-        return "never" if metric == "settling_time_s" else "n/a"
+        return "never\nsettled" if metric in _SETTLING else "no value"
     text = f"{cell.mean:.3g}"
     # The mean is over the cases with a value: say how many lack one.
     if cell.lacking:
-        text += f"\n({cell.lacking}/{cell.ok} n/a)"
+        text += f"\n({cell.lacking}/{cell.ok} {_LACKING[metric in _SETTLING]})"
     return text
 
 
@@ -154,21 +190,29 @@ def heatmap_figure(data):
     )
     ax = fig.subplots()
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")
-    mesh = ax.pcolormesh(
-        xa.edges, ya.edges, np.ma.masked_invalid(data.z), cmap=cmap, shading="flat"
-    )
-    fig.colorbar(mesh, ax=ax, label=label(data.metric) + ", mean")
+    z = np.ma.masked_invalid(data.z)
+    mesh = ax.pcolormesh(xa.edges, ya.edges, z, cmap=cmap, shading="flat")
+    unit = unit_of(data.metric)
+    fig.colorbar(mesh, ax=ax, label=f"mean [{unit}]" if unit else "mean")
     _mark_cells(ax, mesh, data)
     for a, setter, lim in ((xa, ax.set_xticks, ax.set_xlim), (ya, ax.set_yticks, ax.set_ylim)):
         if not a.continuous:
             setter(range(len(a)), a.labels)
         lim(a.edges[0], a.edges[-1])
     if data.samples is not None:
+        # the cases of a binned axis as a rug along it, clear of the cells' text
         xs, ys = data.samples
-        ax.scatter(xs, ys, s=6, color="white", edgecolors="black", linewidths=0.3, alpha=0.8)
+        if xa.continuous:
+            h = 0.04 * (ya.edges[-1] - ya.edges[0])
+            ax.vlines(xs, ya.edges[0], ya.edges[0] + h, color="k", lw=0.6)
+        if ya.continuous:
+            w = 0.04 * (xa.edges[-1] - xa.edges[0])
+            ax.hlines(ys, xa.edges[0], xa.edges[0] + w, color="k", lw=0.6)
     ax.set_xlabel(label(xa.name) + (", binned" if xa.continuous else ""))
     ax.set_ylabel(label(ya.name) + (", binned" if ya.continuous else ""))
-    ax.set_title(f"{data.study}: {label(data.metric, unit=False)}")
+    ax.set_title(f"{data.study}:\n{label(data.metric)}")
+    from matplotlib.lines import Line2D
+
     handles = [
         Patch(
             fill=False,
@@ -178,5 +222,10 @@ def heatmap_figure(data):
             f"{data.limit_cells} cell(s)",
         )
     ]
+    if any(c.lacking and not math.isnan(c.mean) for row in data.cells for c in row):
+        why = "never settled" if data.metric in _SETTLING else "have no value"
+        text = f"(k/n {_LACKING[data.metric in _SETTLING]}): k of the cell's n cases {why}"
+        handles.append(Line2D([], [], ls="none", label=text))
     fig.legend(handles=handles, loc="outside lower center", frameon=False)
+    plain_ticks(fig)
     return fig

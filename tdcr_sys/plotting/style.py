@@ -40,6 +40,11 @@ __all__ = [
     "check_dpi",
     "MAX_POINTS",
     "stride",
+    "PER_S",
+    "plain_ticks",
+    "legend_below",
+    "symlog_axis",
+    "log_ticks",
 ]
 
 # Colour of segment k (tendons, backbones), cycled beyond five segments.
@@ -60,6 +65,8 @@ COLUMN_IN = 3.5
 PAGE_IN = 7.0
 # Smallest text size at print size, points (journals ask for 6-8 pt).
 MIN_FONT_PT = 7.0
+# The unit 1/s after a number ("30 s^-1"), as mathtext.
+PER_S = "s$^{-1}$"
 
 # Points drawn per line: beyond a few per printed pixel nothing is gained,
 # and vector files stay small (a 1-hour run has 3.6 million samples).
@@ -91,6 +98,8 @@ RC = {
     "legend.borderpad": 0.3,
     "legend.handlelength": 2.2,
     "hatch.linewidth": 0.6,
+    # Ticks in full: no "+1" or "1e-10" in the axes' corner (see plain_ticks).
+    "axes.formatter.useoffset": False,
     "pdf.fonttype": 42,
     "ps.fonttype": 42,
     "svg.fonttype": "none",
@@ -228,6 +237,142 @@ def check_dpi(dpi, name: str = "dpi") -> int:
     from tdcr_sys.validation import check_integer
 
     return DPI if dpi is None else check_integer(name, dpi, MIN_DPI, MAX_DPI)
+
+
+def _tick_text(x: float, locs) -> str:
+    """A tick value with the digits its neighbours need, never an offset or a multiplier."""
+    import math
+
+    locs = sorted({float(v) for v in locs if math.isfinite(v)})
+    if x == 0:
+        return "0"
+    span = max(abs(v) for v in locs) if locs else abs(x)
+    steps = [b - a for a, b in zip(locs, locs[1:]) if b > a]
+    step = min(steps) if steps else abs(x)
+    if 1e-4 <= span < 1e6:
+        for d in range(0, 13):
+            if all(abs(round(v, d) - v) <= 1e-6 * step for v in locs + [x]):
+                break
+        text = f"{x:.{d}f}"
+    else:
+        for d in range(1, 9):
+            if all(abs(float(f"{v:.{d}g}") - v) <= 1e-6 * step for v in locs + [x]):
+                break
+        text = f"{x:.{d}g}".replace("e-0", "e-").replace("e+0", "e").replace("e+", "e")
+    return text.replace("-", "\N{MINUS SIGN}")
+
+
+def plain_ticks(fig) -> None:
+    """Write every tick of the linear axes of ``fig`` in full (no offset, no corner multiplier).
+
+    Matplotlib's default formatter moves a shared offset or power of ten
+    into the axes' corner (``+1``, ``1e-10``), which a reader misses; this
+    one writes each value with the digits that tell it from its neighbours.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure, once drawn into (scales set).
+    """
+    from matplotlib.ticker import Formatter, ScalarFormatter
+
+    class _Plain(Formatter):
+        def set_locs(self, locs):
+            self._ticks = list(locs)
+
+        def __call__(self, x, pos=None):
+            return _tick_text(x, getattr(self, "_ticks", [x]))
+
+    for ax in fig.get_axes():
+        for name in ("xaxis", "yaxis", "zaxis"):
+            axis = getattr(ax, name, None)
+            if axis is None or axis.get_scale() != "linear":
+                continue
+            if type(axis.get_major_formatter()) is ScalarFormatter:
+                axis.set_major_formatter(_Plain())
+
+
+def legend_below(target, handles, ncol: int = 3, **kwargs):
+    """A frameless legend under a figure's (or subfigure's) axes, outside the data.
+
+    Parameters
+    ----------
+    target : matplotlib.figure.Figure or matplotlib.figure.SubFigure
+        Where the legend goes (the layout engine makes room for it).
+    handles : list of matplotlib.artist.Artist
+        Its entries (their labels).
+    ncol : int, optional
+        Columns.
+    **kwargs
+        Passed to :meth:`matplotlib.figure.Figure.legend`.
+
+    Returns
+    -------
+    matplotlib.legend.Legend
+    """
+    opts = {"loc": "outside lower center", "ncol": ncol, "frameon": False}
+    opts.update(kwargs)
+    return target.legend(handles=handles, **opts)
+
+
+def symlog_axis(ax, values) -> None:
+    """A symlog y axis: linear below the smallest value's decade, log beyond, plain numbers.
+
+    Ticks at 1, 2 and 5 per decade over up to 3 decades, at each decade up
+    to 6, at every other decade beyond: the labels never crowd.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes (its y axis).
+    values : array_like
+        The values drawn on it.
+    """
+    import math
+
+    import numpy as np
+    from matplotlib.ticker import FixedLocator, FuncFormatter
+
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    mags = np.abs(v[v != 0])
+    # Linear below the slowest mode's decade, so every mode is on the log part.
+    lin = 10.0 ** math.floor(math.log10(mags.min())) if mags.size else 1.0
+    ax.set_yscale("symlog", linthresh=lin, linscale=0.8)
+    sides = [s for s in (1.0, -1.0) if np.any(v * s > 0)]
+    top = math.ceil(math.log10(mags.max() / lin)) if mags.size else 1
+    spread = top * len(sides)
+    subs = (1.0, 2.0, 5.0) if spread <= 3 else (1.0,)
+    every = 1 if spread <= 6 else 2
+    # 0 and the decades from 10 lin: a tick at +-lin would crowd the 0
+    first = 0 if spread <= 3 else 1
+    ticks = [0.0] + [
+        side * lin * f * 10.0**k
+        for side in sides
+        for k in range(first, top + 1, every)
+        for f in subs
+    ]
+    ax.yaxis.set_major_locator(FixedLocator(sorted(ticks)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}".replace("-", "\u2212")))
+    ax.yaxis.set_minor_locator(FixedLocator([]))
+    # Room at both ends (in the scaled space): no mode runs along an edge.
+    ax.margins(y=0.1)
+    ax.autoscale_view()
+
+
+def log_ticks(axis) -> None:
+    """Ticks at 1, 2 and 5 per decade on a log axis, in plain numbers.
+
+    Parameters
+    ----------
+    axis : matplotlib.axis.Axis
+        A log-scaled axis.
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}".replace("-", "\u2212")))
+    axis.set_minor_locator(NullLocator())
 
 
 def save_figure(fig, path, dpi: int = DPI, **kwargs) -> Path:

@@ -70,6 +70,9 @@ __all__ = [
 DEFAULT_COMPENSATIONS = (0.0, 0.5)
 # Length of a constant-disturbance run, s (a sinusoid runs one period).
 CONSTANT_DURATION = 30.0
+# Below this ratio |e| / |q| the tip-error response (to a uniform
+# disturbance) is differencing noise of the linearization, not a gain.
+E_NOISE = 1e-6
 # Frequencies of the gain plot, rad/s: from, to, points.
 _GRID = (1e-3, 1e3, 121)
 
@@ -105,8 +108,10 @@ class DisturbanceAnalysis(Result):
     bode : dict
         ``omega`` (rad/s) and, per c, the continuous model's ``|e|`` and
         largest ``|q|`` amplitude (mm) under the disturbance shape
-        (``e_mm``, ``q_mm``) and the common-mode integrator's amplitude
-        ``(1 - c) a / omega`` (``integrator_mm``).
+        (``e_mm``, ``q_mm``), the common-mode integrator's amplitude
+        ``(1 - c) a / omega`` (``integrator_mm``) and whether ``|e|`` stays
+        below :data:`E_NOISE` ``|q|`` at every frequency (``e_is_noise``:
+        differencing noise, numerically 0).
     """
 
     dt: float
@@ -262,10 +267,13 @@ def _bode(eq, shape, models: dict) -> dict:
         h = response(lin, omega) @ shape  # (n_omega, outputs)
         e = np.abs(h[:, output_rows(lin, "e", 3)])
         q = np.abs(h[:, output_rows(lin, "q", eq.robot.n_tendons)])
+        e_mm, q_mm = np.linalg.norm(e, axis=1), q.max(axis=1)
         out[c] = {
-            "e_mm": np.linalg.norm(e, axis=1),
-            "q_mm": q.max(axis=1),
+            "e_mm": e_mm,
+            "q_mm": q_mm,
             "integrator_mm": (1 - c) * a / omega,
+            # below 1e-6 |q| the tip error is differencing noise of the linearization
+            "e_is_noise": bool(np.max(e_mm / np.maximum(q_mm, 1e-300)) <= E_NOISE),
         }
     return out
 

@@ -267,45 +267,53 @@ class CutMargins:
         Returns
         -------
         dict
-            ``sigma``: L, S and T -> python-control singular-value
-            responses on :attr:`omega`; ``sigma_ylim``: the singular values'
-            range without the exact zeros (factors); ``zero_singular_values``:
-            how many singular values of L are 0 (the common mode, not
-            drawn); ``channel_names``; ``bode``: the frequency responses and
-            ``nyquist``: the Nyquist responses of each channel's loop with
-            the other channels closed (at most nine channels).
+            ``omega`` (rad/s); ``sigma``: L, S and T -> their singular values
+            over ``omega``, shape (n, n_omega); ``sigma_ylim``: their range
+            without the exact zeros (factors); ``zero_singular_values``: how
+            many singular values of L are 0 (the common mode, not drawn);
+            ``channel_names``; per channel (at most nine), the loop with the
+            other channels closed: ``bode`` (``magnitude_db``, ``phase_deg``
+            over ``omega``, the phase unwrapped) and ``nyquist`` (its value
+            along python-control's Nyquist contour, the positive frequencies;
+            the mirror image is the conjugate); ``nyquist_frequency``: pi/dt
+            (rad/s, None for the continuous loop).
         """
         lt, omega = self.transfer, self.omega
+        n = min(lt.L.ninputs, _CHANNEL_LIMIT)
         with warnings.catch_warnings():
-            # python-control warns about frequencies it extends on its own and
-            # about the encirclement count of integrators at s = 0; neither
-            # changes the curves.
+            # python-control warns about the encirclement count of integrators
+            # at s = 0 (or z = 1); it does not change the curve.
             warnings.simplefilter("ignore")
-            sigma = {k: ct.singular_values_response(getattr(lt, k), omega) for k in "LST"}
-            n = min(lt.L.ninputs, _CHANNEL_LIMIT)
             systems = [mimo.minimal_siso(mimo.loop_at_a_time(lt.L, i)) for i in range(n)]
-            bode = ct.FrequencyResponseList([ct.frequency_response(s, omega) for s in systems])
             nyquist = ct.nyquist_response(
                 systems, omega=omega, warn_encirclements=False, warn_nyquist=False
             )
+        sigma = {
+            k: np.linalg.svd(mimo.response(getattr(lt, k), omega), compute_uv=False).T
+            for k in "LST"
+        }
         # The exact zeros (central-difference noise, ~1e-12) stay off the axis.
-        sv = np.concatenate(
-            [
-                np.linalg.svd(mimo.response(s, omega), compute_uv=False).ravel()
-                for s in (lt.L, lt.S, lt.T)
-            ]
-        )
+        sv = np.concatenate([v.ravel() for v in sigma.values()])
         floor = 1e-8 * float(sv.max())
         shown = sv[sv > floor]
         mid = float(omega[len(omega) // 2])
         n_zero = int(np.sum(np.linalg.svd(mimo.evaluate(lt.L, mid), compute_uv=False) <= floor))
+        bode = []
+        for sys in systems:
+            h = mimo.response(sys, omega)[:, 0, 0]
+            phase = np.degrees(np.unwrap(np.angle(h)))
+            # the branch whose low-frequency phase lies in (-270, 90] deg
+            phase -= 360.0 * np.ceil((phase[0] - 90.0) / 360.0)
+            bode.append({"magnitude_db": 20.0 * np.log10(np.abs(h)), "phase_deg": phase})
         return {
+            "omega": omega,
             "sigma": sigma,
             "sigma_ylim": (0.3 * float(shown.min()), 3.0 * float(shown.max())),
             "zero_singular_values": n_zero,
             "channel_names": lt.channels[:n],
             "bode": bode,
-            "nyquist": nyquist,
+            "nyquist": [np.asarray(r.response) for r in nyquist],
+            "nyquist_frequency": math.pi / lt.dt if lt.dt else None,
         }
 
     def to_dict(self) -> dict:
@@ -438,19 +446,20 @@ class DisturbanceResponse:
         Returns
         -------
         dict
-            ``e`` and ``q``: python-control singular-value responses of the
-            maps from ``delta`` to ``e`` and to ``q`` on :attr:`omega`;
-            ``integrator``: ``(1 - c) / omega``, the common mode's gain.
+            ``omega`` (rad/s); ``e`` and ``q``: the singular values of the
+            maps from ``delta`` to ``e`` and to ``q`` over ``omega`` (mm per
+            mm/s, shape (n, n_omega)); ``integrator``: ``(1 - c) / omega``,
+            the common mode's gain; ``nyquist_frequency``: pi/dt (rad/s,
+            None for the continuous loop).
         """
         sys = self.system
-        e_rows, q_rows = output_rows(sys, "e", 3), output_rows(sys, "q", sys.ninputs)
-        out = {}
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            for key, rows in (("e", e_rows), ("q", q_rows)):
-                part = ct.ss(sys.A, sys.B, sys.C[rows], sys.D[rows], sys.dt)
-                out[key] = ct.singular_values_response(part, self.omega)
+        out = {"omega": self.omega}
+        h = mimo.response(sys, self.omega)
+        for key, n in (("e", 3), ("q", sys.ninputs)):
+            rows = output_rows(sys, key, n)
+            out[key] = np.linalg.svd(h[:, rows, :], compute_uv=False).T
         out["integrator"] = (1 - self.compensation) / self.omega
+        out["nyquist_frequency"] = math.pi / self.dt if self.dt else None
         return out
 
     def to_dict(self) -> dict:

@@ -4,9 +4,11 @@
 :mod:`tdcr_sys.plotting.study`, which only draws them:
 
 * :func:`vs_data`: each metric against one varied parameter: the cases as
-  points, the mean per value (or per bin of a sampled parameter) with its
-  standard deviation over the other parameters and samples, one line per
-  value of another swept parameter with few values;
+  points, the mean per value (or per bin of a sampled parameter) and the
+  central 68 % of its cases (the 16th to the 84th percentile, +-1 std for
+  a normal spread, but never beyond the cases themselves: an error metric's
+  band does not reach below 0), one line per value of another swept
+  parameter with few values;
 * :func:`heatmap_data`: the mean of one metric over two parameters (a
   sampled parameter binned), what each cell holds and whether a case in
   it reached the tendon limits (:func:`tdcr_sys.study.storage.at_limit`).
@@ -130,11 +132,12 @@ def file_part(name: str) -> str:
 
 
 def _stats(vals):
-    """Mean, std and count of the finite values."""
+    """Mean, 16th and 84th percentile and count of the finite values."""
     v = np.array([a for a in vals if has_value(a)], dtype=float)
     if v.size == 0:
-        return math.nan, math.nan, 0
-    return float(v.mean()), float(v.std()), int(v.size)
+        return math.nan, math.nan, math.nan, 0
+    low, high = np.percentile(v, (16.0, 84.0))
+    return float(v.mean()), float(low), float(high), int(v.size)
 
 
 def _group(report, param: str) -> str | None:
@@ -155,8 +158,10 @@ class VsLine:
         The group's value as text (None: the only group).
     xs, ys : list of float
         The cases with a value (x: the parameter's value or category index).
-    xc, mean, std : ndarray
-        Per value or bin: its coordinate, the mean and the standard deviation.
+    xc, mean : ndarray
+        Per value or bin: its coordinate and the mean.
+    low, high : ndarray
+        Per value or bin: the 16th and the 84th percentile of its cases.
     repeated : bool
         Some value holds more than one case (the spread has width).
     """
@@ -166,7 +171,8 @@ class VsLine:
     ys: list
     xc: np.ndarray
     mean: np.ndarray
-    std: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
     repeated: bool
 
 
@@ -210,6 +216,8 @@ class VsData:
         One per metric.
     banded : bool
         Some line has a spread of width (a value with several cases).
+    group_labels : list of str
+        The group parameter's values as text, in the order of the lines.
     """
 
     study: str
@@ -218,6 +226,7 @@ class VsData:
     group: str | None
     panels: list
     banded: bool
+    group_labels: list
 
 
 def _group_line(axis: Axis, pts, text) -> VsLine:
@@ -233,9 +242,8 @@ def _group_line(axis: Axis, pts, text) -> VsLine:
     else:
         xc = np.array([float(v) if axis.numeric else i for i, v in enumerate(axis.values)])
         stats = [_stats([y for x, y in pts if x == v]) for v in axis.values]
-    mean = np.array([s[0] for s in stats])
-    std = np.array([s[1] for s in stats])
-    return VsLine(text, xs, ys, xc, mean, std, any(s[2] > 1 for s in stats))
+    mean, low, high = (np.array([s[i] for s in stats]) for i in range(3))
+    return VsLine(text, xs, ys, xc, mean, low, high, any(s[3] > 1 for s in stats))
 
 
 def vs_data(report, param: str) -> VsData:
@@ -274,7 +282,8 @@ def vs_data(report, param: str) -> VsData:
             lines.append(line)
         missing = sum(1 for r in rows if not has_value(r.get(metric)))
         panels.append(VsPanel(metric, missing, len(rows), lines))
-    return VsData(study.name, param, axis, group, panels, banded)
+    labels = [] if gaxis is None else list(gaxis.labels)
+    return VsData(study.name, param, axis, group, panels, banded, labels)
 
 
 def heatmap_axes(report) -> tuple[Axis, Axis]:

@@ -268,10 +268,14 @@ def _check_axes(study: Study, x, y) -> None:
 
 
 def _heatmap_parameters(study: Study, varied: list[str], x, y) -> tuple:
-    """x and y of the heat maps: as given, else the first multi-valued swept, then sampled."""
+    """x and y of the heat maps: as given, else the first multi-valued swept parameters.
+
+    A sampled parameter is on a heat map only when asked for: a Monte
+    Carlo's samples (a random start, a phase) are the spread the ``vs_``
+    figures show, and a map over one of them is a map over noise.
+    """
     sweep_multi = [p for p in study.sweep if p in varied]
-    sampled = [q for q in varied if q in study.sampled]
-    order = [p for p in sweep_multi + sampled if p not in (x, y)]
+    order = [p for p in sweep_multi if p not in (x, y)]
     x = x or (order.pop(0) if order else None)
     y = y or (order.pop(0) if order else None)
     return x, y
@@ -341,7 +345,8 @@ def report(
         Study folder.
     x, y : str, optional
         Parameters of the heat maps (default: the first two swept
-        parameters with more than one value, then sampled ones).
+        parameters with more than one value; a sampled parameter only when
+        given here).
     rank : str, optional
         Metric of the best/worst table (default: the study's first metric).
     top : int, optional

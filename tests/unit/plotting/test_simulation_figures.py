@@ -186,13 +186,39 @@ def test_no_legend_or_title_overlaps_another_one(figure):
 def test_disturbance_panel_draws_delta_and_the_difference(figure, clean, disturbed):
     d = _panel(figure, "(d)")
     top, bottom = d.axes
-    # delta_k = k sin(2 pi t / 30) on every tendon of segment k (the paper's preset)
-    line = top.get_lines()[3]  # segment 2, tendon 1
+    # delta_k = k sin(2 pi t / 30) on every tendon of segment k (the paper's preset):
+    # the three tendons of a segment coincide, so each segment is one line
+    assert len(top.get_lines()) == 3
+    line = top.get_lines()[1]  # segment 2
     t = line.get_xdata()
     assert line.get_ydata() == pytest.approx(2.0 * np.sin(2 * np.pi * t / 30.0), abs=1e-12)
-    dq = disturbed.outputs["q"] - clean.outputs["q"]
-    line = bottom.get_lines()[8]
-    assert line.get_ydata() == pytest.approx(dq[8, :: math.ceil(dq.shape[1] / 4000)])
+    dq = (disturbed.outputs["q"] - clean.outputs["q"])[:, :: math.ceil(clean.time.size / 4000)]
+    for line in bottom.get_lines():
+        # every drawn difference is one tendon's (a segment's, where its tendons coincide)
+        assert any(np.allclose(line.get_ydata(), row) for row in dq)
+    labels = _legend_labels(d)
+    # only the styles drawn are keyed: no tendon styles where the tendons coincide
+    assert not any(lab.startswith("tendon") for lab in labels) or len(bottom.get_lines()) > 3
+
+
+def test_the_disturbance_panel_states_the_compensation_not_a_claim(figure):
+    top = _panel(figure, "(d)").axes[0]
+    title = top.get_title(loc="left")
+    assert "compensation $c$ = 1" in title and "fully compensated" not in title
+
+
+def test_the_tendon_panel_shows_the_run_that_was_asked_for(clean, disturbed):
+    """A disturbed run with a clean companion: panel (c) used to show the companion's tendons."""
+    fig = ps.panel_figure("c", disturbed.figure_data(clean))
+    gids = {line.get_gid() for line in fig.axes[0].get_lines() if line.get_gid()}
+    assert gids == {"run:paper disturbance"}
+    assert "paper disturbance" in fig._suptitle.get_text()
+
+
+def test_the_robot_shapes_are_at_rounded_times(clean):
+    """A 2 s run: shapes at 0, 2/3, 4/3 and 2 s, labelled 0.667 s, not truncated to 0.666 s."""
+    times = [f"{t:.3g}" for t, _ in clean.traces().shapes]
+    assert times == ["0", "0.667", "1.33", "2"]
 
 
 def test_runs_on_different_grids_are_compared_at_common_times(clean, disturbed):

@@ -70,24 +70,30 @@ def _path(missing=(2,)):
 
 
 def _labels(fig):
-    return [
-        t.get_text()
-        for ax in fig.get_axes()
-        if ax.get_legend()
-        for t in ax.get_legend().get_texts()
-    ]
+    from matplotlib.legend import Legend
+
+    return [t.get_text() for lg in fig.findobj(Legend) for t in lg.get_texts()]
 
 
 def test_point_figure_has_a_zoom_near_z_1_showing_every_slow_mode():
     fig = fs.point_figure(_analysis())
     s_ax, z_ax, zoom = fig.get_axes()
-    assert "zoom near z = 1" in zoom.get_title()
+    assert "near z = 1" in zoom.get_title() and zoom.get_xlabel() == "Re z \u2212 1"
     lo, hi = zoom.get_xlim()
-    slow = [np.exp(-d * 1e-3) for d in (1.0, 2.0, 3.0)] + [1.0]
+    # the zoom shows z - 1: no "+1" offset in the corner
+    slow = [np.exp(-d * 1e-3) - 1.0 for d in (1.0, 2.0, 3.0)] + [0.0]
     assert all(lo < z < hi for z in slow)
     # the zoom spreads the slow modes over at least a tenth of its width each
     assert (max(slow) - min(slow)) / (hi - lo) > 0.1
-    assert not lo < np.exp(-30e-3) < hi  # the task modes are far outside it
+    assert not lo < np.exp(-30e-3) - 1.0 < hi  # the task modes are far outside it
+
+
+def test_an_eigenvalue_map_of_real_modes_has_no_imaginary_axis():
+    """All modes real: the s-plane's Im axis (+-0.04 around 0) used to say nothing."""
+    fig = fs.point_figure(_analysis(dt=0.0))
+    fig.canvas.draw()
+    for ax in fig.get_axes():
+        assert list(ax.get_yticks()) == [] and "all real" in ax.get_ylabel()
 
 
 def test_coinciding_modes_are_drawn_distinguishably_and_counted():
@@ -133,11 +139,21 @@ def test_symlog_axis_has_ticks_in_every_decade():
     fig.canvas.draw()
     ax = fig.get_axes()[0]
     lo, hi = ax.get_ylim()
-    ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
-    assert len(ticks) >= 6
+    ticks = {float(t) for t in ax.get_yticks() if lo <= t <= hi}
+    # from the slow mode (-0.05) to the task modes (-30): every decade
+    assert {-10.0, -1.0, -0.1} <= ticks
     labels = [t.get_text() for t in ax.get_yticklabels() if t.get_text()]
-    assert "-0.05" in labels or "-0.1" in labels  # the slow mode's decade is labelled
+    assert "\u22120.1" in labels  # the slow mode's decade is labelled, with a minus sign
     assert not any("10^" in s or "$" in s for s in labels)
+
+
+def test_the_spectral_radius_is_drawn_apart_from_the_unit_circle():
+    """0.9995 used to sit on the |z| = 1 line: |z| - 1 on a symlog axis keeps them apart."""
+    fig = fs.gains_figure(_gains())
+    ax = next(a for a in fig.get_axes() if a.get_title().startswith("stability boundary"))
+    assert ax.get_yscale() == "symlog"
+    null = next(li for li in ax.get_lines() if li.get_label() == "null space")
+    assert np.allclose(null.get_ydata(), -0.001)
 
 
 def test_labels_have_no_raw_identifiers():

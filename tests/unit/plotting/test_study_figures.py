@@ -57,7 +57,7 @@ def _vs(rep, param):
 
 def test_band_is_promised_only_with_repeated_cases(rep_sampled, rep_sweep):
     fig = _vs(rep_sampled, "kp")
-    assert "band: \u00b1 1 std" in fig._suptitle.get_text()
+    assert "band: 16\u201384 % of the cases" in fig._suptitle.get_text()
     fig = _vs(rep_sweep, "kp")
     assert "std" not in fig._suptitle.get_text() and "no spread" in fig._suptitle.get_text()
     assert not any(type(c).__name__ == "FillBetweenPolyCollection" for c in fig.axes[0].collections)
@@ -73,7 +73,10 @@ def test_axes_and_legends_show_labels_with_units_not_identifiers(rep_sampled):
     figs = rep_sampled.figures()
     vs = figs["vs_kp"]
     assert vs.axes[0].get_xlabel() == "gain $K_p$ [1/s]"
-    assert vs.axes[0].get_legend().get_title().get_text() == label("omega_max")
+    from matplotlib.legend import Legend
+
+    (legend,) = vs.findobj(Legend)
+    assert legend.get_title().get_text() == label("omega_max")
     heat = figs["heatmap_max_error_mm__kp__omega_max"]
     texts = [heat.axes[0].get_xlabel(), heat.axes[0].get_ylabel(), heat.axes[0].get_title()]
     texts += [heat.axes[1].get_ylabel()]  # the colour bar
@@ -114,3 +117,25 @@ def test_study_report_cli_takes_formats_and_dpi(sweep, rep_sweep, cli):
     assert proc.returncode == 2 and "--figure-format" in proc.stderr
     proc = cli("study", "report", str(sweep), "--dpi", "5000")
     assert proc.returncode == 2 and "--dpi" in proc.stderr
+
+
+def test_the_band_never_reaches_beyond_the_cases(rep_sampled):
+    """A +-1 std band reached below zero for an error metric; the 16-84 % band cannot."""
+    from tdcr_sys.study.aggregate import vs_data
+
+    for panel in vs_data(rep_sampled, "kp").panels:
+        for line in panel.lines:
+            if line.ys:
+                assert min(line.low) >= min(line.ys) - 1e-12
+                assert max(line.high) <= max(line.ys) + 1e-12
+
+
+def test_a_sampled_parameter_is_on_a_heat_map_only_when_asked_for(tmp_path):
+    """The straight-start study's default heat map was over a random start angle."""
+    out = tmp_path / "mc"
+    sample = st.Sample(count=2, seed=5, params={"dist_phase": st.Uniform(0, 6)})
+    st.run_study(grid_study(base=SHORT, sweep={"kp": [10, 30]}, sample=sample), out, workers=1)
+    rep = _report(out, formats="svg")
+    assert rep.y is None and not any(p.name.startswith("heatmap") for p in rep.files)
+    rep = _report(out, formats="svg", x="kp", y="dist_phase")
+    assert any(p.name.startswith("heatmap_") for p in rep.files)
