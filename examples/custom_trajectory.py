@@ -16,27 +16,29 @@ From the command line, a CSV file is run with::
 # %%
 # A callable
 # ----------
-# A figure eight in a horizontal plane; the velocity feed-forward is a
-# central difference of the callable (pass ``derivative=`` to
-# :class:`~tdcr_sys.scenarios.FunctionTrajectory` to give it exactly).
+# A figure eight in a horizontal plane, one whole period (12 s); the
+# velocity feed-forward is a central difference of the callable (pass
+# ``derivative=`` to :class:`~tdcr_sys.scenarios.FunctionTrajectory` to give
+# it exactly).
 import math
 import tempfile
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from tdcr_sys import simulate
 from tdcr_sys.errors import UnreachableError
 from tdcr_sys.scenarios import WaypointTrajectory
 
+PERIOD = 12.0
+
 
 def figure_eight(t):
-    w = 2 * math.pi / 12.0
+    w = 2 * math.pi / PERIOD
     return (40 * math.sin(w * t), 25 * math.sin(2 * w * t), 100.0)
 
 
-eight = simulate(trajectory=figure_eight, duration=4.0)
+eight = simulate(trajectory=figure_eight, duration=PERIOD)
 print("figure eight: settled at", eight.metrics["settling_time_s"], "s")
 
 # %%
@@ -52,7 +54,7 @@ rows = ["t,x,y,z"] + [
 csv.write_text("\n".join(rows) + "\n")
 
 waypoints = WaypointTrajectory.from_csv(csv)
-helix = simulate(trajectory=waypoints, duration=4.0)
+helix = simulate(trajectory=waypoints, duration=6.0, engine="compiled")
 print("waypoints: settled at", helix.metrics["settling_time_s"], "s")
 
 # %%
@@ -67,15 +69,8 @@ except UnreachableError as exc:
 # %%
 # Both runs in 3-D
 # ----------------
-fig = plt.figure(figsize=(7, 3.5), layout="constrained")
-for i, (title, run) in enumerate((("figure eight", eight), ("CSV waypoints", helix))):
-    ax = fig.add_subplot(1, 2, i + 1, projection="3d")
-    p, pd = run.outputs["p"], run.outputs["p_d"]
-    ax.plot(*pd, color="grey", lw=1, ls="--", label="desired")
-    ax.plot(*p, lw=1.2, label="tip")
-    ax.set_title(title)
-    ax.set_xlabel("x [mm]")
-    ax.set_ylabel("y [mm]")
-    ax.set_zlabel("z [mm]")
-ax.legend(loc="upper left")
-plt.show()
+# Each result draws its own figures (:meth:`~tdcr_sys.simulate.SimulationResult.figures`);
+# a run is named after its trajectory: ``custom`` for a callable, the file's
+# stem (``path``) for a CSV file.
+eight_path = eight.figures()["custom_a_tracking"]
+helix_path = helix.figures()["path_a_tracking"]

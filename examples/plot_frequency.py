@@ -17,9 +17,7 @@ The operating point is the target ``FK(psi0)`` with the search started at
     tdcr-sys stability --frequency --cut motor --plot out/freq
 """
 
-import control as ct
-import matplotlib.pyplot as plt
-
+from tdcr_sys.plotting.frequency import nyquist_figure, sigma_figure
 from tdcr_sys.stability import find_equilibrium
 from tdcr_sys.stability.frequency import cut_margins, loop_transfer
 from tdcr_sys.stability.frequency_report import format_cut
@@ -36,19 +34,14 @@ print(format_cut(motor))
 # Singular values of L, S and T at the two cuts
 # ---------------------------------------------
 # At ``v_cmd`` all three singular values of L lie on ``Kp/omega``; at the
-# motors they spread, and S peaks above 1.
-fig, axes = plt.subplots(1, 2, figsize=(9, 3.5), layout="constrained", sharey=True)
-for ax, cm in zip(axes, (vcmd, motor)):
-    lt = cm.transfer
-    for sys, color, label in (
-        (lt.L, "tab:blue", "L"),
-        (lt.S, "tab:red", "S"),
-        (lt.T, "tab:green", "T"),
-    ):
-        resp = ct.singular_values_response(sys, cm.omega)
-        ct.singular_values_plot(resp, ax=ax, color=color, label=f"sigma({label})", title=False)
-    ax.set_ylim(1e-4, 1e4)
-    ax.set_title(f"cut {cm.cut}: ||S||inf = {cm.mimo['S_inf']:.3f}")
-    ax.set_xlabel("frequency [rad/s]")
-axes[0].set_ylabel("singular value")
-plt.show()
+# motors they spread, and S peaks above 1.  The figures draw the numbers
+# the margins hold (``cm.curves``, computed once).
+at_vcmd = sigma_figure(vcmd)
+at_motors = sigma_figure(motor)
+
+# %%
+# The motor channels one at a time
+# --------------------------------
+# Each channel broken with the others closed, against the disk of the
+# simultaneous margin ``min sigma(I + L)`` around -1.
+channels = nyquist_figure(motor)

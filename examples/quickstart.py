@@ -53,9 +53,10 @@ for key in (
 # one signal, ``outputs["p"]`` the stacked vector (3, N).
 err = np.linalg.norm(res.outputs["e"], axis=0)
 fig, ax = plt.subplots(figsize=(6, 3.2), layout="constrained")
-ax.semilogy(res.time, err)
-ax.axhline(1.0, color="grey", lw=0.8, ls="--")
-ax.set_xlabel("t [s]")
+ax.semilogy(res.time, err, label="|e|")
+ax.axhline(1.0, color="grey", lw=0.8, ls="--", label="1 mm")
+ax.set_xlabel("time [s]")
 ax.set_ylabel("|e| [mm]")
 ax.set_title("circle: tip error from the straight start")
+ax.legend(loc="upper right")
 plt.show()

@@ -17,8 +17,6 @@ A study folder resumes: running it again skips the finished cases.
 import tempfile
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from tdcr_sys.study import load_results, parse_study, report, run_study
 
 study = parse_study(
@@ -53,8 +51,5 @@ for row in sorted(load_results(out), key=lambda r: (r["kp"], r["omega_max"])):
 rep = report(out, x="kp", y="omega_max")
 print(sorted(p.name for p in out.iterdir()))
 
-heatmap = plt.imread(out / "heatmap_settling_time_s__kp__omega_max.png")
-fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
-ax.imshow(heatmap)
-ax.set_axis_off()
-plt.show()
+# The report's figures, drawn again from its numbers (``rep.figures()``).
+heatmap = rep.figures()["heatmap_settling_time_s__kp__omega_max"]

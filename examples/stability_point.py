@@ -15,7 +15,6 @@ The command-line equivalent is::
     tdcr-sys stability --target 50 0 90
 """
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from tdcr_sys.stability import analyze
@@ -26,17 +25,9 @@ print(an.report())
 # %%
 # The eigenvalues by kind
 # -----------------------
-fig, ax = plt.subplots(figsize=(6, 3), layout="constrained")
-colors = {"task": "tab:blue", "null": "tab:orange", "common": "tab:grey"}
-for kind, color in colors.items():
-    values = [m.eigenvalue for m in an.modes if m.kind == kind]
-    ax.plot(np.real(values), np.imag(values), "o", color=color, label=f"{kind} ({len(values)})")
-ax.set_xscale("symlog", linthresh=1.0)
-ax.legend()
-ax.set_xlabel("Re s [1/s] (linear within +-1)")
-ax.set_ylabel("Im s [1/s]")
-ax.set_title("continuous loop at (50, 0, 90), Kp = 30, k0 = 1")
-plt.show()
+# Each kind of mode has its own marker; a map whose eigenvalues are all
+# real has no imaginary axis, and a zoom shows the slow modes.
+eigenvalues = an.figures()["stability_point"]
 
 # %%
 # The discrete loop
@@ -46,3 +37,4 @@ plt.show()
 dis = analyze(target=(50.0, 0.0, 90.0), dt=1e-3, equilibrium=an.equilibrium)
 print(np.sort_complex(np.array(dis.eigenvalues)).real.round(5))
 print("stable:", dis.stable)
+discrete = dis.figures()["stability_point"]

@@ -98,6 +98,7 @@ EXAMPLE_ORDER = (
     "quickstart.py",
     "custom_trajectory.py",
     "figures_from_python.py",
+    "figure_gallery.py",
     "stability_point.py",
     "fmu_cosimulation.py",
     "small_study.py",
@@ -130,11 +131,13 @@ def figure_scraper(block, block_vars, gallery_conf, **kwargs):
 
     ``tdcr_sys.plotting`` builds figures with matplotlib's ``Figure`` API on
     an Agg canvas, outside pyplot, so sphinx-gallery's matplotlib scraper
-    does not see ``result.plot()``.  This scraper looks for ``Figure``
-    objects among the example's variables after each code block and saves
-    those it has not seen before.  It runs before the matplotlib scraper,
-    which closes pyplot's figures: a figure seen while pyplot still manages
-    it is left to that scraper, now and later.
+    does not see ``result.figures()``.  This scraper looks for ``Figure``
+    objects among the example's variables, and in the dicts among them
+    (what ``figures()`` returns), after each code block and saves those it
+    has not seen before, in the house style they are written in
+    (:func:`tdcr_sys.plotting.style.save_figure`).  It runs before the
+    matplotlib scraper, which closes pyplot's figures: a figure seen while
+    pyplot still manages it is left to that scraper, now and later.
 
     Parameters
     ----------
@@ -156,16 +159,21 @@ def figure_scraper(block, block_vars, gallery_conf, **kwargs):
     from matplotlib.figure import Figure
     from sphinx_gallery.scrapers import figure_rst
 
+    from tdcr_sys.plotting.style import save_figure
+
     seen = _SCRAPED.setdefault(block_vars["src_file"], [])
     paths = []
+    found = []
     for value in list(block_vars["example_globals"].values()):
+        found += list(value.values()) if isinstance(value, dict) else [value]
+    for value in found:
         if not isinstance(value, Figure) or any(value is old for old in seen):
             continue
         seen.append(value)
         if value.canvas.manager is not None:
             continue  # one of pyplot's: the matplotlib scraper saves it
         path = next(block_vars["image_path_iterator"])
-        value.savefig(path, dpi=100)
+        save_figure(value, path, dpi=100)
         paths.append(path)
     return figure_rst(paths, gallery_conf["src_dir"])
 
