@@ -117,8 +117,10 @@ def _mode_axes(ax, modes, kind_of_plot, dt):
     _draw_modes(ax, modes, counts=kind_of_plot != "z", shift=shift)
     disc = kind_of_plot.startswith("z")
     # thin solid axes lines: the real axis and the stability boundary's point
+    # (in the zoom the unit circle itself runs through z - 1 = 0)
     ax.axhline(0, color="0.3", lw=0.5)
-    ax.axvline(0 if zoom or not disc else 1, color="0.3", lw=0.5)
+    if not zoom:
+        ax.axvline(1 if disc else 0, color="0.3", lw=0.5)
     ax.grid(True)
     if disc:
         _unit_circle(ax, shift)

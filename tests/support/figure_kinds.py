@@ -112,8 +112,10 @@ def _study(name: str):
             metrics=["settling_time_s", "max_error_after_5s_mm", "saturation_fraction"],
         )
     st.run_study(study, out, workers=1, engine="compiled")
-    x = "saturation" if name == "sampled" else None
-    return st.report(out, x=x, dpi=50)
+    if name == "sampled":
+        # a heat map over a sampled parameter only when asked for (binned cells)
+        return st.report(out, x="saturation", y="psi_s[1]", dpi=50)
+    return st.report(out, dpi=50)
 
 
 @functools.cache
@@ -166,7 +168,7 @@ def figures(kind: str) -> dict:
 
 
 def _run_example(path: Path) -> dict:
-    """Run one gallery script block by block, as the docs build does; its figures by name.
+    """Run one gallery script block by block, as the docs build does: its figures, its names.
 
     After each block (``# %%``) the new figures are taken: those of pyplot
     and the Figure objects (also inside dicts) among the script's names.
@@ -198,13 +200,18 @@ def _run_example(path: Path) -> dict:
                     found.append(f)
     finally:
         os.chdir(here)
-    return {f"{path.stem}_{i + 1}": fig for i, fig in enumerate(found)}
+    return {f"{path.stem}_{i + 1}": fig for i, fig in enumerate(found)}, names
 
 
 @functools.cache
-def gallery_figures(name: str) -> dict:
-    """The figures of one gallery script (``examples/<name>.py``), made once per process."""
+def gallery_run(name: str) -> tuple[dict, dict]:
+    """One gallery script (``examples/<name>.py``) run once per process: figures, names."""
     return _run_example(EXAMPLES / f"{name}.py")
+
+
+def gallery_figures(name: str) -> dict:
+    """The figures of one gallery script, ``{name: Figure}``."""
+    return gallery_run(name)[0]
 
 
 def gallery_names() -> list[str]:

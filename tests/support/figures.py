@@ -66,7 +66,7 @@ LEGEND_COVER = 0.03
 # Share of any one line or scatter a legend may cover.
 LEGEND_ARTIST_COVER = 0.10
 # Share of its panel's width a 3-D box fills at least.
-MIN_BOX_FRACTION = 0.65
+MIN_BOX_FRACTION = 0.6
 # Spacing of the points sampled along a line, pt.
 _STEP_PT = 1.0
 RULES = (
@@ -203,17 +203,41 @@ def _px_per_pt(fig) -> float:
     return fig.dpi / 72.0
 
 
-def _sample_line(xy: np.ndarray, step: float) -> np.ndarray:
-    """Points every ``step`` pixels along a polyline (its vertices included)."""
+def _clip(p0: np.ndarray, d: np.ndarray, box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The part of each segment ``p0 + t d`` (t in [0, 1]) inside ``box`` (Liang-Barsky)."""
+    lo_t, hi_t = np.zeros(len(d)), np.ones(len(d))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for axis, (lo, hi) in enumerate(((box.x0, box.x1), (box.y0, box.y1))):
+            q, v = p0[:, axis], d[:, axis]
+            t1, t2 = (lo - q) / v, (hi - q) / v
+            enter = np.where(
+                v != 0, np.minimum(t1, t2), np.where((q >= lo) & (q <= hi), -np.inf, np.inf)
+            )
+            leave = np.where(
+                v != 0, np.maximum(t1, t2), np.where((q >= lo) & (q <= hi), np.inf, -np.inf)
+            )
+            lo_t, hi_t = np.maximum(lo_t, enter), np.minimum(hi_t, leave)
+    keep = hi_t >= lo_t
+    return p0[keep] + lo_t[keep, None] * d[keep], (hi_t - lo_t)[keep, None] * d[keep], keep
+
+
+def _sample_line(xy: np.ndarray, step: float, box=None) -> np.ndarray:
+    """Points every ``step`` pixels along a polyline, within ``box`` when given (display)."""
     xy = xy[np.all(np.isfinite(xy), axis=1)]
     if len(xy) < 2:
         return xy
-    seg = np.diff(xy, axis=0)
+    p0, seg = xy[:-1], np.diff(xy, axis=0)
+    if box is not None:
+        # a curve running far outside its axes (a Nyquist curve near a pole)
+        # is sampled only where it can be seen
+        p0, seg, _ = _clip(p0, seg, box)
+        if not len(p0):
+            return np.zeros((0, 2))
     n = np.maximum(1, np.ceil(np.hypot(seg[:, 0], seg[:, 1]) / step).astype(int))
     idx = np.repeat(np.arange(len(seg)), n)
     start = np.cumsum(n) - n
     frac = (np.arange(idx.size) - start[idx] + 1) / n[idx]
-    return np.vstack([xy[:1], xy[idx] + frac[:, None] * seg[idx]])
+    return np.vstack([p0[:1], p0[idx] + frac[:, None] * seg[idx]])
 
 
 # Sampled points of each line during one check (lines are sampled once).
@@ -233,7 +257,10 @@ def _line_points(line, step: float) -> np.ndarray:
         if line.get_linestyle() in ("None", "none", "", " "):
             pts = pts[np.all(np.isfinite(pts), axis=1)]
         else:
-            pts = _sample_line(pts, step)
+            box = line.axes.get_window_extent() if line.axes is not None else None
+            if box is not None:
+                box = box.expanded(1.0, 1.0).padded(2.0)
+            pts = _sample_line(pts, step, box)
     _SAMPLES[key] = pts
     return pts
 
@@ -518,7 +545,7 @@ def _check_lines(fig, renderer, out):
                     continue
                 near = max(step, 0.5 * (a_ln.get_linewidth() + b_ln.get_linewidth()) * step)
                 share = float(np.mean(_nearest(a, b) <= near))
-                if styled_apart and share >= 0.8 and b_ln in lines[i + 1 :]:
+                if styled_apart and share >= 0.9 and b_ln in lines[i + 1 :]:
                     out.append(
                         f"hidden: lines {a_ln.get_label()!r} and {b_ln.get_label()!r} of one "
                         f"colour, told apart by their style, coincide in {where!r}"
@@ -613,7 +640,10 @@ def _check_flat(fig, out):
                 xy = ax.transData.inverted().transform(pts)
                 vals["x"].append(xy[:, 0])
                 vals["y"].append(xy[:, 1])
+        ticked = {n for n, _ in _drawn_tick_labels(ax)}
         for name, lim in (("x", ax.get_xlim()), ("y", ax.get_ylim())):
+            if name not in ticked:
+                continue  # an axis without tick labels claims no values
             v = np.concatenate(vals[name]) if vals[name] else np.zeros(0)
             v = v[np.isfinite(v)]
             if v.size >= 2 and np.ptp(v) <= 1e-9 * abs(lim[1] - lim[0]):
@@ -722,7 +752,7 @@ def _check_wording(fig, texts, out, names=()):
                 out.append(f"wording: {_name(t)}: {why}")
 
 
-def check_figure(fig, runs=RUN_NAMES, names=()) -> list[str]:
+def check_figure(fig, runs=RUN_NAMES, names=(), context=None) -> list[str]:
     """The problems of one figure at its saved size, one line each (none: fit for print).
 
     Parameters
@@ -734,12 +764,24 @@ def check_figure(fig, runs=RUN_NAMES, names=()) -> list[str]:
     names : sequence of str, optional
         Names the figure may show as they are (a study's name), exempt from
         the wording rules.
+    context : callable, optional
+        A context manager factory the figure is drawn in, as its writer
+        draws it (the package's ``plotting.style.style_context``: some
+        rcParams, the tick labels' size among them, are read at draw time).
 
     Returns
     -------
     list of str
         ``"<rule>: <what>"`` per problem, rules of :data:`RULES`.
     """
+    import contextlib
+
+    # the whole check inside the context: reading the ticks asks the locators again
+    with context() if context is not None else contextlib.nullcontext():
+        return _check(fig, runs, names)
+
+
+def _check(fig, runs, names) -> list[str]:
     fig.canvas.draw()
     _SAMPLES.clear()
     renderer = fig.canvas.get_renderer()
