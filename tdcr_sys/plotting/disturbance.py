@@ -15,6 +15,7 @@ from tdcr_sys.plotting.style import (
     PAGE_IN,
     SEGMENT_COLORS,
     legend_below,
+    marked_line,
     new_figure,
     plain_ticks,
     styled,
@@ -71,18 +72,7 @@ def disturbance_gains_figure(da):
     # the frequencies the analysis reports its gains at (the paper's two)
     analysed = sorted({g.omega_rad_s for g in da.gains})
     for w, name in zip(analysed, ("circle $2\\pi/30$", "spiral 1")):
-        ax.axvline(w, color="0.4", lw=0.8, ls="-.")
-        ax.annotate(
-            f"{name} rad/s",
-            (w, 1.0),
-            xycoords=("data", "axes fraction"),
-            xytext=(-2, -3),
-            textcoords="offset points",
-            rotation=90,
-            ha="right",
-            va="top",
-            fontsize=7,
-        )
+        marked_line(ax, w, f"{name} rad/s", color="0.4", lw=0.8, ls="-.")
     ax.set_xlabel("disturbance frequency $\\omega$ [rad/s]")
     ax.set_ylabel("steady-state amplitude [mm]")
     ax.set_title("linear loop: response to $\\delta = a \\sin(\\omega t)$ (continuous model)")

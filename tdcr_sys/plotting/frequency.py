@@ -16,7 +16,14 @@ import math
 import numpy as np
 
 from tdcr_sys.plotting.labels import channel_label
-from tdcr_sys.plotting.style import PAGE_IN, legend_below, new_figure, plain_ticks, styled
+from tdcr_sys.plotting.style import (
+    PAGE_IN,
+    legend_below,
+    marked_line,
+    new_figure,
+    plain_ticks,
+    styled,
+)
 
 __all__ = [
     "sigma_figure",
@@ -267,18 +274,7 @@ def frequency_disturbance_figure(dr):
     )
     for g in dr.gains:
         w = g["omega_rad_s"]
-        ax.axvline(w, color="k", ls=":", lw=0.8)
-        ax.annotate(
-            f"{w:.3g} rad/s",
-            (w, 1.0),
-            xycoords=("data", "axes fraction"),
-            xytext=(-2, -3),
-            textcoords="offset points",
-            rotation=90,
-            ha="right",
-            va="top",
-            fontsize=7,
-        )
+        marked_line(ax, w, f"{w:.3g} rad/s", color="k", ls=":", lw=0.8)
     _nyquist_line(ax, curves["nyquist_frequency"])
     ax.set_xlabel("frequency $\\omega$ [rad/s]")
     ax.set_ylabel("gain [mm per mm/s]")

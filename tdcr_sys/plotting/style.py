@@ -45,6 +45,7 @@ __all__ = [
     "legend_below",
     "symlog_axis",
     "log_ticks",
+    "marked_line",
 ]
 
 # Colour of segment k (tendons, backbones), cycled beyond five segments.
@@ -373,6 +374,34 @@ def log_ticks(axis) -> None:
     axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}".replace("-", "\u2212")))
     axis.set_minor_locator(NullLocator())
+
+
+def marked_line(ax, x: float, text: str, **line) -> None:
+    """A vertical line at ``x`` with its name written along it, inside the top edge.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    x : float
+        Where the line is, in data coordinates.
+    text : str
+        Its name, written upwards left of it (clear of the line itself).
+    **line
+        Passed to :meth:`matplotlib.axes.Axes.axvline` (colour, style).
+    """
+    ax.axvline(x, **line)
+    ax.annotate(
+        text,
+        (x, 1.0),
+        xycoords=("data", "axes fraction"),
+        xytext=(-2, -3),
+        textcoords="offset points",
+        rotation=90,
+        ha="right",
+        va="top",
+        fontsize=7,
+    )
 
 
 def save_figure(fig, path, dpi: int = DPI, **kwargs) -> Path:
