@@ -176,8 +176,50 @@ def new_figure(width: float, height: float, layout: str | None = None):
 
     with style_context():
         fig = Figure(figsize=(width, height), layout=layout)
+        if layout == "constrained":
+            fig.set_layout_engine(_rounded_constrained_layout())
     FigureCanvasAgg(fig)
     return fig
+
+
+# Grid the constrained layout's axes positions are rounded to, figure fraction.
+_POSITION_GRID = 1e-9
+
+
+def _rounded_constrained_layout():
+    """Matplotlib's constrained layout, its axes positions rounded to :data:`_POSITION_GRID`.
+
+    The layout's solution varies in its last bits from run to run (1e-15 of
+    the figure: the order its constraints are built in follows memory
+    addresses), and a path's pixel snapping turns such a difference into
+    other bytes of the same figure. Rounded to 1e-9 of the figure (a
+    millionth of a pixel) the same figure gives the same file.
+    """
+    import numpy as np
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+    from matplotlib.transforms import Bbox
+
+    def rounded(bounds):
+        return np.round(np.asarray(bounds) / _POSITION_GRID) * _POSITION_GRID
+
+    def subfigures(fig):
+        for sf in fig.subfigs:
+            yield sf
+            yield from subfigures(sf)
+
+    class RoundedConstrainedLayout(ConstrainedLayoutEngine):
+        def execute(self, fig):
+            out = super().execute(fig)
+            # subfigures first: an axes' place is a fraction of its subfigure's
+            for sf in subfigures(fig):
+                sf._redo_transform_rel_fig(bbox=Bbox.from_bounds(*rounded(sf.bbox_relative.bounds)))
+            for ax in fig.get_axes():
+                for which in ("original", "active"):
+                    pos = ax.get_position(original=which == "original").bounds
+                    ax._set_position(rounded(pos), which)
+            return out
+
+    return RoundedConstrainedLayout()
 
 
 def check_formats(formats, name: str = "figure format") -> tuple[str, ...]:

@@ -197,7 +197,13 @@ COMMANDS = {
 # discrete equilibrium's refinement carries that into the last digits):
 # their text is compared by :func:`same_text` with a tolerance and their
 # figures are not hashed.
-NOISY = {"stability_frequency"}
+# The disturbance analysis starts from the same refined equilibrium: its
+# text prints that round-off ("|e| = 6.5e-14 mm", a coupling of 4e-8), and
+# its gains move by 1e-9 with it, enough for matplotlib's path
+# simplification to draw other pixels.
+NOISY = {"stability_frequency", "stability_disturbance"}
+# Below this magnitude two printed numbers are the same round-off of 0.
+ROUND_OFF = 1e-6
 
 # commands that read another command's folder: name -> (source, arguments)
 FOLLOW_UPS = {
@@ -339,8 +345,9 @@ def same_text(a: list, b: list, tol: float = 1e-9) -> list:
 
     Lines compare equal when their words are the same apart from numbers, and
     each pair of numbers differs by at most ``tol`` (absolute, or relative
-    for numbers above 1); a complex number whose imaginary part is below
-    ``tol`` equals its real part written alone.
+    for numbers above 1) or both are below :data:`ROUND_OFF` (round-off of
+    an exact 0, e.g. 6.5e-14 and 6.9e-14); a complex number whose
+    imaginary part is below ``tol`` equals its real part written alone.
     """
     bad = []
     if len(a) != len(b):
@@ -351,7 +358,10 @@ def same_text(a: list, b: list, tol: float = 1e-9) -> list:
         (tx, nx), (ty, ny) = _numbers(x), _numbers(y)
         # columns move when a number is written shorter: compare words
         ok = tx.split() == ty.split() and len(nx) == len(ny)
-        ok = ok and all(abs(u - v) <= tol * max(1.0, abs(u)) for u, v in zip(nx, ny))
+        ok = ok and all(
+            abs(u - v) <= tol * max(1.0, abs(u)) or max(abs(u), abs(v)) < ROUND_OFF
+            for u, v in zip(nx, ny)
+        )
         if not ok:
             bad.append(f"{x!r} -> {y!r}")
     return bad

@@ -55,3 +55,6 @@ def test_noisy_text_is_compared_beyond_round_off():
     )
     assert golden.same_text(a, [a[0], "|e| = 6.5e-3 mm"]) != []
     assert golden.same_text(a, ["  1  0.98   0.970000  task", a[1]]) != []
+    # round-off of an exact 0 at any size below 1e-6; a real number still counts
+    assert golden.same_text(["coupling 4.6e-08"], ["coupling 3.7e-08"]) == []
+    assert golden.same_text(["drift 4.775 mm"], ["drift 4.776 mm"]) != []
