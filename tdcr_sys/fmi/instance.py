@@ -160,6 +160,17 @@ def read_model_description(path: Path):
         ) from exc
 
 
+def _release(loaded: list, unzip: str) -> None:
+    """Terminate and free the loaded FMU binaries and delete the extracted files."""
+    for fmu in loaded:
+        with contextlib.suppress(Exception):
+            fmu.terminate()
+        with contextlib.suppress(Exception):
+            fmu.freeInstance()
+    loaded.clear()
+    shutil.rmtree(unzip, ignore_errors=True)
+
+
 class FmuInstance:
     """An FMU of ours extracted, loaded and instantiated through FMPy, with its log kept.
 
@@ -213,6 +224,10 @@ class FmuInstance:
         self.fmi3 = self._md.fmiVersion.startswith("3.")
         self._unzip = fmpy.extract(str(path))
         self._closed = False
+        # a finalizer, not __del__: it also runs at interpreter exit, before the
+        # modules it needs are torn down; it holds the loaded binary, never self
+        self._loaded: list = []
+        self._release = weakref.finalize(self, _release, self._loaded, self._unzip)
         # keep the FMU's messages (FMPy's default logger only prints them) so that
         # a failing call can say why
         self.log: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)
@@ -252,6 +267,7 @@ class FmuInstance:
             ) from exc
         finally:
             os.chdir(cwd)
+        self._loaded.append(self._fmu)
 
     def _instantiate(self) -> None:
         """Instantiate ``self._fmu`` with a logger that keeps the messages in ``self.log``."""
@@ -307,18 +323,10 @@ class FmuInstance:
         if self._closed:
             return
         self._closed = True
-        with contextlib.suppress(Exception):
-            self._fmu.terminate()
-        with contextlib.suppress(Exception):
-            self._fmu.freeInstance()
-        shutil.rmtree(self._unzip, ignore_errors=True)
+        self._release()
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-    def __del__(self):  # pragma: no cover - best effort at interpreter exit
-        with contextlib.suppress(Exception):
-            self.close()

@@ -66,10 +66,13 @@ def direction_figure(polar_deg, azimuth_deg, reachable, point, marks=()):
     ax.set_ylim(0.0, 180.0)
     ax.set_yticks([45.0, 90.0, 135.0])
     ax.set_yticklabels(["45°", "90°", "135°"])
-    ax.set_rlabel_position(22.5)
+    # the radial labels along a near-vertical ray: stacked, they cannot overlap
+    ax.set_rlabel_position(100.0)
     ax.set_xticks(np.radians(np.arange(0.0, 360.0, 45.0)))
     ax.set_xticklabels(["+x", "", "+y", "", "-x", "", "-y", ""])
     ax.grid(color="0.5", lw=0.4, alpha=0.6)
+    ax.set_xlabel("azimuth (from +x towards +y)")
+    ax.set_ylabel("angle from +z", labelpad=22.0)
     handles = [
         Patch(facecolor=_REACHED, label="reachable"),
         Patch(facecolor=_MISSED, edgecolor="0.6", label="not reached"),
@@ -80,7 +83,7 @@ def direction_figure(polar_deg, azimuth_deg, reachable, point, marks=()):
         h.set_label(label)
         handles.append(h)
     where = ", ".join(f"{x:g}" for x in point)
-    fig.suptitle(f"tip directions at ({where}) mm\n(radius: angle from +z)")
+    fig.suptitle(f"tip directions at ({where}) mm")
     # room for the "+y" label above the circle, which the layout does not see
     fig.get_layout_engine().set(h_pad=0.1)
     fig.legend(handles=handles, loc="outside lower center", ncols=1, frameon=False)
