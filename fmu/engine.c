@@ -14,6 +14,11 @@
  * loop, in its signal-flow order: the trajectory and the plant's outputs
  * (functions of the state) first, then the controller, the IK, the tendon
  * map and the motor; then x[k+1] = x[k] + dt q_dot[k] (blocks.plant_block).
+ * The orientation tasks (task "pointing" or "pose": a TdcrTaskParams and a
+ * TdcrOrientation given) take the trajectory, controller and IK of
+ * orientation.c (tdcr_sys.task_blocks) and the plant's tip rotation, and
+ * append e_o, rot and dir_d or rot_d to the outputs; without them (NULL)
+ * the loop is the position task's, step for step as before.
  * Time is t_k = k dt, never accumulated (as tdcr_sys.simulate), because the
  * loop is sensitive to 1e-14 s changes of t where a bending angle passes
  * near zero.  Every block output is checked for a non-finite value in the
@@ -29,6 +34,7 @@
 
 #include "model.c"
 #include "blocks.c"
+#include "orientation.c"
 
 #include <math.h>
 #include <stdio.h>
@@ -40,8 +46,10 @@
 #define TDCR_EXPORT __attribute__((visibility("default")))
 #endif
 
-/* Loop outputs per step, in the order of tdcr_sys.loop.LOOP_OUTPUTS. */
+/* Loop outputs per step of the position task, in the order of tdcr_sys.loop.LOOP_OUTPUTS. */
 #define ENG_NOUT (3 + 3 + 3 + TDCR_NPSI + TDCR_NQ + TDCR_NQ + TDCR_NQ + TDCR_NQ + TDCR_NQ)
+/* ... and of the orientation tasks: then e_o, rot, dir_d (3) or rot_d (9) (TASK_OUTPUTS). */
+#define ENG_NOUT_MAX (ENG_NOUT + 3 + 9 + 9)
 
 /* Blocks, numbered as closed_loop's syslist (the Python side names them). */
 #define ENG_TRAJECTORY 0
@@ -75,6 +83,8 @@ typedef struct {
     const TdcrIkParams *ik;
     const TdcrMotorParams *motor;
     const TdcrTrajectory *traj;
+    const TdcrTaskParams *task;      /* NULL (or task position): the position task */
+    const TdcrOrientation *orient;   /* the desired orientation of an orientation task */
     double dt;
     /*
      * 1 when the model's segment lengths are the plant's: the plant's tip
@@ -83,13 +93,28 @@ typedef struct {
      * _chain), which saves a third of the trigonometry of a step.
      */
     int one_chain;
+    int oriented;  /* 1 for an orientation task */
+    int ndesired;  /* its desired orientation's size: dir_d 3, rot_d 9 (0: position) */
+    int nout;      /* loop outputs per step */
 } Loop;
+
+/* The loop outputs per step of a task (TDCR_TASK_*): 60, then e_o, rot, dir_d or rot_d. */
+static int task_outputs(int task) {
+    if (task == TDCR_TASK_POINTING) return ENG_NOUT + 3 + 9 + 3;
+    if (task == TDCR_TASK_POSE) return ENG_NOUT + 3 + 9 + 9;
+    return ENG_NOUT;
+}
 
 static Loop make_loop(const TdcrModel *plant, const TdcrGeometry *model,
                       const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
-                      const TdcrMotorParams *motor, const TdcrTrajectory *traj, double dt) {
-    Loop L = {plant, model, ctrl, ik, motor, traj, dt, 0};
-    if (plant != NULL && model != NULL) {
+                      const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                      const TdcrTaskParams *task, const TdcrOrientation *orient, double dt) {
+    Loop L = {plant, model, ctrl, ik, motor, traj, task, orient, dt, 0, 0, 0, ENG_NOUT};
+    if (task != NULL && task->task != TDCR_TASK_POSITION) {
+        L.oriented = 1;
+        L.ndesired = task->task == TDCR_TASK_POSE ? 9 : 3;
+        L.nout = task_outputs(task->task);
+    } else if (plant != NULL && model != NULL) {
         L.one_chain = 1;
         for (int k = 0; k < TDCR_NSEG; k++) L.one_chain &= (plant->par.S[k] == model->S[k]);
     }
@@ -118,13 +143,61 @@ static int nonfinite(TdcrEngineStatus *st, int block, int i, long k, double valu
 
 /* The outputs of one step, laid out as the blocks' output lists. */
 typedef struct {
-    double traj[6];               /* p_d, v_d */
-    double plant[3 + TDCR_NPSI + TDCR_NQ]; /* p, psi, q */
-    double ctrl[6];               /* v_cmd, e */
+    double traj[6 + 9 + 3];       /* p_d, v_d (and dir_d or rot_d, w_d: orientation tasks) */
+    double plant[3 + TDCR_NPSI + TDCR_NQ + 9]; /* p, psi, q (and rot) */
+    double ctrl[12];              /* v_cmd, e (and w_cmd, e_o) */
     double psi_dot[TDCR_NPSI];
     double q_dot_cmd[TDCR_NQ];
     double motor[3 * TDCR_NQ];    /* q_dot, omega, hold */
 } StepOut;
+
+/* The path ended (or, for an orientation, has no desired orientation) at t_path. */
+static int path_ended(TdcrEngineStatus *st, long k, double t_path) {
+    st->status = ENG_PATH_ENDED;
+    st->block = ENG_TRAJECTORY;
+    st->signal = 0;
+    st->step = k;
+    st->value = t_path;
+    snprintf(st->msg, sizeof st->msg, "the path ended before t = %.17g s", t_path);
+    return ENG_PATH_ENDED;
+}
+
+/*
+ * The orientation tasks' trajectory, plant rotation, controller and IK
+ * (tdcr_sys.task_blocks), with the position task's steps around them as in
+ * loop_eval; the same block order and finiteness checks.
+ */
+static int task_eval(const Loop *L, double t_path, long k, const double x[TDCR_NQ], StepOut *o,
+                     TdcrEngineStatus *st, int check) {
+    int i;
+    const int nd = L->ndesired, ntraj = 6 + nd + 3;
+    double *orient_d = o->traj + 6, *w_d = o->traj + 6 + nd;
+    if (tdcr_trajectory(L->traj, t_path, o->traj, o->traj + 3) != TDCR_OK ||
+        tdcr_desired_orientation(L->traj, L->orient, L->task->task, t_path, orient_d, w_d) !=
+            TDCR_OK) {
+        return path_ended(st, k, t_path);
+    }
+    if (check && (i = first_nonfinite(o->traj, ntraj)) >= 0)
+        return nonfinite(st, ENG_TRAJECTORY, i, k, o->traj[i]);
+    const int nplant = 3 + TDCR_NPSI + TDCR_NQ;
+    double *p = o->plant, *psi = o->plant + 3, *q = o->plant + 3 + TDCR_NPSI;
+    double *rot = o->plant + nplant, r[3][3];
+    tdcr_config_from_tendons(L->plant, x, psi);
+    tdcr_chain(L->plant->par.S, psi, p, NULL);
+    memcpy(q, x, sizeof(double) * TDCR_NQ);
+    tdcr_tip_rotation(L->plant->par.S, psi, r);
+    for (int a = 0; a < 3; a++) {
+        for (int b = 0; b < 3; b++) rot[3 * a + b] = r[a][b];
+    }
+    if (check && (i = first_nonfinite(o->plant, nplant + 9)) >= 0)
+        return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
+    tdcr_task_controller(L->ctrl, L->task, o->traj, o->traj + 3, orient_d, w_d, p, rot, o->ctrl,
+                         o->ctrl + 3, o->ctrl + 6, o->ctrl + 9);
+    if (check && (i = first_nonfinite(o->ctrl, 12)) >= 0)
+        return nonfinite(st, ENG_CONTROLLER, i, k, o->ctrl[i]);
+    tdcr_task_ik(L->model, L->ik, L->task, o->ctrl, o->ctrl + 6, psi, o->psi_dot);
+    return ENG_OK;
+}
 
 /*
  * One step at t_k from state x: the outputs, or a non-finite/path-ended
@@ -136,32 +209,31 @@ typedef struct {
 static int loop_eval(const Loop *L, double t_path, double t, long k, const double x[TDCR_NQ],
                      StepOut *o, TdcrEngineStatus *st, int check) {
     int i;
-    if (tdcr_trajectory(L->traj, t_path, o->traj, o->traj + 3) != TDCR_OK) {
-        st->status = ENG_PATH_ENDED;
-        st->block = ENG_TRAJECTORY;
-        st->signal = 0;
-        st->step = k;
-        st->value = t_path;
-        snprintf(st->msg, sizeof st->msg, "the path ended before t = %.17g s", t_path);
-        return ENG_PATH_ENDED;
+    double *psi = o->plant + 3;
+    if (L->oriented) {
+        int rc = task_eval(L, t_path, k, x, o, st, check);
+        if (rc != ENG_OK) return rc;
+    } else {
+        if (tdcr_trajectory(L->traj, t_path, o->traj, o->traj + 3) != TDCR_OK)
+            return path_ended(st, k, t_path);
+        if (check && (i = first_nonfinite(o->traj, 6)) >= 0)
+            return nonfinite(st, ENG_TRAJECTORY, i, k, o->traj[i]);
+        /* the plant's outputs depend on its state only: evaluated before the controller */
+        double *p = o->plant, *q = o->plant + 3 + TDCR_NPSI;
+        double cols[TDCR_NPSI][3];
+        tdcr_config_from_tendons(L->plant, x, psi);
+        tdcr_chain(L->plant->par.S, psi, p, L->one_chain ? cols : NULL);
+        memcpy(q, x, sizeof(double) * TDCR_NQ);
+        if (check && (i = first_nonfinite(o->plant, 3 + TDCR_NPSI + TDCR_NQ)) >= 0)
+            return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
+        tdcr_controller(L->ctrl, o->traj, o->traj + 3, p, o->ctrl, o->ctrl + 3);
+        if (check && (i = first_nonfinite(o->ctrl, 6)) >= 0)
+            return nonfinite(st, ENG_CONTROLLER, i, k, o->ctrl[i]);
+        if (L->one_chain)
+            tdcr_ik_with_jacobian(L->ik, o->ctrl, psi, (const double(*)[3])cols, o->psi_dot);
+        else
+            tdcr_ik(L->model, L->ik, o->ctrl, psi, o->psi_dot);
     }
-    if (check && (i = first_nonfinite(o->traj, 6)) >= 0)
-        return nonfinite(st, ENG_TRAJECTORY, i, k, o->traj[i]);
-    /* the plant's outputs depend on its state only: evaluated before the controller */
-    double *p = o->plant, *psi = o->plant + 3, *q = o->plant + 3 + TDCR_NPSI;
-    double cols[TDCR_NPSI][3];
-    tdcr_config_from_tendons(L->plant, x, psi);
-    tdcr_chain(L->plant->par.S, psi, p, L->one_chain ? cols : NULL);
-    memcpy(q, x, sizeof(double) * TDCR_NQ);
-    if (check && (i = first_nonfinite(o->plant, 3 + TDCR_NPSI + TDCR_NQ)) >= 0)
-        return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
-    tdcr_controller(L->ctrl, o->traj, o->traj + 3, p, o->ctrl, o->ctrl + 3);
-    if (check && (i = first_nonfinite(o->ctrl, 6)) >= 0)
-        return nonfinite(st, ENG_CONTROLLER, i, k, o->ctrl[i]);
-    if (L->one_chain)
-        tdcr_ik_with_jacobian(L->ik, o->ctrl, psi, (const double(*)[3])cols, o->psi_dot);
-    else
-        tdcr_ik(L->model, L->ik, o->ctrl, psi, o->psi_dot);
     if (check && (i = first_nonfinite(o->psi_dot, TDCR_NPSI)) >= 0)
         return nonfinite(st, ENG_IK, i, k, o->psi_dot[i]);
     tdcr_tendon_map(L->model, o->psi_dot, psi, o->q_dot_cmd);
@@ -181,14 +253,20 @@ static int loop_step(const Loop *L, long k, const double x[TDCR_NQ], StepOut *o,
     return loop_eval(L, t, t, k, x, o, st, check);
 }
 
-/* The 60 loop outputs of a step, in LOOP_OUTPUTS order, into row[r * stride]. */
-static void loop_outputs(const StepOut *o, double *row, long stride) {
+/*
+ * The loop outputs of a step into row[r * stride]: the 60 of LOOP_OUTPUTS,
+ * then for an orientation task e_o, rot and dir_d or rot_d (TASK_OUTPUTS).
+ */
+static void loop_outputs(const Loop *L, const StepOut *o, double *row, long stride) {
     const double *src[] = {o->plant, o->traj, o->ctrl + 3, o->plant + 3,
                            o->plant + 3 + TDCR_NPSI, o->q_dot_cmd, o->motor,
-                           o->motor + TDCR_NQ, o->motor + 2 * TDCR_NQ};
-    static const int len[] = {3, 3, 3, TDCR_NPSI, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ};
+                           o->motor + TDCR_NQ, o->motor + 2 * TDCR_NQ,
+                           o->ctrl + 9, o->plant + 3 + TDCR_NPSI + TDCR_NQ, o->traj + 6};
+    const int len[] = {3, 3, 3, TDCR_NPSI, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ, TDCR_NQ,
+                       3, 9, L->ndesired};
+    const int nsig = L->oriented ? 12 : 9;
     long r = 0;
-    for (int s = 0; s < 9; s++) {
+    for (int s = 0; s < nsig; s++) {
         for (int i = 0; i < len[s]; i++, r++) row[r * stride] = src[s][i];
     }
 }
@@ -197,10 +275,11 @@ static void loop_outputs(const StepOut *o, double *row, long stride) {
 #define ENG_BLOCK 16
 
 /* Copy `cols` gathered steps, the first being step b0 of the call, into y and xs. */
-static void flush_block(double *y, long n, long b0, int cols, double blk_y[ENG_NOUT][ENG_BLOCK],
-                        double *xs, double blk_x[TDCR_NQ][ENG_BLOCK]) {
+static void flush_block(int nout, double *y, long n, long b0, int cols,
+                        double blk_y[ENG_NOUT_MAX][ENG_BLOCK], double *xs,
+                        double blk_x[TDCR_NQ][ENG_BLOCK]) {
     if (y != NULL) {
-        for (int r = 0; r < ENG_NOUT; r++) memcpy(y + r * n + b0, blk_y[r], sizeof(double) * cols);
+        for (int r = 0; r < nout; r++) memcpy(y + r * n + b0, blk_y[r], sizeof(double) * cols);
     }
     if (xs != NULL) {
         for (int i = 0; i < TDCR_NQ; i++) memcpy(xs + i * n + b0, blk_x[i], sizeof(double) * cols);
@@ -212,9 +291,13 @@ static int check_args(const Loop *L, long n, const double *x, TdcrEngineStatus *
     memset(st, 0, sizeof *st);
     if (L->plant == NULL || L->model == NULL || L->ctrl == NULL || L->ik == NULL ||
         L->motor == NULL || L->traj == NULL || x == NULL || n < 0 || !(L->dt > 0.0) ||
-        !isfinite(L->dt)) {
+        !isfinite(L->dt) ||
+        (L->oriented && (L->orient == NULL || (L->task->task != TDCR_TASK_POINTING &&
+                                               L->task->task != TDCR_TASK_POSE)))) {
         st->status = ENG_BAD_ARGS;
-        snprintf(st->msg, sizeof st->msg, "bad arguments (NULL pointer, n < 0 or dt not > 0)");
+        snprintf(st->msg, sizeof st->msg,
+                 "bad arguments (NULL pointer, n < 0, dt not > 0, an unknown task or an "
+                 "orientation task without its orientation)");
         return ENG_BAD_ARGS;
     }
     return ENG_OK;
@@ -237,7 +320,7 @@ static int run_steps(const Loop *L, long k0, long n, double xk[TDCR_NQ], double 
      * at a time: writing one step's 69 values straight into 69 rows n apart
      * touches 69 cache lines per step and cost a fifth of the run.
      */
-    double blk_y[ENG_NOUT][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK];
+    double blk_y[ENG_NOUT_MAX][ENG_BLOCK], blk_x[TDCR_NQ][ENG_BLOCK];
     long b0 = 0; /* first step of the block in blk_* */
     int rc = ENG_OK;
     long j = 0;
@@ -248,18 +331,18 @@ static int run_steps(const Loop *L, long k0, long n, double xk[TDCR_NQ], double 
         if (rc != ENG_OK) break;
         int c = (int)(j - b0);
         for (int i = 0; i < TDCR_NQ; i++) blk_x[i][c] = xk[i];
-        loop_outputs(&o, &blk_y[0][c], ENG_BLOCK);
+        loop_outputs(L, &o, &blk_y[0][c], ENG_BLOCK);
         double h = (sizes != NULL && k < nsizes) ? sizes[k] : L->dt;
         /* a master reads the plant after the step: what it hands on next is x[k] */
         if (mk != NULL) memcpy(mk, xk, sizeof(double) * TDCR_NQ);
         /* the discrete plant: x + h u, one rounding per operation as numpy */
         for (int i = 0; i < TDCR_NQ; i++) xk[i] = xk[i] + h * o.motor[i];
         if (c == ENG_BLOCK - 1 || j == n - 1) {
-            flush_block(y, n, b0, c + 1, blk_y, xs, blk_x);
+            flush_block(L->nout, y, n, b0, c + 1, blk_y, xs, blk_x);
             b0 = j + 1;
         }
     }
-    if (rc != ENG_OK && j > b0) flush_block(y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
+    if (rc != ENG_OK && j > b0) flush_block(L->nout, y, n, b0, (int)(j - b0), blk_y, xs, blk_x);
     return rc;
 }
 
@@ -267,7 +350,8 @@ static int run_steps(const Loop *L, long k0, long n, double xk[TDCR_NQ], double 
  * Run steps k = k0 .. k0 + n - 1 from state x (9, mm), which is updated
  * in place to x[k0 + n].  Per step j (0-based in this call) the loop
  * outputs go to y[r * n + j] for output row r (60 rows in the order of
- * LOOP_OUTPUTS: p, p_d, e, psi, q, q_dot_cmd, q_dot, omega, hold) and the
+ * LOOP_OUTPUTS: p, p_d, e, psi, q, q_dot_cmd, q_dot, omega, hold; for an
+ * orientation task then e_o, rot, dir_d or rot_d: tdcr_engine_noutputs) and the
  * state before the step to xs[i * n + j], i.e. C-contiguous (60, n) and
  * (9, n) arrays, as tdcr_sys.recording.Recorder.add takes them.  y or xs
  * NULL: not written.  On a stop at step k (status != ENG_OK, details in
@@ -276,9 +360,10 @@ static int run_steps(const Loop *L, long k0, long n, double xk[TDCR_NQ], double 
 TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *model,
                                 const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                 const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                const TdcrTaskParams *task, const TdcrOrientation *orient,
                                 double dt, long k0, long n, double *x, double *y, double *xs,
                                 TdcrEngineStatus *st) {
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, dt);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
@@ -309,11 +394,12 @@ TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *mode
 TDCR_EXPORT int tdcr_engine_run_jacobi(const TdcrModel *plant, const TdcrGeometry *model,
                                        const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                        const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                       const TdcrTaskParams *task, const TdcrOrientation *orient,
                                        double dt, const double *times, long ntimes,
                                        const double *sizes, long nsizes, long k0, long n,
                                        double *x, double *xm, double *y, double *xs,
                                        TdcrEngineStatus *st) {
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, dt);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     if (xm == NULL || k0 < 0 || (times != NULL && ntimes < k0 + n) || nsizes < 0) {
         st->status = ENG_BAD_ARGS;
@@ -395,8 +481,9 @@ TDCR_EXPORT int tdcr_engine_positions(const TdcrTrajectory *traj, double dt, lon
 TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *model,
                                   const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                   const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                  const TdcrTaskParams *task, const TdcrOrientation *orient,
                                   double dt, long k0, long n, double *x, TdcrEngineStatus *st) {
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, dt);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
@@ -417,17 +504,18 @@ TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *mo
  * The continuous loop (the adaptive solver): the same blocks at n given
  * times t[j] (s) and states xs[i * n + j] (mm, a C-contiguous (9, n)
  * array), for the plant integrator q' = q_dot.  Writes the loop outputs
- * to y[r * n + j] (60 rows as tdcr_engine_run; NULL: not written) and the
+ * to y[r * n + j] (rows as tdcr_engine_run; NULL: not written) and the
  * rate q_dot to dx[i * n + j] (mm/s; NULL: not written).  On a stop at
  * point j (status != ENG_OK, st->step = j) the points before j are written.
  */
 TDCR_EXPORT int tdcr_engine_eval(const TdcrModel *plant, const TdcrGeometry *model,
                                  const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
-                                 const TdcrMotorParams *motor, const TdcrTrajectory *traj, long n,
+                                 const TdcrMotorParams *motor, const TdcrTrajectory *traj,
+                                 const TdcrTaskParams *task, const TdcrOrientation *orient, long n,
                                  const double *t, const double *xs, double *y, double *dx,
                                  TdcrEngineStatus *st) {
     /* no step size in the continuous loop: checked as a 1 s step would be */
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, 1.0);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, 1.0);
     if (check_args(&L, n, xs, st) != ENG_OK) return ENG_BAD_ARGS;
     if (t == NULL) {
         st->status = ENG_BAD_ARGS;
@@ -440,7 +528,7 @@ TDCR_EXPORT int tdcr_engine_eval(const TdcrModel *plant, const TdcrGeometry *mod
         for (int i = 0; i < TDCR_NQ; i++) x[i] = xs[i * n + j];
         int rc = loop_eval(&L, t[j], t[j], j, x, &o, st, 1);
         if (rc != ENG_OK) return rc;
-        if (y != NULL) loop_outputs(&o, y + j, n);
+        if (y != NULL) loop_outputs(&L, &o, y + j, n);
         if (dx != NULL) {
             for (int i = 0; i < TDCR_NQ; i++) dx[i * n + j] = o.motor[i];
         }
@@ -448,5 +536,12 @@ TDCR_EXPORT int tdcr_engine_eval(const TdcrModel *plant, const TdcrGeometry *mod
     return ENG_OK;
 }
 
-/* Rows of y per step, for the Python side to check its layout against. */
-TDCR_EXPORT int tdcr_engine_noutputs(void) { return ENG_NOUT; }
+/*
+ * Rows of y per step of a task (TDCR_TASK_*; 60 for the position task), for
+ * the Python side to check its layout against; -1 for an unknown task.
+ */
+TDCR_EXPORT int tdcr_engine_noutputs(int task) {
+    if (task != TDCR_TASK_POSITION && task != TDCR_TASK_POINTING && task != TDCR_TASK_POSE)
+        return -1;
+    return task_outputs(task);
+}

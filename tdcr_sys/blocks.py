@@ -42,7 +42,14 @@ import numpy as np
 from tdcr_sys import task_blocks
 from tdcr_sys.block import Block, dot, dt_kw, feedback, gain_matrix, null_target, signal
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.parameters import BLOCK_PARAMS, IK_OBJECTIVES, SATURATIONS, TASK_PARAMS, TASKS
+from tdcr_sys.parameters import (
+    BLOCK_PARAMS,
+    IK_OBJECTIVES,
+    SATURATIONS,
+    TASK_PARAMS,
+    TASKS,
+    orientation_task,
+)
 from tdcr_sys.robot import Robot
 from tdcr_sys.validation import check_choice, check_names
 
@@ -80,7 +87,7 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory", task: 
     control.NonlinearIOSystem
         Outputs ``p_d[0..2]`` (mm) and ``v_d[0..2]`` (mm/s).
     """
-    if _orientation_task(task):
+    if orientation_task(task):
         return task_blocks.trajectory_block(trajectory, task, dt, name)
     pos = trajectory.position
     vel = trajectory.velocity
@@ -96,12 +103,6 @@ def trajectory_block(trajectory, dt: float = 0, name: str = "trajectory", task: 
         name=name,
         **dt_kw(dt),
     )
-
-
-def _orientation_task(task) -> bool:
-    """Whether ``task`` (one of :data:`tdcr_sys.parameters.TASKS`) controls an orientation."""
-    check_choice("task", task, TASKS)
-    return task != "position"
 
 
 def controller_block(
@@ -135,7 +136,7 @@ def controller_block(
         Inputs ``p_d`` (mm), ``v_d`` (mm/s), ``p`` (mm); outputs
         ``v_cmd[0..2]`` (mm/s) and ``e[0..2]`` (mm).
     """
-    if _orientation_task(task):
+    if orientation_task(task):
         return task_blocks.controller_block(task, dt, kp, ko, name)
 
     def outfcn(t, x, u, params):
@@ -354,7 +355,7 @@ def ik_block(
         Inputs ``v_cmd`` (mm/s), ``psi`` (rad); outputs ``psi_dot[0..2n-1]``
         (rad/s).
     """
-    if _orientation_task(task):
+    if orientation_task(task):
         check_names("IK task parameter", task_params, TASK_PARAMS["ik"])
         return task_blocks.ik_block(
             robot, task, dt, k0, psi0, damping, objective, name=name, **task_params

@@ -30,6 +30,8 @@ __all__ = [
     "TASK_PARAMS",
     "loop_parameters",
     "task_parameters",
+    "parameter_names",
+    "orientation_task",
     "validate_params",
     "validate_task_params",
     "split_params",
@@ -83,9 +85,11 @@ TASKS = ("position", "pointing", "pose")
 
 # Parameters of the orientation tasks, per block, with their defaults (units:
 # ko 1/s; orientation_weight mm/rad, None = the controller model's total
-# length; adaptive_damping mm).  The position task uses none of them.  They
-# are kept out of BLOCK_PARAMS, whose every name a run records, until the
-# loop itself takes ``task``.
+# length; adaptive_damping mm).  The position task uses none of them: they
+# are kept out of BLOCK_PARAMS, whose every name a position run records, so
+# that a position run's parameters and results stay those of the paper's
+# loop; a loop of an orientation task has them beside BLOCK_PARAMS'
+# (loop_parameters(task)).
 TASK_PARAMS = {
     "controller": {"ko": 30.0},
     "ik": {"orientation_weight": None, "adaptive_damping": 5.0},
@@ -109,12 +113,49 @@ _SCALARS = {
 }
 
 
-def loop_parameters() -> dict:
-    """All block parameter names with their defaults (a merged copy of ``BLOCK_PARAMS``)."""
+def loop_parameters(task: str = TASKS[0]) -> dict:
+    """The block parameters of a loop of ``task`` with their defaults.
+
+    Parameters
+    ----------
+    task : str, optional
+        One of :data:`TASKS`: ``"position"`` (default) has the names of
+        ``BLOCK_PARAMS``; an orientation task has those of ``TASK_PARAMS``
+        too (not ``task`` itself, which is the loop's structure).
+
+    Returns
+    -------
+    dict
+        A merged copy.
+    """
     out = {}
     for values in BLOCK_PARAMS.values():
         out.update(values)
+    if orientation_task(task):
+        for values in TASK_PARAMS.values():
+            out.update(values)
     return out
+
+
+def orientation_task(task) -> bool:
+    """Whether ``task`` (checked: one of :data:`TASKS`) controls an orientation.
+
+    Parameters
+    ----------
+    task : str
+        What the loop controls.
+    """
+    check_choice("task", task, TASKS)
+    return task != TASKS[0]
+
+
+def parameter_names() -> dict:
+    """Every name the loop accepts as a parameter, with its default.
+
+    The block parameters of every task and ``task`` itself (``"position"``):
+    what a study file, the command line and :func:`validate_params` accept.
+    """
+    return {**loop_parameters(TASKS[1]), "task": TASKS[0]}
 
 
 def task_parameters() -> dict:
@@ -166,7 +207,9 @@ def validate_params(params: dict, robot: Robot) -> dict:
     Parameters
     ----------
     params : dict
-        Block parameters (names and defaults in :data:`BLOCK_PARAMS`).
+        Block parameters (names and defaults in :data:`BLOCK_PARAMS`), and
+        the orientation tasks' (``task`` and :data:`TASK_PARAMS`, checked by
+        :func:`validate_task_params`).
     robot : Robot
         Gives the sizes of psi0, amplitudes and weights.
 
@@ -175,8 +218,10 @@ def validate_params(params: dict, robot: Robot) -> dict:
     ParameterError
         For an unknown name or a value outside its allowed range.
     """
-    check_names("parameter", params, loop_parameters())
+    check_names("parameter", params, parameter_names())
+    task_names = task_parameters()
     out = dict(params)
+    out.update(validate_task_params({k: v for k, v in params.items() if k in task_names}))
     if "kp" in out:
         out["kp"] = _gain(out["kp"])
     for name, (lo, lo_open, unit) in _SCALARS.items():

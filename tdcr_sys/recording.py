@@ -22,6 +22,7 @@ import numpy as np
 
 from tdcr_sys.errors import SolverError
 from tdcr_sys.files import StagedFile
+from tdcr_sys.so3 import orientation_angles
 from tdcr_sys.validation import check_choice, check_integer
 
 __all__ = [
@@ -30,6 +31,8 @@ __all__ = [
     "RESULT_FORMATS",
     "ExactSum",
     "RunningMetrics",
+    "settling_keys",
+    "orientation_signals",
     "ResultStream",
     "Keeper",
     "Recording",
@@ -129,12 +132,135 @@ class ExactSum:
         return float(Fraction(self.total, 1 << _EXP_SHIFT))
 
 
+def settling_keys(what: str = "", unit: str = "mm") -> tuple:
+    """The names of the six settling metrics of one error signal, in print order.
+
+    Parameters
+    ----------
+    what : str, optional
+        ``""`` for the tip error (``settling_time_s``, ``max_error_mm``,
+        ...) or ``"orientation"`` (``orientation_settling_time_s``,
+        ``max_orientation_error_deg``, ...).
+    unit : str, optional
+        The error's unit, the names' suffix (``mm``, ``deg``).
+
+    Returns
+    -------
+    tuple of str
+        Settling time, the largest error after 5 s, the largest, the final,
+        the largest and the RMS after settling.
+    """
+    err = f"{what}_error" if what else "error"
+    return (
+        f"{what}_settling_time_s" if what else "settling_time_s",
+        f"max_{err}_after_5s_{unit}",
+        f"max_{err}_{unit}",
+        f"final_{err}_{unit}",
+        f"max_{err}_after_settling_{unit}",
+        f"rms_{err}_after_settling_{unit}",
+    )
+
+
+def orientation_signals(labels) -> tuple | None:
+    """``("rot", "dir_d")`` or ``("rot", "rot_d")`` when a loop's outputs carry an orientation.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Output labels of the loop.
+
+    Returns
+    -------
+    tuple of str or None
+        The measured and the desired orientation's signal names, or None
+        (the position task).
+    """
+    labels = set(labels)
+    if "rot[0]" not in labels:
+        return None
+    return ("rot", "dir_d" if "dir_d[0]" in labels else "rot_d")
+
+
+class _Settling:
+    """One error signal's settling, chunk by chunk: the tail restarted at each excursion.
+
+    Parameters
+    ----------
+    tol : float
+        The settling bound, in the error's unit.
+    """
+
+    def __init__(self, tol: float):
+        self.tol = float(tol)
+        self.n = 0
+        self.last_above = -1
+        self.tail_max = -math.inf
+        self.tail_sq = ExactSum()
+        self.late_max = None
+        self.err_max = -math.inf
+        self.final = math.nan
+
+    def add(self, times, err) -> None:
+        """Take the errors of the next steps.
+
+        Parameters
+        ----------
+        times : ndarray, shape (n,)
+            Their times, s.
+        err : ndarray, shape (n,)
+            Their errors (>= 0).
+        """
+        above = np.nonzero(err >= self.tol)[0]
+        if above.size:
+            self.last_above = self.n + int(above[-1])
+            self.tail_max = -math.inf
+            self.tail_sq.reset()
+            tail = err[above[-1] + 1 :]
+        else:
+            tail = err
+        if tail.size:
+            self.tail_max = max(self.tail_max, float(tail.max()))
+            self.tail_sq.add(tail**2)
+        late = err[times >= 5.0]
+        if late.size:
+            self.late_max = max(self.late_max or -math.inf, float(late.max()))
+        self.err_max = max(self.err_max, float(err.max()))
+        self.final = float(err[-1])
+        self.n += err.size
+
+    def result(self, dt: float, keys: tuple) -> dict:
+        """The six metrics under ``keys`` (:func:`settling_keys`).
+
+        Parameters
+        ----------
+        dt : float
+            Step, s: the settling time is ``k * dt``.
+        keys : tuple of str
+            Their names.
+        """
+        settle, late, top, final, tail_max, rms = keys
+        m = {}
+        m[settle] = None if self.last_above == self.n - 1 else float((self.last_above + 1) * dt)
+        m[late] = self.late_max
+        m[top] = self.err_max
+        m[final] = self.final
+        if m[settle] is None:
+            m[tail_max] = None
+            m[rms] = None
+        else:
+            m[tail_max] = self.tail_max
+            m[rms] = float(np.sqrt(self.tail_sq.value() / self.tail_sq.count))
+        return m
+
+
 class RunningMetrics:
     """The metrics of :func:`tdcr_sys.simulate.compute_metrics`, step chunk by step chunk.
 
     Running maxima, minima and counts, and the settling tail restarted
     whenever ``|e|`` reaches the settling bound: the result equals
-    ``compute_metrics`` on the whole run exactly.
+    ``compute_metrics`` on the whole run exactly.  A loop of an orientation
+    task (outputs ``rot`` and ``dir_d`` or ``rot_d``) also gets the
+    orientation error's metrics, in degrees (:func:`tdcr_sys.so3.orientation_angles`).
 
     Parameters
     ----------
@@ -146,20 +272,19 @@ class RunningMetrics:
         Loop parameters (``omega_max``, rad/s).
     settle_tol : float, optional
         Error bound for settling, mm.
+    angle_tol : float, optional
+        Orientation error bound for settling, deg.
     """
 
-    def __init__(self, labels, robot, params, settle_tol: float = 1.0):
+    def __init__(self, labels, robot, params, settle_tol: float = 1.0, angle_tol: float = 1.0):
         self.labels = list(labels)
         self.tol = float(settle_tol)
         self.lo, self.hi = robot.tendon_limits()
         self.wmax = float(params["omega_max"])
         self.n = 0
-        self.last_above = -1
-        self.tail_max = -math.inf
-        self.tail_sq = ExactSum()
-        self.late_max = None
-        self.err_max = -math.inf
-        self.final = math.nan
+        self.position = _Settling(settle_tol)
+        self.oriented = orientation_signals(self.labels)
+        self.orientation = _Settling(angle_tol) if self.oriented else None
         self.q_min = self.q_max = self.viol = None
         self.w_max = -math.inf
         self.sat_any = 0
@@ -180,22 +305,10 @@ class RunningMetrics:
         """
         sig = Signals(zip(self.labels, y))
         err = np.linalg.norm(sig["e"], axis=0)
-        above = np.nonzero(err >= self.tol)[0]
-        if above.size:
-            self.last_above = self.n + int(above[-1])
-            self.tail_max = -math.inf
-            self.tail_sq.reset()
-            tail = err[above[-1] + 1 :]
-        else:
-            tail = err
-        if tail.size:
-            self.tail_max = max(self.tail_max, float(tail.max()))
-            self.tail_sq.add(tail**2)
-        late = err[times >= 5.0]
-        if late.size:
-            self.late_max = max(self.late_max or -math.inf, float(late.max()))
-        self.err_max = max(self.err_max, float(err.max()))
-        self.final = float(err[-1])
+        self.position.add(times, err)
+        if self.oriented:
+            rot, desired = self.oriented
+            self.orientation.add(times, np.degrees(orientation_angles(sig[rot], sig[desired])))
         self._tendons(sig["q"])
         self._motors(sig["omega"], sig["hold"])
         self.n += err.size
@@ -234,21 +347,9 @@ class RunningMetrics:
         """
         if self.n == 0:
             raise SolverError("no steps were recorded")
-        m = {}
-        if self.last_above == self.n - 1:
-            m["settling_time_s"] = None
-        else:
-            m["settling_time_s"] = float((self.last_above + 1) * dt)
-        m["max_error_after_5s_mm"] = self.late_max
-        m["max_error_mm"] = self.err_max
-        m["final_error_mm"] = self.final
-        if m["settling_time_s"] is None:
-            m["max_error_after_settling_mm"] = None
-            m["rms_error_after_settling_mm"] = None
-        else:
-            m["max_error_after_settling_mm"] = self.tail_max
-            mean = self.tail_sq.value() / self.tail_sq.count
-            m["rms_error_after_settling_mm"] = float(np.sqrt(mean))
+        m = self.position.result(dt, settling_keys())
+        if self.orientation is not None:
+            m.update(self.orientation.result(dt, settling_keys("orientation", "deg")))
         m["max_tendon_limit_violation_mm"] = float(max(0.0, self.viol.max()))
         m["tendon_min_mm"] = self.q_min.tolist()
         m["tendon_max_mm"] = self.q_max.tolist()

@@ -61,6 +61,7 @@ def format_run(result, plant: str | None = None, prefix: str = "") -> str:
         f"{p['solver']}, dt = {p['dt']} s"
         + ("" if plant is None else f", plant = {plant}")
         + ("" if engine == "fast" else f", engine {engine}")
+        + (f", task {p['task']}" if p.get("task", "position") != "position" else "")
         + ")"
     )
     return head + "\n" + format_metrics(result.metrics)

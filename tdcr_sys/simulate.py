@@ -427,9 +427,25 @@ def _simulate(
         "name": name,
         "scenario": scen.name,
         "trajectory": name,
+        **_task_record(sys, trajectory is None),
         **dict(disturbance=disturbance, dt=dt, duration=duration, solver=solver, engine=engine),
     }
     return _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
+
+
+def _task_record(sys, own_path: bool) -> dict:
+    """What a run records of its task and target.
+
+    Nothing for the position task (its records stay the paper loop's), else
+    ``task``; on an orientation scenario's own path the target the tip
+    points at (``pointing_target_mm``, this robot's:
+    :func:`tdcr_sys.workspace.orientation_scenario`).
+    """
+    out = {} if sys.task == "position" else {"task": sys.task}
+    target = sys.scenario.pointing_target_mm
+    if own_path and target is not None:
+        out["pointing_target_mm"] = [float(x) for x in target]
+    return out
 
 
 def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points):
@@ -523,7 +539,9 @@ def _start_state(sys, psi_s):
     return psi_start, x0
 
 
-def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> dict:
+def compute_metrics(
+    times, outputs, robot, params, settle_tol: float = 1.0, angle_tol: float = 1.0
+) -> dict:
     """Tracking, constraint and actuator metrics of a run held in memory.
 
     :func:`simulate` computes the same metrics while the run goes on
@@ -542,6 +560,8 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
         Loop parameters (``omega_max``).
     settle_tol : float, optional
         Error bound for settling, mm.
+    angle_tol : float, optional
+        Orientation error bound for settling, deg (orientation tasks).
 
     Returns
     -------
@@ -551,33 +571,29 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
         ``max_error_after_5s_mm``, ``max_error_mm``, ``final_error_mm``,
         ``max/rms_error_after_settling_mm`` (< settle_tol by definition; the
         mean square as the correctly rounded sum, :func:`math.fsum`, over the
-        count), ``max_tendon_limit_violation_mm``, ``tendon_min_mm``,
+        count); for an orientation task (outputs ``rot`` and ``dir_d`` or
+        ``rot_d``) the same six of the orientation error in degrees
+        (``orientation_settling_time_s``, ``max_orientation_error_after_5s_deg``,
+        ... :func:`tdcr_sys.recording.settling_keys`; the angle between the
+        measured and the desired direction or frame,
+        :func:`tdcr_sys.so3.orientation_angles`);
+        ``max_tendon_limit_violation_mm``, ``tendon_min_mm``,
         ``tendon_max_mm``, ``tendon_margin_mm`` (per tendon, min distance to
         its limits; negative = outside), ``max_motor_speed_rad_s``,
         ``saturation_fraction`` (steps with any motor at its speed limit),
         ``saturation_fraction_per_motor``, ``hold_events`` (0 -> 1 switches
         of the hold flags), ``hold_steps``.
     """
+    from tdcr_sys.recording import orientation_signals, settling_keys
+    from tdcr_sys.so3 import orientation_angles
+
+    times = np.asarray(times)
     err = np.linalg.norm(outputs["e"], axis=0)
-    above = np.nonzero(err >= settle_tol)[0]
-    if above.size == 0:
-        k_settle = 0
-    elif above[-1] == err.size - 1:
-        k_settle = None
-    else:
-        k_settle = int(above[-1] + 1)
-    m = {"settling_time_s": None if k_settle is None else float(times[k_settle])}
-    late = err[times >= 5.0]
-    m["max_error_after_5s_mm"] = float(late.max()) if late.size else None
-    m["max_error_mm"] = float(err.max())
-    m["final_error_mm"] = float(err[-1])
-    if k_settle is None:
-        m["max_error_after_settling_mm"] = None
-        m["rms_error_after_settling_mm"] = None
-    else:
-        tail = err[k_settle:]
-        m["max_error_after_settling_mm"] = float(tail.max())
-        m["rms_error_after_settling_mm"] = float(np.sqrt(math.fsum(tail**2) / tail.size))
+    m = _settling(times, err, settle_tol, settling_keys())
+    oriented = orientation_signals(outputs.keys())
+    if oriented:
+        angle = np.degrees(orientation_angles(outputs[oriented[0]], outputs[oriented[1]]))
+        m.update(_settling(times, angle, angle_tol, settling_keys("orientation", "deg")))
     q = outputs["q"]
     lo, hi = robot.tendon_limits()
     violation = np.maximum(lo[:, None] - q, q - hi[:, None])
@@ -594,4 +610,29 @@ def compute_metrics(times, outputs, robot, params, settle_tol: float = 1.0) -> d
     hold = outputs["hold"] > 0.5
     m["hold_events"] = int(np.sum(hold[:, 1:] & ~hold[:, :-1]) + np.sum(hold[:, 0]))
     m["hold_steps"] = int(np.sum(np.any(hold, axis=0)))
+    return m
+
+
+def _settling(times, err, tol: float, keys: tuple) -> dict:
+    """The six settling metrics of the error ``err`` of a whole run, under ``keys``."""
+    settle, late_key, top, final, tail_key, rms = keys
+    above = np.nonzero(err >= tol)[0]
+    if above.size == 0:
+        k_settle = 0
+    elif above[-1] == err.size - 1:
+        k_settle = None
+    else:
+        k_settle = int(above[-1] + 1)
+    m = {settle: None if k_settle is None else float(times[k_settle])}
+    late = err[times >= 5.0]
+    m[late_key] = float(late.max()) if late.size else None
+    m[top] = float(err.max())
+    m[final] = float(err[-1])
+    if k_settle is None:
+        m[tail_key] = None
+        m[rms] = None
+    else:
+        tail = err[k_settle:]
+        m[tail_key] = float(tail.max())
+        m[rms] = float(np.sqrt(math.fsum(tail**2) / tail.size))
     return m

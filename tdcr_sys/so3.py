@@ -25,6 +25,7 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.validation import check_array
 
 __all__ = [
+    "orientation_angles",
     "rotation_log",
     "orientation_error",
     "pointing_error",
@@ -179,6 +180,46 @@ def direction_angle(direction, direction_d) -> float:
     return math.atan2(
         math.sqrt(c[0] ** 2 + c[1] ** 2 + c[2] ** 2), a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     )
+
+
+def orientation_angles(rot, desired) -> np.ndarray:
+    """The angle between measured and desired tip orientations at many steps, rad, in [0, pi].
+
+    The angle of :func:`direction_angle` (``desired`` of 3 rows: unit
+    directions ``d_d``, compared with the tip direction ``d``, the third
+    column of ``R``), or the angle of ``R_d R^T`` (``desired`` of 9 rows:
+    row-major rotations), ``atan2(|a|, trace - 1)`` from its antisymmetric
+    part ``a`` as :func:`rotation_log` takes it.  Not ``|e_o|``: for
+    pointing that is the sine of the angle.
+
+    Parameters
+    ----------
+    rot : array_like, shape (9, N)
+        The measured tip rotations, row-major (``rot[3 i + j] = R[i][j]``).
+    desired : array_like, shape (3, N) or (9, N)
+        Desired directions, or desired rotations (row-major).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    r = np.asarray(rot, dtype=float)
+    des = np.asarray(desired, dtype=float)
+    if des.shape[0] == 3:
+        d = r[[2, 5, 8]]
+        c0 = d[1] * des[2] - d[2] * des[1]
+        c1 = d[2] * des[0] - d[0] * des[2]
+        c2 = d[0] * des[1] - d[1] * des[0]
+        dot = d[0] * des[0] + d[1] * des[1] + d[2] * des[2]
+        return np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), dot)
+
+    # m = R_d R^T: m[i][j] = sum_k R_d[i][k] R[j][k], each step on its own (no
+    # reduction across steps: the angles do not depend on how a run is chunked)
+    def m(i, j):
+        return des[3 * i] * r[3 * j] + des[3 * i + 1] * r[3 * j + 1] + des[3 * i + 2] * r[3 * j + 2]
+
+    a0, a1, a2 = m(2, 1) - m(1, 2), m(0, 2) - m(2, 0), m(1, 0) - m(0, 1)
+    return np.arctan2(np.sqrt(a0 * a0 + a1 * a1 + a2 * a2), m(0, 0) + m(1, 1) + m(2, 2) - 1.0)
 
 
 def swing_rotation(direction) -> np.ndarray:

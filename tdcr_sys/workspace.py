@@ -12,20 +12,24 @@ therefore means "no configuration found from these starts".
 
 :func:`direction_workspace` maps the reachable directions over a grid of
 polar angle (from the base's +z axis) and azimuth; :func:`pointing_target`
-finds the target a path's tip can point at along the whole path.
+finds the target a path's tip can point at along the whole path, and
+:func:`orientation_scenario` an orientation scenario's target for a robot.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from tdcr_sys.errors import ParameterError, UnreachableError
 from tdcr_sys.orientation import pose_chain
+from tdcr_sys.orientation_paths import PointAt, TurningPose
 from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot, beyond_reach
+from tdcr_sys.scenarios import Scenario
 from tdcr_sys.validation import check_array, check_integer, check_number
 
 __all__ = [
@@ -33,7 +37,13 @@ __all__ = [
     "direction_workspace",
     "DirectionWorkspace",
     "pointing_target",
+    "orientation_scenario",
+    "TARGET_CHECK_POINTS",
 ]
+
+# Points of an orientation scenario's path (evenly over its duration) at which
+# its target must be reachable pointing there.
+TARGET_CHECK_POINTS = 24
 
 # Agreement a solution must reach: tip position, mm, and direction, rad.
 POSITION_TOL = 1e-6
@@ -363,4 +373,63 @@ def pointing_target(
         "can be pointed at along the whole path",
         name="target",
         value=c.tolist(),
+    )
+
+
+def orientation_scenario(scenario: Scenario, robot: Robot) -> Scenario:
+    """An orientation scenario with the target ``robot`` can point at along its whole path.
+
+    The scenario's own ``pointing_target_mm`` if the robot can point at it
+    from :data:`TARGET_CHECK_POINTS` points of the path (evenly over the
+    scenario's duration), else the nearest target on its vertical that
+    works there (:func:`pointing_target`), the trajectory rebuilt on it.
+    For the paper's robot the preset's target works (a test holds it) and
+    no search runs; a search's result is kept per scenario and robot.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario; one without ``pointing_target_mm`` is returned as it is.
+    robot : Robot
+        The robot that runs it.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    UnreachableError
+        When no target on the vertical works (see :func:`pointing_target`).
+    """
+    if scenario.pointing_target_mm is None or robot == Robot():
+        return scenario
+    return _retargeted(scenario, robot)
+
+
+@functools.lru_cache(maxsize=16)
+def _retargeted(scenario: Scenario, robot: Robot) -> Scenario:
+    traj = scenario.trajectory
+    target = tuple(float(x) for x in scenario.pointing_target_mm)
+    times = np.linspace(0.0, scenario.duration, TARGET_CHECK_POINTS, endpoint=False)
+    found = pointing_target(robot, traj.path, target, times)
+    if found == target:
+        return scenario
+    if isinstance(traj, TurningPose):
+        moved = TurningPose.pointing_at(traj.path, found, traj.rate)
+    elif isinstance(traj, PointAt):
+        moved = PointAt(traj.path, found)
+    else:
+        raise ParameterError(
+            f"scenario {scenario.name!r} points at {target} mm with a "
+            f"{type(traj).__name__}, which cannot be moved to another target",
+            name="scenario",
+            value=scenario.name,
+        )
+    where = ", ".join(f"{x:g}" for x in found)
+    return replace(
+        scenario,
+        trajectory=moved,
+        pointing_target_mm=found,
+        description=f"{scenario.description} (this robot: pointing at ({where}) mm)",
     )

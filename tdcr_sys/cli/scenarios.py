@@ -18,8 +18,10 @@ def register(subparsers) -> None:
         help="list the scenarios and disturbances",
         description="List the paper's experiments (--scenario of simulate, fmu build and "
         "study files: circle, spiral) with their duration, the paper's settling time and "
-        "trajectory, and the disturbance presets (--disturbance: none, paper, differential) "
-        "with their amplitude, weights and compensation.",
+        "trajectory, the orientation tasks' scenarios (--scenario of simulate with --task "
+        "pointing or pose: pointing-circle, pose-circle) with the target the tip points at, "
+        "and the disturbance presets (--disturbance: none, paper, differential) with their "
+        "amplitude, weights and compensation.",
     )
     p.set_defaults(func=run)
 
@@ -32,13 +34,21 @@ def run(args) -> int:
     args : argparse.Namespace
         Parsed arguments (none are used).
     """
-    from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
+    from tdcr_sys.scenarios import DISTURBANCES, ORIENTATION_SCENARIOS, SCENARIOS
 
     print("scenarios:")
     for s in SCENARIOS.values():
         print(f"  {s.name:<8} duration {s.duration:g} s, paper settling {s.settle_by} s")
         print(f"           {s.description}")
         print(f"           trajectory {s.trajectory}")
+    tasks = {"direction": "--task pointing", "rotation": "--task pointing or pose"}
+    print("orientation scenarios (not in the paper):")
+    for s in ORIENTATION_SCENARIOS.values():
+        target = ", ".join(f"{x:g}" for x in s.pointing_target_mm)
+        print(f"  {s.name:<15} duration {s.duration:g} s, {tasks[s.trajectory.orientation]}")
+        print(f"                  {s.description}")
+        print(f"                  pointing target ({target}) mm (pointing_target_mm)")
+        print(f"                  trajectory {type(s.trajectory).__name__} on {s.trajectory.path}")
     print("disturbances:")
     for name, d in DISTURBANCES.items():
         amp = "segment number k (mm/s)" if d["dist_amplitude"] == "segment" else "0"

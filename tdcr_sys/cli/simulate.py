@@ -9,11 +9,11 @@ from pathlib import Path
 
 from tdcr_sys.errors import ParameterError, ResultsExistError
 from tdcr_sys.files import FolderLock
-from tdcr_sys.parameters import ENGINES, IK_OBJECTIVES, SATURATIONS, SOLVERS
+from tdcr_sys.parameters import ENGINES, IK_OBJECTIVES, SATURATIONS, SOLVERS, TASK_PARAMS, TASKS
 from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
 from tdcr_sys.recording import RESULT_FORMATS
 from tdcr_sys.run_report import format_metrics, format_run
-from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
+from tdcr_sys.scenarios import DISTURBANCES, ORIENTATION_SCENARIOS, SCENARIOS, TRAJECTORY_ENDS
 from tdcr_sys.validation import (
     finite_float,
     nonneg_float,
@@ -26,6 +26,28 @@ __all__ = ["register", "run", "format_metrics"]
 
 # the scenarios' own lengths, for --help
 _LENGTHS = ", ".join(f"{s.duration:g} s for the {s.name}" for s in SCENARIOS.values())
+
+# The loop options of the orientation tasks: (flag, parameter, help)
+TASK_OPTIONS = (
+    (
+        "--ko",
+        "ko",
+        f"orientation gain Ko, 1/s (default {TASK_PARAMS['controller']['ko']:g}; --task "
+        "pointing or pose)",
+    ),
+    (
+        "--orientation-weight",
+        "orientation_weight",
+        "length weighting the orientation rows of the task Jacobian, mm/rad (default: the "
+        "robot's total length; --task pointing or pose)",
+    ),
+    (
+        "--adaptive-damping",
+        "adaptive_damping",
+        "largest damping of the orientation tasks' IK near singularities, mm (default "
+        f"{TASK_PARAMS['ik']['adaptive_damping']:g}; 0: none; --task pointing or pose)",
+    ),
+)
 
 
 def _figure_formats(text: str) -> tuple:
@@ -73,11 +95,14 @@ def _add_loop_options(p) -> None:
     """The options of the run itself: experiment, disturbance, gains, motors, time."""
     p.add_argument(
         "--scenario",
-        choices=list(SCENARIOS),
+        choices=list(SCENARIOS) + list(ORIENTATION_SCENARIOS),
         default="circle",
-        help=f"the paper's experiment: circle (eq. 14) or spiral (eq. 17), {_LENGTHS}; with "
-        "--trajectory it still sets the disturbance frequency (default circle)",
+        help=f"the paper's experiment: circle (eq. 14) or spiral (eq. 17), {_LENGTHS}; or "
+        "the circle with a desired tip direction (pointing-circle) or frame (pose-circle), "
+        "for --task pointing or pose; with --trajectory it still sets the disturbance "
+        "frequency (default circle)",
     )
+    add_task_options(p)
     p.add_argument(
         "--disturbance",
         choices=list(DISTURBANCES),
@@ -131,6 +156,65 @@ def _add_loop_options(p) -> None:
     )
 
 
+def add_task_options(p) -> None:
+    """The task's options: ``--task``, ``--ko``, ``--orientation-weight``, ``--adaptive-damping``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser (``simulate``, ``stability``).
+    """
+    p.add_argument(
+        "--task",
+        choices=TASKS,
+        default="position",
+        help="what the loop controls: the tip position (the paper's, default), position and "
+        "tip direction (pointing) or position and tip frame (pose); the orientation tasks "
+        "need a trajectory with a desired orientation (--scenario pointing-circle or "
+        "pose-circle, or --trajectory with direction or quaternion columns)",
+    )
+    p.add_argument("--ko", type=nonneg_float, help=TASK_OPTIONS[0][2])
+    p.add_argument(
+        "--orientation-weight",
+        dest="orientation_weight",
+        type=positive_float,
+        help=TASK_OPTIONS[1][2],
+    )
+    p.add_argument(
+        "--adaptive-damping",
+        dest="adaptive_damping",
+        type=nonneg_float,
+        help=TASK_OPTIONS[2][2],
+    )
+
+
+def task_params(args) -> dict:
+    """The task and its parameters given on the command line (none for the position task).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with :func:`add_task_options`' options.
+
+    Raises
+    ------
+    ParameterError
+        For an orientation task's option with ``--task position``.
+    """
+    given = {name: getattr(args, name) for _, name, _ in TASK_OPTIONS}
+    given = {k: v for k, v in given.items() if v is not None}
+    if args.task == "position":
+        if given:
+            flag = next(f for f, name, _ in TASK_OPTIONS if name in given)
+            raise ParameterError(
+                f"{flag} applies to the orientation tasks (--task pointing or pose), not to "
+                "--task position",
+                name=flag,
+            )
+        return {}
+    return {"task": args.task, **given}
+
+
 def _add_source_options(p) -> None:
     """The options of what runs the loop: engine, trajectory file, plant."""
     p.add_argument(
@@ -146,7 +230,9 @@ def _add_source_options(p) -> None:
         "--trajectory",
         type=path_text,
         metavar="FILE.csv",
-        help="waypoints t,x,y,z (s, mm); the run is named after the file's stem",
+        help="waypoints t,x,y,z (s, mm), for --task pointing also a direction dx,dy,dz, for "
+        "--task pointing or pose a quaternion qw,qx,qy,qz (scalar first); the run is named "
+        "after the file's stem",
     )
     p.add_argument(
         "--trajectory-end",
@@ -284,6 +370,13 @@ def _check_options(args, out) -> None:
             "--engine fast or control",
             name="--engine",
         )
+    if args.plant == "fmu" and args.task != "position":
+        raise ParameterError(
+            f"--plant fmu has no tip rotation output, which --task {args.task} feeds back; "
+            "use --plant python (or --task position)",
+            name="--plant",
+        )
+    task_params(args)
     if args.plant == "fmu" and args.solver != "fixed":
         raise ParameterError(
             "--plant fmu needs --solver fixed (the FMU is stepped at --dt; "
@@ -335,14 +428,14 @@ def run(args) -> int:
 def _simulate(args, out) -> int:
     """The run itself, its companion, printout and files (the folder is locked)."""
     from tdcr_sys.companion import CompanionRun
+    from tdcr_sys.orientation_paths import read_trajectory_csv
     from tdcr_sys.recording import ResultStream
-    from tdcr_sys.scenarios import WaypointTrajectory
     from tdcr_sys.simulate import KEEP_POINTS, simulate, write_results
 
     traj = None
     if args.trajectory:
-        traj = WaypointTrajectory.from_csv(args.trajectory, end=args.trajectory_end)
-    params = {}
+        traj = read_trajectory_csv(args.trajectory, end=args.trajectory_end)
+    params = task_params(args)
     for name in ("kp", "k0", "damping", "objective", "omega_max", "saturation"):
         val = getattr(args, name)
         if val is not None:

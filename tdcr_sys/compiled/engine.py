@@ -19,7 +19,11 @@ those sources change.
 What it runs: the fixed-step discrete loop of the built-in plant with a
 built-in trajectory (circle, spiral, fixed point, waypoints), and the
 continuous loop of the adaptive solver (:func:`continuous_loop`: the same
-blocks at the times and states LSODA asks for).  A replacement plant
+blocks at the times and states LSODA asks for); for the orientation tasks
+(``task="pointing"`` or ``"pose"``) their blocks (``fmu/orientation.c``) on
+the built-in desired orientations (``PointAt``, ``TurningPose``, waypoint
+directions), with the outputs ``e_o``, ``rot``, ``dir_d`` or ``rot_d``
+after the position task's 60.  A replacement plant
 (``plant=``, e.g. the FMU) and a Python trajectory (a callable or an
 object of one's own) need the Python engines.
 
@@ -39,7 +43,7 @@ import math
 
 import numpy as np
 
-from tdcr_sys.compiled.structs import COMPILED_TRAJECTORIES
+from tdcr_sys.compiled.structs import COMPILED_TRAJECTORIES, TASK_CODES
 from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError
 from tdcr_sys.recording import CHUNK_STEPS, RunEnd
@@ -52,18 +56,20 @@ __all__ = [
     "continuous_loop",
     "floor_seconds",
     "check_compiled",
+    "position_path",
     "compiled_reachable",
     "engine_library",
     "LoopStructs",
     "Status",
 ]
 
-# What the C code has a twin of: the loop's parts (block name -> kinds) and
-# the trajectories (blocks.h, TDCR_TRAJ_*).
+# What the C code has a twin of: the loop's parts (block name -> kinds, the
+# position task's and the orientation tasks' of tdcr_sys.loop.block_kind) and
+# the trajectories (blocks.h, TDCR_TRAJ_*; orientation.h, TDCR_ORIENT_*).
 TWINS = {
-    "trajectory": ("trajectory",),
-    "controller": ("controller",),
-    "ik": ("ik",),
+    "trajectory": ("trajectory", "pointing-trajectory", "pose-trajectory"),
+    "controller": ("controller", "pointing-controller", "pose-controller"),
+    "ik": ("ik", "pointing-ik", "pose-ik"),
     "tendon_map": ("tendon_map",),
     "motor": ("motor",),
     "plant": ("cc", "jacobi"),
@@ -113,7 +119,8 @@ def engine_library() -> ctypes.CDLL:
         ptr = ctypes.c_void_p
         dbl_p = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
         out_p = ctypes.c_void_p  # None allowed: not written
-        run_args = [ptr] * 6 + [ctypes.c_double, ctypes.c_long, ctypes.c_long, dbl_p]
+        # the loop's structs: plant, model, controller, IK, motor, path, task, orientation
+        run_args = [ptr] * 8 + [ctypes.c_double, ctypes.c_long, ctypes.c_long, dbl_p]
         lib.tdcr_engine_run.argtypes = run_args + [out_p, out_p, ctypes.POINTER(Status)]
         lib.tdcr_engine_run.restype = ctypes.c_int
         lib.tdcr_engine_floor.argtypes = run_args + [ctypes.POINTER(Status)]
@@ -127,7 +134,7 @@ def engine_library() -> ctypes.CDLL:
             ctypes.POINTER(Status),
         ]
         lib.tdcr_engine_positions.restype = ctypes.c_int
-        lib.tdcr_engine_run_jacobi.argtypes = [ptr] * 6 + [
+        lib.tdcr_engine_run_jacobi.argtypes = [ptr] * 8 + [
             ctypes.c_double,
             out_p,  # times (None: k dt)
             ctypes.c_long,
@@ -151,10 +158,10 @@ def engine_library() -> ctypes.CDLL:
             ctypes.POINTER(Status),
         ]
         lib.tdcr_engine_positions_at.restype = ctypes.c_int
-        lib.tdcr_engine_eval.argtypes = [ptr] * 6 + [ctypes.c_long, dbl_p, dbl_p, out_p, out_p]
+        lib.tdcr_engine_eval.argtypes = [ptr] * 8 + [ctypes.c_long, dbl_p, dbl_p, out_p, out_p]
         lib.tdcr_engine_eval.argtypes += [ctypes.POINTER(Status)]
         lib.tdcr_engine_eval.restype = ctypes.c_int
-        lib.tdcr_engine_noutputs.argtypes = []
+        lib.tdcr_engine_noutputs.argtypes = [ctypes.c_int]
         lib.tdcr_engine_noutputs.restype = ctypes.c_int
         _LIB = lib
     return lib
@@ -189,7 +196,7 @@ def check_compiled(loop) -> None:
             value=kind,
             allowed=twins,
         )
-    path = loop.path
+    path = position_path(loop.path)
     if type(path) not in COMPILED_TRAJECTORIES:
         kinds = ", ".join(t.__name__ for t in COMPILED_TRAJECTORIES)
         what = type(path).__name__
@@ -210,6 +217,26 @@ def check_compiled(loop) -> None:
             name="trajectory",
             value=loop.trajectory,
         )
+
+
+def position_path(path):
+    """The position path of a trajectory: an orientation trajectory's own ``path``, else itself.
+
+    The desired positions of :class:`~tdcr_sys.orientation_paths.PointAt`,
+    :class:`~tdcr_sys.orientation_paths.TurningPose` and
+    :class:`~tdcr_sys.orientation_paths.OrientedWaypoints` are those of the
+    path they wrap, which is what the C trajectory runs.
+
+    Parameters
+    ----------
+    path : object
+        A loop's desired path.
+    """
+    from tdcr_sys.orientation_paths import OrientedWaypoints, PointAt, TurningPose
+
+    if type(path) in (PointAt, TurningPose, OrientedWaypoints):
+        return path.path
+    return path
 
 
 class LoopStructs:
@@ -239,12 +266,26 @@ class LoopStructs:
         self.ik = structs.ik_params(params, model)
         self.motor = structs.motor_params(params, robot)
         # the spline's arrays live as long as this object (the struct points into them)
-        self.traj = structs.trajectory(sys.path)
+        self.traj = structs.trajectory(position_path(sys.path))
         # the loop's own (a clock's wrapper too): its errors are the Python engine's
         self.trajectory = sys.trajectory
+        self.task_code = TASK_CODES[sys.task]
+        self.task = self.orient = None
+        if sys.task != "position":
+            self.task = structs.task_params(params, sys.task, model)
+            self.orient = structs.orientation(sys.path)
         self.pointers = tuple(
-            ctypes.cast(ctypes.pointer(s), ctypes.c_void_p)
-            for s in (self.plant, self.model, self.ctrl, self.ik, self.motor, self.traj)
+            ctypes.c_void_p(None) if s is None else ctypes.cast(ctypes.pointer(s), ctypes.c_void_p)
+            for s in (
+                self.plant,
+                self.model,
+                self.ctrl,
+                self.ik,
+                self.motor,
+                self.traj,
+                self.task,
+                self.orient,
+            )
         )
 
     def _jacobi(self, sys) -> None:
@@ -299,7 +340,12 @@ def _raise_status(st: Status, sys, dt, loop: LoopStructs, time: float | None = N
         raise NonFiniteError.at(block.name, sig, st.value, t)
     if st.status == _PATH_ENDED:
         # the trajectory's own check says it in its own words
-        loop.trajectory.position(t)
+        traj = loop.trajectory
+        traj.position(t)
+        if loop.task is not None:
+            # also the desired orientation (a PointAt path reaching its target)
+            (traj.rotation if loop.task_code == TASK_CODES["pose"] else traj.direction)(t)
+            traj.angular_velocity(t)
     raise SolverError(f"the compiled engine stopped at step {st.step}: {st.msg.decode()}")
 
 
@@ -411,7 +457,7 @@ def run_compiled(sys, steps, dt, x0, progress, rec, params=None, chunk_steps=Non
 
     loop = LoopStructs.of(sys, params)
     lib = loop.lib
-    nout = lib.tdcr_engine_noutputs()
+    nout = lib.tdcr_engine_noutputs(loop.task_code)
     if nout != sys.noutputs or sys.nstates != 9:
         raise SolverError(
             f"the compiled engine writes {nout} outputs and 9 states; this loop has "
@@ -511,8 +557,9 @@ def continuous_loop(sys, params=None):
     rhs : callable
         ``rhs(t, x) -> q_dot`` (mm/s) at time t (s) and tendon lengths x (mm).
     outputs : callable
-        ``outputs(times, x) -> y``: the 60 loop outputs (rows) at the times
-        (s) and the states (columns of the C-contiguous ``x``, mm).
+        ``outputs(times, x) -> y``: the loop outputs (rows; 60 for the
+        position task) at the times (s) and the states (columns of the
+        C-contiguous ``x``, mm).
 
     Raises
     ------
@@ -521,7 +568,7 @@ def continuous_loop(sys, params=None):
     """
     loop = LoopStructs.of(sys, params)
     lib = loop.lib
-    nout = lib.tdcr_engine_noutputs()
+    nout = lib.tdcr_engine_noutputs(loop.task_code)
     st = Status()
     t_one = np.empty(1)
     x_one = np.empty(9)

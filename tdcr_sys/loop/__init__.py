@@ -12,12 +12,15 @@
 from tdcr_sys.loop.closed import (
     BLOCK_KINDS,
     LOOP_OUTPUTS,
+    TASK_OUTPUTS,
     ClosedLoop,
     LoopContext,
     as_trajectory,
+    block_kind,
     closed_loop,
     initial_state,
     interconnect_by_name,
+    loop_outputs,
 )
 from tdcr_sys.loop.evaluator import LoopEvaluator, has_feedthrough
 from tdcr_sys.plants.lagged import lagged_plant_block
@@ -28,7 +31,10 @@ __all__ = [
     "LoopContext",
     "LoopEvaluator",
     "LOOP_OUTPUTS",
+    "TASK_OUTPUTS",
+    "loop_outputs",
     "BLOCK_KINDS",
+    "block_kind",
     "initial_state",
     "has_feedthrough",
     "as_trajectory",

@@ -26,7 +26,16 @@ import numpy as np
 
 from tdcr_sys import blocks
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.parameters import BLOCK_PARAMS, loop_parameters, split_params, validate_params
+from tdcr_sys.parameters import (
+    BLOCK_PARAMS,
+    TASK_PARAMS,
+    TASKS,
+    loop_parameters,
+    orientation_task,
+    split_params,
+    task_parameters,
+    validate_params,
+)
 from tdcr_sys.plants import Plant, as_plant
 from tdcr_sys.plants.jacobi import ClockTrajectory
 from tdcr_sys.robot import Robot
@@ -38,13 +47,17 @@ from tdcr_sys.scenarios import (
     get_scenario,
 )
 from tdcr_sys.validation import check_array
+from tdcr_sys.workspace import orientation_scenario
 
 __all__ = [
     "closed_loop",
     "ClosedLoop",
     "LoopContext",
     "LOOP_OUTPUTS",
+    "TASK_OUTPUTS",
+    "loop_outputs",
     "BLOCK_KINDS",
+    "block_kind",
     "initial_state",
     "as_trajectory",
     "interconnect_by_name",
@@ -53,9 +66,54 @@ __all__ = [
 # Outputs of the closed loop, in this order (the signal names of docs/model.md).
 LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
 
+# What a loop of an orientation task outputs after LOOP_OUTPUTS (appended, so
+# that the position loop's outputs, and every result of them, stay as they are):
+# the orientation error, the measured tip rotation and the desired orientation.
+TASK_OUTPUTS = {"pointing": ("e_o", "rot", "dir_d"), "pose": ("e_o", "rot", "rot_d")}
+
 # The blocks closed_loop builds itself, by name: the kind of each is its
 # factory in tdcr_sys.blocks (the plant's kind is its Plant's).
 BLOCK_KINDS = ("trajectory", "controller", "ik", "tendon_map", "motor")
+
+# The blocks an orientation task replaces (tdcr_sys.task_blocks).
+_TASK_BLOCKS = ("trajectory", "controller", "ik")
+
+
+def loop_outputs(task: str = TASKS[0]) -> tuple:
+    """The output signals of a loop of ``task``, in order.
+
+    Parameters
+    ----------
+    task : str, optional
+        One of :data:`tdcr_sys.parameters.TASKS`.
+
+    Returns
+    -------
+    tuple of str
+        :data:`LOOP_OUTPUTS`, then for an orientation task its
+        :data:`TASK_OUTPUTS`.
+    """
+    return LOOP_OUTPUTS + (TASK_OUTPUTS[task] if orientation_task(task) else ())
+
+
+def block_kind(name: str, task: str = TASKS[0]) -> str:
+    """The kind of the block ``name`` of :data:`BLOCK_KINDS` in a loop of ``task``.
+
+    Parameters
+    ----------
+    name : str
+        The block's name.
+    task : str, optional
+        What the loop controls.
+
+    Returns
+    -------
+    str
+        ``name`` itself (its factory in :mod:`tdcr_sys.blocks`), or for the
+        trajectory, controller and IK of an orientation task
+        ``"<task>-<name>"`` (:mod:`tdcr_sys.task_blocks`).
+    """
+    return f"{task}-{name}" if orientation_task(task) and name in _TASK_BLOCKS else name
 
 
 @dataclass(frozen=True)
@@ -84,8 +142,11 @@ class LoopContext:
         The plant (its kind, coupling and clock).
     parts : tuple of (str, str)
         ``(block name, kind)`` of each block in the system list: the five
-        of :data:`BLOCK_KINDS` and ``("plant", plant.kind)``; a kind
-        ``"custom"`` for a system given in place of one.
+        of :data:`BLOCK_KINDS` (:func:`block_kind`) and ``("plant",
+        plant.kind)``.
+    task : str
+        What the loop controls (:data:`tdcr_sys.parameters.TASKS`); it
+        decides the blocks and the outputs (:func:`loop_outputs`).
     """
 
     robot: Robot
@@ -96,6 +157,7 @@ class LoopContext:
     clock_times: np.ndarray | None
     plant: Plant
     parts: tuple
+    task: str = TASKS[0]
 
 
 class ClosedLoop(ct.InterconnectedSystem):
@@ -183,15 +245,39 @@ class ClosedLoop(ct.InterconnectedSystem):
         """The plant (kind, coupling, clock)."""
         return self.context.plant
 
+    @property
+    def task(self) -> str:
+        """What the loop controls (``"position"``, ``"pointing"`` or ``"pose"``)."""
+        return self.context.task
+
     def check_params(self, params: dict) -> dict:
         """``params`` checked and normalised as :func:`closed_loop` checks its own.
 
         Parameters
         ----------
         params : dict
-            Block parameter overrides (:data:`tdcr_sys.parameters.BLOCK_PARAMS`).
+            Block parameter overrides (:data:`tdcr_sys.parameters.BLOCK_PARAMS`,
+            and for an orientation task :data:`tdcr_sys.parameters.TASK_PARAMS`).
+
+        Raises
+        ------
+        ParameterError
+            For a name or value :func:`tdcr_sys.parameters.validate_params`
+            refuses, ``task`` (the loop's structure: build another loop) and
+            an orientation task's parameter in a loop of the position task.
         """
-        return validate_params(params, self.robot)
+        if "task" in params:
+            raise ParameterError(
+                f"task is the loop's structure, not a parameter to change at run time "
+                f"(this loop's task is {self.task!r}): build the loop with "
+                f"closed_loop(task={params['task']!r})",
+                name="task",
+                value=params["task"],
+                allowed=self.task,
+            )
+        out = validate_params(params, self.robot)
+        _check_task_params(self.task, out)
+        return out
 
     def initial_state(self, psi_s=None) -> np.ndarray:
         """The loop's state at a start configuration (rad, default straight).
@@ -297,6 +383,7 @@ def closed_loop(
     plant=None,
     name: str = "tdcr",
     model_robot: Robot | None = None,
+    task: str = TASKS[0],
     **params,
 ) -> ClosedLoop:
     """The closed loop of Fig. 3: a python-control interconnected system with its context.
@@ -329,39 +416,77 @@ def closed_loop(
         Default ``robot`` (a perfect model).  A different model is a model
         error (e.g. a wrong ``d``, segment length or hole angle); it must
         have the same numbers of segments and tendons.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls (docs/model.md, "Orientation tasks"): the tip
+        position (the paper's loop, default), position and tip direction, or
+        position and tip frame.  An orientation task takes the trajectory,
+        controller and IK of :mod:`tdcr_sys.task_blocks`, the plant's
+        measured tip rotation ``rot`` and a trajectory with a desired
+        orientation (:mod:`tdcr_sys.orientation_paths`, e.g. the scenario
+        ``pointing-circle``).
     **params
         Block parameters (``kp``, ``k0``, ``psi0``, ``damping``,
         ``objective``, ``omega_max``, ``pulley_radius``, ``dist_*``,
-        ``compensation``, ``hold``, ``saturation``) and robot fields.  Unknown names raise
-        :class:`tdcr_sys.errors.ParameterError`.
+        ``compensation``, ``hold``, ``saturation``; for an orientation task
+        also ``ko``, ``orientation_weight``, ``adaptive_damping``) and robot
+        fields.  Unknown names raise :class:`tdcr_sys.errors.ParameterError`.
 
     Returns
     -------
     ClosedLoop
         A ``control.InterconnectedSystem``: no inputs; outputs ``p, p_d,
-        e, psi, q, q_dot_cmd, q_dot, omega, hold`` (indexed names); states
-        ``plant_q[0..]`` (mm).  Its ``params`` hold the validated block
-        parameters; its context (:class:`LoopContext`) the rest.
+        e, psi, q, q_dot_cmd, q_dot, omega, hold`` (indexed names), then for
+        an orientation task ``e_o`` (rad), ``rot`` (row-major) and ``dir_d``
+        or ``rot_d`` (:func:`loop_outputs`); states ``plant_q[0..]`` (mm).
+        Its ``params`` hold the validated block parameters; its context
+        (:class:`LoopContext`) the rest.
     """
     robot_kw, block_kw = split_params(params)
     robot = _robot(robot, robot_kw)
+    oriented = orientation_task(task)
     the_plant = as_plant(plant, robot)
     scen = get_scenario(scenario)
+    if trajectory is None:
+        # an orientation scenario's target as this robot can point at it along the path
+        scen = orientation_scenario(scen, robot)
     dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
     merged = {"dist_frequency": scen.dist_frequency, **dist, **block_kw}
+    if "task" in merged:
+        raise ParameterError(
+            "give the task as closed_loop(task=...), not among the block parameters",
+            name="task",
+            value=merged["task"],
+        )
     merged = validate_params(merged, robot)
+    _check_task_params(task, merged)
     path = scen.trajectory if trajectory is None else as_trajectory(trajectory)
     path, traj, times = _clocked(path, the_plant, dt)
     model = _model_robot(model_robot, robot)
-    full = {**loop_parameters(), **merged}
+    full = {**loop_parameters(task), **merged}
 
-    syslist = _blocks(traj, dt, robot, model, full) + [the_plant.block(dt)]
-    parts = tuple((k, k) for k in BLOCK_KINDS) + (("plant", the_plant.kind),)
-    context = LoopContext(robot, model, scen, path, traj, times, the_plant, parts)
+    plant_block = the_plant.block(dt, orientation=True) if oriented else the_plant.block(dt)
+    syslist = _blocks(traj, dt, robot, model, full, task) + [plant_block]
+    parts = tuple((k, block_kind(k, task)) for k in BLOCK_KINDS) + (("plant", the_plant.kind),)
+    context = LoopContext(robot, model, scen, path, traj, times, the_plant, parts, task)
     outputs = []
-    for sig in LOOP_OUTPUTS:
+    for sig in loop_outputs(task):
         outputs += blocks.signal(sig, _signal_size(syslist, sig))
     return ClosedLoop(syslist, context, outputs, full, dt if dt > 0 else 0, name)
+
+
+def _check_task_params(task: str, params: dict) -> None:
+    """Refuse the orientation tasks' parameters in a loop of the position task."""
+    if orientation_task(task):
+        return
+    names = sorted(set(params) & set(task_parameters()))
+    if names:
+        raise ParameterError(
+            f"{', '.join(names)} apply to the orientation tasks (task 'pointing' or 'pose'), "
+            f"not to task {task!r}",
+            name=names[0],
+            value=params[names[0]],
+            allowed=TASKS[1:],
+        )
 
 
 def _clocked(path, plant: Plant, dt: float):
@@ -373,11 +498,13 @@ def _clocked(path, plant: Plant, dt: float):
     return path, path, None
 
 
-def _blocks(trajectory, dt: float, robot: Robot, model: Robot, full: dict) -> list:
+def _blocks(trajectory, dt: float, robot: Robot, model: Robot, full: dict, task: str) -> list:
     """The five blocks before the plant; the IK and tendon map use the controller's ``model``."""
+    controller_kw = {k: full[k] for k in TASK_PARAMS["controller"] if k in full}
+    ik_kw = {k: full[k] for k in TASK_PARAMS["ik"] if k in full}
     return [
-        blocks.trajectory_block(trajectory, dt),
-        blocks.controller_block(dt, kp=full["kp"]),
+        blocks.trajectory_block(trajectory, dt, task=task),
+        blocks.controller_block(dt, kp=full["kp"], task=task, **controller_kw),
         blocks.ik_block(
             model,
             dt,
@@ -385,6 +512,8 @@ def _blocks(trajectory, dt: float, robot: Robot, model: Robot, full: dict) -> li
             psi0=full["psi0"],
             damping=full["damping"],
             objective=full["objective"],
+            task=task,
+            **ik_kw,
         ),
         blocks.tendon_map_block(model, dt),
         blocks.motor_block(robot, dt, **{k: full[k] for k in BLOCK_PARAMS["motor"]}),

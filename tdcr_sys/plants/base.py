@@ -2,7 +2,8 @@
 
 A plant is what the controller acts on and measures: the tendon rates
 ``q_dot`` (mm/s) go in, the tip ``p`` (mm), the configuration ``psi``
-(rad) and the tendon lengths ``q`` (mm) come out.  The loop
+(rad) and the tendon lengths ``q`` (mm) come out, and for the orientation
+tasks also the measured tip rotation ``rot`` (row-major).  The loop
 (:func:`tdcr_sys.loop.closed_loop`) asks a :class:`Plant` for its block at
 the loop's sample time and wires it by those signal names; everything the
 runners, the compiled engine and the results need to know about the plant
@@ -23,7 +24,7 @@ import numpy as np
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.robot import Robot
 
-__all__ = ["Plant", "COUPLINGS", "check_robot_of", "check_timebase"]
+__all__ = ["Plant", "COUPLINGS", "check_robot_of", "check_timebase", "no_rotation"]
 
 # How a plant's outputs reach the controller: at the same step, or one step
 # late as a fixed-step co-simulation master hands them on (Jacobi).
@@ -82,6 +83,24 @@ def check_timebase(plant_dt, dt: float) -> None:
     )
 
 
+def no_rotation(plant) -> ParameterError:
+    """The error of a plant that cannot output the tip rotation the orientation tasks feed back.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (its kind names it).
+    """
+    return ParameterError(
+        f"the {plant.kind!r} plant has no tip rotation output (rot[0..8]), which the "
+        "orientation tasks (task 'pointing' or 'pose') feed back; use the CC, lagged or "
+        "Jacobi plant, or the position task",
+        name="plant",
+        value=plant.kind,
+        allowed=("cc", "lagged", "jacobi"),
+    )
+
+
 class Plant:
     """Base of the loop's plants (see the module docstring).
 
@@ -107,19 +126,24 @@ class Plant:
     def __init__(self, robot: Robot):
         self.robot = check_robot_of(robot)
 
-    def block(self, dt: float):
+    def block(self, dt: float, orientation: bool = False):
         """The plant as a python-control system at the loop's sample time.
 
         Parameters
         ----------
         dt : float
             0 for continuous time, else the sample time, s.
+        orientation : bool, optional
+            Also output the measured tip rotation ``rot[0..8]`` (row-major),
+            which the orientation tasks feed back; a plant that cannot
+            raises :func:`no_rotation`'s error.
 
         Returns
         -------
         control.InputOutputSystem
             Named ``plant``; input ``q_dot`` (mm/s); outputs ``p`` (mm),
-            ``psi`` (rad), ``q`` (mm); its outputs depend on its state only.
+            ``psi`` (rad), ``q`` (mm) (and ``rot``); its outputs depend on
+            its state only.
         """
         raise NotImplementedError(f"{type(self).__name__} does not implement block()")
 

@@ -25,15 +25,17 @@ class CCPlant(Plant):
 
     kind = "cc"
 
-    def block(self, dt: float):
+    def block(self, dt: float, orientation: bool = False):
         """The FK plant block :func:`tdcr_sys.blocks.plant_block` at ``dt`` (s, 0: continuous).
 
         Parameters
         ----------
         dt : float
             0 for continuous time, else the sample time, s.
+        orientation : bool, optional
+            Also output the tip rotation ``rot[0..8]``.
         """
-        return plant_block(self.robot, dt)
+        return plant_block(self.robot, dt, orientation=orientation)
 
     def describe(self) -> str:
         """``python``: the plant the CLI calls ``--plant python``."""

@@ -9,7 +9,7 @@ process: use only FMUs you trust.
 
 from __future__ import annotations
 
-from tdcr_sys.plants.base import Plant, check_timebase
+from tdcr_sys.plants.base import Plant, check_timebase, no_rotation
 
 __all__ = ["FmuFilePlant"]
 
@@ -45,19 +45,25 @@ class FmuFilePlant(Plant):
         """
         return cls(block.fmu.robot, block=block)
 
-    def block(self, dt: float):
+    def block(self, dt: float, orientation: bool = False):
         """The FMU block stepping at ``dt`` (s, > 0: an FMU is stepped in CoSimulation).
 
         Parameters
         ----------
         dt : float
             Communication step, s.
+        orientation : bool, optional
+            The tip rotation the orientation tasks feed back: the plant FMU
+            has no such output, so True is refused.
 
         Raises
         ------
         ParameterError
-            For ``dt = 0`` (the adaptive solver) or a block of another step.
+            For ``dt = 0`` (the adaptive solver), a block of another step or
+            ``orientation``.
         """
+        if orientation:
+            raise no_rotation(self)
         if self._block is None:
             check_timebase(True, dt)
             from tdcr_sys.fmi.plant import fmu_plant_block

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tdcr_sys.blocks import Block, plant_outputs, signal
-from tdcr_sys.plants.base import Plant, check_robot_of
+from tdcr_sys.plants.base import Plant, check_robot_of, no_rotation
 from tdcr_sys.validation import check_number
 
 __all__ = ["MasterClock", "ClockTrajectory", "JacobiPlant", "JacobiPlantBlock"]
@@ -125,18 +125,27 @@ class JacobiPlant(Plant):
     #: the plant's step size of each step (s) when it differs from dt, else None
     step_sizes = None
 
-    def block(self, dt: float):
+    def block(self, dt: float, orientation: bool = False):
         """:class:`JacobiPlantBlock` at ``dt`` (s, > 0), stepping by the clock's step sizes.
 
         Parameters
         ----------
         dt : float
             Sample time, s (> 0: a master steps).
+        orientation : bool, optional
+            Also output the tip rotation ``rot[0..8]`` (one step late too).
+
+        Raises
+        ------
+        ParameterError
+            For ``orientation`` with a block given without the rotation.
         """
         if self._block is not None:
+            if orientation and not self._block.orientation:
+                raise no_rotation(self)
             return self._block
         sizes = self.clock.step_sizes if self.clock is not None else self.step_sizes
-        return JacobiPlantBlock(self.robot, dt, step_sizes=sizes)
+        return JacobiPlantBlock(self.robot, dt, step_sizes=sizes, orientation=orientation)
 
     def describe(self) -> str:
         """``python``: the Python plant, coupled as the master couples it."""
@@ -170,6 +179,8 @@ class JacobiPlantBlock(Block):
     step_sizes : array_like, optional
         The step size of each step k (s), as a master hands it to the plant
         FMU (:func:`tdcr_sys.cosim.master_clock`); default ``dt`` for every step.
+    orientation : bool, optional
+        Also output the tip rotation ``rot[0..8]`` (row-major).
 
     Attributes
     ----------
@@ -177,13 +188,17 @@ class JacobiPlantBlock(Block):
         The plant's robot.
     step_sizes : ndarray or None
         The step sizes given, s.
+    orientation : bool
+        Whether the block outputs ``rot``.
     """
 
-    def __init__(self, robot, dt: float, name: str = "plant", step_sizes=None):
+    def __init__(
+        self, robot, dt: float, name: str = "plant", step_sizes=None, orientation: bool = False
+    ):
         robot = check_robot_of(robot)
         step = check_number("dt", dt, 0.0, lo_open=True, unit="s")
         nt = robot.n_tendons
-        outputs = plant_outputs(robot)
+        outputs = plant_outputs(robot, orientation)
         # the last few states reached and where they came from: the evaluators
         # ask for the outputs at the state of the current step only
         self._previous: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
@@ -208,7 +223,10 @@ class JacobiPlantBlock(Block):
             updfcn,
             outfcn,
             inputs=signal("q_dot", nt),
-            outputs=signal("p", 3) + signal("psi", robot.n_config) + signal("q", nt),
+            outputs=signal("p", 3)
+            + signal("psi", robot.n_config)
+            + signal("q", nt)
+            + (signal("rot", 9) if orientation else []),
             states=signal("q", nt),
             name=name,
             feedthrough=False,
@@ -216,6 +234,7 @@ class JacobiPlantBlock(Block):
         )
         self.robot = robot
         self.step_sizes = sizes
+        self.orientation = bool(orientation)
 
     def forget(self) -> None:
         """Drop the remembered states (before a new run from another start)."""

@@ -35,15 +35,17 @@ class LaggedPlant(Plant):
         super().__init__(robot)
         self.tau = check_number("tau", tau, 0.0, lo_open=True, unit="s")
 
-    def block(self, dt: float):
+    def block(self, dt: float, orientation: bool = False):
         """:func:`lagged_plant_block` at ``dt`` (s, 0: continuous).
 
         Parameters
         ----------
         dt : float
             0 for continuous time, else the sample time, s.
+        orientation : bool, optional
+            Also output the tip rotation ``rot[0..8]``.
         """
-        return lagged_plant_block(self.robot, self.tau, dt)
+        return lagged_plant_block(self.robot, self.tau, dt, orientation=orientation)
 
     def initial_state(self, q0) -> np.ndarray:
         """Tendon lengths ``q0`` (mm) at rest: the lagged rates start at 0 mm/s.
@@ -57,7 +59,9 @@ class LaggedPlant(Plant):
         return np.concatenate([q0, np.zeros(q0.size)])
 
 
-def lagged_plant_block(robot, tau: float, dt: float = 0, name: str = "plant"):
+def lagged_plant_block(
+    robot, tau: float, dt: float = 0, name: str = "plant", orientation: bool = False
+):
     """The FK plant behind a first-order motor lag: tendons move at a lagged rate.
 
     States ``q`` (tendon lengths, mm) and ``v`` (tendon rates, mm/s);
@@ -78,16 +82,19 @@ def lagged_plant_block(robot, tau: float, dt: float = 0, name: str = "plant"):
         0 for continuous time, else the sample time in s.
     name : str, optional
         Block name.
+    orientation : bool, optional
+        Also output the tip rotation ``rot[0..8]`` (row-major).
 
     Returns
     -------
     tdcr_sys.blocks.Block
-        Input ``q_dot`` (mm/s); outputs ``p``, ``psi``, ``q`` as the plain
-        plant; states ``q[0..nm-1]`` (mm), then ``v[0..nm-1]`` (mm/s).
+        Input ``q_dot`` (mm/s); outputs ``p``, ``psi``, ``q`` (and ``rot``)
+        as the plain plant; states ``q[0..nm-1]`` (mm), then
+        ``v[0..nm-1]`` (mm/s).
     """
     tau = check_number("tau", tau, 0.0, lo_open=True, unit="s")
     nt = robot.n_tendons
-    outputs = blocks.plant_outputs(robot)
+    outputs = blocks.plant_outputs(robot, orientation)
     step = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
     if step > 0:
         a = math.exp(-step / tau)
@@ -111,7 +118,8 @@ def lagged_plant_block(robot, tau: float, dt: float = 0, name: str = "plant"):
         inputs=blocks.signal("q_dot", nt),
         outputs=blocks.signal("p", 3)
         + blocks.signal("psi", robot.n_config)
-        + blocks.signal("q", nt),
+        + blocks.signal("q", nt)
+        + (blocks.signal("rot", 9) if orientation else []),
         states=blocks.signal("q", nt) + blocks.signal("v", nt),
         name=name,
         feedthrough=False,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import control as ct
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.plants.base import Plant, check_timebase
+from tdcr_sys.plants.base import Plant, check_timebase, no_rotation
 
 __all__ = ["SystemPlant"]
 
@@ -42,20 +42,25 @@ class SystemPlant(Plant):
             )
         self.system = system
 
-    def block(self, dt: float):
+    def block(self, dt: float, orientation: bool = False):
         """The system itself, once its sample time is known to fit ``dt`` (s).
 
         Parameters
         ----------
         dt : float
             The loop's sample time, s (0: continuous).
+        orientation : bool, optional
+            The orientation tasks need the system to output ``rot[0..8]``.
 
         Raises
         ------
         ParameterError
-            When the system's sample time is not the loop's.
+            When the system's sample time is not the loop's, or the
+            rotation is asked for and the system has no ``rot`` outputs.
         """
         check_timebase(self.system.dt, dt)
+        if orientation and not all(f"rot[{i}]" in self.system.output_labels for i in range(9)):
+            raise no_rotation(self)
         return self.system
 
     def describe(self) -> str:

@@ -1,5 +1,5 @@
 """The orientation tasks in closed loop: the blocks of tdcr_sys.task_blocks wired by signal
-name with ct.interconnect, as tdcr_sys.loop.closed_loop wires the position task's.
+name with ct.interconnect by hand, and tdcr_sys.loop.closed_loop(task=...) against it.
 
 The errors are measured here from the loop's signals, not read off the controller: the
 angle between the plant's measured tip direction (the third column of ``rot``) and the
@@ -14,7 +14,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from tdcr_sys import blocks
-from tdcr_sys.loop import LoopEvaluator
+from tdcr_sys.loop import LoopEvaluator, closed_loop
 from tdcr_sys.parameters import BLOCK_PARAMS, loop_parameters, task_parameters
 from tdcr_sys.robot import Robot
 from tdcr_sys.scenarios import get_scenario
@@ -108,6 +108,26 @@ def test_signal_flow_evaluation_equals_python_control(task):
         y, x = ev.step(i * DT, x)
         mine.append(y)
     assert np.array_equal(np.array(mine).T, resp.outputs)
+
+
+@pytest.mark.parametrize("task", list(SCENARIOS))
+def test_closed_loop_of_the_task_is_the_hand_wired_loop(task):
+    """closed_loop(task=...) steps as the loop wired here, bit for bit (500 steps from a bent
+    start), and outputs the same signals (its own order: the position loop's, then e_o, rot
+    and the desired orientation)."""
+    mine = orientation_loop(task)
+    loop = closed_loop(SCENARIOS[task], dt=DT, task=task)
+    assert set(loop.output_labels) - set(mine.output_labels) >= {"psi[0]", "q_dot[0]"}
+    assert set(mine.output_labels) <= set(loop.output_labels)
+    assert loop.output_labels[-(12 + (3 if task == "pointing" else 9)) :][0] == "e_o[0]"
+    ev_a, ev_b = LoopEvaluator(mine), LoopEvaluator(loop)
+    rows = [loop.output_labels.index(lab) for lab in mine.output_labels]
+    x = xb = ROBOT.tendon_lengths(np.array([0.3, 0.2, 0.25, 1.0, 0.1, 2.0]))
+    for i in range(500):
+        ya, x = ev_a.step(i * DT, x)
+        yb, xb = ev_b.step(i * DT, xb)
+        assert np.array_equal(ya, yb[rows])
+    assert np.array_equal(x, xb)
 
 
 def test_position_and_orientation_settle(run):

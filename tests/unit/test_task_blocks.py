@@ -325,12 +325,19 @@ def test_task_parameter_validation(kw, match):
         validate_task_params(kw)
 
 
-def test_task_parameters_are_not_yet_loop_parameters():
-    """Until the loop takes task=, the loop refuses the task names rather than ignore them."""
+def test_task_parameters_are_loop_parameters_of_the_orientation_tasks_only():
+    """The position task's parameter set is the paper loop's; validate_params checks the task
+    names by validate_task_params."""
     assert set(task_parameters()) == {"task", "ko", "orientation_weight", "adaptive_damping"}
     assert not set(task_parameters()) & set(loop_parameters())
-    with pytest.raises(ParameterError, match="unknown parameter"):
-        validate_params({"task": "pointing"}, ROBOT)
+    assert set(loop_parameters("pointing")) == set(loop_parameters()) | (
+        set(task_parameters()) - {"task"}
+    )
+    assert validate_params({"task": "pointing", "ko": 2}, ROBOT) == {"task": "pointing", "ko": 2.0}
+    with pytest.raises(ParameterError, match="task"):
+        validate_params({"task": "orientation"}, ROBOT)
+    with pytest.raises(ParameterError, match="ko"):
+        validate_params({"ko": -1.0}, ROBOT)
     assert validate_task_params({"task": "pose", "ko": 3, "orientation_weight": 90}) == {
         "task": "pose",
         "ko": 3.0,

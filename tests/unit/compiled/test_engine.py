@@ -241,7 +241,7 @@ def test_no_compiler_is_a_clear_error(tmp_path, monkeypatch):
 def test_library_is_built_once_and_reports_its_layout():
     lib = engine.engine_library()
     assert engine.engine_library() is lib
-    assert lib.tdcr_engine_noutputs() == closed_loop(dt=1e-3).noutputs
+    assert lib.tdcr_engine_noutputs(0) == closed_loop(dt=1e-3).noutputs
 
 
 def test_the_benchs_floor_runs_the_same_steps():
