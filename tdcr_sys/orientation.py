@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.robot import Robot
 from tdcr_sys.segment import EYE3, bending_functions, matmul3, matvec3, segment_transform
 
@@ -40,6 +41,7 @@ __all__ = [
     "angular_jacobian",
     "direction_jacobian",
     "pose_and_jacobians",
+    "task_jacobian",
 ]
 
 
@@ -162,3 +164,38 @@ def pose_and_jacobians(robot: Robot, psi) -> tuple:
     """
     rot, tip, cols, wcols = pose_chain(robot, robot.psi_list(psi))
     return np.array(rot), np.array(tip), np.array(cols).T, np.array(wcols).T
+
+
+def task_jacobian(robot: Robot, psi, task: str, weight: float | None = None) -> np.ndarray:
+    """The orientation tasks' task Jacobian (docs/model.md, "Task Jacobians, weights and the IK").
+
+    ``[J; L J_w]`` (6 x 2n) for the pose, ``[J; L x_t^T J_w; L y_t^T J_w]``
+    (5 x 2n) for pointing, ``x_t, y_t`` the first two columns of the tip
+    rotation; every row in mm/rad.
+
+    Parameters
+    ----------
+    robot : Robot
+        Kinematics (the controller's model).
+    psi : array_like, shape (2n,)
+        Configuration, rad.
+    task : {"pointing", "pose"}
+        The orientation task.
+    weight : float, optional
+        ``L``, mm/rad (default the robot's total length).
+
+    Returns
+    -------
+    ndarray, shape (5, 2n) or (6, 2n)
+    """
+    if task not in ("pointing", "pose"):
+        raise ParameterError(
+            f"task must be 'pointing' or 'pose', got {task!r}",
+            name="task",
+            value=task,
+            allowed=("pointing", "pose"),
+        )
+    rot, _, jac, ang = pose_and_jacobians(robot, psi)
+    length = robot.total_length if weight is None else float(weight)
+    axes = np.eye(3) if task == "pose" else rot[:, :2].T
+    return np.vstack([jac, length * (axes @ ang)])

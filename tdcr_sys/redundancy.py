@@ -28,7 +28,7 @@ def jacobian_pinv(jac: np.ndarray) -> np.ndarray:
     return np.linalg.pinv(jac, rcond=1e-12)
 
 
-def nullspace_term(robot: Robot, psi, psi0, objective: str = "paper") -> np.ndarray:
+def nullspace_term(robot: Robot, psi, psi0, objective: str = "paper", jac=None) -> np.ndarray:
     """The null-space term ``(I - J# J) z`` of eq. 11 (rad), written with plain numpy.
 
     ``z = wrap(psi0 - psi)`` (the paper) or the bending-angle part only
@@ -44,9 +44,12 @@ def nullspace_term(robot: Robot, psi, psi0, objective: str = "paper") -> np.ndar
     objective : {"paper", "min-bending"}
         Null-space objective: the paper's ``psi0 - psi``, or only its
         bending angles (the rotation angles' part set to 0).
+    jac : array_like, shape (k, 2n), optional
+        The task Jacobian whose null space is meant (default the position
+        task's ``J``; e.g. :func:`tdcr_sys.orientation.task_jacobian`).
     """
     psi = np.asarray(psi, dtype=float)
     z = np.asarray(psi0, dtype=float) - psi
     z[1::2] = wrap_angle(z[1::2]) if objective == "paper" else 0.0
-    jac = robot.task_jacobian(psi)
+    jac = robot.task_jacobian(psi) if jac is None else np.asarray(jac, dtype=float)
     return z - jacobian_pinv(jac) @ (jac @ z)

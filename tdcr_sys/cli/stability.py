@@ -10,7 +10,7 @@ import importlib
 from pathlib import Path
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.parameters import IK_OBJECTIVES
+from tdcr_sys.parameters import IK_OBJECTIVES, TASK_PARAMS, TASKS
 from tdcr_sys.validation import check_integer, check_number
 
 __all__ = ["register", "run", "STUDIES", "STUDY_DT", "FIGURE_PREFIXES"]
@@ -124,6 +124,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--damping", type=float, default=0.0, help="damped least squares lambda, mm (>= 0; 0)"
     )
+    _add_task_options(p)
     p.add_argument(
         "--t-max",
         type=float,
@@ -138,6 +139,113 @@ def register(subparsers) -> None:
     _add_figure_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
+
+
+def _add_task_options(p) -> None:
+    """Add ``--task`` and the orientation tasks' options.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``stability`` parser.
+    """
+    p.add_argument(
+        "--task",
+        choices=TASKS,
+        default="position",
+        help="what the loop controls: the tip position (the paper's, default), position and "
+        "tip direction (pointing: modes -Kp x3, -Ko x2, one null-space mode, 0 x3) or the "
+        "whole tip frame (pose: -Kp x3, -Ko x3, 0 x3); the desired orientation points at "
+        "--pointing-target",
+    )
+    p.add_argument(
+        "--ko",
+        type=float,
+        help=f"orientation gain Ko, 1/s, {_KP} ({TASK_PARAMS['controller']['ko']:g}; --task "
+        "pointing or pose)",
+    )
+    p.add_argument(
+        "--orientation-weight",
+        dest="orientation_weight",
+        type=float,
+        help="length weighting the orientation rows of the task Jacobian, mm/rad (> 0; "
+        "default the robot's length)",
+    )
+    p.add_argument(
+        "--adaptive-damping",
+        dest="adaptive_damping",
+        type=float,
+        help="largest adaptive damping of the orientation tasks' IK, mm (>= 0; "
+        f"{TASK_PARAMS['ik']['adaptive_damping']:g})",
+    )
+    p.add_argument(
+        "--pointing-target",
+        dest="pointing_target",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help="the point the tip points at from --target, mm (default 0 0 250, as the "
+        "pointing-circle; the pose: the frame pointing there without roll)",
+    )
+
+
+def _task_options(args) -> dict:
+    """The task and its parameters from the options, checked (ParameterError names the option)."""
+    from tdcr_sys.stability import limits
+
+    given = {
+        flag: getattr(args, name)
+        for flag, name in (
+            ("--ko", "ko"),
+            ("--orientation-weight", "orientation_weight"),
+            ("--adaptive-damping", "adaptive_damping"),
+            ("--pointing-target", "pointing_target"),
+        )
+        if getattr(args, name) is not None
+    }
+    if args.task == "position":
+        if given:
+            raise ParameterError(
+                f"{next(iter(given))} applies to the orientation tasks (--task pointing or "
+                "pose), not to --task position",
+                name=next(iter(given)),
+            )
+        return {}
+    out = {}
+    if "--ko" in given:
+        out["ko"] = limits.check_kp(given["--ko"], "--ko")
+    if "--orientation-weight" in given:
+        out["orientation_weight"] = check_number(
+            "--orientation-weight", given["--orientation-weight"], 0.0, lo_open=True
+        )
+    if "--adaptive-damping" in given:
+        out["adaptive_damping"] = check_number(
+            "--adaptive-damping", given["--adaptive-damping"], 0.0
+        )
+    unsupported = [
+        flag
+        for flag, on in (
+            ("--study", bool(args.study)),
+            ("--disturbance", bool(getattr(args, "disturbance", False))),
+            ("--robustness", bool(getattr(args, "robustness", None))),
+            ("--linearity", bool(getattr(args, "linearity", None))),
+        )
+        if on
+    ]
+    if unsupported:
+        raise ParameterError(
+            f"{unsupported[0]} analyses the position task's loop; with --task {args.task} "
+            "the point analysis and --frequency run",
+            name=unsupported[0],
+        )
+    if args.plot is not None:
+        # the eigenvalue maps draw the position task's mode classes only
+        raise ParameterError(
+            f"--plot draws no orientation modes yet: with --task {args.task} use the printed "
+            "report or --json",
+            name="--plot",
+        )
+    return out
 
 
 def _add_figure_options(p) -> None:
@@ -224,6 +332,7 @@ def _checked(args) -> dict:
     kp = limits.check_kp(args.kp, "--kp")
     k0 = limits.check_k0(args.k0, "--k0")
     dt = limits.check_dt(args.dt, "--dt")
+    task_params = _task_options(args)
     from tdcr_sys.plotting.style import check_dpi, check_formats
 
     plot_dir = None
@@ -240,7 +349,7 @@ def _checked(args) -> dict:
     if "all" in studies:
         studies = set(STUDIES)
     damping = check_number("--damping", args.damping, 0.0)
-    params = {"objective": args.objective}
+    params = {"objective": args.objective, **task_params}
     if damping:
         params["damping"] = damping
     if "saturation" in studies:
@@ -251,7 +360,10 @@ def _checked(args) -> dict:
         "kp": kp,
         "k0": k0,
         "dt": dt,
-        "t_max": check_search_time(args.t_max, kp, k0, "--t-max"),
+        # the search's Euler step follows the faster of Kp and an orientation task's Ko
+        "t_max": check_search_time(
+            args.t_max, _search_gain(kp, args.task, task_params), k0, "--t-max"
+        ),
         "sweep_n": check_integer(
             "--sweep-points", args.sweep_points, limits.SWEEP_POINTS_MIN, limits.SWEEP_POINTS_MAX
         ),
@@ -281,6 +393,20 @@ def _refuse_old_figures(plot_dir: Path, formats, force: bool) -> None:
         if p.name.startswith(FIGURE_PREFIXES) and p.name.endswith(suffixes)
     )
     refuse_existing(ours, force, f"--plot {str(plot_dir)!r}")
+
+
+def _search_gain(kp: float, task: str, task_params: dict) -> float:
+    """The gain that sets the equilibrium search's Euler step (1/s)."""
+    if task == "position":
+        return kp
+    return max(kp, task_params.get("ko", TASK_PARAMS["controller"]["ko"]))
+
+
+def _task_args(args) -> dict:
+    """``task`` and ``pointing_target`` of :func:`tdcr_sys.stability.analyze` (none: position)."""
+    if args.task == "position":
+        return {}
+    return {"task": args.task, "pointing_target": args.pointing_target}
 
 
 def _no_equilibrium(exc, as_json: bool) -> int:
@@ -357,6 +483,7 @@ def run(args) -> int:
             dt=opt["dt"],
             psi_start=args.start,
             t_max=opt["t_max"],
+            **_task_args(args),
             **opt["params"],
         )
     except NoEquilibriumError as exc:

@@ -13,6 +13,12 @@ curvature of P(psi) = P_d (at (50, 0, 90), psi0 = 0, Kp = 30: -2.789,
 Kp dt = 2 (and k0 dt ``|lambda_null(k0 = 1)|`` = 2).  Damped least squares
 (``damping > 0``) moves the equilibrium off target by
 ``(k0/Kp) lambda^2 (J J^T)^-1 J z`` and perturbs the -Kp modes.
+
+The orientation tasks (``task="pointing"`` or ``"pose"``,
+:mod:`tdcr_sys.stability.tasks`) add the orientation modes at -Ko (x2 for
+pointing, x3 for the pose) and keep one null-space mode (pointing) or none
+(pose); their discrete loop's gain limits are found on the linearization
+(:func:`tdcr_sys.stability.tasks.discrete_gain_limits`).
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ import numpy as np
 
 from tdcr_sys import blocks
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.parameters import loop_parameters
+from tdcr_sys.parameters import TASKS, loop_parameters, orientation_task
 from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.equilibrium import (
@@ -35,7 +41,6 @@ from tdcr_sys.stability.equilibrium import (
 )
 from tdcr_sys.stability.limits import check_dt, check_eps, check_k0, check_kp
 from tdcr_sys.stability.linear import (
-    KINDS,
     actuated_plant,
     classify_modes,
     common_mode_vectors,
@@ -49,6 +54,13 @@ from tdcr_sys.stability.linear import (
     saturation_error,
 )
 from tdcr_sys.stability.report import eigenvalue_key, fmt_vec, group_summary
+from tdcr_sys.stability.tasks import (
+    ORIENTATION_KINDS,
+    classify_task_modes,
+    discrete_gain_limits,
+    task_residuals,
+    task_saturation,
+)
 from tdcr_sys.validation import check_array
 
 __all__ = ["StabilityAnalysis", "analyze", "verdict", "classify"]
@@ -86,6 +98,9 @@ class StabilityAnalysis(Result):
         common-mode subspace angle, forward vs central difference).
     a_matrix : ndarray
         Linearized A of the analysed loop.
+    gain_limits : dict or None
+        For an orientation task's discrete loop: the largest stable Kp and
+        Ko (:func:`tdcr_sys.stability.tasks.discrete_gain_limits`).
     """
 
     equilibrium: Equilibrium
@@ -99,6 +114,12 @@ class StabilityAnalysis(Result):
     verdict: str
     checks: dict
     a_matrix: np.ndarray = field(repr=False, default=None)
+    gain_limits: dict | None = None
+
+    @property
+    def task(self) -> str:
+        """What the analysed loop controls (the equilibrium's task)."""
+        return self.equilibrium.task
 
     @property
     def eigenvalues(self) -> np.ndarray:
@@ -111,7 +132,7 @@ class StabilityAnalysis(Result):
         Parameters
         ----------
         kind : str
-            ``"task"``, ``"null"`` or ``"common"``.
+            ``"task"``, ``"orientation"``, ``"null"`` or ``"common"``.
         continuous : bool, optional
             Of the continuous loop rather than the analysed one.
         """
@@ -121,7 +142,7 @@ class StabilityAnalysis(Result):
     def to_dict(self) -> dict:
         """JSON-ready: ``eigenvalues``, ``operating_point``, ``stable`` and the details."""
         eq = self.equilibrium
-        return {
+        out = {
             "eigenvalues": complex_pairs(m.eigenvalue for m in self.modes),
             "time_domain": "discrete" if self.dt else "continuous",
             "dt": self.dt,
@@ -137,6 +158,10 @@ class StabilityAnalysis(Result):
             "linear_region": self.saturation,
             "checks": self.checks,
         }
+        if self.task != TASKS[0]:
+            out["task"] = self.task
+            out["discrete_gain_limits"] = self.gain_limits
+        return out
 
     def report(self) -> str:
         """The readable table (see :func:`tdcr_sys.stability.report.format_report`)."""
@@ -196,7 +221,11 @@ def _stable_text(modes, dt, eq, counts) -> str:
     )
     groups = " and ".join(
         f"{name} modes at {dom} = {group_summary(modes, kind)}"
-        for kind, name in (("task", "task-space"), ("null", "null-space"))
+        for kind, name in (
+            ("task", "task-space"),
+            ("orientation", "orientation"),
+            ("null", "null-space"),
+        )
         if counts[kind]
     )
     steady = (
@@ -225,7 +254,7 @@ def verdict(modes, dt, eq, sat, ranks) -> tuple[bool, str]:
     """
     bad = _not_decaying(modes, dt)
     dom = "z" if dt else "s"
-    counts = {k: sum(1 for m in modes if m.kind == k) for k in KINDS}
+    counts = {k: sum(1 for m in modes if m.kind == k) for k in ORIENTATION_KINDS}
     n = ranks["closed_loop"]["states"]
     cm = (
         f"The {counts['common']} common-mode modes ({group_summary(modes, 'common')}) are "
@@ -240,9 +269,15 @@ def verdict(modes, dt, eq, sat, ranks) -> tuple[bool, str]:
         f"tendons at its rate until one reaches a length limit (tdcr-sys stability "
         f"--disturbance)."
     )
+    angle = (
+        f" and the orientation error below {sat['worst_orientation_deg']:.3g} deg"
+        if "worst_orientation_deg" in sat
+        else ""
+    )
     valid = (
         f"Valid while no motor saturates (|e| below {sat['worst_direction_mm']:.3g} mm in the "
-        f"worst direction) and no tendon reaches a limit (margin {eq.tendon_margin_mm:.2f} mm)."
+        f"worst direction{angle}) and no tendon reaches a limit (margin "
+        f"{eq.tendon_margin_mm:.2f} mm)."
     )
     if not bad:
         return True, f"{_stable_text(modes, dt, eq, counts)} {cm} {valid}"
@@ -261,21 +296,32 @@ def verdict(modes, dt, eq, sat, ranks) -> tuple[bool, str]:
     hint = ""
     if dt and "task" in kinds:
         hint = f" Kp dt = {eq.kp * dt:.4g}: the discrete loop needs 0 < Kp dt < 2."
+    if dt and "orientation" in kinds:
+        ko = float(eq.params.get("ko", loop_parameters(eq.task)["ko"]))
+        hint += f" Ko dt = {ko * dt:.4g}: the discrete loop needs 0 < Ko dt < 2."
     return False, f"UNSTABLE: {what}.{hint}"
 
 
-def classify(lin, dt, robot: Robot):
+def classify(lin, dt, robot: Robot, weight: float | None = None):
     """Modes of a linearized loop, grouped from its ``p`` and ``psi`` output rows.
+
+    An orientation task's loop (outputs ``e_o`` too) is grouped by
+    :func:`tdcr_sys.stability.tasks.classify_task_modes`.
 
     Parameters
     ----------
     lin : control.StateSpace
-        Linearized loop (outputs ``p`` and ``psi``).
+        Linearized loop (outputs ``p`` and ``psi``, maybe ``e_o``).
     dt : float
         Sample time, s (0 = continuous).
     robot : Robot
         Gives the size of ``psi`` and the common-mode vectors.
+    weight : float, optional
+        An orientation task's ``orientation_weight``, mm/rad (default the
+        robot's length).
     """
+    if "e_o[0]" in lin.output_labels:
+        return classify_task_modes(lin, dt, robot, weight)
     nc = robot.n_config
     return classify_modes(
         lin.A, lin.C[output_rows(lin, "p", 3)], lin.C[output_rows(lin, "psi", nc)], dt, robot
@@ -286,8 +332,8 @@ def _reuse(eq: Equilibrium, target, psi0, kp, k0, params) -> Equilibrium:
     """``eq`` (under ``kp``), after refusing other target, psi0, k0 or parameters."""
     # The equilibrium fixes target, psi0 and the block parameters; other
     # values would be ignored without a word, so they are refused.
-    defaults = loop_parameters()
-    for name, value in check_stability_params(params).items():
+    defaults = loop_parameters(eq.task)
+    for name, value in check_stability_params(params, eq.task).items():
         mine = eq.params.get(name, defaults[name])
         if value != mine:
             raise ParameterError(
@@ -328,7 +374,7 @@ def _continuous_part(eq: Equilibrium, eps: float):
     """Continuous loop, its central-difference linearization, modes and difference checks."""
     sys_c = eq.loop(0)
     lin_c = linearize_system(sys_c, eq.q, eps=eps)
-    cls_c = classify(lin_c, 0, eq.robot)
+    cls_c = classify(lin_c, 0, eq.robot, sys_c.params.get("orientation_weight"))
     fwd = ct.linearize(sys_c, eq.q, np.zeros(0), eps=1e-6).A
     checks = {
         "common_mode_subspace_angle_rad": cls_c.common_mode_angle,
@@ -345,7 +391,7 @@ def _discrete_part(eq: Equilibrium, dt: float, eps: float, cls_c):
 
     sys_d, x_d = eq.discrete(dt)
     lin = linearize_system(sys_d, x_d, eps=eps)
-    cls = classify(lin, dt, eq.robot)
+    cls = classify(lin, dt, eq.robot, sys_d.params.get("orientation_weight"))
     pred = 1.0 + dt * cls_c.eigenvalues
     cost = np.abs(cls.eigenvalues[:, None] - pred[None, :])
     r, c = linear_sum_assignment(cost)
@@ -381,6 +427,8 @@ def analyze(
     t_max: float = 200.0,
     eps: float = 1e-4,
     equilibrium: Equilibrium | None = None,
+    task: str | None = None,
+    pointing_target=None,
     **params,
 ) -> StabilityAnalysis:
     """Linearized stability of the closed loop at an operating point.
@@ -411,8 +459,14 @@ def analyze(
         parameters are used; ``kp`` may differ, since the equilibrium set
         does not depend on Kp).  A ``target``, ``psi0``, ``k0`` or
         parameter given with it must equal the equilibrium's.
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls (default position, or the equilibrium's).
+    pointing_target : array_like (3,), optional
+        Where an orientation task's tip points at, mm (default (0, 0, 250)).
     **params
-        ``damping``, ``objective``, ``omega_max``, ``pulley_radius``, ``hold``.
+        ``damping``, ``objective``, ``omega_max``, ``pulley_radius``,
+        ``hold``; for an orientation task also ``ko``,
+        ``orientation_weight``, ``adaptive_damping``.
 
     Returns
     -------
@@ -428,13 +482,10 @@ def analyze(
     robot = Robot() if robot is None else robot
     dt = check_dt(dt)
     eps = check_eps(eps)
-    if equilibrium is None:
-        kp = 30.0 if kp is None else kp
-        k0 = 1.0 if k0 is None else k0
-        eq = find_equilibrium(target, psi0, kp, k0, robot, psi_start, t_max, **params)
-    else:
-        eq = _reuse(equilibrium, target, psi0, kp, k0, params)
-        robot = eq.robot
+    eq = _operating_point(
+        equilibrium, target, psi0, kp, k0, robot, psi_start, t_max, task, pointing_target, params
+    )
+    robot = eq.robot
     sys_c, lin_c, cls_c, checks = _continuous_part(eq, eps)
     lin, cls, sys_a, x_a = lin_c, cls_c, sys_c, eq.q
     if dt > 0:
@@ -443,8 +494,9 @@ def analyze(
         )
     lin_open, ranks = _open_loop_part(robot, sys_a, lin, x_a, dt, eps, checks)
     margins = loop_margins(lin_open, dt, eq.kp)
-    sat = saturation_error(robot, eq.psi, eq.kp, motor_rate_limit(sys_c.params))
+    sat, limits = _linear_region(eq, sys_c.params, dt, eps)
     stable, text = verdict(cls.modes, dt, eq, sat, ranks)
+    text += _damping_note(eq, sys_c.params)
     return StabilityAnalysis(
         equilibrium=eq,
         dt=dt,
@@ -457,4 +509,71 @@ def analyze(
         verdict=text,
         checks=checks,
         a_matrix=lin.A,
+        gain_limits=limits,
     )
+
+
+def _operating_point(
+    equilibrium, target, psi0, kp, k0, robot, psi_start, t_max, task, pointing_target, params
+) -> Equilibrium:
+    """The equilibrium :func:`analyze` linearizes about: found, or the one given, checked."""
+    if equilibrium is not None:
+        _same_task(equilibrium, task, pointing_target)
+        return _reuse(equilibrium, target, psi0, kp, k0, params)
+    return find_equilibrium(
+        target,
+        psi0,
+        30.0 if kp is None else kp,
+        1.0 if k0 is None else k0,
+        robot,
+        psi_start,
+        t_max,
+        TASKS[0] if task is None else task,
+        pointing_target,
+        **params,
+    )
+
+
+def _linear_region(eq: Equilibrium, params: dict, dt: float, eps: float):
+    """``(saturation, gain limits)``: where the motors saturate, and an orientation task's
+    discrete gain limits (None for the position task or the continuous loop)."""
+    rate = motor_rate_limit(params)
+    if not orientation_task(eq.task):
+        return saturation_error(eq.robot, eq.psi, eq.kp, rate), None
+    sat = task_saturation(eq.robot, eq.psi, eq.task, eq.kp, params, rate)
+    return sat, (discrete_gain_limits(eq, dt, eps) if dt > 0 else None)
+
+
+def _damping_note(eq: Equilibrium, params: dict) -> str:
+    """What the verdict adds where an orientation task's IK is damped at the equilibrium."""
+    if not orientation_task(eq.task):
+        return ""
+    if not task_residuals(eq.robot, eq.psi, eq.psi0, eq.task, params)["damped"]:
+        return ""
+    return (
+        " The IK's damping acts at this equilibrium (a singular value of the task Jacobian "
+        f"is {eq.jacobian_singular_values[-1]:.3g} mm/rad): it couples position and "
+        "orientation, so a mode grouped as task-space (seen in p) may turn the tip too."
+    )
+
+
+def _same_task(eq: Equilibrium, task, pointing_target) -> None:
+    """Refuse a task or pointing target other than a reused equilibrium's."""
+    if task is not None and task != eq.task:
+        raise ParameterError(
+            f"task {task!r} differs from the equilibrium's {eq.task!r}; search again "
+            "(analyze without equilibrium=)",
+            name="task",
+            value=task,
+            allowed=eq.task,
+        )
+    given = None if pointing_target is None else check_array("pointing_target", pointing_target)
+    if given is not None and (
+        eq.pointing_target is None or not np.array_equal(given, eq.pointing_target)
+    ):
+        raise ParameterError(
+            f"pointing_target {fmt_vec(pointing_target)} mm differs from the equilibrium's; "
+            "search again (analyze without equilibrium=)",
+            name="pointing_target",
+            value=pointing_target,
+        )

@@ -12,7 +12,10 @@ equilibrium needs ``e = 0`` *and* a zero null-space term
 the conditions for a linearization to mean anything: no straight segment
 (where ``phi`` is undefined and ``psi(q)`` is not differentiable), a
 full-rank task Jacobian and no tendon at a length limit.  Where these
-fail, :class:`tdcr_sys.errors.NoEquilibriumError` says why.
+fail, :class:`tdcr_sys.errors.NoEquilibriumError` says why.  An
+orientation task's equilibrium (``task="pointing"`` or ``"pose"``) also
+has a fixed desired orientation (:mod:`tdcr_sys.stability.tasks`), needs
+``e_o = 0`` and takes the null space of its own task Jacobian.
 
 The equilibrium is a 3-parameter family in tendon space (any common mode);
 saturation on the way there shifts the common mode, so the reached tendon
@@ -34,12 +37,27 @@ import numpy as np
 
 from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
-from tdcr_sys.loop.runner import run
-from tdcr_sys.recording import Recording
+from tdcr_sys.parameters import TASKS, orientation_task
 from tdcr_sys.redundancy import nullspace_term
 from tdcr_sys.robot import Robot, beyond_reach
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
 from tdcr_sys.stability.report import fmt_vec
+from tdcr_sys.stability.search import (
+    _SEARCH_KP_MAX,
+    _SWITCH_RATE,
+    _diagnostics,
+    _euler_search,
+    _not_settled,
+    _Search,
+    _search_gains,
+)
+from tdcr_sys.stability.tasks import (
+    TASK_STABILITY_PARAMS,
+    check_pointing_target,
+    fixed_orientation,
+    orientation_error_deg,
+    task_residuals,
+)
 from tdcr_sys.validation import check_array, check_names, check_number, distance_text
 
 __all__ = [
@@ -60,7 +78,6 @@ __all__ = [
 DEFAULT_TARGET = (50.0, 0.0, 90.0)
 
 # Equilibrium tests.  Rates in mm/s, errors in mm, null-space term in rad.
-_SWITCH_RATE = 1e-6  # Euler search hands over to find_operating_point below this |q_dot|
 _RATE_TOL = 1e-9  # |q_dot| accepted at the refined equilibrium
 ERROR_TOL = 1e-8  # |e| accepted, mm
 _NULL_TOL = 1e-8  # |(I - J#J)(psi0 - psi)| accepted
@@ -68,13 +85,6 @@ _NULL_TOL = 1e-8  # |(I - J#J)(psi0 - psi)| accepted
 # ill-defined and theta = hypot(u, v) is not differentiable in the tendon
 # lengths, so there is no smooth linearization.
 _STRAIGHT_THETA = 1e-3
-# Largest gain used while *reaching* the equilibrium (1/s).  The set of
-# equilibria (e = 0, null-space term 0) does not depend on Kp, and a
-# moderate gain keeps the Euler search stable with large steps.
-_SEARCH_KP_MAX = 50.0
-# Chunks of the search compared when looking for chatter: 20 chunks of
-# 0.5 s = 10 s of loop time.
-_WINDOW = 20
 
 # Block parameters the analysis accepts besides kp, k0 and psi0: it
 # linearizes about an undisturbed equilibrium, so disturbance parameters
@@ -83,16 +93,20 @@ _WINDOW = 20
 STABILITY_PARAMS = ("damping", "objective", "omega_max", "pulley_radius", "hold")
 
 
-def check_stability_params(params: dict) -> dict:
+def check_stability_params(params: dict, task: str = TASKS[0]) -> dict:
     """A copy of ``params`` after refusing names the analysis does not accept.
 
     Parameters
     ----------
     params : dict
         Block parameters; names from :data:`STABILITY_PARAMS` (their values
-        are checked by :func:`tdcr_sys.loop.closed_loop`).
+        are checked by :func:`tdcr_sys.loop.closed_loop`), and for an
+        orientation task those of :data:`tdcr_sys.parameters.TASK_PARAMS`.
+    task : str, optional
+        The task analysed.
     """
-    check_names("or unsupported parameter", params, STABILITY_PARAMS)
+    extra = TASK_STABILITY_PARAMS if orientation_task(task) else ()
+    check_names("or unsupported parameter", params, STABILITY_PARAMS + extra)
     return dict(params)
 
 
@@ -184,7 +198,17 @@ def check_search_time(t_max, kp: float, k0: float, name: str = "t_max") -> float
         ) from None
 
 
-def fixed_target_loop(robot: Robot, target, dt: float, kp, k0, psi0, params: dict):
+def fixed_target_loop(
+    robot: Robot,
+    target,
+    dt: float,
+    kp,
+    k0,
+    psi0,
+    params: dict,
+    task: str = TASKS[0],
+    pointing_target=None,
+):
     """The closed loop of :func:`tdcr_sys.loop.closed_loop` with a fixed target, undisturbed.
 
     Parameters
@@ -201,13 +225,22 @@ def fixed_target_loop(robot: Robot, target, dt: float, kp, k0, psi0, params: dic
         Null-space target, rad (None: straight).
     params : dict
         Further block parameters (see :data:`STABILITY_PARAMS`).
+    task : str, optional
+        What the loop controls (:data:`tdcr_sys.parameters.TASKS`).
+    pointing_target : array_like (3,), optional
+        For an orientation task: the point the tip points at, mm
+        (:func:`tdcr_sys.stability.tasks.fixed_orientation`).
     """
+    path = tuple(float(v) for v in target)
+    if orientation_task(task):
+        path = fixed_orientation(target, task, pointing_target)
     return closed_loop(
         "circle",
         "none",
         dt=dt,
         robot=robot,
-        trajectory=tuple(float(v) for v in target),
+        trajectory=path,
+        task=task,
         kp=kp,
         k0=k0,
         psi0=None if psi0 is None else list(map(float, psi0)),
@@ -284,6 +317,14 @@ class Equilibrium:
     cache : dict
         The loops of :meth:`loop` and the states of :meth:`discrete`, by
         sample time: each interconnection is built once.
+    task : str
+        What the loop controls; for an orientation task
+        ``jacobian_singular_values`` and ``nullspace_residual`` are those of
+        its task Jacobian (:func:`tdcr_sys.orientation.task_jacobian`).
+    pointing_target : ndarray (3,) or None
+        The point the tip points at, mm (orientation tasks).
+    orientation_error_deg : float
+        The angle between the tip's orientation and the desired one, deg.
     """
 
     target: np.ndarray
@@ -304,10 +345,13 @@ class Equilibrium:
     robot: Robot = field(default_factory=Robot, repr=False)
     # its loops and discrete equilibria, built once per sample time (see loop())
     cache: dict = field(default_factory=dict, repr=False, compare=False)
+    task: str = TASKS[0]
+    pointing_target: np.ndarray | None = None
+    orientation_error_deg: float = 0.0
 
     def to_dict(self) -> dict:
         """JSON-ready description (the ``operating_point`` of the analysis' JSON)."""
-        return {
+        out = {
             "psi": self.psi.tolist(),
             "p": self.p.tolist(),
             "q": self.q.tolist(),
@@ -321,6 +365,11 @@ class Equilibrium:
             "tendon_margin_mm": self.tendon_margin_mm,
             "search": self.search,
         }
+        if self.task != TASKS[0]:
+            out["task"] = self.task
+            out["pointing_target_mm"] = self.pointing_target.tolist()
+            out["orientation_error_deg"] = self.orientation_error_deg
+        return out
 
     def with_kp(self, kp: float) -> Equilibrium:
         """The same equilibrium under another Kp (the equilibrium set does not depend on Kp).
@@ -348,7 +397,15 @@ class Equilibrium:
         key = ("loop", float(dt))
         if key not in self.cache:
             self.cache[key] = fixed_target_loop(
-                self.robot, self.target, dt, self.kp, self.k0, self.psi0, self.params
+                self.robot,
+                self.target,
+                dt,
+                self.kp,
+                self.k0,
+                self.psi0,
+                self.params,
+                self.task,
+                self.pointing_target,
             )
         return self.cache[key]
 
@@ -383,124 +440,13 @@ def _refine_discrete(sys_d, x) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
-class _Search(Recording):
-    """The Euler search as the runner's recorder: where it is, how fast it moves, what it saw.
+def _refined(
+    robot, sys_a, s: _Search, start, p_d, psi0, kp, k0, params, pointing_target=None
+) -> Equilibrium:
+    """Refine the searched state with find_operating_point and describe the result.
 
-    After each chunk of 0.5 s of loop time it notes the tendon rate of the
-    chunk's last step, the smallest bending angle and the tip error, and
-    ends the run once the rates have settled or the loop chatters.
+    The loop's task decides the task Jacobian of the residuals (``sys_a.task``).
     """
-
-    def __init__(self, robot: Robot, p_d, x, h: float, rate_rows):
-        self.robot, self.p_d, self.rows = robot, p_d, list(rate_rows)
-        self.x, self.h = x, h
-        self.rate = math.inf
-        self.steps = 0
-        self.hist = []  # per chunk: (|q_dot|, min theta, segment, |e|)
-        self.chatter = False
-        self._f = None
-        self._n = 0
-
-    def add(self, start: int, times, y, x) -> None:
-        """Keep the tendon rates of the chunk's last step (mm/s).
-
-        Parameters
-        ----------
-        start : int
-            Index of the chunk's first step.
-        times : ndarray
-            Their times, s.
-        y, x : ndarray
-            Outputs and states of the chunk.
-        """
-        self._f = y[self.rows, -1]
-        self._n = times.size
-
-    def stop(self, state) -> bool:
-        """Note the chunk's end; True once the loop has settled or chatters.
-
-        Parameters
-        ----------
-        state : ndarray
-            The state after the chunk (mm).
-        """
-        self.x = state
-        self.steps += self._n
-        self.rate = float(np.linalg.norm(self._f))
-        psi_now = self.robot.config_from_tendons(state)
-        thetas = psi_now[0::2]
-        err_now = float(np.linalg.norm(self.p_d - self.robot.tip(psi_now)))
-        self.hist.append((self.rate, float(np.min(thetas)), int(np.argmin(thetas)) + 1, err_now))
-        if self.rate < _SWITCH_RATE:
-            return True
-        if len(self.hist) >= 3 * _WINDOW and _chattering(self.hist):
-            self.chatter = True
-            return True
-        return False
-
-    @property
-    def window(self) -> list:
-        return self.hist[-_WINDOW:]
-
-    @property
-    def lowest(self):
-        """The chunk of the last 10 s with the smallest bending angle (None before any)."""
-        last = self.window
-        return min(last, key=lambda r: r[1]) if last else None
-
-
-def _chattering(hist: list) -> bool:
-    """The chatter of a null-space term at a straight segment: no settling to wait for.
-
-    The tip is on target, a segment hovers near straight and the rates do
-    not decay (a decaying approach halves them well within 10 s).
-    """
-    last = hist[-_WINDOW:]
-    before = hist[-2 * _WINDOW : -_WINDOW]
-    return (
-        max(r[3] for r in last) < 1e-3
-        and min(r[1] for r in last) < 0.05
-        and max(r[0] for r in last) > 0.5 * max(r[0] for r in before)
-    )
-
-
-def _euler_search(loop, s: _Search, n_max: int, kp_search: float) -> _Search:
-    """Step the continuous loop with explicit Euler until it settles, chatters or runs out.
-
-    Chunks of 0.5 s of loop time up to the first chunk that reaches
-    ``n_max`` steps; the search runs at ``kp_search`` (a parameter of the
-    same loop, which is not built again).
-    """
-    chunk = max(1, int(round(0.5 / s.h)))
-    total = math.ceil(n_max / chunk) * chunk
-    run(loop, s.x, total - 1, s, dt=s.h, chunk=chunk, params={"kp": kp_search})
-    return s
-
-
-def _not_settled(robot: Robot, s: _Search, p_d, t_max: float) -> str:
-    """Why a search that did not settle found no equilibrium."""
-    err = float(np.linalg.norm(p_d - robot.tip(robot.config_from_tendons(s.x))))
-    low = s.lowest
-    if err < 1e-3 and low is not None and low[1] < 0.05:
-        k = low[2]
-        return (
-            f"the tip is on target (|e| = {err:.1e} mm) but the null-space term keeps "
-            f"moving the robot (|q_dot| up to {max(r[0] for r in s.window):.2g} mm/s after "
-            f"{s.steps * s.h:.0f} s): it drives theta_{k} towards 0 (down to {low[1]:.1e} rad), "
-            f"where phi_{k} is undefined and the paper's term jumps; the loop chatters "
-            f"there instead of settling, so no equilibrium with e = 0 and "
-            f"(I - J#J)(psi0 - psi) = 0 is reached from this start (try another start, "
-            f"psi0 or objective min-bending)"
-        )
-    return (
-        f"the loop did not settle within {t_max:g} s of simulated time "
-        f"(|e| = {err:.2g} mm, |q_dot| = {s.rate:.2g} mm/s); raise t_max if it is "
-        f"only slow"
-    )
-
-
-def _refined(robot, sys_a, s: _Search, start, p_d, psi0, kp, k0, params) -> Equilibrium:
-    """Refine the searched state with find_operating_point and describe the result."""
     xr, message = operating_point(sys_a, s.x)
     ev_a = LoopEvaluator(sys_a)
     rate_r = float(np.linalg.norm(ev_a.rhs(0.0, xr)))
@@ -511,7 +457,14 @@ def _refined(robot, sys_a, s: _Search, start, p_d, psi0, kp, k0, params) -> Equi
     p = robot.tip(psi)
     objective = params.get("objective", "paper")
     lo, hi = robot.tendon_limits()
-    return Equilibrium(
+    task = sys_a.task
+    if orientation_task(task):
+        res = task_residuals(robot, psi, psi0, task, params)
+        null, sv = res["nullspace_residual"], res["singular_values"]
+    else:
+        null = float(np.linalg.norm(nullspace_term(robot, psi, psi0, objective)))
+        sv = np.linalg.svd(robot.task_jacobian(psi), compute_uv=False)
+    eq = Equilibrium(
         target=p_d,
         q=xr,
         psi=psi,
@@ -520,10 +473,10 @@ def _refined(robot, sys_a, s: _Search, start, p_d, psi0, kp, k0, params) -> Equi
         kp=kp,
         k0=k0,
         error_mm=float(np.linalg.norm(p_d - p)),
-        nullspace_residual=float(np.linalg.norm(nullspace_term(robot, psi, psi0, objective))),
+        nullspace_residual=null,
         rate_residual=rate_r,
         min_theta=float(np.min(psi[0::2])),
-        jacobian_singular_values=np.linalg.svd(robot.task_jacobian(psi), compute_uv=False),
+        jacobian_singular_values=sv,
         tendon_margin_mm=float(np.min(np.minimum(xr - lo, hi - xr))),
         search={
             "start_psi": start.tolist(),
@@ -536,7 +489,12 @@ def _refined(robot, sys_a, s: _Search, start, p_d, psi0, kp, k0, params) -> Equi
         },
         params=params,
         robot=robot,
+        task=task,
     )
+    if orientation_task(task):
+        eq.pointing_target = np.asarray(pointing_target, dtype=float)
+        eq.orientation_error_deg = orientation_error_deg(robot, psi, sys_a.path, task)
+    return eq
 
 
 def _problems(eq: Equilibrium, s: _Search) -> list[str]:
@@ -547,6 +505,12 @@ def _problems(eq: Equilibrium, s: _Search) -> list[str]:
     # With damped least squares the loop settles with a small steady error
     # (e = -(k0/Kp) lambda^2 (J J^T)^-1 J z): an equilibrium, not e = 0.
     exact_ik = float(eq.params.get("damping", 0.0)) == 0.0
+    if orientation_task(eq.task):
+        # the adaptive damping acts only near singularities: then it leaves a steady error
+        exact_ik = not task_residuals(eq.robot, eq.psi, eq.psi0, eq.task, eq.params)["damped"]
+        angle = eq.orientation_error_deg
+        if exact_ik and angle > math.degrees(ERROR_TOL):
+            problems.append(f"the orientation error {angle:.2g} deg is not 0")
     if exact_ik and err > ERROR_TOL:
         problems.append(f"|e| = {err:.2g} mm is not 0")
     if exact_ik and eq.k0 > 0 and null > _NULL_TOL:
@@ -601,6 +565,8 @@ def find_equilibrium(
     robot: Robot | None = None,
     psi_start=None,
     t_max: float = 200.0,
+    task: str = TASKS[0],
+    pointing_target=None,
     **params,
 ) -> Equilibrium:
     """Reach the equilibrium of the loop with a fixed target by simulation, then refine it.
@@ -629,8 +595,16 @@ def find_equilibrium(
         Longest loop time simulated while searching, s: at most 1e6 Euler
         steps of :func:`search_step` (6667 s at the default gains; see
         :func:`check_search_time`).
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls (default the paper's position task).
+    pointing_target : array_like (3,), optional
+        For an orientation task: the point the tip points at from the
+        target, mm (default (0, 0, 250), as the pointing circle; the pose:
+        the frame pointing there without roll).
     **params
-        ``damping``, ``objective``, ``omega_max``, ``pulley_radius``, ``hold``.
+        ``damping``, ``objective``, ``omega_max``, ``pulley_radius``,
+        ``hold``; for an orientation task also ``ko`` (the search runs at
+        ``min(ko, 50)`` too), ``orientation_weight``, ``adaptive_damping``.
 
     Returns
     -------
@@ -646,38 +620,30 @@ def find_equilibrium(
         For invalid input (UnreachableError for a target out of reach).
     """
     robot = Robot() if robot is None else robot
-    params = check_stability_params(params)
+    params = check_stability_params(params, task)
     kp = check_kp(kp)
     k0 = check_k0(k0)
-    t_max = check_search_time(t_max, kp, k0)
+    search = _search_gains(kp, task, params)
+    t_max = check_search_time(t_max, max(kp, search["gain"]), k0)
     nc = robot.n_config
     psi0_arr = np.zeros(nc) if psi0 is None else check_config(psi0, "psi0", nc)
     p_d = _resolve_target(robot, target, None if psi0 is None else psi0_arr)
     start = robot.home() if psi_start is None else check_config(psi_start, "psi_start", nc)
+    aim = check_pointing_target(p_d, pointing_target) if orientation_task(task) else None
 
-    kp_search = min(kp, _SEARCH_KP_MAX)
-    h = search_step(kp, k0)
-    loop = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params)
+    h = search_step(max(kp, search.pop("gain")), k0)
+    loop = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params, task, aim)
     rates = [loop.output_labels.index(f"q_dot[{i}]") for i in range(robot.n_tendons)]
     s = _Search(robot, p_d, robot.tendon_lengths(start), h, rates)
-    s = _euler_search(loop, s, math.ceil(t_max / h), kp_search)
-    psi_now = robot.config_from_tendons(s.x)
-    low = s.lowest
-    diag = {
-        "psi": psi_now.tolist(),
-        "p": robot.tip(psi_now).tolist(),
-        "rate_mm_s": s.rate,
-        "t_simulated_s": s.steps * h,
-        "min_theta_rad_last_10s": None if low is None else low[1],
-        "chatter": s.chatter,
-    }
+    s = _euler_search(loop, s, math.ceil(t_max / h), search)
+    diag = _diagnostics(robot, s)
     where = f"target {fmt_vec(p_d)} mm, psi0 = {fmt_vec(psi0_arr, 3)} rad"
     if s.rate >= _SWITCH_RATE:
         why = _not_settled(robot, s, p_d, t_max)
         raise NoEquilibriumError(f"no clean equilibrium for {where}: {why}", diag)
 
     # Refine on the continuous loop with the requested gains.
-    eq = _refined(robot, loop, s, start, p_d, psi0_arr, kp, k0, params)
+    eq = _refined(robot, loop, s, start, p_d, psi0_arr, kp, k0, params, aim)
     eq.cache[("loop", 0.0)] = loop
     diag.update(eq.to_dict())
     problems = _problems(eq, s)

@@ -366,6 +366,7 @@ def complex_pairs(values) -> list:
 
 _MEANING = {
     "task": "tip error e, observable in p (e_dot = -Kp e)",
+    "orientation": "tip orientation error e_o, seen in rot, not in p (e_o_dot = -Ko e_o)",
     "null": "self-motion on P(psi) = P_d: moves psi, not the tip",
     "common": "uniform length change of one segment's 3 tendons: invisible in p and psi",
 }

@@ -143,9 +143,24 @@ def _operating_point_lines(an) -> list[str]:
         f"  search        from psi_s = {fmt_vec(srch['start_psi'], 3)}, "
         f"{srch['t_simulated_s']:.1f} s of loop time (Euler h = {srch['euler_step_s']:.3g} s, "
         f"Kp = {srch['search_kp']:g})",
-        f"  conditioning  min theta = {eq.min_theta:.4f} rad, singular values of J = "
+        f"  conditioning  min theta = {eq.min_theta:.4f} rad, singular values of "
+        f"{'J' if eq.task == 'position' else 'the task Jacobian'} = "
         f"{fmt_vec(eq.jacobian_singular_values, 4)} mm/rad, tendon margin "
         f"{eq.tendon_margin_mm:.2f} mm",
+    ] + _task_lines(an)
+
+
+def _task_lines(an) -> list[str]:
+    """An orientation task's desired orientation and the error at the equilibrium."""
+    eq = an.equilibrium
+    if eq.task == "position":
+        return []
+    what = "tip direction" if eq.task == "pointing" else "tip frame (z axis, no roll)"
+    ko = eq.loop(0).params["ko"]
+    return [
+        f"  task          {eq.task} (Ko = {ko:g} 1/s): {what} towards "
+        f"{fmt_vec(eq.pointing_target, 6)} mm, orientation error "
+        f"{eq.orientation_error_deg:.1e} deg",
     ]
 
 
@@ -153,13 +168,14 @@ def _eigenvalue_lines(an) -> list[str]:
     head = "eigenvalue z" if an.dt else "eigenvalue s [1/s]"
     lines = ["eigenvalues of A (states: the 9 tendon lengths)"]
     cols = f"  {'#':>2}  {head:<24} {'|z|':>8}  " if an.dt else f"  {'#':>2}  {head:<24} "
-    lines.append(cols + f"{'kind':<7} {'damping':>8} {'tau [s]':>9}  meaning")
+    width = max([7] + [len(m.kind) for m in an.modes])
+    lines.append(cols + f"{'kind':<{width}} {'damping':>8} {'tau [s]':>9}  meaning")
     for i, m in enumerate(an.modes, 1):
         row = f"  {i:>2}  {fmt_eig(m.eigenvalue, 8):<24} "
         if an.dt:
             row += f"{abs(m.eigenvalue):>8.6f}  "
         row += (
-            f"{m.kind:<7} {_num(m.damping, '{:.3f}'):>8} "
+            f"{m.kind:<{width}} {_num(m.damping, '{:.3f}'):>8} "
             f"{_num(m.time_constant, '{:.4g}', 'inf'):>9}  {m.meaning}"
         )
         lines.append(row)
@@ -167,7 +183,9 @@ def _eigenvalue_lines(an) -> list[str]:
         lines.append(
             "  (continuous loop: "
             + "; ".join(
-                f"{k} {group_summary(an.modes_continuous, k)}" for k in ("task", "null", "common")
+                f"{k} {group_summary(an.modes_continuous, k)}"
+                for k in ("task", "orientation", "null", "common")
+                if k != "orientation" or an.equilibrium.task != "position"
             )
             + f"; discrete = 1 + dt*lambda to {an.checks['discrete_vs_1_plus_dt_lambda']:.1e})"
         )
@@ -234,7 +252,19 @@ def format_report(an) -> str:
         f"linear region: motors saturate (r omega_max = {sat['rate_limit_mm_s']:g} mm/s) from "
         f"|e| = {sat['worst_direction_mm']:.3g} mm (worst direction) to "
         f"{sat['best_direction_mm']:.3g} mm (best direction)"
+        + (
+            f", or from an orientation error of {sat['worst_orientation_deg']:.3g} deg "
+            "(worst direction)"
+            if "worst_orientation_deg" in sat
+            else ""
+        )
     )
+    if an.gain_limits:
+        g = an.gain_limits
+        lines.append(
+            f"discrete gain limits (spectral radius 1, the other gain kept): Kp = {g['kp']:.6g} "
+            f"1/s (Kp dt = {g['kp_dt']:.6f}), Ko = {g['ko']:.6g} 1/s (Ko dt = {g['ko_dt']:.6f})"
+        )
     lines.append("")
     lines.append(wrap("verdict:", an.verdict))
     return "\n".join(lines)

@@ -123,3 +123,34 @@ def test_the_compiled_engine_on_the_command_line_equals_the_fast_one(cli, tmp_pa
         assert res.returncode == 0, res.stderr
         out[eng] = np.loadtxt(folder / "result.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(out["compiled"], out["fast"], rtol=0, atol=1e-9)
+
+
+def test_stability_of_the_pointing_task(cli):
+    res = cli("stability", "--task", "pointing", "--ko", "20", "--dt", "0.001", "--json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["task"] == "pointing" and data["stable"]
+    kinds = [m["kind"] for m in data["modes"]]
+    assert kinds.count("task") == 3 and kinds.count("orientation") == 2
+    assert kinds.count("null") == 1 and kinds.count("common") == 3
+    limits = data["discrete_gain_limits"]
+    assert limits["ko_dt"] == pytest.approx(2.0, rel=1e-6)
+    assert data["operating_point"]["pointing_target_mm"] == [0.0, 0.0, 250.0]
+    text = cli("stability", "--task", "pointing").stdout
+    assert "orientation modes at s = -30 (x2)" in text.replace("\n  ", " ")
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--ko", "3"], "--ko applies to the orientation tasks"),
+        (["--pointing-target", "0", "0", "300"], "--pointing-target applies"),
+        (["--task", "pointing", "--study", "gains"], "--study analyses the position task"),
+        (["--task", "pose", "--plot", "figs"], "--plot draws no orientation modes"),
+        (["--task", "pointing", "--ko", "0"], "--ko"),
+    ],
+)
+def test_bad_stability_task_options_exit_2(cli, args, needle):
+    res = cli("stability", *args)
+    assert res.returncode == 2
+    assert needle in res.stderr and len(res.stderr.strip().splitlines()) == 1
