@@ -14,6 +14,9 @@
  * The checks are those of tdcr_sys.parameters.validate_params, Robot and
  * the trajectories of tdcr_sys.scenarios, so that a parameter set the
  * Python loop refuses does not initialize here either.
+ *
+ * An orientation task's FMU (TDCR_CTRL_TASK, controller.h) takes its
+ * variables, checks and blocks from controller_task.c, included below.
  */
 #include "fp_exact.h"
 
@@ -33,28 +36,52 @@ typedef TdcrController FmuModel;
 #define FMU_GUID TDCR_GUID
 #define FMU_WHAT "the controller"
 #define FMU_NX 0
+#if TDCR_CTRL_TASK
+#define FMU_VR_END CVR_TASK_END
+#else
 #define FMU_VR_END CVR_COUNT
+#endif
 #define FMU_HAS_INTEGERS 1
 
 enum { FMU_NONE = 0, FMU_REAL, FMU_INTEGER, FMU_BOOLEAN };
 enum { FMU_INPUT = 1, FMU_OUTPUT, FMU_PARAMETER, FMU_STATE, FMU_LOCAL };
 
+#if TDCR_CTRL_TASK
+/* the orientation task's hooks, in controller_task.c (included at the end) */
+static int task_type(unsigned int vr);
+static int task_causality(unsigned int vr);
+static double *task_real(FmuModel *m, unsigned int vr);
+static int prepare_task(FmuModel *m, char *msg, size_t msg_len);
+static int task_update(FmuModel *m, double t, char *msg, size_t msg_len);
+#endif
+
 static int fmu_type(unsigned int vr) {
     if (vr < CVR_FIRST_INTEGER) return FMU_REAL;
     if (vr < CVR_FIRST_BOOLEAN) return FMU_INTEGER;
     if (vr < CVR_COUNT) return FMU_BOOLEAN;
+#if TDCR_CTRL_TASK
+    return task_type(vr);
+#else
     return FMU_NONE;
+#endif
 }
 
 static int fmu_causality(unsigned int vr) {
     if (vr < CVR_Q_DOT) return FMU_INPUT;
     if (vr < CVR_KP) return FMU_OUTPUT;
     if (vr < CVR_COUNT) return FMU_PARAMETER;
+#if TDCR_CTRL_TASK
+    return task_causality(vr);
+#else
     return FMU_NONE;
+#endif
 }
 
 static double *fmu_real(FmuModel *m, unsigned int vr) {
     TdcrCtrlParams *par = &m->par;
+#if TDCR_CTRL_TASK
+    if (vr >= CVR_COUNT) return task_real(m, vr);
+#endif
     /* one table of (first value reference, address of element 0), in vr order */
     struct {
         unsigned int vr;
@@ -113,6 +140,11 @@ static int *fmu_int(FmuModel *m, unsigned int vr) {
         case CVR_SATURATION: return &par->saturation;
         case CVR_HOLD_AT_LIMITS: return &par->hold_at_limits;
         case CVR_USE_KP_MATRIX: return &par->use_kp_matrix;
+#if TDCR_CTRL_TASK
+        case CVR_TASK: return &par->task;
+        case CVR_ORIENTATION: return &par->orientation;
+        case CVR_USE_KO_MATRIX: return &par->use_ko_matrix;
+#endif
         default: return NULL;
     }
 }
@@ -131,6 +163,10 @@ static void fmu_start_values(FmuModel *m) {
     memcpy(m->p, p, sizeof p);
     memcpy(m->psi, psi, sizeof psi);
     memcpy(m->q, q, sizeof q);
+#if TDCR_CTRL_TASK
+    static const double rot[9] = TDCR_CTRL_START_ROT;
+    memcpy(m->rot, rot, sizeof rot);
+#endif
 }
 
 /* ------------------------------------------------------------ the checks */
@@ -544,6 +580,9 @@ static int fmu_prepare(FmuModel *m, const char *resources, char *msg, size_t msg
     if (check_motor(par, msg, msg_len) != TDCR_OK) return TDCR_ERROR;
     if (check_geometry(par, msg, msg_len) != TDCR_OK) return TDCR_ERROR;
     if (prepare_trajectory(m, resources, msg, msg_len) != TDCR_OK) return TDCR_ERROR;
+#if TDCR_CTRL_TASK
+    if (prepare_task(m, msg, msg_len) != TDCR_OK) return TDCR_ERROR;
+#endif
 
     m->ctrl.kp_scalar = !par->use_kp_matrix;
     if (par->use_kp_matrix) {
@@ -608,6 +647,9 @@ static int first_bad(const double *v, int n) {
  */
 static int fmu_update(FmuModel *m, double t, char *msg, size_t msg_len) {
     if (m->outputs_valid && m->out_time == t) return TDCR_OK;
+#if TDCR_CTRL_TASK
+    return task_update(m, t, msg, msg_len);
+#endif
     double p_d[3], v_d[3], v_cmd[3], e[3], psi_dot[TDCR_NPSI];
     double q_dot_cmd[TDCR_NQ], q_dot[TDCR_NQ], omega[TDCR_NQ], hold[TDCR_NQ];
     if (tdcr_trajectory(&m->traj, t, p_d, v_d) != TDCR_OK) {
@@ -687,3 +729,7 @@ static int fmu_past_limit(const FmuModel *m) {
     (void)m;
     return 0; /* no states */
 }
+
+#if TDCR_CTRL_TASK
+#include "controller_task.c"
+#endif

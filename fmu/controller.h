@@ -10,11 +10,25 @@
  *
  * The types and value references here; the model hooks of the shared FMI
  * glue (fmi2.c, fmi3.c) in controller.c.  No FMI type in this file.
+ *
+ * A controller FMU of an orientation task (task "pointing" or "pose":
+ * tdcr_config.h defines TDCR_CTRL_TASK, 1 or 2, and TDCR_CTRL_NDESIRED, 3
+ * or 9) has the variables of controller_task.c after the position task's:
+ * the measured tip rotation rot in, the orientation error e_o and the
+ * desired orientation dir_d or rot_d out, the orientation parameters.
  */
 #ifndef TDCR_CONTROLLER_H
 #define TDCR_CONTROLLER_H
 
 #include "blocks.h"
+#include "tdcr_config.h"
+
+#ifndef TDCR_CTRL_TASK
+#define TDCR_CTRL_TASK 0 /* the position task (TDCR_TASK_POSITION of orientation.h) */
+#endif
+#if TDCR_CTRL_TASK
+#include "orientation.h"
+#endif
 
 /* Waypoints as parameter arrays (waypoint_t/x/y/z[0..31]) and in the resource file. */
 #define TDCR_MAX_WAYPOINTS 32
@@ -84,6 +98,32 @@
 #define CVR_FIRST_INTEGER CVR_TRAJECTORY
 #define CVR_FIRST_BOOLEAN CVR_HOLD_AT_LIMITS
 
+/*
+ * The orientation tasks' variables, after the position task's (task FMUs
+ * only): Real, then Integer, Boolean, and last the desired orientation's
+ * output, whose size is the task's (dir_d 3, rot_d 9).
+ */
+#define CVR_ROT 251                /* rot[0..8]          input, row-major      */
+#define CVR_E_O 260                /* e_o[0..2]          output, rad           */
+#define CVR_KO 263                 /* ko                 parameter, 1/s        */
+#define CVR_KO_MATRIX 264          /* ko_matrix[0..8]    parameter, 1/s        */
+#define CVR_ORIENTATION_WEIGHT 273 /* orientation_weight parameter, mm/rad     */
+#define CVR_ADAPTIVE_DAMPING 274   /* adaptive_damping   parameter, mm         */
+#define CVR_POINTING_TARGET 275    /* pointing_target[0..2] parameter, mm      */
+#define CVR_ROTATION0 278          /* rotation0[0..8]    parameter, row-major  */
+#define CVR_RATE 287               /* rate               parameter, rad/s      */
+#define CVR_TASK 288               /* task               Integer parameter     */
+#define CVR_ORIENTATION 289        /* orientation        Integer parameter     */
+#define CVR_USE_KO_MATRIX 290      /* use_ko_matrix      Boolean parameter     */
+#define CVR_DESIRED 291            /* dir_d[0..2] or rot_d[0..8] output        */
+#ifdef TDCR_CTRL_NDESIRED
+#define CVR_TASK_END (CVR_DESIRED + TDCR_CTRL_NDESIRED)
+#endif
+
+/* Values of the Integer parameter "orientation" (tdcr_sys.orientation_paths). */
+#define TDCR_CTRL_POINT_AT 0 /* PointAt: pointing_target          */
+#define TDCR_CTRL_TURNING 1  /* TurningPose: rotation0, rate      */
+
 /* The parameters as the FMI variables hold them (set before initialization). */
 typedef struct {
     double kp;
@@ -118,6 +158,17 @@ typedef struct {
     int saturation;
     int hold_at_limits;
     int use_kp_matrix;
+    /* the orientation tasks' (unused by the position task's FMU) */
+    double ko;
+    double ko_matrix[9];
+    double orientation_weight;
+    double adaptive_damping;
+    double pointing_target[3];
+    double rotation0[9];
+    double rate;
+    int task;
+    int orientation;
+    int use_ko_matrix;
 } TdcrCtrlParams;
 
 typedef struct {
@@ -145,6 +196,14 @@ typedef struct {
     double hold[TDCR_NQ];
     int outputs_valid; /* 0: an input or the time changed since the outputs were made */
     double out_time;   /* s */
+#if TDCR_CTRL_TASK
+    /* the orientation task's blocks' parameters, input and outputs */
+    TdcrTaskParams task;
+    TdcrOrientation orient;
+    double rot[9];
+    double e_o[3];
+    double desired[9]; /* dir_d (3) or rot_d (9) */
+#endif
 } TdcrController;
 
 #endif /* TDCR_CONTROLLER_H */

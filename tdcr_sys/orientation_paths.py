@@ -39,6 +39,7 @@ __all__ = [
     "TurningPose",
     "OrientedWaypoints",
     "read_trajectory_csv",
+    "position_path",
 ]
 
 # The pointing-circle's target, mm: on the base axis, 160 mm above the circle.
@@ -444,3 +445,20 @@ def read_trajectory_csv(path, end: str = "error"):
                 ) from None
     key = "directions" if cols == DIRECTION_COLUMNS else "quaternions"
     return OrientedWaypoints(positions, **{key: rows})
+
+
+def position_path(path):
+    """The position path of a trajectory: an orientation trajectory's own ``path``, else itself.
+
+    The desired positions of :class:`PointAt`, :class:`TurningPose` and
+    :class:`OrientedWaypoints` are those of the path they wrap, which is
+    what the C trajectory of the compiled engine and the controller FMU runs.
+
+    Parameters
+    ----------
+    path : object
+        A loop's desired path.
+    """
+    if type(path) in (PointAt, TurningPose, OrientedWaypoints):
+        return path.path
+    return path

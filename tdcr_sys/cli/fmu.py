@@ -11,7 +11,7 @@ from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS
 from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
-from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS, TRAJECTORY_ENDS
+from tdcr_sys.scenarios import DISTURBANCES, ORIENTATION_SCENARIOS, SCENARIOS, TRAJECTORY_ENDS
 from tdcr_sys.validation import (
     finite_float,
     nonneg_float,
@@ -118,10 +118,14 @@ def _controller_options(b) -> None:
     g = b.add_argument_group("controller settings (--model controller)")
     g.add_argument(
         "--scenario",
-        choices=list(SCENARIOS),
+        choices=list(SCENARIOS) + list(ORIENTATION_SCENARIOS),
         default="circle",
-        help="the path of the controller: the paper's circle or spiral (default circle)",
+        help="the path of the controller: the paper's circle or spiral (default circle), or "
+        "for --task pointing or pose the circle with its desired tip direction or frame",
     )
+    from tdcr_sys.cli.simulate import add_task_options
+
+    add_task_options(g)
     g.add_argument(
         "--disturbance",
         choices=list(DISTURBANCES),
@@ -164,8 +168,11 @@ def _build_controller(args):
         from tdcr_sys.scenarios import WaypointTrajectory
 
         trajectory = WaypointTrajectory.from_csv(args.trajectory, end=args.trajectory_end)
+    from tdcr_sys.cli.simulate import task_params
+
     names = ("kp", "k0", "psi0", "objective", "damping", "omega_max", "saturation")
     params = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    params.update(task_params(args))
     return build_controller_fmu(
         args.out,
         fmi_version=args.fmi_version,
@@ -248,6 +255,11 @@ def run(args) -> int:
         from tdcr_sys.cli.main import refuse_existing
         from tdcr_sys.fmi.build import build_fmu, fmu_file
 
+        if args.model != "controller" and args.task != "position":
+            raise ParameterError(
+                f"--task {args.task} is a setting of --model controller; the plant FMU has no task",
+                name="--task",
+            )
         refuse_existing([fmu_file(args.out, args.model)], args.force)
         if args.model == "controller":
             print(_build_controller(args))

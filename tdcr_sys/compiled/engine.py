@@ -46,6 +46,7 @@ import numpy as np
 from tdcr_sys.compiled.structs import COMPILED_TRAJECTORIES, TASK_CODES
 from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError
+from tdcr_sys.orientation_paths import position_path
 from tdcr_sys.recording import CHUNK_STEPS, RunEnd
 from tdcr_sys.robot import beyond_reach
 from tdcr_sys.scenarios import check_reachable
@@ -56,7 +57,6 @@ __all__ = [
     "continuous_loop",
     "floor_seconds",
     "check_compiled",
-    "position_path",
     "compiled_reachable",
     "engine_library",
     "LoopStructs",
@@ -217,26 +217,6 @@ def check_compiled(loop) -> None:
             name="trajectory",
             value=loop.trajectory,
         )
-
-
-def position_path(path):
-    """The position path of a trajectory: an orientation trajectory's own ``path``, else itself.
-
-    The desired positions of :class:`~tdcr_sys.orientation_paths.PointAt`,
-    :class:`~tdcr_sys.orientation_paths.TurningPose` and
-    :class:`~tdcr_sys.orientation_paths.OrientedWaypoints` are those of the
-    path they wrap, which is what the C trajectory runs.
-
-    Parameters
-    ----------
-    path : object
-        A loop's desired path.
-    """
-    from tdcr_sys.orientation_paths import OrientedWaypoints, PointAt, TurningPose
-
-    if type(path) in (PointAt, TurningPose, OrientedWaypoints):
-        return path.path
-    return path
 
 
 class LoopStructs:

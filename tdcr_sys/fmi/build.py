@@ -36,9 +36,9 @@ from tdcr_sys.errors import FmuError, ParameterError, ToolNotFoundError
 from tdcr_sys.files import atomic_write, scratch_folder
 from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
-    CONTROLLER_INCLUDED_FILES,
     WAYPOINT_FILE,
     check_controller_c_layout,
+    controller_included_files,
     controller_start_values,
     render_controller_build_description,
     render_controller_config_header,
@@ -389,6 +389,7 @@ def build_controller_fmu(
     trajectory=None,
     disturbance: str = "none",
     waypoint_file: bool = False,
+    task: str = "position",
     **params,
 ) -> Path:
     """Build the controller FMU (ModelExchange + CoSimulation, linux64), FMI 2.0 or 3.0.
@@ -422,10 +423,15 @@ def build_controller_fmu(
     waypoint_file : bool, optional
         Ship waypoints as ``resources/waypoints.csv`` instead of parameters
         (always so for more than 32 waypoints).
+    task : {"position", "pointing", "pose"}, optional
+        What it controls; an orientation task's FMU also has the variables
+        of :mod:`tdcr_sys.fmi.controller_tasks` (scenario e.g. ``pointing-circle``).
     **params
         Loop parameters (``kp``, ``k0``, ``psi0``, ``damping``, ``objective``,
         ``omega_max``, ``pulley_radius``, ``dist_*``, ``compensation``,
-        ``hold``, ``saturation``), checked as the Python loop checks them.
+        ``hold``, ``saturation``; an orientation task's ``ko``,
+        ``orientation_weight``, ``adaptive_damping``), checked as the
+        Python loop checks them.
 
     Returns
     -------
@@ -445,46 +451,54 @@ def build_controller_fmu(
     variant = _variant(fmi_version)
     robot = check_layout(robot, needs="the FMU")
     starts, csv_text = controller_start_values(
-        robot, scenario, trajectory, disturbance, waypoint_file, **params
+        robot, scenario, trajectory, disturbance, waypoint_file, task, **params
     )
     out = _out_path(out_path, CONTROLLER_IDENTIFIER)
-    _check_controller_host(variant)
+    included = controller_included_files(task)
+    _check_controller_host(variant, included)
     with scratch_folder("tdcr_fmu_") as tmp:
         stage = tmp / "fmu"
-        src = stage / "sources"
-        src.mkdir(parents=True)
-        for f in variant.sources + CONTROLLER_INCLUDED_FILES:
-            shutil.copy2(FMU_SOURCE_DIR / f, src / f)
-        (src / CONFIG_HEADER).write_text(
-            render_controller_config_header(starts, fmi_version=fmi_version)
-        )
-        (src / BUILD_DESCRIPTION).write_text(render_controller_build_description(fmi_version))
-        (stage / "modelDescription.xml").write_text(
-            render_controller_model_description(starts, fmi_version=fmi_version)
-        )
-        if csv_text is not None:
-            (stage / "resources").mkdir()
-            (stage / "resources" / WAYPOINT_FILE).write_text(csv_text)
-        compile_sources(
-            src,
-            stage / variant.binary_dir / f"{CONTROLLER_IDENTIFIER}.so",
-            source_files=variant.sources,
-            compiler=compiler,
-        )
+        _stage_controller(stage, variant, fmi_version, included, starts, csv_text, compiler)
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(out, lambda partial: _zip_folder(stage, partial))
     return out
 
 
-def _check_controller_host(variant: _Variant) -> None:
-    """As :func:`_check_build_host`, for the controller's sources."""
+def _stage_controller(
+    stage: Path, variant, fmi_version: str, included, starts: dict, csv_text, compiler
+) -> None:
+    """The controller FMU's files in ``stage``: sources, descriptions, resources, the binary."""
+    src = stage / "sources"
+    src.mkdir(parents=True)
+    for f in variant.sources + included:
+        shutil.copy2(FMU_SOURCE_DIR / f, src / f)
+    (src / CONFIG_HEADER).write_text(
+        render_controller_config_header(starts, fmi_version=fmi_version)
+    )
+    (src / BUILD_DESCRIPTION).write_text(render_controller_build_description(fmi_version))
+    (stage / "modelDescription.xml").write_text(
+        render_controller_model_description(starts, fmi_version=fmi_version)
+    )
+    if csv_text is not None:
+        (stage / "resources").mkdir()
+        (stage / "resources" / WAYPOINT_FILE).write_text(csv_text)
+    compile_sources(
+        src,
+        stage / variant.binary_dir / f"{CONTROLLER_IDENTIFIER}.so",
+        source_files=variant.sources,
+        compiler=compiler,
+    )
+
+
+def _check_controller_host(variant: _Variant, included: tuple) -> None:
+    """As :func:`_check_build_host`, for the controller's sources (``included``: its C files)."""
     if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise FmuError(
             f"build_controller_fmu builds binaries/linux64 only; this is "
             f"{sys.platform}/{platform.machine()}",
             function="build_controller_fmu",
         )
-    files = variant.sources + CONTROLLER_INCLUDED_FILES
+    files = variant.sources + included
     missing = [f for f in files if not (FMU_SOURCE_DIR / f).is_file()]
     missing += [f"include/{f}" for f in variant.headers if not (FMI_HEADER_DIR / f).is_file()]
     if missing:

@@ -354,7 +354,9 @@ def controller_settings(md, path: str | Path | None = None) -> tuple:
     -------
     (Robot, trajectory, dict)
         The robot (mm, rad), the trajectory object and the loop parameters
-        (names of :data:`tdcr_sys.parameters.BLOCK_PARAMS`).
+        (names of :data:`tdcr_sys.parameters.BLOCK_PARAMS`; an orientation
+        task's FMU also ``task`` and the orientation parameters, its
+        trajectory a ``PointAt`` or ``TurningPose``).
     """
     import tempfile
 
@@ -419,7 +421,25 @@ def controller_settings(md, path: str | Path | None = None) -> tuple:
             csv = Path(tmp) / WAYPOINT_FILE
             csv.write_bytes(zf.read(f"resources/{WAYPOINT_FILE}"))
             traj = WaypointTrajectory.from_csv(csv, end=end)
+    if "task" in s:
+        traj = _task_settings(s, vec, traj, params)
     return robot, traj, params
+
+
+def _task_settings(s: dict, vec, path, params: dict):
+    """An orientation task's parameters (into ``params``) and its trajectory on ``path``."""
+    from tdcr_sys.orientation_paths import PointAt, TurningPose
+    from tdcr_sys.parameters import TASKS
+
+    params["task"] = TASKS[s["task"]]
+    params["ko"] = (
+        np.reshape(vec("ko_matrix", 9), (3, 3)).tolist() if s["use_ko_matrix"] else s["ko"]
+    )
+    params["orientation_weight"] = s["orientation_weight"]
+    params["adaptive_damping"] = s["adaptive_damping"]
+    if s["orientation"] == 0:
+        return PointAt(path, tuple(vec("pointing_target", 3)))
+    return TurningPose(path, np.reshape(vec("rotation0", 9), (3, 3)), s["rate"])
 
 
 def controller_reference(robot: Robot, trajectory, params: dict):
@@ -437,28 +457,39 @@ def controller_reference(robot: Robot, trajectory, params: dict):
     Returns
     -------
     callable
-        ``f(t, p, psi, q) -> ndarray (42,)``: ``[q_dot, p_d, e, q_dot_cmd,
-        omega, hold]`` at time ``t`` (s), the controller FMU's outputs in
-        their order.
+        ``f(t, p, psi, q, rot=None) -> ndarray (42,)``: ``[q_dot, p_d, e,
+        q_dot_cmd, omega, hold]`` at time ``t`` (s), the controller FMU's
+        outputs in their order; for an orientation task (``params["task"]``)
+        the measured rotation ``rot`` (row-major) goes in and ``e_o`` and
+        ``dir_d`` or ``rot_d`` follow.
     """
     from tdcr_sys import blocks
-    from tdcr_sys.parameters import BLOCK_PARAMS, loop_parameters
+    from tdcr_sys.parameters import BLOCK_PARAMS, TASK_PARAMS, loop_parameters
 
-    full = {**loop_parameters(), **params}
-    traj = blocks.trajectory_block(trajectory)
-    ctrl = blocks.controller_block(kp=full["kp"])
+    task = params.get("task", "position")
+    full = {**loop_parameters(task), **{k: v for k, v in params.items() if k != "task"}}
+    traj = blocks.trajectory_block(trajectory, task=task)
+    ko = {"ko": full["ko"]} if task != "position" else {}
+    ctrl = blocks.controller_block(kp=full["kp"], task=task, **ko)
     ik_keys = ("k0", "psi0", "damping", "objective")
-    ik = blocks.ik_block(robot, **{k: full[k] for k in ik_keys})
+    ik_task = {k: full[k] for k in TASK_PARAMS["ik"]} if task != "position" else {}
+    ik = blocks.ik_block(robot, **{k: full[k] for k in ik_keys}, task=task, **ik_task)
     tmap = blocks.tendon_map_block(robot)
     motor = blocks.motor_block(robot, **{k: full[k] for k in BLOCK_PARAMS["motor"]})
+    nd = {"position": 0, "pointing": 3, "pose": 9}[task]
 
-    def outputs(t, p, psi, q):
+    def outputs(t, p, psi, q, rot=None):
         pv = traj.output(t, [], [])
-        c = ctrl.output(t, [], np.r_[pv, p])
-        psi_dot = ik.output(t, [], np.r_[c[:3], psi])
+        if task == "position":
+            c = ctrl.output(t, [], np.r_[pv, p])
+            psi_dot = ik.output(t, [], np.r_[c[:3], psi])
+        else:
+            c = ctrl.output(t, [], np.r_[pv, p, rot])
+            psi_dot = ik.output(t, [], np.r_[c[:3], c[6:9], psi])
         q_dot_cmd = tmap.output(t, [], np.r_[psi_dot, psi])
         m = motor.output(t, [], np.r_[q_dot_cmd, q])
-        return np.r_[m[:9], pv[:3], c[3:], q_dot_cmd, m[9:]]
+        head = np.r_[m[:9], pv[:3], c[3:6], q_dot_cmd, m[9:]]
+        return head if task == "position" else np.r_[head, c[9:12], pv[6 : 6 + nd]]
 
     return outputs
 
@@ -469,10 +500,7 @@ def _check_controller(
     """Simulate the controller FMU in both interfaces, its inputs held at a bent pose with a
     tip error (the measurement of _CHECK_PSI), against the Python blocks."""
 
-    from tdcr_sys.fmi.controller_description import (
-        CONTROLLER_INPUT_NAMES,
-        CONTROLLER_OUTPUT_NAMES,
-    )
+    from tdcr_sys.fmi.controller_description import controller_names
 
     try:
         robot, traj, params = controller_settings(md, path)
@@ -481,23 +509,17 @@ def _check_controller(
         report["problems"].append(f"cannot read the controller's settings: {exc}")
         report["ok"] = False
         return report
+    ins, outs, _ = controller_names(params.get("task", "position"))
     psi = np.array(_CHECK_PSI)
     p, q = robot.tip(psi) + np.array(_CHECK_TIP_ERROR), robot.tendon_lengths(psi)
-    inputs = np.r_[p, psi, q]
-    u = (p, psi)
+    # an orientation task's measured rotation: the pose's, a little off (an orientation error)
+    rot = None if len(ins) == 18 else robot.forward(psi + 0.02)[:3, :3].ravel()
+    inputs = np.r_[p, psi, q] if rot is None else np.r_[p, psi, q, rot]
     for mode in ("ModelExchange", "CoSimulation"):
         try:
-            res = _simulate_held(
-                unzipped,
-                mode,
-                CONTROLLER_INPUT_NAMES,
-                inputs,
-                CONTROLLER_OUTPUT_NAMES,
-                stop_time,
-                step,
-            )
-            got = np.array([res[n] for n in CONTROLLER_OUTPUT_NAMES]).T
-            want = np.array([ref(t, u[0], u[1], q) for t in res["time"]])
+            res = _simulate_held(unzipped, mode, ins, inputs, outs, stop_time, step)
+            got = np.array([res[n] for n in outs]).T
+            want = np.array([ref(t, p, psi, q, rot) for t in res["time"]])
             err = float(np.max(np.abs(got - want) / np.maximum(1.0, np.abs(want))))
             entry = {"ok": bool(err <= _CHECK_TOL), "steps": int(len(res) - 1), "max_error": err}
         except Exception as exc:  # a failing FMU is a report, not a crash

@@ -9,7 +9,10 @@ interface, where ``setTime`` gives it the exact time of the Python loop
 wraps one as a python-control block with the signal names of
 :data:`CONTROLLER_INPUT_SIGNALS` and :data:`CONTROLLER_OUTPUT_SIGNALS`, in
 place of the trajectory, controller, IK, tendon map and motor blocks of
-:func:`tdcr_sys.loop.closed_loop`.
+:func:`tdcr_sys.loop.closed_loop`.  A controller FMU of an orientation task
+(its ``task`` parameter, :mod:`tdcr_sys.fmi.controller_tasks`) also takes
+the measured tip rotation ``rot`` and outputs ``e_o`` and ``dir_d`` or
+``rot_d`` (:data:`TASK_SIGNALS`).
 
 .. warning::
    An FMU is a program: :class:`FmuController` loads the ``.so`` inside it
@@ -31,6 +34,7 @@ from tdcr_sys.fmi.controller_description import (
     CONTROLLER_IDENTIFIER,
     CONTROLLER_INPUT_NAMES,
     CONTROLLER_OUTPUT_NAMES,
+    controller_names,
 )
 from tdcr_sys.fmi.instance import FmuInstance, read_model_description
 from tdcr_sys.validation import check_number
@@ -41,15 +45,26 @@ __all__ = [
     "fmu_controller_block",
     "CONTROLLER_INPUT_SIGNALS",
     "CONTROLLER_OUTPUT_SIGNALS",
+    "TASK_SIGNALS",
 ]
 
 # The block's signals: the plant's outputs in, the loop's signals out.
 CONTROLLER_INPUT_SIGNALS = ("p", "psi", "q")
 CONTROLLER_OUTPUT_SIGNALS = ("q_dot", "p_d", "e", "q_dot_cmd", "omega", "hold")
+# what an orientation task's controller adds: (inputs, outputs)
+TASK_SIGNALS = {"pointing": (("rot",), ("e_o", "dir_d")), "pose": (("rot",), ("e_o", "rot_d"))}
 _SIZES = {"p": 3, "psi": 6, "q": 9, "q_dot": 9, "p_d": 3, "e": 3, "q_dot_cmd": 9}
-_SIZES.update(omega=9, hold=9)
-_N_IN = len(CONTROLLER_INPUT_NAMES)
-_N_OUT = len(CONTROLLER_OUTPUT_NAMES)
+_SIZES.update(omega=9, hold=9, rot=9, e_o=3, dir_d=3, rot_d=9)
+
+
+def _task_of(md) -> str:
+    """The task a controller FMU is built for: its ``task`` parameter's start (position: none)."""
+    from tdcr_sys.parameters import TASKS
+
+    for v in md.modelVariables:
+        if v.name == "task" and v.causality == "parameter":
+            return TASKS[int(v.start)]
+    return TASKS[0]
 
 
 def _read_description(path: Path):
@@ -61,7 +76,8 @@ def _read_description(path: Path):
             path=str(path),
         )
     names = {v.name for v in md.modelVariables}
-    missing = [n for n in CONTROLLER_INPUT_NAMES + CONTROLLER_OUTPUT_NAMES if n not in names]
+    ins, outs, _ = controller_names(_task_of(md))
+    missing = [n for n in ins + outs if n not in names]
     if missing:
         raise FmuError(f"{path} lacks the controller variables {missing[:3]}...", path=str(path))
     return md
@@ -93,6 +109,10 @@ class FmuController(FmuInstance):
         The FMU's last log messages with their FMI status (3 = error).
     fmi3 : bool
         The FMU is an FMI 3.0 FMU.
+    task : str
+        The task the FMU is built for (``"position"``, ``"pointing"`` or ``"pose"``).
+    input_names, output_names : tuple of str
+        Its inputs and outputs (FMI names), in the order :meth:`outputs` takes and returns them.
 
     Raises
     ------
@@ -120,6 +140,8 @@ class FmuController(FmuInstance):
     ):
         super().__init__(path)
         self._vars = {v.name: v for v in self._md.modelVariables}
+        self.task = _task_of(self._md)
+        self.input_names, self.output_names, _ = controller_names(self.task)
         try:
             self._open(instance_name)
             self.reset(parameters)
@@ -137,15 +159,12 @@ class FmuController(FmuInstance):
         self._instantiate()
         self._initialized = False
         vr = self._vars
-        self._in_vr = (ctypes.c_uint * _N_IN)(
-            *[vr[n].valueReference for n in CONTROLLER_INPUT_NAMES]
-        )
-        self._in_val = (ctypes.c_double * _N_IN)()
+        n_in, n_out = len(self.input_names), len(self.output_names)
+        self._in_vr = (ctypes.c_uint * n_in)(*[vr[n].valueReference for n in self.input_names])
+        self._in_val = (ctypes.c_double * n_in)()
         self._in_np = np.ctypeslib.as_array(self._in_val)
-        self._out_vr = (ctypes.c_uint * _N_OUT)(
-            *[vr[n].valueReference for n in CONTROLLER_OUTPUT_NAMES]
-        )
-        self._out_val = (ctypes.c_double * _N_OUT)()
+        self._out_vr = (ctypes.c_uint * n_out)(*[vr[n].valueReference for n in self.output_names])
+        self._out_val = (ctypes.c_double * n_out)()
         self._out_np = np.ctypeslib.as_array(self._out_val)
 
     def _set_parameters(self, parameters: dict) -> None:
@@ -194,7 +213,7 @@ class FmuController(FmuInstance):
                 f.newDiscreteStates()
             f.enterContinuousTimeMode()
 
-    def outputs(self, t: float, p, psi, q) -> np.ndarray:
+    def outputs(self, t: float, p, psi, q, rot=None) -> np.ndarray:
         """The outputs at time ``t`` (s) for the inputs ``p`` (mm), ``psi`` (rad), ``q`` (mm).
 
         Parameters
@@ -207,33 +226,51 @@ class FmuController(FmuInstance):
             Measured configuration, rad.
         q : array_like, shape (9,)
             Measured tendon lengths, mm.
+        rot : array_like, shape (9,), optional
+            Measured tip rotation, row-major (an orientation task's FMU only,
+            where it is needed).
 
         Returns
         -------
-        ndarray, shape (42,)
+        ndarray, shape (42,) (orientation tasks: 48 or 54)
             ``[q_dot (9, mm/s), p_d (3, mm), e (3, mm), q_dot_cmd (9, mm/s),
-            omega (9, rad/s), hold (9)]``, :data:`CONTROLLER_OUTPUT_NAMES` order.
+            omega (9, rad/s), hold (9)]``, :data:`CONTROLLER_OUTPUT_NAMES`
+            order; for an orientation task then ``e_o`` (3, rad) and
+            ``dir_d`` (3) or ``rot_d`` (9) (:attr:`output_names`).
 
         Raises
         ------
         FmuError
             If the FMU refuses (a non-finite input, an ended path); the
             message is the FMU's.
+        ParameterError
+            For ``rot`` missing with an orientation task's FMU, or given
+            with the position task's.
         """
         self._check_open()
+        if (rot is None) != (self.task == "position"):
+            raise ParameterError(
+                f"the controller FMU of task {self.task!r} "
+                + ("takes the measured tip rotation rot" if rot is None else "takes no rot"),
+                name="rot",
+                value=self.task,
+            )
         self._in_np[:3] = p
         self._in_np[3:9] = psi
-        self._in_np[9:] = q
+        self._in_np[9:18] = q
+        if rot is not None:
+            self._in_np[18:] = rot
+        n_in, n_out = len(self._in_np), len(self._out_np)
         f = self._fmu
         with self._fmi_errors(f"evaluation at t = {t} s"):
             if self.fmi3:
                 f.fmi3SetTime(f.component, float(t))
-                f.fmi3SetFloat64(f.component, self._in_vr, _N_IN, self._in_val, _N_IN)
-                f.fmi3GetFloat64(f.component, self._out_vr, _N_OUT, self._out_val, _N_OUT)
+                f.fmi3SetFloat64(f.component, self._in_vr, n_in, self._in_val, n_in)
+                f.fmi3GetFloat64(f.component, self._out_vr, n_out, self._out_val, n_out)
             else:
                 f.fmi2SetTime(f.component, float(t))
-                f.fmi2SetReal(f.component, self._in_vr, _N_IN, self._in_val)
-                f.fmi2GetReal(f.component, self._out_vr, _N_OUT, self._out_val)
+                f.fmi2SetReal(f.component, self._in_vr, n_in, self._in_val)
+                f.fmi2GetReal(f.component, self._out_vr, n_out, self._out_val)
         return self._out_np.copy()
 
 
@@ -248,7 +285,9 @@ class FmuControllerBlock(Block):
     ``q_dot[0..8]`` (mm/s), ``p_d[0..2]`` (mm), ``e[0..2]`` (mm),
     ``q_dot_cmd[0..8]`` (mm/s), ``omega[0..8]`` (rad/s), ``hold[0..8]``:
     at time ``t`` the FMU's outputs for the inputs at ``t``, as the five
-    Python blocks it replaces compute them.
+    Python blocks it replaces compute them.  An orientation task's FMU
+    also takes ``rot[0..8]`` and outputs ``e_o[0..2]`` (rad) and
+    ``dir_d[0..2]`` or ``rot_d[0..8]`` (:data:`TASK_SIGNALS`).
 
     Parameters
     ----------
@@ -273,18 +312,20 @@ class FmuControllerBlock(Block):
                 f"fmu must be an FmuController, got {type(fmu).__name__}", name="fmu", value=fmu
             )
         dt = check_number("dt", dt, 0.0, unit="s (0 = continuous time)")
+        ins, outs = TASK_SIGNALS.get(fmu.task, ((), ()))
         super().__init__(
             None,
             self._output,
-            inputs=_signals(CONTROLLER_INPUT_SIGNALS),
-            outputs=_signals(CONTROLLER_OUTPUT_SIGNALS),
+            inputs=_signals(CONTROLLER_INPUT_SIGNALS + ins),
+            outputs=_signals(CONTROLLER_OUTPUT_SIGNALS + outs),
             name=name,
             dt=dt if dt > 0 else 0,
         )
         self.fmu = fmu
 
     def _output(self, t, x, u, params):
-        return self.fmu.outputs(t, u[:3], u[3:9], u[9:]).tolist()
+        rot = None if self.fmu.task == "position" else u[18:27]
+        return self.fmu.outputs(t, u[:3], u[3:9], u[9:18], rot).tolist()
 
 
 def fmu_controller_block(

@@ -13,12 +13,19 @@ its outputs depend on the time and directly on its inputs.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from tdcr_sys.csources import check_layout
 from tdcr_sys.errors import FmuError, ParameterError
+from tdcr_sys.fmi.controller_tasks import (
+    TASK_INCLUDED_FILES,
+    _CBlock,
+    rotation_dependencies,
+    task_blocks,
+    task_of,
+    task_starts,
+)
 from tdcr_sys.fmi.description import (
     _UNIT_LINES,
     FMI_VERSIONS,
@@ -46,6 +53,8 @@ __all__ = [
     "SATURATION_CODES",
     "END_CODES",
     "check_controller_c_layout",
+    "controller_names",
+    "controller_included_files",
     "controller_start_values",
     "render_controller_model_description",
     "render_controller_config_header",
@@ -78,20 +87,6 @@ TRAJECTORY_KINDS = ("circle", "spiral", "point", "waypoints", "waypoint-file")
 OBJECTIVE_CODES = ("paper", "min-bending")
 SATURATION_CODES = ("clip", "scale")
 END_CODES = ("error", "hold")
-
-
-@dataclass(frozen=True)
-class _CBlock:
-    """One vector of controller FMU variables (consecutive value references)."""
-
-    macro: str  # suffix of the CVR_* macro in fmu/controller.h
-    base: str
-    size: int
-    causality: str
-    type: str  # "Real", "Integer" or "Boolean" (FMI 3: Float64, Int32, Boolean)
-    unit: str | None
-    description: str
-    bounds: tuple[int, int] | None = None  # Integer min, max
 
 
 _CTRL = (
@@ -204,14 +199,49 @@ def _cnames(block: _CBlock) -> list[str]:
     return [block.base] if block.size == 1 else [f"{block.base}[{i}]" for i in range(block.size)]
 
 
-def _controller_layout() -> list[tuple[str, int, _CBlock]]:
-    """(name, value reference, block) of every controller variable, in value-reference order."""
+def _controller_layout(task: str = "position") -> list[tuple[str, int, _CBlock]]:
+    """(name, value reference, block) of every controller variable, in value-reference order.
+
+    An orientation task's variables follow the position task's
+    (:func:`tdcr_sys.fmi.controller_tasks.task_blocks`).
+    """
     out, vr = [], 0
-    for block in _CTRL:
+    for block in _CTRL + task_blocks(task):
         for name in _cnames(block):
             out.append((name, vr, block))
             vr += 1
     return out
+
+
+def controller_names(task: str = "position") -> tuple:
+    """The input, output and parameter names of a task's controller FMU, in value-reference order.
+
+    Parameters
+    ----------
+    task : str, optional
+        One of :data:`tdcr_sys.parameters.TASKS`.
+
+    Returns
+    -------
+    (tuple, tuple, tuple)
+        Inputs, outputs, parameters; the FMI 3 time's value reference is
+        the number of all variables.
+    """
+    layout = _controller_layout(task)
+    return tuple(
+        tuple(n for n, _, b in layout if b.causality == c) for c in ("input", "output", "parameter")
+    )
+
+
+def controller_included_files(task: str = "position") -> tuple:
+    """The C files a task's controller FMU ships in ``sources/`` (included, not compiled).
+
+    Parameters
+    ----------
+    task : str, optional
+        One of :data:`tdcr_sys.parameters.TASKS`.
+    """
+    return CONTROLLER_INCLUDED_FILES + (() if task == "position" else TASK_INCLUDED_FILES)
 
 
 CONTROLLER_INPUT_NAMES = tuple(n for n, _, b in _controller_layout() if b.causality == "input")
@@ -220,6 +250,8 @@ CONTROLLER_PARAMETER_NAMES = tuple(
     n for n, _, b in _controller_layout() if b.causality == "parameter"
 )
 CONTROLLER_TIME_VALUE_REFERENCE = len(_controller_layout())
+# tdcr_sys.parameters.TASKS by code (fmu/orientation.h TDCR_TASK_*)
+TASKS_CODE = {"position": 0, "pointing": 1, "pose": 2}
 
 
 def check_controller_c_layout(controller_h: Path) -> None:
@@ -241,6 +273,11 @@ def check_controller_c_layout(controller_h: Path) -> None:
         expected[block.macro] = vr
         vr += block.size
     expected["COUNT"] = vr
+    # the orientation tasks' (the same value references for both: the one block
+    # whose size differs, the desired orientation, is last)
+    for block in task_blocks("pose"):
+        expected[block.macro] = vr
+        vr += block.size
     if found != expected:
         raise FmuError(
             f"value references in {controller_h.name} {found} differ from tdcr_sys.fmi's "
@@ -308,6 +345,7 @@ def controller_start_values(
     trajectory=None,
     disturbance: str = "none",
     waypoint_file: bool = False,
+    task: str = "position",
     **params,
 ) -> tuple[dict, str | None]:
     """Start values of every controller FMU variable for a loop's settings.
@@ -335,10 +373,16 @@ def controller_start_values(
         Put waypoints into ``resources/waypoints.csv`` (``trajectory`` = 4)
         instead of the parameter arrays; always so for more than
         :data:`MAX_WAYPOINTS` waypoints.
+    task : {"position", "pointing", "pose"}, optional
+        What the controller controls; an orientation task's FMU has the
+        variables of :mod:`tdcr_sys.fmi.controller_tasks` too, and its
+        trajectory (the scenario's, e.g. ``pointing-circle``) a desired
+        orientation.
     **params
         Loop parameters (``kp``, ``k0``, ``psi0``, ``damping``, ``objective``,
         ``omega_max``, ``pulley_radius``, ``dist_*``, ``compensation``,
-        ``hold``, ``saturation``).
+        ``hold``, ``saturation``; an orientation task's ``ko``,
+        ``orientation_weight``, ``adaptive_damping``).
 
     Returns
     -------
@@ -347,18 +391,30 @@ def controller_start_values(
         outputs; outputs have none), and the text of the waypoint resource
         file or None.
     """
-    from tdcr_sys.parameters import loop_parameters, validate_params
+    from tdcr_sys.orientation_paths import position_path
+    from tdcr_sys.parameters import loop_parameters, orientation_task, validate_params
     from tdcr_sys.scenarios import disturbance_params, get_scenario
 
     robot = check_layout(robot, needs="the FMU")
+    oriented = orientation_task(task)
     scen = get_scenario(scenario)
     dist = disturbance_params(disturbance, robot.n_segments, robot.tendons_per_segment)
     merged = validate_params({"dist_frequency": scen.dist_frequency, **dist, **params}, robot)
-    full = {**loop_parameters(), **merged}
-    path, csv_text = _trajectory_starts(
-        scen.trajectory if trajectory is None else trajectory, waypoint_file
-    )
-    return _starts(robot, full, path), csv_text
+    full = {**loop_parameters(task), **merged}
+    if not oriented and set(full) - set(loop_parameters()):
+        extra = sorted(set(full) - set(loop_parameters()))
+        raise ParameterError(
+            f"{', '.join(extra)} apply to the orientation tasks' controller FMU (task "
+            "'pointing' or 'pose'), not to task 'position'",
+            name=extra[0],
+            value=full[extra[0]],
+        )
+    traj = scen.trajectory if trajectory is None else trajectory
+    path, csv_text = _trajectory_starts(position_path(traj) if oriented else traj, waypoint_file)
+    starts = _starts(robot, full, path)
+    if oriented:
+        starts.update(task_starts(task, traj, full, robot))
+    return starts, csv_text
 
 
 def _starts(robot: Robot, full: dict, path: dict) -> dict:
@@ -436,23 +492,38 @@ _CTRL_DESCRIPTION = (
 )
 
 
-def _ctrl_dependencies(index: dict[str, int]) -> list[tuple[int, list[int]]]:
+def _description(task: str) -> str:
+    if task == "position":
+        return _CTRL_DESCRIPTION
+    what = "direction" if task == "pointing" else "frame"
+    return (
+        f"Controller of a 3-segment tendon-driven continuum robot, task {task} (tip position "
+        f"and {what}: trajectory, P controller, task IK, tendon map, motor): inputs p, psi, q, "
+        "rot; outputs q_dot and the loop signals (mm, rad, s); direct feedthrough, no state"
+    )
+
+
+def _ctrl_dependencies(index: dict[str, int], task: str) -> list[tuple[int, list[int]]]:
     """(output, the inputs it depends on) for every controller output."""
     p = [index[f"p[{i}]"] for i in range(3)]
     psi = [index[f"psi[{i}]"] for i in range(6)]
+    # an orientation task's IK also follows w_cmd, of the measured rotation
+    rot = [] if task == "position" else [index[f"rot[{i}]"] for i in rotation_dependencies(task)]
     out = []
-    for name, _, block in _controller_layout():
+    for name, _, block in _controller_layout(task):
         if block.causality != "output":
             continue
         i = int(name[name.index("[") + 1 : -1])
-        if block.base == "p_d":
+        if block.base in ("p_d", "dir_d", "rot_d"):
             deps = []
         elif block.base == "e":
             deps = [p[i]]
+        elif block.base == "e_o":
+            deps = rot
         elif block.base == "q_dot_cmd":
-            deps = p + psi
+            deps = p + psi + rot
         else:  # q_dot, omega, hold: the motor also looks at its own tendon's length
-            deps = p + psi + [index[f"q[{i}]"]]
+            deps = p + psi + rot + [index[f"q[{i}]"]]
         out.append((index[name], sorted(deps)))
     return out
 
@@ -517,7 +588,8 @@ _CTRL_EXPERIMENT = '  <DefaultExperiment startTime="0" stopTime="30" stepSize="0
 
 
 def _render_controller_xml2(starts: dict, guid: str) -> str:
-    layout = _controller_layout()
+    task = task_of(starts)
+    layout = _controller_layout(task)
     index = {name: i + 1 for i, (name, _, _) in enumerate(layout)}
     ident = CONTROLLER_IDENTIFIER
     lines = [
@@ -526,7 +598,7 @@ def _render_controller_xml2(starts: dict, guid: str) -> str:
         '  fmiVersion="2.0"',
         f'  modelName="{ident}"',
         f'  guid="{guid}"',
-        f"  description={quoteattr(_CTRL_DESCRIPTION)}",
+        f"  description={quoteattr(_description(task))}",
         '  generationTool="tdcr_sys"',
         '  variableNamingConvention="structured"',
         '  numberOfEventIndicators="0">',
@@ -542,7 +614,7 @@ def _render_controller_xml2(starts: dict, guid: str) -> str:
         lines.append(f"      <{block.type} {_ctrl_type_attrs(name, block, starts, False)}/>")
         lines.append("    </ScalarVariable>")
     lines += ["  </ModelVariables>", "", "  <ModelStructure>", "    <Outputs>"]
-    deps = _ctrl_dependencies(index)
+    deps = _ctrl_dependencies(index, task)
     for unknown, d in deps:
         kinds = " ".join(["dependent"] * len(d))
         lines.append(
@@ -557,7 +629,8 @@ def _render_controller_xml2(starts: dict, guid: str) -> str:
 
 
 def _render_controller_xml3(starts: dict, token: str) -> str:
-    layout = _controller_layout()
+    task = task_of(starts)
+    layout = _controller_layout(task)
     vrs = {name: vr for name, vr, _ in layout}
     ident = CONTROLLER_IDENTIFIER
     lines = [
@@ -566,7 +639,7 @@ def _render_controller_xml3(starts: dict, token: str) -> str:
         '  fmiVersion="3.0"',
         f'  modelName="{ident}"',
         f'  instantiationToken="{token}"',
-        f"  description={quoteattr(_CTRL_DESCRIPTION)}",
+        f"  description={quoteattr(_description(task))}",
         '  generationTool="tdcr_sys"',
         '  variableNamingConvention="structured">',
         "",
@@ -574,7 +647,7 @@ def _render_controller_xml3(starts: dict, token: str) -> str:
     lines += interface_lines(ident, "3.0")
     lines += _ctrl_units() + list(_CTRL_LOG) + [_CTRL_EXPERIMENT, "", "  <ModelVariables>"]
     lines += [
-        f'    <Float64 name="time" valueReference="{CONTROLLER_TIME_VALUE_REFERENCE}" '
+        f'    <Float64 name="time" valueReference="{len(layout)}" '
         'causality="independent" variability="continuous" unit="s"',
         '      description="simulation time"/>',
     ]
@@ -585,7 +658,7 @@ def _render_controller_xml3(starts: dict, token: str) -> str:
         lines.append(f"    <{tag3[block.type]} {attrs}{' ' + extra if extra else ''}")
         lines.append(f"      description={quoteattr(_ctrl_description(name, block))}/>")
     lines += ["  </ModelVariables>", "", "  <ModelStructure>"]
-    deps = _ctrl_dependencies(vrs)
+    deps = _ctrl_dependencies(vrs, task)
     for unknown, d in deps:
         kinds = " ".join(["dependent"] * len(d))
         lines.append(
@@ -640,8 +713,9 @@ def render_controller_config_header(starts: dict, fmi_version: str = "2.0") -> s
     """
     xml = render_controller_model_description(starts, fmi_version=fmi_version)
     guid = re.search(r'(?:guid|instantiationToken)="([^"]+)"', xml).group(1)
+    task = task_of(starts)
     fields = []
-    for block in _CTRL:
+    for block in _CTRL + task_blocks(task):
         if block.causality != "parameter":
             continue
         values = [starts[n] for n in _cnames(block)]
@@ -667,11 +741,23 @@ def render_controller_config_header(starts: dict, fmi_version: str = "2.0") -> s
             f"#define TDCR_CTRL_START_P {arr('p', 3)}",
             f"#define TDCR_CTRL_START_PSI {arr('psi', 6)}",
             f"#define TDCR_CTRL_START_Q {arr('q', 9)}",
+            *_task_defines(task, starts, arr),
             "",
             "#endif /* TDCR_CONFIG_H */",
             "",
         ]
     )
+
+
+def _task_defines(task: str, starts: dict, arr) -> list[str]:
+    """The config header's lines of an orientation task (none for the position task)."""
+    if task == "position":
+        return []
+    return [
+        f"#define TDCR_CTRL_TASK {TASKS_CODE[task]}",
+        f"#define TDCR_CTRL_NDESIRED {3 if task == 'pointing' else 9}",
+        f"#define TDCR_CTRL_START_ROT {arr('rot', 9)}",
+    ]
 
 
 def render_controller_build_description(fmi_version: str = "3.0") -> str:

@@ -403,6 +403,27 @@ def loop_blocks_chain(sys):
     return outputs
 
 
+def task_blocks_chain(sys):
+    """``f(t, p, psi, q, rot)``: the five controller-side blocks of an orientation task's loop.
+
+    The outputs in the task controller FMU's order ``[q_dot, p_d, e, q_dot_cmd, omega,
+    hold, e_o, dir_d or rot_d]``, each block evaluated with the loop's own parameters.
+    """
+    named = {s.name: s for s in sys.syslist}
+    par = sys.params
+    nd = 3 if sys.task == "pointing" else 9
+
+    def outputs(t, p, psi, q, rot):
+        pv = named["trajectory"].output(t, [], [], params=par)
+        c = named["controller"].output(t, [], np.r_[pv, p, rot], params=par)
+        psi_dot = named["ik"].output(t, [], np.r_[c[:3], c[6:9], psi], params=par)
+        qdc = named["tendon_map"].output(t, [], np.r_[psi_dot, psi], params=par)
+        m = named["motor"].output(t, [], np.r_[qdc, q], params=par)
+        return np.r_[m[:9], pv[:3], c[3:6], qdc, m[9:], c[9:12], pv[6 : 6 + nd]]
+
+    return outputs
+
+
 def waypoint_file_fmu(version: str, factory) -> Path:
     """The controller FMU whose path is resources/waypoints.csv: (0, 1, 2) s, end=error."""
     from tdcr_sys.scenarios import WaypointTrajectory
