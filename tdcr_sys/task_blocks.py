@@ -123,6 +123,7 @@ def trajectory_block(trajectory, task: str, dt: float = 0, name: str = "trajecto
         inputs=[],
         outputs=signal("p_d", 3) + signal("v_d", 3) + signal(sig, size) + signal("w_d", 3),
         name=name,
+        caption=f"desired path and tip {'direction' if task == 'pointing' else 'frame'}",
         **dt_kw(dt),
     )
 
@@ -193,6 +194,7 @@ def controller_block(
         outputs=signal("v_cmd", 3) + signal("e", 3) + signal("w_cmd", 3) + signal("e_o", 3),
         params={"kp": kp, "ko": ko},
         name=name,
+        caption="P + feed-forward, position and orientation",
         **dt_kw(dt),
     )
 
@@ -459,5 +461,7 @@ def ik_block(
             "adaptive_damping": adaptive_damping,
         },
         name=name,
+        caption="task IK, damped near singularities"
+        + (", null space" if pointing else " (square)"),
         **dt_kw(dt),
     )

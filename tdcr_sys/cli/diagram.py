@@ -31,6 +31,16 @@ def register(subparsers) -> None:
         action="store_true",
         help="overwrite diagram files in --out that differ from the model",
     )
+    from tdcr_sys.parameters import TASKS
+
+    p.add_argument(
+        "--task",
+        choices=TASKS,
+        default="position",
+        help="the loop of this task: position (the three diagrams of the paper's loop, "
+        "default), or pointing or pose (one more diagram, fig3_loop_<task>, of the "
+        "orientation task's loop; not with --check)",
+    )
     mode = p.add_mutually_exclusive_group()
     mode.add_argument(
         "--table",
@@ -61,8 +71,17 @@ def run(args) -> int:
     from tdcr_sys import diagram
 
     if args.table:
-        print(diagram.connection_table(diagram.wiring(diagram.loop_system())), end="")
+        loop = diagram.loop_system(task=args.task)
+        print(diagram.connection_table(diagram.wiring(loop)), end="")
         return 0
+    if args.check and args.task != "position":
+        from tdcr_sys.errors import ParameterError
+
+        raise ParameterError(
+            "--check compares the committed diagrams of the paper's loop; --task draws "
+            "another loop",
+            name="--task",
+        )
     if args.check:
         stale = diagram.stale_files(args.out)
         if stale:
@@ -73,6 +92,6 @@ def run(args) -> int:
             return 1
         print(f"{args.out}: every diagram matches the model")
         return 0
-    for path in diagram.write_diagrams(args.out, overwrite=args.force):
+    for path in diagram.write_diagrams(args.out, overwrite=args.force, task=args.task):
         print(path)
     return 0

@@ -3,7 +3,10 @@
 Three diagrams (:data:`DIAGRAM_NAMES`, drawn from the interconnects of
 :mod:`tdcr_sys.diagram.systems`) each give a DOT, a Mermaid, an SVG and a
 PNG file.  Every file is deterministic, so the committed ``diagrams/`` can
-be compared with the model byte for byte (:func:`stale_files`).
+be compared with the model byte for byte (:func:`stale_files`).  An
+orientation task's loop (``task="pointing"`` or ``"pose"``) is one more
+diagram, ``fig3_loop_<task>``, written on request (``tdcr-sys diagram
+--task pointing``).
 """
 
 from __future__ import annotations
@@ -24,20 +27,35 @@ __all__ = ["DIAGRAM_NAMES", "diagram_sources", "generate", "write_diagrams", "st
 DIAGRAM_NAMES = ("fig3_loop", "fig3_loop_fmu", "plant")
 
 
-def diagram_sources(dt: float = 1e-3) -> dict[str, str]:
+_TASK_TITLES = {
+    "pointing": "Fig. 3 for the pointing task: tip position and direction of the TDCR",
+    "pose": "Fig. 3 for the pose task: tip position and frame of the TDCR",
+}
+
+
+def diagram_sources(dt: float = 1e-3, task: str = "position") -> dict[str, str]:
     """DOT and Mermaid sources of the three diagrams, by file name.
 
     Parameters
     ----------
     dt : float, optional
         Sample time of the loop the diagrams are drawn from, s.
+    task : {"position", "pointing", "pose"}, optional
+        ``"position"``: the three of :data:`DIAGRAM_NAMES`; an orientation
+        task: its loop alone, ``fig3_loop_<task>``.
 
     Returns
     -------
     dict of str to str
-        ``{"fig3_loop.dot": ..., "fig3_loop.mmd": ..., ...}`` for
-        :data:`DIAGRAM_NAMES`.
+        ``{"fig3_loop.dot": ..., "fig3_loop.mmd": ..., ...}``.
     """
+    if task != "position":
+        w = wiring(loop_system(dt, task))
+        title = _TASK_TITLES[task]
+        return {
+            f"fig3_loop_{task}.dot": to_dot(w, title),
+            f"fig3_loop_{task}.mmd": to_mermaid(w, title),
+        }
     specs = (
         ("fig3_loop", loop_system(dt), "Fig. 3: closed-loop position control of the TDCR", ()),
         (
@@ -56,7 +74,9 @@ def diagram_sources(dt: float = 1e-3) -> dict[str, str]:
     return out
 
 
-def generate(dt: float = 1e-3, render_images: bool = True) -> dict[str, bytes]:
+def generate(
+    dt: float = 1e-3, render_images: bool = True, task: str = "position"
+) -> dict[str, bytes]:
     """Every file of ``diagrams/`` as bytes, by file name (DOT, Mermaid, SVG, PNG).
 
     Parameters
@@ -65,6 +85,8 @@ def generate(dt: float = 1e-3, render_images: bool = True) -> dict[str, bytes]:
         Sample time of the loop the diagrams are drawn from, s.
     render_images : bool, optional
         False leaves out SVG and PNG (no renderer needed).
+    task : {"position", "pointing", "pose"}, optional
+        Which loop's diagrams (:func:`diagram_sources`).
 
     Returns
     -------
@@ -72,7 +94,7 @@ def generate(dt: float = 1e-3, render_images: bool = True) -> dict[str, bytes]:
         Sorted by file name.
     """
     files = {}
-    for fname, text in diagram_sources(dt).items():
+    for fname, text in diagram_sources(dt, task).items():
         files[fname] = text.encode("utf-8")
         if render_images and fname.endswith(".dot"):
             stem = fname[: -len(".dot")]
@@ -81,7 +103,9 @@ def generate(dt: float = 1e-3, render_images: bool = True) -> dict[str, bytes]:
     return dict(sorted(files.items()))
 
 
-def write_diagrams(out_dir: str | Path = "diagrams", overwrite: bool = True) -> list[Path]:
+def write_diagrams(
+    out_dir: str | Path = "diagrams", overwrite: bool = True, task: str = "position"
+) -> list[Path]:
     """Write the generated files into a folder, each atomically.
 
     Parameters
@@ -92,6 +116,8 @@ def write_diagrams(out_dir: str | Path = "diagrams", overwrite: bool = True) -> 
         Whether existing files of the same names that differ from the model
         are replaced (True) or refused (False, before anything is written;
         a file that already holds the model's bytes is no overwrite).
+    task : {"position", "pointing", "pose"}, optional
+        Which loop's diagrams (:func:`diagram_sources`).
 
     Returns
     -------
@@ -103,7 +129,7 @@ def write_diagrams(out_dir: str | Path = "diagrams", overwrite: bool = True) -> 
     ResultsExistError
         If ``overwrite`` is False and a file would change.
     """
-    files = generate()  # first, so that a missing renderer leaves nothing half-written
+    files = generate(task=task)  # first, so that a missing renderer leaves nothing half-written
     out = Path(out_dir)
     if not overwrite:
         changed = [

@@ -37,15 +37,20 @@ FMU_FILE = "tdcr_plant.fmu"
 FMU_CAPTION = f"{FMU_FILE}, FMI 2.0 CoSimulation"
 
 
-def loop_system(dt: float = 1e-3) -> ct.InterconnectedSystem:
+def loop_system(dt: float = 1e-3, task: str = "position") -> ct.InterconnectedSystem:
     """The closed loop of Fig. 3 as :func:`tdcr_sys.loop.closed_loop` builds it.
 
     Parameters
     ----------
     dt : float, optional
         Sample time, s (0: continuous time; the wiring is the same).
+    task : {"position", "pointing", "pose"}, optional
+        What the loop controls; an orientation task's loop runs its
+        scenario (``pointing-circle``, ``pose-circle``).
     """
-    return closed_loop(dt=dt)
+    if task == "position":
+        return closed_loop(dt=dt)
+    return closed_loop(f"{task}-circle", dt=dt, task=task)
 
 
 def _plant_of(sys) -> ct.InputOutputSystem:

@@ -91,6 +91,12 @@ def _metric_value(name: str, v):
 def _extract_metrics(metrics: dict, names: list[str]) -> dict:
     out = {}
     for name in names:
+        if name not in DERIVED_METRICS and name not in metrics:
+            raise ParameterError(
+                f"the run has no metric {name!r}: the orientation metrics are those of "
+                "task 'pointing' or 'pose'",
+                name=name,
+            )
         v = DERIVED_METRICS[name](metrics) if name in DERIVED_METRICS else metrics[name]
         if isinstance(v, (list, tuple)):
             for i, a in enumerate(v):

@@ -76,9 +76,9 @@ import numpy as np
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
-from tdcr_sys.parameters import ENGINES, SOLVERS, loop_parameters
+from tdcr_sys.parameters import ENGINES, SOLVERS, parameter_names
 from tdcr_sys.robot import ROBOT_FIELDS, Robot
-from tdcr_sys.scenarios import DISTURBANCES, SCENARIOS
+from tdcr_sys.scenarios import DISTURBANCES, ORIENTATION_SCENARIOS, SCENARIOS, get_scenario
 from tdcr_sys.study.keys import canonical_json, case_key
 from tdcr_sys.study.sampling import Choice, in_context, parse_distribution, parse_sweep_values
 from tdcr_sys.validation import check_choice, check_integer, check_number
@@ -165,7 +165,10 @@ HIGHER_IS_BETTER = frozenset({"min_tendon_margin_mm", "tendon_margin_mm"})
 TIMING_COLUMNS = ("wall_time_s", "elapsed_s")
 
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
-_PARAM_NAMES = frozenset(loop_parameters()) | frozenset(ROBOT_FIELDS)
+# every block parameter (the orientation tasks' and ``task`` too) and robot field
+_PARAM_NAMES = frozenset(parameter_names()) | frozenset(ROBOT_FIELDS)
+# the scenarios a study runs: the paper's and the orientation tasks'
+_SCENARIOS = {**SCENARIOS, **ORIENTATION_SCENARIOS}
 _TOP_KEYS = ("name", "description", "metrics", "base", "sweep", "sample", "run")
 
 
@@ -267,7 +270,7 @@ class Case:
 
 
 def _trajectory_fields(scenario: str) -> list[str]:
-    return [f.name for f in dataclasses.fields(SCENARIOS[scenario].trajectory)]
+    return [f.name for f in dataclasses.fields(get_scenario(scenario).trajectory)]
 
 
 def _n_config(base_params: dict) -> int:
@@ -313,9 +316,14 @@ def _check_metrics(metrics) -> list[str]:
     metrics = list(metrics)
     if not metrics:
         raise _error("metrics", "needs at least one metric", metrics)
+    from tdcr_sys.recording import settling_keys
     from tdcr_sys.simulate import SUMMARY_KEYS
 
-    known = list(dict.fromkeys(METRIC_KEYS + tuple(SUMMARY_KEYS) + tuple(DERIVED_METRICS)))
+    # the orientation tasks' metrics too (a run of the position task has none of them)
+    orientation = settling_keys("orientation", "deg")
+    known = list(
+        dict.fromkeys(METRIC_KEYS + tuple(SUMMARY_KEYS) + tuple(DERIVED_METRICS) + orientation)
+    )
     for i, m in enumerate(metrics):
         _check_known(f"metrics[{i}]", "metric", m, known)
     if len(set(metrics)) != len(metrics):
@@ -467,7 +475,7 @@ class Study:
     def _validate_choices(self):
         """Scenario, disturbance and solver: in [base], in a sweep or in a sampled choice."""
         for fld, what, allowed in (
-            ("scenario", "scenario", SCENARIOS),
+            ("scenario", "scenario", _SCENARIOS),
             ("disturbance", "disturbance", DISTURBANCES),
             ("solver", "solver", SOLVERS),
         ):
@@ -493,7 +501,7 @@ class Study:
         if name.startswith("trajectory."):
             fld = name.split(".", 1)[1]
             for scen in scenarios:
-                if scen in SCENARIOS and fld not in _trajectory_fields(scen):
+                if scen in _SCENARIOS and fld not in _trajectory_fields(scen):
                     raise _error(
                         key,
                         f"the {scen} trajectory has no field {fld!r}; "
@@ -615,8 +623,8 @@ class Study:
                 spec["psi_s"] = vec
             else:
                 params[name] = vec
-        if spec["duration"] is None and spec["scenario"] in SCENARIOS:
-            spec["duration"] = SCENARIOS[spec["scenario"]].duration
+        if spec["duration"] is None and spec["scenario"] in _SCENARIOS:
+            spec["duration"] = _SCENARIOS[spec["scenario"]].duration
         spec["params"] = dict(sorted(params.items()))
         return spec
 
