@@ -205,6 +205,54 @@ def runs() -> dict:
     return out
 
 
+def orientation() -> dict:
+    """The orientation tasks: the two scenarios (compiled engine) and their stability analyses."""
+    from tdcr_sys import simulate
+    from tdcr_sys.stability import analyze
+
+    keys = (
+        "settling_time_s",
+        "max_error_after_settling_mm",
+        "orientation_settling_time_s",
+        "max_orientation_error_after_settling_deg",
+        "max_orientation_error_deg",
+        "max_motor_speed_rad_s",
+        "max_tendon_limit_violation_mm",
+    )
+    out = {"runs": {}, "analyses": {}}
+    for task in ("pointing", "pose"):
+        res = simulate(f"{task}-circle", task=task, engine="compiled")
+        out["runs"][task] = {k: res.metrics[k] for k in keys}
+        out["runs"][task]["pointing_target_mm"] = res.params["pointing_target_mm"]
+        out["runs"][task]["initial_error_deg"] = float(res.metrics["max_orientation_error_deg"])
+    starts = {"pointing": None, "pose": ORIENTATION_POSE_START}
+    for task, start in starts.items():
+        an = analyze(task=task, ko=ORIENTATION_KO, psi_start=start)
+        disc = analyze(equilibrium=an.equilibrium, dt=1e-3)
+        entry = {
+            kind: [[float(z.real), float(z.imag)] for z in an.eigenvalues_of(kind)]
+            for kind in ("task", "orientation", "null", "common")
+        }
+        entry["stable"] = bool(an.stable and disc.stable)
+        entry["gain_limits"] = disc.gain_limits
+        entry["worst_orientation_deg"] = an.saturation["worst_orientation_deg"]
+        entry["min_singular_value"] = float(an.equilibrium.jacobian_singular_values[-1])
+        out["analyses"][task] = entry
+    damped = analyze(task="pose", ko=ORIENTATION_KO)
+    out["pose_from_straight_min_singular_value"] = float(
+        damped.equilibrium.jacobian_singular_values[-1]
+    )
+    out["pose_from_straight_damped"] = "damping acts" in damped.verdict
+    out["ko"] = ORIENTATION_KO
+    return out
+
+
+# the stability guide's orientation examples: Ko unlike Kp, and the pose's start
+# (from straight the pose search settles with segment 3 nearly straight)
+ORIENTATION_KO = 20.0
+ORIENTATION_POSE_START = (1.0, 0.5, 1.0, -1.0, 1.0, 2.0)
+
+
 def _study_rows(name: str) -> tuple[list, object]:
     from tdcr_sys.study import load_results, load_study, run_study
 
@@ -453,6 +501,7 @@ GROUPS = {
     "frequency": measure_stability.frequency,
     "disturbance": measure_stability.disturbance,
     "robustness": measure_stability.robustness,
+    "orientation": orientation,
 }
 # longest first, so that two workers finish together; speed runs alone, after them
 ORDER = (
@@ -463,6 +512,7 @@ ORDER = (
     "frequency",
     "studies",
     "runs",
+    "orientation",
     "fmu",
 )
 UNCACHED = ("speed",)

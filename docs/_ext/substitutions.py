@@ -189,6 +189,53 @@ def _studies(d: dict) -> dict:
     return out
 
 
+def _eig_group(values) -> str:
+    """Real eigenvalues as the guides write them: ``-30 (x3)``, ``-2.048``, ``0`` (round-off)."""
+    scale = max(1.0, max(abs(v[0]) for v in values))
+    texts = ["0" if abs(v[0]) < 1e-9 * scale else f"{v[0]:.4g}" for v in values]
+    out = []
+    for t in texts:
+        if out and out[-1][0] == t:
+            out[-1][1] += 1
+        else:
+            out.append([t, 1])
+    return ", ".join(t if n == 1 else f"{t} (x{n})" for t, n in out)
+
+
+def _orientation(d: dict) -> dict:
+    out = {}
+    for task, m in d["runs"].items():
+        out[f"{task}_settling"] = seconds(m["settling_time_s"])
+        out[f"{task}_orientation_settling"] = seconds(m["orientation_settling_time_s"])
+        # below the bound by definition: three digits, so that 0.997 does not read as 1.00
+        out[f"{task}_after_settling"] = mm(m["max_error_after_settling_mm"], 3)
+        deg = m["max_orientation_error_after_settling_deg"]
+        out[f"{task}_orientation_after_settling"] = f"{sig(deg, 3)}°"
+        out[f"{task}_initial_deg"] = f"{sig(m['initial_error_deg'], 3)}°"
+        out[f"{task}_target"] = "(" + ", ".join(f"{x:g}" for x in m["pointing_target_mm"]) + ")"
+        out[f"{task}_limits"] = (
+            "no tendon leaves its limits"
+            if m["max_tendon_limit_violation_mm"] == 0
+            else f"tendons leave their limits by up to {mm(m['max_tendon_limit_violation_mm'])}"
+        )
+    for task, a in d["analyses"].items():
+        for kind in ("task", "orientation", "null", "common"):
+            out[f"{task}_{kind}_modes"] = _eig_group(a[kind]) if a[kind] else "none"
+        g = a["gain_limits"]
+        out[f"{task}_kp_limit"] = f"{fixed(g['kp_dt'], 6)}"
+        out[f"{task}_ko_limit"] = f"{fixed(g['ko_dt'], 6)}"
+        out[f"{task}_worst_deg"] = f"{sig(a['worst_orientation_deg'], 3)}°"
+        out[f"{task}_verdict"] = "stable" if a["stable"] else "not stable"
+    out["pose_straight_sv"] = f"{sig(d['pose_from_straight_min_singular_value'], 3)} mm/rad"
+    out["pose_straight_damped"] = (
+        "the IK's adaptive damping acts there"
+        if d["pose_from_straight_damped"]
+        else "the IK's damping does not act there"
+    )
+    out["orientation_ko"] = f"{d['ko']:g}"
+    return out
+
+
 # -- entry point --------------------------------------------------------------------------------
 
 
@@ -211,6 +258,7 @@ def substitutions(data: dict) -> dict:
     makers = {
         "runs": _runs,
         "studies": _studies,
+        "orientation": _orientation,
         "stability": stab.stability,
         "frequency": stab.frequency,
         "disturbance": stab.disturbance,

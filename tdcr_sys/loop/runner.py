@@ -46,7 +46,7 @@ TOLERANCES = {"rtol": 1e-8, "atol": 1e-11}
 
 
 def chunks(steps: int, dt: float, size: int = CHUNK_STEPS, start: int = 0):
-    """``(first index, times)`` of the chunks of steps ``start .. steps``: ``t_i = i dt``.
+    """``(first index, times)`` of the chunks of the steps ``start`` to ``steps``: ``t_i = i dt``.
 
     Parameters
     ----------
@@ -76,7 +76,7 @@ def run(
     chunk: int | None = None,
     progress: bool = False,
 ) -> RunEnd:
-    """Run ``loop`` from ``x0`` over steps ``0 .. steps`` into ``recorder``.
+    """Run ``loop`` from ``x0`` over the steps 0 to ``steps`` into ``recorder``.
 
     Parameters
     ----------

@@ -44,6 +44,27 @@ def test_whole_paper_runs_equal_the_python_engine(scenario, disturbance):
     assert got.metrics["wall_time_s"] < ref.metrics["wall_time_s"] / 5
 
 
+# the orientation tasks' whole scenarios (30 s): the C blocks of fmu/orientation.c
+ORIENTATION_RUNS = [("pointing-circle", "pointing"), ("pose-circle", "pose")]
+
+
+@pytest.mark.parametrize("scenario, task", ORIENTATION_RUNS)
+def test_whole_orientation_runs_equal_the_python_engine(scenario, task):
+    """Tip within 1e-9 mm and the orientation error within 1e-9 rad at every step of the
+    30 s runs; every metric (the orientation's in degrees too) equal."""
+    ref = run(scenario, task=task)
+    got = simulate(scenario, dt=DT, engine="compiled", task=task)
+    np.testing.assert_array_equal(got.time, ref.time)
+    assert np.max(np.abs(got.outputs["p"] - ref.outputs["p"])) <= TIP_TOL
+    assert np.max(np.abs(got.outputs["e_o"] - ref.outputs["e_o"])) <= 1e-9
+    for key in ("psi", "q", "q_dot", "rot", "dir_d" if task == "pointing" else "rot_d"):
+        np.testing.assert_allclose(got.outputs[key], ref.outputs[key], rtol=0, atol=1e-9)
+    assert ref.metrics["orientation_settling_time_s"] is not None
+    for key, val in ref.metrics.items():
+        if key != "wall_time_s":
+            assert got.metrics[key] == (val if val is None else pytest.approx(val, rel=1e-9)), key
+
+
 # the paper's experiments with the other disturbances, objective and saturation,
 # over their first 5 s from straight (the whole undisturbed runs are above)
 OPTION_RUNS = [
