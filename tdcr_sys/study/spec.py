@@ -165,10 +165,8 @@ HIGHER_IS_BETTER = frozenset({"min_tendon_margin_mm", "tendon_margin_mm"})
 TIMING_COLUMNS = ("wall_time_s", "elapsed_s")
 
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
-# every block parameter (the orientation tasks' and ``task`` too) and robot field
-_PARAM_NAMES = frozenset(parameter_names()) | frozenset(ROBOT_FIELDS)
-# the scenarios a study runs: the paper's and the orientation tasks'
-_SCENARIOS = {**SCENARIOS, **ORIENTATION_SCENARIOS}
+_PARAM_NAMES = frozenset(parameter_names()) | frozenset(ROBOT_FIELDS)  # task's too
+_SCENARIOS = {**SCENARIOS, **ORIENTATION_SCENARIOS}  # the paper's and the orientation tasks'
 _TOP_KEYS = ("name", "description", "metrics", "base", "sweep", "sample", "run")
 
 
@@ -320,10 +318,8 @@ def _check_metrics(metrics) -> list[str]:
     from tdcr_sys.simulate import SUMMARY_KEYS
 
     # the orientation tasks' metrics too (a run of the position task has none of them)
-    orientation = settling_keys("orientation", "deg")
-    known = list(
-        dict.fromkeys(METRIC_KEYS + tuple(SUMMARY_KEYS) + tuple(DERIVED_METRICS) + orientation)
-    )
+    known = METRIC_KEYS + tuple(SUMMARY_KEYS) + tuple(DERIVED_METRICS)
+    known = list(dict.fromkeys(known + settling_keys("orientation", "deg")))
     for i, m in enumerate(metrics):
         _check_known(f"metrics[{i}]", "metric", m, known)
     if len(set(metrics)) != len(metrics):
