@@ -30,8 +30,8 @@ def format_metrics(metrics: dict) -> str:
         elif isinstance(val, float):
             val = f"{val:.6g}"
         elif val is None:
-            # only the settling time can be "never"; the others are undefined then
-            val = "never" if key == "settling_time_s" else "n/a"
+            # only a settling time can be "never"; the others are undefined then
+            val = "never" if key.endswith("settling_time_s") else "n/a"
         rows.append((key, str(val)))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)

@@ -225,3 +225,13 @@ def test_position_metrics_are_unchanged_by_the_orientation_code():
     m = compute_metrics(t, sig, Robot(), {"omega_max": 0.5})
     assert list(m)[:6] == list(settling_keys())
     assert list(m)[6] == "max_tendon_limit_violation_mm"
+
+
+def test_an_orientation_that_never_settles_is_printed_so():
+    from tdcr_sys.run_report import format_metrics
+
+    text = format_metrics(
+        {"orientation_settling_time_s": None, "max_orientation_error_after_settling_deg": None}
+    )
+    assert "orientation_settling_time_s               never" in text
+    assert text.rstrip().endswith("n/a")
