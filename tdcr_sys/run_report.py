@@ -30,8 +30,8 @@ def format_metrics(metrics: dict) -> str:
         elif isinstance(val, float):
             val = f"{val:.6g}"
         elif val is None:
-            # only the settling time can be "never"; the others are undefined then
-            val = "never" if key == "settling_time_s" else "n/a"
+            # only a settling time can be "never"; the others are undefined then
+            val = "never" if key.endswith("settling_time_s") else "n/a"
         rows.append((key, str(val)))
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
@@ -61,6 +61,7 @@ def format_run(result, plant: str | None = None, prefix: str = "") -> str:
         f"{p['solver']}, dt = {p['dt']} s"
         + ("" if plant is None else f", plant = {plant}")
         + ("" if engine == "fast" else f", engine {engine}")
+        + (f", task {p['task']}" if p.get("task", "position") != "position" else "")
         + ")"
     )
     return head + "\n" + format_metrics(result.metrics)
