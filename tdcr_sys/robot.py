@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.validation import check_array, check_integer, check_names, check_number
+from tdcr_sys.validation import check_array, check_bool, check_integer, check_names, check_number
 
 __all__ = [
     "Robot",
@@ -56,6 +56,7 @@ ROBOT_FIELDS = (
     "segment_offset",
     "hole_angles",
     "theta_max",
+    "shared_holes",
 )
 
 
@@ -285,6 +286,10 @@ class Robot:
         ``2*pi``.
     theta_max : float, optional
         Bending limit, rad, in (0, pi].  Default pi.
+    shared_holes : bool, optional
+        Let tendons of different segments sit at the same hole angle (each
+        segment's own angles stay distinct), as in robots whose segments
+        repeat one hole pattern.  Default False: all ``n*m`` angles distinct.
     """
 
     segment_lengths: tuple = (50.0, 50.0, 50.0)
@@ -296,6 +301,7 @@ class Robot:
     segment_offset: float | None = field(default=None, compare=False)
     hole_angles: tuple | None = field(default=None, compare=False)
     theta_max: float = math.pi
+    shared_holes: bool = False
     _gamma: tuple = field(init=False, repr=False)
     _solve: tuple = field(init=False, repr=False, compare=False)
     _hole_cs: tuple = field(init=False, repr=False, compare=False)
@@ -333,16 +339,21 @@ class Robot:
             k = np.arange(n)[:, None]
             j = np.arange(m)[None, :]
             gamma = 2.0 * math.pi * j / m + k * off
-        wrapped = np.sort(np.mod(gamma.ravel(), 2.0 * math.pi))
-        gaps = np.diff(np.concatenate([wrapped, wrapped[:1] + 2.0 * math.pi]))
-        if np.min(gaps) < 1e-9:
-            raise ParameterError(
-                "hole angles (hole_angles, or segment_offset with the m-fold pattern) must be "
-                "distinct modulo 2*pi (two tendons cannot share a hole); "
-                f"got gamma = {np.round(gamma, 6).tolist()} rad",
-                name="hole_angles",
-                value=gamma.tolist(),
-            )
+        shared = check_bool("shared_holes", self.shared_holes)
+        object.__setattr__(self, "shared_holes", shared)
+        groups = gamma if shared else gamma.reshape(1, -1)
+        for row in groups:
+            wrapped = np.sort(np.mod(row, 2.0 * math.pi))
+            gaps = np.diff(np.concatenate([wrapped, wrapped[:1] + 2.0 * math.pi]))
+            if np.min(gaps) < 1e-9:
+                within = "within each segment " if shared else ""
+                raise ParameterError(
+                    "hole angles (hole_angles, or segment_offset with the m-fold pattern) must "
+                    f"be distinct modulo 2*pi {within}(two tendons cannot share a hole); "
+                    f"got gamma = {np.round(gamma, 6).tolist()} rad",
+                    name="hole_angles",
+                    value=gamma.tolist(),
+                )
         if self.hole_angles is not None:
             object.__setattr__(self, "hole_angles", tuple(tuple(map(float, r)) for r in gamma))
         object.__setattr__(self, "_gamma", tuple(tuple(float(g) for g in row) for row in gamma))
@@ -768,7 +779,7 @@ class Robot:
             "tendons_per_segment": self.tendons_per_segment,
             "hole_angles": [list(r) for r in self._gamma],
             "theta_max": self.theta_max,
-        }
+        } | ({"shared_holes": True} if self.shared_holes else {})
 
     @classmethod
     def from_dict(cls, values: dict, allowed: Sequence[str] | None = None) -> Robot:
