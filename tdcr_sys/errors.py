@@ -23,6 +23,7 @@ __all__ = [
     "NoEquilibriumError",
     "NonFiniteError",
     "SolverError",
+    "ConvergenceError",
     "FmuError",
     "ToolNotFoundError",
     "BuildError",
@@ -122,6 +123,28 @@ class SolverError(TdcrError, RuntimeError):
     message : str
         The solver's own message and what was being solved.
     """
+
+
+class ConvergenceError(SolverError):
+    """An iterative solve (the rod statics) did not reach its tolerance.
+
+    Parameters
+    ----------
+    message : str
+        What was solved, how far it got and the residual left.
+    residual : float, optional
+        Largest scaled residual at the last iterate.
+    iterations : int, optional
+        Newton steps taken.
+    fraction : float, optional
+        Fraction of the load path reached by the continuation (0 to 1).
+    """
+
+    def __init__(self, message: str, *, residual=None, iterations=None, fraction=None):
+        super().__init__(message)
+        self.residual = residual
+        self.iterations = iterations
+        self.fraction = fraction
 
 
 class FmuError(TdcrError, RuntimeError):
