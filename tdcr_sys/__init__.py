@@ -26,6 +26,9 @@ _API = {
     "SimulationResult": "tdcr_sys.simulate",
     "TdcrError": "tdcr_sys.errors",
     "ParameterError": "tdcr_sys.errors",
+    "statics": "tdcr_sys.rod.statics",
+    "RodModel": "tdcr_sys.rod.model",
+    "RodSolver": "tdcr_sys.rod.statics",
 }
 
 __all__ = sorted(_API)

@@ -9,7 +9,7 @@ __all__ = ["COMMANDS", "Parser", "build_parser"]
 
 # Sub-commands in the order ``tdcr-sys --help`` lists them; each is the module
 # ``tdcr_sys.cli.<name>`` with a ``register(subparsers)`` function.
-COMMANDS = ("info", "scenarios", "simulate", "stability", "fmu", "diagram", "study")
+COMMANDS = ("info", "scenarios", "simulate", "stability", "statics", "fmu", "diagram", "study")
 
 
 class Parser(argparse.ArgumentParser):
