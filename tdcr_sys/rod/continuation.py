@@ -36,6 +36,36 @@ _ARMIJO = 1e-4
 _BACKTRACKS = 8
 # a chord step that leaves more than this fraction of the residual asks for a new Jacobian
 _SLOW = 0.25
+# A solve stays on its branch of equilibria if its prediction (the first
+# Newton step: the tangent) puts the tip within this many lengths of the
+# predicted tip motion of where it converges, or within _BRANCH_ABS of the
+# robot's length: a jump to another equilibrium moves the tip far more than
+# a short load step does; the absolute allowance covers the corners of the
+# branch where a tendon turns slack or taut.
+_BRANCH = 2.5
+_BRANCH_ABS = 0.01
+
+
+def _tip(system: System, ev: Evaluation) -> np.ndarray:
+    return pose_chain(system, ev)[1][-1]
+
+
+def on_branch(system: System, end: Evaluation, pred: Evaluation, start: Evaluation) -> bool:
+    """Whether a solve that went from ``start`` via ``pred`` to ``end`` kept its branch.
+
+    Parameters
+    ----------
+    system : System
+        The shooting system.
+    end, pred, start : Evaluation
+        The converged point, the prediction, the previous solution.
+    """
+    tip_end, tip_pred, tip_start = (_tip(system, e) for e in (end, pred, start))
+    miss = np.linalg.norm(tip_end - tip_pred)
+    allowed = max(
+        _BRANCH * np.linalg.norm(tip_pred - tip_start), _BRANCH_ABS * system.model.total_length
+    )
+    return bool(miss <= allowed)
 
 
 @dataclass
@@ -59,6 +89,9 @@ class State:
     x_refined : ndarray or None
         ``x`` after one more (unverified) chord step: a better point for
         extrapolating to the next solve (None: ``x``).
+    start_ev, first_ev : Evaluation or None
+        The base evaluations at Newton's start and after its first step (for
+        :func:`on_branch`).
     """
 
     x: np.ndarray
@@ -68,6 +101,8 @@ class State:
     residual: float
     converged: bool
     x_refined: np.ndarray | None = None
+    start_ev: Evaluation | None = None
+    first_ev: Evaluation | None = None
 
 
 # ---------------------------------------------------------------- start
@@ -105,9 +140,12 @@ def _lcp_tensions(system: System, lengths: np.ndarray) -> np.ndarray:
     mat = cum[both] * per_pair
     mat[np.diag_indices_from(mat)] += lengths / model.tendon_stiffness
     q = lengths - system.lstraight
-    # scale to O(1) before the factorisation: tensions by T_ref, slack by d
-    scale = system.tau_ref / system.len_ref
-    chol = scipy.linalg.cholesky(mat * scale, lower=False)
+    # scale to O(1) before the factorisation: tensions by T_ref, slack by d;
+    # more than three holes per segment make B only semidefinite (tensions
+    # that cancel), which a ridge far below round-off of the slack resolves
+    scaled = mat * (system.tau_ref / system.len_ref)
+    scaled[np.diag_indices_from(scaled)] += 1e-12 * np.max(np.diag(scaled))
+    chol = scipy.linalg.cholesky(scaled, lower=False)
     rhs = scipy.linalg.solve_triangular(chol, -q / system.len_ref, trans="T")
     sol, _ = scipy.optimize.nnls(chol, rhs, maxiter=50 * len(q))
     return sol * system.tau_ref
@@ -173,7 +211,7 @@ def _norm(r: np.ndarray) -> float:
 
 
 def _trial(system, x, loads, full):
-    """Evaluation and residual at ``x``; a non-finite integration gives an infinite residual."""
+    """Evaluation, residual and its largest entry at ``x`` (infinite if not finite)."""
     with np.errstate(all="ignore"):
         try:
             ev = system.evaluate(x, loads, full=full)
@@ -181,6 +219,11 @@ def _trial(system, x, loads, full):
             return None, None, np.inf
         r = system.residual(ev, loads)
     return ev, r, _norm(r)
+
+
+def _merit(r) -> float:
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float(r @ r)
 
 
 def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
@@ -217,6 +260,7 @@ def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
         norm = _norm(r)
     current = need_jac  # the Jacobian belongs to x
     it = 0
+    start_ev = first_ev = ev
     while norm > tol and it < max_iter and np.isfinite(norm):
         try:
             dx = np.linalg.solve(system.newton_matrix(jac, ev, loads), -r)
@@ -224,10 +268,10 @@ def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
             dx = None
         accepted, alpha = False, 1.0
         if dx is not None and np.all(np.isfinite(dx)):
-            merit = float(r @ r)
+            merit = _merit(r)
             for _ in range(_BACKTRACKS):
                 ev_t, r_t, norm_t = _trial(system, x + alpha * dx, loads, fresh)
-                if np.isfinite(norm_t) and r_t @ r_t <= (1.0 - 2.0 * _ARMIJO * alpha) * merit:
+                if np.isfinite(norm_t) and _merit(r_t) <= (1.0 - 2.0 * _ARMIJO * alpha) * merit:
                     accepted = True
                     break
                 alpha *= 0.5
@@ -240,6 +284,8 @@ def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
         it += 1
         slow = norm_t > _SLOW * norm or alpha < 1.0
         x, ev, r, norm = x + alpha * dx, ev_t, r_t, norm_t
+        if it == 1:
+            first_ev = ev
         if fresh:
             jac, current = system.jacobian(ev), True
         elif slow and norm > tol:
@@ -249,7 +295,9 @@ def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
             current = False
     if ev is not None and ev.cont.shape[0] > 1:
         ev = _base_of(ev)
-    return State(x, ev, loads, jac, norm, bool(norm <= tol)), it
+    state = State(x, ev, loads, jac, norm, bool(norm <= tol))
+    state.start_ev, state.first_ev = start_ev, first_ev
+    return state, it
 
 
 def _base_of(ev: Evaluation) -> Evaluation:
@@ -302,7 +350,7 @@ def continuation(system, start: State, target: Loads, tol, max_iter, min_step):
         x0 = gravity_predictor(system, state.x, state.ev, loads.gravity)
         trial, it = newton(system, x0, loads, tol, max_iter, fresh=True)
         total += it
-        if trial.converged:
+        if trial.converged and on_branch(system, trial.ev, trial.first_ev, state.ev):
             lam, state = nxt, trial
             step = min(2.0 * step, 1.0)
             continue
@@ -380,6 +428,7 @@ def _combine(items, coeffs):
 
 # extrapolation to the next point from the last one, two or three (oldest first)
 _EXTRAPOLATIONS = ((1.0,), (-1.0, 2.0), (1.0, -3.0, 3.0))
+_TIE = 1e-9  # load distances (scaled units) closer than this are equal
 
 
 def _load_distance(system: System, a: Loads, b: Loads) -> float:
@@ -402,7 +451,7 @@ def predict(system: System, history, loads: Loads):
     The last one, two or three solutions give a constant, linear or
     quadratic extrapolation (calls of a control loop are equally spaced in
     time); the one whose equally extrapolated loads come closest to
-    ``loads`` is used.
+    ``loads`` is used, the higher order of equally close ones.
 
     Parameters
     ----------
@@ -418,14 +467,17 @@ def predict(system: System, history, loads: Loads):
     (ndarray, Loads)
         The extrapolated unknowns and the loads they extrapolate to.
     """
-    best = None
+    cands = []
     for coeffs in _EXTRAPOLATIONS[: len(history)]:
         used = history[len(history) - len(coeffs) :]
         cand = _combine([s.loads for s in used], coeffs)
-        dist = _load_distance(system, cand, loads)
-        if best is None or dist < best[0]:
-            xs = [s.x if s.x_refined is None else s.x_refined for s in used]
-        best = (dist, _combine(xs, coeffs), cand)
+        cands.append((_load_distance(system, cand, loads), coeffs, used, cand))
+    nearest = min(c[0] for c in cands)
+    # loads that follow a straight line are extrapolated exactly by all but
+    # the constant: round-off must not decide, the highest order does
+    best = [c for c in cands if c[0] <= nearest + _TIE][-1]
+    xs = [s.x if s.x_refined is None else s.x_refined for s in best[2]]
+    best = (best[0], _combine(xs, best[1]), best[3])
     return best[1], best[2]
 
 
@@ -435,7 +487,10 @@ def _warm(system, loads, tol, max_iter, history):
     x_c, loads_c = predict(system, history, loads)
     if not _same_integration(system, last.loads, loads):
         x0 = gravity_predictor(system, x_c, last.ev, loads.gravity)
-        return newton(system, x0, loads, tol, max_iter, jac=last.jac, fresh=False)
+        state, it = newton(system, x0, loads, tol, max_iter, jac=last.jac, fresh=False)
+        if state.converged and not on_branch(system, state.ev, state.start_ev, last.ev):
+            state.converged = False
+        return state, it
     # the integration at the last solution serves any tip load and commanded
     # lengths: one linearised step corrects the prediction for the loads'
     # departure from its extrapolated loads, before anything is integrated
@@ -444,7 +499,10 @@ def _warm(system, loads, tol, max_iter, history):
         dx = np.linalg.solve(system.newton_matrix(last.jac, last.ev, loads), -diff)
     except np.linalg.LinAlgError:
         dx = np.zeros_like(x_c)
-    state, it = newton(system, x_c + dx, loads, tol, max_iter, jac=last.jac, fresh=False)
+    x_pred = x_c + dx
+    state, it = newton(system, x_pred, loads, tol, max_iter, jac=last.jac, fresh=False)
+    if state.converged and not on_branch(system, state.ev, state.start_ev, last.ev):
+        state.converged = False  # it left the branch: continue from the last solution
     if state.converged:
         state.x_refined = refine(system, state)
     return state, it + 1

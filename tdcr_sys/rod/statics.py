@@ -415,6 +415,31 @@ class StaticsResult(Result):
             start += length
         return sample(self._system, self._state, np.array(s))
 
+    def sample(self, s) -> dict:
+        """The backbone at arc lengths ``s`` (mm): see :func:`tdcr_sys.rod.sampling.sample`.
+
+        Parameters
+        ----------
+        s : array_like, shape (S,)
+            Arc lengths from the base, mm, in ``[0, total length]``.
+
+        Returns
+        -------
+        dict
+            ``s``, ``positions`` (mm), ``rotations``, ``strains`` ``(v, u)``,
+            ``force`` (N) and ``moment`` (N*mm) of the cross-section, base frame.
+        """
+        s = check_array("s", s, what="arc lengths, mm").reshape(-1)
+        total = self.model.total_length
+        if np.any(s < 0.0) or np.any(s > total):
+            raise ParameterError(
+                f"s must lie in [0, {total:g}] mm, got {s.min():g} to {s.max():g}",
+                name="s",
+                value=s,
+                allowed=f"[0, {total:g}]",
+            )
+        return sample(self._system, self._state, s)
+
     @property
     def discs_mm(self) -> np.ndarray:
         """Disc centres, base frame, mm: one row per disc, the base disc first."""
