@@ -30,7 +30,17 @@ import scipy.optimize
 from tdcr_sys.errors import ConvergenceError
 from tdcr_sys.rod.shooting import G_REF, Evaluation, Loads, System
 
-__all__ = ["State", "unloaded_start", "newton", "continuation", "solve", "predict", "pose_chain"]
+__all__ = [
+    "State",
+    "unloaded_start",
+    "newton",
+    "continuation",
+    "solve",
+    "predict",
+    "pose_chain",
+    "tip_of",
+    "on_branch",
+]
 
 _ARMIJO = 1e-4
 _BACKTRACKS = 8
@@ -46,8 +56,19 @@ _BRANCH = 2.5
 _BRANCH_ABS = 0.01
 
 
-def _tip(system: System, ev: Evaluation) -> np.ndarray:
-    return pose_chain(system, ev)[1][-1]
+def tip_of(system: System, ev: Evaluation) -> np.ndarray:
+    """The tip position (mm) of an evaluation, computed once.
+
+    Parameters
+    ----------
+    system : System
+        The shooting system.
+    ev : Evaluation
+        An evaluation (its base rows).
+    """
+    if ev.tip is None:
+        ev.tip = pose_chain(system, ev)[1][-1]
+    return ev.tip
 
 
 def on_branch(system: System, end: Evaluation, pred: Evaluation, start: Evaluation) -> bool:
@@ -60,7 +81,7 @@ def on_branch(system: System, end: Evaluation, pred: Evaluation, start: Evaluati
     end, pred, start : Evaluation
         The converged point, the prediction, the previous solution.
     """
-    tip_end, tip_pred, tip_start = (_tip(system, e) for e in (end, pred, start))
+    tip_end, tip_pred, tip_start = (tip_of(system, e) for e in (end, pred, start))
     miss = np.linalg.norm(tip_end - tip_pred)
     allowed = max(
         _BRANCH * np.linalg.norm(tip_pred - tip_start), _BRANCH_ABS * system.model.total_length
@@ -310,6 +331,7 @@ def _base_of(ev: Evaluation) -> Evaluation:
         lengths=ev.lengths[:1],
         rows=ev.rows,
         steps=ev.steps,
+        tip=ev.tip,
     )
 
 
@@ -357,9 +379,10 @@ def continuation(system, start: State, target: Loads, tol, max_iter, min_step):
         step *= 0.5
         if step < min_step:
             raise ConvergenceError(
-                f"the rod statics did not converge: load continuation stalled at "
-                f"{100.0 * lam:.4g} % of the way (step {step:.3g} below {min_step:.3g}); "
-                f"largest scaled residual {trial.residual:.3g}",
+                f"the rod statics did not converge: the load continuation stalled at "
+                f"{100.0 * lam:.4g} % of the way to the loads (the equilibrium branch may end "
+                f"there: the robot would snap through, or the loads are too large); largest "
+                f"scaled residual {trial.residual:.3g}",
                 residual=state.residual if lam > 0 else trial.residual,
                 iterations=total,
                 fraction=lam,

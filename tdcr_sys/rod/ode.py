@@ -157,7 +157,9 @@ def tendon_rhs(tab: Tables, y: np.ndarray, tau: np.ndarray, mu: np.ndarray, mask
     sr = we @ tab.rxy  # (B, 3, 2): sum w r_x e, sum w r_y e
     nl = tab.kse * (v - _E3)
     ml = tab.kbt * u
-    crossed = hat(u) @ np.stack([nl + swe, ml, gam], axis=2)  # u x (.), per column
+    cols = np.empty((b, 3, 3))
+    cols[:, :, 0], cols[:, :, 1], cols[:, :, 2] = nl + swe, ml, gam
+    crossed = hat(u) @ cols  # u x (.), per column
     rdote = (sr[:, 0, 0] + sr[:, 1, 1])[:, None]
     bvec = u * rdote - (u[:, :1] * sr[:, :, 0] + u[:, 1:2] * sr[:, :, 1])
     vxn = (hat(v) @ nl[:, :, None])[:, :, 0]

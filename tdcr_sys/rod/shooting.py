@@ -132,6 +132,8 @@ class Evaluation:
         ``rot``, ``pos``), for the pose and post-processing.
     steps : ndarray or None
         The forward-difference step of every unknown (scaled units).
+    tip : ndarray or None
+        The tip position (mm), once computed (:func:`~tdcr_sys.rod.continuation.pose_chain`).
     """
 
     x: np.ndarray
@@ -141,6 +143,7 @@ class Evaluation:
     lengths: np.ndarray
     rows: dict
     steps: np.ndarray | None = None
+    tip: np.ndarray | None = None
 
 
 class System:

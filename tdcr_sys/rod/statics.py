@@ -35,11 +35,11 @@ __all__ = [
 # robot's length of a fine solution for the loads of docs/model_rod.md
 # (tests/unit/rod/test_accuracy.py holds it); the discrete model takes
 # DISCRETE_STEPS_PER_PIECE steps per piece between discs.
-DEFAULT_STEPS_PER_SEGMENT = 16
+DEFAULT_STEPS_PER_SEGMENT = 32
 DISCRETE_STEPS_PER_PIECE = 2
 # shooting intervals per segment: integrated side by side, they cut the
 # sequential steps (the cost) without changing the solution
-DEFAULT_INTERVALS_PER_SEGMENT = 4
+DEFAULT_INTERVALS_PER_SEGMENT = 8
 DEFAULT_TOL = 1e-8
 DEFAULT_MAX_ITER = 30
 DEFAULT_MIN_STEP = 2.0**-12
@@ -371,9 +371,8 @@ class StaticsResult(Result):
         self.tip_force_N = loads.force.copy()
         self.tip_moment_Nmm = loads.moment.copy()
         self.gravity_m_s2 = loads.gravity.copy()
-        rots, poss = cont.pose_chain(system, state.ev)
-        self.tip_mm = poss[-1]
-        self.tip_rotation = rots[-1]
+        self.tip_mm = cont.tip_of(system, state.ev)
+        self.tip_rotation = state.ev.rot_tip[0]
         tau = np.array(system.tensions(state.x, loads), dtype=float)
         # the complementarity holds to the tolerance: a slack tendon's tension
         # is zero to within tol * T_ref, shown as zero

@@ -1037,6 +1037,31 @@ def test_invalid_parameters_raise_value_error_naming_them(kwargs, pattern):
         Robot(**kwargs)
 
 
+def test_shared_holes_let_segments_repeat_one_hole_pattern():
+    """The public reference's two-segment robot: holes at 90, -30, 210 degrees twice."""
+    holes = [[math.radians(a) for a in (90.0, -30.0, 210.0)]] * 2
+    with pytest.raises(ValueError, match=r"hole[ _]angles"):
+        Robot(segment_lengths=(200.0, 200.0), d=10.0, disc_radius=12.5, hole_angles=holes)
+    robot = Robot(
+        segment_lengths=(200.0, 200.0),
+        d=10.0,
+        disc_radius=12.5,
+        hole_angles=holes,
+        shared_holes=True,
+    )
+    assert Robot.from_dict(robot.as_dict()) == robot
+    assert robot.as_dict()["shared_holes"] is True and "shared_holes" not in Robot().as_dict()
+    # the kinematics stay exact: lengths of a pose invert to the pose
+    psi = np.array([0.4, 0.3, 0.7, -1.2])
+    back = robot.config_from_tendons(robot.tendon_lengths(psi))
+    assert np.allclose(robot.forward(back), robot.forward(psi), atol=1e-12)
+    # a segment's own holes must still differ
+    with pytest.raises(ValueError, match=r"within each segment"):
+        Robot(segment_lengths=(50.0, 50.0), hole_angles=[[0.0, 0.0, 2.0]] * 2, shared_holes=True)
+    with pytest.raises(ValueError, match=r"shared_holes"):
+        Robot(shared_holes=1)
+
+
 def test_coinciding_segment_offset_message_names_segment_offset():
     with pytest.raises(ValueError, match=r"segment_offset"):
         Robot(segment_offset=2.0 * math.pi / 3.0)
