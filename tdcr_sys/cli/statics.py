@@ -138,6 +138,14 @@ def _material_options(mat) -> None:
         help="tendon load spread along the backbone (continuous, Rucker and "
         "Webster) or straight tendon pieces between the discs (discrete)",
     )
+    mat.add_argument(
+        "--joints",
+        choices=("rucker-webster", "consistent"),
+        default="rucker-webster",
+        help="where tendons end (continuous model): the backbone takes their pull "
+        "(rucker-webster, as published) or also the kink of the tendons that run on "
+        "(consistent: the robot is in equilibrium exactly)",
+    )
 
 
 def _load_options(act) -> None:
@@ -235,7 +243,7 @@ def _robot(args):
 def _model(args):
     from tdcr_sys.rod.model import RodModel
 
-    kw = {"robot": _robot(args), "tendon_model": args.tendon_model}
+    kw = {"robot": _robot(args), "tendon_model": args.tendon_model, "joints": args.joints}
     for opt, field in (
         ("youngs_modulus", "youngs_modulus"),
         ("poisson", "poisson"),

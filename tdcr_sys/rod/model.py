@@ -26,6 +26,7 @@ from tdcr_sys.validation import check_choice, check_integer, check_number
 __all__ = [
     "RodModel",
     "TENDON_MODELS",
+    "JOINTS",
     "DEFAULT_YOUNGS_MODULUS_GPA",
     "DEFAULT_POISSON",
     "DEFAULT_BACKBONE_RADIUS_MM",
@@ -34,6 +35,7 @@ __all__ = [
 ]
 
 TENDON_MODELS = ("continuous", "discrete")
+JOINTS = ("rucker-webster", "consistent")
 # The defaults for the paper's robot (docs/model_rod.md, "Defaults"): a
 # superelastic nitinol backbone of 1 mm diameter (nitinol's modulus as the
 # public reference model uses it) and a spacer disc every 5 mm.
@@ -82,6 +84,13 @@ class RodModel:
         ``"continuous"`` (default): the tendon path follows the backbone and
         its load is spread along ``s`` (Rucker and Webster); ``"discrete"``:
         straight tendon pieces between the discs, forces at the discs.
+    joints : str, optional
+        Where tendons end at a segment's last disc (continuous model):
+        ``"rucker-webster"`` (default, as published and in the public
+        reference code): the backbone takes the pull of the ending tendons;
+        ``"consistent"``: it also takes the kink of the tendons that run on
+        (their direction changes with the strain jump there), so that the
+        robot as a whole is in equilibrium exactly.
     """
 
     robot: Robot = field(default_factory=Robot)
@@ -93,6 +102,7 @@ class RodModel:
     disc_mass: float = 0.0
     tendon_stiffness: float = math.inf
     tendon_model: str = "continuous"
+    joints: str = "rucker-webster"
 
     def __post_init__(self):
         if not isinstance(self.robot, Robot):
@@ -122,6 +132,7 @@ class RodModel:
             stiff = check_number("tendon_stiffness", stiff, 0.0, lo_open=True, unit="N")
         object.__setattr__(self, "tendon_stiffness", float(stiff))
         check_choice("tendon_model", self.tendon_model, TENDON_MODELS)
+        check_choice("joints", self.joints, JOINTS)
 
     # ------------------------------------------------------------ geometry
     @property
@@ -217,4 +228,5 @@ class RodModel:
             if math.isinf(self.tendon_stiffness)
             else self.tendon_stiffness,
             "tendon_model": self.tendon_model,
+            "joints": self.joints,
         }

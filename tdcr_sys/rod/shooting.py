@@ -42,6 +42,7 @@ from tdcr_sys.rod.model import RodModel
 __all__ = ["Loads", "System", "Evaluation", "G_REF"]
 
 G_REF = 9.81  # m/s^2, scale of the gravity unknowns
+_UNSTRAINED = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])  # (v, u) of the unloaded rod
 _FD_STEP = 1e-7  # forward-difference step, relative to max(1, |x|) in scaled units
 # ... but at least this strain for the force unknowns: the strains v = e3 + n/K_se
 # are stored beside 1, so a smaller step would keep too few of its digits
@@ -185,6 +186,11 @@ class System:
         self.mask = (model.tendon_segments()[None, :] >= self.seg[:, None]).astype(float)
         self.seg_end = np.append(self.seg[1:] != self.seg[:-1], True)
         self.w_boundary = np.ones(m - 1, bool) if self.discrete else self.seg_end[:-1]
+        # Rucker and Webster's joint: the rod takes the pull of the ending
+        # tendons only (directions at the end of the segment)
+        self.rucker_webster = not self.discrete and model.joints == "rucker-webster"
+        seg_of = model.tendon_segments()
+        self.ending = ((seg_of[None, :] == self.seg[:, None]) & self.seg_end[:, None]).astype(float)
         self.lstraight = model.straight_lengths()
         ei = model.bending_stiffness
         total = model.total_length
@@ -365,6 +371,13 @@ class System:
         if not self.discrete:
             w0 = ode.tendon_wrench(self.tab, r["y0"][:, :6], tau)
             w1 = ode.tendon_wrench(self.tab, r["y"][:, :6], tau)
+            if self.rucker_webster:
+                # the jump of the rod's own wrench: the ending tendons' pull
+                end = r["y"][:, :6]
+                rod_end = self.kdiag6 * (end - _UNSTRAINED)
+                pull = ode.tendon_wrench(self.tab, end, tau * self.ending[j]) - rod_end
+                w0 = self.kdiag6 * (r["y0"][:, :6] - _UNSTRAINED)
+                w1 = rod_end + pull
             return w0, w1, r["y"][:, 9:]
         holes = self.tab.holes
         chord = r["pos"][:, None, :] + np.einsum("bij,tj->bti", r["rot"], holes) - holes

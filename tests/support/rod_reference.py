@@ -214,3 +214,43 @@ def guess_from(result, rod: ReferenceRod):
         return st
 
     return guess
+
+
+def solve_continued(
+    rod: ReferenceRod,
+    tau,
+    force=(0, 0, 0),
+    moment=(0, 0, 0),
+    gravity=(0, 0, 0),
+    joint="consistent",
+    ramps=(0.25, 0.5, 0.75, 1.0),
+    tol=1e-9,
+):
+    """:func:`solve` with every load ramped up from the straight rod in a few steps.
+
+    Each step starts from the previous one's solution, so large loads that
+    a start from the straight rod does not reach are followed from zero.
+    """
+    try:
+        return _ramp(rod, tau, force, moment, gravity, joint, ramps, tol)
+    except RuntimeError:
+        # a step too large for solve_bvp's mesh: ramp in five
+        return _ramp(rod, tau, force, moment, gravity, joint, (0.2, 0.4, 0.6, 0.8, 1.0), tol)
+
+
+def _ramp(rod, tau, force, moment, gravity, joint, ramps, tol):
+    tau = np.asarray(tau, float)
+    sol = None
+    for lam in ramps:
+        guess = None if sol is None else (lambda k, t, s=sol: s.sol(t)[18 * k : 18 * k + 18])
+        tip, rot, sol = solve(
+            rod,
+            lam * tau,
+            lam * np.asarray(force, float),
+            lam * np.asarray(moment, float),
+            lam * np.asarray(gravity, float),
+            joint=joint,
+            tol=tol,
+            guess=guess,
+        )
+    return tip, rot, sol

@@ -12,6 +12,11 @@ terminations and the joints between segments are all right.
 The discretisation conserves the balance to its own order only (the error
 falls 16-fold per halved step), so these runs use fine steps: 64 per
 segment, 16 per piece of the discrete model.
+
+With Rucker and Webster's joints (the default) the backbone does not take
+the kink of the tendons that run on past a segment's end (their direction
+changes with the strain jump there), so the robot balances once those
+kinks, computed here from the tendon directions on either side, are added.
 """
 
 from __future__ import annotations
@@ -63,10 +68,33 @@ def _tendon_pull(res, model):
     return pull.sum(axis=0), np.cross(holes, pull).sum(axis=0)
 
 
-@pytest.mark.parametrize("tendon_model", ["continuous", "discrete"])
+def _kinks(res, model):
+    """Force and moment (about the base) of the tendons' kinks where segments join."""
+    holes = model.holes()
+    seg_of = model.tendon_segments()
+    force, moment = np.zeros(3), np.zeros(3)
+    for k, s in enumerate(np.cumsum(model.segment_lengths)[:-1]):
+        before, after = (res.sample([x]) for x in (s, s + 1e-9))
+        on = seg_of > k
+        t = []
+        for side in (before, after):
+            xi, rot = side["strains"][0], side["rotations"][0]
+            e = xi[:3] + np.cross(xi[3:], holes[on])
+            t.append((e / np.linalg.norm(e, axis=1)[:, None]) @ rot.T)
+        kink = res.tensions_N[on][:, None] * (t[1] - t[0])
+        points = before["positions"][0] + holes[on] @ before["rotations"][0].T
+        force += kink.sum(axis=0)
+        moment += np.cross(points, kink).sum(axis=0)
+    return force, moment
+
+
+@pytest.mark.parametrize(
+    "tendon_model, joints",
+    [("continuous", "consistent"), ("continuous", "rucker-webster"), ("discrete", "consistent")],
+)
 @pytest.mark.parametrize("k", range(6))
-def test_base_reaction_balances_tendon_gravity_and_tip_loads(k, tendon_model):
-    model = RodModel(disc_mass=0.3, tendon_model=tendon_model)
+def test_base_reaction_balances_tendon_gravity_and_tip_loads(k, tendon_model, joints):
+    model = RodModel(disc_mass=0.3, tendon_model=tendon_model, joints=joints)
     act, tip_force, tip_moment, gravity = _case(k)
     steps = 64 if tendon_model == "continuous" else 160
     res = statics(
@@ -82,6 +110,9 @@ def test_base_reaction_balances_tendon_gravity_and_tip_loads(k, tendon_model):
     weight_f, weight_m = _weight(res, model, gravity)
     force = clamp_f + pull_f + weight_f + tip_force
     moment = clamp_m + pull_m + weight_m + tip_moment + np.cross(res.tip_mm, tip_force)
+    if joints == "rucker-webster" and tendon_model == "continuous":
+        kink_f, kink_m = _kinks(res, model)
+        force, moment = force - kink_f, moment - kink_m
     scale_f = np.abs(res.tensions_N).sum() + np.abs(weight_f).sum() + np.abs(tip_force).sum()
     scale_m = model.total_length * scale_f + np.abs(tip_moment).sum()
     assert np.max(np.abs(force)) < 1e-9 * scale_f
@@ -96,7 +127,7 @@ def test_two_segment_robot_with_shared_holes_balances_too():
         hole_angles=[np.radians([90.0, -30.0, 210.0])] * 2,
         shared_holes=True,
     )
-    model = RodModel(robot=robot, youngs_modulus=54.0, backbone_radius=0.7)
+    model = RodModel(robot=robot, youngs_modulus=54.0, backbone_radius=0.7, joints="consistent")
     tip_force = np.array([0.1, -0.3, 0.2])
     res = statics(
         tensions=[3.0, 0.5, 0.0, 0.0, 2.0, 1.0],
