@@ -29,7 +29,7 @@ SYSTEM = Path(__file__).parent / "system"
 UNIT = Path(__file__).parent / "unit"
 # the unit tests that take seconds each: the FMUs' (they compile C and run
 # importers), the compiled engine's builds, figures written to files, the
-# path studies, process pools
+# path studies, process pools, the rod's fine discretisations
 SLOW_UNIT = (
     UNIT / "fmi",
     UNIT / "compiled" / "test_build.py",
@@ -39,6 +39,8 @@ SLOW_UNIT = (
     UNIT / "stability" / "test_studies.py",
     UNIT / "study" / "test_report.py",
     UNIT / "study" / "test_pool.py",
+    UNIT / "rod" / "test_accuracy.py",
+    UNIT / "rod" / "test_equilibrium.py",
 )
 
 

@@ -54,6 +54,11 @@ _SLOW = 0.25
 # branch where a tendon turns slack or taut.
 _BRANCH = 2.5
 _BRANCH_ABS = 0.01
+# ... and no step may move the tip by more than this fraction of the length:
+# a large load step can land on another branch that the tip test accepts
+_MAX_TIP_STEP = 0.05
+# Newton steps a load step may take: a step that needs more is halved
+_STEP_ITER = 12
 
 
 def tip_of(system: System, ev: Evaluation) -> np.ndarray:
@@ -74,6 +79,9 @@ def tip_of(system: System, ev: Evaluation) -> np.ndarray:
 def on_branch(system: System, end: Evaluation, pred: Evaluation, start: Evaluation) -> bool:
     """Whether a solve that went from ``start`` via ``pred`` to ``end`` kept its branch.
 
+    The tip must land near its predicted place and move at most 5 % of the
+    robot's length: larger steps are left to the continuation.
+
     Parameters
     ----------
     system : System
@@ -82,11 +90,11 @@ def on_branch(system: System, end: Evaluation, pred: Evaluation, start: Evaluati
         The converged point, the prediction, the previous solution.
     """
     tip_end, tip_pred, tip_start = (tip_of(system, e) for e in (end, pred, start))
+    length = system.model.total_length
     miss = np.linalg.norm(tip_end - tip_pred)
-    allowed = max(
-        _BRANCH * np.linalg.norm(tip_pred - tip_start), _BRANCH_ABS * system.model.total_length
-    )
-    return bool(miss <= allowed)
+    allowed = max(_BRANCH * np.linalg.norm(tip_pred - tip_start), _BRANCH_ABS * length)
+    moved = np.linalg.norm(tip_end - tip_start)
+    return bool(miss <= allowed and moved <= _MAX_TIP_STEP * length)
 
 
 @dataclass
@@ -365,14 +373,21 @@ def continuation(system, start: State, target: Loads, tol, max_iter, min_step):
         When the load step falls below ``min_step``.
     """
     lam, step, total = 0.0, 1.0, 0
-    state = start
+    state, before = start, None  # the last two converged points: (lam, x)
     while lam < 1.0:
         nxt = min(1.0, lam + step)
         loads = start.loads.blend(target, nxt)
-        x0 = gravity_predictor(system, state.x, state.ev, loads.gravity)
-        trial, it = newton(system, x0, loads, tol, max_iter, fresh=True)
+        if before is None:
+            x0 = gravity_predictor(system, state.x, state.ev, loads.gravity)
+        else:  # secant along the path of the last two points
+            x0 = state.x + (nxt - lam) / (lam - before[0]) * (state.x - before[1])
+        trial, it = newton(
+            system, x0, loads, tol, min(max_iter, _STEP_ITER), jac=state.jac, fresh=False
+        )
         total += it
-        if trial.converged and on_branch(system, trial.ev, trial.first_ev, state.ev):
+        pred = trial.first_ev if before is None else trial.start_ev
+        if trial.converged and on_branch(system, trial.ev, pred, state.ev):
+            before = (lam, state.x)
             lam, state = nxt, trial
             step = min(2.0 * step, 1.0)
             continue
