@@ -41,6 +41,7 @@ SLOW_UNIT = (
     UNIT / "study" / "test_pool.py",
     UNIT / "rod" / "test_accuracy.py",
     UNIT / "rod" / "test_equilibrium.py",
+    UNIT / "rod" / "test_defaults.py",
 )
 
 

@@ -59,6 +59,9 @@ _BRANCH_ABS = 0.01
 _MAX_TIP_STEP = 0.05
 # Newton steps a load step may take: a step that needs more is halved
 _STEP_ITER = 12
+# a warm start that cannot continue 1/64 of the way from the last solution
+# gives up on it and starts from the unloaded robot
+_WARM_MIN_STEP = 2.0**-6
 
 
 def tip_of(system: System, ev: Evaluation) -> np.ndarray:
@@ -381,12 +384,18 @@ def continuation(system, start: State, target: Loads, tol, max_iter, min_step):
             x0 = gravity_predictor(system, state.x, state.ev, loads.gravity)
         else:  # secant along the path of the last two points
             x0 = state.x + (nxt - lam) / (lam - before[0]) * (state.x - before[1])
-        trial, it = newton(
-            system, x0, loads, tol, min(max_iter, _STEP_ITER), jac=state.jac, fresh=False
-        )
-        total += it
-        pred = trial.first_ev if before is None else trial.start_ev
-        if trial.converged and on_branch(system, trial.ev, pred, state.ev):
+        # chord steps first (cheap); a new Jacobian at every point if they fail
+        # (e.g. from tendons at the edge of slack, where the old one misleads)
+        for fresh in (False, True):
+            trial, it = newton(
+                system, x0, loads, tol, min(max_iter, _STEP_ITER), jac=state.jac, fresh=fresh
+            )
+            total += it
+            pred = trial.first_ev if before is None else trial.start_ev
+            accept = trial.converged and on_branch(system, trial.ev, pred, state.ev)
+            if accept:
+                break
+        if accept:
             before = (lam, state.x)
             lam, state = nxt, trial
             step = min(2.0 * step, 1.0)
@@ -407,6 +416,10 @@ def continuation(system, start: State, target: Loads, tol, max_iter, min_step):
 
 def solve(system, loads: Loads, tol, max_iter, min_step, history=()):
     """The equilibrium of ``loads``, from the last of ``history`` or from the unloaded robot.
+
+    With a history: its prediction, then continuation from its last state,
+    then (if that stalls) the cold path: continuation from the exact
+    equilibrium of the actuation alone.
 
     Parameters
     ----------
@@ -429,26 +442,57 @@ def solve(system, loads: Loads, tol, max_iter, min_step, history=()):
     (State, int)
         The converged state and the Newton steps taken.
     """
-    total = 0
+    if history and _on_edge(system, history[-1], tol):
+        # a tendon exactly at the edge of slack (the straight start: all of
+        # them), where Newton has no good direction: the cold path is exact
+        history = ()
     if history:
         state, total = _warm(system, loads, tol, max_iter, history)
         if state.converged:
             return state, total
-        start = history[-1]
-    else:
-        base = loads.external_scaled(0.0)
-        x0 = unloaded_start(system, loads)
-        start, it = newton(system, x0, base, tol, max_iter, fresh=True)
-        total += it
-        if not start.converged:
-            raise ConvergenceError(
-                "the rod statics did not converge for the actuation alone "
-                f"(largest scaled residual {start.residual:.3g})",
-                residual=start.residual,
-                iterations=total,
-                fraction=0.0,
+        try:
+            state, it = continuation(
+                system, history[-1], loads, tol, max_iter, max(min_step, _WARM_MIN_STEP)
             )
-    state, it = continuation(system, start, loads, tol, max_iter, min_step)
+            return state, total + it
+        except ConvergenceError as exc:
+            # e.g. from a robot whose tendons are all just taut and slack at
+            # once (the straight start), where Newton has no good direction:
+            # start again from the unloaded robot
+            total += exc.iterations
+    else:
+        total = 0
+    return _cold(system, loads, tol, max_iter, min_step, total)
+
+
+def _on_edge(system: System, state: State, tol: float) -> bool:
+    """Whether a tendon of ``state`` is both unloaded and exactly at its length."""
+    if not system.n_tau:
+        return False
+    a = state.x[system.i_tau :]
+    b = system.gaps(state.ev, state.x, state.loads) / system.len_ref
+    return bool(np.any((np.abs(a) <= tol) & (np.abs(b) <= tol)))
+
+
+def _cold(system, loads: Loads, tol, max_iter, min_step, total):
+    """From the exact equilibrium of the actuation alone, continue to ``loads``."""
+    base = loads.external_scaled(0.0)
+    x0 = unloaded_start(system, loads)
+    start, it = newton(system, x0, base, tol, max_iter, fresh=True)
+    total += it
+    if not start.converged:
+        raise ConvergenceError(
+            "the rod statics did not converge for the actuation alone "
+            f"(largest scaled residual {start.residual:.3g})",
+            residual=start.residual,
+            iterations=total,
+            fraction=0.0,
+        )
+    try:
+        state, it = continuation(system, start, loads, tol, max_iter, min_step)
+    except ConvergenceError as exc:
+        exc.iterations += total
+        raise
     return state, total + it
 
 

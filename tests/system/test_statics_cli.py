@@ -77,6 +77,30 @@ def test_reference_robot_matches_the_reference_cosserat_model(tau, force, moment
     assert np.max(np.abs(np.array(d["tip_rotation"]) - rot)) < 1e-5
 
 
+def test_the_two_joints_differ_by_about_a_tenth_of_a_percent_on_the_reference_robot():
+    """docs/model_rod.md: the joints differ with tip loads, up to about 0.1 % of L here."""
+    tau, force, moment = CASES[-1]
+    numbers = [repr(float(x)) for x in [*tau]]
+    args = [
+        *REFERENCE_ROBOT,
+        "--tensions",
+        *numbers,
+        "--tip-force",
+        *[repr(float(x)) for x in force],
+        "--tip-moment",
+        *[repr(float(x)) for x in moment],
+        "--json",
+    ]
+    rw = np.array(json.loads(_cli(*args))["tip_mm"])
+    cons = np.array(json.loads(_cli(*args, "--joints", "consistent"))["tip_mm"])
+    assert 5e-4 * LENGTH < np.linalg.norm(rw - cons) < 2e-3 * LENGTH
+    # without tip loads the kinks vanish and the joints agree
+    free = [*REFERENCE_ROBOT, "--tensions", *numbers, "--json"]
+    a = np.array(json.loads(_cli(*free))["tip_mm"])
+    b = np.array(json.loads(_cli(*free, "--joints", "consistent"))["tip_mm"])
+    assert np.linalg.norm(a - b) < 1e-9 * LENGTH
+
+
 def test_json_has_the_promised_numbers():
     d = json.loads(_cli("--tensions", "2", "0", "0", "0", "1", "0", "0", "0", "0", "--json"))
     for key in (

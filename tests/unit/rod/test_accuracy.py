@@ -15,17 +15,11 @@ import math
 
 import numpy as np
 import pytest
+from support.rod_cases import CIRCLE_PSI
 
 from tdcr_sys.robot import Robot
 from tdcr_sys.rod import RodModel, statics
 
-# configurations of the paper's circle in its loop (psi = [theta_1, phi_1, ...],
-# at 15, 20 and 25 s of tdcr_sys.simulate("circle"), rounded)
-CIRCLE_PSI = [
-    [0.894, 1.034, 2.140, -2.688, 0.008, 1.292],
-    [0.659, 0.825, 2.093, -2.195, 0.073, -1.262],
-    [0.848, 1.150, 2.129, -1.453, 0.019, -0.256],
-]
 # the accuracy docs/model_rod.md states for these loads, of the robot's length
 TENSION_LIMIT = 1e-8
 CIRCLE_LIMIT = 5e-7

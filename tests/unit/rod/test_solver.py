@@ -162,3 +162,17 @@ def test_bad_input_is_a_parameter_error_naming_it(kwargs, name):
         statics(**kwargs)
     assert err.value.name == name
     assert "\n" not in str(err.value)
+
+
+def test_warm_start_from_the_straight_robot_converges_and_equals_cold():
+    """A loop's first steps: every tendon just taut and slack at once at the start."""
+    model = RodModel()
+    solver = RodSolver(model)
+    assert np.all(solver.solve_displacements(np.zeros(9)).tensions_N == 0.0)
+    step = 0.005 * np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0])
+    for k in (1, 2, 3):
+        warm = solver.solve_displacements(k * step)
+        cold = statics(displacements=k * step, model=model)
+        assert warm.converged
+        assert np.max(np.abs(warm.tip_mm - cold.tip_mm)) < 1e-9
+        assert np.allclose(warm.tensions_N, cold.tensions_N, rtol=1e-6, atol=1e-9)
