@@ -165,30 +165,16 @@ def _load_options(act) -> None:
         help="tendon displacements, mm, shortening positive, from the straight "
         "robot's lengths (L_straight - q); the tensions are solved",
     )
-    act.add_argument(
-        "--tip-force",
-        type=float,
-        nargs=3,
-        metavar=("FX", "FY", "FZ"),
-        default=(0.0, 0.0, 0.0),
-        help="tip force, base frame, N (0 0 0)",
-    )
-    act.add_argument(
-        "--tip-moment",
-        type=float,
-        nargs=3,
-        metavar=("MX", "MY", "MZ"),
-        default=(0.0, 0.0, 0.0),
-        help="tip moment, base frame, N*mm (0 0 0)",
-    )
-    act.add_argument(
-        "--gravity",
-        type=float,
-        nargs=3,
-        metavar=("GX", "GY", "GZ"),
-        default=(0.0, 0.0, 0.0),
-        help="gravitational acceleration, base frame, m/s^2 (0 0 0; e.g. 0 0 -9.81)",
-    )
+    for opt, axes, what in (
+        ("--tip-force", ("FX", "FY", "FZ"), "tip force, base frame, N (0 0 0)"),
+        ("--tip-moment", ("MX", "MY", "MZ"), "tip moment, base frame, N*mm (0 0 0)"),
+        (
+            "--gravity",
+            ("GX", "GY", "GZ"),
+            "gravitational acceleration, base frame, m/s^2 (0 0 0; e.g. 0 0 -9.81)",
+        ),
+    ):
+        act.add_argument(opt, type=float, nargs=3, metavar=axes, default=(0.0, 0.0, 0.0), help=what)
 
 
 def _output_options(num) -> None:

@@ -117,6 +117,19 @@ class ReferenceRod:
         return R @ self.kse @ (y[12:15] - E3), R @ self.kbt @ y[15:18]
 
 
+def reference_for(model) -> ReferenceRod:
+    """The reference rod of a ``tdcr_sys.rod.RodModel``'s parameters (read, not computed)."""
+    return ReferenceRod(
+        model.segment_lengths,
+        model.holes(),
+        model.tendon_segments(),
+        model.youngs_modulus,
+        model.poisson,
+        model.backbone_radius,
+        model.mass_per_length(),
+    )
+
+
 def solve(
     rod: ReferenceRod,
     tau,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support.rod_reference import ReferenceRod, solve_continued
+from support.rod_reference import reference_for, solve_continued
 
 from tdcr_sys.rod import RodModel, statics
 
@@ -41,15 +41,7 @@ for _k in range(20):
 def test_shooting_agrees_with_solve_bvp(tau, force, moment, gravity, joints):
     model = RodModel(disc_mass=0.2, joints=joints)
     res = statics(tensions=tau, model=model, tip_force=force, tip_moment=moment, gravity=gravity)
-    rod = ReferenceRod(
-        model.segment_lengths,
-        model.holes(),
-        model.tendon_segments(),
-        model.youngs_modulus,
-        model.poisson,
-        model.backbone_radius,
-        model.mass_per_length(),
-    )
+    rod = reference_for(model)
     joint = "reference" if joints == "rucker-webster" else "consistent"
     tip, rot, _ = solve_continued(
         rod, tau, force, moment, gravity, joint=joint, ramps=(0.5, 1.0), tol=1e-8

@@ -16,6 +16,7 @@ import json
 import numpy as np
 import pytest
 from support.cli import run_main
+from support.rod_cases import RESULT_KEYS
 from support.rod_reference import ReferenceRod, solve_continued
 
 REFERENCE_ROBOT = [
@@ -103,16 +104,7 @@ def test_the_two_joints_differ_by_about_a_tenth_of_a_percent_on_the_reference_ro
 
 def test_json_has_the_promised_numbers():
     d = json.loads(_cli("--tensions", "2", "0", "0", "0", "1", "0", "0", "0", "0", "--json"))
-    for key in (
-        "tip_mm",
-        "tip_rotation",
-        "discs_mm",
-        "tensions_N",
-        "displacements_mm",
-        "converged",
-        "iterations",
-        "residual",
-    ):
+    for key in RESULT_KEYS:
         assert key in d
     assert np.shape(d["discs_mm"]) == (31, 3)
     assert d["tensions_N"][:2] == [2.0, 0.0]

@@ -134,7 +134,7 @@ HEAVY = ("control", "scipy", "matplotlib")
 @pytest.mark.parametrize(
     "argv",
     [["--help"], ["scenarios"]]
-    + [[cmd, "--help"] for cmd in ("info", "scenarios", "simulate", "stability", "fmu")]
+    + [[cmd, "--help"] for cmd in ("info", "scenarios", "simulate", "stability", "statics", "fmu")]
     + [["diagram", "--help"], ["study", "--help"], ["study", "run", "--help"]],
 )
 def test_command_line_help_imports_no_numerics_library(argv):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.linalg import expm
-from support.rod_reference import ReferenceRod
+from support.rod_reference import reference_for
 
 from tdcr_sys.rod import RodModel, ode
 
@@ -29,15 +29,7 @@ def _tables(model):
 
 
 def _reference(model):
-    return ReferenceRod(
-        model.segment_lengths,
-        model.holes(),
-        model.tendon_segments(),
-        model.youngs_modulus,
-        model.poisson,
-        model.backbone_radius,
-        model.mass_per_length(),
-    )
+    return reference_for(model)
 
 
 def _states(n):

@@ -6,21 +6,11 @@ import json
 
 import numpy as np
 import pytest
+from support.rod_cases import RESULT_KEYS
 
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.protocol import Result
 from tdcr_sys.rod import statics
-
-KEYS = (
-    "tip_mm",
-    "tip_rotation",
-    "discs_mm",
-    "tensions_N",
-    "displacements_mm",
-    "converged",
-    "iterations",
-    "residual",
-)
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +25,7 @@ def result():
 def test_to_dict_is_json_with_the_promised_keys(result):
     assert isinstance(result, Result)
     d = json.loads(json.dumps(result.to_dict()))
-    for k in KEYS:
+    for k in RESULT_KEYS:
         assert k in d
     assert np.shape(d["tip_rotation"]) == (3, 3)
     assert np.shape(d["discs_mm"]) == (31, 3)  # the base disc and 10 per segment
