@@ -68,9 +68,10 @@ class RodSolver:
     steps_per_segment : int, optional
         RK4 steps per segment (continuous model: a multiple of
         ``intervals_per_segment``; discrete model: a multiple of the discs
-        per segment).  Default 16 (continuous), 2 per disc (discrete).
+        per segment).  Default 32 (continuous), 2 per disc (discrete).
     intervals_per_segment : int, optional
-        Shooting intervals per segment of the continuous model (default 4);
+        Shooting intervals per segment of the continuous model (default 8,
+        or the largest divisor of ``steps_per_segment`` up to 8);
         the result does not depend on it beyond the tolerance.
     tol : float, optional
         Largest scaled residual accepted (forces in ``EI/L^2``, moments in
@@ -97,17 +98,16 @@ class RodSolver:
             )
         discrete = self.model.tendon_model == "discrete"
         per = self.model.discs_per_segment if discrete else None
-        ips = (
-            DEFAULT_INTERVALS_PER_SEGMENT
-            if intervals_per_segment is None
-            else intervals_per_segment
-        )
-        ips = check_integer("intervals_per_segment", ips, 1, 1000)
         if steps_per_segment is None:
             steps_per_segment = (
                 per * DISCRETE_STEPS_PER_PIECE if discrete else DEFAULT_STEPS_PER_SEGMENT
             )
         sps = check_integer("steps_per_segment", steps_per_segment, 1, 100_000)
+        if intervals_per_segment is None:
+            # the default, or the largest divisor of the steps below it
+            ips = max(i for i in range(1, DEFAULT_INTERVALS_PER_SEGMENT + 1) if sps % i == 0)
+        else:
+            ips = check_integer("intervals_per_segment", intervals_per_segment, 1, 1000)
         unit = per if discrete else ips
         if sps % unit:
             what = "discs per segment" if discrete else "intervals_per_segment"

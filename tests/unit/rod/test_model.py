@@ -88,6 +88,7 @@ def test_as_dict_is_json_and_names_the_robot():
     "kwargs, name",
     [
         ({"steps_per_segment": 12, "intervals_per_segment": 8}, "steps_per_segment"),
+        ({"intervals_per_segment": 0}, "intervals_per_segment"),
         ({"steps_per_segment": 0}, "steps_per_segment"),
         ({"intervals_per_segment": 0}, "intervals_per_segment"),
         ({"tol": -1.0}, "tol"),
@@ -98,6 +99,12 @@ def test_bad_solver_options_are_parameter_errors(kwargs, name):
     with pytest.raises(ParameterError) as err:
         RodSolver(**kwargs)
     assert err.value.name == name
+
+
+def test_intervals_follow_the_steps_when_not_given():
+    assert RodSolver().intervals_per_segment == 8
+    assert RodSolver(steps_per_segment=20).intervals_per_segment == 5
+    assert RodSolver(steps_per_segment=7).intervals_per_segment == 7
 
 
 def test_the_discrete_model_needs_whole_steps_per_piece():

@@ -153,7 +153,10 @@ def test_no_convergence_is_a_convergence_error_with_the_residual():
         ({"tensions": [0.0] * 9, "gravity": (0.0, 9.81)}, "gravity"),
         ({}, "tensions"),
         ({"tensions": [0.0] * 9, "displacements": [0.0] * 9}, "tensions"),
-        ({"tensions": [0.0] * 9, "steps_per_segment": 10}, "steps_per_segment"),
+        (
+            {"tensions": [0.0] * 9, "steps_per_segment": 10, "intervals_per_segment": 4},
+            "steps_per_segment",
+        ),
         ({"tensions": [0.0] * 9, "tol": 0.0}, "tol"),
     ],
 )
