@@ -17,7 +17,7 @@ _NEGATIVE_NUMBER = re.compile(
 
 # Sub-commands in the order ``tdcr-sys --help`` lists them; each is the module
 # ``tdcr_sys.cli.<name>`` with a ``register(subparsers)`` function.
-COMMANDS = ("info", "scenarios", "simulate", "stability", "fmu", "diagram", "study")
+COMMANDS = ("info", "scenarios", "simulate", "stability", "statics", "fmu", "diagram", "study")
 
 
 # The one prefix of every error line (tdcr_sys.cli.main.report_error prints the same).
