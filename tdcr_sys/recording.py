@@ -708,11 +708,14 @@ class Recorder(Recording):
         The in-memory copy.
     stream : ResultStream, optional
         The result file, if the run writes one.
+    plant_metrics : object, optional
+        The plant's own metrics (:meth:`tdcr_sys.plants.base.Plant.metrics`).
     """
 
-    def __init__(self, labels, metrics, keeper, stream=None):
+    def __init__(self, labels, metrics, keeper, stream=None, plant_metrics=None):
         self.labels = list(labels)
         self.metrics = metrics
+        self.plant_metrics = plant_metrics
         self.keeper = keeper
         self.stream = stream
         if stream is not None:
@@ -743,6 +746,8 @@ class Recorder(Recording):
                 f"(step {start + k})"
             )
         self.metrics.add(times, y)
+        if self.plant_metrics is not None:
+            self.plant_metrics.add(times, y)
         self.keeper.add(start, y, x)
         if self.stream is not None:
             self.stream.write(start, times, y)

@@ -458,11 +458,13 @@ def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
         "robot": sys.robot.as_dict(),
         "psi_s": psi_start,
         **{k: jsonable(v) for k, v in sys.params.items()},
+        **jsonable(sys.plant.record()),
     }
     keeper = Keeper(steps + 1, sys.noutputs, sys.nstates, max_points)
     metrics = RunningMetrics(sys.output_labels, sys.robot, sys.params, settle_tol=1.0)
+    plant_metrics = sys.plant.metrics(sys.output_labels)
     try:
-        rec = Recorder(sys.output_labels, metrics, keeper, stream)
+        rec = Recorder(sys.output_labels, metrics, keeper, stream, plant_metrics)
         start = _time.perf_counter()
         run(
             sys,
@@ -481,6 +483,8 @@ def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
             stream.discard()
         raise
     m = metrics.result(dt)
+    if plant_metrics is not None:
+        m.update(plant_metrics.result())
     m["wall_time_s"] = wall
     m["steps"] = int(steps)
     outputs = Signals(zip(sys.output_labels, keeper.y))

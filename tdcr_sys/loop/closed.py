@@ -65,6 +65,9 @@ __all__ = [
 
 # Outputs of the closed loop, in this order (the signal names of docs/model.md).
 LOOP_OUTPUTS = ("p", "p_d", "e", "psi", "q", "q_dot_cmd", "q_dot", "omega", "hold")
+# Outputs of some plants only, after the others when the plant has them
+# (the rod plant's tendon tensions, N).
+PLANT_OUTPUTS = ("tension",)
 
 # What a loop of an orientation task outputs after LOOP_OUTPUTS (appended, so
 # that the position loop's outputs, and every result of them, stay as they are):
@@ -471,6 +474,10 @@ def closed_loop(
     outputs = []
     for sig in loop_outputs(task):
         outputs += blocks.signal(sig, _signal_size(syslist, sig))
+    plant_labels = syslist[-1].output_labels
+    for sig in PLANT_OUTPUTS:
+        n = sum(1 for lab in plant_labels if lab.startswith(sig + "["))
+        outputs += blocks.signal(sig, n)
     return ClosedLoop(syslist, context, outputs, full, dt if dt > 0 else 0, name)
 
 

@@ -7,6 +7,7 @@ kind               module       what it is
 ``lagged``         ``lagged``   the CC plant behind a first-order motor lag
 ``jacobi``         ``jacobi``   the CC plant as a co-simulation master couples it
 ``fmu``            ``fmu``      the plant FMU, stepped with ``doStep``
+``cosserat``       ``cosserat`` the robot as a Cosserat rod under load (the mechanics)
 ``custom``         ``system``   a python-control system of one's own
 =================  ===========  ==============================================
 
@@ -32,6 +33,7 @@ PLANTS = {
     "lagged": "tdcr_sys.plants.lagged:LaggedPlant",
     "jacobi": "tdcr_sys.plants.jacobi:JacobiPlant",
     "fmu": "tdcr_sys.plants.fmu:FmuFilePlant",
+    "cosserat": "tdcr_sys.plants.cosserat:CosseratPlant",
     "custom": "tdcr_sys.plants.system:SystemPlant",
 }
 

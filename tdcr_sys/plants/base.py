@@ -178,3 +178,23 @@ class Plant:
     def describe(self) -> str:
         """One word for summaries and headers (the CLI's ``plant = ...``)."""
         return self.kind
+
+    def metrics(self, labels):
+        """Metrics of this plant's own signals, taken step chunk by step chunk, or None.
+
+        Parameters
+        ----------
+        labels : sequence of str
+            The loop's output labels.
+
+        Returns
+        -------
+        object or None
+            With ``add(times, y)`` (as :class:`tdcr_sys.recording.RunningMetrics`)
+            and ``result() -> dict``; None: the plant adds none (the CC plant).
+        """
+        return None
+
+    def record(self) -> dict:
+        """What a run's summary records of the plant beyond its kind (empty by default)."""
+        return {}
