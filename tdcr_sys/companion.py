@@ -52,18 +52,33 @@ def _watch_parent(parent: int) -> None:
             os._exit(1)
 
 
+def plant_of_spec(plant_spec):
+    """What ``simulate(plant=...)`` takes for a plant spec (None: the CC plant).
+
+    An FMU's spec ``{"kind": "fmu", "path": file or None, "dt": s}`` gives an
+    open FMU block (closed by the caller); any other is passed on as the
+    spec (:func:`tdcr_sys.plants.as_plant` builds it for the loop's robot).
+
+    Parameters
+    ----------
+    plant_spec : dict or None
+        ``{"kind": ..., **options}``.
+    """
+    if plant_spec is None or plant_spec.get("kind") != "fmu":
+        return plant_spec
+    from tdcr_sys.fmi.plant import fmu_plant_block
+
+    return fmu_plant_block(plant_spec["path"], dt=plant_spec["dt"])
+
+
 def _run(kwargs, plant_spec):
     from tdcr_sys.simulate import KEEP_POINTS, simulate
 
-    plant = None
-    if plant_spec is not None:
-        from tdcr_sys.fmi.plant import fmu_plant_block
-
-        plant = fmu_plant_block(plant_spec["fmu"], dt=plant_spec["dt"])
+    plant = plant_of_spec(plant_spec)
     try:
         return simulate(plant=plant, max_points=KEEP_POINTS, progress=False, **kwargs)
     finally:
-        if plant is not None:
+        if hasattr(plant, "fmu"):
             # a child process ends with os._exit: no finalizer would delete the FMU's files
             plant.fmu.close()
 
@@ -96,8 +111,8 @@ class CompanionRun:
     kwargs : dict
         Arguments of :func:`tdcr_sys.simulate.simulate` (no ``plant``).
     plant_spec : dict, optional
-        ``{"fmu": path or None, "dt": s}`` for an FMU plant (each process
-        loads its own), None for the Python plant.
+        The plant's spec (:func:`plant_of_spec`; each process builds its
+        own), None for the Python plant.
     parallel : bool, optional
         Run in a child process (default: when there is more than one core).
     """

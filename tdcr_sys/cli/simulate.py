@@ -215,6 +215,10 @@ def task_params(args) -> dict:
     return {"task": args.task, **given}
 
 
+# the options that load the rod of --plant cosserat
+ROD_OPTIONS = ("--tip-force", "--tip-moment", "--gravity", "--tip-force-time")
+
+
 def _add_source_options(p) -> None:
     """The options of what runs the loop: engine, trajectory file, plant."""
     p.add_argument(
@@ -244,10 +248,30 @@ def _add_source_options(p) -> None:
     )
     p.add_argument(
         "--plant",
-        choices=["python", "fmu"],
+        choices=["python", "fmu", "cosserat"],
         default="python",
-        help="the FK plant in Python (default), or an FMU (an FMU's native code runs in this "
-        "process: use only FMUs you trust)",
+        help="the FK plant in Python (default), an FMU of it (an FMU's native code runs in "
+        "this process: use only FMUs you trust), or the robot as a Cosserat rod that bends "
+        "under load (the controller still inverts the CC model)",
+    )
+    for opt, axes, what in (
+        ("--tip-force", ("FX", "FY", "FZ"), "tip force on the rod, base frame, N"),
+        ("--tip-moment", ("MX", "MY", "MZ"), "tip moment on the rod, base frame, N*mm"),
+        (
+            "--gravity",
+            ("GX", "GY", "GZ"),
+            "gravitational acceleration on the rod, base frame, m/s^2 (e.g. 9.81 0 0 across "
+            "the robot)",
+        ),
+    ):
+        p.add_argument(
+            opt, type=finite_float, nargs=3, metavar=axes, help=f"{what} (--plant cosserat)"
+        )
+    p.add_argument(
+        "--tip-force-time",
+        type=finite_float,
+        metavar="T",
+        help="when the tip force and moment start, s (--plant cosserat; default 0)",
     )
     p.add_argument(
         "--fmu",
@@ -366,9 +390,15 @@ def _check_options(args, out) -> None:
         )
     if args.engine == "compiled" and args.plant != "python":
         raise ParameterError(
-            "--engine compiled runs the Python plant's C mirror; --plant fmu needs "
+            f"--engine compiled runs the Python plant's C mirror; --plant {args.plant} needs "
             "--engine fast or control",
             name="--engine",
+        )
+    rod = [o for o in ROD_OPTIONS if getattr(args, o.lstrip("-").replace("-", "_")) is not None]
+    if rod and args.plant != "cosserat":
+        raise ParameterError(
+            f"{rod[0]} loads the rod of --plant cosserat (the plant is {args.plant!r})",
+            name=rod[0],
         )
     if args.plant == "fmu" and args.task != "position":
         raise ParameterError(
@@ -442,7 +472,7 @@ def _simulate(args, out) -> int:
             params[name] = val
     if args.psi0 is not None:
         params["psi0"] = args.psi0
-    plant_spec = {"fmu": args.fmu, "dt": args.dt} if args.plant == "fmu" else None
+    plant_spec = _plant_spec(args)
     common = dict(
         scenario=args.scenario,
         dt=args.dt,
@@ -490,12 +520,25 @@ def _simulate(args, out) -> int:
     return 0
 
 
-def _plant(plant_spec):
-    if plant_spec is None:
-        return None
-    from tdcr_sys.fmi.plant import fmu_plant_block
+def _plant_spec(args) -> dict | None:
+    """The plant's spec (``tdcr_sys.plants.plant_spec``): both runs build it from this."""
+    if args.plant == "fmu":
+        return {"kind": "fmu", "path": args.fmu, "dt": args.dt}
+    if args.plant == "cosserat":
+        given = {
+            "tip_force": args.tip_force,
+            "tip_moment": args.tip_moment,
+            "gravity": args.gravity,
+            "tip_force_time": args.tip_force_time,
+        }
+        return {"kind": "cosserat", **{k: v for k, v in given.items() if v is not None}}
+    return None
 
-    return fmu_plant_block(plant_spec["fmu"], dt=plant_spec["dt"])
+
+def _plant(plant_spec):
+    from tdcr_sys.companion import plant_of_spec
+
+    return plant_of_spec(plant_spec)
 
 
 def _print_run(result, args, prefix: str = "") -> None:

@@ -25,7 +25,7 @@ from tdcr_sys.errors import ParameterError
 from tdcr_sys.plants.base import COUPLINGS, Plant
 from tdcr_sys.validation import check_choice
 
-__all__ = ["PLANTS", "COUPLINGS", "Plant", "plant_class", "as_plant"]
+__all__ = ["PLANTS", "COUPLINGS", "Plant", "plant_class", "as_plant", "plant_spec"]
 
 # kind -> "module:class" of its Plant (loaded on first use: the FMU's needs FMPy)
 PLANTS = {
@@ -56,9 +56,12 @@ def as_plant(plant, robot) -> Plant:
 
     Parameters
     ----------
-    plant : Plant, str, control.InputOutputSystem or None
+    plant : Plant, str, dict, control.InputOutputSystem or None
         A plant; a kind of :data:`PLANTS` that needs only the robot
-        (``"cc"``, ``"jacobi"``, ``"fmu"``: a new FMU); a plant block (an
+        (``"cc"``, ``"jacobi"``, ``"fmu"``: a new FMU, ``"cosserat"``: the
+        unloaded rod); a spec ``{"kind": ..., **options}``
+        (:func:`plant_spec`, e.g. ``{"kind": "cosserat", "tip_force": [0,
+        0.5, 0], "tip_force_time": 10}``); a plant block (an
         FMU block and a Jacobi block are known as such; any other system is
         a ``custom`` plant); or None (the CC plant of ``robot``).
     robot : Robot
@@ -72,6 +75,17 @@ def as_plant(plant, robot) -> Plant:
         return plant_class("cc")(robot)
     if isinstance(plant, Plant):
         return plant
+    if isinstance(plant, dict):
+        options = dict(plant)
+        kind = options.pop("kind", None)
+        if kind is None:
+            raise ParameterError(
+                f"a plant spec names its kind ({{'kind': ..., **options}}), got {plant!r}",
+                name="plant",
+                value=plant,
+                allowed=tuple(PLANTS),
+            )
+        return plant_class(kind).from_options(robot, **options)
     if isinstance(plant, str):
         if plant not in PLANTS:
             raise ParameterError(
@@ -98,3 +112,23 @@ def as_plant(plant, robot) -> Plant:
     if fmi_plant is not None and isinstance(plant, fmi_plant.FmuPlantBlock):
         return plant_class("fmu").of_block(plant)
     return plant_class("custom")(robot, plant)
+
+
+def plant_spec(plant) -> dict | None:
+    """``{"kind": ..., **options}`` that rebuilds ``plant`` (:func:`as_plant` takes it), or None.
+
+    Parameters
+    ----------
+    plant : Plant or None
+        A plant (None: the CC plant, whose spec is None).
+
+    Returns
+    -------
+    dict or None
+        JSON types only; None for the CC plant and for a plant that cannot
+        be rebuilt from options (:meth:`Plant.options` is None).
+    """
+    if plant is None or plant.kind == "cc":
+        return None
+    options = plant.options()
+    return None if options is None else {"kind": plant.kind, **options}

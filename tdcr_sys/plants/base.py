@@ -179,6 +179,29 @@ class Plant:
         """One word for summaries and headers (the CLI's ``plant = ...``)."""
         return self.kind
 
+    def options(self) -> dict | None:
+        """The keyword options that rebuild this plant of the same robot, as JSON types.
+
+        With :attr:`kind` they are the plant's spec (:func:`tdcr_sys.plants.plant_spec`),
+        what a second process (the companion run, a study worker) builds it
+        from.  ``{}``: the robot alone makes it; None: it cannot be rebuilt
+        (it holds a function, a system or an open file).
+        """
+        return {}
+
+    @classmethod
+    def from_options(cls, robot: Robot, **options) -> Plant:
+        """The plant of ``robot`` with the keyword ``options`` of :meth:`options`.
+
+        Parameters
+        ----------
+        robot : Robot
+            The loop's robot.
+        **options
+            As :meth:`options` gives them.
+        """
+        return cls(robot, **options)
+
     def metrics(self, labels):
         """Metrics of this plant's own signals, taken step chunk by step chunk, or None.
 

@@ -171,6 +171,90 @@ class CosseratPlant(Plant):
         self.solver_options = dict(solver)
         self._straight = np.asarray(rod.straight_lengths(), dtype=float)
 
+    #: the rod's fields a spec may set (:class:`tdcr_sys.rod.model.RodModel`)
+    ROD_OPTIONS = (
+        "youngs_modulus",
+        "poisson",
+        "backbone_radius",
+        "discs_per_segment",
+        "backbone_density",
+        "disc_mass",
+        "tendon_stiffness",
+        "tendon_model",
+        "joints",
+    )
+
+    @classmethod
+    def from_options(
+        cls,
+        robot,
+        tip_force=(0.0, 0.0, 0.0),
+        tip_force_time: float = 0.0,
+        tip_moment=(0.0, 0.0, 0.0),
+        gravity=(0.0, 0.0, 0.0),
+        **rod,
+    ) -> CosseratPlant:
+        """The rod plant of a spec: a step tip load, gravity and the rod's fields.
+
+        Parameters
+        ----------
+        robot : Robot
+            The loop's robot.
+        tip_force : array_like (3,), optional
+            Tip force from ``tip_force_time`` on, base frame, N.
+        tip_force_time : float, optional
+            When the tip load starts, s (default 0).
+        tip_moment : array_like (3,), optional
+            Tip moment from ``tip_force_time`` on, base frame, N*mm.
+        gravity : array_like (3,), optional
+            Gravitational acceleration, base frame, m/s^2.
+        **rod
+            Fields of :class:`tdcr_sys.rod.model.RodModel` (:attr:`ROD_OPTIONS`:
+            ``youngs_modulus`` GPa, ``poisson``, ``backbone_radius`` mm, ...).
+        """
+        unknown = sorted(set(rod) - set(cls.ROD_OPTIONS))
+        if unknown:
+            raise ParameterError(
+                f"unknown option(s) of the cosserat plant: {', '.join(unknown)}",
+                name=unknown[0],
+                allowed=(
+                    "tip_force",
+                    "tip_force_time",
+                    "tip_moment",
+                    "gravity",
+                    *cls.ROD_OPTIONS,
+                ),
+            )
+        if rod.get("tendon_stiffness", 0.0) is None:
+            rod["tendon_stiffness"] = math.inf  # JSON's way of saying inextensible
+        model = RodModel(robot=robot, **rod)
+        return cls(robot, model, step_load(tip_force, tip_force_time, tip_moment), gravity)
+
+    def options(self) -> dict | None:
+        """The spec's options (:meth:`from_options`); None if the load is a function of time."""
+        load = self.load.describe()
+        if not isinstance(load["tip_force_N"], list) or not isinstance(
+            load["tip_moment_Nmm"], list
+        ):
+            return None
+        if self.solver_options:
+            return None
+        defaults = RodModel(robot=self.robot)
+        rod = {
+            name: getattr(self.rod, name)
+            for name in self.ROD_OPTIONS
+            if getattr(self.rod, name) != getattr(defaults, name)
+        }
+        if math.isinf(rod.get("tendon_stiffness", 0.0)):
+            rod["tendon_stiffness"] = None
+        return {
+            "tip_force": load["tip_force_N"],
+            "tip_force_time": load["tip_force_time_s"],
+            "tip_moment": load["tip_moment_Nmm"],
+            "gravity": self.gravity.tolist(),
+            **rod,
+        }
+
     def block(self, dt: float, orientation: bool = False):
         """The rod plant's block at ``dt`` (s, 0: continuous), with its own warm-started solver.
 

@@ -45,6 +45,12 @@ class FmuFilePlant(Plant):
         """
         return cls(block.fmu.robot, block=block)
 
+    def options(self) -> dict | None:
+        """``{"path": file}`` of an FMU given as a file; None of an open block."""
+        if self._block is not None:
+            return None
+        return {"path": None if self.path is None else str(self.path)}
+
     def block(self, dt: float, orientation: bool = False):
         """The FMU block stepping at ``dt`` (s, > 0: an FMU is stepped in CoSimulation).
 

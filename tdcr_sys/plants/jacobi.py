@@ -125,6 +125,10 @@ class JacobiPlant(Plant):
     #: the plant's step size of each step (s) when it differs from dt, else None
     step_sizes = None
 
+    def options(self) -> dict | None:
+        """``{}`` without a master's clock; None with one (its trajectory is an object)."""
+        return {} if self.clock is None else None
+
     def block(self, dt: float, orientation: bool = False):
         """:class:`JacobiPlantBlock` at ``dt`` (s, > 0), stepping by the clock's step sizes.
 

@@ -35,6 +35,10 @@ class LaggedPlant(Plant):
         super().__init__(robot)
         self.tau = check_number("tau", tau, 0.0, lo_open=True, unit="s")
 
+    def options(self) -> dict:
+        """``{"tau": s}``: the lag rebuilds the plant."""
+        return {"tau": self.tau}
+
     def block(self, dt: float, orientation: bool = False):
         """:func:`lagged_plant_block` at ``dt`` (s, 0: continuous).
 

@@ -42,6 +42,10 @@ class SystemPlant(Plant):
             )
         self.system = system
 
+    def options(self) -> None:
+        """None: a python-control system is not rebuilt from options."""
+        return None
+
     def block(self, dt: float, orientation: bool = False):
         """The system itself, once its sample time is known to fit ``dt`` (s).
 

@@ -48,6 +48,14 @@ _MODES = ("tension", "displacement")
 _HISTORY = 3  # solutions kept for the warm start's extrapolation
 
 
+@functools.cache
+def _blas():
+    """The process's BLAS thread pools (threadpoolctl), found once."""
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
 def _vector(name: str, value, unit: str) -> np.ndarray:
     return check_array(name, value, (3,), what=f"x, y, z in the base frame, {unit}")
 
@@ -178,9 +186,12 @@ class RodSolver:
         key = (mode, grav)
         if key != self._key:
             self._key, self._history = key, []
-        state, iterations = cont.solve(
-            system, loads, self.tol, self.max_iter, DEFAULT_MIN_STEP, self._history
-        )
+        # the Newton matrices are a few hundred rows: BLAS threads only contend
+        # for them (a solve took 5x longer with two threads on two busy cores)
+        with _blas().limit(limits=1, user_api="blas"):
+            state, iterations = cont.solve(
+                system, loads, self.tol, self.max_iter, DEFAULT_MIN_STEP, self._history
+            )
         self._history = (self._history + [state])[-_HISTORY:]
         return StaticsResult(system, state, iterations)
 
