@@ -335,9 +335,21 @@ class CosseratPlant(Plant):
                 # no rod solves these lengths (the block reports the NaN on p)
                 rest = [math.nan] * (len(ql) + (9 if orientation else 0))
                 return [math.nan] * 3 + psi + ql + rest
-            res = solver.solve_displacements(
-                straight - q, tip_force=load.force(t), tip_moment=load.moment(t), gravity=gravity
-            )
+            try:
+                res = solver.solve_displacements(
+                    straight - q,
+                    tip_force=load.force(t),
+                    tip_moment=load.moment(t),
+                    gravity=gravity,
+                )
+            except ConvergenceError as exc:
+                lengths = ", ".join(f"{v:.6g}" for v in ql)
+                raise ConvergenceError(
+                    f"the rod plant at t = {t:.6g} s, tendon lengths q = ({lengths}) mm: {exc}",
+                    residual=exc.residual,
+                    iterations=exc.iterations,
+                    fraction=exc.fraction,
+                ) from exc
             if not res.converged:
                 raise ConvergenceError(
                     f"the rod's statics did not converge at t = {t:.6g} s "
@@ -353,20 +365,21 @@ class CosseratPlant(Plant):
         return outputs
 
     def tip(self, states) -> np.ndarray:
-        """The rod's tip (mm) at each column of a run's states, without a tip load.
+        """The rod's tip (mm) at each column of a run's states, under the steady load.
 
-        A run's recorded ``p`` is the rod's tip under the load of its time;
-        this is the unloaded rod of the same tendon lengths.
+        The steady load is the tip load from its start on (a function of
+        time: its value at the start) and gravity; a run's recorded ``p`` is
+        the tip under the load of its time.  What an equilibrium's tip is.
 
         Parameters
         ----------
         states : array_like, shape (n_states, N)
             Tendon lengths, mm.
         """
-        outputs = CosseratPlant(self.robot, self.rod, None, self.gravity, **self.solver_options)
-        f = outputs.outputs_of()
-        q = np.asarray(states)[: self.robot.n_tendons]
-        return np.array([f(0.0, col)[:3] for col in q.T]).T
+        outputs = self.outputs_of()
+        q = np.asarray(states, dtype=float)[: self.robot.n_tendons]
+        t = self.load.start
+        return np.array([outputs(t, col)[:3] for col in q.T]).reshape(-1, 3).T
 
     def describe(self) -> str:
         """``cosserat``."""

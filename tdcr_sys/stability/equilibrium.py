@@ -38,6 +38,7 @@ import numpy as np
 from tdcr_sys.errors import NoEquilibriumError, ParameterError, UnreachableError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
 from tdcr_sys.parameters import TASKS, orientation_task
+from tdcr_sys.plants import plant_spec
 from tdcr_sys.redundancy import nullspace_term
 from tdcr_sys.robot import Robot, beyond_reach
 from tdcr_sys.stability.limits import SEARCH_STEPS_MAX, check_config, check_k0, check_kp
@@ -50,6 +51,7 @@ from tdcr_sys.stability.search import (
     _not_settled,
     _Search,
     _search_gains,
+    plant_tip,
 )
 from tdcr_sys.stability.tasks import (
     TASK_STABILITY_PARAMS,
@@ -208,6 +210,7 @@ def fixed_target_loop(
     params: dict,
     task: str = TASKS[0],
     pointing_target=None,
+    plant=None,
 ):
     """The closed loop of :func:`tdcr_sys.loop.closed_loop` with a fixed target, undisturbed.
 
@@ -230,6 +233,8 @@ def fixed_target_loop(
     pointing_target : array_like (3,), optional
         For an orientation task: the point the tip points at, mm
         (:func:`tdcr_sys.stability.tasks.fixed_orientation`).
+    plant : Plant, dict or str, optional
+        The loop's plant (:func:`tdcr_sys.plants.as_plant`; default the CC plant).
     """
     path = tuple(float(v) for v in target)
     if orientation_task(task):
@@ -244,6 +249,7 @@ def fixed_target_loop(
         kp=kp,
         k0=k0,
         psi0=None if psi0 is None else list(map(float, psi0)),
+        plant=plant,
         **params,
     )
 
@@ -325,6 +331,8 @@ class Equilibrium:
         The point the tip points at, mm (orientation tasks).
     orientation_error_deg : float
         The angle between the tip's orientation and the desired one, deg.
+    plant : Plant or None
+        The loop's plant (None: the CC plant); ``p`` is its tip.
     """
 
     target: np.ndarray
@@ -348,6 +356,7 @@ class Equilibrium:
     task: str = TASKS[0]
     pointing_target: np.ndarray | None = None
     orientation_error_deg: float = 0.0
+    plant: object = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict:
         """JSON-ready description (the ``operating_point`` of the analysis' JSON)."""
@@ -369,6 +378,8 @@ class Equilibrium:
             out["task"] = self.task
             out["pointing_target_mm"] = self.pointing_target.tolist()
             out["orientation_error_deg"] = self.orientation_error_deg
+        if self.plant is not None:
+            out["plant"] = plant_spec(self.plant) or self.plant.kind
         return out
 
     def with_kp(self, kp: float) -> Equilibrium:
@@ -406,6 +417,7 @@ class Equilibrium:
                 self.params,
                 self.task,
                 self.pointing_target,
+                self.plant,
             )
         return self.cache[key]
 
@@ -454,7 +466,7 @@ def _refined(
         # find_operating_point made it worse: keep the simulated point.
         xr, rate_r = s.x, float(np.linalg.norm(ev_a.rhs(0.0, s.x)))
     psi = robot.config_from_tendons(xr)
-    p = robot.tip(psi)
+    p = s.tip(xr)
     objective = params.get("objective", "paper")
     lo, hi = robot.tendon_limits()
     task = sys_a.task
@@ -490,6 +502,7 @@ def _refined(
         params=params,
         robot=robot,
         task=task,
+        plant=None if sys_a.plant.kind == "cc" else sys_a.plant,
     )
     if orientation_task(task):
         eq.pointing_target = np.asarray(pointing_target, dtype=float)
@@ -567,6 +580,7 @@ def find_equilibrium(
     t_max: float = 200.0,
     task: str = TASKS[0],
     pointing_target=None,
+    plant=None,
     **params,
 ) -> Equilibrium:
     """Reach the equilibrium of the loop with a fixed target by simulation, then refine it.
@@ -601,6 +615,10 @@ def find_equilibrium(
         For an orientation task: the point the tip points at from the
         target, mm (default (0, 0, 250), as the pointing circle; the pose:
         the frame pointing there without roll).
+    plant : Plant, dict or str, optional
+        The loop's plant (:func:`tdcr_sys.plants.as_plant`; default the CC
+        plant): the equilibrium puts its tip on the target, e.g. the
+        Cosserat rod's under its load.
     **params
         ``damping``, ``objective``, ``omega_max``, ``pulley_radius``,
         ``hold``; for an orientation task also ``ko`` (the search runs at
@@ -632,9 +650,9 @@ def find_equilibrium(
     aim = check_pointing_target(p_d, pointing_target) if orientation_task(task) else None
 
     h = search_step(max(kp, search.pop("gain")), k0)
-    loop = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params, task, aim)
+    loop = fixed_target_loop(robot, p_d, 0, kp, k0, psi0_arr, params, task, aim, plant)
     rates = [loop.output_labels.index(f"q_dot[{i}]") for i in range(robot.n_tendons)]
-    s = _Search(robot, p_d, robot.tendon_lengths(start), h, rates)
+    s = _Search(robot, p_d, robot.tendon_lengths(start), h, rates, plant_tip(loop))
     s = _euler_search(loop, s, math.ceil(t_max / h), search)
     diag = _diagnostics(robot, s)
     where = f"target {fmt_vec(p_d)} mm, psi0 = {fmt_vec(psi0_arr, 3)} rad"

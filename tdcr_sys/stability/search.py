@@ -38,8 +38,10 @@ class _Search(Recording):
     ends the run once the rates have settled or the loop chatters.
     """
 
-    def __init__(self, robot: Robot, p_d, x, h: float, rate_rows):
+    def __init__(self, robot: Robot, p_d, x, h: float, rate_rows, tip=None):
         self.robot, self.p_d, self.rows = robot, p_d, list(rate_rows)
+        # the plant's tip at a state (mm): the CC tip unless the loop's plant is another
+        self.tip = tip if tip is not None else cc_tip(robot)
         self.x, self.h = x, h
         self.rate = math.inf
         self.steps = 0
@@ -76,7 +78,7 @@ class _Search(Recording):
         self.rate = float(np.linalg.norm(self._f))
         psi_now = self.robot.config_from_tendons(state)
         thetas = psi_now[0::2]
-        err_now = float(np.linalg.norm(self.p_d - self.robot.tip(psi_now)))
+        err_now = float(np.linalg.norm(self.p_d - self.tip(state)))
         self.hist.append((self.rate, float(np.min(thetas)), int(np.argmin(thetas)) + 1, err_now))
         if self.rate < _SWITCH_RATE:
             return True
@@ -94,6 +96,37 @@ class _Search(Recording):
         """The chunk of the last 10 s with the smallest bending angle (None before any)."""
         last = self.window
         return min(last, key=lambda r: r[1]) if last else None
+
+
+def cc_tip(robot: Robot):
+    """``tip(q) -> ndarray (3,)``: the CC tip (mm) of tendon lengths (mm)."""
+
+    def tip(q):
+        return robot.tip(robot.config_from_tendons(q))
+
+    return tip
+
+
+def plant_tip(loop):
+    """``tip(q) -> ndarray (3,)``: the tip (mm) of the loop's plant at its state.
+
+    The CC plant's is :func:`cc_tip`; another plant's its own
+    (:meth:`tdcr_sys.plants.base.Plant.tip`, the rod's under its steady load).
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        The loop.
+    """
+    plant = loop.plant
+    if plant.kind == "cc":
+        return cc_tip(loop.robot)
+
+    def tip(q):
+        col = np.asarray(q, dtype=float).reshape(-1, 1)
+        return np.asarray(plant.tip(col), dtype=float)[:, 0]
+
+    return tip
 
 
 def _chattering(hist: list) -> bool:
@@ -143,7 +176,7 @@ def _diagnostics(robot: Robot, s: _Search) -> dict:
     low = s.lowest
     return {
         "psi": psi_now.tolist(),
-        "p": robot.tip(psi_now).tolist(),
+        "p": s.tip(s.x).tolist(),
         "rate_mm_s": s.rate,
         "t_simulated_s": s.steps * s.h,
         "min_theta_rad_last_10s": None if low is None else low[1],
@@ -153,7 +186,7 @@ def _diagnostics(robot: Robot, s: _Search) -> dict:
 
 def _not_settled(robot: Robot, s: _Search, p_d, t_max: float) -> str:
     """Why a search that did not settle found no equilibrium."""
-    err = float(np.linalg.norm(p_d - robot.tip(robot.config_from_tendons(s.x))))
+    err = float(np.linalg.norm(p_d - s.tip(s.x)))
     low = s.lowest
     if err < 1e-3 and low is not None and low[1] < 0.05:
         k = low[2]
