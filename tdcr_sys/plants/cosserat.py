@@ -169,6 +169,8 @@ class CosseratPlant(Plant):
         what = "x, y, z in the base frame, m/s^2"
         self.gravity = check_array("gravity", zero if gravity is None else gravity, (3,), what=what)
         self.solver_options = dict(solver)
+        #: solves and Newton iterations of every block's solver so far (benchmarks read it)
+        self.solver_stats = {"solves": 0, "iterations": 0}
         self._straight = np.asarray(rod.straight_lengths(), dtype=float)
 
     #: the rod's fields a spec may set (:class:`tdcr_sys.rod.model.RodModel`)
@@ -322,6 +324,7 @@ class CosseratPlant(Plant):
         solver = RodSolver(self.rod, **self.solver_options)
         inverse = robot.config_from_tendons_list
         straight = self._straight
+        stats = self.solver_stats
         last = [None, None]
 
         def outputs(t: float, x) -> list:
@@ -350,6 +353,8 @@ class CosseratPlant(Plant):
                     iterations=exc.iterations,
                     fraction=exc.fraction,
                 ) from exc
+            stats["solves"] += 1
+            stats["iterations"] += int(res.iterations)
             if not res.converged:
                 raise ConvergenceError(
                     f"the rod's statics did not converge at t = {t:.6g} s "
