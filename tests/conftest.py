@@ -45,6 +45,7 @@ SLOW_UNIT = (
     UNIT / "rod" / "test_accuracy.py",
     UNIT / "rod" / "test_equilibrium.py",
     UNIT / "rod" / "test_defaults.py",
+    UNIT / "study" / "test_plants.py",
 )
 
 

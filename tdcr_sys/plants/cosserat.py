@@ -186,6 +186,11 @@ class CosseratPlant(Plant):
         "joints",
     )
 
+    #: every option of a spec (:meth:`from_options`): the load, then the rod's fields
+    OPTIONS = ("tip_force", "tip_force_time", "tip_moment", "gravity", *ROD_OPTIONS)
+    #: the metrics a run on this plant adds (:class:`RodMetrics`)
+    METRICS = ("max_tension_N", "max_tension_per_tendon_N", "max_cc_gap_mm", "max_cc_gap_time_s")
+
     @classmethod
     def from_options(
         cls,
@@ -219,13 +224,7 @@ class CosseratPlant(Plant):
             raise ParameterError(
                 f"unknown option(s) of the cosserat plant: {', '.join(unknown)}",
                 name=unknown[0],
-                allowed=(
-                    "tip_force",
-                    "tip_force_time",
-                    "tip_moment",
-                    "gravity",
-                    *cls.ROD_OPTIONS,
-                ),
+                allowed=cls.OPTIONS,
             )
         if rod.get("tendon_stiffness", 0.0) is None:
             rod["tendon_stiffness"] = math.inf  # JSON's way of saying inextensible

@@ -57,6 +57,7 @@ def _simulate_kwargs(spec: dict) -> dict:
     traj_kw = {
         k.split(".", 1)[1]: params.pop(k) for k in list(params) if k.startswith("trajectory.")
     }
+    plant_kw = {k.split(".", 1)[1]: params.pop(k) for k in list(params) if k.startswith("plant.")}
     kwargs = {f: spec[f] for f in STUDY_FIELDS if f != "psi_s"}
     if spec.get("psi_s") is not None:
         kwargs["psi_s"] = spec["psi_s"]
@@ -72,6 +73,9 @@ def _simulate_kwargs(spec: dict) -> dict:
                 name="trajectory",
                 value=sorted(traj_kw),
             ) from None
+    kind = plant_kw.pop("kind", "cc")
+    if kind != "cc":
+        kwargs["plant"] = {"kind": kind, **plant_kw}
     kwargs.update(params)
     return kwargs
 
@@ -94,7 +98,7 @@ def _extract_metrics(metrics: dict, names: list[str]) -> dict:
         if name not in DERIVED_METRICS and name not in metrics:
             raise ParameterError(
                 f"the run has no metric {name!r}: the orientation metrics are those of "
-                "task 'pointing' or 'pose'",
+                "task 'pointing' or 'pose', the rod's of plant.kind 'cosserat'",
                 name=name,
             )
         v = DERIVED_METRICS[name](metrics) if name in DERIVED_METRICS else metrics[name]

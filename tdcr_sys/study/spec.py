@@ -106,6 +106,7 @@ __all__ = [
     "HIGHER_IS_BETTER",
     "TIMING_COLUMNS",
     "MAX_CASES",
+    "STUDY_PLANTS",
 ]
 
 # Cases of one study (grid points x samples).  A million runs of even a
@@ -164,7 +165,10 @@ HIGHER_IS_BETTER = frozenset({"min_tendon_margin_mm", "tendon_margin_mm"})
 # Columns that differ between otherwise identical runs.
 TIMING_COLUMNS = ("wall_time_s", "elapsed_s")
 
-_INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
+_INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)\[(\d+)\]$")
+# The plants a study may run (``plant.kind``) and their options (``plant.<option>``):
+# those a spec rebuilds in a worker (tdcr_sys.plants.plant_spec).
+STUDY_PLANTS = ("cc", "cosserat")
 _PARAM_NAMES = frozenset(parameter_names()) | frozenset(ROBOT_FIELDS)  # task's too
 _SCENARIOS = {**SCENARIOS, **ORIENTATION_SCENARIOS}  # the paper's and the orientation tasks'
 _TOP_KEYS = ("name", "description", "metrics", "base", "sweep", "sample", "run")
@@ -296,11 +300,48 @@ def _vector_default(name: str, base_params: dict, base_psi_s=None):
     return None
 
 
+def _check_plant_option(key: str, name: str, base_params: dict) -> None:
+    """``plant.kind`` (one of :data:`STUDY_PLANTS`) or an option of ``base.plant.kind``'s plant."""
+    from tdcr_sys.plants import plant_class
+
+    kind = base_params.get("plant.kind")
+    if kind is not None and kind not in STUDY_PLANTS:
+        raise _error(
+            "base.plant.kind",
+            f"unknown plant {kind!r}; allowed: {', '.join(STUDY_PLANTS)}",
+            kind,
+            STUDY_PLANTS,
+        )
+    option = name.split(".", 1)[1]
+    if option == "kind":
+        if not key.startswith("base."):
+            raise _error(key, "set plant.kind in [base] (a study runs one plant)")
+        return
+    if kind is None or kind == "cc":
+        raise _error(key, f'{name} is an option of a plant: set base.plant.kind = "cosserat"')
+    allowed = plant_class(kind).OPTIONS
+    if option not in allowed:
+        raise _error(
+            key,
+            f"the {kind} plant has no option {option!r}; allowed: {', '.join(allowed)}",
+            option,
+            allowed,
+        )
+
+
 def _allowed_text() -> str:
     return (
         ", ".join(STUDY_FIELDS + tuple(sorted(_PARAM_NAMES)))
-        + ", trajectory.<field>, NAME[i] (an element of a vector parameter)"
+        + ", trajectory.<field>, plant.kind and plant.<option>, NAME[i] (an element of a "
+        "vector parameter)"
     )
+
+
+def _plant_metrics() -> tuple:
+    """The metrics the study plants add (a run on the CC plant has none of them)."""
+    from tdcr_sys.plants import plant_class
+
+    return tuple(m for kind in STUDY_PLANTS for m in getattr(plant_class(kind), "METRICS", ()))
 
 
 def _check_metrics(metrics) -> list[str]:
@@ -319,7 +360,7 @@ def _check_metrics(metrics) -> list[str]:
 
     # the orientation tasks' metrics too (a run of the position task has none of them)
     known = METRIC_KEYS + tuple(SUMMARY_KEYS) + tuple(DERIVED_METRICS)
-    known = list(dict.fromkeys(known + settling_keys("orientation", "deg")))
+    known = list(dict.fromkeys(known + settling_keys("orientation", "deg") + _plant_metrics()))
     for i, m in enumerate(metrics):
         _check_known(f"metrics[{i}]", "metric", m, known)
     if len(set(metrics)) != len(metrics):
@@ -494,6 +535,20 @@ class Study:
         return list(default)
 
     def _check_name(self, key: str, name: str, scenarios: list) -> None:
+        if name.startswith("plant."):
+            _check_plant_option(key, name.split("[", 1)[0], self.base.params)
+            m = _INDEXED.match(name)
+            if m:
+                default = _vector_default(m.group(1), self.base.params, None)
+                if default is None:
+                    raise _error(
+                        key, f"give base.{m.group(1)} as a full vector to vary one of its elements"
+                    )
+                if int(m.group(2)) >= len(default):
+                    raise _error(
+                        key, f"index out of range, {m.group(1)} has {len(default)} elements"
+                    )
+            return
         if name.startswith("trajectory."):
             fld = name.split(".", 1)[1]
             for scen in scenarios:
@@ -667,9 +722,9 @@ def _flatten(d) -> dict:
         )
     out = {}
     for k, v in d.items():
-        if k == "trajectory" and isinstance(v, Mapping):
+        if k in ("trajectory", "plant") and isinstance(v, Mapping):
             for kk, vv in v.items():
-                out[f"trajectory.{kk}"] = vv
+                out[f"{k}.{kk}"] = vv
         else:
             out[k] = v
     return out
