@@ -471,6 +471,12 @@ def closed_loop(
     syslist = _blocks(traj, dt, robot, model, full, task) + [plant_block]
     parts = tuple((k, block_kind(k, task)) for k in BLOCK_KINDS) + (("plant", the_plant.kind),)
     context = LoopContext(robot, model, scen, path, traj, times, the_plant, parts, task)
+    outputs = _output_labels(syslist, task)
+    return ClosedLoop(syslist, context, outputs, full, dt if dt > 0 else 0, name)
+
+
+def _output_labels(syslist: list, task: str) -> list:
+    """The loop's outputs: those of the task (:func:`loop_outputs`), then the plant's own."""
     outputs = []
     for sig in loop_outputs(task):
         outputs += blocks.signal(sig, _signal_size(syslist, sig))
@@ -478,7 +484,7 @@ def closed_loop(
     for sig in PLANT_OUTPUTS:
         n = sum(1 for lab in plant_labels if lab.startswith(sig + "["))
         outputs += blocks.signal(sig, n)
-    return ClosedLoop(syslist, context, outputs, full, dt if dt > 0 else 0, name)
+    return outputs
 
 
 def _check_task_params(task: str, params: dict) -> None:

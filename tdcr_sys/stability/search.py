@@ -99,7 +99,13 @@ class _Search(Recording):
 
 
 def cc_tip(robot: Robot):
-    """``tip(q) -> ndarray (3,)``: the CC tip (mm) of tendon lengths (mm)."""
+    """``tip(q) -> ndarray (3,)``: the CC tip (mm) of tendon lengths (mm).
+
+    Parameters
+    ----------
+    robot : Robot
+        The CC kinematics.
+    """
 
     def tip(q):
         return robot.tip(robot.config_from_tendons(q))

@@ -80,6 +80,7 @@ from tdcr_sys.parameters import ENGINES, SOLVERS, parameter_names
 from tdcr_sys.robot import ROBOT_FIELDS, Robot
 from tdcr_sys.scenarios import DISTURBANCES, ORIENTATION_SCENARIOS, SCENARIOS, get_scenario
 from tdcr_sys.study.keys import canonical_json, case_key
+from tdcr_sys.study.plant_options import check_plant_name, plant_metrics
 from tdcr_sys.study.sampling import Choice, in_context, parse_distribution, parse_sweep_values
 from tdcr_sys.validation import check_choice, check_integer, check_number
 
@@ -106,7 +107,6 @@ __all__ = [
     "HIGHER_IS_BETTER",
     "TIMING_COLUMNS",
     "MAX_CASES",
-    "STUDY_PLANTS",
 ]
 
 # Cases of one study (grid points x samples).  A million runs of even a
@@ -166,9 +166,6 @@ HIGHER_IS_BETTER = frozenset({"min_tendon_margin_mm", "tendon_margin_mm"})
 TIMING_COLUMNS = ("wall_time_s", "elapsed_s")
 
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)\[(\d+)\]$")
-# The plants a study may run (``plant.kind``) and their options (``plant.<option>``):
-# those a spec rebuilds in a worker (tdcr_sys.plants.plant_spec).
-STUDY_PLANTS = ("cc", "cosserat")
 _PARAM_NAMES = frozenset(parameter_names()) | frozenset(ROBOT_FIELDS)  # task's too
 _SCENARIOS = {**SCENARIOS, **ORIENTATION_SCENARIOS}  # the paper's and the orientation tasks'
 _TOP_KEYS = ("name", "description", "metrics", "base", "sweep", "sample", "run")
@@ -300,48 +297,11 @@ def _vector_default(name: str, base_params: dict, base_psi_s=None):
     return None
 
 
-def _check_plant_option(key: str, name: str, base_params: dict) -> None:
-    """``plant.kind`` (one of :data:`STUDY_PLANTS`) or an option of ``base.plant.kind``'s plant."""
-    from tdcr_sys.plants import plant_class
-
-    kind = base_params.get("plant.kind")
-    if kind is not None and kind not in STUDY_PLANTS:
-        raise _error(
-            "base.plant.kind",
-            f"unknown plant {kind!r}; allowed: {', '.join(STUDY_PLANTS)}",
-            kind,
-            STUDY_PLANTS,
-        )
-    option = name.split(".", 1)[1]
-    if option == "kind":
-        if not key.startswith("base."):
-            raise _error(key, "set plant.kind in [base] (a study runs one plant)")
-        return
-    if kind is None or kind == "cc":
-        raise _error(key, f'{name} is an option of a plant: set base.plant.kind = "cosserat"')
-    allowed = plant_class(kind).OPTIONS
-    if option not in allowed:
-        raise _error(
-            key,
-            f"the {kind} plant has no option {option!r}; allowed: {', '.join(allowed)}",
-            option,
-            allowed,
-        )
-
-
 def _allowed_text() -> str:
     return (
         ", ".join(STUDY_FIELDS + tuple(sorted(_PARAM_NAMES)))
-        + ", trajectory.<field>, plant.kind and plant.<option>, NAME[i] (an element of a "
-        "vector parameter)"
+        + ", trajectory.<field>, plant.kind, plant.<option>, NAME[i] (a vector's element)"
     )
-
-
-def _plant_metrics() -> tuple:
-    """The metrics the study plants add (a run on the CC plant has none of them)."""
-    from tdcr_sys.plants import plant_class
-
-    return tuple(m for kind in STUDY_PLANTS for m in getattr(plant_class(kind), "METRICS", ()))
 
 
 def _check_metrics(metrics) -> list[str]:
@@ -360,7 +320,7 @@ def _check_metrics(metrics) -> list[str]:
 
     # the orientation tasks' metrics too (a run of the position task has none of them)
     known = METRIC_KEYS + tuple(SUMMARY_KEYS) + tuple(DERIVED_METRICS)
-    known = list(dict.fromkeys(known + settling_keys("orientation", "deg") + _plant_metrics()))
+    known = list(dict.fromkeys(known + settling_keys("orientation", "deg") + plant_metrics()))
     for i, m in enumerate(metrics):
         _check_known(f"metrics[{i}]", "metric", m, known)
     if len(set(metrics)) != len(metrics):
@@ -536,19 +496,7 @@ class Study:
 
     def _check_name(self, key: str, name: str, scenarios: list) -> None:
         if name.startswith("plant."):
-            _check_plant_option(key, name.split("[", 1)[0], self.base.params)
-            m = _INDEXED.match(name)
-            if m:
-                default = _vector_default(m.group(1), self.base.params, None)
-                if default is None:
-                    raise _error(
-                        key, f"give base.{m.group(1)} as a full vector to vary one of its elements"
-                    )
-                if int(m.group(2)) >= len(default):
-                    raise _error(
-                        key, f"index out of range, {m.group(1)} has {len(default)} elements"
-                    )
-            return
+            return check_plant_name(key, name, self.base.params)
         if name.startswith("trajectory."):
             fld = name.split(".", 1)[1]
             for scen in scenarios:
