@@ -28,6 +28,7 @@ import time
 import warnings
 from pathlib import Path
 
+import measure_cosserat
 import measure_stability
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -502,9 +503,13 @@ GROUPS = {
     "disturbance": measure_stability.disturbance,
     "robustness": measure_stability.robustness,
     "orientation": orientation,
+    "cosserat_circle": measure_cosserat.cosserat_circle,
+    "cosserat_spiral": measure_cosserat.cosserat_spiral,
 }
 # longest first, so that two workers finish together; speed runs alone, after them
 ORDER = (
+    "cosserat_spiral",
+    "cosserat_circle",
     "stability",
     "disturbance",
     "ssp",

@@ -252,6 +252,7 @@ def substitutions(data: dict) -> dict:
     dict
         Substitution name -> Markdown text.
     """
+    import substitutions_cosserat as rod
     import substitutions_stability as stab
     import substitutions_tools as tools
 
@@ -266,6 +267,8 @@ def substitutions(data: dict) -> dict:
         "fmu": tools.fmu,
         "ssp": tools.ssp,
         "speed": tools.speed,
+        "cosserat_circle": rod.cosserat_circle,
+        "cosserat_spiral": rod.cosserat_spiral,
     }
     out = {}
     for group, make in makers.items():
