@@ -49,8 +49,9 @@ def _step_story(t, e) -> dict:
     after = t >= FORCE_TIME
     peak = float(e[after].max())
     above = np.where(after & (e >= BOUND_MM))[0]
-    back = None if above.size == 0 else float(t[above[-1] + 1] - FORCE_TIME)
-    return {"peak_after_step_mm": peak, "back_below_bound_s": back}
+    returned = above.size == 0 or above[-1] + 1 < t.size
+    back = None if above.size == 0 or not returned else float(t[above[-1] + 1] - FORCE_TIME)
+    return {"peak_after_step_mm": peak, "back_below_bound_s": back, "returned": bool(returned)}
 
 
 def _run(scenario: str, load: str, **params) -> dict:

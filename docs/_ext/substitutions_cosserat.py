@@ -11,24 +11,34 @@ def _n(x, unit: str, n: int = 3) -> str:
     return "none" if x is None else f"{sig(x, n)} {unit}".strip()
 
 
+def _wrap(t) -> str:
+    """The clause of the first phi crossing +-pi."""
+    return "no `phi` crosses ±pi" if t is None else f"a `phi` crosses ±pi at {seconds(t)}"
+
+
 def _run(prefix: str, r: dict) -> dict:
     w = r["windows"]
     out = {
         f"{prefix}_settling": seconds(r["settling_time_s"]),
-        f"{prefix}_after_settling": mm(r["max_error_after_settling_mm"], 3),
+        f"{prefix}_after_settling": "never settles"
+        if r["max_error_after_settling_mm"] is None
+        else mm(r["max_error_after_settling_mm"], 3),
         f"{prefix}_5_10": mm(w["5-10"], 3),
         f"{prefix}_10_15": mm(w["10-15"], 3),
         f"{prefix}_15_end": mm(w["15-end"], 3),
         f"{prefix}_tension": _n(r["max_tension_N"], "N"),
         f"{prefix}_gap": mm(r["max_cc_gap_mm"], 3),
         f"{prefix}_gap_time": seconds(r["max_cc_gap_time_s"]),
-        f"{prefix}_phi_wrap": "no" if r["phi_wrap_s"] is None else seconds(r["phi_wrap_s"]),
+        f"{prefix}_phi_wrap": _wrap(r["phi_wrap_s"]),
         f"{prefix}_saturation": f"{sig(100 * r['saturation_fraction'], 2)} %",
     }
     if "peak_after_step_mm" in r:
         out[f"{prefix}_step_peak"] = mm(r["peak_after_step_mm"], 3)
         back = r["back_below_bound_s"]
-        out[f"{prefix}_step_back"] = "at once" if back is None else f"{sig(back, 2)} s"
+        if not r["returned"]:
+            out[f"{prefix}_step_back"] = "not within the run"
+        else:
+            out[f"{prefix}_step_back"] = "at once" if back is None else f"{sig(back, 2)} s"
     return out
 
 
@@ -37,10 +47,7 @@ def _scenario(name: str, d: dict) -> dict:
     for load in LOAD_NAMES:
         out.update(_run(f"rod_{name}_{load}", d[load]))
     out[f"rod_{name}_cc_settling"] = seconds(d["cc"]["settling_time_s"])
-    wrap = d["cc"]["phi_wrap_s"]
-    out[f"rod_{name}_cc_phi_wrap"] = "no phi crosses ±pi" if wrap is None else (
-        f"a phi crosses ±pi at {seconds(wrap)}"
-    )
+    out[f"rod_{name}_cc_phi_wrap"] = _wrap(d["cc"]["phi_wrap_s"])
     return out
 
 
