@@ -178,8 +178,14 @@ def error_loop(eq: Equilibrium, dt: float, kind: str, value: float):
         rates ``v`` (mm/s).
     """
     value = check_error(kind, value)
-    kw = {}
+    kw = {} if eq.plant is None else {"plant": eq.plant}
     if kind == "tau":
+        if eq.plant is not None:
+            raise ParameterError(
+                f"the motor lag (tau) is studied on the CC plant; the equilibrium's plant is "
+                f"{eq.plant.kind!r}: study the model errors of the controller instead",
+                name="tau",
+            )
         if value > 0:
             kw["plant"] = LaggedPlant(eq.robot, value)
     else:
