@@ -38,7 +38,13 @@ __all__ = [
     "signals_held",
     "scratch_folder",
     "remove_stale",
+    "remove_staged",
 ]
+
+# The temporary files this process made and has not yet placed or removed
+# (see remove_staged): a file a SIGTERM strands between its creation and its
+# owner's hands is still removed.
+_STAGED: set = set()
 
 # A temporary name beside a result: ".<name>.<pid>-<mkstemp's 8 characters>.tmp",
 # and the old seal moved aside by atomic_write_set: ".<name>.<pid>.old".
@@ -99,10 +105,13 @@ def _umask() -> int:
 
 def _mkstemp(path: Path):
     """A new temporary file beside ``path``, with the mode any new file gets: (fd, name)."""
-    # the process id in the name tells a later run whether the writer is gone
-    fd, tmp = tempfile.mkstemp(
-        dir=path.parent, prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp"
-    )
+    # the process id in the name tells a later run whether the writer is gone;
+    # made and registered with the signals held, so none falls between the two
+    with signals_held():
+        fd, tmp = tempfile.mkstemp(
+            dir=path.parent, prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp"
+        )
+        _STAGED.add(tmp)
     try:
         # mkstemp creates 0600; a result file gets the mode any new file gets
         os.chmod(tmp, 0o666 & ~_umask())
@@ -146,6 +155,7 @@ class StagedFile:
         """Remove the temporary file (nothing happens once it is placed or removed)."""
         if self.tmp is not None and os.path.exists(self.tmp):
             os.unlink(self.tmp)
+        _STAGED.discard(self.tmp)
         self.tmp = None
 
     def __enter__(self):
@@ -260,6 +270,7 @@ def atomic_write_set(files: dict, seal=None, stale=()) -> list[Path]:
         # the seal goes last (sorted is stable: the others keep their order)
         for i in sorted(range(len(paths)), key=lambda i: paths[i] == seal):
             os.replace(staged[i], paths[i])
+            _STAGED.discard(staged[i])
             placed += 1
         if aside is not None:
             os.unlink(aside)
@@ -482,6 +493,35 @@ def scratch_folder(prefix: str):
 
 
 _HELD = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s)
+
+
+def remove_staged(folder=None) -> list[str]:
+    """Remove the temporary files this process made and left (all, or those in ``folder``).
+
+    What an interrupted command calls last: a temporary file whose owner
+    was unwound before it could discard it (a SIGTERM right after the file
+    was made) is removed all the same.  Files already placed or removed
+    are only forgotten.
+
+    Parameters
+    ----------
+    folder : str or Path, optional
+        Only the files directly in this folder.
+
+    Returns
+    -------
+    list of str
+        The files removed.
+    """
+    removed = []
+    for tmp in sorted(_STAGED):
+        if folder is not None and Path(tmp).parent != Path(folder):
+            continue
+        _STAGED.discard(tmp)
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+            removed.append(tmp)
+    return removed
 
 
 @contextlib.contextmanager

@@ -121,6 +121,10 @@ def main(argv=None) -> int:
         print("tdcr-sys: terminated", file=sys.stderr)
         return 143
     finally:
+        # whatever an unwound command left half-made (a no-op after a success)
+        from tdcr_sys.files import remove_staged
+
+        remove_staged()
         signal.signal(signal.SIGTERM, previous)
 
 

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from tdcr_sys.errors import ParameterError, ResultsExistError
-from tdcr_sys.files import FolderLock
+from tdcr_sys.files import FolderLock, remove_staged
 from tdcr_sys.parameters import ENGINES, IK_OBJECTIVES, SATURATIONS, SOLVERS, TASK_PARAMS, TASKS
 from tdcr_sys.plotting.style import DPI, FORMATS, MAX_DPI, MIN_DPI
 from tdcr_sys.recording import RESULT_FORMATS
@@ -436,6 +436,8 @@ def _output_folder(out):
     except BaseException:
         # only the holder removes the folder (the lock's file goes with the lock): a run
         # refused as busy must not remove the folder of the run that holds it
+        if held:
+            remove_staged(out)
         if created and held and not any(out.iterdir()):
             out.rmdir()
         raise

@@ -181,3 +181,40 @@ def test_signals_held_is_harmless_off_the_main_thread():
     t.start()
     t.join()
     assert errors == []
+
+
+def test_a_stranded_temporary_file_is_removed(tmp_path):
+    """A temporary file whose owner never got it (unwound right after it was made) goes too."""
+    import tdcr_sys.files as files
+
+    fd, tmp = files._mkstemp(tmp_path / "x.csv")
+    os.close(fd)
+    other = tmp_path / "sub"
+    other.mkdir()
+    fd, tmp_other = files._mkstemp(other / "y.csv")
+    os.close(fd)
+    assert files.remove_staged(tmp_path) == [tmp]
+    assert not os.path.exists(tmp) and os.path.exists(tmp_other)
+    assert files.remove_staged() == [tmp_other]
+    # a placed file is only forgotten, never removed
+    files.atomic_write(tmp_path / "z.txt", "kept")
+    assert files.remove_staged() == []
+    assert (tmp_path / "z.txt").read_text() == "kept"
+
+
+def test_sigterm_between_a_stream_file_and_its_owner_leaves_nothing(tmp_path, monkeypatch):
+    """The SIGTERM of test_cli_errors, at the worst moment: the stream's file made, not held."""
+    import tdcr_sys.recording as recording
+    from tdcr_sys.cli.main import Terminated, main
+
+    made = recording.StagedFile
+
+    def made_then_terminated(path):
+        made(path)
+        raise Terminated()
+
+    monkeypatch.setattr(recording, "StagedFile", made_then_terminated)
+    out = tmp_path / "run"
+    code = main(["simulate", "--duration", "0.01", "--no-companion", "--out", str(out)])
+    assert code == 143
+    assert not out.exists() or not [p.name for p in out.iterdir() if p.name.endswith(".tmp")]
