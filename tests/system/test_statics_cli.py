@@ -54,8 +54,16 @@ def _cli(*args):
     return out
 
 
-@pytest.mark.parametrize("tau, force, moment", CASES)
-def test_reference_robot_matches_the_reference_cosserat_model(tau, force, moment):
+# The reference ramps its loads in these fractions (each solve starts from the last).  Case
+# 4 has two equilibria: from the straight rod at half the load solve_bvp lands on one
+# that the loads, raised in small steps from zero, never reach (the tip 607 mm away);
+# statics follows the loads from zero, so the reference does here too.
+RAMPS = {4: tuple(float(x) for x in np.linspace(0.1, 1.0, 10))}
+
+
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_reference_robot_matches_the_reference_cosserat_model(case):
+    tau, force, moment = CASES[case]
     numbers = lambda v: [repr(float(x)) for x in v]  # noqa: E731
     out = _cli(
         *REFERENCE_ROBOT,
@@ -69,7 +77,13 @@ def test_reference_robot_matches_the_reference_cosserat_model(tau, force, moment
     )
     d = json.loads(out)
     expected, rot, _ = solve_continued(
-        _reference_rod(), tau, force, moment, joint="reference", ramps=(0.5, 1.0), tol=1e-8
+        _reference_rod(),
+        tau,
+        force,
+        moment,
+        joint="reference",
+        ramps=RAMPS.get(case, (0.5, 1.0)),
+        tol=1e-8,
     )
     assert d["converged"]
     assert np.linalg.norm(np.array(d["tip_mm"]) - expected) < 1e-3 * LENGTH  # 0.1 % of L
