@@ -1,15 +1,15 @@
 """The loop's plants, one module each behind one protocol (:class:`~tdcr_sys.plants.base.Plant`).
 
-=================  ===========  ==============================================
-kind               module       what it is
-=================  ===========  ==============================================
-``cc``             ``cc``       the constant-curvature kinematics (default)
-``lagged``         ``lagged``   the CC plant behind a first-order motor lag
-``jacobi``         ``jacobi``   the CC plant as a co-simulation master couples it
-``fmu``            ``fmu``      the plant FMU, stepped with ``doStep``
-``cosserat``       ``cosserat`` the robot as a Cosserat rod under load (the mechanics)
-``custom``         ``system``   a python-control system of one's own
-=================  ===========  ==============================================
+============  ============  ======================================================
+kind          module        what it is
+============  ============  ======================================================
+``cc``        ``cc``        the constant-curvature kinematics (default)
+``lagged``    ``lagged``    the CC plant behind a first-order motor lag
+``jacobi``    ``jacobi``    the CC plant as a co-simulation master couples it
+``fmu``       ``fmu``       the plant FMU, stepped with ``doStep``
+``cosserat``  ``cosserat``  the robot as a Cosserat rod under load (the mechanics)
+``custom``    ``system``    a python-control system of one's own
+============  ============  ======================================================
 
 A new plant is one module with a :class:`~tdcr_sys.plants.base.Plant`
 subclass and one line in :data:`PLANTS`; :func:`as_plant` turns what
