@@ -172,6 +172,11 @@ class CosseratPlant(Plant):
         #: solves and Newton iterations of every block's solver so far (benchmarks read it)
         self.solver_stats = {"solves": 0, "iterations": 0}
         self._straight = np.asarray(rod.straight_lengths(), dtype=float)
+        self._tip = None  # the warm outputs of tip(), made on its first call
+
+    def __getstate__(self):
+        # the warm solver of tip() is a closure: a copy starts its own
+        return {**self.__dict__, "_tip": None}
 
     #: the rod's fields a spec may set (:class:`tdcr_sys.rod.model.RodModel`)
     ROD_OPTIONS = (
@@ -374,13 +379,21 @@ class CosseratPlant(Plant):
         The steady load is the tip load from its start on (a function of
         time: its value at the start) and gravity; a run's recorded ``p`` is
         the tip under the load of its time.  What an equilibrium's tip is.
+        The solver is warm-started from the previous column (and call), so
+        where a load has two equilibria the tip is the one reached
+        continuously from the previous state.
 
         Parameters
         ----------
         states : array_like, shape (n_states, N)
             Tendon lengths, mm.
         """
-        outputs = self.outputs_of()
+        # One warm solver for every call: the equilibrium search asks for the
+        # tip of each chunk of its run, and a cold start under load takes
+        # hundreds of times as long as a warm step.
+        if self._tip is None:
+            self._tip = self.outputs_of()
+        outputs = self._tip
         q = np.asarray(states, dtype=float)[: self.robot.n_tendons]
         t = self.load.start
         return np.array([outputs(t, col)[:3] for col in q.T]).reshape(-1, 3).T
