@@ -331,8 +331,10 @@ def simulate(
         the run is named after it (:func:`tdcr_sys.scenarios.trajectory_name`).
     robot : Robot, optional
         Robot geometry (default the paper's).
-    plant : control.InputOutputSystem, optional
-        Replaces the FK plant (same signals).
+    plant : Plant, str, dict or control.InputOutputSystem, optional
+        Replaces the FK plant (same signals): a plant, a kind (``"cosserat"``),
+        a spec (``{"kind": "cosserat", "tip_force": [0, 0.5, 0]}``) or a
+        block, as :func:`tdcr_sys.plants.as_plant` takes it.
     psi_s : array_like, optional
         Start configuration, rad (default straight, ``P_s = [0, 0, 150]``).
     engine : {"fast", "control", "compiled"}, optional

@@ -40,7 +40,8 @@ from tdcr_sys.stability.linear import (
     output_rows,
     saturation_error,
 )
-from tdcr_sys.stability.robustness import RangeStudy, simulate_states
+from tdcr_sys.stability.ranges import RangeStudy
+from tdcr_sys.stability.robustness import simulate_states
 from tdcr_sys.stability.studies import config_with_tip
 from tdcr_sys.validation import check_choice, check_number
 

@@ -53,6 +53,7 @@ from tdcr_sys.stability.equilibrium import Equilibrium
 from tdcr_sys.stability.limits import check_dt, check_eps, check_sim_steps
 from tdcr_sys.stability.linear import output_rows
 from tdcr_sys.stability.mimo import response
+from tdcr_sys.stability.report import plant_label
 from tdcr_sys.validation import check_array, check_choice, check_number
 
 __all__ = [
@@ -112,6 +113,9 @@ class DisturbanceAnalysis(Result):
         ``(1 - c) a / omega`` (``integrator_mm``) and whether ``|e|`` stays
         below :data:`E_NOISE` ``|q|`` at every frequency (``e_is_noise``:
         differencing noise, numerically 0).
+    plant : str or None
+        The loop's plant when it is not the CC model
+        (:func:`tdcr_sys.stability.report.plant_label`), else None.
     """
 
     dt: float
@@ -125,6 +129,7 @@ class DisturbanceAnalysis(Result):
     runs: list
     scenario: list = field(default_factory=list)
     bode: dict = field(default_factory=dict, repr=False)
+    plant: str | None = None
 
     @property
     def bibo_stable_to_q(self) -> bool:
@@ -133,7 +138,7 @@ class DisturbanceAnalysis(Result):
 
     def to_dict(self) -> dict:
         """JSON-ready (the traces and the Bode grid left out)."""
-        return {
+        out = {
             "dt": self.dt,
             "target": self.target,
             "shape_mm_s": self.shape_mm_s,
@@ -146,6 +151,9 @@ class DisturbanceAnalysis(Result):
             "runs": [r.to_dict() for r in self.runs],
             "scenario": self.scenario,
         }
+        if self.plant is not None:
+            out["plant"] = self.plant
+        return out
 
     def report(self) -> str:
         """The summary (see :func:`tdcr_sys.stability.report.format_disturbance`).
@@ -356,4 +364,5 @@ def disturbance_analysis(
         runs=runs,
         scenario=scen,
         bode=_bode(eq, shape, continuous),
+        plant=None if eq.plant is None else plant_label(eq.plant),
     )

@@ -226,7 +226,9 @@ def scenario_run(eq: Equilibrium, scenario: str, compensation: float, dt: float,
     Parameters
     ----------
     eq : Equilibrium
-        Gives the robot and the block parameters (objective, damping).
+        Gives the robot, the block parameters (objective, damping) and the
+        plant (the equilibrium's, e.g. the Cosserat rod; default the CC
+        model).
     scenario : str
         ``"circle"`` or ``"spiral"``.
     compensation : float
@@ -261,11 +263,13 @@ def scenario_run(eq: Equilibrium, scenario: str, compensation: float, dt: float,
         dist_frequency=scen.dist_frequency,
         dist_phase=0.0,
         compensation=compensation,
+        plant=eq.plant,
         **eq.params,
     )
     means = segment_means(robot)
     cm = means @ res.outputs["q"]
-    # The integrator alone: the Euler plant sums (1 - c) delta dt exactly.
+    # The integrator alone: every plant's state is the commanded q, which the
+    # Euler step moves by (1 - c) delta dt exactly.
     prof = np.sin(scen.dist_frequency * res.time)
     drift = -(1.0 - compensation) * (means @ shape)[:, None] * np.cumsum(prof) * dt
     hold = res.outputs["hold"] > 0.5

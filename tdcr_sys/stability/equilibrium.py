@@ -65,6 +65,7 @@ from tdcr_sys.validation import check_array, check_names, check_number, distance
 __all__ = [
     "DEFAULT_TARGET",
     "ERROR_TOL",
+    "RATE_CLEAN",
     "STABILITY_PARAMS",
     "Equilibrium",
     "check_target",
@@ -81,6 +82,10 @@ DEFAULT_TARGET = (50.0, 0.0, 90.0)
 
 # Equilibrium tests.  Rates in mm/s, errors in mm, null-space term in rad.
 _RATE_TOL = 1e-9  # |q_dot| accepted at the refined equilibrium
+# |q_dot| (mm/s) beyond which an equilibrium is not clean: the tendons still
+# move.  Wider than _RATE_TOL, for a plant solved to a tolerance (the rod's
+# statics leave ~1e-7 mm/s of solver noise in the rate).
+RATE_CLEAN = 1e3 * _RATE_TOL
 ERROR_TOL = 1e-8  # |e| accepted, mm
 _NULL_TOL = 1e-8  # |(I - J#J)(psi0 - psi)| accepted
 # Below this bending angle (rad) a segment counts as straight: phi is then
@@ -528,7 +533,7 @@ def _problems(eq: Equilibrium, s: _Search) -> list[str]:
         problems.append(f"|e| = {err:.2g} mm is not 0")
     if exact_ik and eq.k0 > 0 and null > _NULL_TOL:
         problems.append(f"the null-space term |(I - J#J)(psi0 - psi)| = {null:.2g} rad is not 0")
-    if rate_r > 1e3 * _RATE_TOL:
+    if rate_r > RATE_CLEAN:
         problems.append(f"the tendons still move (|q_dot| = {rate_r:.2g} mm/s)")
     if err > ERROR_TOL and s.rate < _SWITCH_RATE and sv[-1] < 1e-6 * sv[0]:
         # Stopped, not settled: at a rank-deficient J (e.g. the straight start

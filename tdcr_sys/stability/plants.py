@@ -20,48 +20,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.plants import plant_spec
 from tdcr_sys.protocol import Result
 from tdcr_sys.robot import Robot
 from tdcr_sys.stability.equilibrium import Equilibrium, find_equilibrium
 from tdcr_sys.stability.frequency import cut_margins, loop_transfer
 from tdcr_sys.stability.limits import check_dt, check_eps
 from tdcr_sys.stability.linear import linearize_system
-from tdcr_sys.stability.report import fmt_vec
+from tdcr_sys.stability.report import plant_label
 
 __all__ = ["PlantLoop", "PlantComparison", "compare_plants", "plant_label", "ZERO_TOL"]
 
 # An eigenvalue with |s| below this (1/s) is counted as zero: a pure
 # integrator of the loop (the central differences leave ~1e-8 of noise).
 ZERO_TOL = 1e-6
-
-
-def plant_label(plant) -> str:
-    """A short name of a plant or plant spec for reports and legends.
-
-    Parameters
-    ----------
-    plant : Plant, dict, str or None
-        None is the CC plant.
-    """
-    if plant is None:
-        return "cc"
-    if isinstance(plant, str):
-        return plant
-    spec = plant if isinstance(plant, dict) else plant_spec(plant)
-    if spec is None:
-        return getattr(plant, "kind", str(plant))
-    extra = []
-    force = spec.get("tip_force")
-    if force is not None and any(float(f) != 0.0 for f in force):
-        extra.append(f"tip force {fmt_vec(force, 3)} N")
-    moment = spec.get("tip_moment")
-    if moment is not None and any(float(m) != 0.0 for m in moment):
-        extra.append(f"tip moment {fmt_vec(moment, 3)} N mm")
-    gravity = spec.get("gravity")
-    if gravity is not None and any(float(g) != 0.0 for g in gravity):
-        extra.append(f"gravity {fmt_vec(gravity, 3)} m/s^2")
-    return spec["kind"] + (f" ({', '.join(extra)})" if extra else "")
 
 
 @dataclass

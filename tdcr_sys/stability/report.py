@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import textwrap
 
+from tdcr_sys.plants import plant_spec
 from tdcr_sys.plotting.labels import fmt_vec
 
 __all__ = [
@@ -23,7 +24,39 @@ __all__ = [
     "format_path_study",
     "format_saturation_study",
     "format_disturbance",
+    "plant_label",
 ]
+
+
+# the steady loads a plant spec may carry: option, what, unit
+_LOADS = (
+    ("tip_force", "tip force", "N"),
+    ("tip_moment", "tip moment", "N mm"),
+    ("gravity", "gravity", "m/s^2"),
+)
+
+
+def plant_label(plant) -> str:
+    """A short name of a plant or plant spec for reports and legends.
+
+    Parameters
+    ----------
+    plant : Plant, dict, str or None
+        None is the CC plant.
+    """
+    if plant is None:
+        return "cc"
+    if isinstance(plant, str):
+        return plant
+    spec = plant if isinstance(plant, dict) else plant_spec(plant)
+    if spec is None:
+        return getattr(plant, "kind", str(plant))
+    extra = [
+        f"{what} {fmt_vec(spec[key], 3)} {unit}"
+        for key, what, unit in _LOADS
+        if spec.get(key) is not None and any(float(v) != 0.0 for v in spec[key])
+    ]
+    return spec["kind"] + (f" ({', '.join(extra)})" if extra else "")
 
 
 def eigenvalue_key(z) -> tuple:
@@ -493,6 +526,7 @@ def format_disturbance(da) -> str:
         f"{fmt_vec(da.shape_mm_s)} mm/s times sin(omega t + phase), compensation c in "
         f"{fmt_vec(da.compensations)}, runs at dt = {da.dt:g} s; tendon margin "
         f"{da.tendon_margin_mm:.2f} mm"
+        + ("" if da.plant is None else f"; the loop through the plant {da.plant}")
     ]
     lines += _gain_lines(da) + _integrator_lines(da) + _run_lines(da)
     spread = (

@@ -39,11 +39,12 @@ from tdcr_sys.errors import NoEquilibriumError, ParameterError
 from tdcr_sys.loop import LoopEvaluator, closed_loop
 from tdcr_sys.loop.runner import run
 from tdcr_sys.plants.lagged import LaggedPlant
-from tdcr_sys.protocol import Result
 from tdcr_sys.recording import Trace
 from tdcr_sys.robot import Robot
-from tdcr_sys.stability.equilibrium import Equilibrium, operating_point
+from tdcr_sys.stability.equilibrium import RATE_CLEAN, Equilibrium, operating_point
 from tdcr_sys.stability.linear import common_mode_vectors, linearize_system
+from tdcr_sys.stability.ranges import RangeStudy
+from tdcr_sys.stability.report import plant_label
 from tdcr_sys.validation import check_choice, check_number
 
 __all__ = [
@@ -230,8 +231,9 @@ def error_equilibrium(eq: Equilibrium, sys, dt: float) -> np.ndarray:
     ------
     NoEquilibriumError
         When ``ct.find_operating_point`` finds no state whose rate (or
-        step) is below 1e-9 mm/s: the error has moved the equilibrium too
-        far (e.g. beyond the tendon limits).
+        step) is at most ``RATE_CLEAN`` (1e-6 mm/s, the nominal
+        equilibrium's test): the error has moved the equilibrium too far
+        (e.g. beyond the tendon limits).
     """
     x0 = _start_state(eq, sys)
     ev = LoopEvaluator(sys)
@@ -247,7 +249,9 @@ def error_equilibrium(eq: Equilibrium, sys, dt: float) -> np.ndarray:
         if not np.all(np.isfinite(x)):
             x = x0
     rate = rate(x)
-    if not rate < 1e-7:
+    # the nominal equilibrium's own test: a plant solved to a tolerance (the
+    # rod) leaves solver noise in the rate
+    if not rate <= RATE_CLEAN:
         raise NoEquilibriumError(
             f"no equilibrium of the loop with this model error near the nominal one "
             f"(|q_dot| = {rate:.3g} mm/s after find_operating_point: {message})",
@@ -700,52 +704,6 @@ def stable_range(eq: Equilibrium, dt: float, kind: str, confirm_runs: bool = Tru
 
 
 @dataclass
-class RangeStudy(Result):
-    """Ranges found at one operating point: the loop and one range per name.
-
-    The common part of :class:`RobustnessStudy` and
-    :class:`tdcr_sys.stability.agreement.AgreementStudy`.
-
-    Attributes
-    ----------
-    dt : float
-        Sample time of the analysed loop, s (0 = continuous).
-    kp, k0 : float
-        Gains, 1/s.
-    ranges : dict
-        Name -> a range with ``to_dict()``.
-    """
-
-    dt: float
-    kp: float
-    k0: float
-    ranges: dict
-
-    def to_dict(self) -> dict:
-        """JSON-ready: the loop and each range."""
-        return {
-            "dt": self.dt,
-            "kp": self.kp,
-            "k0": self.k0,
-            "ranges": {k: r.to_dict() for k, r in self.ranges.items()},
-        }
-
-    def plot(self, folder, formats=("png",), dpi=None) -> list:
-        """Deprecated: the same as :meth:`save`.
-
-        Parameters
-        ----------
-        folder, formats, dpi
-            As for :meth:`save`.
-
-        Returns
-        -------
-        list of Path
-        """
-        return self.save(folder, formats, dpi)
-
-
-@dataclass
 class RobustnessStudy(RangeStudy):
     """Stable ranges of every model error at one operating point.
 
@@ -757,7 +715,19 @@ class RobustnessStudy(RangeStudy):
         Gains, 1/s.
     ranges : dict
         Model error name -> :class:`StableRange`.
+    plant : str or None
+        The loop's plant when it is not the CC model
+        (:func:`tdcr_sys.stability.report.plant_label`), else None.
     """
+
+    plant: str | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the loop, its plant (when not the CC model) and each range."""
+        out = super().to_dict()
+        if self.plant is not None:
+            out["plant"] = self.plant
+        return out
 
     def report(self) -> str:
         """The ranges and their runs as text (:func:`.robustness_report.format_robustness`)."""
@@ -797,4 +767,5 @@ def robustness_study(eq: Equilibrium, dt: float, kinds=MODEL_ERRORS, confirm_run
         check_choice("model error", k, MODEL_ERRORS)
     dt = check_number("dt", dt, 0.0, unit="s")
     ranges = {k: stable_range(eq, dt, k, confirm_runs) for k in kinds}
-    return RobustnessStudy(dt=dt, kp=eq.kp, k0=eq.k0, ranges=ranges)
+    plant = None if eq.plant is None else plant_label(eq.plant)
+    return RobustnessStudy(dt=dt, kp=eq.kp, k0=eq.k0, ranges=ranges, plant=plant)

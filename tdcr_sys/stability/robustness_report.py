@@ -94,6 +94,7 @@ def format_robustness(study) -> str:
         f"robustness to model error ({_loop(study.dt, study.kp, study.k0)}): stable where the "
         f"task and null-space modes have {measure} (the three common modes excluded); ends "
         "by brentq between scan points, confirmed by nonlinear runs from a 0.01 mm tip offset"
+        + ("" if study.plant is None else f"; the loop through the plant {study.plant}")
     ]
     for kind, r in study.ranges.items():
         lines.append(f"  {kind}: {_WHAT[kind]}")
