@@ -7,6 +7,7 @@ import contextlib
 import sys
 from pathlib import Path
 
+from tdcr_sys.cli import rod_loads
 from tdcr_sys.errors import ParameterError, ResultsExistError
 from tdcr_sys.files import FolderLock, remove_staged
 from tdcr_sys.parameters import ENGINES, IK_OBJECTIVES, SATURATIONS, SOLVERS, TASK_PARAMS, TASKS
@@ -215,10 +216,6 @@ def task_params(args) -> dict:
     return {"task": args.task, **given}
 
 
-# the options that load the rod of --plant cosserat
-ROD_OPTIONS = ("--tip-force", "--tip-moment", "--gravity", "--tip-force-time")
-
-
 def _add_source_options(p) -> None:
     """The options of what runs the loop: engine, trajectory file, plant."""
     p.add_argument(
@@ -254,25 +251,7 @@ def _add_source_options(p) -> None:
         "this process: use only FMUs you trust), or the robot as a Cosserat rod that bends "
         "under load (the controller still inverts the CC model)",
     )
-    for opt, axes, what in (
-        ("--tip-force", ("FX", "FY", "FZ"), "tip force on the rod, base frame, N"),
-        ("--tip-moment", ("MX", "MY", "MZ"), "tip moment on the rod, base frame, N*mm"),
-        (
-            "--gravity",
-            ("GX", "GY", "GZ"),
-            "gravitational acceleration on the rod, base frame, m/s^2 (e.g. 9.81 0 0 across "
-            "the robot)",
-        ),
-    ):
-        p.add_argument(
-            opt, type=finite_float, nargs=3, metavar=axes, help=f"{what} (--plant cosserat)"
-        )
-    p.add_argument(
-        "--tip-force-time",
-        type=finite_float,
-        metavar="T",
-        help="when the tip force and moment start, s (--plant cosserat; default 0)",
-    )
+    rod_loads.add_load_options(p, timed=True)
     p.add_argument(
         "--fmu",
         type=path_text,
@@ -394,7 +373,7 @@ def _check_options(args, out) -> None:
             "--engine fast or control",
             name="--engine",
         )
-    rod = [o for o in ROD_OPTIONS if getattr(args, o.lstrip("-").replace("-", "_")) is not None]
+    rod = rod_loads.given(args)
     if rod and args.plant != "cosserat":
         raise ParameterError(
             f"{rod[0]} loads the rod of --plant cosserat (the plant is {args.plant!r})",
@@ -527,13 +506,7 @@ def _plant_spec(args) -> dict | None:
     if args.plant == "fmu":
         return {"kind": "fmu", "path": args.fmu, "dt": args.dt}
     if args.plant == "cosserat":
-        given = {
-            "tip_force": args.tip_force,
-            "tip_moment": args.tip_moment,
-            "gravity": args.gravity,
-            "tip_force_time": args.tip_force_time,
-        }
-        return {"kind": "cosserat", **{k: v for k, v in given.items() if v is not None}}
+        return rod_loads.load_spec(args)
     return None
 
 

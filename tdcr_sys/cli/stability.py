@@ -17,7 +17,7 @@ __all__ = ["register", "run", "STUDIES", "STUDY_DT", "FIGURE_PREFIXES"]
 
 STUDIES = ("gains", "path", "saturation")
 # How the names of the figures of --plot begin (the point, the studies and every analysis).
-FIGURE_PREFIXES = ("stability_", "frequency_", "robustness_", "agreement.")
+FIGURE_PREFIXES = ("stability_", "frequency_", "robustness_", "agreement.", "plant_")
 # Sample time of the gain and saturation studies when the analysed loop is
 # continuous: the paper's 1 ms step.
 STUDY_DT = 1e-3
@@ -44,6 +44,7 @@ EXTENSIONS = (
     "tdcr_sys.cli.stability_frequency",
     "tdcr_sys.cli.stability_disturbance",
     "tdcr_sys.cli.stability_robustness",
+    "tdcr_sys.cli.stability_plants",
 )
 
 

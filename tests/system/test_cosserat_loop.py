@@ -1,5 +1,6 @@
 """The Cosserat-rod plant in the loop: its block against cold statics solves, its spec, the
-equilibrium of the loop through it, the comparison of the linearized loops, the CLI.
+equilibrium of the loop through it, the comparison of the linearized loops, the disturbance
+and robustness analyses of that equilibrium, the CLI.
 
 Independent references: ``tdcr_sys.rod.statics`` solved cold from the unloaded robot
 for the block's outputs and for the equilibrium's tip; ``analyze`` (the CC loop's own
@@ -160,3 +161,78 @@ def test_cli_loads_only_the_rod(cli, tmp_path):
     assert summary["params"]["tip_force_time_s"] == 0.01
     # the companion ran the same rod: it has the rod's metrics
     assert "max_tension_N" in summary["companion"]["metrics"]
+
+
+def test_disturbance_analysis_runs_through_the_rod(rod_equilibrium):
+    from tdcr_sys.stability.disturbance import disturbance_analysis
+
+    eq = rod_equilibrium
+    # a small disturbance: a common-mode shortening compresses the backbone
+    # stiffly (no slack to take it up), so a large one is far from linear
+    da = disturbance_analysis(
+        eq, dt=0.01, compensations=(0.0,), cases=("constant",), amplitude=[0.01] * 3, duration=1.0
+    )
+    d = json.loads(json.dumps(da.to_dict()))
+    assert d["plant"].startswith("cosserat (tip force")
+    assert "the loop through the plant cosserat" in da.report()
+    (run,) = d["runs"]
+    # the rod loop's linearization predicts its nonlinear run
+    np.testing.assert_allclose(run["peak_drift_sim_mm"], run["peak_drift_lin_mm"], rtol=0.02)
+    assert run["max_error_sim_mm"] == pytest.approx(run["max_error_lin_mm"], rel=0.1)
+    # On the rod the segments' mean tendon lengths reach the tip (they compress
+    # the backbone), which on the CC model they never do: cold statics say so.
+    assert d["integrator"][0]["to_e_mm_per_mm_s"] > 1e-3
+    straight = RodModel(robot=ROBOT).straight_lengths()
+    shorter = eq.q - np.r_[np.full(3, 0.1), np.zeros(6)]
+    tips = [statics(displacements=straight - q, tip_force=FORCE).tip_mm for q in (eq.q, shorter)]
+    assert np.linalg.norm(tips[1] - tips[0]) > 1e-3
+    cc = [ROBOT.tip(ROBOT.config_from_tendons(q)) for q in (eq.q, shorter)]
+    np.testing.assert_allclose(cc[1], cc[0], atol=1e-9)
+
+
+def test_robustness_keeps_the_rod_and_refuses_the_motor_lag(rod_equilibrium):
+    from tdcr_sys.stability.robustness import robustness_study
+
+    eq = rod_equilibrium
+    study = robustness_study(eq, 0.0, kinds=("d",), confirm_runs=False)
+    d = json.loads(json.dumps(study.to_dict()))
+    assert d["plant"].startswith("cosserat (tip force")
+    assert "the loop through the plant cosserat" in study.report()
+    rng = d["ranges"]["d"]
+    # the nominal model (factor 1) is inside the stable range of the rod loop
+    assert rng["lower"] < 1.0 < rng["upper"]
+    with pytest.raises(ParameterError, match="cosserat"):
+        robustness_study(eq, 0.0, kinds=("tau",), confirm_runs=False)
+
+
+def test_cli_compares_the_rod_loop_with_the_cc_loop(cli, tmp_path):
+    # k0 = 0: no null-space pull, so both searches end once the task modes
+    # settle (the rod's slowest null-space mode takes minutes of loop time)
+    args = ["stability", "--json", "--k0", "0", "--plant", "cosserat"]
+    args += ["--tip-force", *map(str, FORCE)]
+    out = tmp_path / "plots"
+    proc = cli(*args, "--plot", str(out), "--dpi", "50", timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    cc, rod = data["studies"]["plants"]["loops"]
+    assert cc["plant"] == "cc" and rod["plant"] == "cosserat (tip force (0, 0.5, 0) N)"
+    # the CC side is the CC analysis the command prints anyway
+    ref = np.sort_complex(np.array([complex(*z) for z in data["eigenvalues"]]))
+    got = np.sort_complex(np.array([complex(*z) for z in cc["eigenvalues"]]))
+    np.testing.assert_allclose(got, ref, atol=1e-6)
+    assert rod["unstable_eigenvalues"] == 0
+    assert (out / "plant_eigenvalues.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    ("args", "named"),
+    [
+        (["--tip-force", "0", "0.5", "0"], "--plant cosserat"),
+        (["--plant", "cosserat", "--task", "pointing"], "--task position"),
+        (["--plant", "cosserat", "--tip-force", "0", "nan", "0"], "--tip-force"),
+    ],
+)
+def test_cli_refuses_what_the_comparison_cannot_take(cli, args, named):
+    proc = cli("stability", *args)
+    assert proc.returncode == 2
+    assert named in proc.stderr and "Traceback" not in proc.stderr
