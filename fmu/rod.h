@@ -1,0 +1,104 @@
+/*
+ * The C twin of the Cosserat-rod statics solver (tdcr_sys/rod/): the same
+ * model, discretisation and method as tdcr_sys.rod.statics.RodSolver --
+ * fixed-step RK4 of the rod and tendon equations on shooting intervals,
+ * the multiple-shooting residual with its scaling, the forward-difference
+ * Jacobian, damped Newton with chord steps and refreshes, load
+ * continuation, the unloaded start and the warm start from the last
+ * solutions -- so that a solve gives the Python solver's tip, tensions and
+ * Newton steps (to round-off: numpy's BLAS and LAPACK sum in another
+ * order).  Units: mm, N, N*mm, kg/mm, m/s^2, as docs/model_rod.md.
+ *
+ * The continuous tendon model only (both joint models); the discrete one
+ * has no twin yet and is refused.  A solver is made from a TdcrRodModel
+ * (filled from tdcr_sys.rod.RodModel by tdcr_sys/compiled/rod.py) and
+ * keeps its history as RodSolver does; rod.c is the translation unit.
+ */
+#ifndef TDCR_ROD_H
+#define TDCR_ROD_H
+
+#if defined(_WIN32)
+#define TDCR_ROD_API __declspec(dllexport)
+#elif defined(__GNUC__)
+#define TDCR_ROD_API __attribute__((visibility("default")))
+#else
+#define TDCR_ROD_API
+#endif
+
+/* Sizes the model struct is made for (the paper's robot: 3 and 9). */
+#define TDCR_ROD_MAX_SEG 16
+#define TDCR_ROD_MAX_T 64
+
+/* Bumped when a struct or signature below changes, so a stale library is noticed. */
+#define TDCR_ROD_API_VERSION 1
+
+/* How tendons end at a segment's last disc (RodModel.joints). */
+#define TDCR_ROD_RUCKER_WEBSTER 0
+#define TDCR_ROD_CONSISTENT 1
+
+/* What is given (RodSolver.solve_tensions / solve_displacements). */
+#define TDCR_ROD_TENSION 0
+#define TDCR_ROD_DISPLACEMENT 1
+
+/* Results of tdcr_rod_solve; the Python errors they stand for in brackets. */
+#define TDCR_ROD_OK 0
+#define TDCR_ROD_STALLED 1    /* the load continuation stalled (ConvergenceError) */
+#define TDCR_ROD_NO_START 2   /* no equilibrium of the actuation alone (ConvergenceError) */
+#define TDCR_ROD_BAD_ARGS 3   /* bad input (ParameterError; Python checks first) */
+#define TDCR_ROD_NO_MEMORY 4  /* malloc failed (MemoryError) */
+#define TDCR_ROD_NNLS_ITER 5  /* the unloaded start's LCP ran out of steps (RuntimeError) */
+
+/* The rod model: RodModel's numbers as tdcr_sys.rod.shooting.System uses them. */
+typedef struct {
+    int n_segments;
+    int n_tendons;                 /* all of them, in the tendon order of q */
+    int intervals;                 /* shooting intervals per segment */
+    int steps;                     /* RK4 steps per interval */
+    int joints;                    /* TDCR_ROD_RUCKER_WEBSTER or TDCR_ROD_CONSISTENT */
+    int max_iter;                  /* Newton steps per attempt */
+    double tol;                    /* largest scaled residual accepted */
+    double min_step;               /* smallest continuation step of a cold solve */
+    double d;                      /* hole circle radius, mm */
+    double tendon_stiffness;       /* E_t A_t, N (inf: inextensible) */
+    double kse[3];                 /* GA, GA, EA, N */
+    double kbt[3];                 /* EI, EI, GJ, N*mm^2 */
+    double segment_lengths[TDCR_ROD_MAX_SEG]; /* mm */
+    double mu[TDCR_ROD_MAX_SEG];   /* mass per length of each segment, kg/mm */
+    int tendon_segment[TDCR_ROD_MAX_T];       /* segment at whose end a tendon ends */
+    double holes[TDCR_ROD_MAX_T][3];          /* r_i in the disc frame, mm */
+} TdcrRodModel;
+
+/* One solve's outcome (StaticsResult's numbers, or the error's). */
+typedef struct {
+    int status;          /* TDCR_ROD_* */
+    int iterations;      /* Newton steps taken (also of a failed solve) */
+    int converged;
+    double residual;     /* largest scaled residual (of the error: ConvergenceError.residual) */
+    double trial_residual; /* TDCR_ROD_STALLED: the last attempt's, for the message */
+    double fraction;     /* TDCR_ROD_STALLED: how far the continuation got, 0..1 */
+    double tip[3];       /* mm, base frame */
+    double rot[9];       /* tip frame, row-major */
+    char msg[256];       /* the error's message (the Python one, as far as C words it) */
+} TdcrRodResult;
+
+typedef struct TdcrRodSolver TdcrRodSolver;
+
+TDCR_ROD_API int tdcr_rod_api_version(void);
+TDCR_ROD_API TdcrRodSolver *tdcr_rod_new(const TdcrRodModel *model);
+TDCR_ROD_API void tdcr_rod_free(TdcrRodSolver *s);
+TDCR_ROD_API void tdcr_rod_reset(TdcrRodSolver *s);
+/* Unknowns of a mode with or without gravity (for tdcr_rod_solve's x). */
+TDCR_ROD_API int tdcr_rod_unknowns(const TdcrRodSolver *s, int mode, int gravity);
+/*
+ * One solve (RodSolver._solve): act is the tensions (N, >= 0) or the
+ * displacements (mm, shortening positive) of every tendon; force (N),
+ * moment (N*mm) and gravity (m/s^2) in the base frame.  Writes the
+ * tensions (N, slack 0), path lengths (mm) and, if x is not NULL, the
+ * scaled unknowns of the solution (tdcr_rod_unknowns of them).
+ */
+TDCR_ROD_API int tdcr_rod_solve(TdcrRodSolver *s, int mode, const double *act,
+                                const double force[3], const double moment[3],
+                                const double gravity[3], double *tensions, double *path_lengths,
+                                double *x, TdcrRodResult *res);
+
+#endif /* TDCR_ROD_H */
