@@ -8,6 +8,8 @@
 - :mod:`tdcr_sys.compiled.blocks`: the C blocks of ``fmu/blocks.c`` as Python
   callables (:class:`~tdcr_sys.compiled.blocks.CBlocks`), for tests and use
   one block at a time.
+- :mod:`tdcr_sys.compiled.rod`: the rod statics solver of :mod:`tdcr_sys.rod`
+  in C (:class:`~tdcr_sys.compiled.rod.CompiledRodSolver`, ``fmu/rod.c``).
 - :mod:`tdcr_sys.compiled.engine`: the whole loop in C
   (``simulate(..., engine="compiled")``).
 

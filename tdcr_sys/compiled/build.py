@@ -1,8 +1,8 @@
 """Build-on-first-use of the package's C code as shared libraries for ctypes.
 
 :func:`shared_library` compiles one translation unit of the repository's
-``fmu/`` folder (a file that includes the rest, e.g. ``blocks_api.c`` or
-``engine.c``) with the plant FMU's flags
+``fmu/`` folder (a file that includes the rest, e.g. ``blocks_api.c``,
+``engine.c`` or ``rod.c``) with the plant FMU's flags
 (:data:`tdcr_sys.fmi.description.CFLAGS`: C99, ``-O2``, no fused
 multiply-add) into a per-user cache and loads it once per process.
 
@@ -262,7 +262,7 @@ def shared_library(source: str, name: str) -> ctypes.CDLL:
     ----------
     source : str
         A ``.c`` file of ``fmu/`` that includes the rest (``"blocks_api.c"``,
-        ``"engine.c"``).
+        ``"engine.c"``, ``"rod.c"``).
     name : str
         Library name (``"tdcr_blocks"``, ``"tdcr_engine"``).
 
