@@ -34,6 +34,7 @@ UNIT = Path(__file__).parent / "unit"
 SLOW_UNIT = (
     UNIT / "fmi",
     UNIT / "compiled" / "test_build.py",
+    UNIT / "compiled" / "test_rod.py",
     UNIT / "plotting" / "test_simulation_figures.py",
     UNIT / "plotting" / "test_stability_figures.py",
     UNIT / "plotting" / "test_study_figures.py",
