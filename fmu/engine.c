@@ -8,7 +8,10 @@
  * static, and exports tdcr_engine_run, tdcr_engine_run_jacobi (the loop
  * as a co-simulation master couples it), tdcr_engine_eval (the continuous
  * loop of the adaptive solver), tdcr_engine_positions(_at) and
- * tdcr_engine_floor only.
+ * tdcr_engine_floor only.  Each takes, beside the CC plant's model, an
+ * optional plant outside the library (TdcrExtPlant: the Cosserat rod of
+ * rod.c, called through a pointer), which then gives p, the tensions and
+ * the tip frame while the engine keeps the state and psi.
  *
  * A step is what tdcr_sys.loop.LoopEvaluator.step does on the discrete
  * loop, in its signal-flow order: the trajectory and the plant's outputs
@@ -48,8 +51,9 @@
 
 /* Loop outputs per step of the position task, in the order of tdcr_sys.loop.LOOP_OUTPUTS. */
 #define ENG_NOUT (3 + 3 + 3 + TDCR_NPSI + TDCR_NQ + TDCR_NQ + TDCR_NQ + TDCR_NQ + TDCR_NQ)
-/* ... and of the orientation tasks: then e_o, rot, dir_d (3) or rot_d (9) (TASK_OUTPUTS). */
-#define ENG_NOUT_MAX (ENG_NOUT + 3 + 9 + 9)
+/* ... and of the orientation tasks: then e_o, rot, dir_d (3) or rot_d (9) (TASK_OUTPUTS);
+ * an outside plant's tensions after them all (PLANT_OUTPUTS). */
+#define ENG_NOUT_MAX (ENG_NOUT + 3 + 9 + 9 + TDCR_NQ)
 
 /* Blocks, numbered as closed_loop's syslist (the Python side names them). */
 #define ENG_TRAJECTORY 0
@@ -64,6 +68,20 @@
 #define ENG_NONFINITE 1  /* a block output is not finite: block, signal, step, value */
 #define ENG_PATH_ENDED 2 /* the waypoint path ended before t_step (end = "error") */
 #define ENG_BAD_ARGS 3   /* a NULL pointer, n < 0, dt not > 0 */
+#define ENG_PLANT_FAILED 4 /* the outside plant failed at step `step` (its own record says why) */
+
+/*
+ * A plant outside this library (the Cosserat rod of rod.c, tdcr_rod_plant_outputs):
+ * its tip (mm), tip frame (row-major) and tendon tensions (N) at time t and tendon
+ * lengths q, 0 or its failure; ctx is its own.  The engine still owns the state q
+ * (q' = q_dot) and psi, the CC configuration of q (the encoders' reading).
+ */
+typedef int (*TdcrExtPlantFn)(void *ctx, double t, const double *q, double *tip, double *rot,
+                              double *tension);
+typedef struct {
+    TdcrExtPlantFn outputs;
+    void *ctx;
+} TdcrExtPlant;
 
 /* Where a run stopped and why (mirrored by tdcr_sys.compiled.engine.Status). */
 typedef struct {
@@ -85,6 +103,7 @@ typedef struct {
     const TdcrTrajectory *traj;
     const TdcrTaskParams *task;      /* NULL (or task position): the position task */
     const TdcrOrientation *orient;   /* the desired orientation of an orientation task */
+    const TdcrExtPlant *ext;         /* NULL: the CC plant of model.c; else that plant */
     double dt;
     /*
      * 1 when the model's segment lengths are the plant's: the plant's tip
@@ -108,16 +127,19 @@ static int task_outputs(int task) {
 static Loop make_loop(const TdcrModel *plant, const TdcrGeometry *model,
                       const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                       const TdcrMotorParams *motor, const TdcrTrajectory *traj,
-                      const TdcrTaskParams *task, const TdcrOrientation *orient, double dt) {
-    Loop L = {plant, model, ctrl, ik, motor, traj, task, orient, dt, 0, 0, 0, ENG_NOUT};
+                      const TdcrTaskParams *task, const TdcrOrientation *orient,
+                      const TdcrExtPlant *ext, double dt) {
+    Loop L = {plant, model, ctrl, ik, motor, traj, task, orient, ext, dt, 0, 0, 0, ENG_NOUT};
     if (task != NULL && task->task != TDCR_TASK_POSITION) {
         L.oriented = 1;
         L.ndesired = task->task == TDCR_TASK_POSE ? 9 : 3;
         L.nout = task_outputs(task->task);
-    } else if (plant != NULL && model != NULL) {
+    } else if (plant != NULL && model != NULL && ext == NULL) {
+        /* (an outside plant's tip is not the chain's: the IK takes its own Jacobian) */
         L.one_chain = 1;
         for (int k = 0; k < TDCR_NSEG; k++) L.one_chain &= (plant->par.S[k] == model->S[k]);
     }
+    if (ext != NULL) L.nout += TDCR_NQ;
     return L;
 }
 
@@ -145,6 +167,7 @@ static int nonfinite(TdcrEngineStatus *st, int block, int i, long k, double valu
 typedef struct {
     double traj[6 + 9 + 3];       /* p_d, v_d (and dir_d or rot_d, w_d: orientation tasks) */
     double plant[3 + TDCR_NPSI + TDCR_NQ + 9]; /* p, psi, q (and rot) */
+    double tension[TDCR_NQ];      /* an outside plant's tensions */
     double ctrl[12];              /* v_cmd, e (and w_cmd, e_o) */
     double psi_dot[TDCR_NPSI];
     double q_dot_cmd[TDCR_NQ];
@@ -163,12 +186,52 @@ static int path_ended(TdcrEngineStatus *st, long k, double t_path) {
 }
 
 /*
+ * The outside plant's outputs of x at t into o (p, psi, q, tensions and, with
+ * rot not NULL, the tip frame), checked in its block's output order (p, psi, q,
+ * tension, rot: CosseratPlant.block).  psi is the CC configuration of x; where
+ * it is not finite no plant is asked and its outputs are NaN, as the Python
+ * plant's.
+ */
+static int ext_plant(const Loop *L, double t, long k, const double x[TDCR_NQ], StepOut *o,
+                     double *rot, TdcrEngineStatus *st, int check) {
+    double *p = o->plant, *psi = o->plant + 3, *q = o->plant + 3 + TDCR_NPSI;
+    double r[9], sum = 0.0;
+    tdcr_config_from_tendons(L->plant, x, psi);
+    memcpy(q, x, sizeof(double) * TDCR_NQ);
+    for (int i = 0; i < TDCR_NPSI; i++) sum += psi[i];
+    if (isfinite(sum)) {
+        if (L->ext->outputs(L->ext->ctx, t, x, p, r, o->tension) != 0) {
+            st->status = ENG_PLANT_FAILED;
+            st->block = ENG_PLANT;
+            st->step = k;
+            snprintf(st->msg, sizeof st->msg, "the plant failed at step %ld", k);
+            return ENG_PLANT_FAILED;
+        }
+    } else {
+        for (int i = 0; i < 3; i++) p[i] = NAN;
+        for (int i = 0; i < 9; i++) r[i] = NAN;
+        for (int i = 0; i < TDCR_NQ; i++) o->tension[i] = NAN;
+    }
+    if (rot != NULL) memcpy(rot, r, sizeof r);
+    if (!check) return ENG_OK;
+    const int nfirst = 3 + TDCR_NPSI + TDCR_NQ;
+    int i;
+    if ((i = first_nonfinite(o->plant, nfirst)) >= 0)
+        return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
+    if ((i = first_nonfinite(o->tension, TDCR_NQ)) >= 0)
+        return nonfinite(st, ENG_PLANT, nfirst + i, k, o->tension[i]);
+    if (rot != NULL && (i = first_nonfinite(rot, 9)) >= 0)
+        return nonfinite(st, ENG_PLANT, nfirst + TDCR_NQ + i, k, rot[i]);
+    return ENG_OK;
+}
+
+/*
  * The orientation tasks' trajectory, plant rotation, controller and IK
  * (tdcr_sys.task_blocks), with the position task's steps around them as in
  * loop_eval; the same block order and finiteness checks.
  */
-static int task_eval(const Loop *L, double t_path, long k, const double x[TDCR_NQ], StepOut *o,
-                     TdcrEngineStatus *st, int check) {
+static int task_eval(const Loop *L, double t_path, double t, long k, const double x[TDCR_NQ],
+                     StepOut *o, TdcrEngineStatus *st, int check) {
     int i;
     const int nd = L->ndesired, ntraj = 6 + nd + 3;
     double *orient_d = o->traj + 6, *w_d = o->traj + 6 + nd;
@@ -182,15 +245,20 @@ static int task_eval(const Loop *L, double t_path, long k, const double x[TDCR_N
     const int nplant = 3 + TDCR_NPSI + TDCR_NQ;
     double *p = o->plant, *psi = o->plant + 3, *q = o->plant + 3 + TDCR_NPSI;
     double *rot = o->plant + nplant, r[3][3];
-    tdcr_config_from_tendons(L->plant, x, psi);
-    tdcr_chain(L->plant->par.S, psi, p, NULL);
-    memcpy(q, x, sizeof(double) * TDCR_NQ);
-    tdcr_tip_rotation(L->plant->par.S, psi, r);
-    for (int a = 0; a < 3; a++) {
-        for (int b = 0; b < 3; b++) rot[3 * a + b] = r[a][b];
+    if (L->ext != NULL) {
+        int rc = ext_plant(L, t, k, x, o, rot, st, check);
+        if (rc != ENG_OK) return rc;
+    } else {
+        tdcr_config_from_tendons(L->plant, x, psi);
+        tdcr_chain(L->plant->par.S, psi, p, NULL);
+        memcpy(q, x, sizeof(double) * TDCR_NQ);
+        tdcr_tip_rotation(L->plant->par.S, psi, r);
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++) rot[3 * a + b] = r[a][b];
+        }
+        if (check && (i = first_nonfinite(o->plant, nplant + 9)) >= 0)
+            return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
     }
-    if (check && (i = first_nonfinite(o->plant, nplant + 9)) >= 0)
-        return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
     tdcr_task_controller(L->ctrl, L->task, o->traj, o->traj + 3, orient_d, w_d, p, rot, o->ctrl,
                          o->ctrl + 3, o->ctrl + 6, o->ctrl + 9);
     if (check && (i = first_nonfinite(o->ctrl, 12)) >= 0)
@@ -211,7 +279,7 @@ static int loop_eval(const Loop *L, double t_path, double t, long k, const doubl
     int i;
     double *psi = o->plant + 3;
     if (L->oriented) {
-        int rc = task_eval(L, t_path, k, x, o, st, check);
+        int rc = task_eval(L, t_path, t, k, x, o, st, check);
         if (rc != ENG_OK) return rc;
     } else {
         if (tdcr_trajectory(L->traj, t_path, o->traj, o->traj + 3) != TDCR_OK)
@@ -221,11 +289,16 @@ static int loop_eval(const Loop *L, double t_path, double t, long k, const doubl
         /* the plant's outputs depend on its state only: evaluated before the controller */
         double *p = o->plant, *q = o->plant + 3 + TDCR_NPSI;
         double cols[TDCR_NPSI][3];
-        tdcr_config_from_tendons(L->plant, x, psi);
-        tdcr_chain(L->plant->par.S, psi, p, L->one_chain ? cols : NULL);
-        memcpy(q, x, sizeof(double) * TDCR_NQ);
-        if (check && (i = first_nonfinite(o->plant, 3 + TDCR_NPSI + TDCR_NQ)) >= 0)
-            return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
+        if (L->ext != NULL) {
+            int rc = ext_plant(L, t, k, x, o, NULL, st, check);
+            if (rc != ENG_OK) return rc;
+        } else {
+            tdcr_config_from_tendons(L->plant, x, psi);
+            tdcr_chain(L->plant->par.S, psi, p, L->one_chain ? cols : NULL);
+            memcpy(q, x, sizeof(double) * TDCR_NQ);
+            if (check && (i = first_nonfinite(o->plant, 3 + TDCR_NPSI + TDCR_NQ)) >= 0)
+                return nonfinite(st, ENG_PLANT, i, k, o->plant[i]);
+        }
         tdcr_controller(L->ctrl, o->traj, o->traj + 3, p, o->ctrl, o->ctrl + 3);
         if (check && (i = first_nonfinite(o->ctrl, 6)) >= 0)
             return nonfinite(st, ENG_CONTROLLER, i, k, o->ctrl[i]);
@@ -269,6 +342,9 @@ static void loop_outputs(const Loop *L, const StepOut *o, double *row, long stri
     for (int s = 0; s < nsig; s++) {
         for (int i = 0; i < len[s]; i++, r++) row[r * stride] = src[s][i];
     }
+    if (L->ext != NULL) {
+        for (int i = 0; i < TDCR_NQ; i++, r++) row[r * stride] = o->tension[i];
+    }
 }
 
 /* Steps gathered before they are copied into the caller's rows. */
@@ -291,6 +367,7 @@ static int check_args(const Loop *L, long n, const double *x, TdcrEngineStatus *
     memset(st, 0, sizeof *st);
     if (L->plant == NULL || L->model == NULL || L->ctrl == NULL || L->ik == NULL ||
         L->motor == NULL || L->traj == NULL || x == NULL || n < 0 || !(L->dt > 0.0) ||
+        (L->ext != NULL && L->ext->outputs == NULL) ||
         !isfinite(L->dt) ||
         (L->oriented && (L->orient == NULL || (L->task->task != TDCR_TASK_POINTING &&
                                                L->task->task != TDCR_TASK_POSE)))) {
@@ -355,15 +432,18 @@ static int run_steps(const Loop *L, long k0, long n, double xk[TDCR_NQ], double 
  * state before the step to xs[i * n + j], i.e. C-contiguous (60, n) and
  * (9, n) arrays, as tdcr_sys.recording.Recorder.add takes them.  y or xs
  * NULL: not written.  On a stop at step k (status != ENG_OK, details in
- * *st) the steps before k are written and x holds x[k].
+ * *st) the steps before k are written and x holds x[k].  With an outside
+ * plant (ext not NULL) its outputs stand for the CC plant's and its
+ * tensions follow the other rows; ENG_PLANT_FAILED when it fails.
  */
 TDCR_EXPORT int tdcr_engine_run(const TdcrModel *plant, const TdcrGeometry *model,
                                 const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                 const TdcrMotorParams *motor, const TdcrTrajectory *traj,
                                 const TdcrTaskParams *task, const TdcrOrientation *orient,
+                                const TdcrExtPlant *ext,
                                 double dt, long k0, long n, double *x, double *y, double *xs,
                                 TdcrEngineStatus *st) {
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, dt);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, ext, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
@@ -395,11 +475,12 @@ TDCR_EXPORT int tdcr_engine_run_jacobi(const TdcrModel *plant, const TdcrGeometr
                                        const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                        const TdcrMotorParams *motor, const TdcrTrajectory *traj,
                                        const TdcrTaskParams *task, const TdcrOrientation *orient,
+                                       const TdcrExtPlant *ext,
                                        double dt, const double *times, long ntimes,
                                        const double *sizes, long nsizes, long k0, long n,
                                        double *x, double *xm, double *y, double *xs,
                                        TdcrEngineStatus *st) {
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, dt);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, ext, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     if (xm == NULL || k0 < 0 || (times != NULL && ntimes < k0 + n) || nsizes < 0) {
         st->status = ENG_BAD_ARGS;
@@ -482,8 +563,9 @@ TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *mo
                                   const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                   const TdcrMotorParams *motor, const TdcrTrajectory *traj,
                                   const TdcrTaskParams *task, const TdcrOrientation *orient,
+                                  const TdcrExtPlant *ext,
                                   double dt, long k0, long n, double *x, TdcrEngineStatus *st) {
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, dt);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, ext, dt);
     if (check_args(&L, n, x, st) != ENG_OK) return ENG_BAD_ARGS;
     double xk[TDCR_NQ];
     memcpy(xk, x, sizeof xk);
@@ -511,11 +593,12 @@ TDCR_EXPORT int tdcr_engine_floor(const TdcrModel *plant, const TdcrGeometry *mo
 TDCR_EXPORT int tdcr_engine_eval(const TdcrModel *plant, const TdcrGeometry *model,
                                  const TdcrControllerParams *ctrl, const TdcrIkParams *ik,
                                  const TdcrMotorParams *motor, const TdcrTrajectory *traj,
-                                 const TdcrTaskParams *task, const TdcrOrientation *orient, long n,
+                                 const TdcrTaskParams *task, const TdcrOrientation *orient,
+                                 const TdcrExtPlant *ext, long n,
                                  const double *t, const double *xs, double *y, double *dx,
                                  TdcrEngineStatus *st) {
     /* no step size in the continuous loop: checked as a 1 s step would be */
-    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, 1.0);
+    Loop L = make_loop(plant, model, ctrl, ik, motor, traj, task, orient, ext, 1.0);
     if (check_args(&L, n, xs, st) != ENG_OK) return ENG_BAD_ARGS;
     if (t == NULL) {
         st->status = ENG_BAD_ARGS;

@@ -201,3 +201,45 @@ TDCR_ROD_API int tdcr_rod_solve(TdcrRodSolver *s, int mode, const double *act,
     rod_result(sys, st, total, tensions, path_lengths, x, res);
     return TDCR_ROD_OK;
 }
+
+TDCR_ROD_API int tdcr_rod_plant_outputs(void *plant, double t, const double *q, double *tip,
+                                        double *rot, double *tension) {
+    TdcrRodPlant *p = plant;
+    if (p == NULL || p->solver == NULL || q == NULL || tip == NULL || rot == NULL ||
+        tension == NULL) {
+        return TDCR_ROD_BAD_ARGS;
+    }
+    const int T = p->solver->model.n_tendons;
+    if (!(p->has_last && memcmp(&p->last_t, &t, sizeof t) == 0 &&
+          memcmp(p->last_q, q, sizeof(double) * T) == 0)) {
+        const int on = t >= p->start;
+        double disp[TDCR_ROD_MAX_T], force[3], moment[3], len[TDCR_ROD_MAX_T];
+        for (int i = 0; i < T; i++) disp[i] = p->straight[i] - q[i];
+        for (int k = 0; k < 3; k++) {
+            force[k] = on ? p->force[k] : 0.0;
+            moment[k] = on ? p->moment[k] : 0.0;
+        }
+        int rc = tdcr_rod_solve(p->solver, TDCR_ROD_DISPLACEMENT, disp, force, moment,
+                                p->gravity, p->last_tension, len, NULL, &p->res);
+        if (rc != TDCR_ROD_OK) {
+            p->has_last = 0;
+            return rc;
+        }
+        p->solves++;
+        p->iterations += p->res.iterations;
+        if (!p->res.converged) {
+            p->has_last = 0;
+            p->res.status = TDCR_ROD_NOT_CONVERGED;
+            return TDCR_ROD_NOT_CONVERGED;
+        }
+        memcpy(p->last_tip, p->res.tip, sizeof p->last_tip);
+        memcpy(p->last_rot, p->res.rot, sizeof p->last_rot);
+        memcpy(&p->last_t, &t, sizeof t);
+        memcpy(p->last_q, q, sizeof(double) * T);
+        p->has_last = 1;
+    }
+    memcpy(tip, p->last_tip, sizeof p->last_tip);
+    memcpy(rot, p->last_rot, sizeof p->last_rot);
+    memcpy(tension, p->last_tension, sizeof(double) * T);
+    return TDCR_ROD_OK;
+}

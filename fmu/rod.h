@@ -30,7 +30,7 @@
 #define TDCR_ROD_MAX_T 64
 
 /* Bumped when a struct or signature below changes, so a stale library is noticed. */
-#define TDCR_ROD_API_VERSION 1
+#define TDCR_ROD_API_VERSION 2
 
 /* How tendons end at a segment's last disc (RodModel.joints). */
 #define TDCR_ROD_RUCKER_WEBSTER 0
@@ -47,6 +47,7 @@
 #define TDCR_ROD_BAD_ARGS 3   /* bad input (ParameterError; Python checks first) */
 #define TDCR_ROD_NO_MEMORY 4  /* malloc failed (MemoryError) */
 #define TDCR_ROD_NNLS_ITER 5  /* the unloaded start's LCP ran out of steps (RuntimeError) */
+#define TDCR_ROD_NOT_CONVERGED 6 /* a solve returned unconverged (the plant's ConvergenceError) */
 
 /* The rod model: RodModel's numbers as tdcr_sys.rod.shooting.System uses them. */
 typedef struct {
@@ -100,5 +101,35 @@ TDCR_ROD_API int tdcr_rod_solve(TdcrRodSolver *s, int mode, const double *act,
                                 const double force[3], const double moment[3],
                                 const double gravity[3], double *tensions, double *path_lengths,
                                 double *x, TdcrRodResult *res);
+
+/*
+ * The rod as a loop's plant (tdcr_sys.plants.cosserat.CosseratPlant's
+ * outputs), for the compiled engine to call through a pointer: at time t
+ * (s) and tendon lengths q (mm) the tip (mm), tip frame (row-major) and
+ * tensions (N) of the statics of the displacements straight - q under the
+ * step tip load (force, moment from `start` on) and gravity, warm-started
+ * as the Python plant's solver is.  Asked again at the same t and q (bit
+ * for bit) it returns the last outputs without solving, as the Python
+ * plant's cache does, so the solver's history is the Python one's.
+ */
+typedef struct {
+    TdcrRodSolver *solver;         /* owned by the caller */
+    double straight[TDCR_ROD_MAX_T]; /* straight tendon lengths, mm */
+    double force[3], moment[3];    /* tip load from `start` on, N and N*mm, base frame */
+    double gravity[3];             /* m/s^2, base frame */
+    double start;                  /* s */
+    long solves, iterations;       /* counted as CosseratPlant.solver_stats */
+    int has_last;
+    double last_t, last_q[TDCR_ROD_MAX_T];
+    double last_tip[3], last_rot[9], last_tension[TDCR_ROD_MAX_T];
+    TdcrRodResult res;             /* the last solve's outcome (on a failure: its error) */
+} TdcrRodPlant;
+
+/*
+ * The plant's outputs at (t, q) into tip[3], rot[9], tension[n_tendons]:
+ * TDCR_ROD_OK, or the failed solve's status with plant->res holding why.
+ */
+TDCR_ROD_API int tdcr_rod_plant_outputs(void *plant, double t, const double *q, double *tip,
+                                        double *rot, double *tension);
 
 #endif /* TDCR_ROD_H */
