@@ -53,6 +53,7 @@ typedef struct {
     double *pref, *lsum;            /* prefix rotation products (M x 9), path sums (M x T) */
     double *xc, *fd;                /* n_x */
     double *mat, *vec, *ctmp;       /* n_x x n_x, n_x, n_x */
+    int *lu_cols;                   /* n_x: the LU's list of a pivot row's nonzeros */
 } RodSystem;
 
 /* One evaluated point: what a residual, a Newton matrix and the pose need (Evaluation). */
@@ -90,6 +91,7 @@ static void rod_system_free(RodSystem *s) {
     free(s->mat);
     free(s->vec);
     free(s->ctmp);
+    free(s->lu_cols);
     free(s);
 }
 
@@ -143,9 +145,10 @@ static RodSystem *rod_system_new(const TdcrRodModel *m, int mode, int gravity) {
     s->mat = malloc(sizeof(double) * (size_t)nx * nx);
     s->vec = malloc(sizeof(double) * nx);
     s->ctmp = malloc(sizeof(double) * nx);
+    s->lu_cols = malloc(sizeof(int) * nx);
     if (!s->h || !s->mu || !s->mask || !s->ending || !s->w_boundary || !s->fd_floor ||
         !s->base || !s->col || !s->pref || !s->lsum || !s->xc || !s->fd || !s->mat || !s->vec ||
-        !s->ctmp) {
+        !s->ctmp || !s->lu_cols) {
         rod_system_free(s);
         return NULL;
     }
@@ -450,10 +453,18 @@ static void rod_newton_matrix(const RodSystem *s, const RodJac *jac, const RodEv
 /*
  * Solve A x = b (n x n, row-major, overwritten; b becomes x) by LU with partial
  * pivoting, as LAPACK's dgesv; -1 on an exactly zero pivot (numpy's LinAlgError).
- * Rows with a zero below the pivot are left alone: the Newton matrix is mostly the
- * band of the continuity rows, and a zero multiplier changes nothing.
+ * cols is work space of n ints.
+ *
+ * The Newton matrix is mostly the band of the continuity rows beside a few
+ * dense rows and columns (tip, tensions), so most of an elimination would
+ * subtract multiples of zero: rows with a zero below the pivot are left
+ * alone, and a row is updated only where the pivot row is not zero (its
+ * nonzeros listed once per pivot).  x - l * 0 is x for a finite l, so the
+ * numbers are those of the dense elimination (but for the sign of an exact
+ * zero); a row of a non-finite multiplier takes the dense update, which
+ * spreads its NaN as the dense one does.
  */
-static int rod_lu_solve(double *A, int n, double *b) {
+static int rod_lu_solve(double *A, int n, double *b, int *cols) {
     for (int k = 0; k < n; k++) {
         int p = k;
         double big = fabs(A[(size_t)k * n + k]);
@@ -478,12 +489,20 @@ static int rod_lu_solve(double *A, int n, double *b) {
         }
         const double *rk = A + (size_t)k * n;
         const double piv = rk[k];
+        int m = 0;
+        for (int j = k + 1; j < n; j++) {
+            if (rk[j] != 0.0) cols[m++] = j;
+        }
         for (int i = k + 1; i < n; i++) {
             double *ri = A + (size_t)i * n;
             if (ri[k] == 0.0) continue;
             double l = ri[k] / piv;
             ri[k] = l;
-            for (int j = k + 1; j < n; j++) ri[j] -= l * rk[j];
+            if (isfinite(l)) {
+                for (int c = 0; c < m; c++) ri[cols[c]] -= l * rk[cols[c]];
+            } else {
+                for (int j = k + 1; j < n; j++) ri[j] -= l * rk[j];
+            }
             b[i] -= l * b[k];
         }
     }
