@@ -228,7 +228,8 @@ def _add_source_options(p) -> None:
         help="what evaluates the loop: the Python blocks in signal-flow order "
         "(fast, default), python-control's input_output_response (control, the slow "
         "reference; --solver fixed only) or the same loop in C (compiled, built on first "
-        "use; Python plant and built-in trajectories only; both solvers)",
+        "use; the Python plant or the Cosserat rod and built-in trajectories only; both "
+        "solvers)",
     )
     p.add_argument(
         "--trajectory",
@@ -388,10 +389,10 @@ def _check_options(args, out) -> None:
             "the adaptive solver runs with --engine fast or compiled)",
             name="--engine",
         )
-    if args.engine == "compiled" and args.plant != "python":
+    if args.engine == "compiled" and args.plant == "fmu":
         raise ParameterError(
-            f"--engine compiled runs the Python plant's C mirror; --plant {args.plant} needs "
-            "--engine fast or control",
+            "--engine compiled runs the C twins of the Python plant and of the Cosserat rod; "
+            "--plant fmu needs --engine fast or control",
             name="--engine",
         )
     rod = [o for o in ROD_OPTIONS if getattr(args, o.lstrip("-").replace("-", "_")) is not None]

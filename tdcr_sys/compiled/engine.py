@@ -29,11 +29,13 @@ object of one's own) need the Python engines.
 
 What has a C twin is said in one place, :data:`TWINS`: the blocks
 :func:`tdcr_sys.loop.closed_loop` builds and the plants of
-:mod:`tdcr_sys.plants` by kind -- the CC plant, and the CC plant as a
+:mod:`tdcr_sys.plants` by kind -- the CC plant, the CC plant as a
 fixed-step co-simulation master couples it (``jacobi``: its outputs one
 step late, the master's step sizes, the path read on the master's clock:
-``tdcr_engine_run_jacobi`` of fmu/engine.c).  A loop with any other part
-is refused by name before anything runs.
+``tdcr_engine_run_jacobi`` of fmu/engine.c), and the Cosserat rod
+(``cosserat``: the C rod solver as the plant, called from the C loop,
+:mod:`tdcr_sys.compiled.rod_plant`; its tensions after the other outputs).
+A loop with any other part is refused by name before anything runs.
 """
 
 from __future__ import annotations
@@ -72,11 +74,11 @@ TWINS = {
     "ik": ("ik", "pointing-ik", "pose-ik"),
     "tendon_map": ("tendon_map",),
     "motor": ("motor",),
-    "plant": ("cc", "jacobi"),
+    "plant": ("cc", "jacobi", "cosserat"),
 }
 
 # Results of fmu/engine.c's functions (ENG_*).
-_OK, _NONFINITE, _PATH_ENDED, _BAD_ARGS = 0, 1, 2, 3
+_OK, _NONFINITE, _PATH_ENDED, _BAD_ARGS, _PLANT_FAILED = 0, 1, 2, 3, 4
 
 _LIB = None
 
@@ -119,8 +121,9 @@ def engine_library() -> ctypes.CDLL:
         ptr = ctypes.c_void_p
         dbl_p = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
         out_p = ctypes.c_void_p  # None allowed: not written
-        # the loop's structs: plant, model, controller, IK, motor, path, task, orientation
-        run_args = [ptr] * 8 + [ctypes.c_double, ctypes.c_long, ctypes.c_long, dbl_p]
+        # the loop's structs: plant, model, controller, IK, motor, path, task, orientation,
+        # and the outside plant (the rod's hook; None: the CC plant)
+        run_args = [ptr] * 9 + [ctypes.c_double, ctypes.c_long, ctypes.c_long, dbl_p]
         lib.tdcr_engine_run.argtypes = run_args + [out_p, out_p, ctypes.POINTER(Status)]
         lib.tdcr_engine_run.restype = ctypes.c_int
         lib.tdcr_engine_floor.argtypes = run_args + [ctypes.POINTER(Status)]
@@ -134,7 +137,7 @@ def engine_library() -> ctypes.CDLL:
             ctypes.POINTER(Status),
         ]
         lib.tdcr_engine_positions.restype = ctypes.c_int
-        lib.tdcr_engine_run_jacobi.argtypes = [ptr] * 8 + [
+        lib.tdcr_engine_run_jacobi.argtypes = [ptr] * 9 + [
             ctypes.c_double,
             out_p,  # times (None: k dt)
             ctypes.c_long,
@@ -158,7 +161,7 @@ def engine_library() -> ctypes.CDLL:
             ctypes.POINTER(Status),
         ]
         lib.tdcr_engine_positions_at.restype = ctypes.c_int
-        lib.tdcr_engine_eval.argtypes = [ptr] * 8 + [ctypes.c_long, dbl_p, dbl_p, out_p, out_p]
+        lib.tdcr_engine_eval.argtypes = [ptr] * 9 + [ctypes.c_long, dbl_p, dbl_p, out_p, out_p]
         lib.tdcr_engine_eval.argtypes += [ctypes.POINTER(Status)]
         lib.tdcr_engine_eval.restype = ctypes.c_int
         lib.tdcr_engine_noutputs.argtypes = [ctypes.c_int]
@@ -254,6 +257,12 @@ class LoopStructs:
         if sys.task != "position":
             self.task = structs.task_params(params, sys.task, model)
             self.orient = structs.orientation(sys.path)
+        # the rod plant's C solver, warm-started over the loop's runs as its block's is
+        self.rod = None
+        if sys.plant.kind == "cosserat":
+            from tdcr_sys.compiled.rod_plant import CompiledRodPlant
+
+            self.rod = CompiledRodPlant(sys.plant)
         self.pointers = tuple(
             ctypes.c_void_p(None) if s is None else ctypes.cast(ctypes.pointer(s), ctypes.c_void_p)
             for s in (
@@ -266,7 +275,10 @@ class LoopStructs:
                 self.task,
                 self.orient,
             )
-        )
+        ) + (ctypes.c_void_p(None) if self.rod is None else self.rod.pointer(),)
+        self.noutputs = self.lib.tdcr_engine_noutputs(self.task_code)
+        if self.rod is not None:
+            self.noutputs += sys.robot.n_tendons  # the tensions after the other outputs
 
     def _jacobi(self, sys) -> None:
         """``jacobi``, ``times`` and ``step_sizes`` of the loop: a master's coupling, or not."""
@@ -308,12 +320,15 @@ class LoopStructs:
         return sys.twin
 
 
-def _raise_status(st: Status, sys, dt, loop: LoopStructs, time: float | None = None):
+def _raise_status(st: Status, sys, dt, loop: LoopStructs, time=None, state=None):
     """The Python engine's error for a C stop (same type, same message) at step ``st.step``.
 
-    ``time`` (s) when the stop is not at ``st.step * dt`` (the continuous loop).
+    ``time`` (s) when the stop is not at ``st.step * dt`` (the continuous
+    loop); ``state`` the tendon lengths of the stop (mm; a plant's failure).
     """
     t = float(st.step * dt) if time is None else time
+    if st.status == _PLANT_FAILED and loop.rod is not None:
+        loop.rod.raise_failure(t, state)
     if st.status == _NONFINITE:
         block = sys.syslist[st.block]
         sig = block.output_labels[st.signal]
@@ -436,8 +451,7 @@ def run_compiled(sys, steps, dt, x0, progress, rec, params=None, chunk_steps=Non
     from tdcr_sys.progress import progress_bar
 
     loop = LoopStructs.of(sys, params)
-    lib = loop.lib
-    nout = lib.tdcr_engine_noutputs(loop.task_code)
+    nout = loop.noutputs
     if nout != sys.noutputs or sys.nstates != 9:
         raise SolverError(
             f"the compiled engine writes {nout} outputs and 9 states; this loop has "
@@ -460,9 +474,11 @@ def run_compiled(sys, steps, dt, x0, progress, rec, params=None, chunk_steps=Non
                 buffers[n] = (np.empty((nout, n)), np.empty((9, n)))
             y, xs = buffers[n]
             rc = chunk(a, n, y, xs)
+            if loop.rod is not None:
+                loop.rod.count()
             if rc != _OK:
                 # as the Python engine: the chunk of the stop is not recorded
-                _raise_status(st, sys, dt, loop)
+                _raise_status(st, sys, dt, loop, state=x)
             rec.add(a, times, y, xs)
             if bar is not None:
                 bar.update(n)
@@ -548,15 +564,19 @@ def continuous_loop(sys, params=None):
     """
     loop = LoopStructs.of(sys, params)
     lib = loop.lib
-    nout = lib.tdcr_engine_noutputs(loop.task_code)
+    nout = loop.noutputs
     st = Status()
     t_one = np.empty(1)
     x_one = np.empty(9)
 
     def call(times, x, y, dx):
         rc = lib.tdcr_engine_eval(*loop.pointers, times.size, times, x, y, dx, ctypes.byref(st))
+        if loop.rod is not None:
+            loop.rod.count()
         if rc != _OK:
-            _raise_status(st, sys, None, loop, time=float(times[st.step]))
+            j = st.step
+            state = x.reshape(9, times.size)[:, j]
+            _raise_status(st, sys, None, loop, time=float(times[j]), state=state)
 
     def rhs(t, x):
         t_one[0] = t
@@ -594,9 +614,11 @@ def floor_seconds(sys, steps: int, dt: float, x0, repeat: int = 3) -> float:
     import time
 
     loop = LoopStructs.of(sys)
-    if loop.jacobi:
+    if loop.jacobi or loop.rod is not None:
+        # (the rod's floor would move its solver's warm start past the loop's runs)
         raise ParameterError(
-            "the bench's floor runs the built-in plant's loop, not a master's coupling",
+            "the bench's floor runs the built-in plant's loop, not a master's coupling "
+            "nor the rod plant",
             name="plant",
         )
     lib = loop.lib

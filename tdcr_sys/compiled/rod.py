@@ -33,7 +33,7 @@ from tdcr_sys.validation import check_array
 
 __all__ = ["API_VERSION", "MAX_SEGMENTS", "MAX_TENDONS", "CompiledRodSolver", "CompiledStatics"]
 
-API_VERSION = 1  # TDCR_ROD_API_VERSION of fmu/rod.h
+API_VERSION = 2  # TDCR_ROD_API_VERSION of fmu/rod.h
 MAX_SEGMENTS = 16  # TDCR_ROD_MAX_SEG
 MAX_TENDONS = 64  # TDCR_ROD_MAX_T
 # results of tdcr_rod_solve (TDCR_ROD_*)

@@ -147,8 +147,6 @@ def test_comparison_keeps_the_cc_loop_and_answers_the_protocol(tmp_path):
 def test_cli_loads_only_the_rod(cli, tmp_path):
     bad = cli("simulate", "--tip-force", "0", "1", "0", "--duration", "0.01")
     assert bad.returncode == 2 and "--plant cosserat" in bad.stderr
-    bad = cli("simulate", "--plant", "cosserat", "--engine", "compiled", "--duration", "0.01")
-    assert bad.returncode == 2 and "--plant cosserat" in bad.stderr
     out = tmp_path / "run"
     ok = cli(
         "simulate", "--plant", "cosserat", "--duration", "0.02", "--tip-force", "0", "0.5", "0",
