@@ -120,6 +120,9 @@ def rod_library() -> ctypes.CDLL:
     lib.tdcr_rod_solve.argtypes = [ctypes.c_void_p, ctypes.c_int] + [arr] * 6
     lib.tdcr_rod_solve.argtypes += [ctypes.c_void_p, ctypes.POINTER(RodResultStruct)]
     lib.tdcr_rod_solve.restype = ctypes.c_int
+    ptr = ctypes.c_void_p
+    lib.tdcr_rod_plant_outputs.argtypes = [ptr, ctypes.c_double, ptr, ptr, ptr, ptr]
+    lib.tdcr_rod_plant_outputs.restype = ctypes.c_int
     _LIB = lib
     return lib
 
