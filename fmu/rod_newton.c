@@ -139,9 +139,8 @@ static RodJac *rod_full(RodSystem *s, const double *x, const RodLoads *L, RodEva
 /* The Newton step solve(newton_matrix, -r) into dx; 0 if solved and finite. */
 static int rod_step(RodSystem *s, const RodJac *jac, const RodEval *ev, const RodLoads *L,
                     const double *r, double *dx) {
-    rod_newton_matrix(s, jac, ev, L, s->mat);
     for (int i = 0; i < s->n_x; i++) dx[i] = -r[i];
-    if (rod_lu_solve(s->mat, s->n_x, dx, s->lu_cols) != 0) return -1;
+    if (rod_newton_solve(s, jac, ev, L, dx) != 0) return -1;
     for (int i = 0; i < s->n_x; i++) {
         if (!isfinite(dx[i])) return -1;
     }

@@ -28,6 +28,10 @@ typedef struct {
     double holes[TDCR_ROD_MAX_T][3];
     double kse[3], kbt[3];
     double q[TDCR_ROD_MAX_T][36]; /* J_i^T J_i, J_i = [I, -hat(r_i)], row-major */
+    /* where q[i] is not zero (16 of 36 for a hole in the disc plane): adding w * 0
+     * to a sum that starts at +0 leaves it as it is, so only these are summed */
+    unsigned char q_nz[TDCR_ROD_MAX_T][36];
+    int q_n[TDCR_ROD_MAX_T];
     double kdiag[6];
 } RodTables;
 
@@ -55,6 +59,10 @@ static void rod_tables(RodTables *tab, const TdcrRodModel *m) {
                 for (int c = 0; c < 3; c++) s += jac[c][a] * jac[c][b];
                 tab->q[i][6 * a + b] = s;
             }
+        }
+        tab->q_n[i] = 0;
+        for (int k = 0; k < 36; k++) {
+            if (tab->q[i][k] != 0.0) tab->q_nz[i][tab->q_n[i]++] = (unsigned char)k;
         }
     }
 }
@@ -142,7 +150,9 @@ static int rod_tendon_rhs(const RodTables *tab, const double *y, const double *t
         g[1] = e[1];
         g[2] = e[2];
         cross3(r, e, g + 3);
-        for (int k = 0; k < 36; k++) wq[k] += w * tab->q[i][k];
+        const double *qi = tab->q[i];
+        const unsigned char *nz = tab->q_nz[i];
+        for (int n = 0; n < tab->q_n[i]; n++) wq[nz[n]] += w * qi[nz[n]];
         for (int a = 0; a < 6; a++) {
             double ga = g[a] * c;
             for (int b = 0; b < 6; b++) ggt[6 * a + b] += ga * g[b];

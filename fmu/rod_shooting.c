@@ -19,6 +19,7 @@
 #include <string.h>
 
 #include "rod.h"
+#include "rod_lu.c"
 #include "rod_ode.c"
 
 #define ROD_G_REF 9.81   /* m/s^2, scale of the gravity unknowns */
@@ -30,6 +31,26 @@ typedef struct {
     double act[TDCR_ROD_MAX_T];
     double force[3], moment[3], gravity[3];
 } RodLoads;
+
+/*
+ * The Newton matrix [[A11, A12], [A21, A22]] split after its first n1 = n_x - n_tau
+ * rows and columns: A11 (the continuity and tip rows against the strain and gravity
+ * unknowns) depends on the Jacobian pieces and the tip load only, A21 and A22 (the
+ * tension rows) also on the point.  A11's factorization and X = A11^-1 A12 are kept
+ * while the Jacobian and the tip load stay (a warm-started loop: tens of steps).
+ */
+typedef struct {
+    int valid;
+    long jac_id;
+    double force[3], moment[3];
+    double *a11;   /* n1 x n1, its LU (in lu's row order) */
+    RodLu lu;
+    double *x12;   /* n_tau x n1: column t of X, A11^-1 A12 e_t, as row t */
+    double *row2;  /* n_tau x n_x: the tension rows of the point */
+    double *s22;   /* n_tau x n_tau: the Schur complement A22 - A21 X */
+    double *b0;    /* n_x: the right-hand side, for the full solve if the split fails */
+    RodLu lu22;
+} RodSchur;
 
 /* The equations of one mode with or without gravity unknowns (shooting.System). */
 typedef struct {
@@ -53,7 +74,9 @@ typedef struct {
     double *pref, *lsum;            /* prefix rotation products (M x 9), path sums (M x T) */
     double *xc, *fd;                /* n_x */
     double *mat, *vec, *ctmp;       /* n_x x n_x, n_x, n_x */
-    int *lu_cols;                   /* n_x: the LU's list of a pivot row's nonzeros */
+    RodLu lu;                       /* the Newton solves' work space */
+    RodSchur schur;                 /* the Newton matrix's factored block (rod_newton_solve) */
+    long jac_ids;                   /* evaluations that wrote a Jacobian so far */
 } RodSystem;
 
 /* One evaluated point: what a residual, a Newton matrix and the pose need (Evaluation). */
@@ -66,6 +89,7 @@ typedef struct {
 /* The Jacobian pieces of System.jacobian, shared by the states that use them. */
 typedef struct {
     int refs;
+    long id;                                  /* which evaluation wrote it (RodSchur's key) */
     double *cont, *w_tip, *rot_tip, *lengths; /* n_cont x n_x, 6 x n_x, n_x x 9, T x n_x */
 } RodJac;
 
@@ -91,8 +115,28 @@ static void rod_system_free(RodSystem *s) {
     free(s->mat);
     free(s->vec);
     free(s->ctmp);
-    free(s->lu_cols);
+    rod_lu_free(&s->lu);
+    free(s->schur.a11);
+    rod_lu_free(&s->schur.lu);
+    free(s->schur.x12);
+    free(s->schur.row2);
+    free(s->schur.s22);
+    free(s->schur.b0);
+    rod_lu_free(&s->schur.lu22);
     free(s);
+}
+
+static int rod_schur_new(RodSchur *c, int nx, int nt) {
+    const int n1 = nx - nt;
+    c->valid = 0;
+    c->a11 = malloc(sizeof(double) * (size_t)n1 * n1 + 1);
+    c->x12 = malloc(sizeof(double) * (size_t)nt * n1 + 1);
+    c->row2 = malloc(sizeof(double) * (size_t)nt * nx + 1);
+    c->s22 = malloc(sizeof(double) * (size_t)nt * nt + 1);
+    c->b0 = malloc(sizeof(double) * (size_t)nx);
+    if (!c->a11 || !c->x12 || !c->row2 || !c->s22 || !c->b0) return -1;
+    if (rod_lu_new(&c->lu, n1) != 0 || rod_lu_new(&c->lu22, nt) != 0) return -1;
+    return 0;
 }
 
 static RodSystem *rod_system_new(const TdcrRodModel *m, int mode, int gravity) {
@@ -145,10 +189,9 @@ static RodSystem *rod_system_new(const TdcrRodModel *m, int mode, int gravity) {
     s->mat = malloc(sizeof(double) * (size_t)nx * nx);
     s->vec = malloc(sizeof(double) * nx);
     s->ctmp = malloc(sizeof(double) * nx);
-    s->lu_cols = malloc(sizeof(int) * nx);
     if (!s->h || !s->mu || !s->mask || !s->ending || !s->w_boundary || !s->fd_floor ||
         !s->base || !s->col || !s->pref || !s->lsum || !s->xc || !s->fd || !s->mat || !s->vec ||
-        !s->ctmp || !s->lu_cols) {
+        !s->ctmp || rod_lu_new(&s->lu, nx) != 0 || rod_schur_new(&s->schur, nx, s->n_tau) != 0) {
         rod_system_free(s);
         return NULL;
     }
@@ -202,6 +245,7 @@ static RodJac *rod_jac_new(const RodSystem *s) {
     RodJac *j = malloc(sizeof(RodJac) + sizeof(double) * nd);
     if (j == NULL) return NULL;
     j->refs = 1;
+    j->id = 0;
     j->cont = (double *)(j + 1);
     j->w_tip = j->cont + s->n_cont * nx;
     j->rot_tip = j->w_tip + 6 * nx;
@@ -376,6 +420,7 @@ static int rod_evaluate(RodSystem *s, const double *x, const RodLoads *L, RodEva
     }
     rod_assemble(s, x, ev);
     if (jac == NULL) return 0;
+    jac->id = ++s->jac_ids;
     for (int c = 0; c < nx; c++) {
         s->fd[c] = np_maximum(ROD_FD_STEP * np_maximum(1.0, fabs(x[c])), s->fd_floor[c]);
     }
@@ -417,9 +462,8 @@ static void rod_residual(const RodSystem *s, const RodEval *ev, const RodLoads *
     }
 }
 
-/* The Jacobian of rod_residual at ev from the pieces jac, row-major (System.newton_matrix). */
-static void rod_newton_matrix(const RodSystem *s, const RodJac *jac, const RodEval *ev,
-                              const RodLoads *L, double *A) {
+/* The continuity and tip rows of the Newton matrix (n_x - n_tau rows of n_x): jac and L's tip load. */
+static void rod_newton_top(const RodSystem *s, const RodJac *jac, const RodLoads *L, double *A) {
     const int nx = s->n_x, nc = s->n_cont;
     memcpy(A, jac->cont, sizeof(double) * (size_t)nc * nx);
     for (int k = 0; k < 6; k++) {
@@ -432,6 +476,12 @@ static void rod_newton_matrix(const RodSystem *s, const RodJac *jac, const RodEv
             row[c] = (jac->w_tip[(size_t)k * nx + c] - d_ext) / s->wscale[k];
         }
     }
+}
+
+/* The tension rows of the Newton matrix (n_tau rows of n_x): also the point's. */
+static void rod_newton_tension(const RodSystem *s, const RodJac *jac, const RodEval *ev,
+                               const RodLoads *L, double *A) {
+    const int nx = s->n_x;
     const double sq = sqrt(0.5);
     for (int t = 0; t < s->n_tau; t++) {
         double a = ev->x[s->i_tau + t];
@@ -440,7 +490,7 @@ static void rod_newton_matrix(const RodSystem *s, const RodJac *jac, const RodEv
         double da = rho > 0.0 ? 1.0 - a / rho : 1.0 - sq;
         double db = rho > 0.0 ? 1.0 - b / rho : 1.0 - sq;
         double stretch = L->act[t] * s->tau_ref / s->stiffness / s->len_ref;
-        double *row = A + (size_t)(nc + 6 + t) * nx;
+        double *row = A + (size_t)t * nx;
         for (int c = 0; c < nx; c++) {
             double dgap = -jac->lengths[(size_t)t * nx + c] / s->len_ref;
             if (c == s->i_tau + t) dgap += stretch;
@@ -450,69 +500,79 @@ static void rod_newton_matrix(const RodSystem *s, const RodJac *jac, const RodEv
     }
 }
 
-/*
- * Solve A x = b (n x n, row-major, overwritten; b becomes x) by LU with partial
- * pivoting, as LAPACK's dgesv; -1 on an exactly zero pivot (numpy's LinAlgError).
- * cols is work space of n ints.
- *
- * The Newton matrix is mostly the band of the continuity rows beside a few
- * dense rows and columns (tip, tensions), so most of an elimination would
- * subtract multiples of zero: rows with a zero below the pivot are left
- * alone, and a row is updated only where the pivot row is not zero (its
- * nonzeros listed once per pivot).  x - l * 0 is x for a finite l, so the
- * numbers are those of the dense elimination (but for the sign of an exact
- * zero); a row of a non-finite multiplier takes the dense update, which
- * spreads its NaN as the dense one does.
- */
-static int rod_lu_solve(double *A, int n, double *b, int *cols) {
-    for (int k = 0; k < n; k++) {
-        int p = k;
-        double big = fabs(A[(size_t)k * n + k]);
-        for (int i = k + 1; i < n; i++) {
-            double v = fabs(A[(size_t)i * n + k]);
-            if (v > big) {
-                big = v;
-                p = i;
-            }
-        }
-        if (A[(size_t)p * n + k] == 0.0) return -1;
-        if (p != k) {
-            double *rk = A + (size_t)k * n, *rp = A + (size_t)p * n;
-            for (int j = 0; j < n; j++) {
-                double t = rk[j];
-                rk[j] = rp[j];
-                rp[j] = t;
-            }
-            double t = b[k];
-            b[k] = b[p];
-            b[p] = t;
-        }
-        const double *rk = A + (size_t)k * n;
-        const double piv = rk[k];
-        int m = 0;
-        for (int j = k + 1; j < n; j++) {
-            if (rk[j] != 0.0) cols[m++] = j;
-        }
-        for (int i = k + 1; i < n; i++) {
-            double *ri = A + (size_t)i * n;
-            if (ri[k] == 0.0) continue;
-            double l = ri[k] / piv;
-            ri[k] = l;
-            if (isfinite(l)) {
-                for (int c = 0; c < m; c++) ri[cols[c]] -= l * rk[cols[c]];
-            } else {
-                for (int j = k + 1; j < n; j++) ri[j] -= l * rk[j];
-            }
-            b[i] -= l * b[k];
-        }
+/* The Jacobian of rod_residual at ev from the pieces jac, row-major (System.newton_matrix). */
+static void rod_newton_matrix(const RodSystem *s, const RodJac *jac, const RodEval *ev,
+                              const RodLoads *L, double *A) {
+    rod_newton_top(s, jac, L, A);
+    rod_newton_tension(s, jac, ev, L, A + (size_t)(s->n_x - s->n_tau) * s->n_x);
+}
+
+/* Factor A11 of jac and L's tip load and make X = A11^-1 A12 (RodSchur); -1 if singular. */
+static int rod_schur_factor(RodSystem *s, const RodJac *jac, const RodLoads *L) {
+    RodSchur *c = &s->schur;
+    const int nx = s->n_x, nt = s->n_tau, n1 = nx - nt;
+    rod_newton_top(s, jac, L, s->mat);
+    for (int i = 0; i < n1; i++) {
+        const double *r = s->mat + (size_t)i * nx;
+        memcpy(c->a11 + (size_t)i * n1, r, sizeof(double) * n1);
+        for (int t = 0; t < nt; t++) c->x12[(size_t)t * n1 + i] = r[n1 + t];
     }
-    for (int i = n - 1; i >= 0; i--) {
-        const double *ri = A + (size_t)i * n;
-        double sum = b[i];
-        for (int j = i + 1; j < n; j++) sum -= ri[j] * b[j];
-        b[i] = sum / ri[i];
-    }
+    if (rod_lu_factor(c->a11, n1, &c->lu) != 0) return -1;
+    for (int t = 0; t < nt; t++) rod_lu_apply(&c->lu, n1, c->x12 + (size_t)t * n1);
+    c->jac_id = jac->id;
+    memcpy(c->force, L->force, sizeof c->force);
+    memcpy(c->moment, L->moment, sizeof c->moment);
     return 0;
+}
+
+/*
+ * Solve newton_matrix(jac, ev, L) x = b in place (b becomes x); -1 when singular.
+ *
+ * Block elimination on RodSchur's split: x1 = A11^-1 (b1 - A12 x2) with x2
+ * from the Schur complement (A22 - A21 X) x2 = b2 - A21 A11^-1 b1, A11's
+ * factorization reused while the Jacobian and the tip load stay.  A chord step
+ * of a warm-started loop then costs the tension rows and a 9 x 9 solve
+ * instead of a full factorization: the same solution to round-off (another
+ * order of elimination).  Where A11 or the complement is singular, the full
+ * matrix's LU decides.
+ */
+static int rod_newton_solve(RodSystem *s, const RodJac *jac, const RodEval *ev,
+                            const RodLoads *L, double *b) {
+    RodSchur *c = &s->schur;
+    const int nx = s->n_x, nt = s->n_tau, n1 = nx - nt;
+    if (!c->valid || c->jac_id != jac->id || memcmp(c->force, L->force, sizeof c->force) != 0 ||
+        memcmp(c->moment, L->moment, sizeof c->moment) != 0) {
+        c->valid = jac->id != 0 && rod_schur_factor(s, jac, L) == 0;
+    }
+    if (c->valid) {
+        double z[TDCR_ROD_MAX_T];
+        memcpy(c->b0, b, sizeof(double) * nx);
+        rod_newton_tension(s, jac, ev, L, c->row2);
+        rod_lu_apply(&c->lu, n1, b);
+        for (int t = 0; t < nt; t++) {
+            const double *r = c->row2 + (size_t)t * nx;
+            double acc = b[n1 + t];
+            for (int j = 0; j < n1; j++) acc -= r[j] * b[j];
+            z[t] = acc;
+            for (int u = 0; u < nt; u++) {
+                const double *xu = c->x12 + (size_t)u * n1;
+                double v = r[n1 + u];
+                for (int j = 0; j < n1; j++) v -= r[j] * xu[j];
+                c->s22[t * nt + u] = v;
+            }
+        }
+        if (rod_lu_solve(c->s22, nt, z, &c->lu22) == 0) {
+            for (int u = 0; u < nt; u++) {
+                const double *xu = c->x12 + (size_t)u * n1;
+                for (int j = 0; j < n1; j++) b[j] -= xu[j] * z[u];
+                b[n1 + u] = z[u];
+            }
+            return 0;
+        }
+        memcpy(b, c->b0, sizeof(double) * nx);
+    }
+    rod_newton_matrix(s, jac, ev, L, s->mat);
+    return rod_lu_solve(s->mat, nx, b, &s->lu);
 }
 
 #endif /* TDCR_ROD_SHOOTING_C */

@@ -26,13 +26,16 @@
 /* Solve H_PP s_P = g_P for the set P (n_p of them), s zero elsewhere; -1 if singular. */
 static int rod_subsolve(const double *H, const double *g, int n, const int *set, int n_p,
                         double *s) {
-    double A[TDCR_ROD_MAX_T * TDCR_ROD_MAX_T], b[TDCR_ROD_MAX_T];
-    int cols[TDCR_ROD_MAX_T];
+    double A[TDCR_ROD_MAX_T * TDCR_ROD_MAX_T], b[TDCR_ROD_MAX_T], *row[TDCR_ROD_MAX_T + 1];
+    int first[TDCR_ROD_MAX_T + 1], piv[TDCR_ROD_MAX_T + 1], start[TDCR_ROD_MAX_T + 1];
+    int lstart[TDCR_ROD_MAX_T + 1], cols[TDCR_ROD_MAX_T * (TDCR_ROD_MAX_T + 1) / 2 + 1];
+    int lcols[TDCR_ROD_MAX_T * (TDCR_ROD_MAX_T + 1) / 2 + 1];
+    RodLu w = {row, first, piv, start, cols, lstart, lcols};
     for (int a = 0; a < n_p; a++) {
         for (int c = 0; c < n_p; c++) A[a * n_p + c] = H[set[a] * n + set[c]];
         b[a] = g[set[a]];
     }
-    if (rod_lu_solve(A, n_p, b, cols) != 0) return -1;
+    if (rod_lu_solve(A, n_p, b, &w) != 0) return -1;
     for (int i = 0; i < n; i++) s[i] = 0.0;
     for (int a = 0; a < n_p; a++) s[set[a]] = b[a];
     return 0;
@@ -292,8 +295,7 @@ static void rod_refine(RodSystem *s, RodState *st) {
     const int nx = s->n_x;
     double *r = s->vec;
     rod_residual(s, st->ev, &st->loads, r);
-    rod_newton_matrix(s, st->jac, st->ev, &st->loads, s->mat);
-    if (rod_lu_solve(s->mat, nx, r, s->lu_cols) != 0) {
+    if (rod_newton_solve(s, st->jac, st->ev, &st->loads, r) != 0) {
         memcpy(st->x_refined, st->x, sizeof(double) * nx);
     } else {
         for (int i = 0; i < nx; i++) st->x_refined[i] = st->x[i] - r[i];
@@ -325,8 +327,7 @@ static RodState *rod_warm(RodSystem *s, const RodLoads *L, double tol, int max_i
     rod_residual(s, last->ev, L, r1);
     rod_residual(s, last->ev, &loads_c, r2);
     for (int i = 0; i < nx; i++) r1[i] = -(r1[i] - r2[i]);
-    rod_newton_matrix(s, last->jac, last->ev, L, s->mat);
-    if (rod_lu_solve(s->mat, nx, r1, s->lu_cols) != 0) memset(r1, 0, sizeof(double) * nx);
+    if (rod_newton_solve(s, last->jac, last->ev, L, r1) != 0) memset(r1, 0, sizeof(double) * nx);
     for (int i = 0; i < nx; i++) x_c[i] = x_c[i] + r1[i];
     st = rod_newton(s, x_c, L, tol, max_iter, last->jac, 0, iters);
     free(x_c);
