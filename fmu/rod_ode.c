@@ -28,9 +28,10 @@ typedef struct {
     double holes[TDCR_ROD_MAX_T][3];
     double kse[3], kbt[3];
     double q[TDCR_ROD_MAX_T][36]; /* J_i^T J_i, J_i = [I, -hat(r_i)], row-major */
-    /* where q[i] is not zero (16 of 36 for a hole in the disc plane): adding w * 0
-     * to a sum that starts at +0 leaves it as it is, so only these are summed */
-    unsigned char q_nz[TDCR_ROD_MAX_T][36];
+    /* where q[i]'s upper triangle (a <= b, packed as ROD_UT) is not zero (10 of 21
+     * for a hole in the disc plane): adding w * 0 to a sum that starts at +0 leaves
+     * it as it is, so only these are summed */
+    unsigned char q_nz[TDCR_ROD_MAX_T][21], q_at[TDCR_ROD_MAX_T][21];
     int q_n[TDCR_ROD_MAX_T];
     double kdiag[6];
 } RodTables;
@@ -61,8 +62,12 @@ static void rod_tables(RodTables *tab, const TdcrRodModel *m) {
             }
         }
         tab->q_n[i] = 0;
-        for (int k = 0; k < 36; k++) {
-            if (tab->q[i][k] != 0.0) tab->q_nz[i][tab->q_n[i]++] = (unsigned char)k;
+        for (int a = 0, p = 0; a < 6; a++) {
+            for (int b = a; b < 6; b++, p++) {
+                if (tab->q[i][6 * a + b] == 0.0) continue;
+                tab->q_nz[i][tab->q_n[i]] = (unsigned char)p;
+                tab->q_at[i][tab->q_n[i]++] = (unsigned char)(6 * a + b);
+            }
         }
     }
 }
@@ -111,8 +116,42 @@ static int rod_solve6(double a[6][6], double b[6]) {
     return 0;
 }
 
+/*
+ * Solve the symmetric 6x6 system a x = b in place by LDL^T: the rod's matrix
+ * K + sum_i T_i/|e_i| J_i^T (I - e_i e_i^T / |e_i|^2) J_i is positive definite
+ * (a stiffness plus projections), so no pivoting is needed and the solve is a
+ * third of the LU's work; the solution is the LU's to round-off.  A pivot that
+ * is not positive and finite hands the matrix to the LU (rod_solve6).
+ */
+static int rod_solve6_spd(double a[6][6], double b[6]) {
+    double l[6][6], d[6], inv[6];
+    for (int j = 0; j < 6; j++) {
+        double dj = a[j][j];
+        for (int k = 0; k < j; k++) dj -= l[j][k] * l[j][k] * d[k];
+        if (!(dj > 0.0) || !isfinite(dj)) return rod_solve6(a, b);
+        d[j] = dj;
+        inv[j] = 1.0 / dj;
+        for (int i = j + 1; i < 6; i++) {
+            double v = a[i][j];
+            for (int k = 0; k < j; k++) v -= l[i][k] * l[j][k] * d[k];
+            l[i][j] = v * inv[j];
+        }
+    }
+    for (int i = 0; i < 6; i++) {
+        double v = b[i];
+        for (int k = 0; k < i; k++) v -= l[i][k] * b[k];
+        b[i] = v;
+    }
+    for (int i = 5; i >= 0; i--) {
+        double v = b[i] * inv[i];
+        for (int k = i + 1; k < 6; k++) v -= l[k][i] * b[k];
+        b[i] = v;
+    }
+    return 0;
+}
+
 /* Tendon tangent e_i = v + u x r_i and its length. */
-static double rod_tangent(const RodTables *tab, const double *xi, int i, double e[3]) {
+static inline double rod_tangent(const RodTables *tab, const double *xi, int i, double e[3]) {
     double uxr[3];
     cross3(xi + 3, tab->holes[i], uxr);
     for (int c = 0; c < 3; c++) e[c] = xi[c] + uxr[c];
@@ -131,31 +170,38 @@ static int rod_tendon_rhs(const RodTables *tab, const double *y, const double *t
     const double *v = y, *u = y + 3, *gam = y + 6;
     double mat[6][6], swe[3] = {0.0, 0.0, 0.0}, srx[3] = {0.0, 0.0, 0.0};
     double sry[3] = {0.0, 0.0, 0.0};
-    double wq[36], ggt[36];
+    /* the matrix is symmetric: its upper triangle, packed row by row */
+    double wq[21], ggt[21];
     memset(wq, 0, sizeof wq);
     memset(ggt, 0, sizeof ggt);
+    /* the tangents, lengths and weights first, apart from the sums: their square
+     * roots and divisions then overlap instead of waiting for one another */
+    double es[TDCR_ROD_MAX_T][3], ws[TDCR_ROD_MAX_T], cs[TDCR_ROD_MAX_T];
     for (int i = 0; i < T; i++) {
         if (mask[i] == 0.0) {
             dy[9 + i] = 0.0;
             continue;
         }
-        double e[3], g[6];
-        double len = rod_tangent(tab, y, i, e);
+        double len = rod_tangent(tab, y, i, es[i]);
         dy[9 + i] = len * mask[i];
-        if (tau[i] == 0.0) continue;
-        double w = tau[i] / len;
-        double c = w / (len * len);
+        ws[i] = tau[i] / len;
+        cs[i] = ws[i] / (len * len);
+    }
+    for (int i = 0; i < T; i++) {
+        if (mask[i] == 0.0 || tau[i] == 0.0) continue;
+        double g[6];
+        const double *e = es[i];
+        const double w = ws[i], c = cs[i];
         const double *r = tab->holes[i];
         g[0] = e[0];
         g[1] = e[1];
         g[2] = e[2];
         cross3(r, e, g + 3);
         const double *qi = tab->q[i];
-        const unsigned char *nz = tab->q_nz[i];
-        for (int n = 0; n < tab->q_n[i]; n++) wq[nz[n]] += w * qi[nz[n]];
-        for (int a = 0; a < 6; a++) {
+        for (int n = 0; n < tab->q_n[i]; n++) wq[tab->q_nz[i][n]] += w * qi[tab->q_at[i][n]];
+        for (int a = 0, p = 0; a < 6; a++) {
             double ga = g[a] * c;
-            for (int b = 0; b < 6; b++) ggt[6 * a + b] += ga * g[b];
+            for (int b = a; b < 6; b++, p++) ggt[p] += ga * g[b];
         }
         for (int k = 0; k < 3; k++) {
             double we = e[k] * w;
@@ -164,9 +210,9 @@ static int rod_tendon_rhs(const RodTables *tab, const double *y, const double *t
             sry[k] += we * r[1];
         }
     }
-    for (int a = 0; a < 6; a++) {
-        for (int b = 0; b < 6; b++) {
-            mat[a][b] = (wq[6 * a + b] + (a == b ? tab->kdiag[a] : 0.0)) - ggt[6 * a + b];
+    for (int a = 0, p = 0; a < 6; a++) {
+        for (int b = a; b < 6; b++, p++) {
+            mat[a][b] = mat[b][a] = (wq[p] + (a == b ? tab->kdiag[a] : 0.0)) - ggt[p];
         }
     }
     double nl[3], ml[3], col[3], c0[3], c1[3], c2[3], vxn[3], rhs[6];
@@ -185,7 +231,7 @@ static int rod_tendon_rhs(const RodTables *tab, const double *y, const double *t
         rhs[k] = -c0[k] - mu * gam[k];
         rhs[3 + k] = (-c1[k] - vxn[k]) - bvec;
     }
-    if (rod_solve6(mat, rhs) != 0) return -1;
+    if (rod_solve6_spd(mat, rhs) != 0) return -1;
     for (int k = 0; k < 6; k++) dy[k] = rhs[k];
     for (int k = 0; k < 3; k++) dy[6 + k] = -c2[k];
     return 0;
