@@ -125,8 +125,9 @@ def test_a_solve_that_does_not_converge_is_the_python_error():
     assert str(b) == str(a)
     assert str(a).startswith("the rod plant at t = 0.01 s, tendon lengths q = (")
     assert b.fraction == a.fraction
-    # a long continuation can take a Newton step more or less (test_rod.py)
-    assert abs(b.iterations - a.iterations) <= 2
+    # a continuation of some 360 Newton steps towards a snap-through decides its
+    # chord steps and refreshes on round-off: a few of them go the other way
+    assert abs(b.iterations - a.iterations) <= max(2, 0.02 * a.iterations)
 
 
 def test_lengths_no_rod_takes_are_refused_as_by_the_python_solver():
