@@ -2,10 +2,12 @@
  * The C twin of tdcr_sys.rod.statics.RodSolver (see rod.h): the solver
  * object with its systems and history, and the API.  The one translation
  * unit of the shared library "tdcr_rod" that tdcr_sys/compiled/rod.py
- * loads with ctypes; it includes the equations (rod_ode.c), the shooting
- * system (rod_shooting.c), Newton and continuation (rod_newton.c) and the
- * paths to a solution (rod_solve.c), whose functions stay static.  Built
- * with -fvisibility=hidden: the API says what it exports.
+ * loads with ctypes; it includes the equations (rod_ode.c), the linear
+ * solves (rod_lu.c), the shooting system (rod_shooting.c), Newton and
+ * continuation (rod_newton.c) and the paths to a solution (rod_solve.c),
+ * whose functions stay static.  Built with -fvisibility=hidden: the API
+ * says what it exports (also the plant hook tdcr_rod_plant_outputs, which
+ * the engine's library calls through a pointer).
  */
 #include "fp_exact.h"
 

@@ -173,7 +173,9 @@ static void rod_lu_apply(const RodLu *w, int n, double *b) {
         const double *ri = w->row[i];
         double sum = b[i];
         if (finite) {
-            for (int c = w->start[i]; c < w->start[i + 1]; c++) sum -= ri[w->cols[c]] * b[w->cols[c]];
+            for (int c = w->start[i]; c < w->start[i + 1]; c++) {
+                sum -= ri[w->cols[c]] * b[w->cols[c]];
+            }
         } else {
             for (int j = i + 1; j < n; j++) sum -= ri[j] * b[j];
         }

@@ -462,7 +462,7 @@ static void rod_residual(const RodSystem *s, const RodEval *ev, const RodLoads *
     }
 }
 
-/* The continuity and tip rows of the Newton matrix (n_x - n_tau rows of n_x): jac and L's tip load. */
+/* The Newton matrix's continuity and tip rows (n_x - n_tau of n_x): of jac and the tip load. */
 static void rod_newton_top(const RodSystem *s, const RodJac *jac, const RodLoads *L, double *A) {
     const int nx = s->n_x, nc = s->n_cont;
     memcpy(A, jac->cont, sizeof(double) * (size_t)nc * nx);
