@@ -31,7 +31,7 @@ from tdcr_sys.simulate import simulate
 
 pytestmark = pytest.mark.xdist_group("compiled_cosserat")
 
-SPEC = {"kind": "cosserat", "tip_force": [0.0, 0.5, 0.0], "tip_force_time": 1.0}
+ROD_PLANT = {"kind": "cosserat", "tip_force": [0.0, 0.5, 0.0], "tip_force_time": 1.0}
 RUN = {"duration": 2.0, "dt": 1e-3}
 
 
@@ -43,17 +43,17 @@ def _tip_gap(a, b) -> float:
 @pytest.fixture(scope="module")
 def runs():
     """The 2 s circle with a 0.5 N step at 1 s: compiled, Python, and Python's own spread."""
-    comp = simulate("circle", plant=SPEC, engine="compiled", **RUN)
-    fast = simulate("circle", plant=SPEC, **RUN)
+    comp = simulate("circle", plant=ROD_PLANT, engine="compiled", **RUN)
+    fast = simulate("circle", plant=ROD_PLANT, **RUN)
     modulus = RodModel().youngs_modulus * (1.0 + 1e-15)
-    own = simulate("circle", plant={**SPEC, "youngs_modulus": modulus}, **RUN)
+    own = simulate("circle", plant={**ROD_PLANT, "youngs_modulus": modulus}, **RUN)
     return comp, fast, own
 
 
 def test_the_compiled_loop_is_the_python_loop_with_the_c_solver(monkeypatch):
-    comp = simulate("circle", plant=SPEC, engine="compiled", duration=1.2)
+    comp = simulate("circle", plant=ROD_PLANT, engine="compiled", duration=1.2)
     monkeypatch.setattr(cosserat, "RodSolver", CompiledRodSolver)
-    ref = simulate("circle", plant=SPEC, duration=1.2)
+    ref = simulate("circle", plant=ROD_PLANT, duration=1.2)
     assert comp.outputs.keys() == ref.outputs.keys()
     assert _tip_gap(comp, ref) <= 1e-12
     np.testing.assert_allclose(comp.outputs["tension"], ref.outputs["tension"], rtol=0, atol=1e-12)
@@ -95,7 +95,7 @@ def test_the_plant_counts_the_c_solves():
 
 
 def test_the_adaptive_solver_runs_the_rod_in_c():
-    spec = {**SPEC, "tip_force_time": 0.05}
+    spec = {**ROD_PLANT, "tip_force_time": 0.05}
     comp = simulate("circle", plant=spec, engine="compiled", solver="adaptive", duration=0.1)
     fast = simulate("circle", plant=spec, solver="adaptive", duration=0.1)
     assert _tip_gap(comp, fast) <= 1e-7
@@ -103,7 +103,7 @@ def test_the_adaptive_solver_runs_the_rod_in_c():
 
 
 def test_an_orientation_task_feeds_back_the_rods_tip_frame():
-    kw = {"task": "pointing", "duration": 0.1, "plant": {**SPEC, "tip_force_time": 0.05}}
+    kw = {"task": "pointing", "duration": 0.1, "plant": {**ROD_PLANT, "tip_force_time": 0.05}}
     comp = simulate("pointing-circle", engine="compiled", **kw)
     fast = simulate("pointing-circle", **kw)
     assert _tip_gap(comp, fast) <= 1e-7
