@@ -3,7 +3,7 @@
 ``simulate`` and ``stability`` both put the Cosserat rod in the loop; the
 rod's loads are the same options in both (``simulate`` adds when the tip
 load starts).  They only parse here: the values are checked where the plant
-is built (:func:`tdcr_sys.plants.plant_spec`).
+is built (:func:`tdcr_sys.plants.as_plant`).
 """
 
 from __future__ import annotations
