@@ -30,6 +30,7 @@ from tdcr_sys.compiled.rod import (
 )
 from tdcr_sys.compiled.rod import _raise as _raise_rod
 from tdcr_sys.errors import ConvergenceError, ParameterError, SolverError
+from tdcr_sys.rod.statics import in_loop
 
 __all__ = ["ExtPlant", "RodPlantStruct", "CompiledRodPlant"]
 
@@ -171,11 +172,5 @@ class CompiledRodPlant:
         try:
             _raise_rod(res.status, res)
         except ConvergenceError as exc:
-            lengths = ", ".join(f"{v:.6g}" for v in ql)
-            raise ConvergenceError(
-                f"the rod plant at t = {t:.6g} s, tendon lengths q = ({lengths}) mm: {exc}",
-                residual=exc.residual,
-                iterations=exc.iterations,
-                fraction=exc.fraction,
-            ) from exc
+            raise in_loop(exc, t, ql) from exc
         raise SolverError(f"the compiled rod plant failed at t = {t:.6g} s: {res.msg.decode()}")

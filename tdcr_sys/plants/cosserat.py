@@ -32,7 +32,7 @@ from tdcr_sys.block import Block, dt_kw, signal
 from tdcr_sys.errors import ConvergenceError, ParameterError
 from tdcr_sys.plants.base import Plant
 from tdcr_sys.rod.model import RodModel
-from tdcr_sys.rod.statics import RodSolver
+from tdcr_sys.rod.statics import RodSolver, in_loop
 from tdcr_sys.validation import check_array, check_number
 
 __all__ = ["CosseratPlant", "TipLoad", "RodMetrics", "step_load"]
@@ -350,13 +350,7 @@ class CosseratPlant(Plant):
                     gravity=gravity,
                 )
             except ConvergenceError as exc:
-                lengths = ", ".join(f"{v:.6g}" for v in ql)
-                raise ConvergenceError(
-                    f"the rod plant at t = {t:.6g} s, tendon lengths q = ({lengths}) mm: {exc}",
-                    residual=exc.residual,
-                    iterations=exc.iterations,
-                    fraction=exc.fraction,
-                ) from exc
+                raise in_loop(exc, t, ql) from exc
             stats["solves"] += 1
             stats["iterations"] += int(res.iterations)
             if not res.converged:

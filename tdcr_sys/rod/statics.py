@@ -13,7 +13,7 @@ import functools
 
 import numpy as np
 
-from tdcr_sys.errors import ParameterError
+from tdcr_sys.errors import ConvergenceError, ParameterError
 from tdcr_sys.protocol import Result
 from tdcr_sys.rod import continuation as cont
 from tdcr_sys.rod.model import RodModel
@@ -23,6 +23,7 @@ from tdcr_sys.validation import check_array, check_integer, check_number
 
 __all__ = [
     "statics",
+    "in_loop",
     "RodSolver",
     "StaticsResult",
     "DEFAULT_STEPS_PER_SEGMENT",
@@ -58,6 +59,29 @@ def _blas():
 
 def _vector(name: str, value, unit: str) -> np.ndarray:
     return check_array(name, value, (3,), what=f"x, y, z in the base frame, {unit}")
+
+
+def in_loop(exc: ConvergenceError, t: float, q) -> ConvergenceError:
+    """A failed solve of a loop's rod plant, told when and at which lengths it failed.
+
+    The Python plant and its C twin raise the same error through this.
+
+    Parameters
+    ----------
+    exc : ConvergenceError
+        The solver's error (its residual, iterations and fraction are kept).
+    t : float
+        Loop time, s.
+    q : sequence of float
+        Tendon lengths, mm.
+    """
+    lengths = ", ".join(f"{v:.6g}" for v in q)
+    return ConvergenceError(
+        f"the rod plant at t = {t:.6g} s, tendon lengths q = ({lengths}) mm: {exc}",
+        residual=exc.residual,
+        iterations=exc.iterations,
+        fraction=exc.fraction,
+    )
 
 
 class RodSolver:
