@@ -17,7 +17,9 @@
 #ifndef TDCR_ROD_H
 #define TDCR_ROD_H
 
-#if defined(_WIN32)
+/* An includer that keeps the solver to itself (the Cosserat plant FMU) defines it static. */
+#if defined(TDCR_ROD_API)
+#elif defined(_WIN32)
 #define TDCR_ROD_API __declspec(dllexport)
 #elif defined(__GNUC__)
 #define TDCR_ROD_API __attribute__((visibility("default")))

@@ -44,6 +44,16 @@ from tdcr_sys.fmi.controller_description import (
     render_controller_config_header,
     render_controller_model_description,
 )
+from tdcr_sys.fmi.cosserat_description import (
+    COSSERAT_IDENTIFIER,
+    COSSERAT_INCLUDED_FILES,
+    COSSERAT_MODEL_FILE,
+    check_cosserat_c_layout,
+    cosserat_start_values,
+    render_cosserat_build_description,
+    render_cosserat_config_header,
+    render_cosserat_model_description,
+)
 from tdcr_sys.fmi.description import (
     CFLAGS,
     FMI3_SOURCE_FILES,
@@ -66,7 +76,9 @@ __all__ = [
     "DEFAULT_OUT",
     "build_fmu",
     "build_controller_fmu",
+    "build_cosserat_fmu",
     "FMU_MODELS",
+    "FMU_PLANTS",
     "fmu_file",
     "compile_sources",
     "write_default_config",
@@ -85,6 +97,7 @@ FMI3_BINARY_DIR = "binaries/x86_64-linux"  # FMI 3 platform tuple
 DEFAULT_OUT = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
 CONTROLLER_DEFAULT_OUT = Path("build") / f"{CONTROLLER_IDENTIFIER}.fmu"
 FMU_MODELS = ("plant", "controller")
+FMU_PLANTS = ("cc", "cosserat")  # the plant FMU's models: the CC plant, the Cosserat rod
 LDLIBS = ("-lm",)
 
 
@@ -235,9 +248,10 @@ def _run_compiler(cmd: list) -> tuple[int, str]:
     return proc.returncode, stderr
 
 
-def fmu_file(out_path=None, model: str = "plant") -> Path:
+def fmu_file(out_path=None, model: str = "plant", plant: str = "cc") -> Path:
     """The ``.fmu`` file that :func:`build_fmu` (or, for ``model="controller"``,
-    :func:`build_controller_fmu`) writes for its ``out_path`` argument.
+    :func:`build_controller_fmu`; for ``plant="cosserat"``,
+    :func:`build_cosserat_fmu`) writes for its ``out_path`` argument.
 
     Parameters
     ----------
@@ -245,6 +259,8 @@ def fmu_file(out_path=None, model: str = "plant") -> Path:
         As for :func:`build_fmu`: a ``.fmu`` file, an existing folder, or None.
     model : {"plant", "controller"}, optional
         Which FMU.
+    plant : {"cc", "cosserat"}, optional
+        Which plant (``model="plant"``).
 
     Returns
     -------
@@ -256,7 +272,10 @@ def fmu_file(out_path=None, model: str = "plant") -> Path:
         If ``out_path`` is neither a folder nor a ``.fmu`` file.
     """
     model = check_choice("model", model, FMU_MODELS)
-    return _out_path(out_path, MODEL_IDENTIFIER if model == "plant" else CONTROLLER_IDENTIFIER)
+    plant = check_choice("plant", plant, FMU_PLANTS)
+    if model == "controller":
+        return _out_path(out_path, CONTROLLER_IDENTIFIER)
+    return _out_path(out_path, MODEL_IDENTIFIER if plant == "cc" else COSSERAT_IDENTIFIER)
 
 
 def _out_path(out_path, identifier: str = MODEL_IDENTIFIER) -> Path:
@@ -508,3 +527,117 @@ def _check_controller_host(variant: _Variant, included: tuple) -> None:
             path=str(FMU_SOURCE_DIR),
         )
     check_controller_c_layout(FMU_SOURCE_DIR / "controller.h")
+
+
+def build_cosserat_fmu(
+    out_path: str | Path | None = None,
+    rod=None,
+    compiler: str = "gcc",
+    fmi_version: str = "2.0",
+    *,
+    gravity=(0.0, 0.0, 0.0),
+) -> Path:
+    """Build the Cosserat plant FMU (ModelExchange + CoSimulation, linux64), FMI 2.0 or 3.0.
+
+    :class:`tdcr_sys.plants.cosserat.CosseratPlant` in C: the CC plant
+    FMU's variables (input ``q_dot`` mm/s; outputs ``p`` mm, now the rod's
+    tip, ``psi`` rad, ``q`` mm) plus the outputs ``tension[0..8]`` (N), the
+    inputs ``tip_force[0..2]`` (N) and ``tip_moment[0..2]`` (N*mm, base
+    frame) and the rod's parameters (:mod:`tdcr_sys.fmi.cosserat_description`).
+    The same FMI glue as the plant (``fmi2.c`` or ``fmi3.c``), with
+    ``fmu/cosserat_plant.c`` shipped as the ``sources/plant.c`` it includes
+    and the C rod solver (``rod.c`` and its parts).  The solver's
+    discretisation and tolerance are :class:`tdcr_sys.rod.statics.RodSolver`'s
+    defaults.  The ``.fmu`` is written atomically.
+
+    Parameters
+    ----------
+    out_path : str or Path, optional
+        The ``.fmu`` to write, or an existing folder to put
+        ``tdcr_cosserat_plant.fmu`` in; default
+        ``build/tdcr_cosserat_plant.fmu`` in the current directory.
+    rod : RodModel, optional
+        The rod (continuous tendon model, a robot of 3 segments of 3
+        tendons) whose parameters become the start values; default
+        ``RodModel()``.
+    compiler : str, optional
+        C compiler command, default ``gcc``.
+    fmi_version : {"2.0", "3.0"}, optional
+        FMI version of the FMU; default "2.0".
+    gravity : array_like (3,), optional
+        Start value of the gravity parameters, base frame, m/s^2.
+
+    Returns
+    -------
+    Path
+        The FMU written.
+
+    Raises
+    ------
+    ParameterError
+        If the rod does not fit, the FMI version is unknown or ``out_path``
+        does not end in ``.fmu``.
+    ToolNotFoundError
+        If the compiler is missing.
+    FmuError
+        If the platform is not linux64, the C sources are incomplete or
+        compilation fails.
+    """
+    from tdcr_sys.rod.model import RodModel
+    from tdcr_sys.rod.statics import DEFAULT_MIN_STEP, RodSolver
+
+    variant = _variant(fmi_version)
+    rod = RodModel() if rod is None else rod
+    starts = cosserat_start_values(rod, gravity)
+    reference = RodSolver(rod)
+    solver = {
+        "intervals": reference.intervals_per_segment,
+        "steps": reference.steps_per_segment // reference.intervals_per_segment,
+        "tol": reference.tol,
+        "max_iter": reference.max_iter,
+        "min_step": DEFAULT_MIN_STEP,
+    }
+    out = _out_path(out_path, COSSERAT_IDENTIFIER)
+    included = (COSSERAT_MODEL_FILE, *COSSERAT_INCLUDED_FILES)
+    _check_sources("build_cosserat_fmu", variant, included)
+    check_cosserat_c_layout(FMU_SOURCE_DIR / "model.h", FMU_SOURCE_DIR / COSSERAT_MODEL_FILE)
+    with scratch_folder("tdcr_fmu_") as tmp:
+        stage = tmp / "fmu"
+        src = stage / "sources"
+        src.mkdir(parents=True)
+        for f in variant.sources + COSSERAT_INCLUDED_FILES:
+            shutil.copy2(FMU_SOURCE_DIR / f, src / f)
+        # the glue includes "plant.c": the Cosserat model file takes that name
+        shutil.copy2(FMU_SOURCE_DIR / COSSERAT_MODEL_FILE, src / "plant.c")
+        header = render_cosserat_config_header(rod, starts, solver, fmi_version)
+        (src / CONFIG_HEADER).write_text(header)
+        (src / BUILD_DESCRIPTION).write_text(render_cosserat_build_description(fmi_version))
+        (stage / "modelDescription.xml").write_text(
+            render_cosserat_model_description(starts, fmi_version)
+        )
+        compile_sources(
+            src,
+            stage / variant.binary_dir / f"{COSSERAT_IDENTIFIER}.so",
+            source_files=variant.sources,
+            compiler=compiler,
+        )
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, lambda partial: _zip_folder(stage, partial))
+    return out
+
+
+def _check_sources(function: str, variant: _Variant, included: tuple) -> None:
+    """Refuse to build off linux64 or without the glue of ``variant`` and the files ``included``."""
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        raise FmuError(
+            f"{function} builds binaries/linux64 only; this is {sys.platform}/{platform.machine()}",
+            function=function,
+        )
+    missing = [f for f in variant.sources + included if not (FMU_SOURCE_DIR / f).is_file()]
+    missing += [f"include/{f}" for f in variant.headers if not (FMI_HEADER_DIR / f).is_file()]
+    if missing:
+        raise FmuError(
+            f"FMU sources missing in {FMU_SOURCE_DIR}: {missing}",
+            function=function,
+            path=str(FMU_SOURCE_DIR),
+        )
