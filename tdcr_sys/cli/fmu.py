@@ -7,7 +7,7 @@ FMU: check only FMUs you trust.
 from __future__ import annotations
 
 from tdcr_sys.errors import ParameterError
-from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS
+from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS, FMU_PLANTS
 from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
 from tdcr_sys.fmi.description import FMI_VERSIONS
 from tdcr_sys.parameters import IK_OBJECTIVES, SATURATIONS
@@ -39,7 +39,7 @@ _CHECK_DESCRIPTION = (
 
 
 def register(subparsers) -> None:
-    """Add ``fmu build [--out PATH] [--fmi-version V]`` and ``fmu check PATH [--json]``.
+    """Add ``fmu build [--out PATH] [--fmi-version V] [--plant P]`` and ``fmu check PATH``.
 
     Parameters
     ----------
@@ -75,6 +75,14 @@ def register(subparsers) -> None:
         help="plant (default) or controller: the five controller blocks of Fig. 3, with the "
         "settings below as its parameters' start values",
     )
+    b.add_argument(
+        "--plant",
+        choices=FMU_PLANTS,
+        default="cc",
+        help="the plant FMU's model: cc (default, the forward-kinematics plant) or cosserat "
+        "(the Cosserat rod: tip load inputs, tension outputs, the rod's parameters)",
+    )
+    _rod_options(b)
     _controller_options(b)
     b.add_argument(
         "--fmi-version",
@@ -111,6 +119,41 @@ def register(subparsers) -> None:
     from tdcr_sys.cli import fmu_ssp
 
     fmu_ssp.register(sub)
+
+
+# flag, type, metavar, help: the start values of the Cosserat FMU's rod parameters
+_ROD_FLAGS = (
+    ("--youngs-modulus", positive_float, "E", "Young's modulus of the backbone, GPa (default 54)"),
+    ("--poisson", finite_float, "NU", "Poisson's ratio, in (-1, 0.5] (default 0.3)"),
+    ("--backbone-radius", positive_float, "R", "backbone radius, mm, below d (default 0.5)"),
+    ("--discs-per-segment", positive_int, "N", "spacer discs per segment (default 10)"),
+)
+
+
+def _rod_options(b) -> None:
+    """The rod's settings of ``fmu build --plant cosserat``: its parameters' start values."""
+    g = b.add_argument_group("rod settings (--plant cosserat: start values of its parameters)")
+    for flag, kind, metavar, what in _ROD_FLAGS:
+        g.add_argument(flag, type=kind, metavar=metavar, help=what)
+    g.add_argument(
+        "--gravity",
+        type=finite_float,
+        nargs=3,
+        metavar=("GX", "GY", "GZ"),
+        help="gravitational acceleration, base frame, m/s^2 (default none)",
+    )
+
+
+def _build_cosserat(args):
+    from tdcr_sys.fmi.build import build_cosserat_fmu
+    from tdcr_sys.rod.model import RodModel
+
+    names = [flag[2:].replace("-", "_") for flag, *_ in _ROD_FLAGS]
+    fields = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    gravity = args.gravity if args.gravity is not None else (0.0, 0.0, 0.0)
+    return build_cosserat_fmu(
+        args.out, RodModel(**fields), fmi_version=args.fmi_version, gravity=gravity
+    )
 
 
 def _controller_options(b) -> None:
@@ -247,8 +290,8 @@ def run(args) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed ``fmu build`` (``out``, ``fmi_version``, ``model`` and the
-        controller settings) or ``fmu check``
+        Parsed ``fmu build`` (``out``, ``fmi_version``, ``model``, ``plant``,
+        the rod's and the controller's settings) or ``fmu check``
         (``path``, ``json``) arguments.
     """
     if args.fmu_command == "build":
@@ -260,9 +303,23 @@ def run(args) -> int:
                 f"--task {args.task} is a setting of --model controller; the plant FMU has no task",
                 name="--task",
             )
-        refuse_existing([fmu_file(args.out, args.model)], args.force)
+        rod = [flag for flag, *_ in _ROD_FLAGS] + ["--gravity"]
+        rod_given = [f for f in rod if getattr(args, f[2:].replace("-", "_")) is not None]
+        if args.plant != "cosserat" and rod_given:
+            raise ParameterError(
+                f"{rod_given[0]} is a setting of --plant cosserat; the CC plant has no rod",
+                name=rod_given[0],
+            )
+        if args.model == "controller" and args.plant != "cc":
+            raise ParameterError(
+                "--plant chooses the plant FMU's model; the controller FMU has none",
+                name="--plant",
+            )
+        refuse_existing([fmu_file(args.out, args.model, args.plant)], args.force)
         if args.model == "controller":
             print(_build_controller(args))
+        elif args.plant == "cosserat":
+            print(_build_cosserat(args))
         else:
             print(build_fmu(args.out, fmi_version=args.fmi_version))
         return 0
