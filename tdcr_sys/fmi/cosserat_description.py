@@ -52,7 +52,6 @@ from tdcr_sys.fmi.description import (
     interface_lines,
     render_config_header,
 )
-from tdcr_sys.rod.model import JOINTS, RodModel
 from tdcr_sys.validation import check_choice
 
 __all__ = [
@@ -197,7 +196,7 @@ def check_cosserat_c_layout(model_h: Path, model_c: Path) -> None:
         )
 
 
-def cosserat_start_values(rod: RodModel | None = None, gravity=(0.0, 0.0, 0.0)) -> dict:
+def cosserat_start_values(rod=None, gravity=(0.0, 0.0, 0.0)) -> dict:
     """The start value of every variable that has one: the CC plant's, the loads', the rod's.
 
     Parameters
@@ -219,7 +218,9 @@ def cosserat_start_values(rod: RodModel | None = None, gravity=(0.0, 0.0, 0.0)) 
         For the discrete tendon model, a robot of another layout or a
         non-finite gravity.
     """
+    # the rod's model needs numpy: imported here, so that the command line's help does not
     from tdcr_sys.csources import check_layout
+    from tdcr_sys.rod.model import RodModel
     from tdcr_sys.validation import check_array
 
     rod = RodModel() if rod is None else rod
@@ -417,9 +418,7 @@ def render_cosserat_model_description(starts: dict, fmi_version: str = "2.0") ->
     return xml.replace("@GUID@", _guid(xml))
 
 
-def render_cosserat_config_header(
-    rod: RodModel, starts: dict, solver: dict, fmi_version: str = "2.0"
-) -> str:
+def render_cosserat_config_header(rod, starts: dict, solver: dict, fmi_version: str = "2.0") -> str:
     """The Cosserat FMU's ``tdcr_config.h``: the CC plant's macros, the GUID, the rod's.
 
     Parameters
@@ -440,6 +439,8 @@ def render_cosserat_config_header(
     str
         The header text.
     """
+    from tdcr_sys.rod.model import JOINTS
+
     cc = render_config_header(rod.robot)
     xml = render_cosserat_model_description(starts, fmi_version)
     guid = re.search(r'(?:guid|instantiationToken)="([^"]+)"', xml).group(1)
