@@ -147,6 +147,7 @@ def simulate_jacobi(
     dt: float = 1e-3,
     clock: str = "exact",
     engine: str = "fast",
+    plant=None,
     **kwargs,
 ):
     """:func:`tdcr_sys.simulate.simulate` with the semantics of libcosim's and Ecos's master.
@@ -185,12 +186,12 @@ def simulate_jacobi(
         (``p``, ``psi``, ``q`` one step late); its states the plant's;
         the plant's tip at each step is :func:`plant_tip` of it.
     """
+    from tdcr_sys.plants import as_plant
     from tdcr_sys.scenarios import get_scenario
     from tdcr_sys.simulate import simulate
 
-    for key in ("plant", "solver"):
-        if key in kwargs:
-            raise ParameterError(f"simulate_jacobi sets {key} itself", name=key)
+    if "solver" in kwargs:
+        raise ParameterError("simulate_jacobi sets solver itself", name="solver")
     robot = kwargs.get("robot")
     if robot is None:
         from tdcr_sys.parameters import split_params
@@ -205,8 +206,10 @@ def simulate_jacobi(
         duration = duration or get_scenario(scenario).duration
         steps = check_integer("steps", round(duration / dt), 1)
         master = MasterClock(*master_clock(clock, steps, dt))
-    plant = JacobiPlant(robot, clock=master)
-    return simulate(scenario, disturbance, dt=dt, plant=plant, engine=engine, **kwargs)
+    # None stays None: the CC plant's own Jacobi block, as before any other plant
+    inner = None if plant is None else as_plant(plant, robot)
+    coupled = JacobiPlant(robot, clock=master, plant=inner)
+    return simulate(scenario, disturbance, dt=dt, plant=coupled, engine=engine, **kwargs)
 
 
 def plant_tip(result) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The CC plant as a fixed-step co-simulation master couples it (Jacobi).
+"""A plant as a fixed-step co-simulation master couples it (Jacobi).
 
 libcosim and Ecos step the plant and the controller FMUs side by side and
 pass the outputs on after each step (:mod:`tdcr_sys.cosim`), so the
@@ -7,7 +7,10 @@ measurement delay.  :class:`JacobiPlant` is that plant for the loop: its
 block's outputs are those of the previous state, and a master's clock
 (:class:`MasterClock`: the times the controller reads the path at, and the
 plant's step sizes, in the master's arithmetic) can go with it, so that a
-Python run equals an importer's run bit for bit.
+Python run equals an importer's run bit for bit.  The CC plant is the
+default; any other plant (:class:`JacobiPlant` ``plant=``, e.g. the
+Cosserat rod of the Cosserat plant FMU's package) is coupled the same way
+by :class:`JacobiCoupledBlock`, around that plant's own block.
 """
 
 from __future__ import annotations
@@ -18,10 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from tdcr_sys.blocks import Block, plant_outputs, signal
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.plants.base import Plant, check_robot_of, no_rotation
 from tdcr_sys.validation import check_number
 
-__all__ = ["MasterClock", "ClockTrajectory", "JacobiPlant", "JacobiPlantBlock"]
+__all__ = [
+    "MasterClock",
+    "ClockTrajectory",
+    "JacobiPlant",
+    "JacobiPlantBlock",
+    "JacobiCoupledBlock",
+]
 
 _REMEMBERED = 16  # states a JacobiPlantBlock keeps (a long run must not grow memory)
 
@@ -87,7 +97,7 @@ class ClockTrajectory:
 
 
 class JacobiPlant(Plant):
-    """The CC plant with a fixed-step master's one-sample measurement delay.
+    """A plant with a fixed-step master's one-sample measurement delay (default the CC plant).
 
     Parameters
     ----------
@@ -95,15 +105,40 @@ class JacobiPlant(Plant):
         The plant's robot.
     clock : MasterClock, optional
         The master's times and step sizes (default ``t_k = k dt``, step ``dt``).
+    plant : Plant, optional
+        The plant the master couples (default the CC plant of ``robot``:
+        :class:`JacobiPlantBlock`); any other is wrapped by
+        :class:`JacobiCoupledBlock`, and its kind reads ``jacobi-<kind>``
+        (the compiled engine has the CC one only).
+
+    Attributes
+    ----------
+    inner : Plant or None
+        The coupled plant; None for the CC plant.
     """
 
     kind = "jacobi"
     coupling = "jacobi"
 
-    def __init__(self, robot, clock: MasterClock | None = None):
+    def __init__(self, robot, clock: MasterClock | None = None, plant: Plant | None = None):
         super().__init__(robot)
         self.clock = clock
         self._block = None
+        self.inner = None
+        if plant is not None and not (isinstance(plant, Plant) and plant.kind == "cc"):
+            if not isinstance(plant, Plant) or plant.coupling != "direct":
+                raise ParameterError(
+                    f"a master couples a plant whose outputs reach the controller at once; got "
+                    f"{plant!r}",
+                    name="plant",
+                )
+            if plant.robot != robot:
+                raise ParameterError(
+                    "the coupled plant's robot differs from the loop's", name="plant"
+                )
+            self.inner = plant
+            # an instance's kind: the compiled engine's "jacobi" twin is the CC plant's
+            self.kind = f"jacobi-{plant.kind}"
 
     @classmethod
     def of_block(cls, block: JacobiPlantBlock) -> JacobiPlant:
@@ -126,11 +161,11 @@ class JacobiPlant(Plant):
     step_sizes = None
 
     def options(self) -> dict | None:
-        """``{}`` without a master's clock; None with one (its trajectory is an object)."""
-        return {} if self.clock is None else None
+        """``{}`` for the CC plant without a master's clock; else None (objects, not options)."""
+        return {} if self.clock is None and self.inner is None else None
 
     def block(self, dt: float, orientation: bool = False):
-        """:class:`JacobiPlantBlock` at ``dt`` (s, > 0), stepping by the clock's step sizes.
+        """The coupled block at ``dt`` (s, > 0), stepping by the clock's step sizes.
 
         Parameters
         ----------
@@ -138,6 +173,11 @@ class JacobiPlant(Plant):
             Sample time, s (> 0: a master steps).
         orientation : bool, optional
             Also output the tip rotation ``rot[0..8]`` (one step late too).
+
+        Returns
+        -------
+        JacobiPlantBlock or JacobiCoupledBlock
+            The CC plant's, or the coupled plant's block one step late.
 
         Raises
         ------
@@ -149,11 +189,47 @@ class JacobiPlant(Plant):
                 raise no_rotation(self)
             return self._block
         sizes = self.clock.step_sizes if self.clock is not None else self.step_sizes
+        if self.inner is not None:
+            return JacobiCoupledBlock(self.inner, dt, step_sizes=sizes, orientation=orientation)
         return JacobiPlantBlock(self.robot, dt, step_sizes=sizes, orientation=orientation)
 
+    def initial_state(self, q0) -> np.ndarray:
+        """The coupled plant's initial state of the tendon lengths ``q0`` (mm).
+
+        Parameters
+        ----------
+        q0 : array_like
+            Tendon lengths, mm.
+        """
+        return super().initial_state(q0) if self.inner is None else self.inner.initial_state(q0)
+
+    def tip(self, states) -> np.ndarray:
+        """The coupled plant's own tip (mm) at each column of a run's states.
+
+        Parameters
+        ----------
+        states : array_like, shape (n_states, N)
+            States of a run.
+        """
+        return super().tip(states) if self.inner is None else self.inner.tip(states)
+
+    def metrics(self, labels):
+        """The coupled plant's metrics (e.g. the rod's tensions), or None.
+
+        Parameters
+        ----------
+        labels : sequence of str
+            The loop's output labels.
+        """
+        return None if self.inner is None else self.inner.metrics(labels)
+
+    def record(self) -> dict:
+        """What a run's summary records of the coupled plant (nothing for the CC plant)."""
+        return {} if self.inner is None else self.inner.record()
+
     def describe(self) -> str:
-        """``python``: the Python plant, coupled as the master couples it."""
-        return "python"
+        """``python`` (the Python CC plant) or the coupled plant's word."""
+        return "python" if self.inner is None else self.inner.describe()
 
 
 class JacobiPlantBlock(Block):
@@ -239,6 +315,88 @@ class JacobiPlantBlock(Block):
         self.robot = robot
         self.step_sizes = sizes
         self.orientation = bool(orientation)
+
+    def forget(self) -> None:
+        """Drop the remembered states (before a new run from another start)."""
+        self._previous.clear()
+
+
+class JacobiCoupledBlock(Block):
+    """Any plant's block as a Jacobi master couples it: its outputs one step late.
+
+    The plant's own block (:meth:`Plant.block` at ``dt``) makes the states
+    and the outputs; this block hands on the outputs of the *previous*
+    state and its time (of the initial state itself at the start), as
+    :class:`JacobiPlantBlock` does for the CC plant.  A plant whose outputs
+    depend on time (the Cosserat rod's tip load) is evaluated at the time
+    of that previous state, ``t - dt``.  With ``step_sizes`` the plant
+    steps by the master's step size of step k: its own block built at that
+    step (one per distinct size), as the plant FMU steps by ``doStep``'s.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant (direct coupling).
+    dt : float
+        Sample time, s (> 0).
+    name : str, optional
+        Block name.
+    step_sizes : array_like, optional
+        The master's step size of each step k, s (default ``dt``).
+    orientation : bool, optional
+        Also output the tip rotation ``rot[0..8]`` (the plant's block must have it).
+
+    Attributes
+    ----------
+    plant : Plant
+        The coupled plant.
+    step_sizes : ndarray or None
+        The step sizes given, s.
+    orientation : bool
+        Whether the block outputs ``rot``.
+    """
+
+    def __init__(
+        self, plant, dt: float, name: str = "plant", step_sizes=None, orientation: bool = False
+    ):
+        step = check_number("dt", dt, 0.0, lo_open=True, unit="s")
+        inner = plant.block(step, orientation)
+        sizes = None if step_sizes is None else np.asarray(step_sizes, dtype=float)
+        updates = {step: inner.updfcn}
+        previous: collections.OrderedDict[bytes, tuple] = collections.OrderedDict()
+
+        def updfcn(t, x, u, params):
+            k = round(t / step)
+            h = step if sizes is None or k >= sizes.size else float(sizes[k])
+            if h not in updates:
+                # the plant's own step at the master's size (a few distinct sizes a run)
+                updates[h] = plant.block(h, orientation).updfcn
+            x_new = np.asarray(updates[h](t, x, u, params), dtype=float)
+            previous[x_new.tobytes()] = (float(t), np.array(x, dtype=float))
+            if len(previous) > _REMEMBERED:
+                previous.popitem(last=False)
+            return x_new
+
+        def outfcn(t, x, u, params):
+            seen = previous.get(np.asarray(x, dtype=float).tobytes())
+            t_then, x_then = (t, x) if seen is None else seen
+            return inner.outfcn(t_then, x_then, u, params)
+
+        super().__init__(
+            updfcn,
+            outfcn,
+            inputs=list(inner.input_labels),
+            outputs=list(inner.output_labels),
+            states=list(inner.state_labels),
+            name=name,
+            feedthrough=False,
+            dt=step,
+            caption=inner.caption,
+        )
+        self.plant = plant
+        self.step_sizes = sizes
+        self.orientation = bool(orientation)
+        self._previous = previous
 
     def forget(self) -> None:
         """Drop the remembered states (before a new run from another start)."""
