@@ -1,4 +1,8 @@
-"""``tdcr-sys fmu build-ssp``: the whole Fig. 3 loop as an SSP package (plant and controller)."""
+"""``tdcr-sys fmu build-ssp``: the whole Fig. 3 loop as an SSP package (plant and controller).
+
+``--plant cosserat`` packages the Cosserat plant FMU instead of the CC
+plant FMU (:mod:`tdcr_sys.fmi.ssp_rod`).
+"""
 
 from __future__ import annotations
 
@@ -79,11 +83,50 @@ def register(sub) -> None:
         default="2.0",
         help="FMI version of both FMUs (default 2.0: what libcosim and Ecos run)",
     )
+    p.add_argument(
+        "--plant",
+        choices=("cc", "cosserat"),
+        default="cc",
+        help="the plant FMU: cc (default) or cosserat (the Cosserat rod: its rod settings and "
+        "tip load in the parameter set, tension[0..8] offered as outputs)",
+    )
+    _rod_options(p)
     p.add_argument("--plant-fmu", type=path_text, help="use this plant FMU instead of building one")
     p.add_argument(
         "--controller-fmu", type=path_text, help="use this controller FMU instead of building one"
     )
     p.set_defaults(func=run)
+
+
+def _rod_options(p) -> None:
+    """The rod's settings and loads of ``--plant cosserat``: values of the plant's parameter set."""
+    from tdcr_sys.cli.fmu import _ROD_FLAGS
+    from tdcr_sys.cli.rod_loads import add_load_options
+
+    g = p.add_argument_group(
+        "rod settings (--plant cosserat: the plant's parameter set; the tip load acts from t = 0, "
+        "the package has no source of a load step)"
+    )
+    for flag, kind, metavar, what in _ROD_FLAGS:
+        g.add_argument(flag, type=kind, metavar=metavar, help=what)
+    add_load_options(g, timed=False)
+
+
+def _rod_settings(args) -> dict:
+    """The rod settings given (``build_ssp``'s ``rod``), refused without ``--plant cosserat``."""
+    from tdcr_sys.cli.fmu import _ROD_FLAGS
+    from tdcr_sys.cli.rod_loads import LOADS
+    from tdcr_sys.errors import ParameterError
+
+    names = [flag[2:].replace("-", "_") for flag, *_ in _ROD_FLAGS]
+    names += [option for *_, option in LOADS]
+    rod = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    if rod and args.plant != "cosserat":
+        flag = "--" + next(iter(rod)).replace("_", "-")
+        raise ParameterError(
+            f"{flag} is a setting of --plant cosserat; the CC plant has no rod", name=flag
+        )
+    return rod
 
 
 def run(args) -> int:
@@ -97,6 +140,7 @@ def run(args) -> int:
     from tdcr_sys.cli.main import refuse_existing
     from tdcr_sys.fmi.ssp import DEFAULT_SSP, build_ssp
 
+    rod = _rod_settings(args)
     refuse_existing([DEFAULT_SSP if args.out is None else args.out], args.force)
     params = {
         k: getattr(args, k)
@@ -113,6 +157,8 @@ def run(args) -> int:
         fmi_version=args.fmi_version,
         plant_fmu=args.plant_fmu,
         controller_fmu=args.controller_fmu,
+        plant=args.plant,
+        rod=rod,
         **params,
     )
     print(path)

@@ -45,6 +45,8 @@ __all__ = [
 # A constant tendon rate (mm/s) that bends all three segments.
 _CHECK_Q_DOT = (-2.0, 1.0, 1.0, 0.5, -1.0, 0.5, 1.5, 0.0, -1.5)
 _CHECK_TOL = 1e-9  # mm (and rad for psi): FMU vs Python to round-off
+# the Cosserat plant FMU: its C rod solver vs the Python one (tests/unit/fmi/test_cosserat_fmu.py)
+_ROD_CHECK_TOL = 1e-8  # mm
 
 # The plant FMU is about 0.1 MB; these bounds are generous and stop zip bombs.
 MAX_FMU_BYTES = 64 * 2**20  # the archive and its members unpacked, bytes each
@@ -225,37 +227,53 @@ def _simulate_held(path: Path, mode: str, inputs, values, outputs, stop_time, st
         os.chdir(cwd)
 
 
-def _stepped_plant(robot: Robot, q_start, q_dot, steps: int, step: float) -> np.ndarray:
+def _stepped_plant(robot: Robot, q_start, q_dot, steps: int, step: float, rod=None) -> np.ndarray:
     """The Python plant's outputs over ``steps`` steps of ``step`` s at a constant ``q_dot``.
 
     The discrete plant block's own update, ``q_k+1 = q_k + step q_dot``:
     the sums the FMU makes (CoSimulation's ``doStep``, FMPy's Euler in
     ModelExchange), not the exact ``q0 + t q_dot``, which differs from them
     by the round-off of ``k`` additions (1.4e-12 mm in ``q`` after 200
-    steps, 1.5e-11 in ``p``).
+    steps, 1.5e-11 in ``p``).  With ``rod`` (a CosseratPlant) ``p`` is its
+    rod's tip at those states.
     """
     from tdcr_sys.blocks import plant_block
 
     plant = plant_block(robot, dt=step)
     q, out = np.asarray(q_start, dtype=float), []
+    # the Cosserat plant FMU's Python twin (its unloaded rod: the FMU's start values)
+    outputs = None if rod is None else rod.outputs_of()
     for _ in range(steps + 1):
-        out.append(plant.output(0.0, q, q_dot))
+        y = plant.output(0.0, q, q_dot) if rod is None else outputs(0.0, q)[: len(OUTPUT_NAMES)]
+        out.append(y)
         q = plant.dynamics(0.0, q, q_dot)
     return np.array(out)
 
 
-def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step) -> dict:
+def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step, rod=None) -> dict:
     """Simulate one interface with a constant rate; compare every sample with the Python plant."""
     q_dot = np.array(_CHECK_Q_DOT)
     try:
         res = _simulate_held(path, mode, INPUT_NAMES, q_dot, OUTPUT_NAMES, stop_time, step)
         got = np.array([res[n] for n in OUTPUT_NAMES]).T
         # the initial state is the tendon map of the psi_s start values
-        ref = _stepped_plant(robot, q_start, q_dot, len(res) - 1, step)
+        ref = _stepped_plant(robot, q_start, q_dot, len(res) - 1, step, rod)
         err = float(np.max(np.abs(got - ref)))
-        return {"ok": bool(err <= _CHECK_TOL), "steps": int(len(res) - 1), "max_error": err}
+        tol = _CHECK_TOL if rod is None else _ROD_CHECK_TOL
+        return {"ok": bool(err <= tol), "steps": int(len(res) - 1), "max_error": err}
     except Exception as exc:  # a failing FMU is a report, not a crash
         return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
+
+
+def _rod_twin(md, robot):
+    """The Python Cosserat plant of a Cosserat plant FMU's start values; None for another FMU."""
+    from tdcr_sys.fmi.ssp_rod import is_rod_plant, rod_plant_spec
+
+    if not is_rod_plant(md):
+        return None
+    from tdcr_sys.plants import as_plant
+
+    return as_plant(rod_plant_spec(md), robot)
 
 
 def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> dict:
@@ -273,7 +291,10 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     identifier ``tdcr_controller``) is run with its inputs held at a bent
     pose measured with a tip error, every output sample compared with
     :func:`controller_reference` of the settings its parameter start values
-    are (:func:`controller_settings`), within 1e-9 relative.
+    are (:func:`controller_settings`), within 1e-9 relative.  The Cosserat
+    plant FMU (model identifier ``tdcr_cosserat_plant``) is compared with
+    the Python Cosserat plant of its start values (the unloaded rod),
+    within 1e-8 mm (the C solver's round-off against the Python one).
 
     Parameters
     ----------
@@ -321,12 +342,15 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
             robot = robot_from_model_description(md)
             psi_s = [parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
             q_start = robot.tendon_lengths(psi_s)
+            rod = _rod_twin(md, robot)
         except Exception as exc:  # reported, not raised
             report["problems"].append(f"cannot read the model description: {exc}")
             report["ok"] = False
             return report
         for mode in ("ModelExchange", "CoSimulation"):
-            report["modes"][mode] = _check_mode(unzipped, mode, robot, q_start, stop_time, step)
+            report["modes"][mode] = _check_mode(
+                unzipped, mode, robot, q_start, stop_time, step, rod
+            )
     report["ok"] = not report["problems"] and all(m["ok"] for m in report["modes"].values())
     return report
 

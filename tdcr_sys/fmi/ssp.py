@@ -40,12 +40,10 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 from xml.sax.saxutils import quoteattr
 
-import numpy as np
-
 from tdcr_sys.errors import FmuError, ParameterError
 from tdcr_sys.files import atomic_write, scratch_folder
-from tdcr_sys.fmi.ssp_settings import check_run_settings
-from tdcr_sys.validation import check_number
+from tdcr_sys.fmi.ssp_settings import check_run_settings, start_pose
+from tdcr_sys.validation import check_choice, check_number
 
 __all__ = [
     "SSD_NAME",
@@ -99,11 +97,16 @@ class Component:
     parameters : dict
         FMU parameter name -> value (float, int, bool or str), written as
         the component's inline parameter set.
+    outputs : tuple of str
+        Outputs declared as connectors though no connection reads them
+        (the Cosserat plant's ``tension[i]``: what the package offers an
+        importer to read).
     """
 
     name: str
     fmu: Path
     parameters: dict = field(default_factory=dict)
+    outputs: tuple = ()
 
     @property
     def source(self) -> str:
@@ -242,6 +245,7 @@ def _component_lines(comp: Component, connections: list[tuple], types: dict) -> 
         for el, var in ((s_el, s_var), (e_el, e_var)):
             if el == comp.name and var not in used:
                 used.append(var)
+    used += [var for var in comp.outputs if var not in used]
     if used:
         lines.append("        <ssd:Connectors>")
         for var in used:
@@ -328,8 +332,13 @@ def _check_variable(variables: dict, element: str, var: str, kind: str, fmu: Pat
     return typ
 
 
-def _check_parameters(variables: dict, comp: Component) -> None:
-    """Each bound value must be a parameter of its type (an int for a Real becomes a float)."""
+def _check_parameters(variables: dict, comp: Component, connected=frozenset()) -> None:
+    """Each bound value must be a parameter of its type (an int for a Real becomes a float).
+
+    The start value of an input no connection feeds may be bound too (the
+    Cosserat plant's tip load): the importers set it before initialization
+    and nothing overwrites it; a connected input's would be overwritten.
+    """
     for pname, value in comp.parameters.items():
         if pname not in variables:
             raise ParameterError(
@@ -339,10 +348,10 @@ def _check_parameters(variables: dict, comp: Component) -> None:
                 value=value,
             )
         causality, variability, typ = variables[pname]
-        if causality != "parameter":
+        if causality != "parameter" and (causality != "input" or pname in connected):
             raise ParameterError(
                 f"component {comp.name!r}: {pname!r} of {Path(comp.fmu).name} has causality "
-                f"{causality!r}, not a parameter",
+                f"{causality!r}, not a parameter (or an input no connection feeds)",
                 name=f"{comp.name}.{pname}",
                 value=causality,
                 allowed="parameter",
@@ -368,8 +377,6 @@ def _connector_types(components: list[Component], connections: list[tuple]) -> d
             raise ParameterError(f"two components are named {comp.name!r}", name=comp.name)
         by_name[comp.name] = comp
     variables = {c.name: _fmu_variables(Path(c.fmu), c.name) for c in components}
-    for comp in components:
-        _check_parameters(variables[comp.name], comp)
     types, targets = {}, set()
     for conn in connections:
         if len(conn) != 4:
@@ -396,6 +403,13 @@ def _connector_types(components: list[Component], connections: list[tuple]) -> d
         targets.add((e_el, e_var))
         types[(s_el, s_var)] = ("output", s_typ)
         types[(e_el, e_var)] = ("input", e_typ)
+    for comp in components:
+        _check_parameters(variables[comp.name], comp, {v for el, v in targets if el == comp.name})
+        for var in comp.outputs:
+            types[(comp.name, var)] = (
+                "output",
+                _check_variable(variables[comp.name], comp.name, var, "output", comp.fmu),
+            )
     return types
 
 
@@ -646,22 +660,6 @@ def _parameter_set(fmu: Path, element: str, starts: dict) -> dict:
     return out
 
 
-def _start_pose(robot, psi_s) -> list[float]:
-    """The plant's start configuration (rad), refused where tendons leave their limits."""
-    from tdcr_sys.validation import check_array
-
-    psi = [0.0] * 6 if psi_s is None else check_array("psi_s", psi_s, (6,)).tolist()
-    lo, hi = robot.tendon_limits()
-    q0 = robot.tendon_lengths(np.array(psi))
-    if np.any(q0 < lo) or np.any(q0 > hi):
-        raise ParameterError(
-            f"psi_s puts tendons outside their length limits (theta_max = {robot.theta_max:g})",
-            name="psi_s",
-            value=psi,
-        )
-    return psi
-
-
 def build_ssp(
     out: str | Path | None = None,
     scenario="circle",
@@ -674,6 +672,8 @@ def build_ssp(
     fmi_version: str = "2.0",
     plant_fmu: str | Path | None = None,
     controller_fmu: str | Path | None = None,
+    plant: str = "cc",
+    rod=None,
     **params,
 ) -> Path:
     """Build the Fig. 3 loop as an SSP 1.0 package: both FMUs, connected, parameterized.
@@ -708,6 +708,16 @@ def build_ssp(
         FMI version of the FMUs built (libcosim and Ecos run 2.0).
     plant_fmu, controller_fmu : str or Path, optional
         Use these FMUs instead of building them (checked all the same).
+    plant : {"cc", "cosserat"}, optional
+        The plant FMU: the CC plant (default) or the Cosserat rod
+        (:mod:`tdcr_sys.fmi.ssp_rod`: the rod's parameters and the tip load
+        in the plant's parameter set, ``tension[0..8]`` offered as its
+        outputs).
+    rod : dict, optional
+        With ``plant="cosserat"``: ``gravity`` (m/s^2), ``tip_force`` (N),
+        ``tip_moment`` (N*mm), each 3 numbers in the base frame, and the
+        :class:`tdcr_sys.rod.model.RodModel` fields ``youngs_modulus``
+        (GPa), ``poisson``, ``backbone_radius`` (mm), ``discs_per_segment``...
     **params
         Block parameters (``kp``, ``k0``, ``omega_max``...), as for
         :func:`tdcr_sys.simulate.simulate`.
@@ -729,6 +739,7 @@ def build_ssp(
     """
     from tdcr_sys.fmi.build import build_controller_fmu, build_fmu
     from tdcr_sys.fmi.controller_description import controller_start_values
+    from tdcr_sys.fmi.ssp_rod import rod_component
     from tdcr_sys.robot import Robot
     from tdcr_sys.scenarios import get_scenario
 
@@ -737,10 +748,16 @@ def build_ssp(
     robot = Robot() if robot is None else robot
     scen = get_scenario(scenario)
     starts, _ = controller_start_values(robot, scen, trajectory, disturbance, False, **params)
-    psi = _start_pose(robot, psi_s)
+    psi = start_pose(robot, psi_s)
     dt, stop = check_run_settings(robot, scen, trajectory, disturbance, psi, dt, duration, params)
+    check_choice("plant", plant, ("cc", "cosserat"))
+    if rod and plant != "cosserat":
+        raise ParameterError("rod settings are for plant='cosserat'", name="rod", value=rod)
     with scratch_folder("tdcr_ssp_") as tmp:
-        if plant_fmu is None:
+        if plant == "cosserat":
+            plant_comp = rod_component(tmp, robot, psi, rod, fmi_version, plant_fmu)
+            plant_fmu = plant_comp.fmu
+        elif plant_fmu is None:
             plant_fmu = build_fmu(tmp / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
         if controller_fmu is None:
             controller_fmu = build_controller_fmu(
@@ -753,8 +770,12 @@ def build_ssp(
                 **params,
             )
         plant_fmu, controller_fmu = Path(plant_fmu), Path(controller_fmu)
+        if plant == "cc":
+            plant_comp = Component(
+                "plant", plant_fmu, {f"psi_s[{i}]": float(x) for i, x in enumerate(psi)}
+            )
         components = [
-            Component("plant", plant_fmu, {f"psi_s[{i}]": float(x) for i, x in enumerate(psi)}),
+            plant_comp,
             Component(
                 "controller", controller_fmu, _parameter_set(controller_fmu, "controller", starts)
             ),

@@ -14,7 +14,11 @@
   step with the Python loop with the master's semantics
   (:func:`tdcr_sys.cosim.simulate_jacobi` on the importer's clock, its
   settings read from the package: the FMUs' start values with the
-  ``.ssd``'s parameter sets applied).
+  ``.ssd``'s parameter sets applied); a package of the Cosserat plant FMU
+  against the Python Cosserat plant of its set's rod and load
+  (:mod:`tdcr_sys.fmi.ssp_rod`), within
+  :data:`tdcr_sys.fmi.ssp_rod.ROD_RUN_TOL_MM` (the two rod solvers'
+  round-off through the loop) instead of bit for bit.
 
 .. warning::
    Checking a package runs the native code of its FMUs: check only
@@ -93,6 +97,7 @@ def _loop_settings(folder: Path, components: list) -> dict:
     import fmpy
 
     from tdcr_sys.fmi.check import controller_settings, robot_from_model_description
+    from tdcr_sys.fmi.ssp_rod import is_rod_plant, rod_plant_spec
 
     by_name = {name: (Path(src), params) for name, src, params in components}
     if set(by_name) != {"plant", "controller"}:
@@ -112,13 +117,22 @@ def _loop_settings(folder: Path, components: list) -> dict:
         )
     starts = {v.name: float(v.start) for v in plant_md.modelVariables if v.name in plant_set}
     psi_s = [starts.get(f"psi_s[{i}]", 0.0) for i in range(6)]
-    return {"robot": robot, "trajectory": trajectory, "psi_s": psi_s, "params": params}
+    # the Cosserat plant FMU: the Python rod of its start values (the set's rod and load)
+    plant = rod_plant_spec(plant_md) if is_rod_plant(plant_md) else None
+    return {
+        "robot": robot,
+        "trajectory": trajectory,
+        "psi_s": psi_s,
+        "params": params,
+        "plant": plant,
+    }
 
 
 def _run(folder: Path, archive: Path, components: list, importer: str, steps: int) -> dict:
     """Run the package in ``importer``; compare the plant's tip with the Jacobi loop's."""
     from tdcr_sys.cosim import plant_tip, run_ssp, simulate_jacobi
     from tdcr_sys.fmi.ssp import SSD_NAME
+    from tdcr_sys.fmi.ssp_rod import ROD_RUN_TOL_MM
 
     dt, stop = _experiment((folder / SSD_NAME).read_text(encoding="utf-8"))
     if dt is None:
@@ -134,17 +148,19 @@ def _run(folder: Path, archive: Path, components: list, importer: str, steps: in
         robot=s["robot"],
         trajectory=s["trajectory"],
         psi_s=s["psi_s"],
+        plant=s["plant"],
         **params,
     )
     record = [("plant", [f"p[{i}]" for i in range(3)])]
     co = run_ssp(archive, importer, steps=steps, dt=dt, record=record)
     err = float(np.max(np.abs(co.signal("plant", "p") - plant_tip(py)[:, 1:])))
+    tol = RUN_TOL_MM if s["plant"] is None else ROD_RUN_TOL_MM
     return {
         "importer": importer,
         "steps": steps,
         "dt": dt,
         "max_error": err,
-        "ok": bool(err <= RUN_TOL_MM),
+        "ok": bool(err <= tol),
     }
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["check_run_settings"]
+__all__ = ["check_run_settings", "start_pose"]
 
 
 def check_run_settings(robot, scen, trajectory, disturbance, psi, dt, duration, params):
@@ -88,3 +88,38 @@ def _check_first_step(robot, scen, trajectory, disturbance, psi, params) -> None
             block="controller",
             time=0.0,
         )
+
+
+def start_pose(robot, psi_s) -> list[float]:
+    """The plant's start configuration, refused where tendons leave their limits.
+
+    Parameters
+    ----------
+    robot : Robot
+        The plant's robot.
+    psi_s : array_like (6,) or None
+        The start configuration, rad (None: straight).
+
+    Returns
+    -------
+    list of float
+        The configuration, rad.
+
+    Raises
+    ------
+    ParameterError
+        If a tendon's length at ``psi_s`` is outside its limits.
+    """
+    from tdcr_sys.errors import ParameterError
+    from tdcr_sys.validation import check_array
+
+    psi = [0.0] * 6 if psi_s is None else check_array("psi_s", psi_s, (6,)).tolist()
+    lo, hi = robot.tendon_limits()
+    q0 = robot.tendon_lengths(np.array(psi))
+    if np.any(q0 < lo) or np.any(q0 > hi):
+        raise ParameterError(
+            f"psi_s puts tendons outside their length limits (theta_max = {robot.theta_max:g})",
+            name="psi_s",
+            value=psi,
+        )
+    return psi
