@@ -6,8 +6,8 @@ same rod and load behind the master's coupling (``JacobiPlant(plant=...)``), on 
 importer's clock.  Not bit for bit as the CC package: the C rod solver's round-off against
 the Python one (5.9e-10 mm open loop, tests/unit/fmi/test_cosserat_fmu.py) goes round the
 loop.  Measured over the first second of the circle (1000 steps, tip force 0.05 N across,
-E = 60 GPa): 2.4e-8 mm (libcosim) and 2.1e-8 mm (Ecos) in the tip, 1.9e-8 N in the
-tensions; the bound is :data:`tdcr_sys.fmi.ssp_rod.ROD_RUN_TOL_MM` = 1e-7 (mm and N).
+E = 60 GPa): 3.1e-8 mm in the tip in both libcosim and Ecos, 3.6e-8 N in the tensions;
+the bound is :data:`tdcr_sys.fmi.ssp_rod.ROD_RUN_TOL_MM` = 1e-7 (mm and N).
 """
 
 import importlib.util
