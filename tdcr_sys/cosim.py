@@ -174,10 +174,16 @@ def simulate_jacobi(
         while the measured pose is straight (round-off of the pseudo-inverse's
         SVD, as in ``simulate(..., engine="compiled")``; the motor's rates
         and so the states stay equal where it saturates, as from straight).
+        A plant other than the CC one runs in ``fast`` or ``control``.
+    plant : Plant, str or dict, optional
+        The plant the master couples, as :func:`tdcr_sys.plants.as_plant`
+        takes it (default the CC plant; e.g. ``{"kind": "cosserat",
+        "tip_force": [0, 0.05, 0]}``, the Cosserat plant FMU's package):
+        :class:`JacobiPlant` ``plant=``.
     **kwargs
         Further arguments of :func:`~tdcr_sys.simulate.simulate`
         (``duration``, ``psi_s``, ``robot``, ``trajectory``, block
-        parameters); not ``plant`` or ``solver``.
+        parameters); not ``solver``.
 
     Returns
     -------

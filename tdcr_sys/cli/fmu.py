@@ -6,6 +6,7 @@ FMU: check only FMUs you trust.
 
 from __future__ import annotations
 
+from tdcr_sys.cli.rod_loads import ROD_FLAGS
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.fmi.build import DEFAULT_OUT, FMU_MODELS, FMU_PLANTS
 from tdcr_sys.fmi.check import MAX_FMU_BYTES, MAX_FMU_FILES
@@ -121,19 +122,10 @@ def register(subparsers) -> None:
     fmu_ssp.register(sub)
 
 
-# flag, type, metavar, help: the start values of the Cosserat FMU's rod parameters
-_ROD_FLAGS = (
-    ("--youngs-modulus", positive_float, "E", "Young's modulus of the backbone, GPa (default 54)"),
-    ("--poisson", finite_float, "NU", "Poisson's ratio, in (-1, 0.5] (default 0.3)"),
-    ("--backbone-radius", positive_float, "R", "backbone radius, mm, below d (default 0.5)"),
-    ("--discs-per-segment", positive_int, "N", "spacer discs per segment (default 10)"),
-)
-
-
 def _rod_options(b) -> None:
     """The rod's settings of ``fmu build --plant cosserat``: its parameters' start values."""
     g = b.add_argument_group("rod settings (--plant cosserat: start values of its parameters)")
-    for flag, kind, metavar, what in _ROD_FLAGS:
+    for flag, kind, metavar, what in ROD_FLAGS:
         g.add_argument(flag, type=kind, metavar=metavar, help=what)
     g.add_argument(
         "--gravity",
@@ -148,7 +140,7 @@ def _build_cosserat(args):
     from tdcr_sys.fmi.build import build_cosserat_fmu
     from tdcr_sys.rod.model import RodModel
 
-    names = [flag[2:].replace("-", "_") for flag, *_ in _ROD_FLAGS]
+    names = [flag[2:].replace("-", "_") for flag, *_ in ROD_FLAGS]
     fields = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     gravity = args.gravity if args.gravity is not None else (0.0, 0.0, 0.0)
     return build_cosserat_fmu(
@@ -303,7 +295,7 @@ def run(args) -> int:
                 f"--task {args.task} is a setting of --model controller; the plant FMU has no task",
                 name="--task",
             )
-        rod = [flag for flag, *_ in _ROD_FLAGS] + ["--gravity"]
+        rod = [flag for flag, *_ in ROD_FLAGS] + ["--gravity"]
         rod_given = [f for f in rod if getattr(args, f[2:].replace("-", "_")) is not None]
         if args.plant != "cosserat" and rod_given:
             raise ParameterError(
@@ -336,7 +328,8 @@ def run(args) -> int:
                 name="--run",
             )
         from tdcr_sys.fmi.check import check_fmu
+        from tdcr_sys.fmi.ssp_check import rod_twin
 
-        report, text = check_fmu(args.path), format_check_report
+        report, text = check_fmu(args.path, twin=rod_twin), format_check_report
     print(to_json(report) if args.json else text(report))
     return 0 if report["ok"] else 1

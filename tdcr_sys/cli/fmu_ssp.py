@@ -100,25 +100,23 @@ def register(sub) -> None:
 
 def _rod_options(p) -> None:
     """The rod's settings and loads of ``--plant cosserat``: values of the plant's parameter set."""
-    from tdcr_sys.cli.fmu import _ROD_FLAGS
-    from tdcr_sys.cli.rod_loads import add_load_options
+    from tdcr_sys.cli.rod_loads import ROD_FLAGS, add_load_options
 
     g = p.add_argument_group(
         "rod settings (--plant cosserat: the plant's parameter set; the tip load acts from t = 0, "
         "the package has no source of a load step)"
     )
-    for flag, kind, metavar, what in _ROD_FLAGS:
+    for flag, kind, metavar, what in ROD_FLAGS:
         g.add_argument(flag, type=kind, metavar=metavar, help=what)
     add_load_options(g, timed=False)
 
 
 def _rod_settings(args) -> dict:
     """The rod settings given (``build_ssp``'s ``rod``), refused without ``--plant cosserat``."""
-    from tdcr_sys.cli.fmu import _ROD_FLAGS
-    from tdcr_sys.cli.rod_loads import LOADS
+    from tdcr_sys.cli.rod_loads import LOADS, ROD_FLAGS
     from tdcr_sys.errors import ParameterError
 
-    names = [flag[2:].replace("-", "_") for flag, *_ in _ROD_FLAGS]
+    names = [flag[2:].replace("-", "_") for flag, *_ in ROD_FLAGS]
     names += [option for *_, option in LOADS]
     rod = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
     if rod and args.plant != "cosserat":

@@ -8,9 +8,9 @@ is built (:func:`tdcr_sys.plants.plant_spec`).
 
 from __future__ import annotations
 
-from tdcr_sys.validation import finite_float
+from tdcr_sys.validation import finite_float, positive_float, positive_int
 
-__all__ = ["LOADS", "add_load_options", "given", "load_spec"]
+__all__ = ["LOADS", "ROD_FLAGS", "add_load_options", "given", "load_spec"]
 
 # flag, metavars, help, the plant option it sets
 LOADS = (
@@ -24,6 +24,14 @@ LOADS = (
     ),
 )
 TIME = "--tip-force-time"
+
+# flag, type, metavar, help: the rod's settings of the Cosserat plant FMU (fmu build, build-ssp)
+ROD_FLAGS = (
+    ("--youngs-modulus", positive_float, "E", "Young's modulus of the backbone, GPa (default 54)"),
+    ("--poisson", finite_float, "NU", "Poisson's ratio, in (-1, 0.5] (default 0.3)"),
+    ("--backbone-radius", positive_float, "R", "backbone radius, mm, below d (default 0.5)"),
+    ("--discs-per-segment", positive_int, "N", "spacer discs per segment (default 10)"),
+)
 
 
 def add_load_options(p, timed: bool) -> None:

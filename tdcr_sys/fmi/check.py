@@ -265,18 +265,7 @@ def _check_mode(path: Path, mode: str, robot: Robot, q_start, stop_time, step, r
         return {"ok": False, "error": f"{type(exc).__name__}: {exc}"}
 
 
-def _rod_twin(md, robot):
-    """The Python Cosserat plant of a Cosserat plant FMU's start values; None for another FMU."""
-    from tdcr_sys.fmi.ssp_rod import is_rod_plant, rod_plant_spec
-
-    if not is_rod_plant(md):
-        return None
-    from tdcr_sys.plants import as_plant
-
-    return as_plant(rod_plant_spec(md), robot)
-
-
-def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> dict:
+def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3, twin=None) -> dict:
     """Validate an FMU with FMPy and simulate it in ModelExchange and CoSimulation.
 
     This runs the FMU's native code (see the module's warning): check
@@ -291,10 +280,11 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
     identifier ``tdcr_controller``) is run with its inputs held at a bent
     pose measured with a tip error, every output sample compared with
     :func:`controller_reference` of the settings its parameter start values
-    are (:func:`controller_settings`), within 1e-9 relative.  The Cosserat
-    plant FMU (model identifier ``tdcr_cosserat_plant``) is compared with
-    the Python Cosserat plant of its start values (the unloaded rod),
-    within 1e-8 mm (the C solver's round-off against the Python one).
+    are (:func:`controller_settings`), within 1e-9 relative.  With
+    ``twin``, a plant FMU it knows (the Cosserat plant FMU,
+    :func:`tdcr_sys.fmi.ssp_check.rod_twin`) is compared with that Python
+    plant instead, within 1e-8 mm (the C solver's round-off against the
+    Python one).
 
     Parameters
     ----------
@@ -304,6 +294,9 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
         Simulated time per mode, s.
     step : float, optional
         Communication step (CS) and Euler step (ME), s.
+    twin : callable, optional
+        ``twin(md, robot) -> plant or None``: the Python plant (with
+        ``outputs_of()``) of a plant FMU other than the CC one.
 
     Returns
     -------
@@ -342,7 +335,7 @@ def check_fmu(path: str | Path, stop_time: float = 0.2, step: float = 1e-3) -> d
             robot = robot_from_model_description(md)
             psi_s = [parameter_starts(md)[f"psi_s[{i}]"] for i in range(6)]
             q_start = robot.tendon_lengths(psi_s)
-            rod = _rod_twin(md, robot)
+            rod = None if twin is None else twin(md, robot)
         except Exception as exc:  # reported, not raised
             report["problems"].append(f"cannot read the model description: {exc}")
             report["ok"] = False

@@ -686,8 +686,7 @@ def build_ssp(
     Parameters
     ----------
     out : str or Path, optional
-        The ``.ssp`` to write; default :data:`DEFAULT_SSP` in the current
-        folder.
+        The ``.ssp`` to write; default :data:`DEFAULT_SSP` (current folder).
     scenario : {"circle", "spiral"}, optional
         The paper's experiment: the controller's trajectory, the
         disturbance frequency and the default experiment's stop time.
@@ -709,15 +708,11 @@ def build_ssp(
     plant_fmu, controller_fmu : str or Path, optional
         Use these FMUs instead of building them (checked all the same).
     plant : {"cc", "cosserat"}, optional
-        The plant FMU: the CC plant (default) or the Cosserat rod
-        (:mod:`tdcr_sys.fmi.ssp_rod`: the rod's parameters and the tip load
-        in the plant's parameter set, ``tension[0..8]`` offered as its
-        outputs).
+        The plant FMU: the CC plant (default) or the Cosserat rod.
     rod : dict, optional
-        With ``plant="cosserat"``: ``gravity`` (m/s^2), ``tip_force`` (N),
-        ``tip_moment`` (N*mm), each 3 numbers in the base frame, and the
-        :class:`tdcr_sys.rod.model.RodModel` fields ``youngs_modulus``
-        (GPa), ``poisson``, ``backbone_radius`` (mm), ``discs_per_segment``...
+        With ``plant="cosserat"``: its loads (``tip_force`` N, ``tip_moment``
+        N*mm, ``gravity`` m/s^2) and RodModel fields (``youngs_modulus``
+        GPa...), see :func:`tdcr_sys.fmi.ssp_rod.rod_component`.
     **params
         Block parameters (``kp``, ``k0``, ``omega_max``...), as for
         :func:`tdcr_sys.simulate.simulate`.
@@ -737,9 +732,8 @@ def build_ssp(
     ToolNotFoundError
         If the compiler (or lxml, for the schema) is missing.
     """
-    from tdcr_sys.fmi.build import build_controller_fmu, build_fmu
+    from tdcr_sys.fmi.build import build_controller_fmu
     from tdcr_sys.fmi.controller_description import controller_start_values
-    from tdcr_sys.fmi.ssp_rod import rod_component
     from tdcr_sys.robot import Robot
     from tdcr_sys.scenarios import get_scenario
 
@@ -750,15 +744,8 @@ def build_ssp(
     starts, _ = controller_start_values(robot, scen, trajectory, disturbance, False, **params)
     psi = start_pose(robot, psi_s)
     dt, stop = check_run_settings(robot, scen, trajectory, disturbance, psi, dt, duration, params)
-    check_choice("plant", plant, ("cc", "cosserat"))
-    if rod and plant != "cosserat":
-        raise ParameterError("rod settings are for plant='cosserat'", name="rod", value=rod)
     with scratch_folder("tdcr_ssp_") as tmp:
-        if plant == "cosserat":
-            plant_comp = rod_component(tmp, robot, psi, rod, fmi_version, plant_fmu)
-            plant_fmu = plant_comp.fmu
-        elif plant_fmu is None:
-            plant_fmu = build_fmu(tmp / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
+        plant_comp = _plant_component(tmp, plant, robot, psi, rod, fmi_version, plant_fmu)
         if controller_fmu is None:
             controller_fmu = build_controller_fmu(
                 tmp / "tdcr_controller.fmu",
@@ -769,15 +756,22 @@ def build_ssp(
                 disturbance=disturbance,
                 **params,
             )
-        plant_fmu, controller_fmu = Path(plant_fmu), Path(controller_fmu)
-        if plant == "cc":
-            plant_comp = Component(
-                "plant", plant_fmu, {f"psi_s[{i}]": float(x) for i, x in enumerate(psi)}
-            )
-        components = [
-            plant_comp,
-            Component(
-                "controller", controller_fmu, _parameter_set(controller_fmu, "controller", starts)
-            ),
-        ]
-        return write_ssp(out, components, loop_connections(), dt=dt, stop_time=stop)
+        ctrl = Path(controller_fmu)
+        ctrl_comp = Component("controller", ctrl, _parameter_set(ctrl, "controller", starts))
+        return write_ssp(out, [plant_comp, ctrl_comp], loop_connections(), dt=dt, stop_time=stop)
+
+
+def _plant_component(tmp: Path, plant: str, robot, psi, rod, fmi_version: str, plant_fmu):
+    """The ``plant`` component: the CC plant FMU or the Cosserat one, built unless given."""
+    from tdcr_sys.fmi.build import build_fmu
+    from tdcr_sys.fmi.ssp_rod import TENSIONS, rod_component
+
+    check_choice("plant", plant, ("cc", "cosserat"))
+    if plant == "cosserat":
+        fmu, values = rod_component(tmp, robot, psi, rod, fmi_version, plant_fmu)
+        return Component("plant", fmu, values, outputs=TENSIONS)
+    if rod:
+        raise ParameterError("rod settings are for plant='cosserat'", name="rod", value=rod)
+    if plant_fmu is None:
+        plant_fmu = build_fmu(tmp / "tdcr_plant.fmu", robot, fmi_version=fmi_version)
+    return Component("plant", Path(plant_fmu), {f"psi_s[{i}]": float(x) for i, x in enumerate(psi)})

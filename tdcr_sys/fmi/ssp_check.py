@@ -36,7 +36,7 @@ import numpy as np
 from tdcr_sys.errors import ParameterError, TdcrError
 from tdcr_sys.files import scratch_folder
 
-__all__ = ["is_ssp", "check_package", "RUN_TOL_MM"]
+__all__ = ["is_ssp", "check_package", "rod_twin", "RUN_TOL_MM"]
 
 # The importer's plant tip against the Python Jacobi loop on its clock, mm:
 # equal bit for bit when the package is the loop it says (tests/system/test_ssp.py).
@@ -63,6 +63,25 @@ def is_ssp(path) -> bool:
             return SSD_NAME in zf.namelist()
     except zipfile.BadZipFile:
         return False
+
+
+def rod_twin(md, robot):
+    """The Python Cosserat plant of a Cosserat plant FMU's start values; None for another FMU.
+
+    What :func:`tdcr_sys.fmi.check.check_fmu` compares the Cosserat plant
+    FMU with (``twin=``): the rod and load its start values say.
+
+    Parameters
+    ----------
+    md : fmpy.model_description.ModelDescription
+        The FMU's model description.
+    robot : Robot
+        The robot of its CC parameters.
+    """
+    from tdcr_sys.fmi.ssp_rod import is_rod_plant, rod_plant_spec
+    from tdcr_sys.plants import as_plant
+
+    return as_plant(rod_plant_spec(md), robot) if is_rod_plant(md) else None
 
 
 def _experiment(text: str) -> tuple[float | None, float | None]:
@@ -220,7 +239,7 @@ def check_package(path, importer: str | None = None, steps: int = 1000) -> dict:
             return report
         components = [(name, folder / src, params) for name, src, params in comps]
         for (name, fmu, _), (_, src, _) in zip(components, comps):
-            rep = check_fmu(fmu)
+            rep = check_fmu(fmu, twin=rod_twin)
             rep["path"] = src  # the member, not the scratch copy that was checked
             report["fmus"][name] = rep
         if importer is not None:

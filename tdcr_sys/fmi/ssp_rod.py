@@ -68,7 +68,7 @@ def is_rod_plant(md) -> bool:
 def rod_component(
     folder: Path, robot, psi, rod: dict | None = None, fmi_version: str = "2.0", plant_fmu=None
 ):
-    """The ``plant`` component of the Cosserat plant FMU, its rod and load as its parameter set.
+    """The Cosserat plant FMU of the ``plant`` component and its parameter set (rod and load).
 
     Parameters
     ----------
@@ -91,7 +91,9 @@ def rod_component(
 
     Returns
     -------
-    Component
+    (Path, dict)
+        The FMU and its parameter values (the component's outputs are
+        :data:`TENSIONS`).
 
     Raises
     ------
@@ -102,7 +104,6 @@ def rod_component(
     import fmpy
 
     from tdcr_sys.fmi.build import build_cosserat_fmu
-    from tdcr_sys.fmi.ssp import Component
     from tdcr_sys.rod.model import RodModel
 
     fields = dict(rod or {})
@@ -134,7 +135,7 @@ def rod_component(
     values["discs_per_segment"] = int(rod.discs_per_segment)
     for name, vector in loads.items():
         values.update({f"{name}[{i}]": float(v) for i, v in enumerate(vector)})
-    return Component("plant", plant_fmu, values, outputs=TENSIONS)
+    return plant_fmu, values
 
 
 def rod_plant_spec(md) -> dict:
