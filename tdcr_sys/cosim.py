@@ -147,6 +147,7 @@ def simulate_jacobi(
     dt: float = 1e-3,
     clock: str = "exact",
     engine: str = "fast",
+    plant=None,
     **kwargs,
 ):
     """:func:`tdcr_sys.simulate.simulate` with the semantics of libcosim's and Ecos's master.
@@ -173,10 +174,16 @@ def simulate_jacobi(
         while the measured pose is straight (round-off of the pseudo-inverse's
         SVD, as in ``simulate(..., engine="compiled")``; the motor's rates
         and so the states stay equal where it saturates, as from straight).
+        A plant other than the CC one runs in ``fast`` or ``control``.
+    plant : Plant, str or dict, optional
+        The plant the master couples, as :func:`tdcr_sys.plants.as_plant`
+        takes it (default the CC plant; e.g. ``{"kind": "cosserat",
+        "tip_force": [0, 0.05, 0]}``, the Cosserat plant FMU's package):
+        :class:`JacobiPlant` ``plant=``.
     **kwargs
         Further arguments of :func:`~tdcr_sys.simulate.simulate`
         (``duration``, ``psi_s``, ``robot``, ``trajectory``, block
-        parameters); not ``plant`` or ``solver``.
+        parameters); not ``solver``.
 
     Returns
     -------
@@ -185,12 +192,12 @@ def simulate_jacobi(
         (``p``, ``psi``, ``q`` one step late); its states the plant's;
         the plant's tip at each step is :func:`plant_tip` of it.
     """
+    from tdcr_sys.plants import as_plant
     from tdcr_sys.scenarios import get_scenario
     from tdcr_sys.simulate import simulate
 
-    for key in ("plant", "solver"):
-        if key in kwargs:
-            raise ParameterError(f"simulate_jacobi sets {key} itself", name=key)
+    if "solver" in kwargs:
+        raise ParameterError("simulate_jacobi sets solver itself", name="solver")
     robot = kwargs.get("robot")
     if robot is None:
         from tdcr_sys.parameters import split_params
@@ -205,8 +212,10 @@ def simulate_jacobi(
         duration = duration or get_scenario(scenario).duration
         steps = check_integer("steps", round(duration / dt), 1)
         master = MasterClock(*master_clock(clock, steps, dt))
-    plant = JacobiPlant(robot, clock=master)
-    return simulate(scenario, disturbance, dt=dt, plant=plant, engine=engine, **kwargs)
+    # None stays None: the CC plant's own Jacobi block, as before any other plant
+    inner = None if plant is None else as_plant(plant, robot)
+    coupled = JacobiPlant(robot, clock=master, plant=inner)
+    return simulate(scenario, disturbance, dt=dt, plant=coupled, engine=engine, **kwargs)
 
 
 def plant_tip(result) -> np.ndarray:
