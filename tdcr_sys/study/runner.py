@@ -31,6 +31,7 @@ from tdcr_sys.errors import NonFiniteError, ParameterError, SolverError, ToolNot
 from tdcr_sys.files import jsonable
 from tdcr_sys.parameters import ENGINES
 from tdcr_sys.progress import progress_bar
+from tdcr_sys.study.plant_options import plant_kwargs
 from tdcr_sys.study.pool import WORKER_DIED, error_text, failure_record, run_local
 from tdcr_sys.study.spec import DERIVED_METRICS, LIST_METRICS, STUDY_FIELDS, Study
 from tdcr_sys.study.storage import (
@@ -75,6 +76,7 @@ def _simulate_kwargs(spec: dict) -> dict:
             ) from None
     kind = plant_kw.pop("kind", "cc")
     if kind != "cc":
+        plant_kw = plant_kwargs(plant_kw)
         kwargs["plant"] = {"kind": kind, **plant_kw}
     kwargs.update(params)
     return kwargs

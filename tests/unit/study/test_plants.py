@@ -75,3 +75,49 @@ def test_the_example_study_is_the_rod():
     assert spec["params"]["plant.kind"] == "cosserat"
     plant = step_load((0.0, spec["params"]["plant.tip_force"][1], 0.0), 1.0)
     assert plant.start == 1.0
+
+
+def test_the_tip_force_by_magnitude_and_direction_is_the_rods_tip_force():
+    import math
+
+    from tdcr_sys.study.plant_options import plant_kwargs
+
+    kw = plant_kwargs(
+        {
+            "youngs_modulus": 40.0,
+            "tip_force_magnitude": 2.0,
+            "tip_force_azimuth": math.pi / 2,
+            "tip_force_cos_polar": 0.5,
+        }
+    )
+    assert kw["youngs_modulus"] == 40.0 and set(kw) == {"youngs_modulus", "tip_force"}
+    assert kw["tip_force"] == pytest.approx([0.0, math.sqrt(3.0), 1.0], abs=1e-12)
+    # added to a base force; without the three keys the options stay as they are
+    both = plant_kwargs({"tip_force": [1.0, 0.0, 0.0], "tip_force_magnitude": 1.0})
+    assert both["tip_force"] == pytest.approx([2.0, 0.0, 0.0])
+    assert plant_kwargs({"tip_force": [1.0, 0.0, 0.0]}) == {"tip_force": [1.0, 0.0, 0.0]}
+    for bad in ({"tip_force_magnitude": -1.0}, {"tip_force_cos_polar": 1.5}):
+        with pytest.raises(ParameterError):
+            plant_kwargs(bad)
+
+
+def test_a_study_samples_the_tip_force_by_magnitude_and_direction(tmp_path):
+    study = rod_study(
+        sweep={},
+        sample=st.Sample(
+            count=2,
+            seed=1,
+            params={
+                "plant.tip_force_magnitude": st.Uniform(0.0, 0.5),
+                "plant.tip_force_azimuth": st.Uniform(0.0, 6.283185307179586),
+                "plant.tip_force_cos_polar": st.Uniform(-1.0, 1.0),
+            },
+        ),
+    )
+    res = st.run_study(study, tmp_path / "s", workers=1)
+    assert res.failed == 0
+    rows = table(tmp_path / "s")
+    assert rows[0]["max_tension_N"] != rows[1]["max_tension_N"]
+    # a misspelt one is refused when read, naming the allowed ones
+    with pytest.raises(ParameterError, match="tip_force_cos_polar"):
+        rod_study(sweep={"plant.tip_force_cospolar": [0.0, 1.0]})
