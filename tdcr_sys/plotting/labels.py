@@ -52,6 +52,14 @@ PARAMETER_LABELS = {
     "d": ("tendon offset $d$", "mm"),
     "disc_radius": ("disc radius", "mm"),
     "theta_max": ("bending limit $\\theta_{max}$", "rad"),
+    # the Cosserat rod's options as study parameters
+    "plant.youngs_modulus": ("Young's modulus $E$", "GPa"),
+    "plant.backbone_radius": ("backbone radius", "mm"),
+    "plant.tip_force": ("tip force", "N"),
+    "plant.tip_force_time": ("tip force from", "s"),
+    "plant.tip_force_magnitude": ("tip force $|F|$", "N"),
+    "plant.tip_force_azimuth": ("tip force azimuth", "rad"),
+    "plant.tip_force_cos_polar": ("tip force's axial cosine", ""),
 }
 
 # Metrics of a run (simulate().metrics and the study's derived ones).

@@ -33,9 +33,13 @@ def _panel(ax, entry, names, show_names: bool) -> None:
     ax.axvline(0.0, color="k", lw=0.6)
     ax.set_yticks(y, names if show_names else [""] * len(names))
     ax.set_ylim(-0.6, len(names) - 0.4)
-    hi = max(1.0, float(np.nanmax(s1 + conf)) * 1.05)
-    lo = min(0.0, float(np.nanmin(s1 - conf)) * 1.05)
+    # S1 lies in [0, 1]; an estimate's interval may reach past it: the
+    # limits hold every bar and cap with a margin.
+    hi = max(1.0, float(np.nanmax(s1 + conf))) + 0.05
+    lo = min(0.0, float(np.nanmin(s1 - conf))) - 0.05
     ax.set_xlim(lo, hi)
+    if show_names:
+        ax.set_ylabel("parameter")
     ax.set_xlabel("first-order index $S_1$")
     ax.set_title(f"{label(entry.metric, unit=False)}\n({entry.cases} cases)")
     ax.grid(True, axis="x", alpha=0.3)

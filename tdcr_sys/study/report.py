@@ -4,8 +4,10 @@
 writes figures (PNG, PDF or SVG: metrics vs each parameter with the spread
 over the others, heat maps over two parameters with the cases at the
 tendon limits hatched; their numbers from :mod:`tdcr_sys.study.aggregate`,
-drawn by :mod:`tdcr_sys.plotting.study`) and ``report.md``, which shows
-the figures (Markdown images), and returns a :class:`Report`.
+drawn by :mod:`tdcr_sys.plotting.study`; for a study with sampled
+parameters, the first-order Sobol indices of each metric on each varied
+parameter, :mod:`tdcr_sys.study.sensitivity`) and ``report.md``, which
+shows the figures (Markdown images), and returns a :class:`Report`.
 """
 
 from __future__ import annotations
@@ -87,6 +89,8 @@ class Report(Result):
         Parameters of the heat maps (None: no heat maps).
     bins : int or None
         Bins per sampled heat-map axis (None: about 4 cases per cell).
+    sensitivity : tdcr_sys.study.sensitivity.Sensitivity or None
+        Indices of the plotted metrics (None: the study samples nothing).
     """
 
     files: list = field(default_factory=list)
@@ -103,6 +107,7 @@ class Report(Result):
     x: str | None = None
     y: str | None = None
     bins: int | None = None
+    sensitivity: object = None
 
     def figures(self) -> dict:
         """The report's figures: ``vs_<param>`` per varied parameter, then the heat maps.
@@ -121,6 +126,8 @@ class Report(Result):
         out = {}
         for p in self.varied:
             out[f"vs_{aggregate.file_part(p)}"] = vs_figure(aggregate.vs_data(self, p))
+        if self.sensitivity is not None:
+            out.update(self.sensitivity.figures())
         x, y = self.x, self.y
         if x is None or y is None or x == y:
             return out
@@ -172,6 +179,7 @@ class Report(Result):
                 "y": self.y,
                 "bins": self.bins,
                 "files": self.files,
+                "sensitivity": self.sensitivity.to_dict() if self.sensitivity else None,
             }
         )
 
@@ -205,6 +213,8 @@ def _report_markdown(rep: Report) -> str:
     if failed:
         lines += [f"## Failed cases ({len(failed)})", ""]
         lines += [_md_table(["case"] + study.varied + ["error"], failed[: 2 * top]), ""]
+    if rep.sensitivity is not None:
+        lines.append(rep.sensitivity.to_markdown())
     lines += _figure_markdown(rep)
     return "\n".join(lines) + "\n"
 
@@ -217,6 +227,8 @@ def _figure_caption(stem: str) -> str:
     """Alt text of a report figure from its file name (``vs_kp``, ``heatmap_m__x__y``)."""
     from tdcr_sys.plotting.labels import label
 
+    if stem == "sensitivity":
+        return "first-order Sobol indices of the metrics"
     if stem.startswith("vs_"):
         return f"metrics vs {label(stem[3:], unit=False, plain=True)}"
     parts = stem[len("heatmap_") :].split("__")
@@ -302,6 +314,13 @@ def _prepare(out: Path, x, y, rank, top, margin_mm, bins) -> Report:
             allowed=metrics,
         )
     x, y = _heatmap_parameters(study, varied, x, y)
+    sens = None
+    if study.sampled:
+        from tdcr_sys.study.sensitivity import sensitivity
+
+        # A Monte Carlo's question is which input moves a metric: indices
+        # of the plotted metrics on every numeric varied parameter.
+        sens = sensitivity(rows, varied, plotted, study.name)
     return Report(
         study=study,
         rows=rows,
@@ -315,6 +334,7 @@ def _prepare(out: Path, x, y, rank, top, margin_mm, bins) -> Report:
         x=x,
         y=y,
         bins=bins,
+        sensitivity=sens,
     )
 
 
@@ -336,8 +356,11 @@ def report(
     parameters and samples, one line per value of another swept
     parameter), ``heatmap_<metric>__<x>__<y>.png`` (mean of each metric
     over two parameters; sampled parameters are binned; cells with a case
-    at the tendon limits are hatched, see :func:`at_limit`), each also as
-    PDF or SVG if asked, and ``report.md``, which shows the figures.
+    at the tendon limits are hatched, see :func:`at_limit`),
+    ``sensitivity.png`` for a study with sampled parameters (first-order
+    Sobol indices of each metric, :mod:`tdcr_sys.study.sensitivity`; from
+    40 cases with a value on), each also as PDF or SVG if asked, and
+    ``report.md``, which shows the figures and the indices' table.
 
     Parameters
     ----------

@@ -96,7 +96,9 @@ def first_order(x, y, harmonics: int = 10, resamples: int = 100, seed: int = 0) 
     resamples = check_integer("resamples", resamples, lo=2)
     # RBD-FAST reads only the number and names of the inputs (no bounds).
     problem = {"num_vars": d, "names": [f"x{i}" for i in range(d)]}
-    res = rbd_fast.analyze(problem, x, y, M=harmonics, num_resamples=resamples, seed=seed)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # a bootstrap half without spread gives NaN: the caller sees it
+        res = rbd_fast.analyze(problem, x, y, M=harmonics, num_resamples=resamples, seed=seed)
     rho = [float(spearmanr(c, y).statistic) if np.ptp(c) > 0 else 0.0 for c in x.T]
     return {
         "S1": [float(v) for v in res["S1"]],
@@ -195,11 +197,13 @@ class Sensitivity(Result):
         ]
         done = self.computed()
         if done:
-            head = ["parameter"] + [label(m.metric, plain=True) for m in done]
+            # a bar in a label (|e|) would split the table's cell
+            head = ["parameter"] + [label(m.metric, plain=True).replace("|", "\\|") for m in done]
             lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
             for i, p in enumerate(self.params):
                 cells = [f"{m.S1[i]:.2f} ± {m.S1_conf[i]:.2f} (rho {m.rho[i]:+.2f})" for m in done]
-                lines.append("| " + " | ".join([label(p, plain=True), *cells]) + " |")
+                name = label(p, plain=True).replace("|", "\\|")
+                lines.append("| " + " | ".join([name, *cells]) + " |")
             lines += ["", "Cases of each metric: " + ", ".join(_cases_text(m) for m in done)]
             lines.append("")
         for m in self.metrics:
@@ -241,6 +245,10 @@ def _metric_indices(metric: str, ok: list, params: list, seed: int) -> MetricSen
         entry.note = "every case has the same value"
         return entry
     res = first_order(x, y, seed=seed)
+    if not np.all(np.isfinite(res["S1"] + res["S1_conf"])):
+        # a spectrum without power (values at round-off apart): no share to give
+        entry.note = "the estimate is not finite"
+        return entry
     entry.S1, entry.S1_conf, entry.rho = res["S1"], res["S1_conf"], res["rho"]
     return entry
 

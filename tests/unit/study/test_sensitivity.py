@@ -1,4 +1,4 @@
-"""The sensitivity indices of a study: RBD-FAST's S1 against the Ishigami function's known values."""
+"""The sensitivity indices of a study: RBD-FAST's S1 against the Ishigami function's values."""
 
 from __future__ import annotations
 
@@ -107,3 +107,24 @@ def test_too_few_cases_give_no_indices_and_no_figure():
     assert res.figures() == {}
     # no numeric varied parameter: nothing to say
     assert se.sensitivity(_rows(60), ["scenario"], ["y"]).metrics == []
+
+
+@pytest.mark.slow
+def test_the_report_of_a_sampled_study_prints_and_draws_the_indices(tmp_path):
+    from tdcr_sys import study as st
+
+    study = st.Study(
+        name="sens",
+        base=st.Base(scenario="circle", disturbance="paper", dt=1e-3, duration=0.02),
+        sample=st.Sample(
+            count=48, seed=4, params={"kp": st.Uniform(5.0, 60.0), "dist_phase": st.Uniform(0, 6)}
+        ),
+        metrics=["max_error_mm", "final_error_mm"],
+    )
+    st.run_study(study, tmp_path / "s", workers=1)
+    rep = st.report(tmp_path / "s", formats="svg")
+    assert rep.sensitivity.params == ["kp", "dist_phase"]
+    assert (tmp_path / "s" / "sensitivity.svg") in rep.files
+    text = rep.report()
+    assert "## Sensitivity" in text and "![first-order Sobol indices" in text
+    assert rep.to_dict()["sensitivity"]["cases"] == 48
