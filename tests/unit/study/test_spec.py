@@ -262,6 +262,20 @@ def test_bad_study_names_the_key(tmp_path, text, needle):
             100,
             ["saturation"] + [f"psi_s[{i}]" for i in (0, 2, 4, 1, 3, 5)],
         ),
+        (
+            "rod_sensitivity_montecarlo.toml",
+            1000,
+            [
+                f"plant.{p}"
+                for p in (
+                    "youngs_modulus",
+                    "backbone_radius",
+                    "tip_force_magnitude",
+                    "tip_force_azimuth",
+                    "tip_force_cos_polar",
+                )
+            ],
+        ),
     ],
 )
 def test_example_studies_parse(name, cases, varied):
