@@ -258,6 +258,18 @@ def _merit(r) -> float:
         return float(r @ r)
 
 
+def _refresh(system, x, loads):
+    """``(jac, ev, r, norm)`` of a full evaluation at ``x``, or None where it is singular.
+
+    A singular forward-difference column ends the iterations at the last
+    point, whose evaluation and residual stay (the C twin stops there too).
+    """
+    ev, r, norm = _trial(system, x, loads, True)
+    if ev is None:
+        return None
+    return system.jacobian(ev), ev, r, norm
+
+
 def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
     """Damped Newton iterations from ``x``; returns ``(State, iterations)``.
 
@@ -310,8 +322,11 @@ def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
         if not accepted:
             if current:
                 break
-            ev_full, r, norm = _trial(system, x, loads, True)
-            jac, ev, current = system.jacobian(ev_full), ev_full, True
+            refreshed = _refresh(system, x, loads)
+            if refreshed is None:
+                break
+            jac, ev, r, norm = refreshed
+            current = True
             continue
         it += 1
         slow = norm_t > _SLOW * norm or alpha < 1.0
@@ -321,8 +336,11 @@ def newton(system, x, loads, tol, max_iter, *, jac=None, ev=None, fresh=True):
         if fresh:
             jac, current = system.jacobian(ev), True
         elif slow and norm > tol:
-            ev_full, r, norm = _trial(system, x, loads, True)
-            jac, ev, current = system.jacobian(ev_full), ev_full, True
+            refreshed = _refresh(system, x, loads)
+            if refreshed is None:
+                break
+            jac, ev, r, norm = refreshed
+            current = True
         else:
             current = False
     if ev is not None and ev.cont.shape[0] > 1:

@@ -179,3 +179,32 @@ def test_warm_start_from_the_straight_robot_converges_and_equals_cold():
         assert warm.converged
         assert np.max(np.abs(warm.tip_mm - cold.tip_mm)) < 1e-9
         assert np.allclose(warm.tensions_N, cold.tensions_N, rtol=1e-6, atol=1e-9)
+
+
+def test_a_singular_jacobian_refresh_ends_newton_at_its_last_point(monkeypatch):
+    """A chord step that needs a fresh Jacobian where a forward-difference
+    column is singular stops the iterations at the last point, with that
+    point's evaluation and residual (it raised AttributeError on None)."""
+    from tdcr_sys.rod import continuation
+    from tdcr_sys.rod.shooting import Loads, System
+
+    model = RodModel()
+    tau = np.array([8.0, 0.0, 0.0, 0.0, 4.0, 0.0, 0.0, 0.0, 2.0])
+    system = System(model, 16, 4, "tension", False)
+    unloaded = Loads(tau, None, np.zeros(3), np.zeros(3), np.zeros(3))
+    x0 = continuation.unloaded_start(system, unloaded)
+    stale = system.jacobian(system.evaluate(x0, unloaded, full=True))
+    real = system.evaluate
+
+    def no_full_evaluation(x, loads, full=False):
+        if full:
+            raise np.linalg.LinAlgError("singular matrix")
+        return real(x, loads, full=full)
+
+    monkeypatch.setattr(system, "evaluate", no_full_evaluation)
+    loaded = Loads(tau, None, np.array([0.0, 3.0, -1.0]), np.zeros(3), np.zeros(3))
+    state, _ = continuation.newton(system, x0, loaded, 1e-8, 30, jac=stale, fresh=False)
+    assert not state.converged
+    monkeypatch.setattr(system, "evaluate", real)
+    r = system.residual(system.evaluate(state.x, loaded), loaded)
+    assert state.residual == float(np.max(np.abs(r)))
