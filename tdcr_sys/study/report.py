@@ -359,7 +359,7 @@ def report(
     at the tendon limits are hatched, see :func:`at_limit`),
     ``sensitivity.png`` for a study with sampled parameters (first-order
     Sobol indices of each metric, :mod:`tdcr_sys.study.sensitivity`; from
-    40 cases with a value on), each also as PDF or SVG if asked, and
+    100 cases with a value on), each also as PDF or SVG if asked, and
     ``report.md``, which shows the figures and the indices' table.
 
     Parameters

@@ -37,9 +37,12 @@ from tdcr_sys.validation import check_integer
 
 __all__ = ["first_order", "Sensitivity", "MetricSensitivity", "sensitivity", "MIN_CASES"]
 
-# Cases with a value below which no index is computed: RBD-FAST's first
-# M = 10 harmonics need a few cases per period of the highest one.
-MIN_CASES = 40
+# Cases with a value below which no index is computed.  RBD-FAST's bias
+# correction divides by 1 - 2M/N, and its bootstrap draws halves of N/2
+# cases: with M = 10 harmonics a 40-case study divides by zero in the
+# bootstrap and 41-47 cases give intervals of width 0; from 100 cases the
+# halves keep 2M/N at 0.4 or less and the intervals mean what they say.
+MIN_CASES = 100
 
 
 def first_order(x, y, harmonics: int = 10, resamples: int = 100, seed: int = 0) -> dict:

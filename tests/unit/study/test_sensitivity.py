@@ -101,6 +101,15 @@ def test_sensitivity_of_study_rows_uses_the_ok_cases_with_a_value():
     assert res.to_dict()["metrics"][0]["metric"] == "y"
 
 
+def test_at_the_fewest_cases_the_intervals_are_finite_and_not_zero():
+    """SALib's bootstrap halves of a 40-case sample divided by zero, and 41-47
+    cases gave intervals of width 0: MIN_CASES keeps clear of both."""
+    x = _samples(se.MIN_CASES, seed=5)
+    res = se.first_order(x, ishigami(x))
+    assert np.all(np.isfinite(res["S1"]))
+    assert min(res["S1_conf"]) > 0.0
+
+
 def test_too_few_cases_give_no_indices_and_no_figure():
     res = se.sensitivity(_rows(30), ["a", "b", "c"], ["y"])
     assert res.metrics[0].S1 is None and "fewer than" in res.metrics[0].note
@@ -117,7 +126,9 @@ def test_the_report_of_a_sampled_study_prints_and_draws_the_indices(tmp_path):
         name="sens",
         base=st.Base(scenario="circle", disturbance="paper", dt=1e-3, duration=0.02),
         sample=st.Sample(
-            count=48, seed=4, params={"kp": st.Uniform(5.0, 60.0), "dist_phase": st.Uniform(0, 6)}
+            count=se.MIN_CASES,
+            seed=4,
+            params={"kp": st.Uniform(5.0, 60.0), "dist_phase": st.Uniform(0, 6)},
         ),
         metrics=["max_error_mm", "final_error_mm"],
     )
@@ -127,4 +138,4 @@ def test_the_report_of_a_sampled_study_prints_and_draws_the_indices(tmp_path):
     assert (tmp_path / "s" / "sensitivity.svg") in rep.files
     text = rep.report()
     assert "## Sensitivity" in text and "![first-order Sobol indices" in text
-    assert rep.to_dict()["sensitivity"]["cases"] == 48
+    assert rep.to_dict()["sensitivity"]["cases"] == se.MIN_CASES
