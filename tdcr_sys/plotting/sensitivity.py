@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.plotting.labels import label
 from tdcr_sys.plotting.style import PAGE_IN, new_figure, styled
 
@@ -58,10 +59,21 @@ def sensitivity_figure(data):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ParameterError
+        If no metric has indices.
     """
     from matplotlib.patches import Patch
 
     done = data.computed()
+    if not done:
+        raise ParameterError(
+            "no metric has sensitivity indices to draw (each needs enough cases with a "
+            "value and a spread; see each metric's note)",
+            name="data",
+        )
     names = [label(p) for p in data.params]
     cols = min(3, len(done))
     rows = math.ceil(len(done) / cols)
@@ -77,5 +89,6 @@ def sensitivity_figure(data):
         Patch(color=_FALLS, label="metric falls with the parameter"),
     ]
     fig.legend(handles=handles, loc="outside lower center", frameon=False, ncol=1)
-    fig.suptitle(f"{data.study}: share of each metric's variance (bars: 95 % interval)")
+    # two lines: a study's name may be long, the figure one panel wide
+    fig.suptitle(f"{data.study}:\nshare of each metric's variance (bars: 95 % interval)")
     return fig

@@ -62,6 +62,12 @@ def _grid(n: int):
     return rows, cols, free
 
 
+def _constant(panel):
+    """The one value every case of ``panel`` with a value has (two or more), or None."""
+    ys = [float(y) for line in panel.lines for y in line.ys if math.isfinite(y)]
+    return ys[0] if len(ys) >= 2 and max(ys) == min(ys) else None
+
+
 @styled
 def vs_figure(data):
     """Every plotted metric of a study against one varied parameter: a matplotlib Figure.
@@ -101,6 +107,12 @@ def vs_figure(data):
             ax.set_xticks([])
             ax.set_ylabel("")
             ax.set_title(label(panel.metric))
+        value = _constant(panel)
+        if value is not None:
+            # a level every case shares: ticks would claim a spread; say it instead
+            ax.set_yticks([])
+            shared = f"every case: {value:.4g}"
+            ax.set_title(shared if missing == 0 else f"{ax.get_title()};\nthe others: {value:.4g}")
         ax.set_xlabel(label(data.param))
         if not axis.numeric:
             ax.set_xticks(range(len(axis)), axis.labels)

@@ -5,11 +5,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from support.figures import check_figure
 
+from tdcr_sys.errors import ParameterError
 from tdcr_sys.plotting.sensitivity import sensitivity_figure
 from tdcr_sys.plotting.style import style_context
-from tdcr_sys.study.sensitivity import sensitivity
+from tdcr_sys.study.sensitivity import MIN_CASES, sensitivity
 
 PARAMS = [
     "plant.youngs_modulus",
@@ -62,9 +64,16 @@ def test_the_sensitivity_figure_is_fit_for_print():
 
 
 def test_a_single_metric_draws_one_panel_and_names_the_parameters():
-    res = sensitivity(study_rows(60), PARAMS, ["max_error_mm"], "rodsensitivity")
+    res = sensitivity(study_rows(MIN_CASES), PARAMS, ["max_error_mm"], "rodsensitivity")
     fig = sensitivity_figure(res)
     panels = [ax for ax in fig.axes if ax.patches]
     assert len(panels) == 1
     ticks = [t.get_text() for t in panels[0].get_yticklabels()]
     assert ticks[0].startswith("Young") and all("plant." not in t for t in ticks)
+
+
+def test_indices_of_no_metric_are_refused_by_name():
+    res = sensitivity(study_rows(MIN_CASES - 1), PARAMS, ["max_error_mm"], "few")
+    assert res.figures() == {}
+    with pytest.raises(ParameterError, match="no metric has sensitivity indices"):
+        sensitivity_figure(res)

@@ -69,6 +69,33 @@ def test_a_metric_without_values_says_so_instead_of_an_empty_frame(rep_sweep):
     assert any("never settled" in t.get_text() for t in ax.texts)
 
 
+def test_a_metric_every_case_shares_says_its_value_instead_of_flat_ticks(rep_sweep, rep_sampled):
+    import dataclasses
+
+    import numpy as np
+
+    from tdcr_sys.study.aggregate import vs_data
+
+    data = vs_data(rep_sweep, "kp")
+    first = data.panels[0]
+    line = first.lines[0]
+    n = len(line.ys)
+    level = dataclasses.replace(
+        line, ys=[0.5] * n, mean=np.full(len(line.xc), 0.5), low=line.mean, high=line.mean
+    )
+    flat = dataclasses.replace(first, lines=[level])
+    fig = fs.vs_figure(dataclasses.replace(data, panels=[flat, *data.panels[1:]]))
+    ax = fig.axes[0]
+    assert ax.get_title() == "every case: 0.5"
+    assert list(ax.get_yticks()) == []
+    # the sweep's 0.02 s runs share their largest error (the start's): said, not ticked
+    assert _vs(rep_sweep, "kp").axes[0].get_title().startswith("every case: ")
+    # panels whose cases differ keep their ticks
+    varied = [p for p in vs_data(rep_sampled, "kp").panels if fs._constant(p) is None]
+    fig = _vs(rep_sampled, "kp")
+    assert varied and all(fig.axes[i].get_yticks().size > 0 for i in range(len(varied)))
+
+
 def test_axes_and_legends_show_labels_with_units_not_identifiers(rep_sampled):
     figs = rep_sampled.figures()
     vs = figs["vs_kp"]
