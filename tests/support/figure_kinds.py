@@ -37,6 +37,7 @@ KINDS = (
     "agreement",
     "study_grid",
     "study_sampled",
+    "study_sensitivity",
 )
 
 
@@ -74,7 +75,8 @@ def _folder() -> Path:
 
 
 def _study(name: str):
-    """A small study like the examples: a swept grid, or sweeps with sampled starts."""
+    """A small study like the examples: a swept grid, sweeps with sampled starts, or a
+    Monte Carlo with enough cases for the sensitivity indices."""
     from tdcr_sys import study as st
 
     out = _folder() / name
@@ -91,6 +93,25 @@ def _study(name: str):
                 "max_motor_speed_rad_s",
                 "min_tendon_margin_mm",
             ],
+        )
+    elif name == "sensitivity":
+        # examples/disturbance_montecarlo.toml's question on short runs, with the
+        # fewest cases the indices take
+        from tdcr_sys.study.sensitivity import MIN_CASES
+
+        study = st.Study(
+            name="disturbance_montecarlo",
+            base=st.Base(scenario="circle", disturbance="paper", dt=1e-3, duration=0.3),
+            sample=st.Sample(
+                count=MIN_CASES,
+                seed=20261225,
+                params={
+                    "kp": st.Uniform(5.0, 60.0),
+                    "dist_amplitude": st.Uniform(0.0, 2.0),
+                    "dist_phase": st.Uniform(0.0, 6.0),
+                },
+            ),
+            metrics=["max_error_mm", "final_error_mm", "max_motor_speed_rad_s"],
         )
     else:
         # examples/straight_start_montecarlo.toml with fewer, shorter cases
@@ -158,6 +179,8 @@ def result(kind: str):
         return _study("grid")
     if kind == "study_sampled":
         return _study("sampled")
+    if kind == "study_sensitivity":
+        return _study("sensitivity")
     raise KeyError(kind)
 
 

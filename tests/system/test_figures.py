@@ -21,7 +21,7 @@ from tdcr_sys.plotting.style import style_context
 
 DPI = 50
 # Study names the figures show as the user wrote them.
-NAMES = ("kp_speed_grid", "straight_start_montecarlo", "kp_speed_small")
+NAMES = ("kp_speed_grid", "straight_start_montecarlo", "kp_speed_small", "disturbance_montecarlo")
 GROUPS = {
     "simulation": ("simulation_circle", "simulation_spiral", "simulation_path"),
     "stability": (
@@ -33,7 +33,7 @@ GROUPS = {
         "stability_saturation",
     ),
     "analyses": ("frequency", "disturbance", "robustness", "robustness_discrete", "agreement"),
-    "study": ("study_grid", "study_sampled"),
+    "study": ("study_grid", "study_sampled", "study_sensitivity"),
 }
 # figure_gallery.py shows the kinds above (built the same way): checked there.
 GALLERY = [n for n in fk.gallery_names() if n != "figure_gallery"]
@@ -65,6 +65,11 @@ def test_every_figure_is_fit_for_print(kind):
     assert figs, kind
     problems = _problems(figs, lambda fig: style_context)
     assert not problems, problems
+
+
+@pytest.mark.xdist_group("figures-study")
+def test_a_monte_carlo_report_draws_the_sensitivity_figure():
+    assert "sensitivity" in fk.figures("study_sensitivity")
 
 
 @pytest.mark.xdist_group("figures-gallery")
