@@ -29,7 +29,7 @@ pytestmark = [
 DT = 1e-3
 STEPS = 1000
 ROD = {"tip_force": [0.0, 0.05, 0.0], "youngs_modulus": 60.0}
-SPEC = {"kind": "cosserat", "tip_force": [0.0, 0.05, 0.0], "youngs_modulus": 60.0}
+ROD_PLANT = {"kind": "cosserat", "tip_force": [0.0, 0.05, 0.0], "youngs_modulus": 60.0}
 RECORD = [("plant", [f"p[{i}]" for i in range(3)] + list(TENSIONS))]
 MODULES = {"libcosim": "libcosimpy", "ecos": "ecospy"}
 
@@ -48,7 +48,7 @@ def python_runs():
     def get(importer):
         if importer not in cache:
             cache[importer] = simulate_jacobi(
-                "circle", "none", dt=DT, duration=STEPS * DT, clock=importer, plant=SPEC
+                "circle", "none", dt=DT, duration=STEPS * DT, clock=importer, plant=ROD_PLANT
             )
         return cache[importer]
 
@@ -102,7 +102,7 @@ def test_jacobi_coupling_takes_any_plant_and_the_compiled_engine_refuses_the_rod
     from tdcr_sys.plants.jacobi import JacobiCoupledBlock, JacobiPlant
 
     robot = Robot()
-    coupled = JacobiPlant(robot, plant=as_plant(SPEC, robot))
+    coupled = JacobiPlant(robot, plant=as_plant(ROD_PLANT, robot))
     assert coupled.kind == "jacobi-cosserat" and coupled.options() is None
     block = coupled.block(DT)
     assert isinstance(block, JacobiCoupledBlock) and "tension[0]" in block.output_labels
@@ -112,7 +112,7 @@ def test_jacobi_coupling_takes_any_plant_and_the_compiled_engine_refuses_the_rod
     # the outputs at q1 are those of q0: one step late
     assert np.array_equal(block.outfcn(DT, q1, u, {}), block.outfcn(0.0, q0, u, {}))
     with pytest.raises(ParameterError, match="compiled|replacement"):
-        simulate_jacobi("circle", dt=DT, duration=0.01, plant=SPEC, engine="compiled")
+        simulate_jacobi("circle", dt=DT, duration=0.01, plant=ROD_PLANT, engine="compiled")
 
 
 def test_cli_build_ssp_cosserat_and_its_refusals(tmp_path, capsys):
