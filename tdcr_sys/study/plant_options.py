@@ -22,6 +22,7 @@ import math
 import re
 
 from tdcr_sys.errors import ParameterError
+from tdcr_sys.validation import check_number
 
 __all__ = [
     "STUDY_PLANTS",
@@ -141,8 +142,6 @@ def plant_kwargs(plant_kw: dict) -> dict:
     ParameterError
         For a negative magnitude or a cosine outside [-1, 1].
     """
-    from tdcr_sys.validation import check_number
-
     out = {k: v for k, v in plant_kw.items() if k not in TIP_FORCE_POLAR}
     if not any(k in plant_kw for k in TIP_FORCE_POLAR):
         return out

@@ -25,7 +25,6 @@ The drawing is :func:`tdcr_sys.plotting.sensitivity.sensitivity_figure`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,7 +32,8 @@ import numpy as np
 from tdcr_sys.errors import ParameterError
 from tdcr_sys.files import jsonable
 from tdcr_sys.protocol import Result
-from tdcr_sys.validation import check_integer
+from tdcr_sys.study.storage import has_value
+from tdcr_sys.validation import check_integer, is_number
 
 __all__ = ["first_order", "Sensitivity", "MetricSensitivity", "sensitivity", "MIN_CASES"]
 
@@ -232,12 +232,8 @@ def _cases_text(m: MetricSensitivity) -> str:
     return text + (f" ({m.lacking} without a value)" if m.lacking else "")
 
 
-def _numeric(v) -> bool:
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
-
-
 def _metric_indices(metric: str, ok: list, params: list, seed: int) -> MetricSensitivity:
-    have = [r for r in ok if _is_value(r.get(metric))]
+    have = [r for r in ok if has_value(r.get(metric))]
     entry = MetricSensitivity(metric, len(have), len(ok) - len(have))
     if len(have) < MIN_CASES:
         entry.note = f"{len(have)} cases with a value, fewer than {MIN_CASES}"
@@ -254,10 +250,6 @@ def _metric_indices(metric: str, ok: list, params: list, seed: int) -> MetricSen
         return entry
     entry.S1, entry.S1_conf, entry.rho = res["S1"], res["S1_conf"], res["rho"]
     return entry
-
-
-def _is_value(v) -> bool:
-    return _numeric(v) and math.isfinite(float(v))
 
 
 def sensitivity(
@@ -289,7 +281,7 @@ def sensitivity(
     inputs = [
         p
         for p in params
-        if ok and all(_numeric(r.get(p)) for r in ok) and len({r.get(p) for r in ok}) > 1
+        if ok and all(is_number(r.get(p)) for r in ok) and len({r.get(p) for r in ok}) > 1
     ]
     out = Sensitivity(study=study, params=inputs, cases=len(rows), failed=len(rows) - len(ok))
     for m in metrics:
