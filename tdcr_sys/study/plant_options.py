@@ -106,7 +106,8 @@ def check_plant_option(key: str, name: str, base_params: dict) -> None:
     if kind is None or kind == "cc":
         raise _error(key, f'{name} is an option of a plant: set base.plant.kind = "cosserat"')
     allowed = plant_class(kind).OPTIONS
-    if kind == "cosserat":
+    if "tip_force" in allowed:
+        # the polar form of the same force (plant_kwargs turns it into tip_force)
         allowed = (*allowed, *TIP_FORCE_POLAR)
     if option not in allowed:
         raise _error(
