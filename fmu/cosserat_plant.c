@@ -29,6 +29,8 @@
  * is that of the most instances alive at once, reachable throughout.
  */
 #define TDCR_ROD_API static __attribute__((unused))
+/* an FMU's instance starts no threads of its own: the importer schedules it */
+#define TDCR_ROD_SERIAL 1
 
 #include "model.c"
 #include "rod.c"

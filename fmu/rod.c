@@ -25,6 +25,7 @@ struct TdcrRodSolver {
     int has_key, key_mode, key_gravity;
     RodState *hist[ROD_HISTORY]; /* the last converged states of the key, oldest first */
     int n_hist;
+    RodPool *pool; /* the threads of the systems' evaluations (NULL: the caller's alone) */
 };
 
 TDCR_ROD_API int tdcr_rod_api_version(void) { return TDCR_ROD_API_VERSION; }
@@ -69,12 +70,31 @@ TDCR_ROD_API void tdcr_rod_free(TdcrRodSolver *s) {
     for (int a = 0; a < 2; a++) {
         for (int b = 0; b < 2; b++) rod_system_free(s->systems[a][b]);
     }
+    rod_pool_free(s->pool);
     free(s);
+}
+
+TDCR_ROD_API int tdcr_rod_set_threads(TdcrRodSolver *s, int n) {
+    if (s == NULL || n < 1 || n > ROD_MAX_THREADS) return TDCR_ROD_BAD_ARGS;
+    RodPool *pool = NULL;
+    if (n > 1) {
+        pool = rod_pool_new(n);
+        if (pool == NULL) return TDCR_ROD_NO_THREADS;
+    }
+    rod_pool_free(s->pool);
+    s->pool = pool;
+    for (int a = 0; a < 2; a++) {
+        for (int b = 0; b < 2; b++) {
+            if (s->systems[a][b] != NULL) s->systems[a][b]->pool = pool;
+        }
+    }
+    return TDCR_ROD_OK;
 }
 
 static RodSystem *rod_system_of(TdcrRodSolver *s, int mode, int gravity) {
     if (s->systems[mode][gravity] == NULL) {
         s->systems[mode][gravity] = rod_system_new(&s->model, mode, gravity);
+        if (s->systems[mode][gravity] != NULL) s->systems[mode][gravity]->pool = s->pool;
     }
     return s->systems[mode][gravity];
 }

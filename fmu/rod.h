@@ -32,7 +32,7 @@
 #define TDCR_ROD_MAX_T 64
 
 /* Bumped when a struct or signature below changes, so a stale library is noticed. */
-#define TDCR_ROD_API_VERSION 2
+#define TDCR_ROD_API_VERSION 3
 
 /* How tendons end at a segment's last disc (RodModel.joints). */
 #define TDCR_ROD_RUCKER_WEBSTER 0
@@ -50,6 +50,7 @@
 #define TDCR_ROD_NO_MEMORY 4  /* malloc failed (MemoryError) */
 #define TDCR_ROD_NNLS_ITER 5  /* the unloaded start's LCP ran out of steps (RuntimeError) */
 #define TDCR_ROD_NOT_CONVERGED 6 /* a solve returned unconverged (the plant's ConvergenceError) */
+#define TDCR_ROD_NO_THREADS 7 /* threads asked of a build without them, or they did not start */
 
 /* The rod model: RodModel's numbers as tdcr_sys.rod.shooting.System uses them. */
 typedef struct {
@@ -92,6 +93,14 @@ TDCR_ROD_API void tdcr_rod_free(TdcrRodSolver *s);
 TDCR_ROD_API void tdcr_rod_reset(TdcrRodSolver *s);
 /* Unknowns of a mode with or without gravity (for tdcr_rod_solve's x). */
 TDCR_ROD_API int tdcr_rod_unknowns(const TdcrRodSolver *s, int mode, int gravity);
+/*
+ * Integrate each evaluation's shooting intervals on n threads (1..8; 1, the
+ * default: the caller's alone).  The results are the serial ones bit for bit.
+ * TDCR_ROD_OK, TDCR_ROD_BAD_ARGS for n out of range, TDCR_ROD_NO_THREADS
+ * when the build has no threads (the FMU) or they did not start (then the
+ * solver keeps its threads as they were).
+ */
+TDCR_ROD_API int tdcr_rod_set_threads(TdcrRodSolver *s, int n);
 /*
  * One solve (RodSolver._solve): act is the tensions (N, >= 0) or the
  * displacements (mm, shortening positive) of every tendon; force (N),

@@ -52,6 +52,9 @@ typedef struct {
     RodLu lu22;
 } RodSchur;
 
+/* The threads an evaluation's intervals are integrated on (rod_pool.c). */
+typedef struct RodPool RodPool;
+
 /* The equations of one mode with or without gravity unknowns (shooting.System). */
 typedef struct {
     int mode, gravity, T, M, steps;
@@ -77,6 +80,7 @@ typedef struct {
     RodLu lu;                       /* the Newton solves' work space */
     RodSchur schur;                 /* the Newton matrix's factored block (rod_newton_solve) */
     long jac_ids;                   /* evaluations that wrote a Jacobian so far */
+    RodPool *pool;                  /* the solver's threads (NULL: one), borrowed */
 } RodSystem;
 
 /* One evaluated point: what a residual, a Newton matrix and the pose need (Evaluation). */
@@ -302,6 +306,8 @@ static int rod_row(const RodSystem *s, const double *x, const RodLoads *L, int j
     return 0;
 }
 
+#include "rod_pool.c"
+
 /* The continuity residual at boundary b (between intervals b and b + 1), scaled. */
 static void rod_boundary(const RodSystem *s, const RodRow *a, const RodRow *b, int k_b,
                          double *cont) {
@@ -415,8 +421,12 @@ static void rod_jac_column(RodSystem *s, const RodEval *ev, int c, int lo, int h
 static int rod_evaluate(RodSystem *s, const double *x, const RodLoads *L, RodEval *ev,
                         RodJac *jac) {
     const int M = s->M, nx = s->n_x;
-    for (int j = 0; j < M; j++) {
-        if (rod_row(s, x, L, j, &s->base[j])) return -1;
+    if (s->pool != NULL) {
+        if (rod_pool_rows(s->pool, s, x, L, s->base)) return -1;
+    } else {
+        for (int j = 0; j < M; j++) {
+            if (rod_row(s, x, L, j, &s->base[j])) return -1;
+        }
     }
     rod_assemble(s, x, ev);
     if (jac == NULL) return 0;

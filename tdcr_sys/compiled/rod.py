@@ -29,11 +29,12 @@ import numpy as np
 from tdcr_sys.errors import BuildError, ConvergenceError, ParameterError, SolverError
 from tdcr_sys.rod.model import RodModel
 from tdcr_sys.rod.statics import DEFAULT_MAX_ITER, DEFAULT_MIN_STEP, DEFAULT_TOL, RodSolver
-from tdcr_sys.validation import check_array
+from tdcr_sys.validation import check_array, check_integer
 
 __all__ = ["API_VERSION", "MAX_SEGMENTS", "MAX_TENDONS", "CompiledRodSolver", "CompiledStatics"]
 
-API_VERSION = 2  # TDCR_ROD_API_VERSION of fmu/rod.h
+API_VERSION = 3  # TDCR_ROD_API_VERSION of fmu/rod.h
+MAX_THREADS = 8  # ROD_MAX_THREADS of fmu/rod_pool.c
 MAX_SEGMENTS = 16  # TDCR_ROD_MAX_SEG
 MAX_TENDONS = 64  # TDCR_ROD_MAX_T
 # results of tdcr_rod_solve (TDCR_ROD_*)
@@ -115,6 +116,8 @@ def rod_library() -> ctypes.CDLL:
     lib.tdcr_rod_free.restype = None
     lib.tdcr_rod_reset.argtypes = [ctypes.c_void_p]
     lib.tdcr_rod_reset.restype = None
+    lib.tdcr_rod_set_threads.argtypes = [ctypes.c_void_p, ctypes.c_int]
+    lib.tdcr_rod_set_threads.restype = ctypes.c_int
     lib.tdcr_rod_unknowns.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
     lib.tdcr_rod_unknowns.restype = ctypes.c_int
     lib.tdcr_rod_solve.argtypes = [ctypes.c_void_p, ctypes.c_int] + [arr] * 6
@@ -259,12 +262,19 @@ class CompiledRodSolver(RodSolver):
         Largest scaled residual accepted (default 1e-8).
     max_iter : int, optional
         Most Newton steps per attempt (default 30).
+    threads : int, optional
+        Threads each evaluation's shooting intervals are integrated on
+        (1 to 8, default 1: the caller's alone).  The solution is the
+        serial one bit for bit; more threads than free cores only wait on
+        one another (a study's workers keep 1).
 
     Raises
     ------
     ParameterError
-        For the Python solver's bad arguments, and for the discrete tendon
-        model (no C twin yet).
+        For the Python solver's bad arguments, a thread count out of range,
+        and for the discrete tendon model (no C twin yet).
+    SolverError
+        If the threads do not start.
     """
 
     def __init__(
@@ -275,6 +285,7 @@ class CompiledRodSolver(RodSolver):
         intervals_per_segment: int | None = None,
         tol: float = DEFAULT_TOL,
         max_iter: int = DEFAULT_MAX_ITER,
+        threads: int = 1,
     ):
         super().__init__(
             model,
@@ -283,6 +294,7 @@ class CompiledRodSolver(RodSolver):
             tol=tol,
             max_iter=max_iter,
         )
+        threads = check_integer("threads", threads, 1, MAX_THREADS)
         if self.model.tendon_model != "continuous":
             raise ParameterError(
                 "the compiled rod solver runs the continuous tendon model; the discrete one "
@@ -301,6 +313,9 @@ class CompiledRodSolver(RodSolver):
             raise ParameterError("the compiled rod solver refused the model", name="model")
         self._lib, self._handle = lib, handle
         self._free = weakref.finalize(self, lib.tdcr_rod_free, handle)
+        if threads > 1 and lib.tdcr_rod_set_threads(handle, threads) != 0:
+            raise SolverError(f"the compiled rod solver could not start {threads} threads")
+        self.threads = threads
 
     def reset(self) -> None:
         """Forget the last solutions: the next call starts from the unloaded robot."""

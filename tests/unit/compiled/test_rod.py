@@ -206,3 +206,33 @@ def test_one_tendon_on_one_segment_bends_it_into_the_exact_arc():
     assert back.tensions_N[0] == pytest.approx(tau, rel=1e-9)
     assert np.array_equal(back.slack, [False, True, True])
     assert np.max(np.abs(back.tip_mm - tip)) < 1e-9
+
+
+def _loaded_ramp(solver, steps: int = 40, gravity=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Tips, tensions and Newton steps of a warm-started ramp under a tip load."""
+    out = []
+    for k in range(steps):
+        a = 0.01 * k
+        d = np.array([0.5 + a, -0.25 - a / 2, -0.25 - a / 2, 0.2, 0.1 - a, -0.3, 0.0, 0.1, -a])
+        r = solver.solve_displacements(d, tip_force=(0.1, 0.5, -0.2), gravity=gravity)
+        out.append(np.r_[r.tip_mm, r.tip_rotation.ravel(), r.tensions_N, r.iterations])
+    return np.array(out)
+
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_threads_give_the_serial_solution_bit_for_bit(threads):
+    """Each thread integrates whole intervals as the serial loop does: no sum changes
+    order, so the solutions (and the Newton steps) are the serial ones exactly."""
+    serial = _loaded_ramp(CompiledRodSolver(RodModel()))
+    assert np.array_equal(_loaded_ramp(CompiledRodSolver(RodModel(), threads=threads)), serial)
+    g = (0.0, 9.81, 0.0)
+    assert np.array_equal(
+        _loaded_ramp(CompiledRodSolver(RodModel(), threads=threads), 12, g),
+        _loaded_ramp(CompiledRodSolver(RodModel()), 12, g),
+    )
+
+
+@pytest.mark.parametrize("threads", [0, 9, 1.5, True])
+def test_a_thread_count_out_of_range_is_refused(threads):
+    with pytest.raises(ParameterError, match="threads"):
+        CompiledRodSolver(RodModel(), threads=threads)
