@@ -3,7 +3,8 @@
 Runs of ``tdcr_sys.simulate("circle", plant=CosseratPlant(...))`` (fixed
 step, 1 ms) with a 0.5 N tip force from 10 s: on the Python path (the fast
 evaluator, tdcr_sys.rod.RodSolver) and on the compiled one (the loop and the
-C rod solver in C, ``engine="compiled"``), beside the same run on the CC
+C rod solver in C, ``engine="compiled"``; also with the rod solver on
+``--threads`` threads, whose tips must equal the serial ones), beside the same run on the CC
 plant (the baseline), all measured in the same process.  Printed: wall and
 CPU seconds per simulated second of each, the compiled path's speedup over
 the Python one, the rod solves and Newton (shooting) iterations per step
@@ -13,7 +14,7 @@ wall time per simulated second on the Python path, 0.2 s on the compiled
 one.
 
     python bench/bench_cosserat_loop.py [--duration 30] [--force 0 0.5 0] [--time 10]
-        [--skip-python]
+        [--skip-python] [--threads 2]
 """
 
 from __future__ import annotations
@@ -35,9 +36,9 @@ def timed(**kwargs) -> tuple[float, float, object]:
     return time.perf_counter() - w0, time.process_time() - c0, res
 
 
-def rod_run(args, engine: str):
+def rod_run(args, engine: str, threads: int = 1):
     """``(wall, cpu, result, solver stats)`` of the rod plant's run on ``engine``."""
-    plant = CosseratPlant(Robot(), load=step_load(args.force, args.time))
+    plant = CosseratPlant(Robot(), load=step_load(args.force, args.time), threads=threads)
     wall, cpu, res = timed(duration=args.duration, plant=plant, engine=engine)
     return wall, cpu, res, plant.solver_stats
 
@@ -57,6 +58,12 @@ def main(argv=None) -> int:
     ap.add_argument("--force", type=float, nargs=3, default=(0.0, 0.5, 0.0), help="tip force, N")
     ap.add_argument("--time", type=float, default=10.0, help="when the force starts, s (10)")
     ap.add_argument("--skip-python", action="store_true", help="time the compiled path only")
+    ap.add_argument(
+        "--threads",
+        type=int,
+        default=2,
+        help="also the compiled path with the rod solver on this many threads (2; 1: not)",
+    )
     args = ap.parse_args(argv)
     per = args.duration
     # the compiled library is built (or found) before anything is timed
@@ -71,6 +78,14 @@ def main(argv=None) -> int:
     )
     c_wall, c_cpu, c_res, c_stats = rod_run(args, "compiled")
     report("Cosserat, compiled", per, c_wall, c_cpu, c_stats, 0.2)
+    if args.threads > 1:
+        t_wall, t_cpu, t_res, t_stats = rod_run(args, "compiled", args.threads)
+        report(f"Cosserat, compiled, {args.threads} threads", per, t_wall, t_cpu, t_stats, 0.2)
+        same = np.array_equal(t_res.outputs["p"], c_res.outputs["p"])
+        print(
+            f"{args.threads} threads over 1: {c_wall / t_wall:.2f}x wall; the tips "
+            + ("equal bit for bit" if same else "DIFFER")
+        )
     if args.skip_python:
         return 0
     wall, cpu, res, stats = rod_run(args, "fast")

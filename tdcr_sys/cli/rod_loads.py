@@ -10,7 +10,15 @@ from __future__ import annotations
 
 from tdcr_sys.validation import finite_float, positive_float, positive_int
 
-__all__ = ["LOADS", "ROD_FLAGS", "add_load_options", "given", "load_spec"]
+__all__ = [
+    "LOADS",
+    "ROD_FLAGS",
+    "THREADS",
+    "add_load_options",
+    "add_threads_option",
+    "given",
+    "load_spec",
+]
 
 # flag, metavars, help, the plant option it sets
 LOADS = (
@@ -57,6 +65,26 @@ def add_load_options(p, timed: bool) -> None:
         )
 
 
+THREADS = "--rod-threads"
+
+
+def add_threads_option(p) -> None:
+    """Add ``--rod-threads N``: the compiled engine's rod solver on N threads.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser or argparse._ArgumentGroup
+        Where the option goes.
+    """
+    p.add_argument(
+        THREADS,
+        type=positive_int,
+        metavar="N",
+        help="threads of the compiled engine's rod solver, 1 to 8 (--plant cosserat "
+        "--engine compiled; default 1; the same result on any number)",
+    )
+
+
 def _dest(flag: str) -> str:
     return flag.lstrip("-").replace("-", "_")
 
@@ -69,7 +97,7 @@ def given(args) -> list[str]:
     args : argparse.Namespace
         Parsed arguments of a command that called :func:`add_load_options`.
     """
-    flags = [flag for flag, *_ in LOADS] + [TIME]
+    flags = [flag for flag, *_ in LOADS] + [TIME, THREADS]
     return [f for f in flags if getattr(args, _dest(f), None) is not None]
 
 
@@ -89,4 +117,7 @@ def load_spec(args) -> dict:
     when = getattr(args, _dest(TIME), None)
     if when is not None:
         spec["tip_force_time"] = when
+    threads = getattr(args, _dest(THREADS), None)
+    if threads is not None:
+        spec["threads"] = threads
     return spec

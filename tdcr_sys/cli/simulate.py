@@ -253,6 +253,7 @@ def _add_source_options(p) -> None:
         "under load (the controller still inverts the CC model)",
     )
     rod_loads.add_load_options(p, timed=True)
+    rod_loads.add_threads_option(p)
     p.add_argument(
         "--fmu",
         type=path_text,
@@ -377,7 +378,7 @@ def _check_options(args, out) -> None:
     rod = rod_loads.given(args)
     if rod and args.plant != "cosserat":
         raise ParameterError(
-            f"{rod[0]} loads the rod of --plant cosserat (the plant is {args.plant!r})",
+            f"{rod[0]} is an option of --plant cosserat (the plant is {args.plant!r})",
             name=rod[0],
         )
     if args.plant == "fmu" and args.task != "position":

@@ -28,13 +28,18 @@ import numpy as np
 
 from tdcr_sys.errors import BuildError, ConvergenceError, ParameterError, SolverError
 from tdcr_sys.rod.model import RodModel
-from tdcr_sys.rod.statics import DEFAULT_MAX_ITER, DEFAULT_MIN_STEP, DEFAULT_TOL, RodSolver
+from tdcr_sys.rod.statics import (
+    DEFAULT_MAX_ITER,
+    DEFAULT_MIN_STEP,
+    DEFAULT_TOL,
+    MAX_THREADS,
+    RodSolver,
+)
 from tdcr_sys.validation import check_array, check_integer
 
 __all__ = ["API_VERSION", "MAX_SEGMENTS", "MAX_TENDONS", "CompiledRodSolver", "CompiledStatics"]
 
 API_VERSION = 3  # TDCR_ROD_API_VERSION of fmu/rod.h
-MAX_THREADS = 8  # ROD_MAX_THREADS of fmu/rod_pool.c
 MAX_SEGMENTS = 16  # TDCR_ROD_MAX_SEG
 MAX_TENDONS = 64  # TDCR_ROD_MAX_T
 # results of tdcr_rod_solve (TDCR_ROD_*)

@@ -94,7 +94,9 @@ class CompiledRodPlant:
                 value=plant.load,
             )
         try:
-            self.solver = CompiledRodSolver(plant.rod, **plant.solver_options)
+            self.solver = CompiledRodSolver(
+                plant.rod, threads=plant.threads, **plant.solver_options
+            )
         except ParameterError as exc:
             raise ParameterError(
                 f"engine='compiled' has no C twin of this rod plant: {exc}; use engine='fast'",

@@ -32,8 +32,8 @@ from tdcr_sys.block import Block, dt_kw, signal
 from tdcr_sys.errors import ConvergenceError, ParameterError
 from tdcr_sys.plants.base import Plant
 from tdcr_sys.rod.model import RodModel
-from tdcr_sys.rod.statics import RodSolver, in_loop
-from tdcr_sys.validation import check_array, check_number
+from tdcr_sys.rod.statics import MAX_THREADS, RodSolver, in_loop
+from tdcr_sys.validation import check_array, check_integer, check_number
 
 __all__ = ["CosseratPlant", "TipLoad", "RodMetrics", "step_load"]
 
@@ -141,6 +141,10 @@ class CosseratPlant(Plant):
         The tip load (default none).
     gravity : array_like (3,), optional
         Gravitational acceleration in the base frame, m/s^2 (default none).
+    threads : int, optional
+        Threads of the compiled engine's C rod solver (1 to 8, default 1):
+        each evaluation's shooting intervals split among them, the same
+        solution bit for bit.  The Python solver is serial.
     **solver
         Options of :class:`tdcr_sys.rod.statics.RodSolver` (``steps_per_segment``,
         ``intervals_per_segment``, ``tol``, ``max_iter``).
@@ -148,8 +152,11 @@ class CosseratPlant(Plant):
 
     kind = "cosserat"
 
-    def __init__(self, robot, rod: RodModel | None = None, load=None, gravity=None, **solver):
+    def __init__(
+        self, robot, rod: RodModel | None = None, load=None, gravity=None, threads=1, **solver
+    ):
         super().__init__(robot)
+        self.threads = check_integer("threads", threads, 1, MAX_THREADS)
         if rod is None:
             rod = RodModel(robot=robot)
         if not isinstance(rod, RodModel):
@@ -192,7 +199,7 @@ class CosseratPlant(Plant):
     )
 
     #: every option of a spec (:meth:`from_options`): the load, then the rod's fields
-    OPTIONS = ("tip_force", "tip_force_time", "tip_moment", "gravity", *ROD_OPTIONS)
+    OPTIONS = ("tip_force", "tip_force_time", "tip_moment", "gravity", "threads", *ROD_OPTIONS)
     #: the metrics a run on this plant adds (:class:`RodMetrics`)
     METRICS = ("max_tension_N", "max_tension_per_tendon_N", "max_cc_gap_mm", "max_cc_gap_time_s")
 
@@ -204,6 +211,7 @@ class CosseratPlant(Plant):
         tip_force_time: float = 0.0,
         tip_moment=(0.0, 0.0, 0.0),
         gravity=(0.0, 0.0, 0.0),
+        threads=1,
         **rod,
     ) -> CosseratPlant:
         """The rod plant of a spec: a step tip load, gravity and the rod's fields.
@@ -220,6 +228,8 @@ class CosseratPlant(Plant):
             Tip moment from ``tip_force_time`` on, base frame, N*mm.
         gravity : array_like (3,), optional
             Gravitational acceleration, base frame, m/s^2.
+        threads : int, optional
+            Threads of the compiled engine's rod solver (1 to 8).
         **rod
             Fields of :class:`tdcr_sys.rod.model.RodModel` (:attr:`ROD_OPTIONS`:
             ``youngs_modulus`` GPa, ``poisson``, ``backbone_radius`` mm, ...).
@@ -234,7 +244,8 @@ class CosseratPlant(Plant):
         if rod.get("tendon_stiffness", 0.0) is None:
             rod["tendon_stiffness"] = math.inf  # JSON's way of saying inextensible
         model = RodModel(robot=robot, **rod)
-        return cls(robot, model, step_load(tip_force, tip_force_time, tip_moment), gravity)
+        load = step_load(tip_force, tip_force_time, tip_moment)
+        return cls(robot, model, load, gravity, threads=threads)
 
     def options(self) -> dict | None:
         """The spec's options (:meth:`from_options`); None if the load is a function of time."""
@@ -258,6 +269,7 @@ class CosseratPlant(Plant):
             "tip_force_time": load["tip_force_time_s"],
             "tip_moment": load["tip_moment_Nmm"],
             "gravity": self.gravity.tolist(),
+            **({"threads": self.threads} if self.threads != 1 else {}),
             **rod,
         }
 

@@ -30,6 +30,7 @@ __all__ = [
     "DEFAULT_INTERVALS_PER_SEGMENT",
     "DEFAULT_TOL",
     "BACKBONE_POINTS_PER_SEGMENT",
+    "MAX_THREADS",
 ]
 
 # RK4 steps per segment of the continuous model: the tip within 1e-7 of the
@@ -47,6 +48,8 @@ DEFAULT_MIN_STEP = 2.0**-12
 BACKBONE_POINTS_PER_SEGMENT = 20
 _MODES = ("tension", "displacement")
 _HISTORY = 3  # solutions kept for the warm start's extrapolation
+# most threads of the C solver's evaluations (ROD_MAX_THREADS of fmu/rod_pool.c)
+MAX_THREADS = 8
 
 
 @functools.cache

@@ -172,3 +172,21 @@ def test_cli_runs_the_rod_in_c(cli, tmp_path):
     assert "max_tension_N" in summary["companion"]["metrics"]
     bad = cli("simulate", "--engine", "compiled", "--plant", "fmu", "--duration", "0.01")
     assert bad.returncode == 2 and "--plant fmu" in bad.stderr
+
+
+def test_the_rod_solver_on_two_threads_runs_the_same_loop_bit_for_bit():
+    one = simulate("circle", plant=ROD_PLANT, engine="compiled", duration=1.2)
+    two = simulate("circle", plant={**ROD_PLANT, "threads": 2}, engine="compiled", duration=1.2)
+    assert np.array_equal(one.outputs["p"], two.outputs["p"])
+    assert np.array_equal(one.outputs["tension"], two.outputs["tension"])
+    assert np.array_equal(one.states, two.states)
+    # the spec keeps the count (a result rebuilds its plant)
+    from tdcr_sys.plants import as_plant, plant_spec
+
+    assert plant_spec(as_plant({**ROD_PLANT, "threads": 2}, Robot()))["threads"] == 2
+
+
+@pytest.mark.parametrize("threads", [0, 9, 2.5])
+def test_a_thread_count_out_of_range_is_refused_by_the_plant(threads):
+    with pytest.raises(ParameterError, match="threads"):
+        CosseratPlant(Robot(), threads=threads)
