@@ -83,6 +83,7 @@ COSSERAT_INCLUDED_FILES = (
     "rod.c",
     "rod_ode.c",
     "rod_shooting.c",
+    "rod_pool.c",
     "rod_newton.c",
     "rod_lu.c",
     "rod_solve.c",
