@@ -6,9 +6,10 @@
  * the serial one bit for bit.  Interleaved rows share the work evenly: the
  * first segment's intervals carry every tendon, the last one's a third.
  *
- * The helpers spin a little before they sleep: evaluations come a few tens
- * of microseconds apart within a solve, and waking a sleeping thread costs
- * as much.  The caller always takes the mutex after posting a job, so a
+ * The helpers spin before they sleep, for longer than a step of the loop:
+ * evaluations come tens of microseconds apart, and waking a sleeping thread
+ * costs as much (spinning 20,000 loads gave 0.88-1.41x on two cores idle,
+ * 200,000 gave 1.17-1.47x; bench/bench_cosserat_loop.py --threads 2).  The caller always takes the mutex after posting a job, so a
  * helper that is about to sleep cannot miss it.
  *
  * An includer that must not start threads (the Cosserat plant FMU) defines
@@ -24,7 +25,7 @@
 #include <pthread.h>
 #include <sched.h>
 
-#define ROD_SPIN 20000 /* load checks before a helper sleeps (some tens of microseconds) */
+#define ROD_SPIN 200000 /* load checks before a helper sleeps: longer than a step of the loop */
 
 typedef struct {
     struct RodPool *pool;
