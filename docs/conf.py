@@ -6,7 +6,8 @@ Build (warnings are errors)::
 
 Everything the build generates (``_build/``, the autosummary pages in
 ``api/generated/``, the gallery in ``auto_examples/`` and its sources in
-``_examples/``, ``sg_execution_times.rst``) is listed in ``docs/.gitignore``.
+``_examples/``, the recorded study's figures in ``gen/``,
+``sg_execution_times.rst``) is listed in ``docs/.gitignore``.
 """
 
 from __future__ import annotations
@@ -77,6 +78,11 @@ from substitutions import substitutions  # noqa: E402
 myst_substitutions = substitutions(
     measure(cache=DOCS / "_build" / ".measured", log=_logging.getLogger("tdcr_docs").info)
 )
+# The figures of the recorded rod study (guide/rod_sensitivity.md), drawn from
+# the record by the package's study report at every build (a few seconds).
+from tdcr_docs import record_report  # noqa: E402
+
+record_report(DOCS / "gen" / "rod_sensitivity_montecarlo")
 
 # -- API reference: autosummary + numpydoc (the python-control set-up) --------
 

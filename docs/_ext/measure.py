@@ -29,17 +29,19 @@ import warnings
 from pathlib import Path
 
 import measure_cosserat
+import measure_rod_study
 import measure_stability
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
-# what a number depends on: the package, the C sources, the example studies
-# and the measuring code itself
+# what a number depends on: the package, the C sources, the example studies,
+# the recorded study of docs/data/ and the measuring code itself
 _KEYED = (
     "tdcr_sys/**/*.py",
     "fmu/**/*.c",
     "fmu/**/*.h",
     "examples/*.toml",
+    "docs/data/**/*",
     "docs/_ext/measure*.py",
 )
 
@@ -505,6 +507,7 @@ GROUPS = {
     "orientation": orientation,
     "cosserat_circle": measure_cosserat.cosserat_circle,
     "cosserat_spiral": measure_cosserat.cosserat_spiral,
+    "rod_sensitivity": measure_rod_study.rod_sensitivity,
 }
 # longest first, so that two workers finish together; speed runs alone, after them
 ORDER = (
@@ -519,6 +522,7 @@ ORDER = (
     "runs",
     "orientation",
     "fmu",
+    "rod_sensitivity",
 )
 UNCACHED = ("speed",)
 
@@ -527,7 +531,7 @@ def source_key() -> str:
     """A hash of every file that can change a measured number."""
     digest = hashlib.sha256()
     for pattern in _KEYED:
-        for path in sorted(ROOT.glob(pattern)):
+        for path in sorted(p for p in ROOT.glob(pattern) if p.is_file()):
             digest.update(str(path.relative_to(ROOT)).encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()[:16]

@@ -253,6 +253,7 @@ def substitutions(data: dict) -> dict:
         Substitution name -> Markdown text.
     """
     import substitutions_cosserat as rod
+    import substitutions_rod_study as rod_study
     import substitutions_stability as stab
     import substitutions_tools as tools
 
@@ -269,6 +270,7 @@ def substitutions(data: dict) -> dict:
         "speed": tools.speed,
         "cosserat_circle": rod.cosserat_circle,
         "cosserat_spiral": rod.cosserat_spiral,
+        "rod_sensitivity": rod_study.rod_sensitivity,
     }
     out = {}
     for group, make in makers.items():

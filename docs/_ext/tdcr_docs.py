@@ -6,6 +6,8 @@
 * :class:`ExampleOrder`: the order of the gallery (``within_subsection_order``).
 * :func:`gallery_links`: links to the repository's ``examples/*.py`` become
   links to their gallery pages (the repository has no ``auto_examples/``).
+* :func:`record_report`: the report figures of the recorded rod study
+  (``docs/data/``), drawn by ``tdcr_sys.study.report`` into ``docs/gen/``.
 * :func:`setup`: Mermaid blocks (docs/design.md) shown as text.
 """
 
@@ -217,6 +219,32 @@ def gallery_links(text: str, page: Path, examples: Path, gallery: Path) -> str:
         return f"]({rel}{match.group(2) or ''})"
 
     return _LINK_TARGET.sub(swap, text)
+
+
+def record_report(dest: Path, dpi: int = 120) -> list[Path]:
+    """Draw the recorded rod study's report into ``dest`` (replaced): its figures and report.md.
+
+    Parameters
+    ----------
+    dest : Path
+        The folder the page's images are read from (``docs/gen/<study>``).
+    dpi : int, optional
+        Resolution of the PNG figures, dots per inch.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    import shutil
+
+    import measure_rod_study
+
+    from tdcr_sys.study import report
+
+    if dest.exists():
+        shutil.rmtree(dest)
+    return report(measure_rod_study.copy_record(dest), dpi=dpi).files
 
 
 def _source_read(app, docname, source):

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+# the recorded rod Monte Carlo the docs report (docs/data/)
+RECORD = Path(__file__).resolve().parents[2] / "docs" / "data" / "rod_sensitivity_montecarlo"
 
 # kind -> the result's figures are checked as {stem: Figure}
 KINDS = (
@@ -38,6 +40,7 @@ KINDS = (
     "study_grid",
     "study_sampled",
     "study_sensitivity",
+    "study_recorded",
 )
 
 
@@ -139,6 +142,19 @@ def _study(name: str):
     return st.report(out, dpi=50)
 
 
+def _recorded_study():
+    """The report of the recorded rod Monte Carlo: its sensitivity figure, five sampled inputs."""
+    import shutil
+
+    from tdcr_sys import study as st
+
+    out = _folder() / RECORD.name
+    out.mkdir()
+    for name in ("study.json", "results.parquet"):
+        shutil.copy2(RECORD / name, out / name)
+    return st.report(out, dpi=50)
+
+
 @functools.cache
 def result(kind: str):
     """The result of one kind (see :data:`KINDS`), made once per process."""
@@ -181,6 +197,8 @@ def result(kind: str):
         return _study("sampled")
     if kind == "study_sensitivity":
         return _study("sensitivity")
+    if kind == "study_recorded":
+        return _recorded_study()
     raise KeyError(kind)
 
 

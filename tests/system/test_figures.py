@@ -21,7 +21,13 @@ from tdcr_sys.plotting.style import style_context
 
 DPI = 50
 # Study names the figures show as the user wrote them.
-NAMES = ("kp_speed_grid", "straight_start_montecarlo", "kp_speed_small", "disturbance_montecarlo")
+NAMES = (
+    "kp_speed_grid",
+    "straight_start_montecarlo",
+    "kp_speed_small",
+    "disturbance_montecarlo",
+    "rod_sensitivity_montecarlo",
+)
 GROUPS = {
     "simulation": ("simulation_circle", "simulation_spiral", "simulation_path"),
     "stability": (
@@ -33,7 +39,7 @@ GROUPS = {
         "stability_saturation",
     ),
     "analyses": ("frequency", "disturbance", "robustness", "robustness_discrete", "agreement"),
-    "study": ("study_grid", "study_sampled", "study_sensitivity"),
+    "study": ("study_grid", "study_sampled", "study_sensitivity", "study_recorded"),
 }
 # figure_gallery.py shows the kinds above (built the same way): checked there.
 GALLERY = [n for n in fk.gallery_names() if n != "figure_gallery"]
