@@ -21,6 +21,8 @@ ROOT = Path(__file__).resolve().parents[2]
 RECORD = ROOT / "docs" / "data" / "rod_sensitivity_montecarlo"
 # what a study folder's report needs of the record
 RECORD_FILES = ("study.json", "results.parquet")
+# a case slower than this is counted apart, s: the long tail of the run
+SLOW_S = 60.0
 
 
 def copy_record(dest: Path) -> Path:
@@ -81,6 +83,8 @@ def rod_sensitivity() -> dict:
         # each case's own wall time in its worker, s (the run's machine)
         "case_s": _spread([r["elapsed_s"] for r in rows]),
         "cases_total_s": float(sum(r["elapsed_s"] for r in rows)),
+        "slow_after_s": SLOW_S,
+        "slow_cases": sum(1 for r in rows if r["elapsed_s"] > SLOW_S),
         "params": sens["params"],
         "indices": {},
     }

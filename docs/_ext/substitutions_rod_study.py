@@ -66,6 +66,17 @@ def _figures(d: dict) -> dict:
     }
 
 
+def _slow(d: dict) -> str:
+    """How many cases took longer than the slow bound, and the slowest's time."""
+    n, bound = d["slow_cases"], seconds(d["slow_after_s"], 0)
+    if n == 0:
+        return f"none took longer than {bound}"
+    return (
+        f"{count(n, 'case')} took longer than {bound}, the slowest "
+        f"{sig(d['case_s']['max'] / 60.0, 2)} min"
+    )
+
+
 def rod_sensitivity(d: dict) -> dict:
     """The page's substitutions, ``rs_*``."""
     s, a, t = d["settling_s"], d["after_settling_mm"], d["tension_N"]
@@ -84,6 +95,7 @@ def rod_sensitivity(d: dict) -> dict:
         "rs_tension_max": f"{sig(t['max'], 3)} N",
         "rs_case_median": seconds(d["case_s"]["median"], 1),
         "rs_cases_hours": f"{sig(d['cases_total_s'] / 3600.0, 2)} h",
+        "rs_slow": _slow(d),
         "rs_table": _table(d),
     }
     for metric in TABLE_METRICS:

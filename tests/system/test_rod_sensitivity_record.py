@@ -58,9 +58,16 @@ def _close(recorded, again) -> bool:
     return math.isclose(recorded, again, rel_tol=RTOL, abs_tol=1e-12)
 
 
+# the reruns keep to cases that took at most this long in the record, s: a
+# case near a snap-through can take minutes, and the extremes are as well
+# found among the quick ones
+QUICK_S = 15.0
+
+
 def _chosen(rows: list) -> list:
-    """The first case, and those at the ends of settling time and tension."""
-    ok = [r for r in rows if r["status"] == "ok"]
+    """The first case, the quick ends of settling time and tension, a quick failure."""
+    quick = [r for r in rows if r["elapsed_s"] is not None and r["elapsed_s"] <= QUICK_S]
+    ok = [r for r in quick if r["status"] == "ok"]
     settled = [r for r in ok if r["settling_time_s"] is not None]
     picks = {
         rows[0]["case"],
@@ -71,6 +78,9 @@ def _chosen(rows: list) -> list:
     never = [r for r in ok if r["settling_time_s"] is None]
     if never:
         picks.add(never[0]["case"])
+    failed = [r for r in quick if r["status"] == "failed"]
+    if failed:
+        picks.add(min(failed, key=lambda r: r["elapsed_s"])["case"])
     return sorted(picks)
 
 
