@@ -32,6 +32,13 @@ def _table(d: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _apart(first: dict, second: dict) -> str:
+    """Whether the run tells the two largest indices apart (their 95 % intervals)."""
+    if first["S1"] - first["conf"] > second["S1"] + second["conf"]:
+        return "the two intervals are apart"
+    return "the two intervals overlap, so the run does not rank these two"
+
+
 def _lead(d: dict, metric: str) -> dict:
     """The parameters that move ``metric`` most, as the page's sentences name them."""
     entry = d["indices"].get(metric)
@@ -48,6 +55,7 @@ def _lead(d: dict, metric: str) -> dict:
         f"rs_{key}_second": _name(second["param"], unit=False),
         f"rs_{key}_second_s1": fixed(second["S1"]),
         f"rs_{key}_sum": fixed(entry["sum"]),
+        f"rs_{key}_apart": _apart(first, second),
         f"rs_{key}_cases": str(entry["cases"]),
     }
 
