@@ -46,6 +46,27 @@ def _why_missing(metric: str) -> str:
     return "never settled" if metric in _SETTLING else "no value"
 
 
+# A panel's title longer than this breaks into two lines (the narrow panels'
+# edge), characters.
+_TITLE_CHARS = 28
+
+
+def _missing_parts(panel) -> str:
+    """Which of a panel's cases lack its metric, and why: ``never settled: 84, failed: 32``."""
+    parts = []
+    if panel.missing:
+        parts.append(f"{_why_missing(panel.metric)}: {panel.missing}")
+    if panel.failed:
+        parts.append(f"failed: {panel.failed}")
+    return ", ".join(parts)
+
+
+def _missing_title(panel) -> str:
+    """The parts of :func:`_missing_parts` of all the cases, on two lines if long."""
+    one = f"{_missing_parts(panel)} of {panel.cases} cases"
+    return one if len(one) <= _TITLE_CHARS else f"{_missing_parts(panel)}\nof {panel.cases} cases"
+
+
 def _draw_line(ax, line, color) -> None:
     """Points, mean line and the central 68 % band of one group of cases."""
     ax.scatter(line.xs, line.ys, s=10, color=color, alpha=0.35, lw=0)
@@ -83,22 +104,27 @@ def vs_figure(data):
     """
     axis, panels = data.axis, data.panels
     rows, cols, free = _grid(len(panels))
-    fig = new_figure(min(PAGE_IN, 2.45 * cols), 0.5 + 2.1 * rows, layout="constrained")
+    titles = [_missing_title(p) for p in panels if 0 < p.missing + p.failed < p.cases]
+    # a two-line title takes its line from the axes, whose y label must still fit
+    row_in = 2.1 + (0.25 if any("\n" in t for t in titles) else 0.0)
+    fig = new_figure(min(PAGE_IN, 2.45 * cols), 0.5 + row_in * rows, layout="constrained")
     grid = fig.add_gridspec(rows, cols)
     axes = [fig.add_subplot(grid[i // cols, i % cols]) for i in range(len(panels))]
     for ax, panel in zip(axes, panels):
         for i, line in enumerate(panel.lines):
             _draw_line(ax, line, f"C{i % 10}")
-        missing = panel.missing
+        missing = panel.missing + panel.failed
         ax.set_ylabel(label(panel.metric))
         if 0 < missing < panel.cases:
-            ax.set_title(f"{_why_missing(panel.metric)}: {missing} of {panel.cases} cases")
+            ax.set_title(_missing_title(panel))
         if missing == panel.cases:
             # Nothing to draw: say why instead of showing an empty frame.
             ax.text(
                 0.5,
                 0.5,
-                f"no case has a value:\n{_why_missing(panel.metric)}",
+                "every case failed"
+                if panel.failed == panel.cases
+                else "no case has a value:\n" + _missing_parts(panel),
                 ha="center",
                 va="center",
                 transform=ax.transAxes,

@@ -185,17 +185,20 @@ class VsPanel:
     metric : str
         The metric.
     missing : int
-        Cases without a value of it.
+        Cases that ran without a value of it (e.g. never settled).
     cases : int
         All cases.
     lines : list of VsLine
         One per group.
+    failed : int
+        Cases that failed (no value of any metric).
     """
 
     metric: str
     missing: int
     cases: int
     lines: list
+    failed: int = 0
 
 
 @dataclass(frozen=True)
@@ -280,8 +283,8 @@ def vs_data(report, param: str) -> VsData:
             line = _group_line(axis, pts, text)
             banded |= line.repeated
             lines.append(line)
-        missing = sum(1 for r in rows if not has_value(r.get(metric)))
-        panels.append(VsPanel(metric, missing, len(rows), lines))
+        missing = sum(1 for r in ok if not has_value(r.get(metric)))
+        panels.append(VsPanel(metric, missing, len(rows), lines, len(rows) - len(ok)))
     labels = [] if gaxis is None else list(gaxis.labels)
     return VsData(study.name, param, axis, group, panels, banded, labels)
 

@@ -166,3 +166,26 @@ def test_a_sampled_parameter_is_on_a_heat_map_only_when_asked_for(tmp_path):
     assert rep.y is None and not any(p.name.startswith("heatmap") for p in rep.files)
     rep = _report(out, formats="svg", x="kp", y="dist_phase")
     assert any(p.name.startswith("heatmap_") for p in rep.files)
+
+
+def test_a_panel_tells_failed_cases_from_those_without_a_value(rep_sweep):
+    """A failed case is no "never settled" one: the vs panel counts the two apart."""
+    import types
+
+    from tdcr_sys.study.aggregate import vs_data
+
+    rows = [dict(r) for r in rep_sweep.rows]
+    rows[0].update(status="failed", max_error_mm=None, settling_time_s=None)
+    rep = types.SimpleNamespace(
+        study=rep_sweep.study, rows=rows, plotted=rep_sweep.plotted, varied=rep_sweep.varied
+    )
+    data = vs_data(rep, "kp")
+    by = {p.metric: p for p in data.panels}
+    assert (by["max_error_mm"].missing, by["max_error_mm"].failed) == (0, 1)
+    # the sweep never settles in 0.02 s: the two that ran lack it, the third failed
+    assert (by["settling_time_s"].missing, by["settling_time_s"].failed) == (2, 1)
+    fig = fs.vs_figure(data)
+    titles = [a.get_title() for a in fig.axes]
+    assert any(t.startswith("failed: 1 of 3 cases") for t in titles)
+    ax = next(a for a in fig.axes if a.get_title().startswith(label("settling_time_s")))
+    assert any("never settled: 2, failed: 1" in t.get_text() for t in ax.texts)
