@@ -464,7 +464,7 @@ def _record_run(sys, record, psi_start, steps, x0, progress, stream, max_points)
     }
     keeper = Keeper(steps + 1, sys.noutputs, sys.nstates, max_points)
     metrics = RunningMetrics(sys.output_labels, sys.robot, sys.params, settle_tol=1.0)
-    plant_metrics = sys.plant.metrics(sys.output_labels)
+    plant_metrics = sys.plant.metrics(sys.output_labels, engine)
     try:
         rec = Recorder(sys.output_labels, metrics, keeper, stream, plant_metrics)
         start = _time.perf_counter()

@@ -202,13 +202,16 @@ class Plant:
         """
         return cls(robot, **options)
 
-    def metrics(self, labels):
+    def metrics(self, labels, engine: str = "fast"):
         """Metrics of this plant's own signals, taken step chunk by step chunk, or None.
 
         Parameters
         ----------
         labels : sequence of str
             The loop's output labels.
+        engine : str
+            The run's engine (``"fast"``, ``"control"`` or ``"compiled"``): a
+            metric may take its kinematics from it.
 
         Returns
         -------

@@ -408,19 +408,22 @@ class CosseratPlant(Plant):
         """``cosserat``."""
         return "cosserat"
 
-    def metrics(self, labels):
+    def metrics(self, labels, engine: str = "fast"):
         """The rod's metrics: peak tension (N) and the rod-vs-CC tip gap (mm).
 
         Parameters
         ----------
         labels : sequence of str
             The loop's output labels (``p``, ``psi``, ``tension``).
+        engine : str
+            The run's engine: on ``"compiled"`` the CC tips come from the C
+            kinematics (the engine's twin, a batch per chunk).
 
         Returns
         -------
         RodMetrics
         """
-        return RodMetrics(labels, self.robot)
+        return RodMetrics(labels, self.robot, engine)
 
     def record(self) -> dict:
         """What a run's summary records of the plant: the rod, the load, gravity."""
@@ -430,6 +433,16 @@ class CosseratPlant(Plant):
             **self.load.describe(),
             "gravity_m_s2": self.gravity.tolist(),
         }
+
+
+def _compiled_tips(robot):
+    """CC tips (mm) of ``psi`` columns (rad) by the C kinematics, a batch at a time."""
+    from tdcr_sys.compiled.blocks import tip
+
+    def tips(psi):
+        return tip(robot, np.ascontiguousarray(psi.T)).T
+
+    return tips
 
 
 class RodMetrics:
@@ -445,11 +458,16 @@ class RodMetrics:
         The loop's output labels.
     robot : Robot
         The CC kinematics.
+    engine : str
+        The run's engine: ``"compiled"`` takes the CC tips from the C
+        kinematics in one batch per chunk (the per-step Python tips were a
+        tenth of a compiled run's time), any other from :class:`Robot`.
     """
 
-    def __init__(self, labels, robot):
+    def __init__(self, labels, robot, engine: str = "fast"):
         labels = list(labels)
         self.robot = robot
+        self._cc_tips = _compiled_tips(robot) if engine == "compiled" else self._python_tips
         self.p_rows = [labels.index(f"p[{i}]") for i in range(3)]
         self.psi_rows = [labels.index(f"psi[{i}]") for i in range(robot.n_config)]
         self.t_rows = [labels.index(f"tension[{i}]") for i in range(robot.n_tendons)]
@@ -471,12 +489,15 @@ class RodMetrics:
         tension = y[self.t_rows]
         self.tension_each = np.maximum(self.tension_each, tension.max(axis=1))
         self.tension_max = float(self.tension_each.max())
-        psi = y[self.psi_rows]
-        cc = np.array([self.robot.tip_shared(col.tolist()) for col in psi.T]).T
+        cc = self._cc_tips(y[self.psi_rows])
         gap = np.linalg.norm(y[self.p_rows] - cc, axis=0)
         k = int(np.argmax(gap))
         if gap[k] > self.gap_max:
             self.gap_max, self.gap_at = float(gap[k]), float(times[k])
+
+    def _python_tips(self, psi):
+        """CC tips (mm), one column per column of ``psi`` (rad)."""
+        return np.array([self.robot.tip_shared(col.tolist()) for col in psi.T]).T
 
     def result(self) -> dict:
         """``max_tension_N``, ``max_tension_per_tendon_N``, ``max_cc_gap_mm`` and its time, s."""

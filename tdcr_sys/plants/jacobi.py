@@ -213,15 +213,17 @@ class JacobiPlant(Plant):
         """
         return super().tip(states) if self.inner is None else self.inner.tip(states)
 
-    def metrics(self, labels):
+    def metrics(self, labels, engine: str = "fast"):
         """The coupled plant's metrics (e.g. the rod's tensions), or None.
 
         Parameters
         ----------
         labels : sequence of str
             The loop's output labels.
+        engine : str
+            The run's engine (:meth:`Plant.metrics`).
         """
-        return None if self.inner is None else self.inner.metrics(labels)
+        return None if self.inner is None else self.inner.metrics(labels, engine)
 
     def record(self) -> dict:
         """What a run's summary records of the coupled plant (nothing for the CC plant)."""

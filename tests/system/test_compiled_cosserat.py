@@ -190,3 +190,23 @@ def test_the_rod_solver_on_two_threads_runs_the_same_loop_bit_for_bit():
 def test_a_thread_count_out_of_range_is_refused_by_the_plant(threads):
     with pytest.raises(ParameterError, match="threads"):
         CosseratPlant(Robot(), threads=threads)
+
+
+def test_the_compiled_cc_tips_of_the_gap_metric_are_the_python_ones():
+    """The compiled run's gap metric takes its CC tips from the C kinematics in a batch."""
+    from tdcr_sys.plants.cosserat import RodMetrics
+
+    labels = [f"p[{i}]" for i in range(3)] + [f"psi[{i}]" for i in range(6)]
+    labels += [f"tension[{i}]" for i in range(9)]
+    rng = np.random.default_rng(7)
+    y = np.zeros((len(labels), 200))
+    y[3:9] = rng.uniform(-0.6, 0.6, (6, 200)) * np.array([[3.0], [1.0]] * 3)
+    y[:3] = rng.uniform(-20.0, 20.0, (3, 200)) + np.array([[0.0], [0.0], [150.0]])
+    times = np.arange(200) * 1e-3
+    robot = Robot()
+    fast, comp = RodMetrics(labels, robot), RodMetrics(labels, robot, engine="compiled")
+    for m in (fast, comp):
+        m.add(times, y)
+    np.testing.assert_allclose(comp._cc_tips(y[3:9]), fast._cc_tips(y[3:9]), rtol=0, atol=1e-9)
+    assert comp.result()["max_cc_gap_mm"] == pytest.approx(fast.result()["max_cc_gap_mm"], abs=1e-9)
+    assert comp.result()["max_cc_gap_time_s"] == fast.result()["max_cc_gap_time_s"]
