@@ -50,7 +50,17 @@ extensions = [
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "_examples", "Thumbs.db", ".DS_Store", ".gitignore"]
+# data/: the recorded study's folder (its README is for the repository's
+# readers); gen/: the figures drawn from it, which pages embed as images
+exclude_patterns = [
+    "_build",
+    "_examples",
+    "data",
+    "gen",
+    "Thumbs.db",
+    ".DS_Store",
+    ".gitignore",
+]
 default_role = "code"
 add_module_names = False
 pygments_style = "sphinx"
